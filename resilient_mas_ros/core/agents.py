@@ -1,0 +1,74 @@
+"""Leader and follower agents: plant + faults + protocol of one agent, no communication.
+
+The in-process simulator and the ROS nodes both drive these classes, so the two give the same
+numbers. One step k of follower i, at scenario time ``t_k = k dt``:
+
+1. ``measure(k)``: ``xbar_i[k] = x_i[k] + delta_s(t_k)`` (sensor fault);
+2. ``shared()``: the vector ``s_i[k]`` it publishes to its out-neighbors;
+3. ``advance(k, neighbors, leader)``: ``u_i[k]`` from the protocol, ``ubar = u + delta_a(t_k)``
+   (actuator fault), plant and protocol states advanced to k+1 (held over the step).
+"""
+import numpy as np
+
+from .faults import FaultChannel, make_fault
+from .plant import DiscretePlant
+from .protocols import make_protocol
+
+
+class LeaderAgent:
+    """Unforced command generator ``x_0' = A x_0``, advanced by the exact discretization."""
+
+    def __init__(self, scenario, dt=None):
+        self.dt = float(dt or scenario.dt)
+        self._plant = DiscretePlant(scenario.plant, self.dt, scenario.leader_x0)
+        self._zero = np.zeros(scenario.plant.m)
+
+    @property
+    def x(self):
+        """Current leader state (n,)."""
+        return self._plant.x
+
+    def advance(self):
+        """Advance one step."""
+        return self._plant.step(self._zero)
+
+
+class FollowerAgent:
+    """Follower ``agent_id``: its plant, its own sensor/actuator faults and its protocol."""
+
+    def __init__(self, scenario, design, agent_id, protocol=None, dt=None):
+        self.agent_id = int(agent_id)
+        self.dt = float(dt or scenario.dt)
+        self.protocol_name = protocol or scenario.protocol
+        p = scenario.plant
+        self.plant = DiscretePlant(p, self.dt, scenario.followers_x0[self.agent_id - 1])
+        self.protocol = make_protocol(self.protocol_name, design, p, scenario.graph,
+                                      self.agent_id, self.dt)
+        self.sensor = FaultChannel(p.n, [make_fault(s, p.n)
+                                         for s in scenario.faults_for(self.agent_id, 'sensor')])
+        self.actuator = FaultChannel(p.m, [make_fault(s, p.m)
+                                           for s in scenario.faults_for(self.agent_id,
+                                                                        'actuator')])
+        self.xbar = None
+        self.delta_s = np.zeros(p.n)
+
+    def time(self, k):
+        """Scenario time of step k (computed, never accumulated: identical in every process)."""
+        return k * self.dt
+
+    def measure(self, k):
+        """Corrupted measurement at step k (n,)."""
+        self.xbar, self.delta_s = self.sensor.apply(self.time(k), self.plant.x)
+        return self.xbar
+
+    def shared(self):
+        """The protocol's shared vector at the current step (n,)."""
+        return self.protocol.shared(self.xbar)
+
+    def advance(self, k, neighbors, leader=None):
+        """Apply the protocol and faults at step k; returns ``(u, ubar, delta_a)``."""
+        u = self.protocol.step(self.xbar, neighbors, leader if self.protocol.needs_leader
+                               else None)
+        ubar, delta_a = self.actuator.apply(self.time(k), u)
+        self.plant.step(ubar)
+        return u, ubar, delta_a

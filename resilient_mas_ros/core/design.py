@@ -1,0 +1,526 @@
+"""Offline gain design (paper section 2-4; DESIGN.md section 2 and 5).
+
+All agents use identical gains:
+
+* ``K = R^-1 B^T P`` with ``A^T P + P A + Q - P B R^-1 B^T P = 0``            (11), (12)
+* ``F_o = P_o R_o^-1`` with ``A P_o + P_o A^T + Q_o - P_o R_o^-1 P_o = 0``      (13)
+* H-infinity static output feedback ``Kbar = [F2; -F1]`` for the augmented system (30)
+  ``Abar = [[A, -A], [0, 0]]``, ``Bbar = Dbar = I_2n``, ``Cbar = [I_n, 0]`` (Lemma 1), returned
+  with a certificate: closed loop ``A_F1 = [[A - F2, -A], [F1, 0]]`` Hurwitz, achieved L2 gain,
+  Lemma 1 residuals at a certified gamma.
+* Lyapunov matrices ``P_s`` (Theorem 1) and ``P_F2`` (Theorem 3).
+"""
+from dataclasses import dataclass, field
+import hashlib
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+from scipy.optimize import minimize
+
+from .errors import DesignError
+
+HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
+# Relative residual below which a Riccati / Lemma 1 equation counts as satisfied.
+RESIDUAL_TOL = 1e-8
+
+
+def _sym(X):
+    return 0.5 * (X + X.T)
+
+
+def _rel_residual(R, *scale):
+    den = max([1.0] + [float(np.linalg.norm(S)) for S in scale])
+    return float(np.linalg.norm(R) / den)
+
+
+def lqr_gain(A, B, Q, R):
+    """Solve the control ARE (12); return ``(K, P, relative_residual)``.
+
+    ``K`` has shape (m, n), ``P`` shape (n, n).
+    """
+    try:
+        P = _sym(solve_continuous_are(A, B, Q, R))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f'control Riccati equation (12) has no stabilizing solution: {exc}. '
+                          '(A, B) must be stabilizable and Q > 0') from None
+    Rinv = np.linalg.inv(R)
+    K = Rinv @ B.T @ P
+    res = A.T @ P + P @ A + Q - P @ B @ Rinv @ B.T @ P
+    return K, P, _rel_residual(res, P, Q)
+
+
+def observer_gain(A, Q_o, R_o):
+    """Solve the filter ARE (13); return ``(F_o, P_o, relative_residual)``, shapes (n, n)."""
+    n = A.shape[0]
+    try:
+        P = _sym(solve_continuous_are(A.T, np.eye(n), Q_o, R_o))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignError(f'observer Riccati equation (13) has no solution: {exc}') from None
+    Rinv = np.linalg.inv(R_o)
+    res = A @ P + P @ A.T + Q_o - P @ Rinv @ P
+    return P @ Rinv, P, _rel_residual(res, P, Q_o)
+
+
+def hinf_norm(A, B, C, tol=1e-9):
+    """H-infinity norm of ``C (sI - A)^-1 B`` for Hurwitz ``A`` (Hamiltonian bisection).
+
+    The norm is < g iff ``[[A, B B^T / g^2], [-C^T C, -A^T]]`` has no imaginary-axis
+    eigenvalue (Boyd, Balakrishnan & Kabamba 1989).
+    """
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        return math.inf
+    BB = B @ B.T
+    CC = C.T @ C
+
+    def has_imag(g):
+        H = np.block([[A, BB / g ** 2], [-CC, -A.T]])
+        ev = np.linalg.eigvals(H)
+        return bool(np.any(np.abs(ev.real) < 1e-7 * max(1.0, float(np.max(np.abs(ev))))))
+
+    G0 = C @ np.linalg.solve(-A, B)
+    lo = max(float(np.linalg.norm(G0, 2)), 1e-12)
+    hi = 2.0 * lo
+    while has_imag(hi):
+        lo = hi
+        hi *= 2.0
+        if hi > 1e12:
+            return math.inf
+    while hi - lo > tol * hi:
+        mid = 0.5 * (lo + hi)
+        if has_imag(mid):
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def augmented_system(A):
+    """Return ``(Abar, Bbar, Cbar, Dbar)`` of the augmented system (30), state ``[e; delta~]``."""
+    n = A.shape[0]
+    Z = np.zeros((n, n))
+    Abar = np.block([[A, -A], [Z, Z]])
+    I2 = np.eye(2 * n)
+    Cbar = np.hstack([np.eye(n), Z])
+    return Abar, I2, Cbar, I2.copy()
+
+
+def closed_loop_f1(A, F1, F2):
+    """``A_F1 = [[A - F2, -A], [F1, 0]]``, shape (2n, 2n)."""
+    n = A.shape[0]
+    return np.block([[A - F2, -A], [F1, np.zeros((n, n))]])
+
+
+@dataclass
+class HinfCertificate:
+    """Evidence that ``Kbar = [F2; -F1]`` solves Lemma 1.
+
+    Attributes
+    ----------
+    certified : bool
+        True iff A_F1 is Hurwitz, P > 0 and both Lemma 1 residuals are below RESIDUAL_TOL.
+    gamma_achieved : float
+        L2 gain of the closed loop (H-infinity norm, performance ``x^T Qbar x + u^T Rbar u``).
+    gamma : float
+        The bound at which Lemma 1 was verified (slightly above ``gamma_achieved``).
+    max_real_eig : float
+        max Re lambda(A_F1); negative when Hurwitz.
+    residual_20, residual_21 : float
+        Relative residuals of Lemma 1 equations (20) and (21).
+    p_min_eig : float
+        Smallest eigenvalue of the Lemma 1 matrix P.
+    reasons : list of str
+        Why certification failed (empty when certified).
+    """
+
+    certified: bool
+    gamma_achieved: float
+    gamma: float
+    max_real_eig: float
+    residual_20: float
+    residual_21: float
+    p_min_eig: float
+    reasons: list = field(default_factory=list)
+
+    def to_dict(self):
+        """JSON-ready dict."""
+        return dict(self.__dict__)
+
+
+def certify_sof(A, F1, F2, Qbar, Rbar, margin=0.01):
+    """Certify the SOF gains ``(F1, F2)`` through Lemma 1; never raises for a bad gain.
+
+    With ``A_cl`` Hurwitz and ``gamma > ||G||_inf``, the stabilizing solution ``P`` of the
+    closed-loop bounded-real Riccati equation
+    ``A_cl^T P + P A_cl + Qbar + Cbar^T Kbar^T Rbar Kbar Cbar + P Dbar Dbar^T P / gamma^2 = 0``
+    and ``M = Rbar Kbar Cbar - Bbar^T P`` satisfy Lemma 1 (20), (21). Both residuals are
+    evaluated on the Lemma 1 equations themselves, not on the closed-loop form.
+    """
+    n = A.shape[0]
+    Abar, Bbar, Cbar, Dbar = augmented_system(A)
+    Kbar = np.vstack([F2, -F1])
+    Acl = Abar - Bbar @ Kbar @ Cbar
+    max_re = float(np.max(np.linalg.eigvals(Acl).real))
+    reasons = []
+    nan = float('nan')
+    if not max_re < 0:
+        reasons.append(f'closed loop A_F1 is not Hurwitz (max Re eig = {max_re:.3g})')
+        return HinfCertificate(False, math.inf, math.inf, max_re, nan, nan, nan, reasons)
+    Qt = Qbar + Cbar.T @ Kbar.T @ Rbar @ Kbar @ Cbar
+    Cz = np.linalg.cholesky(_sym(Qt)).T
+    g_ach = hinf_norm(Acl, Dbar, Cz)
+    gamma = g_ach * (1.0 + margin)
+    try:
+        P = _sym(solve_continuous_are(Acl, Dbar, Qt, -gamma ** 2 * np.eye(2 * n)))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        reasons.append(f'bounded-real Riccati equation at gamma={gamma:.4g} failed: {exc}')
+        return HinfCertificate(False, g_ach, gamma, max_re, nan, nan, nan, reasons)
+    M = Rbar @ Kbar @ Cbar - Bbar.T @ P
+    Rinv = np.linalg.inv(Rbar)
+    r20 = _rel_residual(Kbar @ Cbar - Rinv @ (Bbar.T @ P + M), Kbar)
+    lhs = (P @ Abar + Abar.T @ P + Qbar + P @ Dbar @ Dbar.T @ P / gamma ** 2
+           + M.T @ Rinv @ M - P @ Bbar @ Rinv @ Bbar.T @ P)
+    r21 = _rel_residual(lhs, P, Qbar)
+    p_min = float(np.min(np.linalg.eigvalsh(P)))
+    if not p_min > 0:
+        reasons.append(f'Lemma 1 matrix P is not positive definite (min eig {p_min:.3g})')
+    if not r20 < RESIDUAL_TOL:
+        reasons.append(f'Lemma 1 eq. (20) residual {r20:.3g} too large')
+    if not r21 < RESIDUAL_TOL:
+        reasons.append(f'Lemma 1 eq. (21) residual {r21:.3g} too large')
+    return HinfCertificate(not reasons, g_ach, gamma, max_re, r20, r21, p_min, reasons)
+
+
+def _require_nonsingular(A):
+    cond = np.linalg.cond(A)
+    if not np.isfinite(cond) or cond > 1e12:
+        raise DesignError('the H-infinity design (Theorems 2-4) requires A nonsingular: (Abar, '
+                          f'Cbar) of system (30) is not detectable otherwise (cond(A) = {cond:.3g})')
+
+
+def pole_placement_start(A, omega, zeta):
+    """Certified-start SOF gains ``F2 = A + 2 zeta omega I``, ``F1 = omega^2 A^-1``.
+
+    Each direction of A_F1 then behaves as ``s^2 + 2 zeta omega s + omega^2`` (DESIGN.md 5).
+    """
+    _require_nonsingular(A)
+    if not (omega > 0 and zeta > 0):
+        raise DesignError(f'pole placement needs omega > 0 and zeta > 0, got {omega}, {zeta}')
+    n = A.shape[0]
+    return omega ** 2 * np.linalg.inv(A), A + 2.0 * zeta * omega * np.eye(n)
+
+
+def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10):
+    """The textbook Lemma 1 iteration (Gadewadikar, Lewis & Abu-Khalaf 2006).
+
+    Repeats: solve the ARE of (21) for P given M; ``Kbar C = R^-1 (B^T P + M)`` projected on the
+    output; ``M = R Kbar C - B^T P``. Returns ``(F1, F2, iterations, converged)``; the caller
+    certifies.
+    """
+    n = A.shape[0]
+    Abar, Bbar, Cbar, Dbar = augmented_system(A)
+    Rinv = np.linalg.inv(Rbar)
+    S = Bbar @ Rinv @ Bbar.T - Dbar @ Dbar.T / gamma ** 2
+    try:
+        Reff = np.linalg.inv(S)
+        np.linalg.cholesky(_sym(Reff))
+    except np.linalg.LinAlgError:
+        raise DesignError(f'iteration: gamma={gamma} too small (B R^-1 B^T - D D^T / gamma^2 '
+                          'must be positive definite)') from None
+    M = np.array(M0, dtype=float)
+    Kbar = np.zeros((2 * n, n))
+    done = False
+    Cpinv = Cbar.T @ np.linalg.inv(Cbar @ Cbar.T)
+    for it in range(1, max_iter + 1):
+        try:
+            P = _sym(solve_continuous_are(Abar, np.eye(2 * n), Qbar + M.T @ Rinv @ M, Reff))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise DesignError(f'iteration {it}: Riccati equation (21) unsolvable: {exc}') from None
+        Knew = Rinv @ (Bbar.T @ P + M) @ Cpinv
+        M = Rbar @ Knew @ Cbar - Bbar.T @ P
+        done = np.linalg.norm(Knew - Kbar) < tol * max(1.0, np.linalg.norm(Knew))
+        Kbar = Knew
+        if done:
+            break
+    return -Kbar[n:], Kbar[:n], it, bool(done)
+
+
+def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None):
+    """Minimize the certified L2 gain over ``Kbar`` from a stabilizing start (Nelder-Mead).
+
+    Deterministic for a given start. ``progress(k, gamma)`` is called per iteration if given.
+    """
+    n = A.shape[0]
+    Abar, Bbar, Cbar, Dbar = augmented_system(A)
+
+    def gain(v):
+        Kb = v.reshape(2 * n, n)
+        Acl = Abar - Kb @ Cbar
+        if np.max(np.linalg.eigvals(Acl).real) >= -1e-6:
+            return 1e9
+        Qt = Qbar + Cbar.T @ Kb.T @ Rbar @ Kb @ Cbar
+        return hinf_norm(Acl, Dbar, np.linalg.cholesky(_sym(Qt)).T, tol=1e-6)
+
+    count = [0]
+
+    def cb(v):
+        count[0] += 1
+        if progress is not None:
+            progress(count[0], gain(v))
+
+    v0 = np.vstack([F2, -F1]).ravel()
+    res = minimize(gain, v0, method='Nelder-Mead', callback=cb,
+                   options={'maxiter': maxiter, 'xatol': 1e-8, 'fatol': 1e-8, 'adaptive': True})
+    Kb = res.x.reshape(2 * n, n)
+    return -Kb[n:], Kb[:n]
+
+
+def hinf_design(A, Qbar, Rbar, method='pole_placement', omega=1.0, zeta=0.9, gamma=None,
+                start='pole_placement', maxiter=4000, margin=0.01, progress=None):
+    """Design and certify H-infinity SOF gains; raise :class:`DesignError` if uncertifiable.
+
+    Returns ``(F1, F2, certificate, info)``.
+    """
+    _require_nonsingular(A)
+    if method not in HINF_METHODS:
+        raise DesignError(f'unknown H-infinity method {method!r}; choose one of {HINF_METHODS}')
+    info = {'method': method}
+    F1, F2 = pole_placement_start(A, omega, zeta)
+    if method == 'gamma_min':
+        F1, F2 = gamma_min(A, Qbar, Rbar, F1, F2, maxiter=maxiter, progress=progress)
+    elif method == 'iteration':
+        n = A.shape[0]
+        if start == 'zero':
+            M0 = np.zeros((2 * n, 2 * n))
+            g = gamma if gamma is not None else 20.0
+        elif start == 'pole_placement':
+            c0 = certify_sof(A, F1, F2, Qbar, Rbar, margin)
+            g = gamma if gamma is not None else c0.gamma
+            Abar, Bbar, Cbar, _ = augmented_system(A)
+            Kbar = np.vstack([F2, -F1])
+            Acl = Abar - Kbar @ Cbar
+            Qt = Qbar + Cbar.T @ Kbar.T @ Rbar @ Kbar @ Cbar
+            P = _sym(solve_continuous_are(Acl, np.eye(2 * n), Qt, -g ** 2 * np.eye(2 * n)))
+            M0 = Rbar @ Kbar @ Cbar - P
+        else:
+            raise DesignError(f"iteration start must be 'zero' or 'pole_placement', got {start!r}")
+        F1, F2, its, converged = lemma1_iteration(A, Qbar, Rbar, g, M0, max_iter=maxiter)
+        info.update(start=start, iterations=its, gamma_target=g)
+        if not converged:
+            raise DesignError(f'Lemma 1 iteration from start {start!r} did not converge in {its} '
+                              'iterations (DESIGN.md 5: from M0 = 0 it drifts to F1 ~ 0); use '
+                              "hinf.method 'pole_placement' or start 'pole_placement'")
+    cert = certify_sof(A, F1, F2, Qbar, Rbar, margin)
+    if method == 'iteration' and cert.certified and cert.gamma_achieved > info['gamma_target']:
+        raise DesignError(f'Lemma 1 iteration reached L2 gain {cert.gamma_achieved:.4g}, above '
+                          f"its target gamma {info['gamma_target']:.4g}")
+    if not cert.certified:
+        raise DesignError(f'H-infinity gains from method {method!r} are not certified: '
+                          + '; '.join(cert.reasons))
+    return F1, F2, cert, info
+
+
+def adaptive_lyapunov(A, B, K, F, Q_s):
+    """``P_s > 0`` with ``P_s A_s + A_s^T P_s = -Q_s``, ``A_s = [[A, -BK], [F, A - BK - F]]``."""
+    As = np.block([[A, -B @ K], [F, A - B @ K - F]])
+    if np.max(np.linalg.eigvals(As).real) >= 0:
+        raise DesignError('A_s of Theorem 1 is not Hurwitz; check Q, R, Q_o, R_o')
+    Ps = _sym(solve_continuous_lyapunov(As.T, -Q_s))
+    return Ps, _rel_residual(Ps @ As + As.T @ Ps + Q_s, Ps, Q_s)
+
+
+def f2_lyapunov(A, F1, F2, Q_F2):
+    """``P_F2 > 0`` with ``P_F2 A_F1 + A_F1^T P_F2 = -Q_F2`` (Theorem 3)."""
+    Acl = closed_loop_f1(A, F1, F2)
+    P = _sym(solve_continuous_lyapunov(Acl.T, -Q_F2))
+    return P, _rel_residual(P @ Acl + Acl.T @ P + Q_F2, P, Q_F2)
+
+
+@dataclass
+class Design:
+    """Every gain the protocols use, with the evidence behind them. Arrays are float64."""
+
+    K: np.ndarray
+    P: np.ndarray
+    c: float
+    c_min: float
+    F_o: np.ndarray
+    P_o: np.ndarray
+    P_s: np.ndarray
+    a_s: float
+    a_d: float
+    F1: np.ndarray = None
+    F2: np.ndarray = None
+    P_F2: np.ndarray = None
+    hinf_certificate: HinfCertificate = None
+    hinf_info: dict = None
+    hinf_error: str = None
+    residuals: dict = field(default_factory=dict)
+    fingerprint: str = ''
+
+    @property
+    def n(self):
+        """State dimension."""
+        return self.K.shape[1]
+
+    def blocks_ps(self):
+        """``(P_s1, P_s2, P_s4)`` blocks of P_s, each (n, n)."""
+        n = self.n
+        return self.P_s[:n, :n], self.P_s[:n, n:], self.P_s[n:, n:]
+
+    def blocks_pf2(self):
+        """``(P_F21, P_F22, P_F23, P_F24)`` blocks of P_F2, each (n, n)."""
+        n = self.n
+        P = self.P_F2
+        return P[:n, :n], P[:n, n:], P[n:, :n], P[n:, n:]
+
+    def require_hinf(self, protocol):
+        """Raise DesignError if the protocol needs F1, F2 and they are unavailable."""
+        if self.F1 is None:
+            raise DesignError(f'protocol {protocol} needs the H-infinity gains F1, F2, which '
+                              f'could not be designed: {self.hinf_error}')
+
+    def to_dict(self):
+        """JSON-ready dict (floats round-trip exactly through json)."""
+        out = {}
+        for k, v in self.__dict__.items():
+            if isinstance(v, np.ndarray):
+                out[k] = v.tolist()
+            elif isinstance(v, HinfCertificate):
+                out[k] = v.to_dict()
+            else:
+                out[k] = v
+        return out
+
+    @classmethod
+    def from_dict(cls, d):
+        """Inverse of :meth:`to_dict`."""
+        kw = dict(d)
+        for k in ('K', 'P', 'F_o', 'P_o', 'P_s', 'F1', 'F2', 'P_F2'):
+            if kw.get(k) is not None:
+                kw[k] = np.array(kw[k], dtype=float)
+        if kw.get('hinf_certificate') is not None:
+            kw['hinf_certificate'] = HinfCertificate(**kw['hinf_certificate'])
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """Design weights and options; see config/*.yaml for their meaning and defaults."""
+
+    Q: np.ndarray
+    R: np.ndarray
+    Q_o: np.ndarray
+    R_o: np.ndarray
+    Q_s: np.ndarray
+    Q_F2: np.ndarray
+    Qbar: np.ndarray
+    Rbar: np.ndarray
+    c: float = 15.0
+    allow_low_coupling: bool = False
+    a_s: float = 0.1
+    a_d: float = 0.1
+    hinf_method: str = 'pole_placement'
+    hinf_omega: float = 1.0
+    hinf_zeta: float = 0.9
+    hinf_gamma: float = None
+    hinf_start: str = 'pole_placement'
+    hinf_maxiter: int = 4000
+    gains_file: str = None
+
+    def fingerprint(self, A, B, graph_bound):
+        """Stable hash of everything a design depends on."""
+        h = hashlib.sha256()
+        payload = {'A': np.asarray(A).tolist(), 'B': np.asarray(B).tolist(),
+                   'c_min': repr(graph_bound)}
+        for k, v in self.__dict__.items():
+            if k == 'gains_file':
+                continue
+            payload[k] = v.tolist() if isinstance(v, np.ndarray) else v
+        h.update(json.dumps(payload, sort_keys=True).encode())
+        return h.hexdigest()[:16]
+
+
+class CouplingWarning(UserWarning):
+    """c is below the bound (14) and the scenario allowed it."""
+
+
+def default_cache_dir():
+    """Where expensive designs are cached: $RESILIENT_MAS_CACHE or ~/.cache/resilient_mas_ros."""
+    env = os.environ.get('RESILIENT_MAS_CACHE')
+    return Path(env) if env else Path.home() / '.cache' / 'resilient_mas_ros'
+
+
+def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache_dir=None):
+    """Design every gain for ``plant`` on ``graph``; deterministic.
+
+    The H-infinity part is attempted always; if it fails, ``hinf_error`` says why and
+    ``need_hinf=True`` turns that into a :class:`DesignError`. Expensive H-infinity methods
+    (``gamma_min``, ``iteration``) are cached as a JSON gains file, re-certified on load.
+    """
+    import warnings
+
+    A, B = plant.A, plant.B
+    c_min = graph.coupling_bound()
+    if not settings.c > c_min:
+        msg = f'coupling gain c = {settings.c} is not above the bound (14) c_min = {c_min:.4g}'
+        if not settings.allow_low_coupling:
+            raise DesignError(msg + ' (set design.allow_low_coupling: true to run anyway)')
+        warnings.warn(msg, CouplingWarning, stacklevel=2)
+    fp = settings.fingerprint(A, B, c_min)
+    cache_file = None
+    if settings.gains_file:
+        cache_file = Path(settings.gains_file)
+    elif settings.hinf_method != 'pole_placement':
+        cache_file = Path(cache_dir or default_cache_dir()) / f'design-{fp}.json'
+    if cache_file is not None and cache_file.is_file():
+        d = load_design(cache_file)
+        if d.fingerprint == fp:
+            if d.F1 is not None:
+                cert = certify_sof(A, d.F1, d.F2, settings.Qbar, settings.Rbar)
+                if not cert.certified:
+                    raise DesignError(f'gains file {cache_file} holds uncertified H-infinity '
+                                      'gains: ' + '; '.join(cert.reasons))
+            return d
+    K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
+    F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
+    P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
+    d = Design(K=K, P=P, c=float(settings.c), c_min=c_min, F_o=F_o, P_o=P_o, P_s=P_s,
+               a_s=float(settings.a_s), a_d=float(settings.a_d),
+               residuals={'riccati_12': r12, 'riccati_13': r13, 'lyapunov_s': rs},
+               fingerprint=fp)
+    try:
+        F1, F2, cert, info = hinf_design(
+            A, settings.Qbar, settings.Rbar, settings.hinf_method, settings.hinf_omega,
+            settings.hinf_zeta, settings.hinf_gamma, settings.hinf_start, settings.hinf_maxiter,
+            progress=progress)
+        P_F2, rf = f2_lyapunov(A, F1, F2, settings.Q_F2)
+        d.F1, d.F2, d.P_F2, d.hinf_certificate, d.hinf_info = F1, F2, P_F2, cert, info
+        d.residuals['lyapunov_f2'] = rf
+    except DesignError as exc:
+        if need_hinf:
+            raise
+        d.hinf_error = str(exc)
+    if cache_file is not None:
+        save_design(d, cache_file)
+    return d
+
+
+def save_design(design, path):
+    """Write a design as JSON (atomic rename, so concurrent readers never see half a file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + f'.tmp{os.getpid()}')
+    tmp.write_text(json.dumps(design.to_dict(), indent=1))
+    os.replace(tmp, path)
+
+
+def load_design(path):
+    """Read a design written by :func:`save_design`."""
+    try:
+        return Design.from_dict(json.loads(Path(path).read_text()))
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        raise DesignError(f'cannot read gains file {path}: {exc}') from None

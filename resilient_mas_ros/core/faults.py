@@ -1,0 +1,218 @@
+"""Sensor and actuator fault profiles (paper eqs. 3, 4).
+
+A channel signal ``y`` (the true state x_i for the sensor channel, the commanded input u_i for
+the actuator channel) reaches its destination as ``y + delta(t, y)``. Each :class:`Fault`
+contributes to chosen components from its onset ``t0`` until ``t0 + duration`` (forever when
+``duration`` is None); the channel's fault is the sum of its faults' contributions.
+
+Profiles (parameters in brackets, times in scenario seconds):
+
+* ``bias`` [value]: constant offset.
+* ``step`` [value]: a step of height ``value`` at the onset (same shape as ``bias``; named for
+  what a user means).
+* ``ramp`` [slope, offset=0]: ``offset + slope (t - t0)`` (drift).
+* ``sinusoid`` [amplitude, frequency (rad/s) = 1, phase (rad) = 0, offset = 0, relative = False]:
+  ``offset + amplitude sin(frequency * t' + phase)`` with ``t' = t - t0`` if relative else ``t``
+  (the paper's ``0.5 sin(t)`` from t = 0 is ``relative: false`` or onset 0).
+* ``stuck`` []: the channel holds the value it had at onset: ``delta = y(t0) - y(t)``.
+* ``loss_of_effectiveness`` [effectiveness in [0, 1]]: ``y -> effectiveness * y``,
+  i.e. ``delta = (effectiveness - 1) y``.
+* ``noise`` [std, mean = 0, seed]: Gaussian, one draw per component per evaluation from
+  ``numpy.random.default_rng(seed)``; deterministic when evaluated once per step.
+
+``value``, ``slope``, ``amplitude``, ``offset``, ``std`` and ``mean`` may be scalars (same on
+every selected component) or one number per selected component.
+"""
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+
+PROFILES = {
+    'bias': {'required': ('value',), 'optional': {}},
+    'step': {'required': ('value',), 'optional': {}},
+    'ramp': {'required': ('slope',), 'optional': {'offset': 0.0}},
+    'sinusoid': {'required': ('amplitude',),
+                 'optional': {'frequency': 1.0, 'phase': 0.0, 'offset': 0.0, 'relative': False}},
+    'stuck': {'required': (), 'optional': {}},
+    'loss_of_effectiveness': {'required': ('effectiveness',), 'optional': {}},
+    'noise': {'required': ('std',), 'optional': {'mean': 0.0, 'seed': 0}},
+}
+CHANNELS = ('sensor', 'actuator')
+_VECTOR_PARAMS = ('value', 'slope', 'amplitude', 'offset', 'std', 'mean', 'effectiveness')
+
+
+class FaultSpecError(ValueError):
+    """A fault specification is invalid; the message says which field and why."""
+
+
+@dataclass
+class Fault:
+    """One fault on one channel of one agent.
+
+    Attributes
+    ----------
+    profile : str
+    components : tuple of int
+        0-based indices into the channel vector.
+    params : dict
+        Profile parameters (vector-valued ones as float arrays of len(components)).
+    onset : float
+    duration : float or None
+    """
+
+    profile: str
+    components: tuple
+    params: dict
+    onset: float = 0.0
+    duration: float = None
+    _held: np.ndarray = field(default=None, repr=False)
+    _rng: object = field(default=None, repr=False)
+
+    def active(self, t):
+        """True when ``t`` lies in ``[onset, onset + duration)``."""
+        if t < self.onset - 1e-12:
+            return False
+        return self.duration is None or t < self.onset + self.duration - 1e-12
+
+    def value(self, t, y):
+        """Contribution ``delta`` on ``self.components`` (array len(components)) at time t."""
+        p = self.params
+        c = self.components
+        prof = self.profile
+        if prof in ('bias', 'step'):
+            return p['value']
+        if prof == 'ramp':
+            return p['offset'] + p['slope'] * (t - self.onset)
+        if prof == 'sinusoid':
+            tt = t - self.onset if p['relative'] else t
+            return p['offset'] + p['amplitude'] * math.sin(p['frequency'] * tt + p['phase'])
+        if prof == 'stuck':
+            if self._held is None:
+                self._held = np.array(y[list(c)], dtype=float)
+            return self._held - y[list(c)]
+        if prof == 'loss_of_effectiveness':
+            return (p['effectiveness'] - 1.0) * y[list(c)]
+        if prof == 'noise':
+            if self._rng is None:
+                self._rng = np.random.default_rng(int(p['seed']))
+            return p['mean'] + p['std'] * self._rng.standard_normal(len(c))
+        raise AssertionError(prof)
+
+    def to_dict(self):
+        """The specification as a plain dict (inverse of :func:`make_fault`)."""
+        d = {'profile': self.profile, 'components': list(self.components),
+             'onset': self.onset, 'duration': self.duration}
+        for k, v in self.params.items():
+            d[k] = v.tolist() if isinstance(v, np.ndarray) else v
+        return d
+
+
+def _num(name, v, where):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise FaultSpecError(f'{where}{name} must be a number, got {v!r}')
+    if not math.isfinite(v):
+        raise FaultSpecError(f'{where}{name} must be finite, got {v!r}')
+    return float(v)
+
+
+def make_fault(spec, dim, where=''):
+    """Validate a fault dict and build a :class:`Fault`.
+
+    ``spec`` keys: ``profile``, ``components`` (list of 0-based ints, or 'all'; default all),
+    ``onset`` (default 0), ``duration`` (default None) and the profile's parameters.
+    ``dim`` is the channel's dimension (n for sensor, m for actuator). Unknown keys are errors.
+    """
+    if not isinstance(spec, dict):
+        raise FaultSpecError(f'{where}a fault must be a mapping, got {type(spec).__name__}')
+    prof = spec.get('profile')
+    if prof not in PROFILES:
+        raise FaultSpecError(f'{where}profile must be one of {sorted(PROFILES)}, got {prof!r}')
+    req, opt = PROFILES[prof]['required'], PROFILES[prof]['optional']
+    allowed = set(req) | set(opt) | {'profile', 'components', 'onset', 'duration'}
+    extra = sorted(set(spec) - allowed)
+    if extra:
+        raise FaultSpecError(f'{where}unknown key(s) {extra} for profile {prof!r}; allowed: '
+                             f'{sorted(allowed)}')
+    comps = spec.get('components', 'all')
+    if comps == 'all' or comps is None:
+        comps = list(range(dim))
+    if isinstance(comps, int) and not isinstance(comps, bool):
+        comps = [comps]
+    if not isinstance(comps, (list, tuple)) or not comps:
+        raise FaultSpecError(f"{where}components must be 'all' or a non-empty list of indices")
+    for k in comps:
+        if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < dim:
+            raise FaultSpecError(f'{where}component {k!r} out of range: the channel has {dim} '
+                                 f'components (0..{dim - 1})')
+    if len(set(comps)) != len(comps):
+        raise FaultSpecError(f'{where}components has duplicates: {comps}')
+    onset = _num('onset', spec.get('onset', 0.0), where)
+    if onset < 0:
+        raise FaultSpecError(f'{where}onset must be >= 0, got {onset}')
+    duration = spec.get('duration')
+    if duration is not None:
+        duration = _num('duration', duration, where)
+        if duration <= 0:
+            raise FaultSpecError(f'{where}duration must be > 0 (or omitted), got {duration}')
+    params = {}
+    for k in req:
+        if k not in spec:
+            raise FaultSpecError(f'{where}profile {prof!r} needs parameter {k!r}')
+    for k in list(req) + list(opt):
+        v = spec.get(k, opt.get(k))
+        if k == 'relative':
+            if not isinstance(v, bool):
+                raise FaultSpecError(f'{where}relative must be true or false, got {v!r}')
+            params[k] = v
+        elif k == 'seed':
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise FaultSpecError(f'{where}seed must be a non-negative integer, got {v!r}')
+            params[k] = v
+        elif k in _VECTOR_PARAMS:
+            if isinstance(v, (list, tuple)):
+                if len(v) != len(comps):
+                    raise FaultSpecError(f'{where}{k} has {len(v)} entries but {len(comps)} '
+                                         'components are selected')
+                params[k] = np.array([_num(k, x, where) for x in v])
+            else:
+                params[k] = _num(k, v, where)
+        else:
+            params[k] = _num(k, v, where)
+    if prof == 'noise' and np.any(np.asarray(params['std']) < 0):
+        raise FaultSpecError(f'{where}std must be >= 0')
+    if prof == 'loss_of_effectiveness':
+        e = np.asarray(params['effectiveness'])
+        if np.any(e < 0) or np.any(e > 1):
+            raise FaultSpecError(f'{where}effectiveness must lie in [0, 1], got {e.tolist()}')
+    return Fault(prof, tuple(comps), params, onset, duration)
+
+
+class FaultChannel:
+    """All faults of one channel of one agent; ``apply`` returns ``(y + delta, delta)``.
+
+    ``set`` adds a fault or replaces the one on the same components; ``clear`` removes all.
+    """
+
+    def __init__(self, dim, faults=()):
+        self.dim = dim
+        self.faults = list(faults)
+        self._delta = np.zeros(dim)
+
+    def set(self, fault):
+        """Add ``fault``, replacing any existing fault with the same component set."""
+        self.faults = [f for f in self.faults if set(f.components) != set(fault.components)]
+        self.faults.append(fault)
+
+    def clear(self):
+        """Remove every fault of this channel."""
+        self.faults = []
+
+    def apply(self, t, y):
+        """Corrupt ``y`` (shape (dim,)) at time t; returns ``(y + delta, delta)``."""
+        delta = self._delta
+        delta[:] = 0.0
+        for f in self.faults:
+            if f.active(t):
+                delta[list(f.components)] += f.value(t, y)
+        return y + delta, delta.copy()

@@ -1,0 +1,120 @@
+"""Linear plant models and their exact zero-order-hold discretization.
+
+Every agent (leader and followers) has the dynamics ``x' = A x + B u`` with
+``A`` of shape (n, n) and ``B`` of shape (n, m).
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from .errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Continuous-time LTI plant.
+
+    Attributes
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m)
+    state_names : tuple of str, length n
+    input_names : tuple of str, length m
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    state_names: tuple = field(default=())
+    input_names: tuple = field(default=())
+
+    def __post_init__(self):
+        A = np.atleast_2d(np.asarray(self.A, dtype=float))
+        B = np.asarray(self.B, dtype=float)
+        if B.ndim == 1:
+            B = B.reshape(-1, 1)
+        if A.ndim != 2 or A.shape[0] != A.shape[1]:
+            raise ScenarioError('plant.A', f'must be square, got shape {A.shape}')
+        if B.ndim != 2 or B.shape[0] != A.shape[0]:
+            raise ScenarioError('plant.B', f'must have {A.shape[0]} rows (as A), got shape {B.shape}')
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise ScenarioError('plant', 'A and B must be finite')
+        n, m = B.shape
+        names = tuple(self.state_names) or tuple(f'x{k + 1}' for k in range(n))
+        inames = tuple(self.input_names) or tuple(f'u{k + 1}' for k in range(m))
+        if len(names) != n or len(set(names)) != n:
+            raise ScenarioError('plant.state_names', f'need {n} distinct names, got {names}')
+        if len(inames) != m or len(set(inames)) != m:
+            raise ScenarioError('plant.input_names', f'need {m} distinct names, got {inames}')
+        A.setflags(write=False)
+        B.setflags(write=False)
+        object.__setattr__(self, 'A', A)
+        object.__setattr__(self, 'B', B)
+        object.__setattr__(self, 'state_names', names)
+        object.__setattr__(self, 'input_names', inames)
+
+    @property
+    def n(self):
+        """State dimension."""
+        return self.A.shape[0]
+
+    @property
+    def m(self):
+        """Input dimension."""
+        return self.B.shape[1]
+
+
+def two_mass_spring(k1=3.0, k2=2.0, m1=1.1, m2=0.9):
+    """Return the paper's two-mass-spring plant, state ``[y1, y1_dot, y2, y2_dot]``.
+
+    Spring k1 ties mass 1 to the wall, spring k2 ties the masses together; the input force acts
+    on mass 1. Units: N/m and kg.
+    """
+    for name, v in (('k1', k1), ('k2', k2), ('m1', m1), ('m2', m2)):
+        if not np.isfinite(v) or v <= 0:
+            raise ScenarioError(f'plant.params.{name}', f'must be a positive number, got {v!r}')
+    A = [[0.0, 1.0, 0.0, 0.0],
+         [-(k1 + k2) / m1, 0.0, k2 / m1, 0.0],
+         [0.0, 0.0, 0.0, 1.0],
+         [k2 / m2, 0.0, -k2 / m2, 0.0]]
+    B = [[0.0], [1.0 / m1], [0.0], [0.0]]
+    return Plant(A, B, ('y1', 'y1_dot', 'y2', 'y2_dot'), ('force1',))
+
+
+def zoh_block(A, B, dt):
+    """Exact zero-order-hold discretization of ``x' = A x + B w`` over a step ``dt``.
+
+    Returns ``(Phi, Gamma)`` with ``x[k+1] = Phi x[k] + Gamma w[k]``; shapes (n, n), (n, p).
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, p = B.shape
+    M = np.zeros((n + p, n + p))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * dt)
+    return E[:n, :n].copy(), E[:n, n:].copy()
+
+
+class DiscretePlant:
+    """A plant advanced by exact ZOH steps; holds only its own state.
+
+    ``step(u)`` advances ``x`` by ``dt`` with ``u`` held constant over the step.
+    """
+
+    def __init__(self, plant, dt, x0):
+        self.plant = plant
+        self.dt = float(dt)
+        Phi, Gam = zoh_block(plant.A, plant.B, dt)
+        self._M = np.hstack([Phi, Gam])
+        self._v = np.zeros(plant.n + plant.m)
+        self.x = np.array(x0, dtype=float).reshape(plant.n)
+
+    def step(self, u):
+        """Advance one step with input ``u`` (shape (m,)); returns the new state (n,)."""
+        v = self._v
+        n = self.plant.n
+        v[:n] = self.x
+        v[n:] = u
+        self.x = self._M @ v
+        return self.x

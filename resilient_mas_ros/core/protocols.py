@@ -1,0 +1,269 @@
+"""Local leader-follower protocols of follower i (DESIGN.md section 3).
+
+Every protocol is linear in its own states ``z`` and in the inputs it may use:
+
+    w = [ xbar_i ; nu_i ; x_0 ]       nu_i = sum_j a_ij s_j      (each block shape (n,))
+
+``xbar_i`` is the agent's own corrupted measurement, ``s_j`` the vector in-neighbor j shares
+under this protocol, ``x_0`` the leader state (zeros when not pinned, ``g_i = 0``). The classes
+write ``z' = Az z + Bw w``, ``u = Cu z + Du w`` and ``s_i = Cs z + Ds w`` and step them with the
+exact zero-order hold over ``dt`` (neighbor data and the measurement held over the step), which
+is exactly the exchange semantics of the distributed system: at step k every agent publishes
+``s_i[k]``, then computes ``u_i[k]`` from the step-k data it holds and advances to k+1.
+
+Protocol states start at zero (paper section 5).
+"""
+import numpy as np
+
+from .errors import ProtocolInputError
+from .plant import zoh_block
+
+PROTOCOLS = ('standard', 'theorem1', 'theorem2', 'theorem3', 'theorem4')
+
+# What each protocol's shared vector s_i is, so that neighbors can refuse a mismatch.
+SHARED_MEANING = {
+    'standard': 'measurement',        # xbar_i
+    'theorem1': 'leader_observer',    # r_i
+    'theorem2': 'state_observer',     # xhat_i
+    'theorem3': 'state_observer',
+    'theorem4': 'state_observer',
+}
+
+
+class LinearProtocol:
+    """Base of the five protocols; a subclass fills the continuous-time matrices.
+
+    Parameters
+    ----------
+    design : Design
+        Gains (identical for all agents).
+    plant : Plant
+    in_weights : dict {int: float}
+        ``a_ij`` for each in-neighbor j of this agent (only a_ij > 0).
+    pin : float
+        ``g_i`` (0 when the agent does not receive the leader).
+    dt : float
+        Step in seconds.
+    """
+
+    name = None
+    #: names of the blocks of z, each of size n; estimates are a subset
+    state_blocks = ()
+    #: block name -> estimate label published for evaluation
+    estimates = {}
+
+    def __init__(self, design, plant, in_weights, pin, dt):
+        self.n = plant.n
+        self.m = plant.m
+        self.in_weights = {int(j): float(a) for j, a in in_weights.items() if a > 0}
+        self.pin = float(pin)
+        self.dt = float(dt)
+        self.deg = sum(self.in_weights.values())
+        n = self.n
+        Az, Bw, Cu, Du, Cs, Ds = self._continuous(design, plant)
+        self.nz = Az.shape[0]
+        Phi, Gam = zoh_block(Az, Bw, self.dt) if self.nz else (Az, Bw)
+        # One matrix maps v = [z; w] to [z_next; u]: a single matvec per step.
+        self._M = np.block([[Phi, Gam], [Cu, Du]])
+        self._S = np.hstack([Cs, Ds[:, :n]])   # s depends on z and xbar only
+        self._v = np.zeros(self.nz + 3 * n)
+        self.z = np.zeros(self.nz)
+        self._cont = (Az, Bw, Cu, Du)
+
+    # -- to be provided by subclasses -------------------------------------------------------
+    def _continuous(self, design, plant):
+        raise NotImplementedError
+
+    # -- public API -------------------------------------------------------------------------
+    @property
+    def neighbor_ids(self):
+        """In-neighbor ids whose shared vector this protocol needs each step."""
+        return tuple(sorted(self.in_weights))
+
+    @property
+    def needs_leader(self):
+        """True iff the agent is pinned (g_i > 0)."""
+        return self.pin > 0
+
+    def shared(self, xbar):
+        """The vector ``s_i`` this agent publishes for its out-neighbors at the current step."""
+        nz = self.nz
+        v = self._v
+        v[:nz] = self.z
+        v[nz:nz + self.n] = xbar
+        return self._S @ v[:nz + self.n]
+
+    def step(self, xbar, neighbors, leader=None):
+        """Compute ``u_i[k]`` and advance the protocol states to step k+1.
+
+        Parameters
+        ----------
+        xbar : array, shape (n,)
+            Own corrupted measurement at step k.
+        neighbors : mapping {int: array (n,)}
+            Shared vectors ``s_j[k]`` of exactly the in-neighbors.
+        leader : array (n,) or None
+            ``x_0[k]``; required iff pinned.
+
+        Returns
+        -------
+        u : ndarray, shape (m,)
+        """
+        n, nz = self.n, self.nz
+        v = self._v
+        v[:nz] = self.z
+        v[nz:nz + n] = xbar
+        nu = v[nz + n:nz + 2 * n]
+        nu[:] = 0.0
+        try:
+            for j, a in self.in_weights.items():
+                nu += a * neighbors[j]
+        except KeyError as exc:
+            raise ProtocolInputError(f'{self.name}: missing shared vector of in-neighbor '
+                                     f'{exc.args[0]}') from None
+        except ValueError:
+            raise ProtocolInputError(f'{self.name}: neighbor vectors must have shape ({n},)') \
+                from None
+        if self.pin > 0:
+            if leader is None:
+                raise ProtocolInputError(f'{self.name}: pinned agent needs the leader state')
+            v[nz + 2 * n:] = leader
+        out = self._M @ v
+        self.z = out[:nz]
+        return out[nz:]
+
+    def estimate(self):
+        """Current fault estimates, ``{label: ndarray (n,)}`` (empty for the standard one)."""
+        n = self.n
+        return {label: self.z[k * n:(k + 1) * n].copy()
+                for k, blk in enumerate(self.state_blocks)
+                for b, label in self.estimates.items() if b == blk}
+
+    def rhs(self, z, w):
+        """Continuous-time right-hand side ``(z', u)`` for analysis and tests."""
+        Az, Bw, Cu, Du = self._cont
+        return Az @ z + Bw @ w, Cu @ z + Du @ w
+
+    def _blocks(self, nblocks):
+        n = self.n
+        I = np.eye(n)
+        Z = np.zeros((n, n))
+        g, dg = self.pin, self.deg + self.pin
+        return n, I, Z, g, dg, np.zeros((n * nblocks, 0))
+
+
+class Standard(LinearProtocol):
+    """Eq. (5): ``u_i = c K (sum_j a_ij (xbar_j - xbar_i) + g_i (x_0 - xbar_i))``; shares xbar."""
+
+    name = 'standard'
+
+    def _continuous(self, design, plant):
+        n, I, Z, g, dg, _ = self._blocks(0)
+        cK = design.c * design.K
+        Du = cK @ np.hstack([-dg * I, I, g * I])
+        return (np.zeros((0, 0)), np.zeros((0, 3 * n)), np.zeros((self.m, 0)), Du,
+                np.zeros((n, 0)), np.hstack([I, Z, Z]))
+
+
+class Theorem1(LinearProtocol):
+    """Eqs. (6)-(9), adaptive, sensor faults; z = [xhat, r, dhat_s]; shares r.
+
+    ``xtilde = xbar - r``;
+    ``xhat' = F (xtilde - xhat) + (A - BK) xhat - dhat_s``;
+    ``r' = A r + c F_o (sum_j a_ij (r_j - r) + g (x_0 - r))``;
+    ``dhat_s' = P_s4 xhat + P_s2^T xtilde - a_s dhat_s``;  ``u = -K xhat``.
+    """
+
+    name = 'theorem1'
+    state_blocks = ('xhat', 'r', 'dhat_s')
+    estimates = {'dhat_s': 'd_s_hat'}
+
+    def _continuous(self, design, plant):
+        n, I, Z, g, dg, _ = self._blocks(3)
+        A, B, K, F, c = plant.A, plant.B, design.K, design.F_o, design.c
+        _, Ps2, Ps4 = design.blocks_ps()
+        cF = c * design.F_o
+        Az = np.block([[A - B @ K - F, -F, -I],
+                       [Z, A - dg * cF, Z],
+                       [Ps4, -Ps2.T, -design.a_s * I]])
+        Bw = np.block([[F, Z, Z],
+                       [Z, cF, g * cF],
+                       [Ps2.T, Z, Z]])
+        Cu = np.hstack([-K, np.zeros((self.m, 2 * n))])
+        Du = np.zeros((self.m, 3 * n))
+        Cs = np.hstack([Z, I, Z])
+        return Az, Bw, Cu, Du, Cs, np.zeros((n, 3 * n))
+
+
+class Theorem2(LinearProtocol):
+    """Eqs. (23)-(27), H-infinity, sensor faults; z = [xhat, delta_hat]; shares xhat.
+
+    ``ehat = sum_j a_ij (xhat_j - xhat) + g (x_0 - xhat)``; ``e = xbar - xhat - delta_hat``;
+    ``u = c K ehat``; ``xhat' = A xhat + c B K ehat + (F1 + F2) e``; ``delta_hat' = -F1 e``.
+    """
+
+    name = 'theorem2'
+    state_blocks = ('xhat', 'delta_hat')
+    estimates = {'delta_hat': 'delta_s_hat'}
+
+    def _hinf_parts(self, design, plant):
+        design.require_hinf(self.name)
+        n, I, Z, g, dg, _ = self._blocks(2)
+        A, B = plant.A, plant.B
+        cK = design.c * design.K
+        F1, F2 = design.F1, design.F2
+        # ehat = -dg xhat + nu + g x0 ; e = xbar - xhat - delta_hat
+        Az = np.block([[A - dg * (B @ cK) - (F1 + F2), -(F1 + F2)],
+                       [F1, F1]])
+        Bw = np.block([[F1 + F2, B @ cK, g * (B @ cK)],
+                       [-F1, Z, Z]])
+        Cu = np.hstack([-dg * cK, np.zeros((self.m, n))])
+        Du = np.hstack([np.zeros((self.m, n)), cK, g * cK])
+        Cs = np.hstack([I, Z])
+        return Az, Bw, Cu, Du, Cs, np.zeros((n, 3 * n))
+
+    def _continuous(self, design, plant):
+        return self._hinf_parts(design, plant)
+
+
+class Theorem4(Theorem2):
+    """Eqs. (38)-(42): the Theorem 2 protocol, actuator fault treated as a disturbance."""
+
+    name = 'theorem4'
+
+
+class Theorem3(Theorem2):
+    """Eqs. (31)-(36), adaptive, sensor + actuator faults; z = [xhat, delta_hat, dhat_a].
+
+    As Theorem 2 with ``xhat' += dhat_a`` and
+    ``dhat_a' = P_F21 e - P_F23^T delta_hat - a_d dhat_a``.
+    """
+
+    name = 'theorem3'
+    state_blocks = ('xhat', 'delta_hat', 'dhat_a')
+    estimates = {'delta_hat': 'delta_s_hat', 'dhat_a': 'd_a_hat'}
+
+    def _continuous(self, design, plant):
+        Az2, Bw2, Cu2, Du2, Cs2, Ds2 = self._hinf_parts(design, plant)
+        n = self.n
+        I, Z = np.eye(n), np.zeros((n, n))
+        PF21, _, PF23, _ = design.blocks_pf2()
+        # dhat_a' = PF21 (xbar - xhat - delta_hat) - PF23^T delta_hat - a_d dhat_a
+        Az = np.block([[Az2, np.vstack([I, Z])],
+                       [-PF21, -PF21 - PF23.T, -design.a_d * I]])
+        Bw = np.vstack([Bw2, np.hstack([PF21, Z, Z])])
+        Cu = np.hstack([Cu2, np.zeros((self.m, n))])
+        Cs = np.hstack([Cs2, Z])
+        return Az, Bw, Cu, Du2, Cs, Ds2
+
+
+_CLASSES = {c.name: c for c in (Standard, Theorem1, Theorem2, Theorem3, Theorem4)}
+
+
+def make_protocol(name, design, plant, graph, agent_id, dt):
+    """Build the protocol object of follower ``agent_id`` from the graph's local view."""
+    try:
+        cls = _CLASSES[name]
+    except KeyError:
+        raise ValueError(f'unknown protocol {name!r}; choose one of {PROTOCOLS}') from None
+    return cls(design, plant, graph.in_neighbors(agent_id), graph.pin(agent_id), dt)

@@ -1,0 +1,373 @@
+"""Scenario files: one YAML schema for plant, graph, protocol, design, faults, run settings.
+
+:func:`load_scenario` turns a file (or :func:`parse_scenario` a dict) into a validated
+:class:`Scenario`; any malformed or inconsistent entry raises one :class:`ScenarioError`
+naming the key (e.g. ``graph.adjacency``), never a traceback from deep inside. See
+config/paper_theorem3.yaml for a commented example of every key.
+"""
+from dataclasses import dataclass, field, replace
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .design import DesignSettings, HINF_METHODS
+from .errors import GraphError, ScenarioError
+from .faults import CHANNELS, FaultSpecError, make_fault
+from .graph import make_graph
+from .plant import Plant, two_mass_spring
+from .protocols import PROTOCOLS
+
+TOP_KEYS = ('name', 'description', 'plant', 'graph', 'protocol', 'design', 'faults', 'initial',
+            'simulation', 'metrics')
+
+
+@dataclass(frozen=True)
+class FaultEntry:
+    """A scheduled fault: the validated spec dict for one agent and channel."""
+
+    agent: int
+    channel: str
+    spec: dict
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; arrays are float64."""
+
+    name: str
+    description: str
+    plant: Plant
+    graph: object
+    protocol: str
+    design: DesignSettings
+    faults: tuple
+    leader_x0: np.ndarray
+    followers_x0: np.ndarray        # (N, n)
+    seed: int
+    dt: float
+    duration: float
+    realtime_rate: float
+    index_components: tuple
+    source: str = ''
+    raw: dict = field(default=None, repr=False, compare=False)
+
+    @property
+    def num_followers(self):
+        """N."""
+        return self.graph.num_followers
+
+    @property
+    def num_steps(self):
+        """Number of fixed steps of size dt in the run."""
+        return int(round(self.duration / self.dt))
+
+    def with_overrides(self, protocol=None, duration=None, seed=None, dt=None):
+        """Copy with CLI overrides applied (and re-validated)."""
+        raw = dict(self.raw)
+        if protocol is not None:
+            raw['protocol'] = protocol
+        sim = dict(raw.get('simulation') or {})
+        if duration is not None:
+            sim['duration'] = duration
+        if dt is not None:
+            sim['dt'] = dt
+        raw['simulation'] = sim
+        if seed is not None:
+            init = dict(raw.get('initial') or {})
+            init['seed'] = seed
+            raw['initial'] = init
+        return parse_scenario(raw, self.source)
+
+    def faults_for(self, agent, channel):
+        """Scheduled fault specs of one agent's channel, in file order."""
+        return [f.spec for f in self.faults if f.agent == agent and f.channel == channel]
+
+
+def _mapping(d, key):
+    if d is None:
+        return {}
+    if not isinstance(d, dict):
+        raise ScenarioError(key, f'must be a mapping, got {type(d).__name__}')
+    return d
+
+
+def _check_keys(d, key, allowed):
+    extra = sorted(set(d) - set(allowed))
+    if extra:
+        raise ScenarioError(key, f'unknown key(s) {extra}; allowed: {sorted(allowed)}')
+
+
+def _number(v, key, positive=False, nonneg=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(key, f'must be a number, got {v!r}')
+    v = float(v)
+    if not math.isfinite(v):
+        raise ScenarioError(key, f'must be finite, got {v}')
+    if positive and v <= 0:
+        raise ScenarioError(key, f'must be > 0, got {v}')
+    if nonneg and v < 0:
+        raise ScenarioError(key, f'must be >= 0, got {v}')
+    return v
+
+
+def _matrix(v, key, shape, spd=False):
+    """'identity', a scalar (times identity), a list (diagonal) or a full nested list."""
+    r, c = shape
+    if v == 'identity' or v is None:
+        M = np.eye(r, c)
+    elif isinstance(v, (int, float)) and not isinstance(v, bool):
+        M = float(v) * np.eye(r, c)
+    else:
+        try:
+            M = np.array(v, dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError(key, f'must be a matrix, a number or "identity", got {v!r}') \
+                from None
+        if M.ndim == 1 and r == c and M.shape == (r,):
+            M = np.diag(M)
+        if M.shape != (r, c):
+            raise ScenarioError(key, f'must have shape {shape}, got {M.shape}')
+    if not np.all(np.isfinite(M)):
+        raise ScenarioError(key, 'entries must be finite')
+    if spd:
+        if not np.allclose(M, M.T):
+            raise ScenarioError(key, 'must be symmetric')
+        if np.min(np.linalg.eigvalsh(0.5 * (M + M.T))) <= 0:
+            raise ScenarioError(key, 'must be positive definite')
+    return M
+
+
+def _plant(d):
+    d = _mapping(d, 'plant')
+    model = d.get('model', 'two_mass_spring')
+    if model == 'two_mass_spring':
+        _check_keys(d, 'plant', ('model', 'params'))
+        params = _mapping(d.get('params'), 'plant.params')
+        _check_keys(params, 'plant.params', ('k1', 'k2', 'm1', 'm2'))
+        for k, v in params.items():
+            _number(v, f'plant.params.{k}', positive=True)
+        return two_mass_spring(**params)
+    if model == 'linear':
+        _check_keys(d, 'plant', ('model', 'A', 'B', 'state_names', 'input_names'))
+        for k in ('A', 'B'):
+            if k not in d:
+                raise ScenarioError(f'plant.{k}', 'is required for model: linear')
+        try:
+            A = np.array(d['A'], dtype=float)
+            B = np.array(d['B'], dtype=float)
+        except (TypeError, ValueError):
+            raise ScenarioError('plant', 'A and B must be numeric matrices') from None
+        return Plant(A, B, tuple(d.get('state_names') or ()), tuple(d.get('input_names') or ()))
+    raise ScenarioError('plant.model', f"must be 'two_mass_spring' or 'linear', got {model!r}")
+
+
+def _graph(d):
+    d = _mapping(d, 'graph')
+    _check_keys(d, 'graph', ('adjacency', 'pinning'))
+    for k in ('adjacency', 'pinning'):
+        if k not in d:
+            raise ScenarioError(f'graph.{k}', 'is required')
+    try:
+        return make_graph(d['adjacency'], d['pinning'])
+    except GraphError as exc:
+        raise ScenarioError('graph', str(exc)) from None
+
+
+def _design(d, n, m):
+    d = _mapping(d, 'design')
+    keys = ('Q', 'R', 'Q_o', 'R_o', 'Q_s', 'Q_F2', 'c', 'allow_low_coupling', 'a_s', 'a_d',
+            'hinf', 'gains_file')
+    _check_keys(d, 'design', keys)
+    h = _mapping(d.get('hinf'), 'design.hinf')
+    _check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
+                                   'maxiter'))
+    method = h.get('method', 'pole_placement')
+    if method not in HINF_METHODS:
+        raise ScenarioError('design.hinf.method', f'must be one of {HINF_METHODS}, got {method!r}')
+    start = h.get('start', 'pole_placement')
+    if start not in ('pole_placement', 'zero'):
+        raise ScenarioError('design.hinf.start', f"must be 'pole_placement' or 'zero', got {start!r}")
+    maxiter = h.get('maxiter', 4000)
+    if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
+        raise ScenarioError('design.hinf.maxiter', f'must be a positive integer, got {maxiter!r}')
+    alc = d.get('allow_low_coupling', False)
+    if not isinstance(alc, bool):
+        raise ScenarioError('design.allow_low_coupling', f'must be true or false, got {alc!r}')
+    gamma = h.get('gamma')
+    gains_file = d.get('gains_file')
+    if gains_file is not None and not isinstance(gains_file, str):
+        raise ScenarioError('design.gains_file', 'must be a path string')
+    return DesignSettings(
+        Q=_matrix(d.get('Q'), 'design.Q', (n, n), spd=True),
+        R=_matrix(d.get('R'), 'design.R', (m, m), spd=True),
+        Q_o=_matrix(d.get('Q_o'), 'design.Q_o', (n, n), spd=True),
+        R_o=_matrix(d.get('R_o'), 'design.R_o', (n, n), spd=True),
+        Q_s=_matrix(d.get('Q_s'), 'design.Q_s', (2 * n, 2 * n), spd=True),
+        Q_F2=_matrix(d.get('Q_F2'), 'design.Q_F2', (2 * n, 2 * n), spd=True),
+        Qbar=_matrix(h.get('Qbar'), 'design.hinf.Qbar', (2 * n, 2 * n), spd=True),
+        Rbar=_matrix(h.get('Rbar'), 'design.hinf.Rbar', (2 * n, 2 * n), spd=True),
+        c=_number(d.get('c', 15.0), 'design.c', positive=True),
+        allow_low_coupling=alc,
+        a_s=_number(d.get('a_s', 0.1), 'design.a_s', positive=True),
+        a_d=_number(d.get('a_d', 0.1), 'design.a_d', positive=True),
+        hinf_method=method,
+        hinf_omega=_number(h.get('omega', 1.0), 'design.hinf.omega', positive=True),
+        hinf_zeta=_number(h.get('zeta', 0.9), 'design.hinf.zeta', positive=True),
+        hinf_gamma=None if gamma is None else _number(gamma, 'design.hinf.gamma', positive=True),
+        hinf_start=start,
+        hinf_maxiter=maxiter,
+        gains_file=gains_file,
+    )
+
+
+def _agents(v, key, N):
+    if v == 'all' or v is None:
+        return list(range(1, N + 1))
+    if isinstance(v, int) and not isinstance(v, bool):
+        v = [v]
+    if not isinstance(v, list) or not v:
+        raise ScenarioError(key, "must be 'all', an agent id or a list of agent ids")
+    for a in v:
+        if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
+            raise ScenarioError(key, f'agent id {a!r} out of range 1..{N}')
+    return v
+
+
+def _components(v, key, names):
+    """Map names or 0-based indices to indices."""
+    if v == 'all' or v is None:
+        return 'all'
+    if isinstance(v, (int, str)) and not isinstance(v, bool):
+        v = [v]
+    if not isinstance(v, list):
+        raise ScenarioError(key, "must be 'all' or a list of component indices or names")
+    out = []
+    for c in v:
+        if isinstance(c, str):
+            if c not in names:
+                raise ScenarioError(key, f'unknown component {c!r}; names are {list(names)}')
+            out.append(names.index(c))
+        else:
+            out.append(c)
+    return out
+
+
+def _faults(lst, plant, N):
+    if lst is None:
+        return ()
+    if not isinstance(lst, list):
+        raise ScenarioError('faults', 'must be a list of fault entries')
+    out = []
+    for k, e in enumerate(lst):
+        key = f'faults[{k}]'
+        e = _mapping(e, key)
+        e = dict(e)
+        agents = _agents(e.pop('agents', 'all'), f'{key}.agents', N)
+        channel = e.pop('channel', None)
+        if channel not in CHANNELS:
+            raise ScenarioError(f'{key}.channel', f'must be one of {CHANNELS}, got {channel!r}')
+        names = plant.state_names if channel == 'sensor' else plant.input_names
+        dim = plant.n if channel == 'sensor' else plant.m
+        e['components'] = _components(e.get('components'), f'{key}.components', names)
+        try:
+            f = make_fault(e, dim)
+        except FaultSpecError as exc:
+            raise ScenarioError(key, str(exc)) from None
+        spec = f.to_dict()
+        for a in agents:
+            out.append(FaultEntry(a, channel, spec))
+    return tuple(out)
+
+
+def _vector(v, key, n):
+    try:
+        x = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(key, f'must be a list of {n} numbers') from None
+    if x.shape != (n,) or not np.all(np.isfinite(x)):
+        raise ScenarioError(key, f'must be {n} finite numbers, got shape {x.shape}')
+    return x
+
+
+def _initial(d, n, N):
+    d = _mapping(d, 'initial')
+    _check_keys(d, 'initial', ('seed', 'low', 'high', 'leader', 'followers'))
+    seed = d.get('seed', 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError('initial.seed', f'must be a non-negative integer, got {seed!r}')
+    low = _number(d.get('low', -1.0), 'initial.low')
+    high = _number(d.get('high', 1.0), 'initial.high')
+    if not high > low:
+        raise ScenarioError('initial.high', 'must be greater than initial.low')
+    # Leader first, then followers 1..N, each uniform per component: documented order.
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(low, high, n)
+    xs = rng.uniform(low, high, (N, n))
+    if d.get('leader') is not None:
+        x0 = _vector(d['leader'], 'initial.leader', n)
+    if d.get('followers') is not None:
+        f = d['followers']
+        if not isinstance(f, list) or len(f) != N:
+            raise ScenarioError('initial.followers', f'must list {N} state vectors (one per '
+                                'follower)')
+        xs = np.array([_vector(v, f'initial.followers[{k}]', n) for k, v in enumerate(f)])
+    return x0, xs, seed
+
+
+def parse_scenario(raw, source=''):
+    """Validate a scenario dict; see the module doc."""
+    if not isinstance(raw, dict):
+        raise ScenarioError('', f'{source or "scenario"}: top level must be a mapping')
+    _check_keys(raw, '(top level)', TOP_KEYS)
+    plant = _plant(raw.get('plant'))
+    graph = _graph(raw.get('graph'))
+    N = graph.num_followers
+    protocol = raw.get('protocol', 'standard')
+    if protocol not in PROTOCOLS:
+        raise ScenarioError('protocol', f'must be one of {PROTOCOLS}, got {protocol!r}')
+    design = _design(raw.get('design'), plant.n, plant.m)
+    faults = _faults(raw.get('faults'), plant, N)
+    x0, xs, seed = _initial(raw.get('initial'), plant.n, N)
+    sim = _mapping(raw.get('simulation'), 'simulation')
+    _check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate'))
+    dt = _number(sim.get('dt', 0.001), 'simulation.dt', positive=True)
+    duration = _number(sim.get('duration', 30.0), 'simulation.duration', positive=True)
+    rate = _number(sim.get('realtime_rate', 100.0), 'simulation.realtime_rate', positive=True)
+    if duration < dt:
+        raise ScenarioError('simulation.duration', f'must be at least one step (dt = {dt})')
+    if abs(duration / dt - round(duration / dt)) > 1e-6:
+        raise ScenarioError('simulation.duration', f'must be a whole number of steps dt = {dt}')
+    met = _mapping(raw.get('metrics'), 'metrics')
+    _check_keys(met, 'metrics', ('index_components',))
+    default_idx = ['y1', 'y2'] if {'y1', 'y2'} <= set(plant.state_names) else 'all'
+    idx = _components(met.get('index_components', default_idx), 'metrics.index_components',
+                      plant.state_names)
+    if idx == 'all':
+        idx = list(range(plant.n))
+    for c in idx:
+        if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < plant.n:
+            raise ScenarioError('metrics.index_components', f'component {c!r} out of range')
+    name = raw.get('name', Path(source).stem if source else 'scenario')
+    return Scenario(name=str(name), description=str(raw.get('description', '')), plant=plant,
+                    graph=graph, protocol=protocol, design=design, faults=faults, leader_x0=x0,
+                    followers_x0=xs, seed=seed, dt=dt, duration=duration, realtime_rate=rate,
+                    index_components=tuple(idx), source=str(source), raw=raw)
+
+
+def load_scenario(path):
+    """Read and validate a scenario YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError('', f'cannot read scenario file {path}: {exc.strerror}') from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError('', f'{path} is not valid YAML: {exc}') from None
+    return parse_scenario(raw, str(path))
+
+
+__all__ = ['Scenario', 'FaultEntry', 'load_scenario', 'parse_scenario', 'replace']

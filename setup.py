@@ -1,0 +1,30 @@
+"""ament_python package set-up for resilient_mas_ros."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'resilient_mas_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml', 'README.md']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/scripts', glob('scripts/*.sh')),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap', 'tqdm'],
+    zip_safe=True,
+    maintainer='resilient_mas_ros developers',
+    maintainer_email='dev@resilient-mas-ros.invalid',
+    description='Resilient adaptive and H-infinity leader-follower control on ROS 2.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'resilient-mas = resilient_mas_ros.cli:main',
+        ],
+    },
+)
