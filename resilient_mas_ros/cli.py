@@ -1,0 +1,52 @@
+"""``resilient-mas`` command line: one entry point, subcommands registered by modules.
+
+Each module in ``SUBCOMMAND_MODULES`` provides ``register(subparsers)``, which adds its
+subcommands and sets ``func(args) -> int`` on them. Errors the user can fix (bad scenario, bad
+file) are printed as one line and exit with status 2; no tracebacks.
+"""
+import argparse
+import importlib
+import sys
+
+SUBCOMMAND_MODULES = (
+    'resilient_mas_ros.cli_sim',        # design, simulate
+    'resilient_mas_ros.cli_inject',     # inject
+    'resilient_mas_ros.recording.cli',  # replay, plot, report
+)
+
+
+def build_parser():
+    """The argparse parser with every available subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='resilient-mas',
+        description='Resilient adaptive and H-infinity leader-follower control (Chen et al. 2019).')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    for name in SUBCOMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name and name.startswith(exc.name):
+                continue   # that part of the package is not built yet
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``resilient-mas`` console script."""
+    from .core.errors import DesignError, GraphError, ScenarioError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ScenarioError, DesignError, GraphError, FileNotFoundError) as exc:
+        print(f'resilient-mas {args.command}: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""Every ROS topic name and QoS of the system, in one place (no names glued elsewhere).
+
+Names are relative where a node lives in an agent namespace (``/follower_3`` etc.), so the
+same follower code serves every agent; absolute names are shared by the whole team.
+
+QoS choices (why):
+
+* state streams (measurement, shared vector, inputs, ground truth, faults, estimates, leader):
+  RELIABLE, VOLATILE, depth ``STATE_DEPTH``. Reliable because lockstep mode must not lose a
+  step; a deep history so bursts in lockstep are not dropped; volatile because a late joiner has
+  no use for old samples.
+* configuration that late joiners need (start signal, per-follower fault sets, protocol
+  announcements): RELIABLE + TRANSIENT_LOCAL, depth 1 (the latest value is the truth).
+* commands to the fault injector: RELIABLE, VOLATILE, depth ``COMMAND_DEPTH`` so a burst of
+  commands is not lost; its events: RELIABLE + TRANSIENT_LOCAL, depth ``COMMAND_DEPTH``.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+LEADER_NS = '/leader'
+INJECTOR_NS = '/fault_injector'
+MONITOR_NS = '/monitor'
+
+# -- leader (absolute) -------------------------------------------------------------------------
+LEADER_STATE = '/leader/state'              # sensor_msgs/JointState x_0
+START = '/mas/start'                        # std_msgs/String JSON {start_ns, dt_ns, mode, ...}
+LOCKSTEP_WINDOW = '/mas/lockstep_window'    # std_msgs/Int64: highest step any node may compute
+TEAM_POSES = '/mas/team_poses'              # geometry_msgs/PoseArray, mass positions
+
+# -- per follower (relative, inside /follower_<id>) ---------------------------------------------
+MEASURED_STATE = 'measured_state'           # JointState xbar_i (corrupted measurement)
+SHARED = 'shared'                           # JointState s_i; header.frame_id = protocol name
+INPUT_COMMANDED = 'input/commanded'         # JointState u_i
+INPUT_APPLIED = 'input/applied'             # JointState ubar_i = u_i + delta_a
+PROGRESS = 'lockstep/progress'              # std_msgs/Int64: last step this follower finished
+READY = 'ready'                             # std_msgs/String JSON {agent, protocol}, latched
+FAULTS = 'faults'                           # std_msgs/String JSON fault set, from the injector
+EVAL_GROUND_TRUTH = 'eval/ground_truth'     # JointState x_i   (evaluation only)
+EVAL_FAULT = 'eval/applied_fault'           # JointState delta_s, delta_a (evaluation only)
+EVAL_ESTIMATES = 'eval/estimates'           # JointState fault estimates (evaluation only)
+
+# -- fault injector and monitor (absolute) -------------------------------------------------------
+INJECTOR_COMMAND = '/fault_injector/command'    # std_msgs/String JSON commands
+INJECTOR_EVENTS = '/fault_injector/events'      # std_msgs/String JSON events
+MONITOR_INDEX = '/monitor/index'                # JointState ['index'] live performance index
+
+STATE_DEPTH = 1000
+COMMAND_DEPTH = 100
+
+
+def follower_ns(agent_id):
+    """Namespace of follower ``agent_id`` (1-based)."""
+    return f'/follower_{int(agent_id)}'
+
+
+def follower_topic(agent_id, relative):
+    """Absolute name of a follower's relative topic, for nodes outside its namespace."""
+    return f'{follower_ns(agent_id)}/{relative}'
+
+
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATE_DEPTH,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
