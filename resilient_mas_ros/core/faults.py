@@ -66,19 +66,40 @@ class Fault:
     params: dict
     onset: float = 0.0
     duration: float = None
+    dim: int = None
     _held: np.ndarray = field(default=None, repr=False)
     _rng: object = field(default=None, repr=False)
+    idx: np.ndarray = field(default=None, repr=False)
+
+    def __post_init__(self):
+        self.components = tuple(int(c) for c in self.components)
+        self.idx = np.array(self.components, dtype=np.intp)
+        self._end = math.inf if self.duration is None else self.onset + self.duration
+        dim = self.dim if self.dim is not None else int(self.idx.max()) + 1
+        # scatter matrix: full vector = sel @ per-component values (cheaper than indexing)
+        self._sel = np.zeros((dim, len(self.idx)))
+        self._sel[self.idx, np.arange(len(self.idx))] = 1.0
+        self._mask = self._sel.sum(axis=1)
+
+    @property
+    def time_only(self):
+        """True when the contribution depends on t alone (not on the signal, no state)."""
+        return self.profile in ('bias', 'step', 'ramp', 'sinusoid')
+
+    def dense(self, t, y):
+        """Contribution on the whole channel vector (shape (dim,)) at time t."""
+        v = self.value(t, y)
+        if np.ndim(v) == 0:
+            return v * self._mask
+        return self._sel @ v
 
     def active(self, t):
         """True when ``t`` lies in ``[onset, onset + duration)``."""
-        if t < self.onset - 1e-12:
-            return False
-        return self.duration is None or t < self.onset + self.duration - 1e-12
+        return self.onset - 1e-12 <= t < self._end - 1e-12
 
     def value(self, t, y):
         """Contribution ``delta`` on ``self.components`` (array len(components)) at time t."""
         p = self.params
-        c = self.components
         prof = self.profile
         if prof in ('bias', 'step'):
             return p['value']
@@ -89,14 +110,14 @@ class Fault:
             return p['offset'] + p['amplitude'] * math.sin(p['frequency'] * tt + p['phase'])
         if prof == 'stuck':
             if self._held is None:
-                self._held = np.array(y[list(c)], dtype=float)
-            return self._held - y[list(c)]
+                self._held = np.array(y[self.idx], dtype=float)
+            return self._held - y[self.idx]
         if prof == 'loss_of_effectiveness':
-            return (p['effectiveness'] - 1.0) * y[list(c)]
+            return (p['effectiveness'] - 1.0) * y[self.idx]
         if prof == 'noise':
             if self._rng is None:
                 self._rng = np.random.default_rng(int(p['seed']))
-            return p['mean'] + p['std'] * self._rng.standard_normal(len(c))
+            return p['mean'] + p['std'] * self._rng.standard_normal(len(self.idx))
         raise AssertionError(prof)
 
     def to_dict(self):
@@ -185,7 +206,7 @@ def make_fault(spec, dim, where=''):
         e = np.asarray(params['effectiveness'])
         if np.any(e < 0) or np.any(e > 1):
             raise FaultSpecError(f'{where}effectiveness must lie in [0, 1], got {e.tolist()}')
-    return Fault(prof, tuple(comps), params, onset, duration)
+    return Fault(prof, tuple(comps), params, onset, duration, dim)
 
 
 class FaultChannel:
@@ -197,7 +218,8 @@ class FaultChannel:
     def __init__(self, dim, faults=()):
         self.dim = dim
         self.faults = list(faults)
-        self._delta = np.zeros(dim)
+        self._zero = np.zeros(dim)
+        self._zero.setflags(write=False)
 
     def set(self, fault):
         """Add ``fault``, replacing any existing fault with the same component set."""
@@ -208,11 +230,22 @@ class FaultChannel:
         """Remove every fault of this channel."""
         self.faults = []
 
+    @property
+    def time_only(self):
+        """True when every fault of the channel depends on t alone."""
+        return all(f.time_only for f in self.faults)
+
+    def signature(self):
+        """Hashable description of the faults; equal signatures + time_only = equal deltas."""
+        import json
+        return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
+
     def apply(self, t, y):
         """Corrupt ``y`` (shape (dim,)) at time t; returns ``(y + delta, delta)``."""
-        delta = self._delta
-        delta[:] = 0.0
+        if not self.faults:
+            return np.array(y, dtype=float), self._zero
+        delta = self._zero
         for f in self.faults:
-            if f.active(t):
-                delta[list(f.components)] += f.value(t, y)
-        return y + delta, delta.copy()
+            if f.onset - 1e-12 <= t < f._end - 1e-12:
+                delta = delta + f.dense(t, y)
+        return y + delta, delta

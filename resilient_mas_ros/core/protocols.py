@@ -67,8 +67,12 @@ class LinearProtocol:
         self._M = np.block([[Phi, Gam], [Cu, Du]])
         self._S = np.hstack([Cs, Ds[:, :n]])   # s depends on z and xbar only
         self._v = np.zeros(self.nz + 3 * n)
+        self._nu = self._v[self.nz + n:self.nz + 2 * n]   # a view: sums land in v directly
         self.z = np.zeros(self.nz)
         self._cont = (Az, Bw, Cu, Du)
+        self._est = [(self.estimates[b], slice(k * n, (k + 1) * n))
+                     for k, b in enumerate(self.state_blocks) if b in self.estimates]
+        self._nbr = tuple(self.in_weights.items())
 
     # -- to be provided by subclasses -------------------------------------------------------
     def _continuous(self, design, plant):
@@ -113,10 +117,10 @@ class LinearProtocol:
         v = self._v
         v[:nz] = self.z
         v[nz:nz + n] = xbar
-        nu = v[nz + n:nz + 2 * n]
+        nu = self._nu
         nu[:] = 0.0
         try:
-            for j, a in self.in_weights.items():
+            for j, a in self._nbr:
                 nu += a * neighbors[j]
         except KeyError as exc:
             raise ProtocolInputError(f'{self.name}: missing shared vector of in-neighbor '
@@ -134,10 +138,12 @@ class LinearProtocol:
 
     def estimate(self):
         """Current fault estimates, ``{label: ndarray (n,)}`` (empty for the standard one)."""
-        n = self.n
-        return {label: self.z[k * n:(k + 1) * n].copy()
-                for k, blk in enumerate(self.state_blocks)
-                for b, label in self.estimates.items() if b == blk}
+        return {label: self.z[s].copy() for label, s in self._est}
+
+    @property
+    def estimate_layout(self):
+        """``[(label, slice of z)]`` of the fault estimates, in publication order."""
+        return list(self._est)
 
     def rhs(self, z, w):
         """Continuous-time right-hand side ``(z', u)`` for analysis and tests."""

@@ -55,54 +55,169 @@ class SimResult:
         return d
 
 
-def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None):
+ENGINES = ('batched', 'agents')
+
+
+def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None,
+             engine='batched'):
     """Run the scenario in one process; returns a :class:`SimResult`.
 
+    ``engine='agents'`` steps one :class:`FollowerAgent` object after the other, exactly as the
+    ROS nodes do. ``engine='batched'`` (default, ~2x faster) stacks the same protocol objects'
+    discrete-time matrices and steps all followers with one matrix product per step; the fault
+    channels are the agents' own. Both give the same numbers to rounding (tested to 1e-12).
     ``progress(k, K)`` is called about 100 times if given.
     """
     protocol = protocol or scenario.protocol
     dt = float(dt or scenario.dt)
     K = int(steps if steps is not None else round(scenario.duration / dt))
+    if engine == 'batched':
+        return _simulate_batched(scenario, design, protocol, dt, K, progress)
+    if engine != 'agents':
+        raise ValueError(f'engine must be one of {ENGINES}, got {engine!r}')
     p = scenario.plant
     n, m, N = p.n, p.m, scenario.num_followers
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
     T = K + 1
-    x0 = np.empty((T, n))
-    x = np.empty((N, T, n))
-    xbar = np.empty((N, T, n))
-    ds = np.empty((N, T, n))
-    u = np.empty((N, T, m))
-    ub = np.empty((N, T, m))
-    da = np.empty((N, T, m))
-    labels = list(agents[0].protocol.estimate().keys())
-    est = {lb: np.empty((N, T, n)) for lb in labels}
+    # Python lists of per-step arrays are cheaper to fill than numpy slice assignment.
+    x0, x, xbar, ds, z = [], [[] for _ in agents], [[] for _ in agents], \
+        [[] for _ in agents], [[] for _ in agents]
+    u, ub, da = [[] for _ in agents], [[] for _ in agents], [[] for _ in agents]
     every = max(1, K // 100)
     pinned = [a.protocol.needs_leader for a in agents]
+    rng_agents = list(enumerate(agents))
     for k in range(T):
         xl = leader.x
-        x0[k] = xl
-        for i, a in enumerate(agents):
-            x[i, k] = a.plant.x
-            xbar[i, k] = a.measure(k)
-            ds[i, k] = a.delta_s
-        if labels:
-            for i, a in enumerate(agents):
-                for lb, v in a.protocol.estimate().items():
-                    est[lb][i, k] = v
+        x0.append(xl)
+        for i, a in rng_agents:
+            x[i].append(a.plant.x)
+            xbar[i].append(a.measure(k))
+            ds[i].append(a.delta_s)
+            z[i].append(a.protocol.z)
         if k == K:
             break
         shared = {a.agent_id: a.shared() for a in agents}
-        for i, a in enumerate(agents):
-            u[i, k], ub[i, k], da[i, k] = a.advance(k, shared, xl if pinned[i] else None)
+        for i, a in rng_agents:
+            uk, ubk, dak = a.advance(k, shared, xl if pinned[i] else None)
+            u[i].append(uk)
+            ub[i].append(ubk)
+            da[i].append(dak)
         leader.advance()
         if progress is not None and k % every == 0:
             progress(k, K)
-    u[:, K], ub[:, K], da[:, K] = u[:, K - 1], ub[:, K - 1], da[:, K - 1]
     if progress is not None:
         progress(K, K)
+
+    def stack(rows, width):
+        out = np.empty((N, T, width))
+        for i in range(N):
+            out[i, :len(rows[i])] = rows[i] if rows[i] else 0.0
+        return out
+
+    x0 = np.array(x0)
+    x, xbar, ds = stack(x, n), stack(xbar, n), stack(ds, n)
+    u, ub, da = stack(u, m), stack(ub, m), stack(da, m)
+    # the last sample repeats the last step's input, so every series has T samples
+    u[:, K], ub[:, K], da[:, K] = u[:, K - 1], ub[:, K - 1], da[:, K - 1]
+    nz = agents[0].protocol.nz
+    zz = stack(z, nz) if nz else np.zeros((N, T, 0))
+    est = {lb: zz[:, :, sl].copy() for lb, sl in agents[0].protocol.estimate_layout}
     t = np.arange(T) * dt
     idx = performance_index(x, x0, scenario.index_components)
     return SimResult(protocol, t, x0, x, xbar, ds, u, ub, da, est, idx,
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed})
+
+
+def _fault_groups(channels):
+    """Group channels whose faults depend on time alone and are identical.
+
+    Returns ``[(channel, rows)]`` (one evaluation per group and step serves all its agents), or
+    None when some channel depends on its signal or has state (then every agent is evaluated).
+    """
+    if not all(c.time_only for c in channels):
+        return None
+    groups = {}
+    for i, c in enumerate(channels):
+        if c.faults:
+            groups.setdefault(c.signature(), (c, []))[1].append(i)
+    return [(c, rows if len(rows) < len(channels) else slice(None))
+            for c, rows in groups.values()]
+
+
+def _simulate_batched(scenario, design, protocol, dt, K, progress):
+    """All followers in one product per step; same agents, faults and matrices as 'agents'."""
+    p = scenario.plant
+    n, m, N = p.n, p.m, scenario.num_followers
+    leader = LeaderAgent(scenario, dt)
+    agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
+    protos = [a.protocol for a in agents]
+    nz = protos[0].nz
+    Mall = np.stack([q._M for q in protos])            # (N, nz + m, nz + 3n)
+    Sall = np.stack([q._S for q in protos])            # (N, n, nz + n)
+    W = np.array(scenario.graph.adjacency)             # nu = W @ shared
+    pin = np.array([[1.0] if q.needs_leader else [0.0] for q in protos])
+    Mp = agents[0].plant._M                            # [Phi, Gamma] of the ZOH plant
+    PhiT, GamT = Mp[:, :n].T.copy(), Mp[:, n:].T.copy()
+    X = np.array([a.plant.x for a in agents])
+    Z = np.zeros((N, nz))
+    sens = [a.sensor for a in agents]
+    acts = [a.actuator for a in agents]
+    T = K + 1
+    x0s = np.empty((T, n))
+    xs, xbars, dss = np.empty((T, N, n)), np.empty((T, N, n)), np.empty((T, N, n))
+    zs = np.empty((T, N, nz))
+    us, ubs, das = np.empty((T, N, m)), np.empty((T, N, m)), np.empty((T, N, m))
+    Xbar, Ds = np.empty((N, n)), np.zeros((N, n))
+    Ub, Da = np.empty((N, m)), np.zeros((N, m))
+    sens_groups = _fault_groups(sens)
+    act_groups = _fault_groups(acts)
+    every = max(1, K // 100)
+    for k in range(T):
+        t = k * dt
+        x0 = leader.x
+        if sens_groups is None:
+            for i, c in enumerate(sens):
+                Xbar[i], Ds[i] = c.apply(t, X[i])
+        else:
+            for c, rows in sens_groups:
+                Ds[rows] = c.apply(t, X[0])[1]
+            np.add(X, Ds, out=Xbar)
+        x0s[k], xs[k], xbars[k], dss[k], zs[k] = x0, X, Xbar, Ds, Z
+        if k == K:
+            break
+        ZX = np.concatenate((Z, Xbar), axis=1)
+        shared = np.matmul(Sall, ZX[:, :, None])[:, :, 0]
+        V = np.concatenate((ZX, W @ shared, pin * x0), axis=1)
+        out = np.matmul(Mall, V[:, :, None])[:, :, 0]
+        Z, U = out[:, :nz], out[:, nz:]
+        if act_groups is None:
+            for i, c in enumerate(acts):
+                Ub[i], Da[i] = c.apply(t, U[i])
+        else:
+            for c, rows in act_groups:
+                Da[rows] = c.apply(t, U[0])[1]
+            np.add(U, Da, out=Ub)
+        us[k], ubs[k], das[k] = U, Ub, Da
+        X = X @ PhiT + Ub @ GamT
+        leader.advance()
+        if progress is not None and k % every == 0:
+            progress(k, K)
+    if progress is not None:
+        progress(K, K)
+    us[K], ubs[K], das[K] = us[K - 1], ubs[K - 1], das[K - 1]
+
+    def agent_major(a):
+        return np.ascontiguousarray(a.transpose(1, 0, 2))
+
+    x = agent_major(xs)
+    zz = agent_major(zs)
+    est = {lb: zz[:, :, sl].copy() for lb, sl in protos[0].estimate_layout}
+    t = np.arange(T) * dt
+    idx = performance_index(x, x0s, scenario.index_components)
+    return SimResult(protocol, t, x0s, x, agent_major(xbars), agent_major(dss),
+                     agent_major(us), agent_major(ubs), agent_major(das), est, idx,
+                     scenario.index_components,
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed,
+                           'engine': 'batched'})

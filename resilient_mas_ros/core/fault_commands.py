@@ -1,0 +1,462 @@
+"""Live fault-injection commands and the injector's book of faults in force (no ROS here).
+
+The fault injector receives JSON commands (``std_msgs/String``, so they work from
+``ros2 topic pub``), validates them with :func:`parse_command` and applies them to a
+:class:`FaultBook`, which yields the per-follower fault sets the followers subscribe to.
+
+Commands
+--------
+``set`` adds a fault on one agent's channel, or replaces the fault on the same component set::
+
+    {"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", "value": 0.5,
+     "components": ["y1"], "onset": 12.0, "duration": 3.0}
+
+``components`` takes 0-based indices, component names (``plant.state_names`` for the sensor
+channel, ``plant.input_names`` for the actuator channel), a mix, one index/name, or ``"all"``
+(the default). ``onset`` (scenario seconds) defaults to *now*; an onset in the past is
+rejected. ``duration`` (s) is optional (forever). The other keys are the profile's
+parameters, see :data:`resilient_mas_ros.core.faults.PROFILES`.
+
+``clear`` removes faults::
+
+    {"command": "clear", "agent": 2, "channel": "sensor"}
+
+``agent`` is an id or ``"all"`` (default); ``channel`` is ``"sensor"``, ``"actuator"`` or
+``"all"`` (default: both).
+
+Every command may carry ``"id"``: a client-chosen string echoed in the injector's event, so a
+client can find the answer to its own command among other clients' events.
+
+Fault sets
+----------
+:meth:`FaultBook.fault_set` gives, per follower::
+
+    {"agent": 2, "seq": 3, "faults": {"sensor": [spec, ...], "actuator": [spec, ...]}}
+
+where each ``spec`` is :meth:`resilient_mas_ros.core.faults.Fault.to_dict` (accepted again by
+:func:`~resilient_mas_ros.core.faults.make_fault`) and ``seq`` counts the changes of that
+follower's set (0 = the scenario's scheduled faults).
+"""
+import copy
+from dataclasses import dataclass
+import json
+import math
+
+from .faults import CHANNELS, FaultSpecError, make_fault
+
+COMMANDS = ('set', 'clear')
+ONSET_TOLERANCE = 1e-9
+"""An explicit onset earlier than ``now - ONSET_TOLERANCE`` (s) is rejected as in the past."""
+MAX_COMMAND_CHARS = 65536
+"""Longest command text accepted; a fault command is a few hundred characters."""
+MAX_ID_CHARS = 200
+
+_SET_KEYS = ('command', 'agent', 'channel', 'id')     # the rest is the fault spec
+_CLEAR_KEYS = ('command', 'agent', 'channel', 'id')
+
+
+class CommandError(ValueError):
+    """A fault command is malformed or inconsistent; the message is the reason, for a human."""
+
+
+@dataclass(frozen=True)
+class SetCommand:
+    """A validated ``set`` command.
+
+    Attributes
+    ----------
+    agent : int
+        Follower id, 1..N.
+    channel : str
+        ``'sensor'`` or ``'actuator'``.
+    spec : dict
+        The fault as :meth:`Fault.to_dict` gives it (components as 0-based indices, onset
+        resolved to an absolute scenario time in s).
+    id : str or None
+        The client's correlation id.
+    """
+
+    agent: int
+    channel: str
+    spec: dict
+    id: str = None
+
+    def to_dict(self):
+        """The normalized command as a JSON-ready dict (what the events report)."""
+        d = {'command': 'set', 'agent': self.agent, 'channel': self.channel}
+        d.update(copy.deepcopy(self.spec))
+        if self.id is not None:
+            d['id'] = self.id
+        return d
+
+    def summary(self):
+        """One line for logs and event reasons."""
+        s = self.spec
+        until = '' if s['duration'] is None else f" for {s['duration']:g} s"
+        return (f"set {s['profile']} on agent {self.agent} {self.channel} components "
+                f"{s['components']} from t = {s['onset']:g} s{until}")
+
+
+@dataclass(frozen=True)
+class ClearCommand:
+    """A validated ``clear`` command.
+
+    Attributes
+    ----------
+    agent : int or str
+        Follower id 1..N, or ``'all'``.
+    channel : str or None
+        ``'sensor'``, ``'actuator'``, or None for both.
+    id : str or None
+        The client's correlation id.
+    """
+
+    agent: object = 'all'
+    channel: str = None
+    id: str = None
+
+    def to_dict(self):
+        """The normalized command as a JSON-ready dict (what the events report)."""
+        d = {'command': 'clear', 'agent': self.agent,
+             'channel': 'all' if self.channel is None else self.channel}
+        if self.id is not None:
+            d['id'] = self.id
+        return d
+
+    def summary(self):
+        """One line for logs and event reasons."""
+        who = 'every agent' if self.agent == 'all' else f'agent {self.agent}'
+        what = 'sensor and actuator' if self.channel is None else self.channel
+        return f'clear {what} faults of {who}'
+
+
+def _reject_constant(name):
+    raise CommandError(f'not valid JSON: {name} is not allowed, numbers must be finite')
+
+
+def _finite_float(text):
+    v = float(text)
+    if not math.isfinite(v):
+        raise CommandError(f'number {text} is not finite (out of the float range)')
+    return v
+
+
+def _bounded_int(text):
+    v = int(text)
+    try:
+        float(v)
+    except OverflowError:
+        raise CommandError(f'integer {text[:20]}... is out of the float range') from None
+    return v
+
+
+def decode_json(text):
+    """Parse command text strictly: no NaN/Infinity, no numbers beyond the float range.
+
+    Parameters
+    ----------
+    text : str or bytes
+        The ``data`` field of the command message.
+
+    Returns
+    -------
+    object
+        The decoded JSON value.
+
+    Raises
+    ------
+    CommandError
+        With a reason naming what is wrong (empty, too long, syntax position, ...).
+    """
+    if isinstance(text, (bytes, bytearray)):
+        try:
+            text = text.decode('utf-8')
+        except UnicodeDecodeError:
+            raise CommandError('command is not UTF-8 text') from None
+    if not isinstance(text, str):
+        raise CommandError(f'command must be JSON text, got {type(text).__name__}')
+    if not text.strip():
+        raise CommandError('empty command: expected a JSON object such as '
+                           '{"command": "clear", "agent": "all"}')
+    if len(text) > MAX_COMMAND_CHARS:
+        raise CommandError(f'command too long ({len(text)} characters, at most '
+                           f'{MAX_COMMAND_CHARS})')
+    try:
+        return json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
+                          parse_int=_bounded_int)
+    except CommandError:
+        raise
+    except json.JSONDecodeError as exc:
+        raise CommandError(f'not valid JSON: {exc.msg} at line {exc.lineno} column '
+                           f'{exc.colno}') from None
+    except (ValueError, RecursionError) as exc:
+        raise CommandError(f'not valid JSON: {exc}') from None
+
+
+def _command_id(obj):
+    v = obj.get('id')
+    if v is None:
+        return None
+    if not isinstance(v, str) or not v or len(v) > MAX_ID_CHARS:
+        raise CommandError(f'id must be a non-empty string of at most {MAX_ID_CHARS} '
+                           f'characters, got {v!r}')
+    return v
+
+
+def _agent(v, num_followers, allow_all):
+    if allow_all and v == 'all':
+        return 'all'
+    if isinstance(v, bool) or not isinstance(v, int):
+        extra = " or 'all'" if allow_all else ''
+        raise CommandError(f'agent must be an integer follower id 1..{num_followers}{extra}, '
+                           f'got {v!r}')
+    if not 1 <= v <= num_followers:
+        raise CommandError(f'agent {v} out of range: followers are 1..{num_followers}')
+    return v
+
+
+def _channel(v, allow_all):
+    if allow_all and v == 'all':
+        return None
+    if v not in CHANNELS:
+        extra = " or 'all'" if allow_all else ''
+        raise CommandError(f'channel must be one of {list(CHANNELS)}{extra}, got {v!r}')
+    return v
+
+
+def _components(v, names):
+    """Map component names to 0-based indices; range and type checks are make_fault's."""
+    if v == 'all':
+        return 'all'
+    if isinstance(v, (str, int)) and not isinstance(v, bool):
+        v = [v]
+    if not isinstance(v, list):
+        raise CommandError("components must be 'all', a component name or index, or a list of "
+                           f'them, got {v!r}')
+    out = []
+    for c in v:
+        if isinstance(c, str):
+            if c not in names:
+                raise CommandError(f'unknown component {c!r}; names are {list(names)}')
+            out.append(names.index(c))
+        else:
+            out.append(c)
+    return out
+
+
+def _parse_set(obj, plant, num_followers, now):
+    for k in ('agent', 'channel'):
+        if k not in obj:
+            raise CommandError(f"set needs '{k}'")
+    agent = _agent(obj['agent'], num_followers, allow_all=False)
+    channel = _channel(obj['channel'], allow_all=False)
+    names, dim = ((plant.state_names, plant.n) if channel == 'sensor'
+                  else (plant.input_names, plant.m))
+    spec = {k: v for k, v in obj.items() if k not in _SET_KEYS}
+    if 'components' in spec:
+        spec['components'] = _components(spec['components'], names)
+    if 'onset' in spec:
+        onset = spec['onset']
+        if isinstance(onset, bool) or not isinstance(onset, (int, float)):
+            raise CommandError(f'onset must be a number of scenario seconds, got {onset!r}')
+        if onset < now - ONSET_TOLERANCE:
+            raise CommandError(f'onset {onset:g} s is in the past (scenario time now is '
+                               f'{now:.6g} s); omit onset to start now')
+    else:
+        spec['onset'] = float(now)
+    try:
+        fault = make_fault(spec, dim)
+    except FaultSpecError as exc:
+        raise CommandError(str(exc)) from None
+    return SetCommand(agent, channel, fault.to_dict(), _command_id(obj))
+
+
+def _parse_clear(obj, num_followers):
+    extra = sorted(set(obj) - set(_CLEAR_KEYS))
+    if extra:
+        raise CommandError(f'unknown key(s) {extra} for clear; allowed: {sorted(_CLEAR_KEYS)}')
+    agent = _agent(obj.get('agent', 'all'), num_followers, allow_all=True)
+    channel = _channel(obj.get('channel', 'all'), allow_all=True)
+    return ClearCommand(agent, channel, _command_id(obj))
+
+
+def parse_command(text, plant, num_followers, now):
+    """Validate one fault command.
+
+    Parameters
+    ----------
+    text : str
+        JSON command, see the module doc.
+    plant : resilient_mas_ros.core.plant.Plant
+        Gives the channel dimensions (n for sensor, m for actuator) and component names.
+    num_followers : int
+        N; agent ids are 1..N.
+    now : float
+        Current scenario time (s): the default onset, and the bound for explicit onsets.
+
+    Returns
+    -------
+    SetCommand or ClearCommand
+
+    Raises
+    ------
+    CommandError
+        With a human-readable reason.
+    """
+    obj = decode_json(text)
+    if not isinstance(obj, dict):
+        raise CommandError(f'command must be a JSON object, got a JSON {_json_type(obj)}')
+    if 'command' not in obj:
+        raise CommandError(f"missing 'command': must be one of {list(COMMANDS)}")
+    name = obj['command']
+    if name not in COMMANDS:
+        raise CommandError(f'unknown command {name!r}: must be one of {list(COMMANDS)}')
+    if name == 'set':
+        return _parse_set(obj, plant, num_followers, float(now))
+    return _parse_clear(obj, num_followers)
+
+
+def command_id(text):
+    """The ``id`` of a command text if it has a valid one, else None (never raises)."""
+    try:
+        obj = decode_json(text)
+        return _command_id(obj) if isinstance(obj, dict) else None
+    except CommandError:
+        return None
+
+
+def _json_type(v):
+    if isinstance(v, list):
+        return 'array'
+    if isinstance(v, str):
+        return 'string'
+    if isinstance(v, bool):
+        return 'boolean'
+    if v is None:
+        return 'null'
+    return 'number'
+
+
+class FaultBook:
+    """The faults in force, per follower and channel, as JSON-ready spec dicts.
+
+    Parameters
+    ----------
+    num_followers : int
+        N; agents are 1..N.
+    scheduled : iterable of FaultEntry, optional
+        The scenario's scheduled faults (``Scenario.faults``), in file order.
+    """
+
+    def __init__(self, num_followers, scheduled=()):
+        if isinstance(num_followers, bool) or not isinstance(num_followers, int) \
+                or num_followers < 1:
+            raise ValueError(f'num_followers must be a positive integer, got {num_followers!r}')
+        self.num_followers = num_followers
+        self._faults = {(a, ch): [] for a in self.agents for ch in CHANNELS}
+        self._seq = {a: 0 for a in self.agents}
+        for e in scheduled:
+            if (e.agent, e.channel) not in self._faults:
+                raise ValueError(f'scheduled fault for agent {e.agent} channel {e.channel!r} '
+                                 f'outside 1..{num_followers} / {CHANNELS}')
+            self._put(e.agent, e.channel, e.spec)
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        """Book seeded with a :class:`~resilient_mas_ros.core.scenario.Scenario`'s faults."""
+        return cls(scenario.num_followers, scenario.faults)
+
+    @property
+    def agents(self):
+        """Follower ids, 1..N."""
+        return list(range(1, self.num_followers + 1))
+
+    def _put(self, agent, channel, spec):
+        # Specs may be shared between agents (scenario entries with agents: all): copy.
+        spec = copy.deepcopy(spec)
+        comps = set(spec['components'])
+        lst = self._faults[(agent, channel)]
+        lst[:] = [f for f in lst if set(f['components']) != comps]
+        lst.append(spec)
+
+    def apply(self, command):
+        """Apply a parsed command; returns the sorted ids of the agents whose set changed.
+
+        Every addressed agent counts as changed (its ``seq`` increases) even when a ``clear``
+        had nothing to remove, so a client always sees its command answered on the faults
+        topic.
+        """
+        if isinstance(command, SetCommand):
+            self._put(command.agent, command.channel, command.spec)
+            agents = [command.agent]
+        elif isinstance(command, ClearCommand):
+            agents = self.agents if command.agent == 'all' else [command.agent]
+            channels = CHANNELS if command.channel is None else (command.channel,)
+            for a in agents:
+                for ch in channels:
+                    self._faults[(a, ch)] = []
+        else:
+            raise TypeError(f'not a fault command: {command!r}')
+        for a in agents:
+            self._seq[a] += 1
+        return agents
+
+    def faults(self, agent, channel):
+        """Copy of the fault specs in force on one agent's channel, in insertion order."""
+        return copy.deepcopy(self._faults[(agent, channel)])
+
+    def seq(self, agent):
+        """Number of changes of ``agent``'s fault set so far (0 = scheduled faults only)."""
+        return self._seq[agent]
+
+    def fault_set(self, agent):
+        """JSON-ready fault set message of one follower (see the module doc)."""
+        if agent not in self._seq:
+            raise KeyError(f'no follower {agent!r}; followers are 1..{self.num_followers}')
+        return {'agent': agent, 'seq': self._seq[agent],
+                'faults': {ch: self.faults(agent, ch) for ch in CHANNELS}}
+
+
+class RunClock:
+    """Scenario time as the injector sees it, from the start signal and the leader's stamps.
+
+    ``now = (latest leader stamp - start_ns) / 1e9``, 0.0 before the run starts (no start
+    signal, or no leader sample of this run yet). Stamps are integer nanoseconds. A start
+    signal with a new ``start_ns`` (a new run) forgets the previous run's stamps.
+    """
+
+    def __init__(self):
+        self.start_ns = None
+        self.dt_ns = None
+        self._stamp_ns = None
+
+    def on_start(self, text):
+        """Take a start signal (JSON object with integer ``start_ns`` and ``dt_ns``).
+
+        Raises
+        ------
+        ValueError
+            When the text is not such a JSON object.
+        """
+        obj = json.loads(text)
+        if not isinstance(obj, dict):
+            raise ValueError('start signal must be a JSON object')
+        for k in ('start_ns', 'dt_ns'):
+            v = obj.get(k)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f'start signal needs integer {k!r}, got {v!r}')
+        if obj['dt_ns'] <= 0:
+            raise ValueError(f"start signal dt_ns must be > 0, got {obj['dt_ns']}")
+        if obj['start_ns'] != self.start_ns:
+            self._stamp_ns = None
+        self.start_ns, self.dt_ns = obj['start_ns'], obj['dt_ns']
+
+    def on_leader_stamp(self, stamp_ns):
+        """Take the stamp (integer ns) of the latest leader state sample."""
+        self._stamp_ns = int(stamp_ns)
+
+    def now(self):
+        """Scenario time in s (0.0 before the run starts)."""
+        if self.start_ns is None or self._stamp_ns is None or self._stamp_ns < self.start_ns:
+            return 0.0
+        return (self._stamp_ns - self.start_ns) / 1e9
