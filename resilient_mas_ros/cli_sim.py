@@ -1,0 +1,198 @@
+"""``resilient-mas design`` and ``resilient-mas simulate`` (the in-process simulator)."""
+import csv
+import json
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from .core.design import compute_design
+from .core.protocols import PROTOCOLS
+from .core.scenario import load_scenario
+from .core.simulator import ENGINES, simulate
+
+HINF_PROTOCOLS = ('theorem2', 'theorem3', 'theorem4')
+
+
+def register(sub):
+    """Add the ``design`` and ``simulate`` subcommands."""
+    p = sub.add_parser('design', help='design and certify the gains of a scenario')
+    p.add_argument('scenario', help='scenario YAML file')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--write-gains', metavar='FILE',
+                   help='also write the design as a gains file other processes can load')
+    p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser('simulate', help='run a scenario in one process (no ROS needed)')
+    p.add_argument('scenario', help='scenario YAML file')
+    p.add_argument('--protocol', choices=PROTOCOLS, help='override the scenario protocol')
+    p.add_argument('--compare-standard', action='store_true',
+                   help='also run the standard protocol (5) with the same faults and states')
+    p.add_argument('--duration', type=float, help='override simulation.duration [s]')
+    p.add_argument('--dt', type=float, help='override simulation.dt [s]')
+    p.add_argument('--seed', type=int, help='override initial.seed')
+    p.add_argument('--engine', choices=ENGINES, default='batched',
+                   help='batched (fast) or agents (one object per follower, like the nodes)')
+    p.add_argument('--out', metavar='DIR', help='write time series (npz, csv) and a PNG plot')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.set_defaults(func=cmd_simulate)
+
+
+def design_for(scenario, protocol=None, progress=None):
+    """The design a run of ``scenario`` needs (H-infinity gains required for Theorems 2-4)."""
+    protocol = protocol or scenario.protocol
+    return compute_design(scenario.plant, scenario.graph, scenario.design,
+                          need_hinf=protocol in HINF_PROTOCOLS, progress=progress)
+
+
+def design_summary(d):
+    """JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints)."""
+    cert = d.hinf_certificate
+    out = {
+        'K': d.K.tolist(), 'c': d.c, 'c_min': d.c_min, 'F_o': d.F_o.tolist(),
+        'F1': None if d.F1 is None else d.F1.tolist(),
+        'F2': None if d.F2 is None else d.F2.tolist(),
+        'hinf_gamma': None if cert is None else cert.gamma_achieved,
+        'hinf_certified': bool(cert is not None and cert.certified),
+        'closed_loop_max_real_eig': None if cert is None else cert.max_real_eig,
+        'hinf_certificate': None if cert is None else cert.to_dict(),
+        'hinf_method': None if d.hinf_info is None else d.hinf_info.get('method'),
+        'hinf_error': d.hinf_error,
+        'a_s': d.a_s, 'a_d': d.a_d,
+        'P_s': d.P_s.tolist(), 'P_F2': None if d.P_F2 is None else d.P_F2.tolist(),
+        'residuals': d.residuals, 'fingerprint': d.fingerprint,
+    }
+    return out
+
+
+def _fmt(M):
+    return np.array2string(np.asarray(M), precision=4, suppress_small=True, max_line_width=99)
+
+
+def cmd_design(args):
+    """Print K, c and its bound, F_o, F1, F2, gamma and the certificate."""
+    from .core.design import save_design
+
+    sc = load_scenario(args.scenario)
+    d = compute_design(sc.plant, sc.graph, sc.design, progress=_design_progress())
+    if args.write_gains:
+        save_design(d, args.write_gains)
+    s = design_summary(d)
+    if args.json:
+        print(json.dumps(s))
+        return 0
+    print(f'scenario {sc.name}: n = {sc.plant.n}, m = {sc.plant.m}, N = {sc.num_followers}')
+    print(f'K   = {_fmt(d.K)}   (Riccati residual {d.residuals["riccati_12"]:.2e})')
+    print(f'c   = {d.c}   bound (14): c > c_min = {d.c_min:.4f}')
+    print(f'F_o =\n{_fmt(d.F_o)}')
+    if d.F1 is None:
+        print(f'H-infinity gains: not available: {d.hinf_error}')
+        return 0
+    c = d.hinf_certificate
+    print(f'F1  =\n{_fmt(d.F1)}\nF2  =\n{_fmt(d.F2)}')
+    print(f'H-infinity ({d.hinf_info.get("method")}): L2 gain gamma = {c.gamma_achieved:.4f}; '
+          f'certified = {c.certified}')
+    print(f'  A_F1 max Re eig = {c.max_real_eig:.4f}; Lemma 1 verified at gamma = {c.gamma:.4f}: '
+          f'residual (20) {c.residual_20:.1e}, (21) {c.residual_21:.1e}, min eig P '
+          f'{c.p_min_eig:.3g}')
+    return 0
+
+
+def _design_progress():
+    if not sys.stderr.isatty():
+        return None
+
+    def cb(k, gamma):
+        if k % 50 == 0:
+            print(f'\r  gamma minimization: iteration {k}, gamma = {gamma:.4f}', end='',
+                  file=sys.stderr, flush=True)
+    return cb
+
+
+class _Bar:
+    """A tqdm progress bar on a terminal, nothing otherwise."""
+
+    def __init__(self, label):
+        self.bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=100, desc=label, unit='%', leave=False, file=sys.stderr)
+
+    def __call__(self, k, K):
+        if self.bar is not None:
+            self.bar.n = int(100 * k / max(K, 1))
+            self.bar.refresh()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _write_series(res, sc, out):
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / f'{sc.name}_{res.protocol}.npz', **res.arrays(),
+                        state_names=np.array(sc.plant.state_names))
+    with open(out / f'{sc.name}_{res.protocol}.csv', 'w', newline='') as fh:
+        w = csv.writer(fh)
+        names = sc.plant.state_names
+        w.writerow(['t', 'index'] + [f'leader_{s}' for s in names]
+                   + [f'follower{i + 1}_{s}' for i in range(res.x.shape[0]) for s in names])
+        for k in range(len(res.t)):
+            w.writerow([f'{res.t[k]:.6f}', f'{res.index[k]:.9g}']
+                       + [f'{v:.9g}' for v in res.x0[k]]
+                       + [f'{v:.9g}' for i in range(res.x.shape[0]) for v in res.x[i, k]])
+
+
+def print_table(rows, file=sys.stdout):
+    """Print index statistics, one row per protocol run."""
+    print(f'{"protocol":<10} {"mean[last third]":>17} {"final":>10} {"max":>10}', file=file)
+    for r in rows:
+        print(f'{r["protocol"]:<10} {r["index_mean_last_third"]:>17.4f} {r["index_final"]:>10.4f}'
+              f' {r["index_max"]:>10.4f}', file=file)
+
+
+def cmd_simulate(args):
+    """Run the in-process simulator; print a table (or JSON); optionally write files."""
+    from .plotting import plot_run
+
+    sc = load_scenario(args.scenario).with_overrides(
+        protocol=args.protocol, duration=args.duration, seed=args.seed, dt=args.dt)
+    protocols = [sc.protocol]
+    if args.compare_standard and sc.protocol != 'standard':
+        protocols.append('standard')
+    d = design_for(sc, sc.protocol)
+    results = {}
+    for prot in protocols:
+        bar = _Bar(f'{sc.name} {prot}')
+        try:
+            results[prot] = simulate(sc, d, prot, progress=bar, engine=args.engine)
+        finally:
+            bar.close()
+    rows = [results[p].statistics() for p in protocols]
+    if args.out:
+        out = Path(args.out)
+        for res in results.values():
+            _write_series(res, sc, out)
+        png = plot_run(results[sc.protocol], sc.plant.state_names, sc.index_components,
+                       out / f'{sc.name}_{sc.protocol}.png', standard=results.get('standard')
+                       if sc.protocol != 'standard' else None,
+                       title=f'{sc.name}: {sc.protocol}, dt = {sc.dt} s, seed {sc.seed}')
+    if args.json:
+        obj = {'scenario': sc.name, 'protocol': sc.protocol, 'dt': sc.dt,
+               'duration': sc.duration, 'seed': sc.seed, 'runs': rows}
+        obj.update({k: rows[0][k] for k in ('index_mean_last_third', 'index_final')})
+        if len(rows) > 1:
+            obj['standard'] = {k: rows[1][k] for k in ('index_mean_last_third', 'index_final')}
+            obj['ratio_to_standard'] = rows[0]['index_mean_last_third'] / \
+                rows[1]['index_mean_last_third']
+        print(json.dumps(obj))
+        return 0
+    print(f'scenario {sc.name}: {sc.num_followers} followers, dt = {sc.dt} s, '
+          f'{sc.duration} s, seed {sc.seed}')
+    print_table(rows)
+    if len(rows) > 1:
+        print(f'ratio {sc.protocol} / standard (mean over last third): '
+              f'{rows[0]["index_mean_last_third"] / rows[1]["index_mean_last_third"]:.3f}')
+    if args.out:
+        print(f'wrote time series and {png}')
+    return 0

@@ -1,0 +1,53 @@
+"""Paper-style figures (Figs. 2-7): y_i,1 and y_i,2 against the leader, and the index.
+
+Works on any object with the :class:`~resilient_mas_ros.core.simulator.SimResult` fields
+``t, x0, x, index, protocol`` (simulator results and series read back from recordings).
+"""
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def plot_run(result, state_names, components, path, standard=None, title=''):
+    """Write one PNG: a panel per index component plus the index panel.
+
+    :param result: proposed protocol's series.
+    :param state_names: component names of the plant state.
+    :param components: indices of the components shown (the index components).
+    :param path: output PNG path.
+    :param standard: optional series of the standard protocol (5) under the same faults.
+    """
+    comps = list(components)
+    fig, axes = plt.subplots(len(comps) + 1, 1, figsize=(8, 2.6 * (len(comps) + 1)),
+                             sharex=True)
+    N = result.x.shape[0]
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for ax, c in zip(axes, comps):
+        ax.plot(result.t, result.x0[:, c], 'k--', lw=2, label=f'leader {state_names[c]}')
+        for i in range(N):
+            ax.plot(result.t, result.x[i, :, c], color=colors[(i + 1) % len(colors)], lw=1,
+                    label=f'follower {i + 1}')
+        ax.set_ylabel(state_names[c])
+        ax.grid(alpha=0.3)
+        ax.legend(loc='upper right', fontsize=7, ncol=N + 1)
+        ax.set_title(f'{state_names[c]}: followers vs leader ({result.protocol})', fontsize=9)
+    ax = axes[-1]
+    ax.plot(result.t, result.index, color='tab:blue', lw=1.5, label=result.protocol)
+    if standard is not None:
+        ax.plot(standard.t, standard.index, color='tab:red', lw=1.2, label='standard (5)')
+    ax.set_ylabel('Index')
+    ax.set_xlabel('t [s]')
+    ax.grid(alpha=0.3)
+    ax.legend(loc='upper left', fontsize=8)
+    ax.set_title('performance index  sum_i |y_i - y_0|', fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

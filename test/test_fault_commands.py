@@ -1,0 +1,308 @@
+"""Fault-injection commands and the injector's fault book (plain pytest, no ROS)."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from resilient_mas_ros.core.fault_commands import (
+    ClearCommand, CommandError, FaultBook, RunClock, SetCommand, command_id, parse_command)
+from resilient_mas_ros.core.faults import FaultChannel, make_fault
+from resilient_mas_ros.core.plant import two_mass_spring
+from resilient_mas_ros.core.scenario import FaultEntry, load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT = two_mass_spring()      # states y1, y1_dot, y2, y2_dot; one input
+N = 4
+NOW = 5.0
+
+
+def _set(**kw):
+    d = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias', 'value': 0.5,
+         'components': ['y1']}
+    d.update(kw)
+    return json.dumps({k: v for k, v in d.items() if v is not _DROP})
+
+
+_DROP = object()
+
+# (command text, substring the reason must contain)
+MALFORMED = [
+    ('', 'empty command'),
+    ('   ', 'empty command'),
+    ('{"command": "set", ', 'not valid JSON'),
+    ('not json', 'not valid JSON'),
+    ('[1, 2, 3]', 'must be a JSON object, got a JSON array'),
+    ('"set"', 'got a JSON string'),
+    ('42', 'got a JSON number'),
+    ('null', 'got a JSON null'),
+    ('{}', "missing 'command'"),
+    ('{"command": "explode"}', "unknown command 'explode'"),
+    ('{"command": 3}', 'unknown command 3'),
+    (_set(agent=_DROP), "set needs 'agent'"),
+    (_set(channel=_DROP), "set needs 'channel'"),
+    (_set(agent=0), 'agent 0 out of range: followers are 1..4'),
+    (_set(agent=5), 'agent 5 out of range'),
+    (_set(agent=-1), 'agent -1 out of range'),
+    (_set(agent=True), 'agent must be an integer'),
+    (_set(agent=2.0), 'agent must be an integer'),
+    (_set(agent='2'), 'agent must be an integer'),
+    (_set(agent='all'), 'agent must be an integer'),
+    (_set(channel='plant'), "channel must be one of ['sensor', 'actuator']"),
+    (_set(profile='gremlin'), 'profile must be one of'),
+    (_set(profile=_DROP), 'profile must be one of'),
+    (_set(value=_DROP), "needs parameter 'value'"),
+    (_set(value='big'), 'value must be a number'),
+    (_set(value=True), 'value must be a number'),
+    (_set(value=[0.1, 0.2]), 'value has 2 entries but 1 components are selected'),
+    (_set(components=['y9']), "unknown component 'y9'"),
+    (_set(components=[4]), 'component 4 out of range'),
+    (_set(components=[-1]), 'component -1 out of range'),
+    (_set(components=[0, 'y1']), 'duplicates'),
+    (_set(components=[]), 'non-empty list'),
+    (_set(components=None), "components must be 'all'"),
+    (_set(components={'y1': 1}), "components must be 'all'"),
+    (_set(channel='actuator', components=['y1']), "unknown component 'y1'"),
+    (_set(channel='actuator', components=[1]), 'component 1 out of range'),
+    ('{"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", "value": NaN}',
+     'NaN is not allowed'),
+    ('{"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", '
+     '"value": Infinity}', 'Infinity is not allowed'),
+    ('{"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", '
+     '"value": -Infinity}', '-Infinity is not allowed'),
+    ('{"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", "value": 1e999}',
+     'not finite'),
+    ('{"command": "set", "agent": 2, "channel": "sensor", "profile": "bias", "value": 1'
+     + '0' * 400 + '}', 'out of the float range'),
+    (_set(onset=1.0), 'onset 1 s is in the past'),
+    (_set(onset='soon'), 'onset must be a number'),
+    (_set(duration=0), 'duration must be > 0'),
+    (_set(duration=-2.0), 'duration must be > 0'),
+    (_set(duration='long'), 'duration must be a number'),
+    (_set(colour='red'), "unknown key(s) ['colour']"),
+    (_set(slope=0.1), "unknown key(s) ['slope']"),
+    (_set(profile='loss_of_effectiveness', value=_DROP, effectiveness=1.5),
+     'effectiveness must lie in [0, 1]'),
+    (_set(profile='noise', value=_DROP, std=-1.0), 'std must be >= 0'),
+    (_set(profile='noise', value=_DROP, std=0.1, seed=1.5), 'seed must be a non-negative'),
+    (_set(profile='sinusoid', value=_DROP, amplitude=0.1, relative='yes'),
+     'relative must be true or false'),
+    (_set(id=7), 'id must be a non-empty string'),
+    (_set(id=''), 'id must be a non-empty string'),
+    ('{"command": "clear", "agent": 9}', 'agent 9 out of range'),
+    ('{"command": "clear", "agent": "everyone"}', "integer follower id 1..4 or 'all'"),
+    ('{"command": "clear", "channel": "both"}', "channel must be one of"),
+    ('{"command": "clear", "profile": "bias"}', "unknown key(s) ['profile'] for clear"),
+    ('[' * 100000, 'too long'),
+    ('[' * 5000 + ']' * 5000, 'not valid JSON'),
+]
+
+
+def test_table_is_large_and_distinct():
+    assert len(MALFORMED) >= 20
+    assert len({t for t, _ in MALFORMED}) == len(MALFORMED)
+
+
+@pytest.mark.parametrize('text,reason', MALFORMED, ids=[r for _, r in MALFORMED])
+def test_malformed_command_rejected_with_reason(text, reason):
+    with pytest.raises(CommandError) as info:
+        parse_command(text, PLANT, N, NOW)
+    assert reason in str(info.value)
+
+
+def test_command_error_is_a_value_error():
+    assert issubclass(CommandError, ValueError)
+
+
+def test_bytes_and_non_text():
+    cmd = parse_command(b'{"command": "clear"}', PLANT, N, NOW)
+    assert cmd == ClearCommand('all', None)
+    with pytest.raises(CommandError, match='UTF-8'):
+        parse_command(b'\xff\xfe', PLANT, N, NOW)
+    with pytest.raises(CommandError, match='JSON text'):
+        parse_command(None, PLANT, N, NOW)
+
+
+def test_set_normalizes_names_and_defaults_onset_to_now():
+    cmd = parse_command(_set(id='abc'), PLANT, N, NOW)
+    assert isinstance(cmd, SetCommand)
+    assert (cmd.agent, cmd.channel, cmd.id) == (2, 'sensor', 'abc')
+    assert cmd.spec == {'profile': 'bias', 'components': [0], 'onset': NOW, 'duration': None,
+                        'value': 0.5}
+    d = cmd.to_dict()
+    assert d['command'] == 'set' and d['agent'] == 2 and d['id'] == 'abc'
+    assert json.loads(json.dumps(d)) == d
+    assert 'agent 2 sensor' in cmd.summary()
+
+
+@pytest.mark.parametrize('comps,expect', [
+    ('all', [0, 1, 2, 3]), ('y2', [2]), (3, [3]), ([0, 'y2_dot'], [0, 3]), (_DROP, [0, 1, 2, 3])])
+def test_component_forms(comps, expect):
+    kw = {'components': comps}
+    if comps is not _DROP and comps != 'all' and isinstance(comps, list):
+        kw['value'] = [0.1] * len(comps)
+    cmd = parse_command(_set(**kw), PLANT, N, NOW)
+    assert cmd.spec['components'] == expect
+
+
+def test_actuator_by_input_name_and_vector_params():
+    text = json.dumps({'command': 'set', 'agent': 4, 'channel': 'actuator', 'profile': 'sinusoid',
+                       'amplitude': [0.3], 'frequency': 2, 'relative': True,
+                       'components': PLANT.input_names[0]})
+    cmd = parse_command(text, PLANT, N, NOW)
+    assert cmd.spec['components'] == [0]
+    assert cmd.spec['amplitude'] == [0.3] and cmd.spec['frequency'] == 2.0
+    assert cmd.spec['relative'] is True
+
+
+def test_onset_now_and_future_accepted_past_rejected():
+    assert parse_command(_set(onset=NOW), PLANT, N, NOW).spec['onset'] == NOW
+    assert parse_command(_set(onset=NOW - 1e-12), PLANT, N, NOW).spec['onset'] == NOW - 1e-12
+    assert parse_command(_set(onset=12.0, duration=3), PLANT, N, NOW).spec['duration'] == 3.0
+    with pytest.raises(CommandError, match='in the past'):
+        parse_command(_set(onset=NOW - 1e-6), PLANT, N, NOW)
+    with pytest.raises(CommandError, match='onset must be >= 0'):
+        parse_command(_set(onset=-1.0), PLANT, N, -5.0)
+
+
+def test_clear_forms():
+    assert parse_command('{"command": "clear"}', PLANT, N, NOW) == ClearCommand('all', None)
+    c = parse_command('{"command": "clear", "agent": 3, "channel": "actuator", "id": "x"}',
+                      PLANT, N, NOW)
+    assert c == ClearCommand(3, 'actuator', 'x')
+    assert c.to_dict() == {'command': 'clear', 'agent': 3, 'channel': 'actuator', 'id': 'x'}
+    c = parse_command('{"command": "clear", "agent": "all", "channel": "all"}', PLANT, N, NOW)
+    assert c == ClearCommand('all', None)
+
+
+def test_command_id_never_raises():
+    assert command_id('{"command": "x", "id": "q1"}') == 'q1'
+    assert command_id('nonsense') is None
+    assert command_id('[1]') is None
+    assert command_id('{"id": 3}') is None
+
+
+def _cmd(**kw):
+    return parse_command(_set(**kw), PLANT, N, NOW)
+
+
+def _clear(**kw):
+    return parse_command(json.dumps({'command': 'clear', **kw}), PLANT, N, NOW)
+
+
+def test_book_empty_then_set_adds_and_replaces():
+    book = FaultBook(N)
+    assert book.fault_set(1) == {'agent': 1, 'seq': 0, 'faults': {'sensor': [], 'actuator': []}}
+    assert book.apply(_cmd()) == [2]
+    assert book.apply(_cmd(components=['y2'], value=0.1)) == [2]
+    fs = book.fault_set(2)
+    assert fs['seq'] == 2
+    assert [f['components'] for f in fs['faults']['sensor']] == [[0], [2]]
+    # Same component set: replaced (moves to the end), others kept.
+    book.apply(_cmd(profile='ramp', value=_DROP, slope=0.2))
+    fs = book.fault_set(2)
+    assert fs['seq'] == 3
+    assert [(f['profile'], f['components']) for f in fs['faults']['sensor']] == \
+        [('bias', [2]), ('ramp', [0])]
+    # A different component set that overlaps is a separate fault (contributions add up).
+    book.apply(_cmd(components=[0, 2], value=[1.0, 2.0]))
+    assert len(book.faults(2, 'sensor')) == 3
+    assert book.fault_set(1)['seq'] == 0
+    assert book.faults(2, 'actuator') == []
+
+
+def test_book_clear_semantics():
+    book = FaultBook(N)
+    for a in (1, 2, 3):
+        book.apply(_cmd(agent=a))
+        book.apply(_cmd(agent=a, channel='actuator', components='all'))
+    assert book.apply(_clear(agent=1, channel='sensor')) == [1]
+    assert book.faults(1, 'sensor') == [] and len(book.faults(1, 'actuator')) == 1
+    assert book.apply(_clear(agent=2)) == [2]
+    assert book.fault_set(2)['faults'] == {'sensor': [], 'actuator': []}
+    assert len(book.faults(3, 'sensor')) == 1
+    assert book.apply(_clear(channel='actuator')) == [1, 2, 3, 4]
+    assert book.faults(1, 'actuator') == [] and len(book.faults(3, 'sensor')) == 1
+    seqs = [book.seq(a) for a in book.agents]
+    assert book.apply(_clear()) == [1, 2, 3, 4]
+    assert all(book.faults(a, ch) == [] for a in book.agents for ch in ('sensor', 'actuator'))
+    assert [book.seq(a) for a in book.agents] == [s + 1 for s in seqs]
+
+
+def test_book_returns_copies():
+    book = FaultBook(N)
+    book.apply(_cmd())
+    book.fault_set(2)['faults']['sensor'][0]['value'] = 99.0
+    book.faults(2, 'sensor')[0]['components'].append(3)
+    assert book.faults(2, 'sensor')[0]['value'] == 0.5
+    assert book.faults(2, 'sensor')[0]['components'] == [0]
+
+
+def test_book_rejects_bad_inputs():
+    with pytest.raises(ValueError):
+        FaultBook(0)
+    with pytest.raises(ValueError):
+        FaultBook(2, [FaultEntry(3, 'sensor', {'profile': 'bias', 'components': [0]})])
+    with pytest.raises(KeyError):
+        FaultBook(2).fault_set(3)
+    with pytest.raises(TypeError):
+        FaultBook(2).apply({'command': 'clear'})
+
+
+def test_book_seeded_from_scenario_schedule():
+    sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
+    book = FaultBook.from_scenario(sc)
+    assert book.num_followers == sc.num_followers == 4
+    for a in book.agents:
+        fs = book.fault_set(a)
+        assert fs['agent'] == a and fs['seq'] == 0
+        assert fs['faults']['sensor'] == [{'profile': 'ramp', 'components': [0], 'onset': 0.0,
+                                           'duration': None, 'slope': 0.2, 'offset': 0.0}]
+        (act,) = fs['faults']['actuator']
+        assert act['profile'] == 'sinusoid' and act['amplitude'] == 0.1
+        assert act['components'] == [0]
+        assert fs['faults'] == json.loads(json.dumps(fs['faults']))
+    # The scenario shares one spec dict between agents: changing one agent leaves the others.
+    book.apply(_cmd(agent=1, profile='ramp', value=_DROP, slope=0.7))
+    assert book.faults(1, 'sensor')[0]['slope'] == 0.7
+    assert book.faults(2, 'sensor')[0]['slope'] == 0.2
+    assert sc.faults_for(1, 'sensor')[0]['slope'] == 0.2
+
+
+def test_scheduled_entries_on_same_components_replace_in_file_order():
+    e1 = FaultEntry(1, 'sensor', {'profile': 'bias', 'components': [0], 'value': 1.0})
+    e2 = FaultEntry(1, 'sensor', {'profile': 'bias', 'components': [0], 'value': 2.0})
+    book = FaultBook(1, [e1, e2])
+    assert [f['value'] for f in book.faults(1, 'sensor')] == [2.0]
+
+
+def test_fault_set_specs_rebuild_the_same_faults():
+    """What a follower does with a fault set: make_fault per spec, same delta as direct."""
+    book = FaultBook(N)
+    book.apply(_cmd(profile='ramp', value=_DROP, slope=[0.2, -0.1], offset=0.5,
+                    components=['y1', 'y2'], onset=6.0, duration=4.0))
+    wire = json.loads(json.dumps(book.fault_set(2)))
+    ch = FaultChannel(PLANT.n, [make_fault(s, PLANT.n) for s in wire['faults']['sensor']])
+    y = np.zeros(PLANT.n)
+    assert np.allclose(ch.apply(5.0, y)[1], 0.0)
+    assert np.allclose(ch.apply(8.0, y)[1], [0.5 + 0.4, 0, 0.5 - 0.2, 0])
+    assert np.allclose(ch.apply(10.0, y)[1], 0.0)
+
+
+def test_run_clock():
+    clk = RunClock()
+    assert clk.now() == 0.0
+    clk.on_leader_stamp(10**9)
+    assert clk.now() == 0.0                       # no start signal yet
+    clk.on_start(json.dumps({'start_ns': 2 * 10**9, 'dt_ns': 10**6, 'mode': 'realtime'}))
+    assert clk.now() == 0.0                       # stamp of an earlier run forgotten
+    clk.on_leader_stamp(2 * 10**9 + 1234 * 10**6)
+    assert clk.now() == pytest.approx(1.234)
+    clk.on_start(json.dumps({'start_ns': 2 * 10**9, 'dt_ns': 10**6}))   # repeated: kept
+    assert clk.now() == pytest.approx(1.234)
+    clk.on_start(json.dumps({'start_ns': 9 * 10**9, 'dt_ns': 10**6}))   # new run
+    assert clk.now() == 0.0
+    for bad in ('[]', '{"start_ns": 1.5, "dt_ns": 1}', '{"start_ns": 1, "dt_ns": 0}', 'x'):
+        with pytest.raises(ValueError):
+            clk.on_start(bad)
+    assert clk.start_ns == 9 * 10**9
