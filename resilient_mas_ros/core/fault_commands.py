@@ -245,10 +245,11 @@ def _components(v, names):
 
 
 def _parse_set(obj, plant, num_followers, now):
-    for k in ('agent', 'channel'):
-        if k not in obj:
-            raise CommandError(f"set needs '{k}'")
+    if 'agent' not in obj:
+        raise CommandError("set needs 'agent'")
     agent = _agent(obj['agent'], num_followers, allow_all=False)
+    if 'channel' not in obj:
+        raise CommandError("set needs 'channel'")
     channel = _channel(obj['channel'], allow_all=False)
     names, dim = ((plant.state_names, plant.n) if channel == 'sensor'
                   else (plant.input_names, plant.m))

@@ -24,6 +24,7 @@ Profiles (parameters in brackets, times in scenario seconds):
 every selected component) or one number per selected component.
 """
 from dataclasses import dataclass, field
+import json
 import math
 
 import numpy as np
@@ -209,6 +210,11 @@ def make_fault(spec, dim, where=''):
     return Fault(prof, tuple(comps), params, onset, duration, dim)
 
 
+def json_key(spec):
+    """Canonical JSON text of a fault spec (for equality of specs)."""
+    return json.dumps(spec, sort_keys=True)
+
+
 class FaultChannel:
     """All faults of one channel of one agent; ``apply`` returns ``(y + delta, delta)``.
 
@@ -230,6 +236,19 @@ class FaultChannel:
         """Remove every fault of this channel."""
         self.faults = []
 
+    def replace_all(self, specs):
+        """Make the channel hold exactly ``specs`` (validated dicts as ``Fault.to_dict``).
+
+        A fault whose spec is unchanged keeps its object, so its state (the value a ``stuck``
+        fault holds, a ``noise`` generator) survives an update of the set.
+        """
+        old = {json_key(f.to_dict()): f for f in self.faults}
+        new = []
+        for spec in specs:
+            f = make_fault(spec, self.dim)
+            new.append(old.get(json_key(f.to_dict()), f))
+        self.faults = new
+
     @property
     def time_only(self):
         """True when every fault of the channel depends on t alone."""
@@ -237,7 +256,6 @@ class FaultChannel:
 
     def signature(self):
         """Hashable description of the faults; equal signatures + time_only = equal deltas."""
-        import json
         return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
 
     def apply(self, t, y):

@@ -1,0 +1,247 @@
+"""``resilient-mas inject``: send one fault command to the running fault injector.
+
+::
+
+    resilient-mas inject set --agent 2 --channel sensor --profile bias --value 0.5 \\
+        --components y1 [--onset T] [--duration D] [--param key=value ...]
+    resilient-mas inject clear [--agent 2|all] [--channel sensor|actuator]
+    resilient-mas inject raw '{"command": "clear", "agent": 2}'
+
+It builds the JSON command (format: :mod:`resilient_mas_ros.core.fault_commands`), waits up to
+``--timeout`` s for the injector's subscription to match, publishes the command once, waits up
+to ``--timeout`` s more for the injector's event answering it, and prints that event. Exit
+status: 0 accepted, 1 rejected, 2 no injector (or no answer) within the timeout.
+``--print-only`` prints the JSON and the equivalent ``ros2 topic pub`` line without ROS.
+
+Validation is the injector's (it knows the scenario); this tool only shapes the JSON. To find
+its own answer among other clients' events it adds an ``"id"`` to the command (``raw`` too,
+when the text is a JSON object without one).
+"""
+import json
+import os
+import sys
+import time
+import uuid
+
+from .core.faults import CHANNELS, PROFILES
+
+DEFAULT_TIMEOUT = 10.0
+EXIT_ACCEPTED, EXIT_REJECTED, EXIT_NO_INJECTOR = 0, 1, 2
+_SPIN_STEP = 0.05
+
+
+def register(subparsers):
+    """Add ``inject`` (with verbs ``set``, ``clear``, ``raw``) to the ``resilient-mas`` CLI."""
+    import argparse
+
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--timeout', type=float, default=DEFAULT_TIMEOUT, metavar='S',
+                        help='seconds to wait for the injector, and again for its answer '
+                        f'(default {DEFAULT_TIMEOUT:g})')
+    common.add_argument('--print-only', action='store_true',
+                        help='print the JSON and the equivalent ros2 topic pub line; no ROS')
+
+    p = subparsers.add_parser('inject', help='send a live fault command to the fault injector',
+                              description=__doc__.split('::')[0].strip(),
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    verbs = p.add_subparsers(dest='verb', metavar='VERB')
+    verbs.required = True
+
+    s = verbs.add_parser('set', parents=[common], help='add or replace a fault',
+                         description='Add a fault on one agent channel, or replace the fault on '
+                         'the same component set. Profiles and their parameters: ' +
+                         '; '.join(f'{k} [{", ".join(v["required"] + tuple(v["optional"]))}]'
+                                   for k, v in PROFILES.items()))
+    s.add_argument('--agent', type=int, required=True, help='follower id (1..N)')
+    s.add_argument('--channel', choices=CHANNELS, required=True)
+    s.add_argument('--profile', choices=sorted(PROFILES), required=True)
+    s.add_argument('--value', type=_json_value, metavar='X',
+                   help='the value parameter (bias, step): a number or a JSON list')
+    s.add_argument('--components', nargs='+', metavar='C',
+                   help="component names or 0-based indices (also comma separated), or 'all' "
+                   '(default all)')
+    s.add_argument('--onset', type=float, metavar='T', help='scenario time (s); default now')
+    s.add_argument('--duration', type=float, metavar='D', help='seconds; default forever')
+    s.add_argument('--param', action='append', default=[], metavar='KEY=VALUE',
+                   help='another profile parameter, VALUE as JSON when it parses (numbers, '
+                   'lists, true/false), else a string; repeatable')
+    s.set_defaults(func=_run, build=_build_set)
+
+    c = verbs.add_parser('clear', parents=[common], help='remove faults')
+    c.add_argument('--agent', type=_agent_arg, default='all', help="follower id or 'all' "
+                   '(default all)')
+    c.add_argument('--channel', choices=CHANNELS + ('all',), default='all',
+                   help='default: both channels')
+    c.set_defaults(func=_run, build=_build_clear)
+
+    r = verbs.add_parser('raw', parents=[common], help='send a JSON command text as it is')
+    r.add_argument('text', help='the JSON command')
+    r.set_defaults(func=_run, build=lambda a: a.text)
+
+
+def _json_value(s):
+    try:
+        return json.loads(s)
+    except ValueError:
+        return s
+
+
+def _agent_arg(s):
+    if s == 'all':
+        return s
+    try:
+        return int(s)
+    except ValueError:
+        import argparse
+        raise argparse.ArgumentTypeError(f"must be a follower id or 'all', got {s!r}") from None
+
+
+def _components_arg(tokens):
+    out = []
+    for tok in tokens:
+        for part in (p.strip() for p in tok.split(',')):
+            if part:
+                out.append(int(part) if part.lstrip('-').isdigit() else part)
+    return 'all' if out == ['all'] else out
+
+
+def _build_set(args):
+    cmd = {'command': 'set', 'agent': args.agent, 'channel': args.channel,
+           'profile': args.profile}
+    if args.value is not None:
+        cmd['value'] = args.value
+    if args.components is not None:
+        cmd['components'] = _components_arg(args.components)
+    if args.onset is not None:
+        cmd['onset'] = args.onset
+    if args.duration is not None:
+        cmd['duration'] = args.duration
+    for kv in args.param:
+        key, sep, val = kv.partition('=')
+        key = key.strip()
+        if not sep or not key:
+            raise SystemExit(f'resilient-mas inject: error: --param wants KEY=VALUE, got {kv!r}')
+        if key in cmd:
+            raise SystemExit(f'resilient-mas inject: error: --param {key} given twice (or also '
+                             'as an option)')
+        cmd[key] = _json_value(val)
+    return json.dumps(cmd)
+
+
+def _build_clear(args):
+    return json.dumps({'command': 'clear', 'agent': args.agent, 'channel': args.channel})
+
+
+def ros2_pub_line(text):
+    """The ``ros2 topic pub --once`` shell line that publishes command ``text``.
+
+    The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
+    word (``\\``, ``"``, ``$`` and backquote escaped).
+    """
+    from . import topics
+
+    yaml_text = "{data: '" + text.replace("'", "''") + "'}"
+    for ch in ('\\', '"', '$', '`'):
+        yaml_text = yaml_text.replace(ch, '\\' + ch)
+    return f'ros2 topic pub --once {topics.INJECTOR_COMMAND} std_msgs/msg/String "{yaml_text}"'
+
+
+def with_id(text, cid):
+    """Give a JSON-object command text the id ``cid`` unless it has one.
+
+    Returns ``(text, id)``: the text with ``"id"`` inserted textually right after the opening
+    brace (so the rest, mistakes included, reaches the injector unchanged) and the id to match
+    the answer by; ``id`` is None for text that is not a JSON object (match by text then).
+    """
+    try:
+        obj = json.loads(text)
+    except (ValueError, RecursionError):
+        return text, None
+    if not isinstance(obj, dict):
+        return text, None
+    if 'id' in obj:
+        return text, obj['id'] if isinstance(obj['id'], str) else None
+    body = text.lstrip()[1:]
+    sep = '' if body.strip().startswith('}') else ', '
+    return '{"id": ' + json.dumps(cid) + sep + body, cid
+
+
+def _matches(ev, text, cid):
+    if not isinstance(ev, dict):
+        return False
+    if cid is not None:
+        return ev.get('id') == cid
+    return ev.get('command') == text
+
+
+def send(text, timeout=DEFAULT_TIMEOUT):
+    """Publish one command and wait for the injector's answer.
+
+    :param text: the JSON command (an id is added, see :func:`with_id`).
+    :param timeout: seconds to wait for the injector's subscription, and again for the answer.
+    :returns: ``(event dict or None, message)``; None when no injector or no answer in time.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from . import topics
+
+    text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = None
+    try:
+        node = rclpy.create_node(f'resilient_mas_inject_{os.getpid()}', context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        answers = []
+
+        def on_event(msg):
+            try:
+                ev = json.loads(msg.data)
+            except ValueError:
+                return
+            if _matches(ev, text, cid):
+                answers.append(ev)
+
+        node.create_subscription(String, topics.INJECTOR_EVENTS, on_event, topics.EVENTS_QOS)
+        pub = node.create_publisher(String, topics.INJECTOR_COMMAND, topics.COMMAND_QOS)
+        deadline = time.monotonic() + timeout
+        while (pub.get_subscription_count() == 0
+               or node.count_publishers(topics.INJECTOR_EVENTS) == 0):
+            if time.monotonic() > deadline:
+                return None, (f'no fault injector found: nothing subscribed to '
+                              f'{topics.INJECTOR_COMMAND} within {timeout:g} s (is it running, '
+                              f'with the same ROS_DOMAIN_ID '
+                              f"{os.environ.get('ROS_DOMAIN_ID', '0')}?)")
+            executor.spin_once(timeout_sec=_SPIN_STEP)
+        pub.publish(String(data=text))
+        deadline = time.monotonic() + timeout
+        while not answers:
+            if time.monotonic() > deadline:
+                return None, (f'the fault injector did not answer on {topics.INJECTOR_EVENTS} '
+                              f'within {timeout:g} s')
+            executor.spin_once(timeout_sec=_SPIN_STEP)
+        return answers[0], ''
+    finally:
+        if node is not None:
+            node.destroy_node()
+        ctx.try_shutdown()
+
+
+def _run(args):
+    text = args.build(args)
+    if args.print_only:
+        print(text)
+        print(ros2_pub_line(text))
+        return EXIT_ACCEPTED
+    ev, message = send(text, args.timeout)
+    if ev is None:
+        print(f'resilient-mas inject: {message}', file=sys.stderr)
+        return EXIT_NO_INJECTOR
+    print(json.dumps(ev))
+    status = ev.get('event')
+    print(f"{status}: {ev.get('reason', '')}", file=sys.stderr)
+    return EXIT_ACCEPTED if status == 'accepted' else EXIT_REJECTED

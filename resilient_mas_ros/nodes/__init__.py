@@ -1,0 +1,1 @@
+"""ROS 2 nodes: thin plumbing around the numeric core (messages in -> numpy -> core -> out)."""

@@ -1,0 +1,152 @@
+"""What every node of a run shares: parameters, scenario loading, start signal, spinning."""
+import json
+import os
+from pathlib import Path
+import sys
+
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from std_msgs.msg import String
+
+from .. import topics
+from ..core.errors import DesignError, GraphError, ScenarioError
+from ..core.scenario import load_scenario
+
+MODES = ('lockstep', 'realtime')
+
+
+class RunError(RuntimeError):
+    """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
+
+
+def resolve_scenario(path):
+    """A scenario path, or a bare name looked up in the installed package's config/."""
+    p = Path(path)
+    if p.is_file() or p.suffix in ('.yaml', '.yml') and p.parent != Path('.'):
+        return p
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('resilient_mas_ros')) / 'config'
+    except Exception:   # noqa: BLE001 - not installed through ament: use the source tree
+        share = Path(__file__).resolve().parents[2] / 'config'
+    for cand in (share / p.name, share / f'{p.name}.yaml'):
+        if cand.is_file():
+            return cand
+    return p
+
+
+def declare_run_parameters(node):
+    """Declare the parameters every run node has; returns them as a dict.
+
+    ``scenario`` (path or name), ``mode`` (lockstep|realtime), ``protocol`` ('' = scenario's),
+    ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``start_timeout`` [s],
+    ``step_timeout`` [s] (lockstep: longest wait for a peer's step data).
+    """
+    ro = ParameterDescriptor(read_only=True)
+    specs = [('scenario', '', 'scenario YAML path or name in config/'),
+             ('mode', 'lockstep', 'lockstep | realtime'),
+             ('protocol', '', "protocol override ('' = the scenario's)"),
+             ('duration', 0.0, 'run length override [s] (<= 0: the scenario file)'),
+             ('seed', -1, 'initial-state seed override (-1: the scenario file)'),
+             ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
+             ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing')]
+    for name, default, desc in specs:
+        node.declare_parameter(name, default, ParameterDescriptor(
+            description=desc, read_only=ro.read_only))
+    p = {name: node.get_parameter(name).value for name, _, _ in specs}
+    if not p['scenario']:
+        raise RunError('parameter "scenario" is required (a YAML path or a name in config/)')
+    if p['mode'] not in MODES:
+        raise RunError(f'parameter "mode" must be one of {MODES}, got {p["mode"]!r}')
+    for k in ('start_timeout', 'step_timeout'):
+        if not p[k] > 0:
+            raise RunError(f'parameter "{k}" must be > 0, got {p[k]}')
+    return p
+
+
+def lock_parameters(node):
+    """After all declarations: refuse any parameter change while the run goes on."""
+    node.add_on_set_parameters_callback(_reject_runtime_changes)
+
+
+def _reject_runtime_changes(params):
+    names = [p.name for p in params if p.name != 'use_sim_time']
+    if names:
+        return SetParametersResult(successful=False,
+                                   reason=f'{names} cannot change during a run')
+    return SetParametersResult(successful=True)
+
+
+def load_run_scenario(p):
+    """The scenario with the node's overrides applied (identical in every process)."""
+    sc = load_scenario(resolve_scenario(p['scenario']))
+    return sc.with_overrides(protocol=p['protocol'] or None,
+                             duration=p['duration'] if p['duration'] > 0 else None,
+                             seed=p['seed'] if p['seed'] >= 0 else None)
+
+
+def run_dt_ns(scenario, mode):
+    """Step of a run in integer ns: scenario dt in lockstep, 1 / realtime_rate in realtime."""
+    dt = scenario.dt if mode == 'lockstep' else 1.0 / scenario.realtime_rate
+    return int(round(dt * 1e9))
+
+
+def run_steps(scenario, dt_ns):
+    """Number of steps K of the run (samples 0..K)."""
+    return int(round(scenario.duration * 1e9 / dt_ns))
+
+
+def start_subscription(node, callback):
+    """Subscribe to the latched start signal; callback gets the decoded dict."""
+    def cb(msg):
+        try:
+            d = json.loads(msg.data)
+        except ValueError:
+            node.get_logger().error(f'ignoring malformed start signal {msg.data!r}')
+            return
+        callback(d)
+    return node.create_subscription(String, topics.START, cb, topics.LATCHED_QOS)
+
+
+def make_executor():
+    """EventsExecutor where available (meets 1 kHz on 2 cores), else single-threaded."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:   # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+
+
+def run_node(factory, args=None):
+    """The one shutdown idiom: build, spin until done, clean up; exit status for main().
+
+    ``factory()`` returns a node with a ``done`` attribute (None while running, else an exit
+    status) and an optional ``finish()`` method called on the way out.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        ex = make_executor()
+        ex.add_node(node)
+        while rclpy.ok() and node.done is None:
+            ex.spin_once(timeout_sec=0.1)
+        status = node.done or 0
+    except (RunError, ScenarioError, DesignError, GraphError, ParameterException) as exc:
+        name = node.get_name() if node is not None else os.path.basename(sys.argv[0])
+        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = 130 if node is None or node.done is None else node.done
+    finally:
+        if node is not None:
+            fin = getattr(node, 'finish', None)
+            if fin is not None:
+                fin()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,322 @@
+"""Follower node: one agent's plant, faults and protocol; talks only to its graph neighbors.
+
+Subscribes to exactly: the ``shared`` topic of each in-neighbor (per the graph), the leader's
+state if pinned, its own ``faults`` topic from the injector, the start signal and lockstep
+window (coordination), the in-neighbors' ``ready`` announcements (protocol check) and /clock
+when ``use_sim_time`` is set. Never to ground truth.
+"""
+import json
+import sys
+import time
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Int64, String
+from sensor_msgs.msg import JointState
+
+from .. import msgs, topics
+from ..cli_sim import design_for
+from ..core.agents import FollowerAgent
+from ..core.protocols import SHARED_MEANING
+from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
+                     run_dt_ns, run_node,
+                     run_steps, start_subscription)
+
+
+class FollowerNode(Node):
+    """Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`."""
+
+    def __init__(self):
+        super().__init__('follower')
+        p = declare_run_parameters(self)
+        self.declare_parameter('agent_id', 0)
+        self.declare_parameter('use_injector', True)
+        self.declare_parameter('publish_eval', True)
+        self.declare_parameter('trajectory_file', '')
+        self.agent_id = int(self.get_parameter('agent_id').value)
+        self.use_injector = bool(self.get_parameter('use_injector').value)
+        self.publish_eval = bool(self.get_parameter('publish_eval').value)
+        self.trajectory_file = self.get_parameter('trajectory_file').value
+        self.p = p
+        self.done = None
+        sc = load_run_scenario(p)
+        if not 1 <= self.agent_id <= sc.num_followers:
+            raise RunError(f'parameter agent_id must be 1..{sc.num_followers} for scenario '
+                           f'{sc.name}, got {self.agent_id}')
+        self.scenario = sc
+        self.mode = p['mode']
+        self.dt_ns = run_dt_ns(sc, self.mode)
+        self.K = run_steps(sc, self.dt_ns)
+        design = design_for(sc)
+        self.agent = FollowerAgent(sc, design, self.agent_id, dt=self.dt_ns * 1e-9)
+        proto = self.agent.protocol
+        self.protocol = self.agent.protocol_name
+        self.names = list(sc.plant.state_names)
+        self.inames = list(sc.plant.input_names)
+        self.est_labels = [lb for lb, _ in proto.estimate_layout]
+        self.est_names = msgs.estimate_names(self.est_labels, self.names)
+        self.fault_names = msgs.fault_names(self.names, self.inames)
+        self.neighbors = proto.neighbor_ids
+        self.pinned = proto.needs_leader
+        # lockstep buffers: step -> vector, per in-neighbor and for the leader
+        self.nbr_buf = {j: {} for j in self.neighbors}
+        self.leader_buf = {}
+        self.latest_nbr = {}
+        self.latest_leader = None
+        self.window = -1
+        self.k = 0
+        self.start_ns = None
+        self.faults_seq = None if self.use_injector else -1
+        self.nbr_ready = {}
+        self.waiting_since = None
+        self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
+
+        q = topics.STATE_QOS
+        self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
+        self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
+        self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
+        self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
+        self.pub_prog = self.create_publisher(Int64, topics.PROGRESS, q)
+        self.pub_ready = self.create_publisher(String, topics.READY, topics.LATCHED_QOS)
+        if self.publish_eval:
+            self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
+            self.pub_fault = self.create_publisher(JointState, topics.EVAL_FAULT, q)
+            self.pub_est = self.create_publisher(JointState, topics.EVAL_ESTIMATES, q)
+        for j in self.neighbors:
+            self.create_subscription(JointState, topics.follower_topic(j, topics.SHARED),
+                                     lambda m, j=j: self.on_shared(j, m), q)
+            self.create_subscription(String, topics.follower_topic(j, topics.READY),
+                                     lambda m, j=j: self.on_neighbor_ready(j, m),
+                                     topics.LATCHED_QOS)
+        if self.pinned:
+            self.create_subscription(JointState, topics.LEADER_STATE, self.on_leader, q)
+        if self.use_injector:
+            self.create_subscription(String, topics.FAULTS, self.on_faults, topics.LATCHED_QOS)
+        start_subscription(self, self.on_start)
+        if self.mode == 'lockstep':
+            self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
+        lock_parameters(self)
+        self.t_created = time.monotonic()
+        self.watchdog = self.create_timer(0.5, self.check_timeouts)
+        self.timer = None
+        self.get_logger().info(
+            f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '
+            f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.K} steps of '
+            f'{self.dt_ns / 1e6:g} ms')
+        self.maybe_ready()
+
+    # -- start-up -------------------------------------------------------------------------------
+    def maybe_ready(self):
+        """Announce readiness once the fault set is in (when an injector is used)."""
+        if self.faults_seq is None:
+            return
+        self.pub_ready.publish(String(data=json.dumps({
+            'agent': self.agent_id, 'protocol': self.protocol,
+            'shared': SHARED_MEANING[self.protocol], 'mode': self.mode,
+            'steps': self.K, 'dt_ns': self.dt_ns})))
+
+    def on_neighbor_ready(self, j, msg):
+        d = json.loads(msg.data)
+        self.nbr_ready[j] = d
+        mine = SHARED_MEANING[self.protocol]
+        if d.get('shared') != mine or d.get('protocol') != self.protocol:
+            self.fail(f'follower {self.agent_id} runs protocol {self.protocol} but its '
+                      f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '
+                      'mean different things; run every follower with the same protocol')
+        elif d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns:
+            self.fail(f'follower {j} runs mode {d.get("mode")} with step {d.get("dt_ns")} ns, '
+                      f'this follower {self.mode} with {self.dt_ns} ns')
+
+    def on_faults(self, msg):
+        try:
+            d = json.loads(msg.data)
+            f = d['faults']
+            self.agent.sensor.replace_all(f.get('sensor', []))
+            self.agent.actuator.replace_all(f.get('actuator', []))
+        except (ValueError, KeyError, TypeError) as exc:
+            self.get_logger().error(f'ignoring malformed fault set: {exc}')
+            return
+        first = self.faults_seq is None
+        self.faults_seq = d.get('seq', 0)
+        self.get_logger().info(f'fault set #{self.faults_seq}: {len(f.get("sensor", []))} sensor, '
+                               f'{len(f.get("actuator", []))} actuator faults')
+        if first:
+            self.maybe_ready()
+
+    def on_start(self, d):
+        if self.start_ns is not None:
+            return
+        if d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns or d.get('steps') != self.K:
+            self.fail(f'start signal {d} does not match this follower (mode {self.mode}, '
+                      f'dt {self.dt_ns} ns, {self.K} steps)')
+            return
+        self.start_ns = int(d['start_ns'])
+        self.measure_and_share()
+        if self.mode == 'realtime':
+            self.timer = self.create_timer(self.dt_ns * 1e-9, self.on_tick)
+        else:
+            self.try_advance()
+
+    # -- data in ----------------------------------------------------------------------------------
+    def step_of(self, msg):
+        """Step index k of a state message (stamps are start + k dt exactly)."""
+        return (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.dt_ns
+
+    def on_shared(self, j, msg):
+        if msg.header.frame_id != self.protocol:
+            self.fail(f'follower {j} shares a {msg.header.frame_id!r} vector but follower '
+                      f'{self.agent_id} runs {self.protocol}: protocols must match')
+            return
+        if self.start_ns is None:
+            return
+        v = msgs.values(msg)
+        self.latest_nbr[j] = v
+        if self.mode == 'lockstep':
+            self.nbr_buf[j][self.step_of(msg)] = v
+            self.try_advance()
+
+    def on_leader(self, msg):
+        if self.start_ns is None:
+            return
+        v = msgs.values(msg)
+        self.latest_leader = v
+        if self.mode == 'lockstep':
+            self.leader_buf[self.step_of(msg)] = v
+            self.try_advance()
+
+    def on_window(self, msg):
+        self.window = max(self.window, int(msg.data))
+        self.try_advance()
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def stamp(self, k):
+        return self.start_ns + k * self.dt_ns
+
+    def measure_and_share(self):
+        """Measure at the current step k and publish everything known at step k."""
+        k, a = self.k, self.agent
+        xbar = a.measure(k)
+        st = self.stamp(k)
+        self.pub_meas.publish(msgs.joint_state(self.names, xbar, st))
+        self.pub_shared.publish(msgs.joint_state(self.names, a.shared(), st, self.protocol))
+        h = self.history
+        h['x'].append(a.plant.x.copy())
+        h['xbar'].append(xbar)
+        h['delta_s'].append(a.delta_s)
+        h['z'].append(a.protocol.z.copy())
+        if self.publish_eval:
+            self.pub_gt.publish(msgs.joint_state(self.names, a.plant.x, st))
+            if self.est_names:
+                est = np.concatenate([a.protocol.z[s] for _, s in a.protocol.estimate_layout])
+                self.pub_est.publish(msgs.joint_state(self.est_names, est, st))
+
+    def compute(self, neighbors, leader):
+        """Advance from step k to k+1 with the given inputs; publish inputs and progress."""
+        k, a = self.k, self.agent
+        u, ubar, delta_a = a.advance(k, neighbors, leader)
+        st = self.stamp(k)
+        self.pub_u.publish(msgs.joint_state(self.inames, u, st))
+        self.pub_ubar.publish(msgs.joint_state(self.inames, ubar, st))
+        if self.publish_eval:
+            self.pub_fault.publish(msgs.joint_state(
+                self.fault_names, np.concatenate([a.delta_s, delta_a]), st))
+        h = self.history
+        h['u'].append(u)
+        h['ubar'].append(ubar)
+        h['delta_a'].append(delta_a)
+        self.pub_prog.publish(Int64(data=k))
+        self.k = k + 1
+        self.measure_and_share()
+        if self.k >= self.K:
+            self.finish_run()
+
+    def try_advance(self):
+        """Lockstep: compute every step whose data is complete and inside the window."""
+        while self.done is None and self.start_ns is not None and self.k < self.K:
+            k = self.k
+            if k > self.window:
+                return self.mark_waiting()
+            if self.pinned and k not in self.leader_buf:
+                return self.mark_waiting()
+            if any(k not in self.nbr_buf[j] for j in self.neighbors):
+                return self.mark_waiting()
+            nbrs = {j: self.nbr_buf[j].pop(k) for j in self.neighbors}
+            leader = self.leader_buf.pop(k) if self.pinned else None
+            self.waiting_since = None
+            self.compute(nbrs, leader)
+
+    def mark_waiting(self):
+        if self.waiting_since is None:
+            self.waiting_since = time.monotonic()
+
+    def on_tick(self):
+        """Realtime: do every step that is due on the node clock, with the latest data."""
+        if self.done is not None:
+            return
+        now = self.get_clock().now().nanoseconds
+        due = min((now - self.start_ns) // self.dt_ns + 1, self.K)
+        while self.k < due and self.done is None:
+            if self.pinned and self.latest_leader is None or \
+                    len(self.latest_nbr) < len(self.neighbors):
+                # neighbors' first samples not in yet: hold the input at zero this step
+                nbrs = {j: self.latest_nbr.get(j, np.zeros(len(self.names)))
+                        for j in self.neighbors}
+                leader = self.latest_leader if self.latest_leader is not None else \
+                    np.zeros(len(self.names))
+            else:
+                nbrs, leader = self.latest_nbr, self.latest_leader
+            self.compute(nbrs, leader if self.pinned else None)
+
+    def check_timeouts(self):
+        if self.done is not None:
+            return
+        now = time.monotonic()
+        if self.start_ns is None:
+            if now - self.t_created > self.p['start_timeout']:
+                what = 'its fault set from the fault_injector' if self.faults_seq is None \
+                    else 'the start signal from the leader'
+                self.fail(f'follower {self.agent_id}: no {what} within '
+                          f'{self.p["start_timeout"]:g} s (is it running in ROS_DOMAIN_ID '
+                          'of this node?)')
+            return
+        if self.waiting_since is not None and now - self.waiting_since > self.p['step_timeout']:
+            k = self.k
+            missing = [f'follower {j}' for j in self.neighbors if k not in self.nbr_buf[j]]
+            if self.pinned and k not in self.leader_buf:
+                missing.append('the leader')
+            if k > self.window:
+                missing.append('the lockstep window from the leader (a slower agent holds it)')
+            self.fail(f'follower {self.agent_id}: waited {self.p["step_timeout"]:g} s for '
+                      f'step {k} data from {", ".join(missing)}; is it still running?')
+
+    # -- end ----------------------------------------------------------------------------------------
+    def fail(self, msg):
+        if self.done is None:
+            self.get_logger().error(msg)
+            print(f'[follower_{self.agent_id}] error: {msg}', file=sys.stderr, flush=True)
+            self.done = 3
+
+    def finish_run(self):
+        self.get_logger().info(f'follower {self.agent_id}: finished {self.K} steps')
+        self.done = 0
+
+    def finish(self):
+        """Write the trajectory file (if asked), whatever the outcome."""
+        if not self.trajectory_file:
+            return
+        h = self.history
+        arr = {k: np.array(v) for k, v in h.items()}
+        arr['t'] = np.arange(len(h['x'])) * self.dt_ns * 1e-9
+        arr['agent_id'] = self.agent_id
+        arr['protocol'] = self.protocol
+        arr['completed'] = self.done == 0
+        np.savez(self.trajectory_file, **arr)
+
+
+def main(args=None):
+    """Console script ``follower``."""
+    sys.exit(run_node(FollowerNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,175 @@
+"""Leader node: the command generator x_0' = A x_0, the start signal and the lockstep window.
+
+Waits until every follower of the scenario announced itself ready (or fails after
+``start_timeout``), publishes the start signal (latched), then publishes x_0[k]. In lockstep it
+never runs more than ``window`` steps ahead of the slowest follower (or extra client such as the
+monitor), and publishes the window so followers stay inside it too.
+"""
+import json
+import sys
+import time
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Int64, String
+
+from .. import msgs, topics
+from ..core.agents import LeaderAgent
+from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
+                     run_dt_ns, run_node,
+                     run_steps)
+
+
+class LeaderNode(Node):
+    """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
+
+    def __init__(self):
+        super().__init__('leader')
+        p = declare_run_parameters(self)
+        self.declare_parameter('window', 20)
+        self.declare_parameter('lockstep_clients', [''])
+        self.declare_parameter('start_delay', 1.0)
+        self.p = p
+        self.window = int(self.get_parameter('window').value)
+        if self.window < 1:
+            raise RunError(f'parameter window must be >= 1, got {self.window}')
+        extra = [t for t in self.get_parameter('lockstep_clients').value if t]
+        self.start_delay = float(self.get_parameter('start_delay').value)
+        self.done = None
+        sc = load_run_scenario(p)
+        self.scenario = sc
+        self.mode = p['mode']
+        self.dt_ns = run_dt_ns(sc, self.mode)
+        self.K = run_steps(sc, self.dt_ns)
+        self.agent = LeaderAgent(sc, dt=self.dt_ns * 1e-9)
+        self.names = list(sc.plant.state_names)
+        self.N = sc.num_followers
+        self.ready = {}
+        self.start_ns = None
+        self.k = 0
+        # progress: client -> last finished step (-1 = none yet)
+        self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
+        self.progress.update({t: -1 for t in extra})
+        self.last_move = None
+        self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, topics.STATE_QOS)
+        self.pub_start = self.create_publisher(String, topics.START, topics.LATCHED_QOS)
+        self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, topics.STATE_QOS)
+        for i in sc.graph.agent_ids:
+            self.create_subscription(String, topics.follower_topic(i, topics.READY),
+                                     lambda m, i=i: self.on_ready(i, m), topics.LATCHED_QOS)
+            if self.mode == 'lockstep':
+                self.create_subscription(Int64, topics.follower_topic(i, topics.PROGRESS),
+                                         lambda m, i=i: self.on_progress(f'follower {i}', m),
+                                         topics.STATE_QOS)
+        if self.mode == 'lockstep':
+            for t in extra:
+                self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
+                                         topics.STATE_QOS)
+        lock_parameters(self)
+        self.t_created = time.monotonic()
+        self.protocol = None
+        self.create_timer(0.5, self.check_timeouts)
+        self.get_logger().info(f'leader: waiting for {self.N} followers ({self.mode}, '
+                               f'{self.K} steps of {self.dt_ns / 1e6:g} ms)')
+
+    def on_ready(self, i, msg):
+        d = json.loads(msg.data)
+        if d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns or d.get('steps') != self.K:
+            self.fail(f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
+                      f'{d.get("steps")} steps, the leader for {self.mode} / {self.dt_ns} ns / '
+                      f'{self.K} steps: start all agents with the same scenario and mode')
+            return
+        self.ready[i] = d
+        if self.start_ns is None and len(self.ready) == self.N:
+            self.begin()
+
+    def begin(self):
+        protocols = sorted({d['protocol'] for d in self.ready.values()})
+        self.protocol = protocols[0] if len(protocols) == 1 else ','.join(protocols)
+        now = self.get_clock().now().nanoseconds
+        delay = 0 if self.mode == 'lockstep' else int(self.start_delay * 1e9)
+        self.start_ns = now + delay
+        info = {'start_ns': self.start_ns, 'dt_ns': self.dt_ns, 'steps': self.K,
+                'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
+                'num_followers': self.N, 'seed': self.scenario.seed,
+                'state_names': self.names, 'index_components': list(
+                    self.scenario.index_components)}
+        self.pub_start.publish(String(data=json.dumps(info)))
+        self.get_logger().info(f'all {self.N} followers ready (protocol {self.protocol}): start')
+        self.last_move = time.monotonic()
+        if self.mode == 'lockstep':
+            self.advance_lockstep()
+        else:
+            self.create_timer(self.dt_ns * 1e-9, self.on_tick)
+
+    def publish_state(self):
+        st = self.start_ns + self.k * self.dt_ns
+        self.pub_state.publish(msgs.joint_state(self.names, self.agent.x, st))
+
+    def allowed(self):
+        return min(self.progress.values()) + self.window
+
+    def advance_lockstep(self):
+        """Publish x_0[k] for every k inside the window."""
+        lim = min(self.allowed(), self.K)
+        self.pub_window.publish(Int64(data=self.allowed()))
+        while self.k <= lim:
+            self.publish_state()
+            if self.k == self.K:
+                break
+            self.agent.advance()
+            self.k += 1
+        if min(self.progress.values()) >= self.K - 1:
+            self.get_logger().info('leader: every client finished the run')
+            self.done = 0
+
+    def on_progress(self, who, msg):
+        if int(msg.data) > self.progress[who]:
+            self.progress[who] = int(msg.data)
+            self.last_move = time.monotonic()
+            if self.start_ns is not None:
+                self.advance_lockstep()
+
+    def on_tick(self):
+        now = self.get_clock().now().nanoseconds
+        due = min((now - self.start_ns) // self.dt_ns, self.K)
+        while self.k <= due:
+            self.publish_state()
+            if self.k == self.K:
+                self.get_logger().info('leader: run finished')
+                self.done = 0
+                return
+            self.agent.advance()
+            self.k += 1
+
+    def check_timeouts(self):
+        if self.done is not None:
+            return
+        now = time.monotonic()
+        if self.start_ns is None:
+            if now - self.t_created > self.p['start_timeout']:
+                missing = [str(i) for i in self.scenario.graph.agent_ids if i not in self.ready]
+                self.fail(f'followers {", ".join(missing)} did not announce themselves within '
+                          f'{self.p["start_timeout"]:g} s (started? same ROS_DOMAIN_ID? fault '
+                          'injector running, or use_injector:=false?)')
+            return
+        if self.mode == 'lockstep' and now - self.last_move > self.p['step_timeout']:
+            low = min(self.progress.values())
+            slow = [w for w, v in self.progress.items() if v == low]
+            self.fail(f'no progress for {self.p["step_timeout"]:g} s: {", ".join(slow)} stuck '
+                      f'after step {low}; is it still running?')
+
+    def fail(self, msg):
+        if self.done is None:
+            self.get_logger().error(msg)
+            print(f'[leader] error: {msg}', file=sys.stderr, flush=True)
+            self.done = 3
+
+
+def main(args=None):
+    """Console script ``leader``."""
+    sys.exit(run_node(LeaderNode, args))
+
+
+if __name__ == '__main__':
+    main()
