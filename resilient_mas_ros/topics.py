@@ -6,9 +6,11 @@ same follower code serves every agent; absolute names are shared by the whole te
 QoS choices (why):
 
 * state streams (measurement, shared vector, inputs, ground truth, faults, estimates, leader):
-  RELIABLE, VOLATILE, depth ``STATE_DEPTH``. Reliable because lockstep mode must not lose a
-  step; a deep history so bursts in lockstep are not dropped; volatile because a late joiner has
-  no use for old samples.
+  RELIABLE, TRANSIENT_LOCAL, depth ``STATE_DEPTH``. Reliable because lockstep mode must not
+  lose a step; a deep history so bursts are not dropped; transient-local because discovery
+  takes up to seconds: a reader that matches a moment after the run started (the monitor, the
+  recorder, a follower on a slow host) still gets the first samples instead of losing step 0.
+  Lockstep's bounded window keeps every client within the depth.
 * configuration that late joiners need (start signal, per-follower fault sets, protocol
   announcements): RELIABLE + TRANSIENT_LOCAL, depth 1 (the latest value is the truth).
 * commands to the fault injector: RELIABLE, VOLATILE, depth ``COMMAND_DEPTH`` so a burst of
@@ -42,6 +44,7 @@ EVAL_ESTIMATES = 'eval/estimates'           # JointState fault estimates (evalua
 INJECTOR_COMMAND = '/fault_injector/command'    # std_msgs/String JSON commands
 INJECTOR_EVENTS = '/fault_injector/events'      # std_msgs/String JSON events
 MONITOR_INDEX = '/monitor/index'                # JointState ['index'] live performance index
+MONITOR_PROGRESS = '/monitor/progress'          # std_msgs/Int64: last step the monitor scored
 
 STATE_DEPTH = 1000
 COMMAND_DEPTH = 100
@@ -59,7 +62,7 @@ def follower_topic(agent_id, relative):
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATE_DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -3,6 +3,7 @@ import json
 import os
 from pathlib import Path
 import sys
+import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -120,6 +121,24 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
+def linger(node, timeout=3.0):
+    """Wait until every reliable subscriber acknowledged our last samples (or timeout).
+
+    Without it a node that exits right after its last publish loses those samples.
+    """
+    from rclpy.duration import Duration
+
+    deadline = time.monotonic() + timeout
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        try:
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:   # noqa: BLE001 - best effort on the way out
+            pass
+
+
 def run_node(factory, args=None):
     """The one shutdown idiom: build, spin until done, clean up; exit status for main().
 
@@ -147,6 +166,7 @@ def run_node(factory, args=None):
             fin = getattr(node, 'finish', None)
             if fin is not None:
                 fin()
+            linger(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return status

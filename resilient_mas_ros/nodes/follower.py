@@ -68,6 +68,7 @@ class FollowerNode(Node):
         self.start_ns = None
         self.faults_seq = None if self.use_injector else -1
         self.nbr_ready = {}
+        self.pending = []        # state messages that arrived before the start signal
         self.waiting_since = None
         self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
 
@@ -151,6 +152,9 @@ class FollowerNode(Node):
                       f'dt {self.dt_ns} ns, {self.K} steps)')
             return
         self.start_ns = int(d['start_ns'])
+        pending, self.pending = self.pending, []
+        for cb, msg in pending:
+            cb(msg)
         self.measure_and_share()
         if self.mode == 'realtime':
             self.timer = self.create_timer(self.dt_ns * 1e-9, self.on_tick)
@@ -168,6 +172,7 @@ class FollowerNode(Node):
                       f'{self.agent_id} runs {self.protocol}: protocols must match')
             return
         if self.start_ns is None:
+            self.pending.append((lambda m, j=j: self.on_shared(j, m), msg))
             return
         v = msgs.values(msg)
         self.latest_nbr[j] = v
@@ -177,6 +182,7 @@ class FollowerNode(Node):
 
     def on_leader(self, msg):
         if self.start_ns is None:
+            self.pending.append((self.on_leader, msg))
             return
         v = msgs.values(msg)
         self.latest_leader = v

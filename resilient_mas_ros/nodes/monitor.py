@@ -1,0 +1,157 @@
+"""Monitor node: the live performance index and a PoseArray of the team, for evaluation.
+
+Subscribes to the leader state and every follower's ground truth (evaluation topics; the
+monitor is no protocol), publishes ``Index(t)`` per step and the mass positions as a
+geometry_msgs/PoseArray, and at the end prints (and optionally writes) the index summary.
+"""
+import json
+from pathlib import Path
+import sys
+import time
+
+from geometry_msgs.msg import Pose, PoseArray
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Int64
+
+from .. import msgs, topics
+from ..core.metrics import index_statistics, tracking_statistics
+from .common import (declare_run_parameters, load_run_scenario, lock_parameters, run_dt_ns,
+                     run_node, run_steps, start_subscription)
+
+LANE = 1.0      # m between agents' lanes in the PoseArray
+SPACING = 3.0   # m between the masses of one agent
+
+
+class MonitorNode(Node):
+    """Scores the run: Index(t) = sum_i sum_c |x_i,c - x_0,c| on true states."""
+
+    def __init__(self):
+        super().__init__('monitor')
+        p = declare_run_parameters(self)
+        self.declare_parameter('summary_file', '')
+        self.declare_parameter('pose_rate', 20.0)
+        self.summary_file = self.get_parameter('summary_file').value
+        self.pose_rate = float(self.get_parameter('pose_rate').value)
+        lock_parameters(self)
+        self.p = p
+        self.done = None
+        sc = load_run_scenario(p)
+        self.scenario = sc
+        self.dt_ns = run_dt_ns(sc, p['mode'])
+        self.K = run_steps(sc, self.dt_ns)
+        self.N = sc.num_followers
+        self.comps = list(sc.index_components)
+        self.start_ns = None
+        self.pending = []        # samples that arrived before the start signal
+        self.buf = {}            # step -> {agent: x (n,)} ; agent 0 = leader
+        self.k = 0
+        self.series_t, self.series_idx = [], []
+        self.x0s, self.xs = [], []
+        self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.dt_ns))))
+        q = topics.STATE_QOS
+        self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
+        self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
+        self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, q)
+        self.create_subscription(JointState, topics.LEADER_STATE, lambda m: self.on_state(0, m), q)
+        for i in sc.graph.agent_ids:
+            self.create_subscription(JointState,
+                                     topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
+                                     lambda m, i=i: self.on_state(i, m), q)
+        start_subscription(self, self.on_start)
+        self.last_data = time.monotonic()
+        self.create_timer(0.5, self.check_timeouts)
+
+    def on_start(self, d):
+        if self.start_ns is None:
+            self.start_ns = int(d['start_ns'])
+            self.protocol = d.get('protocol', self.scenario.protocol)
+            self.mode = d.get('mode')
+            pending, self.pending = self.pending, []
+            for who, msg in pending:
+                self.on_state(who, msg)
+
+    def on_state(self, who, msg):
+        if self.start_ns is None:
+            self.pending.append((who, msg))
+            return
+        k = (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.dt_ns
+        if k < self.k:
+            return
+        self.buf.setdefault(k, {})[who] = msgs.values(msg)
+        self.last_data = time.monotonic()
+        self.score()
+
+    def score(self):
+        while self.k in self.buf and len(self.buf[self.k]) == self.N + 1 and self.done is None:
+            d = self.buf.pop(self.k)
+            x0 = d[0]
+            xs = np.array([d[i] for i in range(1, self.N + 1)])
+            index = float(np.abs(xs[:, self.comps] - x0[self.comps]).sum())
+            st = self.start_ns + self.k * self.dt_ns
+            self.series_t.append(self.k * self.dt_ns * 1e-9)
+            self.series_idx.append(index)
+            self.x0s.append(x0)
+            self.xs.append(xs)
+            self.pub_idx.publish(msgs.joint_state(['index'], [index], st))
+            if self.k % self.pose_every == 0:
+                self.publish_poses(x0, xs, st)
+            self.pub_prog.publish(Int64(data=self.k))
+            if self.k >= self.K:
+                self.report()
+                self.done = 0
+            self.k += 1
+
+    def publish_poses(self, x0, xs, st):
+        pa = PoseArray()
+        pa.header.stamp = msgs.stamp_from_ns(st)
+        pa.header.frame_id = 'world'
+        for lane, x in enumerate([x0] + list(xs)):
+            for m, c in enumerate(self.comps):
+                pose = Pose()
+                pose.position.x = float(x[c]) + SPACING * m
+                pose.position.y = LANE * lane
+                pose.orientation.w = 1.0
+                pa.poses.append(pose)
+        self.pub_poses.publish(pa)
+
+    def summary(self):
+        t = np.array(self.series_t)
+        out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
+               'seed': self.scenario.seed, 'steps_scored': len(t), 'steps_expected': self.K + 1}
+        if len(t):
+            out.update(index_statistics(t, np.array(self.series_idx)))
+            xs = np.array(self.xs).transpose(1, 0, 2)
+            out['tracking'] = tracking_statistics(t, xs, np.array(self.x0s), self.comps)
+        return out
+
+    def report(self):
+        s = self.summary()
+        line = json.dumps(s)
+        print(f'MONITOR_SUMMARY {line}', flush=True)
+        if self.summary_file:
+            Path(self.summary_file).parent.mkdir(parents=True, exist_ok=True)
+            Path(self.summary_file).write_text(line + '\n')
+        self.get_logger().info(
+            f'{s["protocol"]}: index mean over last third {s.get("index_mean_last_third", 0):.4f}'
+            f', final {s.get("index_final", 0):.4f} ({s["steps_scored"]} steps)')
+
+    def check_timeouts(self):
+        if self.done is None and self.start_ns is not None and \
+                time.monotonic() - self.last_data > self.p['step_timeout']:
+            msg = (f'monitor: no state data for {self.p["step_timeout"]:g} s at step {self.k} of '
+                   f'{self.K}; writing a partial summary')
+            self.get_logger().error(msg)
+            print(f'[monitor] error: {msg}', file=sys.stderr, flush=True)
+            self.report()
+            self.done = 3
+
+
+def main(args=None):
+    """Console script ``monitor``."""
+    sys.exit(run_node(MonitorNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,197 @@
+"""Start a whole scenario as separate processes (scripts/run_scenario.sh is the front end).
+
+Every agent is started through its own per-agent script in scripts/ (exactly one process
+each), in one private ROS domain with loopback-only discovery. Waits for the run, stops the
+long-lived nodes cleanly (SIGINT), prints the index summary; ``--json`` makes the last line one
+JSON object.
+"""
+import argparse
+import json
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from .core.protocols import PROTOCOLS
+from .core.scenario import load_scenario
+
+SCRIPTS = Path(__file__).resolve().parents[1] / 'scripts'
+
+
+def parse_args(argv):
+    """Command line of scripts/run_scenario.sh."""
+    ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__)
+    ap.add_argument('scenario', help='scenario YAML file')
+    ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
+    ap.add_argument('--protocol', choices=PROTOCOLS)
+    ap.add_argument('--seed', type=int)
+    ap.add_argument('--duration', type=float)
+    ap.add_argument('--compare-standard', action='store_true',
+                    help='then run the standard protocol (5) with the same faults and states')
+    ap.add_argument('--json', action='store_true', help='last output line: one JSON object')
+    ap.add_argument('--out', metavar='DIR', help='logs, summaries (and recordings) go here')
+    ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random free one)')
+    ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    ap.add_argument('--timeout', type=float, help='give up after this many seconds per run')
+    return ap.parse_args(argv)
+
+
+class Run:
+    """The processes of one protocol run."""
+
+    def __init__(self, args, scenario, protocol, out, env):
+        self.args, self.sc, self.protocol, self.out, self.env = args, scenario, protocol, out, env
+        self.procs = {}
+        (out / 'logs').mkdir(parents=True, exist_ok=True)
+
+    def common(self):
+        a = ['--mode', self.args.mode, '--protocol', self.protocol]
+        if self.args.seed is not None:
+            a += ['--seed', str(self.args.seed)]
+        if self.args.duration is not None:
+            a += ['--duration', str(self.args.duration)]
+        return a
+
+    def start(self, name, argv):
+        log = open(self.out / 'logs' / f'{name}.log', 'w')
+        self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
+                                             stdout=log, stderr=subprocess.STDOUT,
+                                             start_new_session=True), log)
+
+    def launch(self, record):
+        sc_path = self.args.scenario
+        N = self.sc.num_followers
+        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path])
+        if record:
+            self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
+            self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
+                                    f'scenario:={Path(sc_path).resolve()}'] + self.seed_arg())
+        self.summary = self.out / f'summary_{self.protocol}.json'
+        self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
+                   + ['-p', f'summary_file:={self.summary}'])
+        for i in range(1, N + 1):
+            self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common())
+        self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
+                   + ['-p', "lockstep_clients:=['/monitor/progress']"])
+
+    def seed_arg(self):
+        return ['-p', f'seed:={self.args.seed}'] if self.args.seed is not None else []
+
+    def wait(self, timeout):
+        """Wait for leader, followers and monitor; returns {name: exit code}."""
+        run_nodes = [n for n in self.procs if n not in ('fault_injector', 'recorder')]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            codes = {n: self.procs[n][0].poll() for n in run_nodes}
+            if any(c not in (None, 0) for c in codes.values()) or \
+                    all(c is not None for c in codes.values()):
+                break
+            time.sleep(0.2)
+        return {n: self.procs[n][0].poll() for n in run_nodes}
+
+    def stop(self):
+        """SIGINT everything still running (the recorder finalizes its file), then wait."""
+        for name, (p, _) in self.procs.items():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+        for name, (p, log) in self.procs.items():
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+            log.close()
+
+    def tail(self, name, n=6):
+        lines = (self.out / 'logs' / f'{name}.log').read_text(errors='replace').splitlines()
+        return '\n'.join('    ' + ln for ln in lines[-n:])
+
+
+def run_one(args, sc, protocol, out, env):
+    """One run of ``protocol``; returns the monitor summary dict (raises RuntimeError)."""
+    run = Run(args, sc, protocol, out, env)
+    record = not args.no_record and (SCRIPTS / 'recorder.sh').is_file()
+    duration = args.duration or sc.duration
+    timeout = args.timeout or (90 + 20 * duration)
+    print(f'[run_scenario] {sc.name}: protocol {protocol}, mode {args.mode}, {duration:g} s, '
+          f'{sc.num_followers} followers, ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, logs in '
+          f'{out / "logs"}', file=sys.stderr, flush=True)
+    t0 = time.monotonic()
+    try:
+        run.launch(record)
+        codes = run.wait(timeout)
+    finally:
+        run.stop()
+    bad = {n: c for n, c in codes.items() if c != 0}
+    if bad:
+        lines = []
+        for n, c in bad.items():
+            state = 'still running at the timeout' if c is None else f'exit status {c}'
+            lines.append(f'  {n}: {state}; last log lines:\n{run.tail(n)}')
+        raise RuntimeError(f'run of {protocol} failed:\n' + '\n'.join(lines))
+    summary = json.loads(run.summary.read_text())
+    summary['wall_time_s'] = round(time.monotonic() - t0, 2)
+    if record:
+        summary['mcap'] = str(run.mcap)
+    print(f'[run_scenario] {protocol}: done in {summary["wall_time_s"]:.1f} s', file=sys.stderr)
+    return summary
+
+
+def main(argv=None):
+    """Entry point of scripts/run_scenario.sh."""
+    args = parse_args(argv)
+    try:
+        sc = load_scenario(args.scenario)
+        sc = sc.with_overrides(protocol=args.protocol, seed=args.seed, duration=args.duration)
+    except ValueError as exc:
+        print(f'run_scenario: error: {exc}', file=sys.stderr)
+        return 2
+    args.protocol = sc.protocol
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f'rmas_{sc.name}_'))
+    out.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    dom = args.domain if args.domain is not None else random.randint(1, 200)
+    if not 0 <= dom <= 232:
+        print(f'run_scenario: error: --domain must be 0..232, got {dom}', file=sys.stderr)
+        return 2
+    env['ROS_DOMAIN_ID'] = str(dom)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    protocols = [sc.protocol]
+    if args.compare_standard and sc.protocol != 'standard':
+        protocols.append('standard')
+    results = []
+    try:
+        for prot in protocols:
+            results.append(run_one(args, sc, prot, out, env))
+    except RuntimeError as exc:
+        print(f'run_scenario: error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    from .cli_sim import print_table
+    print(f'scenario {sc.name}, mode {args.mode}, seed {sc.seed}: index over the run')
+    print_table(results)
+    obj = {'scenario': sc.name, 'protocol': sc.protocol, 'mode': args.mode, 'seed': sc.seed,
+           'out': str(out)}
+    for k in ('index_mean_last_third', 'index_final', 'index_max', 'steps_scored'):
+        obj[k] = results[0].get(k)
+    if len(results) > 1:
+        std = results[1]
+        obj['standard'] = {k: std.get(k) for k in ('index_mean_last_third', 'index_final')}
+        obj['ratio_to_standard'] = results[0]['index_mean_last_third'] / \
+            std['index_mean_last_third']
+        print(f'ratio {sc.protocol} / standard (mean over last third): '
+              f'{obj["ratio_to_standard"]:.3f}')
+    obj['runs'] = results
+    print(f'outputs in {out}')
+    if args.json:
+        print(json.dumps(obj))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

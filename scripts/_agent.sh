@@ -1,0 +1,50 @@
+# Shared by the per-agent scripts (source me; not executable on its own).
+# Each per-agent script starts exactly one process, in the foreground, so it can run on its own
+# host of the ROS domain: all hosts need the same scenario file and --domain.
+#
+# Common options:
+#   --mode lockstep|realtime   --protocol NAME   --seed S   --duration T
+#   --domain ID                ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
+#   --network                  discover peers on the network (default: loopback only)
+#   -p NAME:=VALUE             extra node parameter (repeatable)
+#   -- ARGS                    everything after -- goes to the node's --ros-args
+set -euo pipefail
+_AG_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+
+agent_fail() { echo "$(basename "$0"): $*" >&2; exit 2; }
+
+agent_run() {
+  # agent_run MODULE NAMESPACE_OR_EMPTY SCENARIO [options...]
+  local module="$1" ns="$2" scenario="$3"; shift 3
+  local -a params=() extra=()
+  while [[ $# -gt 0 ]]; do
+    case "$1" in
+      --mode) params+=(-p "mode:=$2"); shift 2 ;;
+      --protocol) params+=(-p "protocol:=$2"); shift 2 ;;
+      --seed) params+=(-p "seed:=$2"); shift 2 ;;
+      --duration) params+=(-p "duration:=$(printf '%s' "$2" | awk '{printf "%.6f", $1}')"); shift 2 ;;
+      --domain) export ROS_DOMAIN_ID="$2"; shift 2 ;;
+      --network) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; shift ;;
+      -p) params+=(-p "$2"); shift 2 ;;
+      --) shift; extra=("$@"); break ;;
+      -h|--help) sed -n '2,/^$/p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+      *) agent_fail "unknown option $1 (see --help)" ;;
+    esac
+  done
+  [[ -n "$scenario" ]] || agent_fail "missing SCENARIO (a YAML file or a name in config/)"
+  if [[ "$scenario" == *.yaml || "$scenario" == *.yml ]] && [[ ! -f "$scenario" ]]; then
+    agent_fail "scenario file $scenario not found"
+  fi
+  [[ -f "$scenario" ]] && scenario="$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")"
+  # shellcheck source=scripts/env.sh
+  source "$_AG_DIR/env.sh" || exit 1
+  local dom="${ROS_DOMAIN_ID:-0}"
+  if ! [[ "$dom" =~ ^[0-9]+$ ]] || (( dom > 232 )); then
+    agent_fail "ROS_DOMAIN_ID must be an integer 0..232, got '$dom'"
+  fi
+  export ROS_DOMAIN_ID="$dom"
+  local -a ros=(--ros-args)
+  [[ -n "$ns" ]] && ros+=(-r "__ns:=$ns")
+  ros+=(-p "scenario:=$scenario" "${params[@]}" "${extra[@]}")
+  exec python -m "$module" "${ros[@]}"
+}

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Run a whole scenario as separate processes (leader, one per follower, fault injector,
+# monitor, recorder), wait for it, stop everything cleanly and print the index summary.
+#   scripts/run_scenario.sh SCENARIO [--mode lockstep|realtime] [--protocol NAME] [--seed S]
+#                           [--duration T] [--compare-standard] [--json] [--out DIR]
+#                           [--domain ID] [--no-record]
+# Bootstraps the virtualenv on first use. Loopback-only discovery, a private random domain.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [[ -z "${ROS_DISTRO:-}" ]]; then
+  "$ROOT/scripts/bootstrap.sh"
+fi
+# shellcheck source=scripts/env.sh
+source "$ROOT/scripts/env.sh"
+exec python -m resilient_mas_ros.orchestrate "$@"
