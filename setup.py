@@ -25,6 +25,12 @@ setup(
     entry_points={
         'console_scripts': [
             'resilient-mas = resilient_mas_ros.cli:main',
+            'leader = resilient_mas_ros.nodes.leader:main',
+            'follower = resilient_mas_ros.nodes.follower:main',
+            'fault_injector = resilient_mas_ros.nodes.fault_injector:main',
+            'monitor = resilient_mas_ros.nodes.monitor:main',
+            'recorder = resilient_mas_ros.nodes.recorder:main',
+            'replay = resilient_mas_ros.nodes.replay:main',
         ],
     },
 )

@@ -19,7 +19,8 @@ def build_parser():
     """The argparse parser with every available subcommand."""
     parser = argparse.ArgumentParser(
         prog='resilient-mas',
-        description='Resilient adaptive and H-infinity leader-follower control (Chen et al. 2019).')
+        description='Resilient adaptive and H-infinity leader-follower control '
+                    '(Chen et al. 2019).')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     sub.required = True
     for name in SUBCOMMAND_MODULES:

@@ -197,8 +197,9 @@ def certify_sof(A, F1, F2, Qbar, Rbar, margin=0.01):
 def _require_nonsingular(A):
     cond = np.linalg.cond(A)
     if not np.isfinite(cond) or cond > 1e12:
-        raise DesignError('the H-infinity design (Theorems 2-4) requires A nonsingular: (Abar, '
-                          f'Cbar) of system (30) is not detectable otherwise (cond(A) = {cond:.3g})')
+        raise DesignError('the H-infinity design (Theorems 2-4) requires A nonsingular: '
+                          '(Abar, Cbar) of system (30) is not detectable otherwise '
+                          f'(cond(A) = {cond:.3g})')
 
 
 def pole_placement_start(A, omega, zeta):

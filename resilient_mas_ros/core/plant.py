@@ -36,7 +36,8 @@ class Plant:
         if A.ndim != 2 or A.shape[0] != A.shape[1]:
             raise ScenarioError('plant.A', f'must be square, got shape {A.shape}')
         if B.ndim != 2 or B.shape[0] != A.shape[0]:
-            raise ScenarioError('plant.B', f'must have {A.shape[0]} rows (as A), got shape {B.shape}')
+            raise ScenarioError('plant.B',
+                                f'must have {A.shape[0]} rows (as A), got shape {B.shape}')
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise ScenarioError('plant', 'A and B must be finite')
         n, m = B.shape

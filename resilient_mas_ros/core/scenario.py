@@ -188,7 +188,8 @@ def _design(d, n, m):
         raise ScenarioError('design.hinf.method', f'must be one of {HINF_METHODS}, got {method!r}')
     start = h.get('start', 'pole_placement')
     if start not in ('pole_placement', 'zero'):
-        raise ScenarioError('design.hinf.start', f"must be 'pole_placement' or 'zero', got {start!r}")
+        raise ScenarioError('design.hinf.start',
+                            f"must be 'pole_placement' or 'zero', got {start!r}")
     maxiter = h.get('maxiter', 4000)
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ScenarioError('design.hinf.maxiter', f'must be a positive integer, got {maxiter!r}')

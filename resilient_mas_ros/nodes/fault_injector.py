@@ -14,16 +14,14 @@ Scenario time comes from the start signal and the leader's state stamps
 (:class:`~resilient_mas_ros.core.fault_commands.RunClock`). The node never dies on input: any
 failure while handling a command is reported as a rejection.
 
-Run: ``ros2 run resilient_mas_ros fault_injector --ros-args -p scenario:=<file.yaml>``.
+Run: ``scripts/fault_injector.sh SCENARIO`` or
+``ros2 run resilient_mas_ros fault_injector --ros-args -p scenario:=<file.yaml or name>``.
 """
 import json
-from pathlib import Path
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -33,27 +31,9 @@ from ..core.errors import ScenarioError
 from ..core.fault_commands import CommandError, FaultBook, RunClock, command_id, parse_command
 from ..core.scenario import load_scenario
 from ..msgs import ns_from_stamp
+from .common import lock_parameters, resolve_scenario, run_node
 
-PACKAGE = 'resilient_mas_ros'
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
-
-
-def resolve_scenario_path(path):
-    """Return ``path`` if it exists, else the package's installed ``config/<path>`` if that does.
-
-    :param path: scenario file path as given on the command line.
-    :returns: a :class:`pathlib.Path` (unchanged when nothing better is found, so the loader
-        reports the path the user gave).
-    """
-    p = Path(path)
-    if p.exists() or p.is_absolute():
-        return p
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory(PACKAGE)) / 'config' / p
-    except Exception:       # no ament index, or the package is not installed: keep the path
-        return p
-    return share if share.exists() else p
 
 
 class FaultInjector(Node):
@@ -67,17 +47,20 @@ class FaultInjector(Node):
             a bad scenario file.
         """
         super().__init__('fault_injector', **kwargs)
+        self.done = None          # run_node: runs until shut down
         try:
             self.declare_parameter('scenario', '', ParameterDescriptor(
-                description='Scenario YAML file (plant, team size, scheduled faults).',
+                description='scenario YAML path or name in config/ (plant, team size, '
+                'scheduled faults)',
                 read_only=True))
         except ParameterException as exc:
             raise ScenarioError('scenario', f'parameter must be a string path ({exc})') from None
         path = self.get_parameter('scenario').value
         if not path:
-            raise ScenarioError('scenario', 'parameter is required: pass '
-                                '--ros-args -p scenario:=<file.yaml>')
-        self.scenario = load_scenario(resolve_scenario_path(path))
+            raise ScenarioError('scenario', 'parameter is required: pass --ros-args -p '
+                                'scenario:=<file.yaml or name in config/>')
+        lock_parameters(self)
+        self.scenario = load_scenario(resolve_scenario(path))
         self.book = FaultBook.from_scenario(self.scenario)
         self.clock = RunClock()
 
@@ -94,32 +77,43 @@ class FaultInjector(Node):
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         self.create_subscription(String, topics.INJECTOR_COMMAND, self._on_command,
                                  topics.COMMAND_QOS)
-        n_sched = len(self.scenario.faults)
         self.get_logger().info(
-            f'scenario {self.scenario.name!r}: {self.book.num_followers} followers, '
-            f'{n_sched} scheduled fault entr{"y" if n_sched == 1 else "ies"} published; '
+            f'scenario {self.scenario.name!r}: published the scheduled fault sets of '
+            f'{self.book.num_followers} followers ({len(self.scenario.faults)} faults in all); '
             f'listening on {topics.INJECTOR_COMMAND}')
 
     def _publish_fault_set(self, agent):
-        """:param agent: follower id whose current fault set is published."""
+        """Publish one follower's current fault set (latched).
+
+        :param agent: follower id.
+        """
         self._fault_pubs[agent].publish(String(data=json.dumps(self.book.fault_set(agent))))
 
     def _on_start(self, msg):
-        """:param msg: std_msgs/String start signal JSON."""
+        """Take the start signal (scenario time origin).
+
+        :param msg: std_msgs/String start signal JSON.
+        """
         try:
             self.clock.on_start(msg.data)
         except Exception as exc:
             self.get_logger().warning(f'ignoring malformed start signal: {exc}')
 
     def _on_leader(self, msg):
-        """:param msg: sensor_msgs/JointState leader state; only its stamp is used."""
+        """Advance scenario time to the leader sample's stamp.
+
+        :param msg: sensor_msgs/JointState leader state; only its stamp is used.
+        """
         try:
             self.clock.on_leader_stamp(ns_from_stamp(msg.header.stamp))
         except Exception as exc:
             self.get_logger().warning(f'ignoring leader state with a bad stamp: {exc}')
 
     def _on_command(self, msg):
-        """:param msg: std_msgs/String JSON fault command."""
+        """Validate and apply one command, publish the changed fault sets, report an event.
+
+        :param msg: std_msgs/String JSON fault command.
+        """
         text = msg.data
         now = 0.0
         try:
@@ -169,21 +163,7 @@ def main(args=None):
     :param args: command-line arguments for :func:`rclpy.init` (default ``sys.argv``).
     :returns: exit status: 0 on shutdown, 2 on a bad ``scenario`` parameter.
     """
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FaultInjector()
-        rclpy.spin(node)
-    except ScenarioError as exc:
-        print(f'fault_injector: error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(FaultInjector, args)
 
 
 if __name__ == '__main__':

@@ -108,13 +108,15 @@ class FollowerNode(Node):
 
     # -- start-up -------------------------------------------------------------------------------
     def maybe_ready(self):
-        """Announce readiness once the fault set is in (when an injector is used)."""
-        if self.faults_seq is None:
-            return
+        """Announce this follower (protocol, mode, step); ``ready`` once its faults are in.
+
+        Announced at once, so neighbors can refuse a protocol mismatch early, and again with
+        ``ready: true`` when the fault set arrived (when an injector is used).
+        """
         self.pub_ready.publish(String(data=json.dumps({
             'agent': self.agent_id, 'protocol': self.protocol,
             'shared': SHARED_MEANING[self.protocol], 'mode': self.mode,
-            'steps': self.K, 'dt_ns': self.dt_ns})))
+            'steps': self.K, 'dt_ns': self.dt_ns, 'ready': self.faults_seq is not None})))
 
     def on_neighbor_ready(self, j, msg):
         d = json.loads(msg.data)
@@ -295,7 +297,7 @@ class FollowerNode(Node):
             self.fail(f'follower {self.agent_id}: waited {self.p["step_timeout"]:g} s for '
                       f'step {k} data from {", ".join(missing)}; is it still running?')
 
-    # -- end ----------------------------------------------------------------------------------------
+    # -- end --------------------------------------------------------------------------------
     def fail(self, msg):
         if self.done is None:
             self.get_logger().error(msg)

@@ -79,6 +79,8 @@ class LeaderNode(Node):
                       f'{d.get("steps")} steps, the leader for {self.mode} / {self.dt_ns} ns / '
                       f'{self.K} steps: start all agents with the same scenario and mode')
             return
+        if not d.get('ready'):
+            return
         self.ready[i] = d
         if self.start_ns is None and len(self.ready) == self.N:
             self.begin()

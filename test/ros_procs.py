@@ -1,0 +1,114 @@
+"""Start real node processes for integration tests, and wait on real events with timeouts."""
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+def node_cmd(module, params, ns=None):
+    """argv of ``python -m module --ros-args [-r __ns:=ns] -p k:=v ...``."""
+    argv = [PY, '-m', f'resilient_mas_ros.nodes.{module}', '--ros-args']
+    if ns:
+        argv += ['-r', f'__ns:={ns}']
+    for k, v in params.items():
+        if isinstance(v, bool):
+            v = 'true' if v else 'false'
+        elif isinstance(v, float):
+            v = repr(v)
+        argv += ['-p', f'{k}:={v}']
+    return argv
+
+
+class Procs:
+    """A set of named child processes, each logging to its own file under ``logdir``."""
+
+    def __init__(self, env, logdir):
+        self.env = env
+        self.logdir = Path(logdir)
+        self.logdir.mkdir(parents=True, exist_ok=True)
+        self.p = {}
+
+    def start(self, name, argv):
+        log = open(self.logdir / f'{name}.log', 'w')
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                cwd=ROOT, start_new_session=True)
+        self.p[name] = (proc, log)
+        return proc
+
+    def log(self, name):
+        return (self.logdir / f'{name}.log').read_text(errors='replace')
+
+    def alive(self, name):
+        return self.p[name][0].poll() is None
+
+    def wait(self, names, timeout):
+        """Wait for the named processes to exit; returns {name: code}; asserts on timeout."""
+        deadline = time.monotonic() + timeout
+        for n in names:
+            left = max(0.1, deadline - time.monotonic())
+            try:
+                self.p[n][0].wait(timeout=left)
+            except subprocess.TimeoutExpired:
+                raise AssertionError(f'{n} did not exit within {timeout} s; log tail:\n'
+                                     + self.log(n)[-2000:]) from None
+        return {n: self.p[n][0].returncode for n in names}
+
+    def signal(self, name, sig=signal.SIGINT):
+        proc = self.p[name][0]
+        if proc.poll() is None:
+            os.killpg(proc.pid, sig)
+
+    def stop_all(self):
+        for n in list(self.p):
+            self.signal(n, signal.SIGINT)
+        for n, (proc, log) in self.p.items():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            log.close()
+
+
+def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
+               injector=True, monitor=False, leader=True, extra=None, follower_extra=None):
+    """Start injector, followers and leader (and monitor) of a scenario as real processes."""
+    from resilient_mas_ros.core.scenario import load_scenario
+
+    sc = load_scenario(ROOT / scenario)
+    common = {'scenario': str(ROOT / scenario), 'mode': mode, 'duration': float(duration)}
+    if protocol:
+        common['protocol'] = protocol
+    common.update(extra or {})
+    if injector:
+        procs.start('fault_injector', node_cmd('fault_injector', {'scenario': common['scenario']}))
+    if monitor:
+        procs.start('monitor', node_cmd('monitor', common))
+    ids = followers if followers is not None else sc.graph.agent_ids
+    for i in ids:
+        params = dict(common, agent_id=i, use_injector=injector)
+        params.update((follower_extra or {}).get(i, {}))
+        procs.start(f'follower_{i}', node_cmd('follower', params, ns=f'/follower_{i}'))
+    if leader:
+        lp = dict(common)
+        if monitor:
+            lp['lockstep_clients'] = "['/monitor/progress']"
+        procs.start('leader', node_cmd('leader', lp))
+    return sc
+
+
+def wait_until(pred, timeout, what, spin=None, poll=0.05):
+    """Poll ``pred()`` (spinning ``spin()`` between polls) until true; assert with ``what``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if spin is not None:
+            spin()
+        if pred():
+            return
+        time.sleep(poll)
+    raise AssertionError(f'timed out after {timeout} s waiting for {what}')

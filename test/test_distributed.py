@@ -1,0 +1,142 @@
+"""Integration tests of the distributed system: real processes talking over Fast DDS."""
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from ros_procs import Procs, ROOT, start_team, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+
+
+def _sim(scenario, duration, protocol=None, dt=None, engine='batched'):
+    from resilient_mas_ros.cli_sim import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+
+    sc = load_scenario(ROOT / scenario).with_overrides(duration=duration, protocol=protocol)
+    return simulate(sc, design_for(sc), dt=dt, engine=engine)
+
+
+@pytest.fixture
+def procs(ros_env, tmp_path):
+    p = Procs(ros_env, tmp_path / 'logs')
+    yield p
+    p.stop_all()
+
+
+@pytest.mark.parametrize('scenario', ['config/paper_theorem3.yaml', 'config/paper_theorem1.yaml'])
+def test_lockstep_equals_in_process_simulator(procs, tmp_path, scenario):
+    """Leader + 4 followers + injector in lockstep reproduce the in-process run (<= 1e-9)."""
+    duration = 1.0
+    traj = {i: tmp_path / f'f{i}.npz' for i in range(1, 5)}
+    start_team(procs, scenario, 'lockstep', duration,
+               follower_extra={i: {'trajectory_file': str(traj[i])} for i in traj})
+    codes = procs.wait(['leader'] + [f'follower_{i}' for i in traj], timeout=120)
+    assert all(c == 0 for c in codes.values()), codes
+    ref = _sim(scenario, duration)
+    exact = _sim(scenario, duration, engine='agents')
+    for i, path in traj.items():
+        f = np.load(path)
+        assert bool(f['completed'])
+        assert f['x'].shape == ref.x[i - 1].shape
+        for key, r in (('x', ref.x), ('xbar', ref.xbar), ('delta_s', ref.delta_s)):
+            dev = np.abs(f[key] - r[i - 1]).max()
+            assert dev <= 1e-9, f'follower {i} {key} deviates by {dev}'
+        dev_u = np.abs(f['u'] - ref.u[i - 1, :-1]).max()
+        assert dev_u <= 1e-9, f'follower {i} u deviates by {dev_u}'
+        # the agent-by-agent engine does the very same float operations: bit-identical
+        assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
+
+
+def test_lockstep_is_bit_reproducible(procs, tmp_path):
+    """Two lockstep runs of the same scenario give identical bits."""
+    runs = []
+    for r in range(2):
+        out = tmp_path / f'run{r}.npz'
+        start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 0.5, followers=[1, 2, 3, 4],
+                   follower_extra={3: {'trajectory_file': str(out)}})
+        procs.wait(['leader', 'follower_3'], timeout=90)
+        procs.stop_all()
+        procs.p.clear()
+        runs.append(np.load(out)['x'])
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_follower_subscribes_only_to_its_neighbors(procs, ros_env):
+    """Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones."""
+    import rclpy
+    from rclpy.context import Context
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.core.scenario import load_scenario
+
+    sc = start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 20.0, monitor=True)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('graph_inspector', context=ctx)
+    try:
+        def subs(i):
+            try:
+                return {name for name, _ in node.get_subscriber_names_and_types_by_node(
+                    'follower', f'/follower_{i}')}
+            except Exception:   # node not discovered yet
+                return set()
+
+        g = load_scenario(ROOT / 'config/paper_theorem4.yaml').graph
+        for i in sc.graph.agent_ids:
+            allowed = {topics.follower_topic(i, topics.FAULTS), topics.START,
+                       topics.LOCKSTEP_WINDOW}
+            for j in g.in_neighbors(i):
+                allowed |= {topics.follower_topic(j, topics.SHARED),
+                            topics.follower_topic(j, topics.READY)}
+            if g.pin(i) > 0:
+                allowed.add(topics.LEADER_STATE)
+            allowed.discard(topics.LOCKSTEP_WINDOW)   # realtime mode: no window
+            wait_until(lambda: subs(i) == allowed, 20,
+                       f'follower {i} subscriptions to equal {sorted(allowed)} '
+                       f'(last seen {sorted(subs(i))})')
+            got = subs(i)
+            assert not any('/eval/' in t for t in got), f'follower {i} reads ground truth: {got}'
+            others = {topics.follower_topic(j, topics.SHARED) for j in g.agent_ids
+                      if j not in g.in_neighbors(i)}
+            assert not got & others, f'follower {i} listens to non-neighbors {got & others}'
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def test_protocol_mismatch_is_refused(procs):
+    """A follower started with a different protocol than its neighbors stops with an error."""
+    start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 1.0, leader=False,
+               follower_extra={2: {'protocol': 'standard'}})
+    codes = procs.wait(['follower_2', 'follower_3'], timeout=60)
+    assert codes['follower_2'] != 0 and codes['follower_3'] != 0, codes
+    log2, log3 = procs.log('follower_2'), procs.log('follower_3')
+    assert 'follower 2 runs protocol standard but its in-neighbor follower 1 runs theorem4' \
+        in log2, log2[-1500:]
+    assert 'in-neighbor follower 2 runs standard' in log3, log3[-1500:]
+
+
+def test_missing_follower_gives_clear_timeout(procs):
+    """The leader names the follower that never showed up instead of hanging."""
+    start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 1.0, followers=[1, 2, 3],
+               extra={'start_timeout': 6.0})
+    codes = procs.wait(['leader'], timeout=40)
+    assert codes['leader'] != 0
+    assert 'followers 4 did not announce themselves within 6 s' in procs.log('leader')
+
+
+def test_dead_follower_mid_run_gives_clear_timeout(procs):
+    """Killing a follower mid-lockstep makes its out-neighbor fail, naming it."""
+    start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 30.0,
+               extra={'step_timeout': 4.0})
+    wait_until(lambda: 'start' in procs.log('leader'), 40, 'the leader to start the run')
+    time.sleep(1.0)
+    procs.signal('follower_3', signal.SIGKILL)
+    codes = procs.wait(['follower_4', 'leader'], timeout=40)
+    assert codes['follower_4'] != 0 and codes['leader'] != 0
+    log4 = procs.log('follower_4')
+    assert 'data from follower 3; is it still running?' in log4, log4[-1500:]
+    assert 'follower 3 stuck after step' in procs.log('leader')

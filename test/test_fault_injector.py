@@ -1,0 +1,367 @@
+"""Fault injector: the real node process, driven from a private rclpy Context, and its CLI."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from resilient_mas_ros.cli_inject import ros2_pub_line, with_id
+from resilient_mas_ros.cli import build_parser
+from test_fault_commands import MALFORMED
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = 'config/paper_theorem4.yaml'
+N = 4
+START_NS = 1_700_000_000 * 10**9
+DT_NS = 10**6
+DISCOVERY_TIMEOUT = 20.0
+REPLY_TIMEOUT = 10.0
+
+# At scenario time 0 an onset of 1 s is in the future: keep those for the clock phase.
+REMOTE_MALFORMED = [(t, r) for t, r in MALFORMED if 'in the past' not in r]
+
+
+# -- CLI without ROS ---------------------------------------------------------------------------
+
+def _inject_args(*argv):
+    return build_parser().parse_args(['inject', *argv])
+
+
+def test_cli_builds_set_json():
+    args = _inject_args('set', '--agent', '2', '--channel', 'sensor', '--profile', 'sinusoid',
+                        '--components', 'y1,2', 'y2_dot', '--onset', '12', '--duration', '3',
+                        '--param', 'amplitude=[0.1, 0.2, 0.3]', '--param', 'relative=true',
+                        '--param', 'frequency=2')
+    cmd = json.loads(args.build(args))
+    assert cmd == {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'sinusoid',
+                   'components': ['y1', 2, 'y2_dot'], 'onset': 12.0, 'duration': 3.0,
+                   'amplitude': [0.1, 0.2, 0.3], 'relative': True, 'frequency': 2}
+    args = _inject_args('set', '--agent', '1', '--channel', 'actuator', '--profile', 'bias',
+                        '--value', '0.5', '--components', 'all')
+    assert json.loads(args.build(args))['components'] == 'all'
+    args = _inject_args('clear')
+    assert json.loads(args.build(args)) == {'command': 'clear', 'agent': 'all', 'channel': 'all'}
+    args = _inject_args('clear', '--agent', '3', '--channel', 'sensor')
+    assert json.loads(args.build(args)) == {'command': 'clear', 'agent': 3, 'channel': 'sensor'}
+
+
+def test_cli_print_only_line_round_trips(capsys):
+    args = _inject_args('set', '--agent', '2', '--channel', 'sensor', '--profile', 'bias',
+                        '--value', '0.5', '--components', 'y1', '--param', "note=it's $HOME `x`",
+                        '--print-only')
+    assert args.func(args) == 0
+    text, line = capsys.readouterr().out.strip().split('\n')
+    assert line.startswith('ros2 topic pub --once /fault_injector/command std_msgs/msg/String ')
+    # What bash hands to ros2: run the line with printf in place of ros2.
+    out = subprocess.run(['bash', '-c', "printf '%s\\0' " + line[len('ros2 '):]],
+                         capture_output=True, text=True, check=True).stdout
+    words = out.split('\0')[:-1]
+    assert words[:4] == ['topic', 'pub', '--once', '/fault_injector/command'], words
+    assert words[4] == 'std_msgs/msg/String'
+    assert yaml.safe_load(words[5]) == {'data': text}
+    assert json.loads(text)['note'] == "it's $HOME `x`"
+    assert ros2_pub_line('{}').endswith('"{data: \'{}\'}"')
+
+
+def test_cli_with_id():
+    assert with_id('{"command": "clear"}', 'k') == ('{"id": "k", "command": "clear"}', 'k')
+    assert with_id(' {} ', 'k') == ('{"id": "k"} ', 'k')
+    assert with_id('{"id": "mine", "command": "clear"}', 'k')[1] == 'mine'
+    assert with_id('[1]', 'k') == ('[1]', None)
+    assert with_id('garbage', 'k') == ('garbage', None)
+    text, _ = with_id('{"command": "set", "value": NaN}', 'k')
+    assert 'NaN' in text       # mistakes reach the injector unchanged
+
+
+# -- real processes ------------------------------------------------------------------------------
+
+def _env(ros_env):
+    env = dict(ros_env)
+    env['PYTHONPATH'] = os.pathsep.join([str(ROOT)] + [p for p in
+                                                       env.get('PYTHONPATH', '').split(os.pathsep)
+                                                       if p])
+    return env
+
+
+@pytest.fixture
+def injector(ros_env, tmp_path):
+    """The real fault injector process on the test's private domain."""
+    log_path = tmp_path / 'fault_injector.log'
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(
+            [sys.executable, '-m', 'resilient_mas_ros.nodes.fault_injector', '--ros-args',
+             '-p', f'scenario:={SCENARIO}'],
+            cwd=ROOT, env=_env(ros_env), stdout=log, stderr=subprocess.STDOUT)
+    proc.log_path = log_path
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def _log(proc):
+    return proc.log_path.read_text()
+
+
+class Client:
+    """rclpy on its own Context: fault-set and event subscribers, command publisher."""
+
+    def __init__(self, proc):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.proc = proc
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node('test_fault_injector_client', context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.fault_sets = {a: [] for a in range(1, N + 1)}
+        self.events = []
+
+    def close(self):
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+    def spin_until(self, pred, timeout, what):
+        deadline = time.monotonic() + timeout
+        while not pred():
+            assert self.proc is None or self.proc.poll() is None, \
+                f'fault injector died while waiting for {what}:\n{_log(self.proc)}'
+            assert time.monotonic() < deadline, f'timed out after {timeout} s waiting for {what}'
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def subscribe_faults(self, agents=range(1, N + 1)):
+        from std_msgs.msg import String
+
+        from resilient_mas_ros import topics
+
+        for a in agents:
+            self.node.create_subscription(
+                String, topics.follower_topic(a, topics.FAULTS),
+                lambda msg, a=a: self.fault_sets[a].append(json.loads(msg.data)),
+                topics.LATCHED_QOS)
+
+    def subscribe_events(self):
+        from std_msgs.msg import String
+
+        from resilient_mas_ros import topics
+
+        self.node.create_subscription(String, topics.INJECTOR_EVENTS,
+                                      lambda msg: self.events.append(json.loads(msg.data)),
+                                      topics.EVENTS_QOS)
+
+    def wait_for_injector(self):
+        from resilient_mas_ros import topics
+
+        self.spin_until(lambda: self.node.count_subscribers(topics.INJECTOR_COMMAND) > 0,
+                        DISCOVERY_TIMEOUT, f'the injector subscription on '
+                        f'{topics.INJECTOR_COMMAND}')
+
+    def command_publisher(self):
+        from std_msgs.msg import String
+
+        from resilient_mas_ros import topics
+
+        self.cmd_pub = self.node.create_publisher(String, topics.INJECTOR_COMMAND,
+                                                  topics.COMMAND_QOS)
+        self.spin_until(lambda: self.cmd_pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT,
+                        'the injector to match our command publisher')
+        self.spin_until(lambda: self.node.count_publishers(topics.INJECTOR_EVENTS) > 0,
+                        DISCOVERY_TIMEOUT, f'the injector publisher on {topics.INJECTOR_EVENTS}')
+
+    def send(self, text):
+        from std_msgs.msg import String
+
+        self.cmd_pub.publish(String(data=text))
+
+    def event_for(self, cid):
+        return next((e for e in self.events if e.get('id') == cid), None)
+
+    def request(self, cmd, cid):
+        """Send a command dict with id ``cid`` and return its event."""
+        self.send(json.dumps(dict(cmd, id=cid)))
+        self.spin_until(lambda: self.event_for(cid) is not None, REPLY_TIMEOUT,
+                        f'the event answering command {cid!r}')
+        return self.event_for(cid)
+
+    def latest(self, agent):
+        return self.fault_sets[agent][-1] if self.fault_sets[agent] else None
+
+    def wait_seq(self, agent, seq):
+        self.spin_until(lambda: self.latest(agent) is not None
+                        and self.latest(agent)['seq'] >= seq, REPLY_TIMEOUT,
+                        f'fault set seq {seq} of follower {agent}')
+        fs = self.latest(agent)
+        assert fs['seq'] == seq, f'follower {agent}: expected seq {seq}, got {fs}'
+        return fs
+
+
+@pytest.fixture
+def client(injector):
+    c = Client(injector)
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def _profiles(fs, channel):
+    return [(f['profile'], f['components']) for f in fs['faults'][channel]]
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(90)
+def test_injector_end_to_end(injector, client):
+    # 1. Scheduled fault sets, latched: subscribe only after the injector published them (it
+    #    creates its command subscription after publishing).
+    client.wait_for_injector()
+    client.subscribe_faults()
+    client.subscribe_events()
+    for a in range(1, N + 1):
+        fs = client.wait_seq(a, 0)
+        assert fs['agent'] == a
+        assert fs['faults']['sensor'] == [{'profile': 'ramp', 'components': [0], 'onset': 0.0,
+                                           'duration': None, 'slope': 0.2, 'offset': 0.0}]
+        assert _profiles(fs, 'actuator') == [('sinusoid', [0])]
+        assert fs['faults']['actuator'][0]['amplitude'] == 0.1
+
+    # 2. A burst of malformed commands: each answered by a rejection with its reason.
+    client.command_publisher()
+    for text, _ in REMOTE_MALFORMED:
+        client.send(text)
+    rejected = {}
+
+    def all_rejected():
+        for e in client.events:
+            if e.get('event') == 'rejected' and isinstance(e.get('command'), str):
+                rejected[e['command']] = e
+        return all(t in rejected for t, _ in REMOTE_MALFORMED)
+
+    client.spin_until(all_rejected, 30.0, 'a rejection event for every malformed command '
+                      f'({len(REMOTE_MALFORMED)} sent)')
+    for text, reason in REMOTE_MALFORMED:
+        ev = rejected[text]
+        assert reason in ev['reason'], (text[:80], ev['reason'])
+        assert ev['t'] == 0.0
+    assert not any(e.get('event') == 'accepted' for e in client.events)
+    assert injector.poll() is None, f'injector died:\n{_log(injector)}'
+    assert all(client.latest(a)['seq'] == 0 for a in range(1, N + 1)), \
+        'a rejected command changed a fault set'
+
+    # 3. Still alive: a valid set is accepted and reaches follower 2 (y2 bias added to the
+    #    y1 ramp), then clear removes follower 2's sensor faults only.
+    ev = client.request({'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias',
+                         'value': 0.5, 'components': ['y2']}, 'set-1')
+    assert ev['event'] == 'accepted', ev
+    assert ev['command']['components'] == [2] and ev['command']['onset'] == 0.0
+    fs = client.wait_seq(2, 1)
+    assert _profiles(fs, 'sensor') == [('ramp', [0]), ('bias', [2])]
+    assert fs['faults']['sensor'][1]['value'] == 0.5
+    ev = client.request({'command': 'clear', 'agent': 2, 'channel': 'sensor'}, 'clear-1')
+    assert ev['event'] == 'accepted', ev
+    fs = client.wait_seq(2, 2)
+    assert fs['faults']['sensor'] == [] and _profiles(fs, 'actuator') == [('sinusoid', [0])]
+    assert client.latest(1)['seq'] == 0 and client.latest(3)['seq'] == 0
+
+    # 4. Scenario time from the start signal and the leader's stamps.
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.msgs import joint_state
+
+    start_pub = client.node.create_publisher(String, topics.START, topics.LATCHED_QOS)
+    leader_pub = client.node.create_publisher(JointState, topics.LEADER_STATE, topics.STATE_QOS)
+    start_pub.publish(String(data=json.dumps({'start_ns': START_NS, 'dt_ns': DT_NS})))
+    client.spin_until(lambda: leader_pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT,
+                      f'the injector subscription on {topics.LEADER_STATE}')
+    names = ['y1', 'y1_dot', 'y2', 'y2_dot']
+    # The start signal and the leader sample travel on other topics than the commands:
+    # probe with a harmless clear until the injector reports t = 5 s.
+    for k in range(20):
+        leader_pub.publish(joint_state(names, [0.0] * 4, START_NS + 5000 * DT_NS))
+        ev = client.request({'command': 'clear', 'agent': 4, 'channel': 'sensor'}, f'probe-{k}')
+        if ev['t'] == pytest.approx(5.0):
+            break
+        time.sleep(0.1)
+    assert ev['t'] == pytest.approx(5.0), f'scenario time never reached 5 s: {ev}'
+    ev = client.request({'command': 'set', 'agent': 1, 'channel': 'actuator',
+                         'profile': 'step', 'value': 1.0, 'onset': 1.0}, 'past')
+    assert ev['event'] == 'rejected' and 'in the past' in ev['reason'], ev
+    ev = client.request({'command': 'set', 'agent': 1, 'channel': 'actuator',
+                         'profile': 'step', 'value': 1.0}, 'now')
+    assert ev['event'] == 'accepted' and ev['command']['onset'] == pytest.approx(5.0), ev
+    assert ev['t'] == pytest.approx(5.0)
+    fs = client.wait_seq(1, 1)
+    assert _profiles(fs, 'actuator') == [('step', [0])]      # same components: replaced
+
+    assert injector.poll() is None, f'injector died:\n{_log(injector)}'
+    log = _log(injector)
+    assert 'rejected at t = 0.000 s' in log and 'accepted at t = 5.000 s' in log
+
+
+def _cli(ros_env, *argv, timeout=30):
+    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'inject', *argv],
+                          cwd=ROOT, env=_env(ros_env), capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(90)
+def test_inject_cli_against_injector(ros_env, injector, client):
+    client.wait_for_injector()
+    client.subscribe_faults([3])
+    client.wait_seq(3, 0)
+    res = _cli(ros_env, 'set', '--agent', '3', '--channel', 'actuator', '--profile', 'bias',
+               '--value', '0.2', '--duration', '4', '--timeout', str(DISCOVERY_TIMEOUT))
+    assert res.returncode == 0, f'inject set failed ({res.returncode}):\n{res.stdout}{res.stderr}'
+    ev = json.loads(res.stdout.strip().splitlines()[-1])
+    assert ev['event'] == 'accepted' and 'accepted' in res.stderr
+    fs = client.wait_seq(3, 1)
+    assert ('bias', [0]) in _profiles(fs, 'actuator')
+    assert fs['faults']['actuator'][-1]['duration'] == 4.0
+
+    res = _cli(ros_env, 'set', '--agent', '7', '--channel', 'sensor', '--profile', 'bias',
+               '--value', '1', '--timeout', str(DISCOVERY_TIMEOUT))
+    assert res.returncode == 1, f'expected rejection:\n{res.stdout}{res.stderr}'
+    assert 'agent 7 out of range' in res.stdout
+
+    res = _cli(ros_env, 'raw', '{"command": "clear"', '--timeout', str(DISCOVERY_TIMEOUT))
+    assert res.returncode == 1 and 'not valid JSON' in res.stdout, res.stdout + res.stderr
+    assert injector.poll() is None, f'injector died:\n{_log(injector)}'
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+def test_inject_cli_without_injector(ros_env):
+    res = _cli(ros_env, 'clear', '--timeout', '1')
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert 'no fault injector found' in res.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize('params,message', [
+    ([], "parameter is required"),
+    (['-p', 'scenario:=does/not/exist.yaml'], 'cannot read scenario file'),
+    (['-p', 'scenario:=3'], 'must be a string path'),
+])
+def test_injector_bad_scenario_parameter(ros_env, params, message):
+    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.nodes.fault_injector',
+                          '--ros-args', *params], cwd=ROOT, env=_env(ros_env),
+                         capture_output=True, text=True, timeout=25)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert message in res.stderr and 'Traceback' not in res.stderr
