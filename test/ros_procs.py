@@ -108,7 +108,10 @@ def wait_until(pred, timeout, what, spin=None, poll=0.05):
     while time.monotonic() < deadline:
         if spin is not None:
             spin()
+        elif pred():
+            return
+        else:
+            time.sleep(poll)
         if pred():
             return
-        time.sleep(poll)
     raise AssertionError(f'timed out after {timeout} s waiting for {what}')

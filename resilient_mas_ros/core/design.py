@@ -477,18 +477,19 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
         cache_file = Path(settings.gains_file)
     elif settings.hinf_method != 'pole_placement':
         cache_file = Path(cache_dir or default_cache_dir()) / f'design-{fp}.json'
-    if cache_file is not None and cache_file.is_file():
-        d = load_design(cache_file)
-        if d.fingerprint == fp:
-            if d.F1 is not None:
-                cert = certify_sof(A, d.F1, d.F2, settings.Qbar, settings.Rbar)
-                if not cert.certified:
-                    raise DesignError(f'gains file {cache_file} holds uncertified H-infinity '
-                                      'gains: ' + '; '.join(cert.reasons))
-            return d
     K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
     F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
     P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
+    if cache_file is not None and cache_file.is_file():
+        d = load_design(cache_file)
+        if d.fingerprint != fp:
+            if settings.gains_file:
+                raise DesignError(f'gains file {cache_file} was designed for other settings '
+                                  f'(fingerprint {d.fingerprint}, these settings {fp}); remove '
+                                  'it or point design.gains_file elsewhere')
+        else:
+            _verify_loaded(d, cache_file, K, F_o, P_s, A, settings)
+            return d
     d = Design(K=K, P=P, c=float(settings.c), c_min=c_min, F_o=F_o, P_o=P_o, P_s=P_s,
                a_s=float(settings.a_s), a_d=float(settings.a_d),
                residuals={'riccati_12': r12, 'riccati_13': r13, 'lyapunov_s': rs},
@@ -508,6 +509,21 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
     if cache_file is not None:
         save_design(d, cache_file)
     return d
+
+
+def _verify_loaded(d, path, K, F_o, P_s, A, settings):
+    """A loaded design must match the cheap parts recomputed here and re-certify."""
+    for name, ref in (('K', K), ('F_o', F_o), ('P_s', P_s)):
+        got = getattr(d, name)
+        if got is None or got.shape != ref.shape or \
+                not np.allclose(got, ref, rtol=1e-9, atol=1e-12):
+            raise DesignError(f'gains file {path}: {name} does not match the design equations '
+                              'for these settings (edited or corrupt file?)')
+    if d.F1 is not None:
+        cert = certify_sof(A, d.F1, d.F2, settings.Qbar, settings.Rbar)
+        if not cert.certified:
+            raise DesignError(f'gains file {path} holds uncertified H-infinity gains: '
+                              + '; '.join(cert.reasons))
 
 
 def save_design(design, path):

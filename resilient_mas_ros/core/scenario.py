@@ -159,7 +159,16 @@ def _plant(d):
             B = np.array(d['B'], dtype=float)
         except (TypeError, ValueError):
             raise ScenarioError('plant', 'A and B must be numeric matrices') from None
-        return Plant(A, B, tuple(d.get('state_names') or ()), tuple(d.get('input_names') or ()))
+        if A.ndim == 2 and B.ndim == 2 and B.shape[1] == 0:
+            raise ScenarioError('plant.B', 'needs at least one input column')
+        names = {}
+        for k in ('state_names', 'input_names'):
+            v = d.get(k)
+            if v is not None and (not isinstance(v, list)
+                                  or not all(isinstance(x, str) and x for x in v)):
+                raise ScenarioError(f'plant.{k}', f'must be a list of non-empty names, got {v!r}')
+            names[k] = tuple(v or ())
+        return Plant(A, B, names['state_names'], names['input_names'])
     raise ScenarioError('plant.model', f"must be 'two_mass_spring' or 'linear', got {model!r}")
 
 
@@ -233,6 +242,8 @@ def _agents(v, key, N):
     for a in v:
         if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
             raise ScenarioError(key, f'agent id {a!r} out of range 1..{N}')
+    if len(set(v)) != len(v):
+        raise ScenarioError(key, f'lists an agent twice: {v}')
     return v
 
 
@@ -347,6 +358,10 @@ def parse_scenario(raw, source=''):
                       plant.state_names)
     if idx == 'all':
         idx = list(range(plant.n))
+    if not idx:
+        raise ScenarioError('metrics.index_components', 'must name at least one component')
+    if len(set(map(repr, idx))) != len(idx):
+        raise ScenarioError('metrics.index_components', f'lists a component twice: {idx}')
     for c in idx:
         if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < plant.n:
             raise ScenarioError('metrics.index_components', f'component {c!r} out of range')

@@ -1,0 +1,43 @@
+"""Stand-in for ``ros2 topic echo --once TOPIC TYPE``: a separate rclpy process.
+
+Usage: echo_once.py TOPIC sensor_msgs/msg/JointState|std_msgs/msg/String [TIMEOUT] [DURABILITY]
+(DURABILITY: volatile (default) or transient_local, like --qos-durability.)
+Prints the first message as YAML-ish text (like ros2 topic echo) and exits 0; exit 1 on timeout.
+"""
+import importlib
+import sys
+import time
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+
+def main():
+    topic, typ = sys.argv[1], sys.argv[2]
+    timeout = float(sys.argv[3]) if len(sys.argv) > 3 else 20.0
+    latched = len(sys.argv) > 4 and sys.argv[4] == 'transient_local'
+    pkg, _, name = typ.split('/')
+    cls = getattr(importlib.import_module(f'{pkg}.msg'), name)
+    rclpy.init()
+    node = rclpy.create_node('echo_once')
+    got = []
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                     else DurabilityPolicy.VOLATILE)
+    node.create_subscription(cls, topic, got.append, qos)
+    deadline = time.monotonic() + timeout
+    while not got and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    rclpy.try_shutdown()
+    if not got:
+        print(f'no message on {topic} within {timeout} s', file=sys.stderr)
+        return 1
+    msg = got[0]
+    for field in msg.get_fields_and_field_types():
+        print(f'{field}: {getattr(msg, field)}')
+    print('---')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,37 @@
+"""Stand-in for ``ros2 topic pub --once TOPIC std_msgs/msg/String "{data: '...'}"``.
+
+Usage: pub_once.py TOPIC TEXT [TIMEOUT]. Waits for a subscriber (like ros2 topic pub does with
+--wait-matching-subscriptions), publishes once, waits for the acknowledgement, exits.
+"""
+import sys
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from std_msgs.msg import String
+
+from resilient_mas_ros import topics
+
+
+def main():
+    topic, text = sys.argv[1], sys.argv[2]
+    timeout = float(sys.argv[3]) if len(sys.argv) > 3 else 20.0
+    rclpy.init()
+    node = rclpy.create_node('pub_once')
+    pub = node.create_publisher(String, topic, topics.COMMAND_QOS)
+    deadline = time.monotonic() + timeout
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if pub.get_subscription_count() == 0:
+        print(f'no subscriber on {topic} within {timeout} s', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
+    pub.publish(String(data=text))
+    pub.wait_for_all_acked(Duration(seconds=5))
+    print(f'publishing #1: std_msgs.msg.String(data={text!r})')
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

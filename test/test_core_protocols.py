@@ -1,0 +1,270 @@
+"""The five local protocols against DESIGN.md section 3, written out term by term here."""
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from resilient_mas_ros.core.design import DesignSettings, compute_design
+from resilient_mas_ros.core.errors import DesignError, ProtocolInputError
+from resilient_mas_ros.core.graph import make_graph
+from resilient_mas_ros.core.plant import two_mass_spring
+from resilient_mas_ros.core.protocols import (PROTOCOLS, SHARED_MEANING, Standard, Theorem1,
+                                              Theorem2, Theorem3, Theorem4, make_protocol)
+
+N_STATE = 4
+CLASSES = {'standard': Standard, 'theorem1': Theorem1, 'theorem2': Theorem2,
+           'theorem3': Theorem3, 'theorem4': Theorem4}
+BLOCKS = {'standard': 0, 'theorem1': 3, 'theorem2': 2, 'theorem3': 3, 'theorem4': 2}
+# A follower with two weighted in-neighbors, pinned or not.
+WEIGHTS = {2: 0.7, 4: 1.3}
+
+
+@pytest.fixture(scope='module')
+def plant():
+    return two_mass_spring()
+
+
+@pytest.fixture(scope='module')
+def graph():
+    return make_graph([[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]], [1, 0, 0, 0])
+
+
+@pytest.fixture(scope='module')
+def design(plant, graph):
+    n = N_STATE
+    s = DesignSettings(Q=np.eye(n), R=np.eye(1), Q_o=np.eye(n), R_o=np.eye(n),
+                       Q_s=np.eye(2 * n), Q_F2=np.eye(2 * n), Qbar=np.eye(2 * n),
+                       Rbar=np.eye(2 * n))
+    return compute_design(plant, graph, s, need_hinf=True)
+
+
+def expected_rhs(name, d, plant, z, xbar, nbrs, weights, g, x0):
+    """(z', u) of DESIGN.md section 3 from the individual neighbor vectors s_j."""
+    A, B, K, c = plant.A, plant.B, d.K, d.c
+    n = plant.n
+    if name == 'standard':
+        cons = sum(a * (nbrs[j] - xbar) for j, a in weights.items()) + g * (x0 - xbar)
+        return np.zeros(0), c * K @ cons
+    if name == 'theorem1':
+        F, Fo = d.F_o, d.F_o
+        Ps2, Ps4 = d.P_s[:n, n:], d.P_s[n:, n:]
+        xhat, r, dhat = z[:n], z[n:2 * n], z[2 * n:]
+        xt = xbar - r
+        u = -K @ xhat
+        dxhat = F @ (xt - xhat) + (A - B @ K) @ xhat - dhat
+        dr = A @ r + c * Fo @ (sum(a * (nbrs[j] - r) for j, a in weights.items())
+                               + g * (x0 - r))
+        ddhat = Ps4 @ xhat + Ps2.T @ xt - d.a_s * dhat
+        return np.concatenate([dxhat, dr, ddhat]), u
+    xhat, dlt = z[:n], z[n:2 * n]
+    ehat = sum(a * (nbrs[j] - xhat) for j, a in weights.items()) + g * (x0 - xhat)
+    e = xbar - xhat - dlt
+    u = c * K @ ehat
+    dxhat = A @ xhat + c * B @ K @ ehat + (d.F1 + d.F2) @ e
+    ddlt = -d.F1 @ e
+    if name in ('theorem2', 'theorem4'):
+        return np.concatenate([dxhat, ddlt]), u
+    assert name == 'theorem3'
+    PF21, PF23 = d.P_F2[:n, :n], d.P_F2[n:, :n]
+    dha = z[2 * n:]
+    dxhat = dxhat + dha
+    ddha = PF21 @ e - PF23.T @ dlt - d.a_d * dha
+    return np.concatenate([dxhat, ddlt, ddha]), u
+
+
+def random_inputs(seed, nz):
+    rng = np.random.default_rng(seed)
+    z = rng.normal(size=nz)
+    xbar = rng.normal(size=N_STATE)
+    nbrs = {j: rng.normal(size=N_STATE) for j in WEIGHTS}
+    x0 = rng.normal(size=N_STATE)
+    return z, xbar, nbrs, x0
+
+
+def nu(nbrs, weights):
+    return sum(a * nbrs[j] for j, a in weights.items())
+
+
+@pytest.mark.parametrize('pin', [0.0, 0.6])
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_rhs_equals_the_design_equations(name, pin, plant, design):
+    p = CLASSES[name](design, plant, WEIGHTS, pin, 0.001)
+    nz = BLOCKS[name] * N_STATE
+    for seed in range(3):
+        z, xbar, nbrs, x0 = random_inputs(seed, nz)
+        w = np.concatenate([xbar, nu(nbrs, WEIGHTS), x0])
+        dz, u = p.rhs(z, w)
+        dz_exp, u_exp = expected_rhs(name, design, plant, z, xbar, nbrs, WEIGHTS, pin, x0)
+        assert dz.shape == (nz,) and u.shape == (1,)
+        np.testing.assert_allclose(dz, dz_exp, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(u, u_exp, rtol=1e-12, atol=1e-12)
+
+
+def held_input_solution(name, design, plant, z0, xbar, nbrs, pin, x0, dt):
+    """Exact solution of the expected rhs over dt with its inputs held (expm of [[J, b], 0])."""
+    nz = z0.size
+
+    def f(z):
+        return expected_rhs(name, design, plant, z, xbar, nbrs, WEIGHTS, pin, x0)[0]
+
+    b = f(np.zeros(nz))
+    J = np.column_stack([f(col) - b for col in np.eye(nz)])
+    M = np.zeros((nz + 1, nz + 1))
+    M[:nz, :nz] = J
+    M[:nz, nz] = b
+    return (expm(M * dt) @ np.append(z0, 1.0))[:nz], f
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_discrete_step_is_the_exact_solution_with_inputs_held(name, plant, design):
+    dt = 0.05
+    pin = 0.6
+    p = CLASSES[name](design, plant, WEIGHTS, pin, dt)
+    nz = BLOCKS[name] * N_STATE
+    z0, xbar, nbrs, x0 = random_inputs(7, nz)
+    p.z = z0.copy()
+    u = p.step(xbar, nbrs, x0)
+    _, u_exp = expected_rhs(name, design, plant, z0, xbar, nbrs, WEIGHTS, pin, x0)
+    np.testing.assert_allclose(u, u_exp, rtol=1e-12, atol=1e-12)     # u[k] from step-k data
+    if nz == 0:
+        assert p.z.size == 0
+        return
+    z1, f = held_input_solution(name, design, plant, z0, xbar, nbrs, pin, x0, dt)
+    np.testing.assert_allclose(p.z, z1, rtol=1e-10, atol=1e-12)
+    sol = solve_ivp(lambda t, z: f(z), (0.0, dt), z0, method='DOP853', rtol=1e-12,
+                    atol=1e-13)
+    np.testing.assert_allclose(p.z, sol.y[:, -1], rtol=1e-8, atol=1e-10)
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_repeated_steps_compose(name, plant, design):
+    """Two steps of dt with constant inputs equal one step of 2 dt (exact ZOH, no drift)."""
+    nz = BLOCKS[name] * N_STATE
+    z0, xbar, nbrs, x0 = random_inputs(3, nz)
+    p1 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.01)
+    p2 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.02)
+    p1.z, p2.z = z0.copy(), z0.copy()
+    p1.step(xbar, nbrs, x0)
+    p1.step(xbar, nbrs, x0)
+    p2.step(xbar, nbrs, x0)
+    np.testing.assert_allclose(p1.z, p2.z, rtol=1e-11, atol=1e-12)
+
+
+def test_shared_vectors_are_xbar_r_and_xhat(plant, design):
+    rng = np.random.default_rng(1)
+    xbar = rng.normal(size=4)
+    n = N_STATE
+    for name in PROTOCOLS:
+        p = CLASSES[name](design, plant, WEIGHTS, 0.0, 0.001)
+        p.z = rng.normal(size=p.nz)
+        s = p.shared(xbar)
+        if name == 'standard':
+            np.testing.assert_array_equal(s, xbar)
+            assert SHARED_MEANING[name] == 'measurement'
+        elif name == 'theorem1':
+            np.testing.assert_array_equal(s, p.z[n:2 * n])                 # r_i
+            assert SHARED_MEANING[name] == 'leader_observer'
+        else:
+            np.testing.assert_array_equal(s, p.z[:n])                      # xhat_i
+            assert SHARED_MEANING[name] == 'state_observer'
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_protocol_states_start_at_zero(name, plant, design):
+    p = CLASSES[name](design, plant, WEIGHTS, 1.0, 0.001)
+    assert p.nz == BLOCKS[name] * N_STATE
+    np.testing.assert_array_equal(p.z, np.zeros(p.nz))
+    assert len(p.state_blocks) == BLOCKS[name]
+
+
+def test_estimates_expose_the_fault_estimate_blocks(plant, design):
+    n = N_STATE
+    z = np.arange(3 * n, dtype=float)
+    p = Theorem1(design, plant, WEIGHTS, 0.0, 0.001)
+    p.z = z.copy()
+    assert set(p.estimate()) == {'d_s_hat'}
+    np.testing.assert_array_equal(p.estimate()['d_s_hat'], z[2 * n:])
+    p = Theorem3(design, plant, WEIGHTS, 0.0, 0.001)
+    p.z = z.copy()
+    est = p.estimate()
+    assert set(est) == {'delta_s_hat', 'd_a_hat'}
+    np.testing.assert_array_equal(est['delta_s_hat'], z[n:2 * n])
+    np.testing.assert_array_equal(est['d_a_hat'], z[2 * n:])
+    p = Theorem2(design, plant, WEIGHTS, 0.0, 0.001)
+    p.z = z[:2 * n].copy()
+    np.testing.assert_array_equal(p.estimate()['delta_s_hat'], z[n:2 * n])
+    assert Standard(design, plant, WEIGHTS, 0.0, 0.001).estimate() == {}
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_missing_neighbor_is_a_protocol_input_error(name, plant, design):
+    p = CLASSES[name](design, plant, WEIGHTS, 0.0, 0.001)
+    with pytest.raises(ProtocolInputError, match='in-neighbor 4'):
+        p.step(np.zeros(4), {2: np.zeros(4)})
+    with pytest.raises(ProtocolInputError, match='shape'):
+        p.step(np.zeros(4), {2: np.zeros(4), 4: np.zeros(3)})
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_pinned_agent_needs_the_leader(name, plant, design):
+    p = CLASSES[name](design, plant, WEIGHTS, 0.5, 0.001)
+    assert p.needs_leader
+    with pytest.raises(ProtocolInputError, match='leader'):
+        p.step(np.zeros(4), {2: np.zeros(4), 4: np.zeros(4)}, None)
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_unpinned_agent_ignores_the_leader(name, plant, design):
+    nz = BLOCKS[name] * N_STATE
+    z0, xbar, nbrs, x0 = random_inputs(5, nz)
+    a = CLASSES[name](design, plant, WEIGHTS, 0.0, 0.01)
+    b = CLASSES[name](design, plant, WEIGHTS, 0.0, 0.01)
+    assert not a.needs_leader
+    a.z, b.z = z0.copy(), z0.copy()
+    ua = a.step(xbar, nbrs, None)
+    ub = b.step(xbar, nbrs, 100.0 * x0)
+    np.testing.assert_array_equal(ua, ub)
+    np.testing.assert_array_equal(a.z, b.z)
+    w = np.concatenate([xbar, nu(nbrs, WEIGHTS), np.zeros(4)])
+    w2 = np.concatenate([xbar, nu(nbrs, WEIGHTS), x0])
+    for got, exp in zip(a.rhs(z0, w), a.rhs(z0, w2)):
+        np.testing.assert_array_equal(got, exp)
+
+
+def test_extra_neighbor_data_is_not_used(plant, design):
+    """Only the in-neighbors' vectors enter; a vector from agent 3 changes nothing."""
+    nz = 2 * N_STATE
+    z0, xbar, nbrs, x0 = random_inputs(9, nz)
+    a = Theorem2(design, plant, WEIGHTS, 0.0, 0.01)
+    b = Theorem2(design, plant, WEIGHTS, 0.0, 0.01)
+    a.z, b.z = z0.copy(), z0.copy()
+    ua = a.step(xbar, nbrs)
+    ub = b.step(xbar, {**nbrs, 3: np.full(4, 1e6)})
+    np.testing.assert_array_equal(ua, ub)
+    np.testing.assert_array_equal(a.z, b.z)
+
+
+def test_theorem4_is_the_theorem2_protocol(plant, design):
+    a = Theorem2(design, plant, WEIGHTS, 0.6, 0.01)
+    b = Theorem4(design, plant, WEIGHTS, 0.6, 0.01)
+    for x, y in zip(a._cont, b._cont):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(a._M, b._M)
+
+
+def test_make_protocol_uses_the_local_view_of_the_graph(plant, graph, design):
+    p1 = make_protocol('theorem3', design, plant, graph, 1, 0.001)
+    p2 = make_protocol('theorem3', design, plant, graph, 2, 0.001)
+    assert p1.neighbor_ids == (4,) and p1.needs_leader and p1.pin == 1.0
+    assert p2.neighbor_ids == (1,) and not p2.needs_leader
+    with pytest.raises(ValueError, match='unknown protocol'):
+        make_protocol('theorem9', design, plant, graph, 1, 0.001)
+
+
+@pytest.mark.parametrize('name', ['theorem2', 'theorem3', 'theorem4'])
+def test_hinf_protocols_refuse_a_design_without_hinf_gains(name, plant, design):
+    d = dataclasses.replace(design, F1=None, F2=None, P_F2=None, hinf_error='no gains')
+    with pytest.raises(DesignError, match='no gains'):
+        CLASSES[name](d, plant, WEIGHTS, 0.0, 0.001)

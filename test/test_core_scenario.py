@@ -1,0 +1,310 @@
+"""Scenario files: every malformed entry is one ScenarioError naming its key."""
+import copy
+import dataclasses
+from pathlib import Path
+import warnings
+
+import numpy as np
+import pytest
+import yaml
+
+from resilient_mas_ros.core.design import CouplingWarning, DesignError, compute_design
+from resilient_mas_ros.core.errors import ScenarioError
+from resilient_mas_ros.core.protocols import PROTOCOLS
+from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+CONFIG_FILES = sorted(CONFIG.glob('*.yaml'))
+DELETE = object()
+
+
+@pytest.fixture(scope='module')
+def base_raw():
+    return yaml.safe_load((CONFIG / 'paper_theorem3.yaml').read_text())
+
+
+def mutated(raw, path, value):
+    raw = copy.deepcopy(raw)
+    node = raw
+    for k in path[:-1]:
+        node = node[k]
+    if value is DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return raw
+
+
+NAN = float('nan')
+LINEAR_2 = {'model': 'linear', 'A': [[0, 1], [-1, 0]], 'B': [[0], [1]]}
+
+# (id, path into the paper_theorem3 dict, new value, key the error must name)
+MALFORMED = [
+    ('unknown top-level key', ('bogus',), 1, '(top level)'),
+    ('plant not a mapping', ('plant',), 'two_mass_spring', 'plant'),
+    ('unknown plant model', ('plant', 'model'), 'three_mass', 'plant.model'),
+    ('negative spring constant', ('plant', 'params', 'k1'), -3.0, 'plant.params.k1'),
+    ('spring constant as text', ('plant', 'params', 'm2'), 'heavy', 'plant.params.m2'),
+    ('unknown plant parameter', ('plant', 'params', 'k3'), 1.0, 'plant.params'),
+    ('linear plant without B', ('plant',), {'model': 'linear', 'A': [[0, 1], [-1, 0]]},
+     'plant.B'),
+    ('linear plant with non-square A', ('plant',),
+     {'model': 'linear', 'A': [[0, 1, 0], [-1, 0, 0]], 'B': [[0], [1]]}, 'plant.A'),
+    ('linear plant with B of wrong rows', ('plant',),
+     {'model': 'linear', 'A': [[0, 1], [-1, 0]], 'B': [[0], [1], [2]]}, 'plant.B'),
+    ('linear plant with text matrix', ('plant',), dict(LINEAR_2, A='abc'), 'plant'),
+    ('graph missing pinning', ('graph', 'pinning'), DELETE, 'graph.pinning'),
+    ('graph adjacency of wrong size', ('graph', 'adjacency'), [[0, 1], [1, 0]], 'graph'),
+    ('graph without spanning tree', ('graph', 'adjacency'),
+     [[0, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], 'graph'),
+    ('graph with self loop', ('graph', 'adjacency'),
+     [[1, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]], 'graph'),
+    ('graph with unknown key', ('graph', 'weights'), [1], 'graph'),
+    ('bad protocol name', ('protocol',), 'theorem5', 'protocol'),
+    ('Q of wrong shape', ('design', 'Q'), [[1, 0], [0, 1]], 'design.Q'),
+    ('Q not positive definite', ('design', 'Q'), [1, 1, -1, 1], 'design.Q'),
+    ('Q not symmetric', ('design', 'Q'),
+     [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], 'design.Q'),
+    ('Q with nan', ('design', 'Q'), [1, NAN, 1, 1], 'design.Q'),
+    ('R zero', ('design', 'R'), 0, 'design.R'),
+    ('R as text', ('design', 'R'), 'one', 'design.R'),
+    ('Q_s of the state size instead of 2n', ('design', 'Q_s'), [1, 1, 1, 1], 'design.Q_s'),
+    ('Qbar negative definite', ('design', 'hinf', 'Qbar'), -1.0, 'design.hinf.Qbar'),
+    ('c as text', ('design', 'c'), 'fifteen', 'design.c'),
+    ('c negative', ('design', 'c'), -15, 'design.c'),
+    ('c boolean', ('design', 'c'), True, 'design.c'),
+    ('a_s zero', ('design', 'a_s'), 0.0, 'design.a_s'),
+    ('allow_low_coupling not boolean', ('design', 'allow_low_coupling'), 'yes',
+     'design.allow_low_coupling'),
+    ('unknown design key', ('design', 'K'), [1, 2, 3, 4], 'design'),
+    ('unknown hinf method', ('design', 'hinf', 'method'), 'magic', 'design.hinf.method'),
+    ('unknown hinf start', ('design', 'hinf', 'start'), 'random', 'design.hinf.start'),
+    ('hinf maxiter zero', ('design', 'hinf', 'maxiter'), 0, 'design.hinf.maxiter'),
+    ('hinf gamma as text', ('design', 'hinf', 'gamma'), 'x', 'design.hinf.gamma'),
+    ('gains_file not a string', ('design', 'gains_file'), 3, 'design.gains_file'),
+    ('faults not a list', ('faults',), {'channel': 'sensor'}, 'faults'),
+    ('fault entry not a mapping', ('faults', 0), 'sinusoid', 'faults[0]'),
+    ('unknown fault channel', ('faults', 0, 'channel'), 'radio', 'faults[0].channel'),
+    ('unknown fault profile', ('faults', 1, 'profile'), 'gremlin', 'faults[1]'),
+    ('fault amplitude as text', ('faults', 0, 'amplitude'), 'big', 'faults[0]'),
+    ('fault with negative duration', ('faults', 0, 'duration'), -1.0, 'faults[0]'),
+    ('unknown sensor component name', ('faults', 0, 'components'), ['y3'],
+     'faults[0].components'),
+    ('actuator component named like a state', ('faults', 1, 'components'), ['y1'],
+     'faults[1].components'),
+    ('sensor component index out of range', ('faults', 0, 'components'), [4], 'faults[0]'),
+    ('fault agent out of range', ('faults', 0, 'agents'), [5], 'faults[0].agents'),
+    ('fault agents empty', ('faults', 0, 'agents'), [], 'faults[0].agents'),
+    ('duration not a multiple of dt', ('simulation', 'duration'), 30.0005,
+     'simulation.duration'),
+    ('duration shorter than dt', ('simulation', 'duration'), 0.0001, 'simulation.duration'),
+    ('negative dt', ('simulation', 'dt'), -0.001, 'simulation.dt'),
+    ('zero dt', ('simulation', 'dt'), 0, 'simulation.dt'),
+    ('dt as text', ('simulation', 'dt'), '1ms', 'simulation.dt'),
+    ('zero realtime rate', ('simulation', 'realtime_rate'), 0, 'simulation.realtime_rate'),
+    ('unknown simulation key', ('simulation', 'steps'), 10, 'simulation'),
+    ('negative seed', ('initial', 'seed'), -1, 'initial.seed'),
+    ('fractional seed', ('initial', 'seed'), 1.5, 'initial.seed'),
+    ('boolean seed', ('initial', 'seed'), True, 'initial.seed'),
+    ('low not below high', ('initial', 'high'), -1.0, 'initial.high'),
+    ('leader state of wrong size', ('initial', 'leader'), [0, 0, 0], 'initial.leader'),
+    ('leader state with nan', ('initial', 'leader'), [0, 0, 0, NAN], 'initial.leader'),
+    ('three follower states for four followers', ('initial', 'followers'),
+     [[0, 0, 0, 0]] * 3, 'initial.followers'),
+    ('one follower state of wrong size', ('initial', 'followers'),
+     [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0], [0, 0, 0, 0]], 'initial.followers[2]'),
+    ('unknown initial key', ('initial', 'x0'), [0, 0, 0, 0], 'initial'),
+    ('unknown index component', ('metrics', 'index_components'), ['z'],
+     'metrics.index_components'),
+    ('index component out of range', ('metrics', 'index_components'), [7],
+     'metrics.index_components'),
+    ('metrics not a mapping', ('metrics',), ['y1'], 'metrics'),
+]
+
+
+@pytest.mark.parametrize('label, path, value, key', MALFORMED, ids=[c[0] for c in MALFORMED])
+def test_malformed_scenario_raises_scenario_error_naming_the_key(base_raw, label, path, value,
+                                                                 key):
+    raw = mutated(base_raw, path, value)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(raw, 'case.yaml')
+    assert info.value.key == key, str(info.value)
+    assert str(info.value).startswith(key + ':'), str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+def test_malformed_case_list_is_large_and_covers_every_section():
+    assert len(MALFORMED) >= 20
+    sections = {c[1][0] for c in MALFORMED}
+    assert {'plant', 'graph', 'protocol', 'design', 'faults', 'initial', 'simulation',
+            'metrics', 'bogus'} <= sections
+
+
+def test_graph_errors_keep_the_graph_message(base_raw):
+    raw = mutated(base_raw, ('graph', 'adjacency'),
+                  [[0, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]])
+    with pytest.raises(ScenarioError, match=r'spanning tree.*3, 4 cannot be reached'):
+        parse_scenario(raw)
+
+
+@pytest.mark.parametrize('text, message', [
+    ('plant: {model: two_mass_spring\n', 'not valid YAML'),
+    ('- just\n- a list\n', 'top level must be a mapping'),
+    ('42\n', 'top level must be a mapping'),
+    ('', 'top level must be a mapping'),
+])
+def test_bad_yaml_text_is_a_scenario_error(tmp_path, text, message):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)
+
+
+def test_missing_file_is_a_scenario_error(tmp_path):
+    with pytest.raises(ScenarioError, match='cannot read scenario file'):
+        load_scenario(tmp_path / 'nope.yaml')
+
+
+def test_non_mapping_top_level_dict_api():
+    with pytest.raises(ScenarioError, match='top level must be a mapping'):
+        parse_scenario(['plant'])
+
+
+@pytest.mark.parametrize('path', CONFIG_FILES, ids=[p.name for p in CONFIG_FILES])
+def test_every_shipped_config_loads_and_designs(path):
+    sc = load_scenario(path)
+    assert sc.protocol in PROTOCOLS
+    assert sc.num_steps * sc.dt == pytest.approx(sc.duration)
+    d = compute_design(sc.plant, sc.graph, sc.design,
+                       need_hinf=sc.protocol in ('theorem2', 'theorem3', 'theorem4'))
+    assert d.c > d.c_min
+
+
+def test_shipped_configs_exist():
+    names = {p.stem for p in CONFIG_FILES}
+    assert {'paper_theorem1', 'paper_theorem2', 'paper_theorem3', 'paper_theorem4',
+            'no_faults'} <= names
+
+
+def test_paper_theorem3_values_are_the_design_defaults(base_raw):
+    sc = parse_scenario(base_raw, 'paper_theorem3.yaml')
+    assert sc.name == 'paper_theorem3' and sc.protocol == 'theorem3'
+    assert sc.dt == 0.001 and sc.duration == 30.0 and sc.num_steps == 30000
+    assert sc.seed == 1
+    assert sc.index_components == (0, 2)                    # y1, y2
+    s = sc.design
+    assert s.c == 15.0 and s.a_s == 0.1 and s.a_d == 0.1
+    for M in (s.Q, s.Q_o, s.R_o, s.Q_s, s.Q_F2, s.Qbar, s.Rbar, s.R):
+        np.testing.assert_array_equal(M, np.eye(M.shape[0]))
+    assert (s.hinf_method, s.hinf_omega, s.hinf_zeta) == ('pole_placement', 1.0, 0.9)
+    np.testing.assert_array_equal(sc.graph.adjacency, [[0, 0, 0, 1], [1, 0, 0, 0],
+                                                       [0, 1, 0, 0], [0, 0, 1, 0]])
+    np.testing.assert_array_equal(sc.graph.pinning, [1, 0, 0, 0])
+
+
+def test_initial_states_are_uniform_from_the_seeded_generator(base_raw):
+    """Leader first, then followers 1..N, each uniform in [low, high] (documented order)."""
+    sc = parse_scenario(base_raw)
+    rng = np.random.default_rng(1)
+    np.testing.assert_array_equal(sc.leader_x0, rng.uniform(-1.0, 1.0, 4))
+    np.testing.assert_array_equal(sc.followers_x0, rng.uniform(-1.0, 1.0, (4, 4)))
+    other = parse_scenario(mutated(base_raw, ('initial', 'seed'), 2))
+    assert not np.array_equal(other.leader_x0, sc.leader_x0)
+
+
+def test_explicit_initial_states_override_the_draw(base_raw):
+    raw = mutated(base_raw, ('initial', 'leader'), [0.5, 0, -0.5, 0])
+    raw['initial']['followers'] = [[k, 0, 0, 0] for k in range(4)]
+    sc = parse_scenario(raw)
+    np.testing.assert_array_equal(sc.leader_x0, [0.5, 0, -0.5, 0])
+    np.testing.assert_array_equal(sc.followers_x0[:, 0], [0, 1, 2, 3])
+
+
+def test_matrix_shorthands(base_raw):
+    raw = mutated(base_raw, ('design', 'Q'), 2.0)
+    raw['design']['Q_o'] = [1, 2, 3, 4]
+    s = parse_scenario(raw).design
+    np.testing.assert_array_equal(s.Q, 2.0 * np.eye(4))
+    np.testing.assert_array_equal(s.Q_o, np.diag([1.0, 2, 3, 4]))
+
+
+def test_fault_components_by_name_map_to_indices(base_raw):
+    raw = mutated(base_raw, ('faults', 0, 'components'), ['y2', 'y1_dot'])
+    sc = parse_scenario(raw)
+    assert sc.faults_for(1, 'sensor')[0]['components'] == [2, 1]
+    assert len(sc.faults_for(1, 'actuator')) == 1
+
+
+def test_with_overrides_revalidates(base_raw):
+    sc = parse_scenario(base_raw)
+    o = sc.with_overrides(protocol='standard', duration=2.0, seed=5, dt=0.002)
+    got = (o.protocol, o.duration, o.seed, o.dt, o.num_steps)
+    assert got == ('standard', 2.0, 5, 0.002, 1000)
+    with pytest.raises(ScenarioError, match='simulation.duration'):
+        sc.with_overrides(duration=1.0005)
+
+
+# --- coupling bound (14) --------------------------------------------------------------------
+
+def test_c_below_the_bound_is_a_design_error(base_raw):
+    sc = parse_scenario(mutated(base_raw, ('design', 'c'), 2.0))       # bound is 2.765
+    with pytest.raises(DesignError, match='allow_low_coupling'):
+        compute_design(sc.plant, sc.graph, sc.design)
+
+
+def test_c_below_the_bound_warns_when_allowed(base_raw):
+    raw = mutated(base_raw, ('design', 'c'), 2.0)
+    raw['design']['allow_low_coupling'] = True
+    sc = parse_scenario(raw)
+    with pytest.warns(CouplingWarning, match=r'bound \(14\)'):
+        d = compute_design(sc.plant, sc.graph, sc.design)
+    assert d.c == 2.0 and d.c_min == pytest.approx(2.76507, abs=1e-5)
+
+
+def test_c_just_above_the_bound_is_accepted_without_warning(base_raw):
+    sc = parse_scenario(base_raw)
+    s = dataclasses.replace(sc.design, c=sc.graph.coupling_bound() * 1.001)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        compute_design(sc.plant, sc.graph, s)
+
+
+# --- defects found by these tests, fixed -------------------------------------------------
+
+def test_duplicate_fault_agents_are_rejected(base_raw):
+    raw = mutated(base_raw, ('faults', 0, 'agents'), [1, 1])
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(raw)
+    assert info.value.key == 'faults[0].agents'
+
+
+def test_empty_index_components_are_rejected(base_raw):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(mutated(base_raw, ('metrics', 'index_components'), []))
+    assert info.value.key == 'metrics.index_components'
+
+
+def test_duplicate_index_components_are_rejected(base_raw):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(mutated(base_raw, ('metrics', 'index_components'), ['y1', 'y1']))
+    assert info.value.key == 'metrics.index_components'
+
+
+def test_linear_plant_without_inputs_is_a_scenario_error(base_raw):
+    raw = mutated(base_raw, ('plant',), {'model': 'linear', 'A': [[0, 1], [-1, 0]],
+                                         'B': [[], []]})
+    raw['metrics'] = {'index_components': 'all'}
+    raw['faults'] = []
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(raw)
+    assert info.value.key.startswith('plant')
+
+
+@pytest.mark.parametrize('names', [5, 'ab'])
+def test_state_names_must_be_a_list(base_raw, names):
+    raw = mutated(base_raw, ('plant',), dict(LINEAR_2, state_names=names))
+    raw['metrics'] = {'index_components': 'all'}
+    raw['faults'] = []
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(raw)
+    assert info.value.key == 'plant.state_names'

@@ -1,0 +1,450 @@
+"""In-process simulator against DESIGN.md sections 4 and 5.
+
+Simulations are shared through module-scoped fixtures (about 2 s per 30 s run at dt = 1 ms).
+An independent reference is built here: the centralized continuous-time closed loop of
+DESIGN.md sections 3-4 (leader, followers, protocol states and a fault exosystem
+w = [sin t, cos t, t, 1]) is linear and autonomous, so it is solved exactly with expm.
+"""
+import math
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from resilient_mas_ros.core.design import compute_design
+from resilient_mas_ros.core.faults import FaultChannel, make_fault
+from resilient_mas_ros.core.metrics import index_statistics, performance_index
+from resilient_mas_ros.core.plant import DiscretePlant
+from resilient_mas_ros.core.protocols import PROTOCOLS, make_protocol
+from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
+from resilient_mas_ros.core.simulator import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config'
+NBLOCKS = {'standard': 0, 'theorem1': 3, 'theorem2': 2, 'theorem3': 3, 'theorem4': 2}
+
+
+# --- independent continuous-time reference ---------------------------------------------------
+
+def exo_faults(name):
+    """(delta_s(w), delta_a(w)) of the scenario as linear maps of w = [sin t, cos t, t, 1]."""
+    if name in ('paper_theorem3', 'paper_theorem1'):
+        amp_a = 0.5 if name == 'paper_theorem3' else 0.0
+        return (lambda w: 0.5 * w[0] * np.ones(4)), (lambda w: np.array([amp_a * w[0]]))
+    if name in ('paper_theorem4', 'paper_theorem2'):
+        amp_a = 0.1 if name == 'paper_theorem4' else 0.0
+        return (lambda w: np.array([0.2 * w[2], 0.0, 0.0, 0.0])), \
+            (lambda w: np.array([amp_a * w[0]]))
+    assert name == 'no_faults'
+    return (lambda w: np.zeros(4)), (lambda w: np.zeros(1))
+
+
+def central_matrix(proto, d, sc, sens, act):
+    """State matrix of the whole network, from the DESIGN.md section 3 equations."""
+    A, B = sc.plant.A, sc.plant.B
+    adj, g = sc.graph.adjacency, sc.graph.pinning
+    n, N = A.shape[0], len(g)
+    nz = NBLOCKS[proto] * n
+    K, c = d.K, d.c
+    Ps2, Ps4 = d.P_s[:n, n:], d.P_s[n:, n:]
+    PF21, PF23 = d.P_F2[:n, :n], d.P_F2[n:, :n]
+
+    def f(X):
+        x0 = X[:n]
+        xs = X[n:n + N * n].reshape(N, n)
+        zs = X[n + N * n:n + N * n + N * nz].reshape(N, nz)
+        w = X[-4:]
+        xbar = xs + sens(w)
+        dX = np.zeros_like(X)
+        dX[:n] = A @ x0
+        dxs = dX[n:n + N * n].reshape(N, n)
+        dzs = dX[n + N * n:n + N * n + N * nz].reshape(N, nz)
+        for i in range(N):
+            if proto == 'standard':
+                u = c * K @ (sum(adj[i, j] * (xbar[j] - xbar[i]) for j in range(N))
+                             + g[i] * (x0 - xbar[i]))
+            elif proto == 'theorem1':
+                xh, r, dh = zs[i, :n], zs[i, n:2 * n], zs[i, 2 * n:]
+                xt = xbar[i] - r
+                u = -K @ xh
+                dzs[i, :n] = d.F_o @ (xt - xh) + (A - B @ K) @ xh - dh
+                dzs[i, n:2 * n] = A @ r + c * d.F_o @ (
+                    sum(adj[i, j] * (zs[j, n:2 * n] - r) for j in range(N)) + g[i] * (x0 - r))
+                dzs[i, 2 * n:] = Ps4 @ xh + Ps2.T @ xt - d.a_s * dh
+            else:
+                xh, dl = zs[i, :n], zs[i, n:2 * n]
+                eh = sum(adj[i, j] * (zs[j, :n] - xh) for j in range(N)) + g[i] * (x0 - xh)
+                e = xbar[i] - xh - dl
+                u = c * K @ eh
+                dzs[i, :n] = A @ xh + c * B @ K @ eh + (d.F1 + d.F2) @ e
+                dzs[i, n:2 * n] = -d.F1 @ e
+                if proto == 'theorem3':
+                    dzs[i, :n] += zs[i, 2 * n:]
+                    dzs[i, 2 * n:] = PF21 @ e - PF23.T @ dl - d.a_d * zs[i, 2 * n:]
+            dxs[i] = A @ xs[i] + B @ (u + act(w))
+        dX[-4:] = [w[1], -w[0], w[3], 0.0]
+        return dX
+
+    dim = n + N * n + N * nz + 4
+    return np.column_stack([f(col) for col in np.eye(dim)])
+
+
+def continuous_index(proto, d, sc, name, duration, h=0.01):
+    """Exact continuous-time Index(t) at t = 0, h, 2h, ... (protocol states start at zero)."""
+    sens, act = exo_faults(name)
+    M = central_matrix(proto, d, sc, sens, act)
+    n, N = sc.plant.n, sc.num_followers
+    nz = NBLOCKS[proto] * n
+    X = np.concatenate([sc.leader_x0, sc.followers_x0.ravel(), np.zeros(N * nz),
+                        [0.0, 1.0, 0.0, 1.0]])
+    E = expm(M * h)
+    T = int(round(duration / h)) + 1
+    comps = list(sc.index_components)
+    idx = np.empty(T)
+    states = np.empty((N, T, n))
+    for k in range(T):
+        states[:, k] = X[n:n + N * n].reshape(N, n)
+        idx[k] = np.abs(states[:, k][:, comps] - X[:n][comps]).sum()
+        X = E @ X
+    return np.arange(T) * h, idx, error_abscissa(M, proto, n, N), states
+
+
+def error_abscissa(M, proto, n, N):
+    """max Re eig of the tracking-error dynamics (leader and fault exosystem removed).
+
+    Coordinates: x_i - x_0, and x_0 subtracted from the protocol blocks that estimate
+    absolute states (r of Theorem 1, xhat of Theorems 2-4). The error dynamics must not
+    depend on x_0 at all (that is what makes tracking exact without faults); checked here.
+    """
+    nb = NBLOCKS[proto]
+    absolute = {'theorem1': (1,), 'theorem2': (0,), 'theorem3': (0,), 'theorem4': (0,)}
+    dim = M.shape[0]
+    T = np.eye(dim)
+    for i in range(N):
+        T[n + i * n:n + (i + 1) * n, :n] = -np.eye(n)
+        for b in absolute.get(proto, ()):
+            r0 = n + N * n + i * nb * n + b * n
+            T[r0:r0 + n, :n] = -np.eye(n)
+    Mt = T @ M @ np.linalg.inv(T)
+    err = slice(n, dim - 4)
+    leak = np.linalg.norm(Mt[err, :n]) / np.linalg.norm(M)
+    assert leak < 1e-12, f'{proto}: error dynamics depend on the leader state ({leak:.2e})'
+    return float(np.max(np.linalg.eigvals(Mt[err, err]).real))
+
+
+def window_mean(t, index, a, b):
+    sel = (t >= a - 1e-9) & (t <= b + 1e-9)
+    return float(np.mean(index[sel]))
+
+
+# --- shared runs ------------------------------------------------------------------------------
+
+class Runs:
+    """Scenario, design and lazily computed simulation results of one config file."""
+
+    def __init__(self, name, duration=None):
+        self.name = name
+        sc = load_scenario(CONFIG / f'{name}.yaml')
+        self.scenario = sc if duration is None else sc.with_overrides(duration=duration)
+        self.design = compute_design(sc.plant, sc.graph, sc.design, need_hinf=True)
+        self._res = {}
+
+    def __call__(self, protocol):
+        if protocol not in self._res:
+            self._res[protocol] = simulate(self.scenario, self.design, protocol=protocol)
+        return self._res[protocol]
+
+    def stats(self, protocol):
+        r = self(protocol)
+        return index_statistics(r.t, r.index)
+
+
+@pytest.fixture(scope='module')
+def th3():
+    return Runs('paper_theorem3')
+
+
+@pytest.fixture(scope='module')
+def th4():
+    return Runs('paper_theorem4')
+
+
+@pytest.fixture(scope='module')
+def th4_long():
+    return Runs('paper_theorem4', duration=45.0)
+
+
+@pytest.fixture(scope='module')
+def clean():
+    return Runs('no_faults')
+
+
+# --- (a) DESIGN.md section 5 figures ----------------------------------------------------------
+
+@pytest.mark.parametrize('fixture, proposed, design_figures', [
+    ('th3', 'theorem3', (0.59, 2.70)),
+    ('th4', 'theorem4', (3.43, 21.2)),
+])
+def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed,
+                                                    design_figures):
+    runs = request.getfixturevalue(fixture)
+    p = runs.stats(proposed)['index_mean_last_third']
+    s = runs.stats('standard')['index_mean_last_third']
+    msg = (f'{runs.name}: index over the last third {proposed} {p:.4f}, standard {s:.4f}, '
+           f'ratio {p / s:.3f} (DESIGN.md 5: {design_figures[0]} / {design_figures[1]})')
+    print(msg)
+    assert p <= 0.5 * s, msg
+    # The standard protocol has no observer and is insensitive to the sampling (see the
+    # continuous comparison below), so it must match DESIGN.md closely.
+    assert s == pytest.approx(design_figures[1], rel=0.02), msg
+    assert p == pytest.approx(design_figures[0], rel=0.10), msg
+
+
+@pytest.mark.parametrize('fixture, protocol', [
+    ('th3', 'standard'), ('th3', 'theorem3'), ('th4', 'standard'), ('th4', 'theorem4'),
+])
+def test_continuous_reference_reproduces_design_numbers_and_simulator(request, fixture,
+                                                                      protocol):
+    """The exact continuous loop gives DESIGN.md's numbers; dt = 1 ms stays within 10 %."""
+    runs = request.getfixturevalue(fixture)
+    figures = {('paper_theorem3', 'standard'): 2.70, ('paper_theorem3', 'theorem3'): 0.59,
+               ('paper_theorem4', 'standard'): 21.2, ('paper_theorem4', 'theorem4'): 3.43}
+    t, idx, _, _ = continuous_index(protocol, runs.design, runs.scenario, runs.name, 30.0)
+    cont = window_mean(t, idx, 20.0, 30.0)
+    sim = runs.stats(protocol)['index_mean_last_third']
+    msg = (f'{runs.name} {protocol}: continuous {cont:.4f}, simulator dt=1ms {sim:.4f} '
+           f'({100 * (sim / cont - 1):+.2f} %), DESIGN.md {figures[(runs.name, protocol)]}')
+    print(msg)
+    assert cont == pytest.approx(figures[(runs.name, protocol)], rel=0.02), msg
+    assert sim == pytest.approx(cont, rel=0.10), msg
+
+
+# --- (b) unbounded ramp ---------------------------------------------------------------------
+
+def test_standard_index_grows_under_the_ramp_while_theorem4_stays_bounded(th4, th4_long):
+    r30s, r30p = th4('standard'), th4('theorem4')
+    rs, rp = th4_long('standard'), th4_long('theorem4')
+    # Causality and determinism: the first 30 s of the 45 s run are the 30 s run.
+    np.testing.assert_array_equal(rs.index[:r30s.index.size], r30s.index)
+    np.testing.assert_array_equal(rp.index[:r30p.index.size], r30p.index)
+    s1, s2, s3 = (window_mean(rs.t, rs.index, a, a + 10) for a in (10, 20, 35))
+    p1, p2, p3 = (window_mean(rp.t, rp.index, a, a + 10) for a in (10, 20, 35))
+    msg = (f'standard window means [10,20] {s1:.3f} [20,30] {s2:.3f} [35,45] {s3:.3f}; '
+           f'theorem4 {p1:.3f} {p2:.3f} {p3:.3f}')
+    print(msg)
+    assert s2 > 1.3 * s1, msg
+    assert s3 > 1.3 * s2, msg
+    # The growth rate is that of the exact continuous loop (independent reference).
+    tc, ic, _, _ = continuous_index('standard', th4_long.design, th4_long.scenario,
+                                    'paper_theorem4', 45.0)
+    slope = (s3 - s2) / 15.0
+    slope_c = (window_mean(tc, ic, 35, 45) - window_mean(tc, ic, 20, 30)) / 15.0
+    print(f'standard index growth {slope:.4f} /s, continuous loop {slope_c:.4f} /s')
+    assert slope > 0.5, msg
+    assert slope == pytest.approx(slope_c, rel=0.02), (slope, slope_c)
+    assert abs(p3 / p2 - 1) < 0.10 and abs(p2 / p1 - 1) < 0.10, msg
+    assert p3 < 0.25 * s3, msg
+    stats45 = index_statistics(rp.t, rp.index)
+    stats30 = th4.stats('theorem4')
+    assert stats45['index_mean_last_third'] == pytest.approx(
+        stats30['index_mean_last_third'], rel=0.10), (stats45, stats30)
+
+
+# --- (c) no faults ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('protocol', PROTOCOLS)
+def test_every_protocol_converges_without_faults(clean, protocol):
+    """Exponential decay at the continuous loop's rate down to a small O(dt) sampling floor.
+
+    Thresholds: the initial index is ~4.6; the slowest continuous mode decays at least as
+    exp(-0.088 t) (Theorem 3's leakage a_d), i.e. by >= 14x over 30 s; the final index must
+    be < 0.1, and the mean over [20, 30] at least 3x below the mean over [0, 10].
+    """
+    r = clean(protocol)
+    s = index_statistics(r.t, r.index)
+    t, idx, abscissa, _ = continuous_index(protocol, clean.design, clean.scenario,
+                                           'no_faults', 30.0, h=0.1)
+    early, late = window_mean(r.t, r.index, 0, 10), window_mean(r.t, r.index, 20, 30)
+    msg = (f'{protocol}: initial {s["index_initial"]:.3f} final {s["index_final"]:.4f} '
+           f'(continuous {idx[-1]:.4f}), mean [0,10] {early:.3f} [20,30] {late:.4f}, '
+           f'spectral abscissa of the continuous loop {abscissa:.4f}')
+    print(msg)
+    assert abscissa < -0.05, msg
+    assert s['index_final'] < 0.1, msg
+    assert late < early / 3.0, msg
+    assert s['index_final'] < 0.02 * s['index_initial'], msg
+
+
+@pytest.mark.parametrize('protocol', PROTOCOLS)
+def test_simulator_converges_to_the_continuous_loop_at_first_order(clean, protocol):
+    """Halving dt halves the gap to the exact continuous loop; Richardson removes it.
+
+    Richardson extrapolation of the follower states (2 x(dt) - x(2 dt)) must leave an error an
+    order of magnitude smaller: the sampled loop is a consistent discretization of section 3.
+    """
+    h = 0.01
+    t, idx, _, xc = continuous_index(protocol, clean.design, clean.scenario, 'no_faults', 10.0,
+                                     h)
+    r1 = clean(protocol)                                  # dt = 1 ms (its first 10 s)
+    r2 = simulate(clean.scenario, clean.design, protocol=protocol, dt=0.002, steps=5000)
+    x1 = r1.x[:, :10001:10]
+    x2 = r2.x[:, ::5]
+    e1 = np.max(np.abs(x1 - xc))
+    e2 = np.max(np.abs(x2 - xc))
+    e_rich = np.max(np.abs(2 * x1 - x2 - xc))
+    i_gap = np.max(np.abs(r1.index[:10001:10] - idx))
+    msg = (f'{protocol}: max |x - x_continuous| over 10 s: dt=2ms {e2:.3e}, dt=1ms {e1:.3e}, '
+           f'ratio {e2 / e1:.3f}, Richardson {e_rich:.2e}; index gap at 1 ms {i_gap:.3e}')
+    print(msg)
+    assert 1.8 < e2 / e1 < 2.2, msg
+    assert e_rich < 0.1 * e1, msg
+    assert i_gap < 0.1, msg
+
+
+# --- (d) exchange semantics -----------------------------------------------------------------
+
+@pytest.mark.parametrize('protocol', PROTOCOLS)
+def test_hand_written_lockstep_loop_equals_simulate(th3, protocol):
+    """Same classes, written out: measure, publish, then every agent uses step-k data."""
+    sc, d = th3.scenario, th3.design
+    steps = 50
+    p = sc.plant
+    dt = sc.dt
+    g = sc.graph
+    leader = DiscretePlant(p, dt, sc.leader_x0)
+    plants = {i: DiscretePlant(p, dt, sc.followers_x0[i - 1]) for i in g.agent_ids}
+    protos = {i: make_protocol(protocol, d, p, g, i, dt) for i in g.agent_ids}
+    sens = {i: FaultChannel(p.n, [make_fault(f, p.n) for f in sc.faults_for(i, 'sensor')])
+            for i in g.agent_ids}
+    act = {i: FaultChannel(p.m, [make_fault(f, p.m) for f in sc.faults_for(i, 'actuator')])
+           for i in g.agent_ids}
+    N = g.num_followers
+    x = np.zeros((N, steps + 1, p.n))
+    xbar = np.zeros((N, steps + 1, p.n))
+    u = np.zeros((N, steps, p.m))
+    ubar = np.zeros((N, steps, p.m))
+    da = np.zeros((N, steps, p.m))
+    x0 = np.zeros((steps + 1, p.n))
+    for k in range(steps + 1):
+        tk = k * dt
+        x0[k] = leader.x
+        for i in g.agent_ids:
+            x[i - 1, k] = plants[i].x
+            xbar[i - 1, k] = sens[i].apply(tk, plants[i].x)[0]
+        if k == steps:
+            break
+        shared = {i: protos[i].shared(xbar[i - 1, k]) for i in g.agent_ids}
+        for i in g.agent_ids:
+            nb = {j: shared[j] for j in g.in_neighbors(i)}
+            ld = leader.x if g.pin(i) > 0 else None
+            u[i - 1, k] = protos[i].step(xbar[i - 1, k], nb, ld)
+            ubar[i - 1, k], da[i - 1, k] = act[i].apply(tk, u[i - 1, k])
+            plants[i].step(ubar[i - 1, k])
+        leader.step(np.zeros(p.m))
+    r = simulate(sc, d, protocol=protocol, steps=steps, engine='agents')
+    np.testing.assert_array_equal(r.x0, x0)
+    np.testing.assert_array_equal(r.x, x)
+    np.testing.assert_array_equal(r.xbar, xbar)
+    np.testing.assert_array_equal(r.u[:, :steps], u)
+    np.testing.assert_array_equal(r.ubar[:, :steps], ubar)
+    np.testing.assert_array_equal(r.delta_a[:, :steps], da)
+    assert np.any(da != 0.0)
+    np.testing.assert_array_equal(r.index, performance_index(x, x0, sc.index_components))
+    np.testing.assert_allclose(r.t, np.arange(steps + 1) * dt, rtol=0, atol=0)
+    assert not np.allclose(x[:, -1], x[:, 0])          # the loop really moved
+    # The default (batched) engine sums in another order: equal to rounding.
+    b = simulate(sc, d, protocol=protocol, steps=steps)
+    np.testing.assert_allclose(b.x, x, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(b.u[:, :steps], u, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(b.x0, x0)
+
+
+MIXED_FAULTS = [
+    {'agents': [2], 'channel': 'sensor', 'profile': 'noise', 'std': 0.05, 'seed': 3},
+    {'agents': [3], 'channel': 'sensor', 'profile': 'stuck', 'components': ['y2'],
+     'onset': 0.5},
+    {'agents': [1, 4], 'channel': 'sensor', 'profile': 'bias', 'value': 0.2,
+     'components': [0, 1], 'onset': 0.3, 'duration': 0.6},
+    {'agents': [4], 'channel': 'sensor', 'profile': 'ramp', 'slope': 0.1, 'components': [2]},
+    {'agents': [1], 'channel': 'actuator', 'profile': 'loss_of_effectiveness',
+     'effectiveness': 0.4, 'onset': 0.2},
+    {'agents': [2, 3], 'channel': 'actuator', 'profile': 'sinusoid', 'amplitude': 0.3,
+     'frequency': 4.0, 'onset': 0.1, 'relative': True},
+]
+
+
+@pytest.mark.parametrize('protocol', PROTOCOLS)
+def test_batched_and_agent_engines_agree_under_mixed_faults(th3, protocol):
+    """Signal-dependent, stateful and windowed faults on some agents only, 2 s."""
+    raw = dict(th3.scenario.raw, faults=MIXED_FAULTS)
+    sc = parse_scenario(raw)
+    a = simulate(sc, th3.design, protocol=protocol, steps=2000, engine='agents')
+    b = simulate(sc, th3.design, protocol=protocol, steps=2000, engine='batched')
+    for name in ('x', 'xbar', 'delta_s', 'u', 'ubar', 'delta_a'):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-11,
+                                   atol=1e-12, err_msg=name)
+    assert set(a.estimates) == set(b.estimates)
+    for k in a.estimates:
+        np.testing.assert_allclose(b.estimates[k], a.estimates[k], rtol=1e-11, atol=1e-12)
+    # The faults really acted: stuck y2 of agent 3 and 40 % effectiveness on agent 1.
+    k = 1500
+    assert a.xbar[2, k, 2] == pytest.approx(a.x[2, 500, 2], rel=0, abs=1e-14)
+    assert abs(a.x[2, k, 2] - a.x[2, 500, 2]) > 1e-3          # the true y2 did move
+    np.testing.assert_allclose(a.ubar[0, k], 0.4 * a.u[0, k], rtol=1e-12)
+    assert np.std(a.delta_s[1, :, 0]) == pytest.approx(0.05, rel=0.1)
+
+
+def test_performance_index_is_the_paper_sum_of_absolute_errors():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(3, 5, 4))
+    x0 = rng.normal(size=(5, 4))
+    expected = np.array([sum(abs(x[i, k, 0] - x0[k, 0]) + abs(x[i, k, 2] - x0[k, 2])
+                             for i in range(3)) for k in range(5)])
+    np.testing.assert_allclose(performance_index(x, x0, (0, 2)), expected, rtol=1e-14)
+
+
+def test_index_statistics_last_third():
+    t = np.linspace(0, 30, 301)
+    index = t.copy()
+    s = index_statistics(t, index)
+    assert s['index_mean_last_third'] == pytest.approx(25.0)
+    assert s['index_max_last_third'] == 30.0 and s['index_final'] == 30.0
+    assert s['index_initial'] == 0.0 and s['index_mean'] == pytest.approx(15.0)
+
+
+def test_simulate_result_shapes_and_statistics(th3):
+    r = th3('theorem3')
+    T = th3.scenario.num_steps + 1
+    assert r.t.shape == (T,) and r.x.shape == (4, T, 4) and r.u.shape == (4, T, 1)
+    assert set(r.estimates) == {'delta_s_hat', 'd_a_hat'}
+    assert r.estimates['d_a_hat'].shape == (4, T, 4)
+    s = r.statistics()
+    assert s['protocol'] == 'theorem3' and len(s['tracking']) == 4
+    assert s['index_mean_last_third'] == th3.stats('theorem3')['index_mean_last_third']
+    np.testing.assert_allclose(r.delta_s[0, 1000], 0.5 * math.sin(1.0) * np.ones(4),
+                               rtol=1e-12)
+
+
+# --- (e) no ROS in the numeric core -----------------------------------------------------------
+
+def test_numeric_core_does_not_import_rclpy():
+    """Every module of resilient_mas_ros.core (listed ones and any added later) is ROS-free."""
+    listed = ['errors', 'plant', 'graph', 'design', 'protocols', 'faults', 'agents',
+              'scenario', 'metrics', 'simulator']
+    found = sorted(p.stem for p in (ROOT / 'resilient_mas_ros' / 'core').glob('*.py')
+                   if p.stem != '__init__')
+    assert set(listed) <= set(found)
+    code = ('import sys\n'
+            + ''.join(f'import resilient_mas_ros.core.{m}\n' for m in found)
+            + "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+              "('rclpy', 'rosidl_runtime_py', 'std_msgs', 'sensor_msgs', 'rosbag2_py'))\n"
+              "assert not bad, bad\n"
+              "print('ok', len(sys.modules))\n")
+    out = subprocess.run([sys.executable, '-c', code], cwd=str(ROOT), capture_output=True,
+                         text=True, env={'PYTHONPATH': str(ROOT), 'PATH': '/usr/bin:/bin'},
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith('ok')

@@ -1,0 +1,200 @@
+"""Live fault injection during a realtime run, through the command topic, checked exactly."""
+import json
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ros_procs import Procs, ROOT, start_team, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+
+MALFORMED = [
+    'not json', '[]', '42', '{}', '{"command": "explode"}',
+    '{"command": "set"}',
+    '{"command": "set", "agent": 9, "channel": "sensor", "profile": "bias", "value": 1}',
+    '{"command": "set", "agent": 0, "channel": "sensor", "profile": "bias", "value": 1}',
+    '{"command": "set", "agent": true, "channel": "sensor", "profile": "bias", "value": 1}',
+    '{"command": "set", "agent": 1, "channel": "radio", "profile": "bias", "value": 1}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "wobble", "value": 1}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias"}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": NaN}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": Infinity}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": "big"}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": 1, '
+    '"components": [7]}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": 1, '
+    '"components": ["y9"]}',
+    '{"command": "set", "agent": 1, "channel": "actuator", "profile": "bias", "value": 1, '
+    '"components": [1]}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": [1, 2], '
+    '"components": [0]}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": 1, '
+    '"onset": 0.0}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": 1, '
+    '"duration": -1}',
+    '{"command": "set", "agent": 1, "channel": "sensor", "profile": "bias", "value": 1, '
+    '"colour": "red"}',
+    '{"command": "set", "agent": 1, "channel": "actuator", "profile": '
+    '"loss_of_effectiveness", "effectiveness": 1.5}',
+    '{"command": "clear", "agent": 77}',
+    '{"command": "clear", "channel": "both"}',
+]
+
+
+def _bias_on(t, onset, duration, slope, offset):
+    return offset + slope * (t - onset) if onset - 1e-12 <= t < onset + duration - 1e-12 else 0.0
+
+
+def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
+    """A ramp injected mid-run shows in xbar - x exactly as the profile says; bad commands are
+    rejected with reasons and no node dies."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import msgs, topics
+
+    procs = Procs(ros_env, tmp_path / 'logs')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('live_fault_test', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    meas, truth, events, start, leader_t = {}, {}, [], {}, [0]
+    try:
+        node.create_subscription(String, topics.START,
+                                 lambda m: start.update(json.loads(m.data)), topics.LATCHED_QOS)
+
+        def stamp_k(m):
+            return (msgs.ns_from_stamp(m.header.stamp) - start['start_ns']) // start['dt_ns']
+
+        node.create_subscription(JointState, topics.follower_topic(2, topics.MEASURED_STATE),
+                                 lambda m: start and meas.__setitem__(stamp_k(m), msgs.values(m)),
+                                 topics.STATE_QOS)
+        node.create_subscription(JointState, topics.follower_topic(2, topics.EVAL_GROUND_TRUTH),
+                                 lambda m: start and truth.__setitem__(stamp_k(m),
+                                                                       msgs.values(m)),
+                                 topics.STATE_QOS)
+        node.create_subscription(
+            JointState, topics.LEADER_STATE,
+            lambda m: start and leader_t.__setitem__(0, stamp_k(m) * start['dt_ns'] * 1e-9),
+            topics.STATE_QOS)
+        node.create_subscription(String, topics.INJECTOR_EVENTS,
+                                 lambda m: events.append(json.loads(m.data)), topics.EVENTS_QOS)
+        cmd_pub = node.create_publisher(String, topics.INJECTOR_COMMAND, topics.COMMAND_QOS)
+        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0)
+        def spin():
+            # drain: the streams arrive at 3 x 100 Hz, one callback per spin_once
+            t_end = time.monotonic() + 0.05
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.005)
+        wait_until(lambda: start, 40, 'the start signal', spin)
+        wait_until(lambda: leader_t[0] > 1.0 and cmd_pub.get_subscription_count() > 0, 20,
+                   'the run to pass t = 1 s with the injector listening', spin)
+        onset = round(leader_t[0] + 1.5, 3)
+        slope, offset, duration = 0.5, 0.1, 2.0
+        good = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'ramp',
+                'slope': slope, 'offset': offset, 'components': ['y1'], 'onset': onset,
+                'duration': duration}
+        for text in MALFORMED:
+            cmd_pub.publish(String(data=text))
+        cmd_pub.publish(String(data=json.dumps(good)))
+        wait_until(lambda: len(events) >= len(MALFORMED) + 1, 20,
+                   f'{len(MALFORMED) + 1} injector events (got {len(events)})', spin)
+        rejected = [e for e in events if e['event'] == 'rejected']
+        accepted = [e for e in events if e['event'] == 'accepted']
+        assert len(rejected) == len(MALFORMED), [e['command'] for e in accepted]
+        assert all(e['reason'] for e in rejected)
+        assert len(accepted) == 1
+        codes = procs.wait(['leader'] + [f'follower_{i}' for i in range(1, 5)], timeout=60)
+        assert all(c == 0 for c in codes.values()), codes
+        assert procs.alive('fault_injector'), 'the fault injector died'
+        wait_until(lambda: len(set(meas) & set(truth)) >= 801, 20,
+                   'all 801 samples of follower 2 to arrive', spin)
+        dt = start['dt_ns'] * 1e-9
+        common = sorted(set(meas) & set(truth))
+        assert len(common) == 801, f'got {len(common)} of 801 samples'
+        in_window = 0
+        for k in common:
+            t = k * dt
+            delta = meas[k] - truth[k]
+            want = np.zeros(4)
+            want[0] = _bias_on(t, onset, duration, slope, offset)
+            assert np.allclose(delta, want, rtol=0, atol=1e-12), (t, delta, want)
+            in_window += want[0] != 0
+        assert in_window >= int(duration / dt) - 1, in_window
+    finally:
+        procs.stop_all()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def _equivalent_echo_and_pub(procs, ros_env):
+    """Separate rclpy processes do what ros2 topic echo --once / pub --once would."""
+    helpers = ROOT / 'test' / 'helpers'
+    echo = subprocess.run([sys.executable, str(helpers / 'echo_once.py'),
+                           topics_measured(1), 'sensor_msgs/msg/JointState', '30'],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert echo.returncode == 0, echo.stderr
+    assert "name: ['y1', 'y1_dot', 'y2', 'y2_dot']" in echo.stdout, echo.stdout
+    assert 'position:' in echo.stdout
+    text = json.dumps({'command': 'set', 'agent': 1, 'channel': 'actuator',
+                       'profile': 'bias', 'value': 0.25})
+    pub = subprocess.run([sys.executable, str(helpers / 'pub_once.py'),
+                          '/fault_injector/command', text, '30'],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert pub.returncode == 0, pub.stderr
+    ev = subprocess.run([sys.executable, str(helpers / 'echo_once.py'),
+                         '/follower_1/faults', 'std_msgs/msg/String', '30', 'transient_local'],
+                        env=ros_env, capture_output=True, text=True, timeout=60)
+    assert ev.returncode == 0, ev.stderr
+    assert '"value": 0.25' in ev.stdout, ev.stdout
+
+
+def topics_measured(i):
+    from resilient_mas_ros import topics
+    return topics.follower_topic(i, topics.MEASURED_STATE)
+
+
+@pytest.fixture
+def running_team(ros_env, tmp_path):
+    procs = Procs(ros_env, tmp_path / 'logs')
+    start_team(procs, 'config/no_faults.yaml', 'realtime', 60.0)
+    yield procs
+    procs.stop_all()
+
+
+def test_echo_and_pub_with_separate_rclpy_processes(running_team, ros_env):
+    """Always runs: the ros2 topic echo / pub check done by separate rclpy processes."""
+    _equivalent_echo_and_pub(running_team, ros_env)
+
+
+@pytest.mark.skipif(shutil.which('ros2') is None,
+                    reason='the ros2 CLI (ros2cli) is not installed here: it is not on PyPI; '
+                           'test_echo_and_pub_with_separate_rclpy_processes does the same check')
+def test_ros2_topic_echo_and_pub(running_team, ros_env):
+    """With the ros2 CLI on PATH: ros2 topic echo --once and ros2 topic pub --once."""
+    echo = subprocess.run(['ros2', 'topic', 'echo', '--once', '--spin-time', '5',
+                           topics_measured(1), 'sensor_msgs/msg/JointState'],
+                          env=ros_env, capture_output=True, text=True, timeout=90)
+    assert echo.returncode == 0, echo.stderr
+    assert '- y1' in echo.stdout and 'position:' in echo.stdout, echo.stdout
+    cmd = json.dumps({'command': 'set', 'agent': 1, 'channel': 'actuator', 'profile': 'bias',
+                      'value': 0.25})
+    pub = subprocess.run(['ros2', 'topic', 'pub', '--once', '-w', '1',
+                          '/fault_injector/command', 'std_msgs/msg/String',
+                          "{data: '" + cmd + "'}"],
+                         env=ros_env, capture_output=True, text=True, timeout=90)
+    assert pub.returncode == 0, pub.stderr
+    ev = subprocess.run(['ros2', 'topic', 'echo', '--once', '--spin-time', '5',
+                         '--qos-durability', 'transient_local', '/follower_1/faults',
+                         'std_msgs/msg/String'],
+                        env=ros_env, capture_output=True, text=True, timeout=90)
+    assert ev.returncode == 0, ev.stderr
+    assert '0.25' in ev.stdout, ev.stdout
