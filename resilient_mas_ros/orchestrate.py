@@ -19,7 +19,21 @@ import time
 from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
 
-SCRIPTS = Path(__file__).resolve().parents[1] / 'scripts'
+
+
+def _scripts_dir():
+    """scripts/ of the source tree, or of the installed package's share/ (colcon install)."""
+    src = Path(__file__).resolve().parents[1] / 'scripts'
+    if (src / 'leader.sh').is_file():
+        return src
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('resilient_mas_ros')) / 'scripts'
+    except Exception:   # noqa: BLE001 - fall back to the source layout, which then errors
+        return src
+
+
+SCRIPTS = _scripts_dir()
 
 
 def parse_args(argv):

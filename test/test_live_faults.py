@@ -89,6 +89,7 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
                                  lambda m: events.append(json.loads(m.data)), topics.EVENTS_QOS)
         cmd_pub = node.create_publisher(String, topics.INJECTOR_COMMAND, topics.COMMAND_QOS)
         start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0)
+
         def spin():
             # drain: the streams arrive at 3 x 100 Hz, one callback per spin_once
             t_end = time.monotonic() + 0.05
