@@ -71,6 +71,7 @@ class FollowerNode(Node):
         self.pending = []        # state messages that arrived before the start signal
         self.waiting_since = None
         self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
+        self.ticks = []          # realtime: (clock ns of the tick, steps done in it)
 
         q = topics.STATE_QOS
         self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
@@ -263,6 +264,8 @@ class FollowerNode(Node):
             return
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns) // self.dt_ns + 1, self.K)
+        if due > self.k:
+            self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
             if self.pinned and self.latest_leader is None or \
                     len(self.latest_nbr) < len(self.neighbors):
@@ -318,6 +321,10 @@ class FollowerNode(Node):
         arr['agent_id'] = self.agent_id
         arr['protocol'] = self.protocol
         arr['completed'] = self.done == 0
+        arr['start_ns'] = self.start_ns if self.start_ns is not None else -1
+        arr['dt_ns'] = self.dt_ns
+        arr['tick_ns'] = np.array([t for t, _ in self.ticks], dtype=np.int64)
+        arr['tick_steps'] = np.array([n for _, n in self.ticks], dtype=np.int64)
         np.savez(self.trajectory_file, **arr)
 
 
