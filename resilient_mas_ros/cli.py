@@ -11,7 +11,8 @@ import sys
 SUBCOMMAND_MODULES = (
     'resilient_mas_ros.cli_sim',        # design, simulate
     'resilient_mas_ros.cli_inject',     # inject
-    'resilient_mas_ros.recording.cli',  # replay, plot, report
+    'resilient_mas_ros.cli_analysis',   # plot, report (from recordings)
+    'resilient_mas_ros.recording.cli',  # replay
 )
 
 

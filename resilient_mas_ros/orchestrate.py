@@ -83,7 +83,10 @@ class Run:
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
-                                    f'scenario:={Path(sc_path).resolve()}'] + self.seed_arg())
+                                    f'scenario:={Path(sc_path).resolve()}', '-p',
+                                    f'design_json:={self.out / "design.json"}',
+                                    '-p', f'seed:={self.sc.seed}'])
+            time.sleep(1.0)   # let it subscribe as the other nodes' topics appear
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
@@ -91,9 +94,6 @@ class Run:
             self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common())
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
                    + ['-p', "lockstep_clients:=['/monitor/progress']"])
-
-    def seed_arg(self):
-        return ['-p', f'seed:={self.args.seed}'] if self.args.seed is not None else []
 
     def wait(self, timeout):
         """Wait for leader, followers and monitor; returns {name: exit code}."""
@@ -155,6 +155,21 @@ def run_one(args, sc, protocol, out, env):
     return summary
 
 
+def write_report(mcaps, out):
+    """Report and figures from the recordings into ``out``; returns the report path."""
+    from .recording.analysis import load_run, plot, print_report, report
+
+    runs = [load_run(m) for m in mcaps]
+    reps = [report(r) for r in runs]
+    (out / 'report.json').write_text(json.dumps({'runs': reps}, indent=1))
+    with open(out / 'report.txt', 'w') as fh:
+        print_report(reps, file=fh)
+    for p in plot(runs, out):
+        print(f'figure: {p}')
+    print(f'report (from the recordings): {out / "report.txt"}')
+    return str(out / 'report.json')
+
+
 def main(argv=None):
     """Entry point of scripts/run_scenario.sh."""
     args = parse_args(argv)
@@ -174,6 +189,11 @@ def main(argv=None):
         return 2
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from .cli_sim import design_for
+    from .core.design import save_design
+
+    # the exact gains of the run, stored in every recording
+    save_design(design_for(sc), out / 'design.json')
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')
@@ -201,6 +221,9 @@ def main(argv=None):
         print(f'ratio {sc.protocol} / standard (mean over last third): '
               f'{obj["ratio_to_standard"]:.3f}')
     obj['runs'] = results
+    mcaps = [r['mcap'] for r in results if 'mcap' in r]
+    if mcaps:
+        obj['report'] = write_report(mcaps, out)
     print(f'outputs in {out}')
     if args.json:
         print(json.dumps(obj))

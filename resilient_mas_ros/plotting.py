@@ -51,3 +51,36 @@ def plot_run(result, state_names, components, path, standard=None, title=''):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_estimates(run, path):
+    """Fault estimates against the true applied faults, one panel per estimate, all agents.
+
+    :param run: a recorded run (``estimates``, ``delta_s``, ``delta_a``, ``t``).
+    :param path: output PNG path.
+    """
+    truth = {'delta_s_hat': ('delta_s', run.delta_s)}
+    labels = list(run.estimates)
+    fig, axes = plt.subplots(len(labels), 1, figsize=(8, 2.8 * len(labels)), squeeze=False,
+                             sharex=True)
+    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
+    for ax, lb in zip(axes[:, 0], labels):
+        est = run.estimates[lb]
+        for i in range(est.shape[0]):
+            col = colors[(i + 1) % len(colors)]
+            ax.plot(run.t, est[i, :, 0], color=col, lw=1, label=f'{lb} follower {i + 1}')
+            if lb in truth:
+                ax.plot(run.t, truth[lb][1][i, :, 0], color=col, lw=1, ls='--',
+                        label=f'true {truth[lb][0]} {i + 1}')
+        ax.set_ylabel(f'{lb}[{run.state_names[0]}]')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=4, loc='upper left')
+    axes[-1, 0].set_xlabel('t [s]')
+    fig.suptitle(f'{run.protocol}: fault estimates (solid) vs true faults (dashed), component '
+                 f'{run.state_names[0]}', fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

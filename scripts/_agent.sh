@@ -31,6 +31,7 @@ agent_run() {
       *) agent_fail "unknown option $1 (see --help)" ;;
     esac
   done
+  # SCENARIO "-": the node takes no scenario parameter (the recorder)
   [[ -n "$scenario" ]] || agent_fail "missing SCENARIO (a YAML file or a name in config/)"
   if [[ "$scenario" == *.yaml || "$scenario" == *.yml ]] && [[ ! -f "$scenario" ]]; then
     agent_fail "scenario file $scenario not found"
@@ -45,6 +46,7 @@ agent_run() {
   export ROS_DOMAIN_ID="$dom"
   local -a ros=(--ros-args)
   [[ -n "$ns" ]] && ros+=(-r "__ns:=$ns")
-  ros+=(-p "scenario:=$scenario" "${params[@]}" "${extra[@]}")
+  [[ "$scenario" != "-" ]] && ros+=(-p "scenario:=$scenario")
+  ros+=("${params[@]}" "${extra[@]}")
   exec python -m "$module" "${ros[@]}"
 }

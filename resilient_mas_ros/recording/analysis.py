@@ -1,0 +1,280 @@
+"""Turn a recording of a run back into time series, an index report and the paper's figures.
+
+The run's own description comes from the file: the start signal on ``/mas/start`` (start
+stamp, step, protocol, state names, index components), the scenario attachment and the run
+metadata. Samples are aligned by step ``k = (stamp - start_ns) / dt_ns``; a truncated file
+gives the steps it holds (``complete`` False), never an exception from deep inside.
+"""
+from dataclasses import dataclass, field
+import json
+
+import numpy as np
+import yaml
+
+from .. import topics
+from .mcap_io import DESIGN_ATTACHMENT, RecordingReader, SCENARIO_ATTACHMENT, cdr_string
+
+
+@dataclass
+class RunSeries:
+    """Series of one recorded run, shaped like a SimResult: N followers, T steps, n states.
+
+    ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``delta_s`` (N, T, n)
+    and ``delta_a`` (N, T, m) applied faults, ``estimates`` label -> (N, T, n); NaN where a
+    sample is missing. ``index`` (T,) on the steps where all agents are present.
+    """
+
+    path: str
+    protocol: str
+    mode: str
+    scenario_name: str
+    start: dict
+    t: np.ndarray
+    x0: np.ndarray
+    x: np.ndarray
+    xbar: np.ndarray
+    delta_s: np.ndarray
+    delta_a: np.ndarray
+    estimates: dict
+    index: np.ndarray
+    index_components: tuple
+    state_names: tuple
+    input_names: tuple
+    complete: bool
+    problem: str
+    run_info: dict = field(default_factory=dict)
+    scenario_text: str = ''
+    design: dict = None
+    fault_sets: dict = field(default_factory=dict)     # agent -> list of (log_time, set)
+    events: list = field(default_factory=list)
+
+
+def _joint_state(data):
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    return deserialize_message(data, JointState)
+
+
+def load_run(path):
+    """Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError)."""
+    from .mcap_io import RecordingError
+
+    reader = RecordingReader(path)
+    summ = reader.summary()
+    start = None
+    for m in reader.messages({topics.START}):
+        start = json.loads(cdr_string(m.data))
+    if start is None:
+        raise RecordingError(f'{path}: no start signal ({topics.START}) recorded: not a run of '
+                             'this system, or the recorder stopped before the run started')
+    N = int(start['num_followers'])
+    names = tuple(start['state_names'])
+    n = len(names)
+    start_ns, dt_ns, K = int(start['start_ns']), int(start['dt_ns']), int(start['steps'])
+    T = K + 1
+    x0 = np.full((T, n), np.nan)
+    x, xbar = np.full((N, T, n), np.nan), np.full((N, T, n), np.nan)
+    want = {topics.LEADER_STATE: ('x0', 0)}
+    for i in range(1, N + 1):
+        want[topics.follower_topic(i, topics.EVAL_GROUND_TRUTH)] = ('x', i)
+        want[topics.follower_topic(i, topics.MEASURED_STATE)] = ('xbar', i)
+        want[topics.follower_topic(i, topics.EVAL_FAULT)] = ('fault', i)
+        want[topics.follower_topic(i, topics.EVAL_ESTIMATES)] = ('est', i)
+    fault_topics = {topics.follower_topic(i, topics.FAULTS): i for i in range(1, N + 1)}
+    faults, ests = {}, {}
+    fault_names = est_names = None
+    fault_sets, events = {}, []
+    for m in reader.messages(set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS}):
+        if m.topic in fault_topics:
+            fault_sets.setdefault(fault_topics[m.topic], []).append(
+                (m.log_time, json.loads(cdr_string(m.data))))
+            continue
+        if m.topic == topics.INJECTOR_EVENTS:
+            events.append(json.loads(cdr_string(m.data)))
+            continue
+        msg = _joint_state(m.data)
+        k = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec - start_ns)
+        if k % dt_ns or not 0 <= k // dt_ns < T:
+            continue
+        k //= dt_ns
+        kind, i = want[m.topic]
+        v = np.asarray(msg.position, dtype=float)
+        if kind == 'x0':
+            x0[k] = v
+        elif kind == 'x':
+            x[i - 1, k] = v
+        elif kind == 'xbar':
+            xbar[i - 1, k] = v
+        elif kind == 'fault':
+            fault_names = list(msg.name)
+            faults.setdefault(i, {})[k] = v
+        else:
+            est_names = list(msg.name)
+            ests.setdefault(i, {})[k] = v
+    inames = tuple(s.split('/', 1)[1] for s in (fault_names or []) if s.startswith('actuator/'))
+    m_in = len(inames)
+    ds, da = np.full((N, T, n), np.nan), np.full((N, T, max(m_in, 1)), np.nan)
+    for i, d in faults.items():
+        for k, v in d.items():
+            ds[i - 1, k], da[i - 1, k, :m_in] = v[:n], v[n:]
+    estimates = {}
+    if est_names:
+        labels = list(dict.fromkeys(s.split('/', 1)[0] for s in est_names))
+        for li, lb in enumerate(labels):
+            arr = np.full((N, T, n), np.nan)
+            for i, d in ests.items():
+                for k, v in d.items():
+                    arr[i - 1, k] = v[li * n:(li + 1) * n]
+            estimates[lb] = arr
+    comps = list(start['index_components'])
+    index = np.abs(x[:, :, comps] - x0[None, :, comps]).sum(axis=(0, 2))   # NaN if missing
+    scen = summ.attachments.get(SCENARIO_ATTACHMENT, b'').decode('utf-8', 'replace')
+    design = summ.attachments.get(DESIGN_ATTACHMENT)
+    return RunSeries(
+        path=str(path), protocol=start.get('protocol', ''), mode=start.get('mode', ''),
+        scenario_name=start.get('scenario', ''), start=start, t=np.arange(T) * dt_ns * 1e-9,
+        x0=x0, x=x, xbar=xbar, delta_s=ds, delta_a=da[:, :, :m_in], estimates=estimates,
+        index=index, index_components=tuple(comps), state_names=names, input_names=inames,
+        complete=bool(reader.complete) and not reader.problem, problem=reader.problem,
+        run_info=summ.run_info, scenario_text=scen,
+        design=json.loads(design) if design else None, fault_sets=fault_sets, events=events)
+
+
+def _valid(series):
+    return np.isfinite(series.index)
+
+
+def _rms(a):
+    a = a[np.all(np.isfinite(a), axis=-1)] if a.ndim > 1 else a[np.isfinite(a)]
+    return float(np.sqrt(np.mean(a ** 2))) if a.size else None
+
+
+def estimate_errors(run):
+    """Fault estimates against the true applied faults, RMS over the last third per agent.
+
+    delta_s_hat vs delta_s (Theorems 2-4); d_s_hat vs F_o delta_s (Theorem 1); d_a_hat vs
+    B delta_a (Theorem 3). Gains come from the recorded design, else from the recorded scenario.
+    """
+    out = []
+    if not run.estimates:
+        return out
+    F_o = B = None
+    if run.design is not None:
+        F_o = np.array(run.design.get('F_o')) if run.design.get('F_o') is not None else None
+    if run.scenario_text:
+        from ..core.scenario import parse_scenario
+        try:
+            sc = parse_scenario(yaml.safe_load(run.scenario_text))
+            B = sc.plant.B
+            if F_o is None:
+                from ..core.design import compute_design
+                F_o = compute_design(sc.plant, sc.graph, sc.design).F_o
+        except ValueError:
+            pass
+    last = run.t >= (2.0 / 3.0) * run.t[-1] - 1e-12
+    pairs = []
+    if 'delta_s_hat' in run.estimates:
+        pairs.append(('delta_s_hat', 'delta_s', run.estimates['delta_s_hat'], run.delta_s))
+    if 'd_s_hat' in run.estimates and F_o is not None:
+        pairs.append(('d_s_hat', 'F_o delta_s', run.estimates['d_s_hat'],
+                      np.einsum('ij,atj->ati', F_o, run.delta_s)))
+    if 'd_a_hat' in run.estimates and B is not None and run.delta_a.shape[-1] == B.shape[1]:
+        pairs.append(('d_a_hat', 'B delta_a', run.estimates['d_a_hat'],
+                      np.einsum('ij,atj->ati', B, run.delta_a)))
+    for est_name, true_name, est, true in pairs:
+        for i in range(est.shape[0]):
+            e = est[i, last] - true[i, last]
+            out.append({'agent': i + 1, 'estimate': est_name, 'truth': true_name,
+                        'rms_error_last_third': _rms(e),
+                        'rms_truth_last_third': _rms(true[i, last])})
+    return out
+
+
+def fault_onsets(run):
+    """Faults in force per agent (the last fault set each follower received)."""
+    out = []
+    for agent, sets in sorted(run.fault_sets.items()):
+        final = sets[-1][1]
+        for ch in ('sensor', 'actuator'):
+            for f in final.get('faults', {}).get(ch, []):
+                out.append({'agent': agent, 'channel': ch, 'profile': f.get('profile'),
+                            'components': f.get('components'), 'onset': f.get('onset'),
+                            'duration': f.get('duration')})
+    return out
+
+
+def report(run):
+    """JSON-ready report of one run."""
+    from ..core.metrics import index_statistics, tracking_statistics
+
+    ok = _valid(run)
+    rep = {'file': run.path, 'protocol': run.protocol, 'mode': run.mode,
+           'scenario': run.scenario_name, 'seed': run.start.get('seed'),
+           'complete': run.complete, 'problem': run.problem,
+           'steps_recorded': int(ok.sum()), 'steps_expected': len(run.t),
+           'package_version': run.run_info.get('version'),
+           'command_line': run.run_info.get('command_line'),
+           'design_fingerprint': (run.design or {}).get('fingerprint')}
+    if ok.any():
+        rep.update(index_statistics(run.t[ok], run.index[ok]))
+        rep['tracking'] = tracking_statistics(run.t[ok], run.x[:, ok], run.x0[ok],
+                                              run.index_components)
+    rep['fault_onsets'] = fault_onsets(run)
+    rep['live_commands'] = [e for e in run.events if e.get('event') == 'accepted']
+    rep['estimates'] = estimate_errors(run)
+    return rep
+
+
+def print_report(reps, file=None):
+    """Human-readable report of one or more runs."""
+    import sys
+    f = file or sys.stdout
+    for r in reps:
+        print(f'== {r["file"]}: {r["scenario"]}, protocol {r["protocol"]}, mode {r["mode"]}, '
+              f'seed {r["seed"]}, package {r["package_version"]}', file=f)
+        if not r['complete']:
+            print(f'   warning: {r["problem"] or "incomplete recording"}', file=f)
+        print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]}', file=f)
+        if 'index_mean_last_third' in r:
+            print(f'   index: mean over last third {r["index_mean_last_third"]:.4f}, final '
+                  f'{r["index_final"]:.4f}, max {r["index_max"]:.4f}', file=f)
+            for tr in r['tracking']:
+                print(f'   follower {tr["agent"]}: |error| rms over last third '
+                      + ', '.join(f'{v:.4f}' for v in tr['rms_last_third']), file=f)
+        for fo in r['fault_onsets']:
+            dur = 'forever' if fo['duration'] is None else f'{fo["duration"]:g} s'
+            print(f'   fault: follower {fo["agent"]} {fo["channel"]} {fo["profile"]} on '
+                  f'{fo["components"]} from t = {fo["onset"]:g} s, {dur}', file=f)
+        for e in r['estimates']:
+            rms = e['rms_error_last_third']
+            print(f'   estimate follower {e["agent"]}: {e["estimate"]} vs {e["truth"]}: rms '
+                  f'error {rms if rms is None else round(rms, 4)} (truth rms '
+                  f'{e["rms_truth_last_third"] and round(e["rms_truth_last_third"], 4)})',
+                  file=f)
+    if len(reps) > 1:
+        base = [r for r in reps if r['protocol'] == 'standard']
+        for r in reps:
+            if base and r['protocol'] != 'standard' and 'index_mean_last_third' in r:
+                print(f'ratio {r["protocol"]} / standard (mean over last third): '
+                      f'{r["index_mean_last_third"] / base[0]["index_mean_last_third"]:.3f}',
+                      file=f)
+
+
+def plot(runs, out):
+    """Paper-style figure of the first non-standard run against the standard one, plus the
+    fault estimates against the true faults. Returns the PNG paths."""
+    from pathlib import Path
+
+    from ..plotting import plot_estimates, plot_run
+
+    out = Path(out)
+    std = next((r for r in runs if r.protocol == 'standard'), None)
+    main = next((r for r in runs if r.protocol != 'standard'), runs[0])
+    paths = [plot_run(main, main.state_names, main.index_components,
+                      out / f'{main.scenario_name}_{main.protocol}_{main.mode}.png',
+                      standard=std if std is not main else None,
+                      title=f'{main.scenario_name}: {main.protocol} ({main.mode}, recorded)')]
+    for r in runs:
+        if r.estimates:
+            paths.append(plot_estimates(r, out / f'{r.scenario_name}_{r.protocol}_estimates.png'))
+    return paths
