@@ -1,0 +1,34 @@
+"""Realtime run of the Theorem 4 scenario through the demo script, against the in-process run."""
+import json
+import subprocess
+
+import pytest
+
+from ros_procs import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+
+
+def test_realtime_theorem4_matches_in_process_and_beats_standard(ros_env, tmp_path):
+    res = subprocess.run(
+        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
+         '--mode', 'realtime', '--compare-standard', '--json', '--no-record',
+         '--domain', ros_env['ROS_DOMAIN_ID'], '--out', str(tmp_path)],
+        cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=540)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    obj = json.loads(res.stdout.strip().splitlines()[-1])
+    assert obj['mode'] == 'realtime' and obj['protocol'] == 'theorem4'
+    assert obj['steps_scored'] == 3001, obj['steps_scored']
+
+    from resilient_mas_ros.cli_sim import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+
+    sc = load_scenario(ROOT / 'config/paper_theorem4.yaml')
+    ref = simulate(sc, design_for(sc), dt=1.0 / sc.realtime_rate).statistics()
+    got = obj['index_mean_last_third']
+    rel = abs(got - ref['index_mean_last_third']) / ref['index_mean_last_third']
+    assert rel <= 0.15, (f'realtime {got:.4f} vs in-process at the realtime step '
+                         f'{ref["index_mean_last_third"]:.4f}: {100 * rel:.1f} % apart')
+    std = obj['standard']['index_mean_last_third']
+    assert got <= 0.5 * std, f'theorem4 {got:.3f} is not at most half of standard {std:.3f}'
