@@ -20,7 +20,6 @@ from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
 
 
-
 def _scripts_dir():
     """scripts/ of the source tree, or of the installed package's share/ (colcon install)."""
     src = Path(__file__).resolve().parents[1] / 'scripts'
