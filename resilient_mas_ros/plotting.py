@@ -45,6 +45,10 @@ def plot_run(result, state_names, components, path, standard=None, title=''):
     ax.set_title('performance index  sum_i |y_i - y_0|', fontsize=9)
     if title:
         fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path):
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -78,9 +82,4 @@ def plot_estimates(run, path):
     axes[-1, 0].set_xlabel('t [s]')
     fig.suptitle(f'{run.protocol}: fault estimates (solid) vs true faults (dashed), component '
                  f'{run.state_names[0]}', fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

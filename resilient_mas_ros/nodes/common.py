@@ -38,6 +38,15 @@ def resolve_scenario(path):
     return p
 
 
+def fail_run(node, msg, status=3):
+    """Stop a run node with an error: log it, print it on stderr, set ``node.done``."""
+    if node.done is None:
+        node.get_logger().error(msg)
+        print(f'[{node.get_namespace().strip("/") or node.get_name()}] error: {msg}',
+              file=sys.stderr, flush=True)
+        node.done = status
+
+
 def declare_run_parameters(node):
     """Declare the parameters every run node has; returns them as a dict.
 

@@ -18,9 +18,8 @@ from .. import msgs, topics
 from ..cli_sim import design_for
 from ..core.agents import FollowerAgent
 from ..core.protocols import SHARED_MEANING
-from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
-                     run_dt_ns, run_node,
-                     run_steps, start_subscription)
+from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
+                     lock_parameters, run_dt_ns, run_node, run_steps, start_subscription)
 
 
 class FollowerNode(Node):
@@ -302,10 +301,7 @@ class FollowerNode(Node):
 
     # -- end --------------------------------------------------------------------------------
     def fail(self, msg):
-        if self.done is None:
-            self.get_logger().error(msg)
-            print(f'[follower_{self.agent_id}] error: {msg}', file=sys.stderr, flush=True)
-            self.done = 3
+        fail_run(self, msg)
 
     def finish_run(self):
         self.get_logger().info(f'follower {self.agent_id}: finished {self.K} steps')

@@ -15,9 +15,8 @@ from std_msgs.msg import Int64, String
 
 from .. import msgs, topics
 from ..core.agents import LeaderAgent
-from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
-                     run_dt_ns, run_node,
-                     run_steps)
+from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
+                     lock_parameters, run_dt_ns, run_node, run_steps)
 
 
 class LeaderNode(Node):
@@ -162,10 +161,7 @@ class LeaderNode(Node):
                       f'after step {low}; is it still running?')
 
     def fail(self, msg):
-        if self.done is None:
-            self.get_logger().error(msg)
-            print(f'[leader] error: {msg}', file=sys.stderr, flush=True)
-            self.done = 3
+        fail_run(self, msg)
 
 
 def main(args=None):

@@ -1,0 +1,311 @@
+"""Recorder node: the topics of a run into one MCAP file that rosbag2 accepts.
+
+Polls the ROS graph every ``poll_interval`` s and subscribes (``raw=True``, the exact wire
+bytes) to every topic that matches the selection, including topics that appear later. Each
+subscription matches its publishers (reliable if all are reliable, transient-local if all are)
+with a deep history, so nothing is dropped. Callbacks only queue the bytes; a writer thread
+(:class:`~resilient_mas_ros.recording.queue_writer.QueueWriter`) writes zstd chunks and
+flushes every ``flush_interval`` s, so a killed recorder loses at most about one interval.
+SIGINT/SIGTERM stop it cleanly: it takes what the middleware still holds, writes it, and
+finalizes the file. The file layout is described in :mod:`resilient_mas_ros.recording.mcap_io`.
+
+Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; empty = all),
+``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``design_json``, ``seed``,
+``flush_interval``, ``poll_interval``, ``depth``.
+
+Usage::
+
+    python -m resilient_mas_ros.nodes.recorder --ros-args -p output:=runs/a.mcap \\
+        -p scenario:=config/paper_theorem3.yaml
+"""
+import importlib
+import json
+import os
+from pathlib import Path
+import re
+import signal
+import socket
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from .. import __version__
+from ..recording import msgdef
+from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
+                                 SCENARIO_ATTACHMENT)
+from ..recording.queue_writer import QueueWriter
+
+DRAIN_QUIET = 0.2    # s without new messages after a stop request: the middleware is empty
+DRAIN_MAX = 3.0      # s at most spent draining (publishers may still be sending)
+
+
+class RecorderError(RuntimeError):
+    """The recorder cannot start or go on (bad parameter, unwritable file)."""
+
+
+def offered_qos(info):
+    """:class:`OfferedQos` of an rclpy ``TopicEndpointInfo``."""
+    q = info.qos_profile
+    return OfferedQos(q.history.name.lower(), int(q.depth), q.reliability.name.lower(),
+                      q.durability.name.lower(), q.deadline.nanoseconds, q.lifespan.nanoseconds,
+                      q.liveliness.name.lower(), q.liveliness_lease_duration.nanoseconds,
+                      bool(q.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(infos, depth):
+    """QoS that connects to every publisher in ``infos`` (rosbag2's adapt_request_to_offers)."""
+    rel = [i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos]
+    dur = [i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos]
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if all(rel) else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if all(dur)
+                    else DurabilityPolicy.VOLATILE))
+
+
+def message_class(type_name):
+    """The Python message class of ``pkg/msg/Type``."""
+    pkg, name = msgdef.split_type_name(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+class TopicSelection:
+    """Which topics to record: exact names and/or a regex, minus an exclude regex.
+
+    :param names: absolute topic names (relative ones get a leading '/').
+    :param regex: full-match include pattern ('' = none).
+    :param exclude_regex: full-match exclude pattern ('' = none).
+    """
+
+    def __init__(self, names=(), regex='', exclude_regex=''):
+        self.names = {n if n.startswith('/') else '/' + n for n in names if n}
+        try:
+            self.regex = re.compile(regex) if regex else None
+            self.exclude = re.compile(exclude_regex) if exclude_regex else None
+        except re.error as exc:
+            raise RecorderError(f'bad regex parameter: {exc}') from None
+
+    def __call__(self, topic):
+        if self.exclude is not None and self.exclude.fullmatch(topic):
+            return False
+        if not self.names and self.regex is None:
+            return not topic_or_service_is_hidden(topic)
+        return topic in self.names or bool(self.regex and self.regex.fullmatch(topic))
+
+
+class RecorderNode(Node):
+    """Subscribes to the selected topics as they appear; hands raw messages to the writer."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        p = self._declare_parameters()
+        self.selection = TopicSelection(p['topics'], p['regex'], p['exclude_regex'])
+        self.depth = p['depth']
+        run_info, attachments = self._run_description(p)
+        out = Path(p['output'] or time.strftime('recording_%Y%m%d-%H%M%S.mcap'))
+        if out.exists():
+            self.get_logger().warning(f'overwriting {out}')
+        try:
+            writer = RecordingWriter(out)
+        except OSError as exc:
+            raise RecorderError(f'cannot write {out}: {exc.strerror or exc}') from None
+        writer.custom_data = {'resilient_mas_ros.version': __version__,
+                              'resilient_mas_ros.seed': str(p['seed'])}
+        self.output = out
+        self.writer = QueueWriter(writer, p['flush_interval'])
+        self.writer.add_run_info(run_info, attachments)
+        self.subs = {}           # topic -> Subscription
+        self.ignored = set()     # topics seen and not recordable (logged once)
+        self.create_timer(p['poll_interval'], self.poll_graph)
+        self.poll_graph()
+        self.get_logger().info(f'recording to {out}')
+
+    def _declare_parameters(self):
+        specs = [('output', '', 'the .mcap file to write (parents are created)'),
+                 ('regex', '', 'record topics that fully match ("" = see topics)'),
+                 ('exclude_regex', '', 'never record topics that fully match'),
+                 ('scenario', '', 'scenario YAML of the run (stored in the recording)'),
+                 ('design_json', '', 'gains JSON of the run (stored in the recording)'),
+                 ('seed', -1, 'seed of the run (-1: unknown)'),
+                 ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)'),
+                 ('poll_interval', 0.5, 's between looks for new topics'),
+                 ('depth', 10000, 'subscription history depth')]
+        ro = ParameterDescriptor(read_only=True)
+        for name, default, desc in specs:
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=desc, read_only=ro.read_only))
+        self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='topics to record (empty and no regex: all)', read_only=True))
+        p = {name: self.get_parameter(name).value for name, _, _ in specs}
+        p['topics'] = list(self.get_parameter_or(
+            'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
+        for k in ('flush_interval', 'poll_interval'):
+            if not p[k] > 0:
+                raise RecorderError(f'parameter "{k}" must be > 0, got {p[k]}')
+        if p['depth'] < 1:
+            raise RecorderError(f'parameter "depth" must be >= 1, got {p["depth"]}')
+        return p
+
+    def _run_description(self, p):
+        """The ``resilient_mas_ros`` metadata record and the attachments of the recording."""
+        info = {'package': 'resilient_mas_ros', 'version': __version__,
+                'command_line': json.dumps(sys.argv), 'seed': p['seed'],
+                'scenario': '', 'design_json': '',
+                'recorder_start_ns': self.get_clock().now().nanoseconds,
+                'hostname': socket.gethostname(), 'ros_distro': os.environ.get('ROS_DISTRO', ''),
+                'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION', ''),
+                'selection': json.dumps({'topics': p['topics'], 'regex': p['regex'],
+                                         'exclude_regex': p['exclude_regex']})}
+        attachments = []
+        for key, name, media in (('scenario', SCENARIO_ATTACHMENT, 'application/yaml'),
+                                 ('design_json', DESIGN_ATTACHMENT, 'application/json')):
+            if not p[key]:
+                continue
+            path = self._resolve(key, p[key])
+            try:
+                data = path.read_bytes()
+            except OSError as exc:
+                raise RecorderError(f'parameter "{key}": cannot read {path}: '
+                                    f'{exc.strerror or exc}') from None
+            info[key] = str(path.resolve())
+            attachments.append((name, media, data))
+        return info, attachments
+
+    @staticmethod
+    def _resolve(key, value):
+        if key == 'scenario':
+            from .common import resolve_scenario   # names in config/ work as elsewhere
+            return Path(resolve_scenario(value))
+        return Path(value)
+
+    def poll_graph(self):
+        """Subscribe to every new selected topic that has a publisher."""
+        if self.writer.error is not None:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or topic in self.ignored or not self.selection(topic):
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue   # only subscribers so far: QoS unknown, look again later
+            self._subscribe(topic, types, infos)
+
+    def _subscribe(self, topic, types, infos):
+        type_name = types[0]
+        log = self.get_logger()
+        if len(types) > 1:
+            log.warning(f'{topic} has several types {types}: recording {type_name} only')
+        infos = [i for i in infos if i.topic_type == type_name] or infos
+        try:
+            cls = message_class(type_name)
+        except (ImportError, AttributeError, msgdef.DefinitionNotFoundError) as exc:
+            log.warning(f'not recording {topic}: no Python type support for {type_name} ({exc})')
+            self.ignored.add(topic)
+            return
+        try:
+            definition = msgdef.full_text(type_name)
+        except (msgdef.DefinitionNotFoundError, OSError) as exc:
+            log.warning(f'{topic}: {exc}; recording without a message definition')
+            definition = ''
+        th = infos[0].topic_type_hash
+        type_hash = str(th) if getattr(th, 'version', -1) > 0 else ''
+        cid = self.writer.add_topic(topic, type_name, definition,
+                                    [offered_qos(i) for i in infos], type_hash)
+        put = self.writer.put
+        now = self.get_clock().now
+
+        def on_message(data, msg_info):
+            log_time = now().nanoseconds
+            put(cid, log_time, msg_info.get('source_timestamp') or log_time, data,
+                msg_info.get('publication_sequence_number') or 0)
+
+        qos = subscription_qos(infos, self.depth)
+        self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        log.info(f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
+                 f'{qos.durability.name.lower()})')
+
+    def drain(self, executor):
+        """After a stop request: take what the middleware still holds, until it is quiet."""
+        end = time.monotonic() + DRAIN_MAX
+        last, quiet_since = self.writer.enqueued, time.monotonic()
+        while time.monotonic() < end and time.monotonic() - quiet_since < DRAIN_QUIET:
+            executor.spin_once(timeout_sec=0.02)
+            if self.writer.enqueued != last:
+                last, quiet_since = self.writer.enqueued, time.monotonic()
+
+    def finish(self):
+        """Finalize the file; report messages per topic (log and stdout); returns counts."""
+        for sub in list(self.subs.values()):
+            self.destroy_subscription(sub)
+        self.subs.clear()
+        counts = self.writer.close()
+        total = sum(counts.values())
+        lines = [f'recorder: {total} messages on {len(counts)} topics in {self.output}']
+        lines += [f'  {n:>9}  {t}' for t, n in sorted(counts.items())]
+        self.get_logger().info('\n'.join(lines))
+        print('\n'.join(lines), flush=True)
+        return counts
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM set a flag (the main loop then drains and finalizes); a second one
+    raises KeyboardInterrupt, which still finalizes the file but skips the drain."""
+
+    def __init__(self):
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+
+def main(args=None):
+    """Console script ``recorder``.
+
+    Unlike ``nodes.common.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
+    shut the context down at once, losing what the middleware has received but not delivered.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _StopRequest()
+    node = None
+    status = 0
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.requested and rclpy.ok() and node.writer.error is None:
+            executor.spin_once(timeout_sec=0.1)
+        if node.writer.error is None and rclpy.ok():
+            node.drain(executor)
+    except (RecorderError, ParameterException) as exc:
+        print(f'[recorder] error: {exc}', file=sys.stderr, flush=True)
+        status = 2
+    except KeyboardInterrupt:
+        status = 130
+    finally:
+        if node is not None:
+            try:
+                node.finish()
+            except OSError as exc:
+                print(f'[recorder] error: writing {node.output} failed: {exc}',
+                      file=sys.stderr, flush=True)
+                status = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
