@@ -38,6 +38,13 @@ def resolve_scenario(path):
     return p
 
 
+def watchdog_timer(node, period, callback):
+    """A timer on the steady (wall) clock: timeouts count wall seconds even on sim time,
+    where a node-clock timer would never fire while /clock is silent."""
+    from rclpy.clock import Clock, ClockType
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def fail_run(node, msg, status=3):
     """Stop a run node with an error: log it, print it on stderr, set ``node.done``."""
     if node.done is None:

@@ -19,7 +19,8 @@ from ..cli_sim import design_for
 from ..core.agents import FollowerAgent
 from ..core.protocols import SHARED_MEANING
 from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
-                     lock_parameters, run_dt_ns, run_node, run_steps, start_subscription)
+                     lock_parameters, run_dt_ns, run_node, run_steps, start_subscription,
+                     watchdog_timer)
 
 
 class FollowerNode(Node):
@@ -98,7 +99,7 @@ class FollowerNode(Node):
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
         lock_parameters(self)
         self.t_created = time.monotonic()
-        self.watchdog = self.create_timer(0.5, self.check_timeouts)
+        self.watchdog = watchdog_timer(self, 0.5, self.check_timeouts)
         self.timer = None
         self.get_logger().info(
             f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '

@@ -16,7 +16,7 @@ from std_msgs.msg import Int64, String
 from .. import msgs, topics
 from ..core.agents import LeaderAgent
 from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
-                     lock_parameters, run_dt_ns, run_node, run_steps)
+                     lock_parameters, run_dt_ns, run_node, run_steps, watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -67,7 +67,8 @@ class LeaderNode(Node):
         lock_parameters(self)
         self.t_created = time.monotonic()
         self.protocol = None
-        self.create_timer(0.5, self.check_timeouts)
+        self.waiting_clock = False
+        watchdog_timer(self, 0.5, self.check_timeouts)
         self.get_logger().info(f'leader: waiting for {self.N} followers ({self.mode}, '
                                f'{self.K} steps of {self.dt_ns / 1e6:g} ms)')
 
@@ -81,8 +82,18 @@ class LeaderNode(Node):
         if not d.get('ready'):
             return
         self.ready[i] = d
-        if self.start_ns is None and len(self.ready) == self.N:
-            self.begin()
+        self.maybe_begin()
+
+    def maybe_begin(self):
+        """Start once every follower is ready and the clock runs (on sim time: /clock seen)."""
+        if self.start_ns is not None or len(self.ready) < self.N:
+            return
+        if self.get_clock().now().nanoseconds == 0:
+            if not self.waiting_clock:
+                self.get_logger().info('all followers ready; waiting for /clock (use_sim_time)')
+                self.waiting_clock = True
+            return
+        self.begin()
 
     def begin(self):
         protocols = sorted({d['protocol'] for d in self.ready.values()})
@@ -147,6 +158,7 @@ class LeaderNode(Node):
         if self.done is not None:
             return
         now = time.monotonic()
+        self.maybe_begin()
         if self.start_ns is None:
             if now - self.t_created > self.p['start_timeout']:
                 missing = [str(i) for i in self.scenario.graph.agent_ids if i not in self.ready]

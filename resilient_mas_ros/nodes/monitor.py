@@ -18,7 +18,7 @@ from std_msgs.msg import Int64
 from .. import msgs, topics
 from ..core.metrics import index_statistics, tracking_statistics
 from .common import (declare_run_parameters, load_run_scenario, lock_parameters, run_dt_ns,
-                     run_node, run_steps, start_subscription)
+                     run_node, run_steps, start_subscription, watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -61,7 +61,7 @@ class MonitorNode(Node):
                                      lambda m, i=i: self.on_state(i, m), q)
         start_subscription(self, self.on_start)
         self.last_data = time.monotonic()
-        self.create_timer(0.5, self.check_timeouts)
+        watchdog_timer(self, 0.5, self.check_timeouts)
 
     def on_start(self, d):
         if self.start_ns is None:

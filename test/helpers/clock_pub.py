@@ -1,0 +1,41 @@
+"""Publish /clock (rosgraph_msgs/Clock) from t = 1000 s at ``speed`` x wall time, in 1 ms ticks.
+
+Usage: clock_pub.py SPEED [SECONDS]. Stands in for a simulator that owns /clock.
+"""
+import sys
+import time
+
+from builtin_interfaces.msg import Time
+import rclpy
+from rosgraph_msgs.msg import Clock
+
+
+def main():
+    speed = float(sys.argv[1])
+    seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 120.0
+    rclpy.init()
+    node = rclpy.create_node('clock_pub')
+    pub = node.create_publisher(Clock, '/clock', 10)
+    t_ns = 1000 * 10**9
+    step_ns = 10**6
+    t0 = time.monotonic()
+    k = 0
+    try:
+        while rclpy.ok() and time.monotonic() - t0 < seconds:
+            k += 1
+            t = t_ns + k * step_ns
+            pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
+            delay = t0 + k * step_ns * 1e-9 / speed - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+    except KeyboardInterrupt:
+        pass
+    except Exception:   # noqa: BLE001 - SIGINT invalidated the context mid-publish
+        if rclpy.ok():
+            raise
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
