@@ -72,8 +72,9 @@ class FaultInjector(Node):
         for a in self.book.agents:
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
+        # only the newest leader stamp matters ("now"): a depth-1 reader costs least
         self.create_subscription(JointState, topics.LEADER_STATE, self._on_leader,
-                                 topics.STATE_QOS)
+                                 topics.LATEST_QOS)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         self.create_subscription(String, topics.INJECTOR_COMMAND, self._on_command,
                                  topics.COMMAND_QOS)
