@@ -68,6 +68,7 @@ class LeaderNode(Node):
         self.t_created = time.monotonic()
         self.protocol = None
         self.waiting_clock = False
+        self.published_last = False
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.get_logger().info(f'leader: waiting for {self.N} followers ({self.mode}, '
                                f'{self.K} steps of {self.dt_ns / 1e6:g} ms)')
@@ -125,9 +126,10 @@ class LeaderNode(Node):
         """Publish x_0[k] for every k inside the window."""
         lim = min(self.allowed(), self.K)
         self.pub_window.publish(Int64(data=self.allowed()))
-        while self.k <= lim:
+        while self.k <= lim and not self.published_last:
             self.publish_state()
             if self.k == self.K:
+                self.published_last = True   # x_0[K] once, however often we are called
                 break
             self.agent.advance()
             self.k += 1

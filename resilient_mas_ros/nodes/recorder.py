@@ -6,12 +6,17 @@ subscription matches its publishers (reliable if all are reliable, transient-loc
 with a deep history, so nothing is dropped. Callbacks only queue the bytes; a writer thread
 (:class:`~resilient_mas_ros.recording.queue_writer.QueueWriter`) writes zstd chunks and
 flushes every ``flush_interval`` s, so a killed recorder loses at most about one interval.
-SIGINT/SIGTERM stop it cleanly: it takes what the middleware still holds, writes it, and
-finalizes the file. The file layout is described in :mod:`resilient_mas_ros.recording.mcap_io`.
+SIGINT/SIGTERM stop it cleanly: it takes what the middleware still holds (until nothing new
+comes, at most 1 s), writes it, and finalizes the file; it then prints the messages recorded
+per topic. The file layout is described in :mod:`resilient_mas_ros.recording.mcap_io`.
+
+``log_time`` is the node clock at the callback. ``publish_time`` is the same by default, since
+the fast EventsExecutor cannot hand over rclpy's MessageInfo; ``source_timestamps:=true``
+stores the publisher's source time instead, with a slower executor (about 5x the CPU).
 
 Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; empty = all),
 ``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``design_json``, ``seed``,
-``flush_interval``, ``poll_interval``, ``depth``.
+``flush_interval``, ``poll_interval``, ``depth``, ``source_timestamps``.
 
 Usage::
 
@@ -44,8 +49,11 @@ from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
 
-DRAIN_QUIET = 0.2    # s without new messages after a stop request: the middleware is empty
-DRAIN_MAX = 3.0      # s at most spent draining (publishers may still be sending)
+# After a stop request the recorder keeps taking messages until the middleware is empty
+# (nothing new for DRAIN_QUIET s), but at most DRAIN_MAX s, as publishers may still be sending.
+# A full history of 10,000 messages takes about 0.3 s to take.
+DRAIN_QUIET = 0.1
+DRAIN_MAX = 1.0
 
 
 class RecorderError(RuntimeError):
@@ -110,6 +118,7 @@ class RecorderNode(Node):
         p = self._declare_parameters()
         self.selection = TopicSelection(p['topics'], p['regex'], p['exclude_regex'])
         self.depth = p['depth']
+        self.source_timestamps = p['source_timestamps']
         run_info, attachments = self._run_description(p)
         out = Path(p['output'] or time.strftime('recording_%Y%m%d-%H%M%S.mcap'))
         if out.exists():
@@ -138,7 +147,9 @@ class RecorderNode(Node):
                  ('seed', -1, 'seed of the run (-1: unknown)'),
                  ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)'),
                  ('poll_interval', 0.5, 's between looks for new topics'),
-                 ('depth', 10000, 'subscription history depth')]
+                 ('depth', 10000, 'subscription history depth'),
+                 ('source_timestamps', False, 'publish_time = source time (slower executor); '
+                  'default: publish_time = receive time')]
         ro = ParameterDescriptor(read_only=True)
         for name, default, desc in specs:
             self.declare_parameter(name, default, ParameterDescriptor(
@@ -220,18 +231,38 @@ class RecorderNode(Node):
         type_hash = str(th) if getattr(th, 'version', -1) > 0 else ''
         cid = self.writer.add_topic(topic, type_name, definition,
                                     [offered_qos(i) for i in infos], type_hash)
-        put = self.writer.put
-        now = self.get_clock().now
-
-        def on_message(data, msg_info):
-            log_time = now().nanoseconds
-            put(cid, log_time, msg_info.get('source_timestamp') or log_time, data,
-                msg_info.get('publication_sequence_number') or 0)
-
         qos = subscription_qos(infos, self.depth)
-        self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        self.subs[topic] = self.create_subscription(cls, topic, self._callback(cid), qos,
+                                                    raw=True)
         log.info(f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
                  f'{qos.durability.name.lower()})')
+
+    def _callback(self, cid):
+        """The subscription callback of channel ``cid``: stamp and queue, nothing else."""
+        put = self.writer.put
+        now = self.get_clock().now
+        if not self.source_timestamps:
+            def on_message(data):
+                t = now().nanoseconds
+                put(cid, t, t, data)
+            return on_message
+
+        def on_message_info(data, msg_info):
+            t = now().nanoseconds
+            put(cid, t, msg_info.get('source_timestamp') or t, data,
+                msg_info.get('publication_sequence_number') or 0)
+        return on_message_info
+
+    def make_executor(self):
+        """EventsExecutor (about 5x less CPU per message) unless source timestamps are wanted:
+        rclpy 9.1's EventsExecutor fails (SystemError) on callbacks that take a MessageInfo."""
+        if not self.source_timestamps:
+            try:
+                from rclpy.experimental import EventsExecutor
+                return EventsExecutor()
+            except ImportError:   # pragma: no cover - older rclpy
+                pass
+        return SingleThreadedExecutor()
 
     def drain(self, executor):
         """After a stop request: take what the middleware still holds, until it is quiet."""
@@ -270,6 +301,12 @@ class _StopRequest:
             raise KeyboardInterrupt
         self.requested = True
 
+    @staticmethod
+    def ignore():
+        """While the file is being finalized: nothing may interrupt it."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
 
 def main(args=None):
     """Console script ``recorder``.
@@ -283,7 +320,7 @@ def main(args=None):
     status = 0
     try:
         node = RecorderNode()
-        executor = SingleThreadedExecutor()
+        executor = node.make_executor()
         executor.add_node(node)
         while not stop.requested and rclpy.ok() and node.writer.error is None:
             executor.spin_once(timeout_sec=0.1)
@@ -295,6 +332,7 @@ def main(args=None):
     except KeyboardInterrupt:
         status = 130
     finally:
+        stop.ignore()
         if node is not None:
             try:
                 node.finish()

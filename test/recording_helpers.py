@@ -1,0 +1,81 @@
+"""Helpers of the recorder/replay tests: commands, waits with messages, reading files back."""
+import json
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+from rosbags.typesys import get_typestore, Stores
+
+from resilient_mas_ros.recording.mcap_io import RecordingReader
+from ros_procs import node_cmd
+
+ROOT = Path(__file__).resolve().parents[1]
+PUBLISHER = ROOT / 'test' / 'helpers' / 'pub_joint_states.py'
+STORE = get_typestore(Stores.ROS2_KILTED)
+
+
+def recorder_cmd(output, **params):
+    """argv of the recorder node writing ``output`` with ``-p key:=value`` parameters."""
+    return node_cmd('recorder', dict(params, output=str(output)))
+
+
+def publisher_cmd(**opts):
+    """argv of test/helpers/pub_joint_states.py; ``js_rate=5`` becomes ``--js-rate 5``."""
+    argv = [sys.executable, str(PUBLISHER)]
+    for k, v in opts.items():
+        argv += [f'--{k.replace("_", "-")}', str(v)]
+    return argv
+
+
+def wait_for_log(procs, name, text, timeout):
+    """Wait until process ``name``'s log contains ``text``; assert naming what did not happen."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in procs.log(name):
+            return
+        if not procs.alive(name):
+            break
+        time.sleep(0.05)
+    raise AssertionError(f'{name} did not log {text!r} within {timeout} s '
+                         f'(alive: {procs.alive(name)}); log tail:\n{procs.log(name)[-2000:]}')
+
+
+def wait_exit(procs, name, timeout, expect=0):
+    """Wait for ``name`` to exit with status ``expect``; assert with its log otherwise."""
+    code = procs.wait([name], timeout)[name]
+    assert code == expect, f'{name} exited with {code}, expected {expect}:\n' \
+        + procs.log(name)[-3000:]
+    return code
+
+
+def sent_counts(procs, name):
+    """``{topic: sent}`` from the publisher helper's last output line."""
+    for line in reversed(procs.log(name).splitlines()):
+        if line.startswith('{"sent"'):
+            return json.loads(line)['sent']
+    raise AssertionError(f'{name} printed no sent counts:\n{procs.log(name)[-2000:]}')
+
+
+def by_topic(path, topics=None):
+    """``{topic: [(log_time, publish_time, data), ...]}`` in file order (our reader)."""
+    out = {}
+    for m in RecordingReader(path).messages(topics):
+        out.setdefault(m.topic, []).append((m.log_time, m.publish_time, m.data))
+    return out
+
+
+def js_seq(data):
+    """Sequence number the test publisher put into a JointState (``header.frame_id``)."""
+    return int(STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState').header.frame_id)
+
+
+def str_seq(data):
+    """Sequence number of a test publisher String (JSON ``{"seq": n}``)."""
+    return json.loads(STORE.deserialize_cdr(data, 'std_msgs/msg/String').data)['seq']
+
+
+def run_cli(args, env, timeout=60):
+    """``python -m resilient_mas_ros.cli ARGS`` as a subprocess (completed process)."""
+    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *args], env=env,
+                          cwd=ROOT, capture_output=True, text=True, timeout=timeout)

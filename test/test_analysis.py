@@ -1,0 +1,124 @@
+"""Report and plots from a real recorded run; bad recordings get clear errors or warnings."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ros_procs import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
+
+
+@pytest.fixture(scope='module')
+def recorded_run(tmp_path_factory):
+    """The demo script in lockstep (records by default): theorem3, 2 s, and standard."""
+    import os
+    import random
+    out = tmp_path_factory.mktemp('run')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    res = subprocess.run(
+        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
+         '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
+         '--domain', str(random.randint(1, 200)), '--out', str(out)],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=360)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return out, json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *map(str, args)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+def test_report_from_recording_equals_in_process_run(recorded_run):
+    out, summary = recorded_run
+    files = [out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap']
+    res = _cli('report', *files, '--json')
+    assert res.returncode == 0, res.stderr
+    rep = json.loads(res.stdout)
+    runs = {r['protocol']: r for r in rep['runs']}
+    assert set(runs) == {'theorem3', 'standard'}
+
+    from resilient_mas_ros.cli_sim import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+
+    sc = load_scenario(ROOT / 'config/paper_theorem3.yaml').with_overrides(duration=2.0)
+    for prot, r in runs.items():
+        assert r['complete'], r['problem']
+        assert r['steps_recorded'] == r['steps_expected'] == 2001, 'samples were lost'
+        ref = simulate(sc, design_for(sc), prot).statistics()
+        for key in ('index_mean_last_third', 'index_final', 'index_max'):
+            assert abs(r[key] - ref[key]) <= 1e-9, (prot, key, r[key], ref[key])
+        assert r['seed'] == sc.seed and r['package_version']
+        assert r['command_line'], 'the recording does not say how it was made'
+    th3 = runs['theorem3']
+    assert {(f['agent'], f['channel'], f['profile']) for f in th3['fault_onsets']} == \
+        {(i, ch, 'sinusoid') for i in range(1, 5) for ch in ('sensor', 'actuator')}
+    kinds = {e['estimate'] for e in th3['estimates']}
+    assert kinds == {'delta_s_hat', 'd_a_hat'}, kinds
+    assert all(np.isfinite(e['rms_error_last_third']) for e in th3['estimates'])
+    assert rep['ratio_to_standard'] == pytest.approx(
+        th3['index_mean_last_third'] / runs['standard']['index_mean_last_third'])
+    # the demo script wrote the same report and the figures
+    assert (out / 'report.txt').is_file() and (out / 'report.json').is_file()
+    assert (out / 'paper_theorem3_theorem3_lockstep.png').stat().st_size > 10_000
+    assert abs(summary['index_mean_last_third'] - th3['index_mean_last_third']) <= 1e-9
+
+
+def test_plot_from_recording(recorded_run, tmp_path):
+    out, _ = recorded_run
+    res = _cli('plot', out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap',
+               '--out', tmp_path)
+    assert res.returncode == 0, res.stderr
+    pngs = sorted(p.name for p in tmp_path.glob('*.png'))
+    assert pngs == ['paper_theorem3_theorem3_estimates.png',
+                    'paper_theorem3_theorem3_lockstep.png']
+    for p in tmp_path.glob('*.png'):
+        assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_truncated_recording_gives_partial_report_with_warning(recorded_run, tmp_path):
+    out, _ = recorded_run
+    src = out / 'paper_theorem3_theorem3.mcap'
+    cut = tmp_path / 'cut.mcap'
+    data = src.read_bytes()
+    cut.write_bytes(data[:int(len(data) * 0.6)])
+    res = _cli('report', cut, '--json')
+    assert res.returncode == 0, res.stderr
+    assert 'warning' in res.stderr and 'Traceback' not in res.stderr
+    r = json.loads(res.stdout)['runs'][0]
+    assert not r['complete']
+    assert 0 < r['steps_recorded'] < r['steps_expected']
+
+
+@pytest.mark.parametrize('kind', ['missing', 'empty', 'not_mcap', 'directory'])
+@pytest.mark.parametrize('verb', ['report', 'plot'])
+def test_bad_files_get_one_clear_error(tmp_path, kind, verb):
+    path = tmp_path / f'{kind}.mcap'
+    if kind == 'empty':
+        path.write_bytes(b'')
+    elif kind == 'not_mcap':
+        path.write_text('hello, I am a text file\n' * 10)
+    elif kind == 'directory':
+        path.mkdir()
+    args = [verb, path] + (['--out', tmp_path / 'figs'] if verb == 'plot' else [])
+    res = _cli(*args)
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    assert 'Traceback' not in res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'error' in lines[0] and str(path.name) in lines[0], res.stderr
+
+
+def test_recording_without_a_run_is_a_clear_error(tmp_path):
+    """An MCAP file of something else (no start signal) is refused with a reason."""
+    from mcap.writer import Writer
+    path = tmp_path / 'other.mcap'
+    with open(path, 'wb') as f:
+        w = Writer(f)
+        w.start(profile='ros2', library='test')
+        w.finish()
+    res = _cli('report', path)
+    assert res.returncode == 2 and 'no start signal' in res.stderr, res.stderr
