@@ -150,12 +150,10 @@ class LinearProtocol:
         Az, Bw, Cu, Du = self._cont
         return Az @ z + Bw @ w, Cu @ z + Du @ w
 
-    def _blocks(self, nblocks):
+    def _blocks(self):
+        """``n``, identity and zero blocks (n, n), ``g_i`` and ``d_i + g_i``."""
         n = self.n
-        I = np.eye(n)
-        Z = np.zeros((n, n))
-        g, dg = self.pin, self.deg + self.pin
-        return n, I, Z, g, dg, np.zeros((n * nblocks, 0))
+        return n, np.eye(n), np.zeros((n, n)), self.pin, self.deg + self.pin
 
 
 class Standard(LinearProtocol):
@@ -164,7 +162,7 @@ class Standard(LinearProtocol):
     name = 'standard'
 
     def _continuous(self, design, plant):
-        n, I, Z, g, dg, _ = self._blocks(0)
+        n, I, Z, g, dg = self._blocks()
         cK = design.c * design.K
         Du = cK @ np.hstack([-dg * I, I, g * I])
         return (np.zeros((0, 0)), np.zeros((0, 3 * n)), np.zeros((self.m, 0)), Du,
@@ -185,7 +183,7 @@ class Theorem1(LinearProtocol):
     estimates = {'dhat_s': 'd_s_hat'}
 
     def _continuous(self, design, plant):
-        n, I, Z, g, dg, _ = self._blocks(3)
+        n, I, Z, g, dg = self._blocks()
         A, B, K, F, c = plant.A, plant.B, design.K, design.F_o, design.c
         _, Ps2, Ps4 = design.blocks_ps()
         cF = c * design.F_o
@@ -214,7 +212,7 @@ class Theorem2(LinearProtocol):
 
     def _hinf_parts(self, design, plant):
         design.require_hinf(self.name)
-        n, I, Z, g, dg, _ = self._blocks(2)
+        n, I, Z, g, dg = self._blocks()
         A, B = plant.A, plant.B
         cK = design.c * design.K
         F1, F2 = design.F1, design.F2

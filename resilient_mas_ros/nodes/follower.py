@@ -267,15 +267,13 @@ class FollowerNode(Node):
         if due > self.k:
             self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
-            if self.pinned and self.latest_leader is None or \
-                    len(self.latest_nbr) < len(self.neighbors):
-                # neighbors' first samples not in yet: hold the input at zero this step
-                nbrs = {j: self.latest_nbr.get(j, np.zeros(len(self.names)))
-                        for j in self.neighbors}
-                leader = self.latest_leader if self.latest_leader is not None else \
-                    np.zeros(len(self.names))
-            else:
-                nbrs, leader = self.latest_nbr, self.latest_leader
+            nbrs, leader = self.latest_nbr, self.latest_leader
+            if self.pinned and leader is None or len(nbrs) < len(self.neighbors):
+                # a neighbor's first sample is not in yet: stand in our own shared vector, so
+                # that its coupling term is zero (no information, no correction)
+                own = self.agent.shared()
+                nbrs = {j: nbrs.get(j, own) for j in self.neighbors}
+                leader = own if leader is None else leader
             self.compute(nbrs, leader if self.pinned else None)
 
     def check_timeouts(self):
