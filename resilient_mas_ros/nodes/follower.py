@@ -69,6 +69,7 @@ class FollowerNode(Node):
         self.faults_seq = None if self.use_injector else -1
         self.nbr_ready = {}
         self.pending = []        # state messages that arrived before the start signal
+        self.announced_ready = None   # what the last announcement said
         self.waiting_since = None
         self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
         self.ticks = []          # realtime: (clock ns of the tick, steps done in it)
@@ -114,10 +115,16 @@ class FollowerNode(Node):
         Announced at once, so neighbors can refuse a protocol mismatch early, and again with
         ``ready: true`` when the fault set arrived (when an injector is used).
         """
+        # on sim time the clock reads 0 until /clock arrives: not ready before that, or the
+        # first tick would find the whole run already due
+        ready = self.faults_seq is not None and self.get_clock().now().nanoseconds > 0
+        if ready == self.announced_ready:
+            return
+        self.announced_ready = ready
         self.pub_ready.publish(String(data=json.dumps({
             'agent': self.agent_id, 'protocol': self.protocol,
             'shared': SHARED_MEANING[self.protocol], 'mode': self.mode,
-            'steps': self.K, 'dt_ns': self.dt_ns, 'ready': self.faults_seq is not None})))
+            'steps': self.K, 'dt_ns': self.dt_ns, 'ready': ready})))
 
     def on_neighbor_ready(self, j, msg):
         d = json.loads(msg.data)
@@ -280,6 +287,8 @@ class FollowerNode(Node):
         if self.done is not None:
             return
         now = time.monotonic()
+        if self.start_ns is None:
+            self.maybe_ready()
         if self.start_ns is None:
             if now - self.t_created > self.p['start_timeout']:
                 what = 'its fault set from the fault_injector' if self.faults_seq is None \
