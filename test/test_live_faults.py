@@ -156,6 +156,22 @@ def _equivalent_echo_and_pub(procs, ros_env):
                         env=ros_env, capture_output=True, text=True, timeout=60)
     assert ev.returncode == 0, ev.stderr
     assert '"value": 0.25' in ev.stdout, ev.stdout
+    # and the effect: the follower now applies u + 0.25 (applied fault, actuator component)
+    _wait_echo([sys.executable, str(helpers / 'echo_once.py'), '/follower_1/eval/applied_fault',
+                'sensor_msgs/msg/JointState', '30'], ros_env, '0.25])')
+
+
+def _wait_echo(argv, env, needle, tries=10):
+    """Echo one message at a time until one contains ``needle`` (the effect is seen)."""
+    out = ''
+    for _ in range(tries):
+        res = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        out = res.stdout
+        if needle in out:
+            return out
+        time.sleep(0.5)
+    raise AssertionError(f'{needle!r} never appeared in {argv[-3:]}; last: {out[-600:]}')
 
 
 def topics_measured(i):
@@ -193,9 +209,13 @@ def test_ros2_topic_echo_and_pub(running_team, ros_env):
                           "{data: '" + cmd + "'}"],
                          env=ros_env, capture_output=True, text=True, timeout=90)
     assert pub.returncode == 0, pub.stderr
-    ev = subprocess.run(['ros2', 'topic', 'echo', '--once', '--spin-time', '5',
-                         '--qos-durability', 'transient_local', '/follower_1/faults',
-                         'std_msgs/msg/String'],
+    ev = subprocess.run(['ros2', 'topic', 'echo', '--once', '--full-length', '--spin-time', '5',
+                         '--qos-durability', 'transient_local', '--qos-reliability',
+                         'reliable', '/follower_1/faults', 'std_msgs/msg/String'],
                         env=ros_env, capture_output=True, text=True, timeout=90)
     assert ev.returncode == 0, ev.stderr
     assert '0.25' in ev.stdout, ev.stdout
+    out = _wait_echo(['ros2', 'topic', 'echo', '--once', '--spin-time', '5',
+                      '/follower_1/eval/applied_fault', 'sensor_msgs/msg/JointState'],
+                     ros_env, '- 0.25')
+    assert '- actuator/force1' in out, out
