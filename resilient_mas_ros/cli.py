@@ -43,7 +43,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, DesignError, GraphError, FileNotFoundError) as exc:
+    except (ScenarioError, DesignError, GraphError, OSError) as exc:
         print(f'resilient-mas {args.command}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -43,6 +43,7 @@ def parse_args(argv):
     ap.add_argument('--protocol', choices=PROTOCOLS)
     ap.add_argument('--seed', type=int)
     ap.add_argument('--duration', type=float)
+    ap.add_argument('--rate', type=float, help='realtime step rate [Hz] (default: scenario)')
     ap.add_argument('--compare-standard', action='store_true',
                     help='then run the standard protocol (5) with the same faults and states')
     ap.add_argument('--json', action='store_true', help='last output line: one JSON object')
@@ -67,7 +68,17 @@ class Run:
             a += ['--seed', str(self.args.seed)]
         if self.args.duration is not None:
             a += ['--duration', str(self.args.duration)]
+        if self.args.rate is not None:
+            a += ['--rate', str(self.args.rate)]
         return a
+
+    def run_command(self):
+        """The whole run's command line and this run's protocol, as a YAML-quoted parameter
+        value (ROS parses -p values as YAML: a bare '#' or ': ' would cut or reshape it)."""
+        import shlex
+        text = shlex.join(['scripts/run_scenario.sh'] + list(self.args.argv))
+        text += f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
+        return "'" + text.replace("'", "''") + "'"
 
     def start(self, name, argv):
         log = open(self.out / 'logs' / f'{name}.log', 'w')
@@ -84,7 +95,8 @@ class Run:
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
                                     f'scenario:={Path(sc_path).resolve()}', '-p',
                                     f'design_json:={self.out / "design.json"}',
-                                    '-p', f'seed:={self.sc.seed}'])
+                                    '-p', f'seed:={self.sc.seed}',
+                                    '-p', f'run_command:={self.run_command()}'])
             time.sleep(1.0)   # let it subscribe as the other nodes' topics appear
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
@@ -172,6 +184,7 @@ def write_report(mcaps, out):
 def main(argv=None):
     """Entry point of scripts/run_scenario.sh."""
     args = parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         sc = load_scenario(args.scenario)
         sc = sc.with_overrides(protocol=args.protocol, seed=args.seed, duration=args.duration)
@@ -191,8 +204,11 @@ def main(argv=None):
     from .cli_sim import design_for
     from .core.design import save_design
 
-    # the exact gains of the run, stored in every recording
-    save_design(design_for(sc), out / 'design.json')
+    try:   # the exact gains of the run, stored in every recording
+        save_design(design_for(sc), out / 'design.json')
+    except ValueError as exc:
+        print(f'run_scenario: error: {exc}', file=sys.stderr)
+        return 2
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')

@@ -4,6 +4,7 @@
 #
 # Common options:
 #   --mode lockstep|realtime   --protocol NAME   --seed S   --duration T
+#   --rate HZ                  realtime step rate        --dt S     lockstep step
 #   --domain ID                ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
 #   --network                  discover peers on the network (default: loopback only)
 #   -p NAME:=VALUE             extra node parameter (repeatable)
@@ -12,6 +13,17 @@ set -euo pipefail
 _AG_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
 agent_fail() { echo "$(basename "$0"): $*" >&2; exit 2; }
+agent_help() {
+  # the calling script's leading comment, then the common options documented above
+  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"
+  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "${BASH_SOURCE[0]}"
+  exit 0
+}
+# --help anywhere before "--" (this file is sourced with the script's own arguments)
+for _a in "$@"; do
+  [[ "$_a" == "--" ]] && break
+  [[ "$_a" == "-h" || "$_a" == "--help" ]] && agent_help
+done
 
 agent_run() {
   # agent_run MODULE NAMESPACE_OR_EMPTY SCENARIO [options...]
@@ -22,12 +34,14 @@ agent_run() {
       --mode) params+=(-p "mode:=$2"); shift 2 ;;
       --protocol) params+=(-p "protocol:=$2"); shift 2 ;;
       --seed) params+=(-p "seed:=$2"); shift 2 ;;
+      --rate) params+=(-p "realtime_rate:=$(printf '%s' "$2" | awk '{printf "%.6f", $1}')"); shift 2 ;;
+      --dt) params+=(-p "dt:=$(printf '%s' "$2" | awk '{printf "%.9f", $1}')"); shift 2 ;;
       --duration) params+=(-p "duration:=$(printf '%s' "$2" | awk '{printf "%.6f", $1}')"); shift 2 ;;
       --domain) export ROS_DOMAIN_ID="$2"; shift 2 ;;
       --network) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; shift ;;
       -p) params+=(-p "$2"); shift 2 ;;
       --) shift; extra=("$@"); break ;;
-      -h|--help) sed -n '2,/^$/p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+      -h|--help) agent_help ;;
       *) agent_fail "unknown option $1 (see --help)" ;;
     esac
   done
@@ -48,5 +62,5 @@ agent_run() {
   [[ -n "$ns" ]] && ros+=(-r "__ns:=$ns")
   [[ "$scenario" != "-" ]] && ros+=(-p "scenario:=$scenario")
   ros+=("${params[@]}" "${extra[@]}")
-  exec python -m "$module" "${ros[@]}"
+  exec python3 -m "$module" "${ros[@]}"
 }

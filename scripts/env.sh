@@ -5,20 +5,22 @@
 #   (b) the PyPI-wheel virtualenv made by scripts/bootstrap.sh (.venv next to scripts/).
 _RMAS_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _RMAS_VENV="${RESILIENT_MAS_VENV:-$_RMAS_ROOT/.venv}"
-if [[ -x "$_RMAS_VENV/bin/python" ]]; then
+if [[ -n "${ROS_DISTRO:-}" ]] && python3 -c 'import rclpy, resilient_mas_ros' 2>/dev/null; then
+  :   # (a) a sourced ROS 2 installation with this package: use it as it is
+elif [[ -x "$_RMAS_VENV/bin/python" ]]; then
   export VIRTUAL_ENV="$_RMAS_VENV"
   export PATH="$_RMAS_VENV/bin:$PATH"
   # The ament index lives in the venv prefix; without it package lookups fail.
   export AMENT_PREFIX_PATH="$_RMAS_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
-elif [[ -z "${ROS_DISTRO:-}" ]]; then
+else
   echo "resilient_mas_ros: no environment: run scripts/bootstrap.sh (PyPI wheels) or source" \
-       "a ROS 2 installation (source /opt/ros/<distro>/setup.bash) first" >&2
+       "a ROS 2 installation with this package built (source install/setup.bash) first" >&2
   return 1 2>/dev/null || exit 1
 fi
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Loopback-only discovery unless the user asks for the network (multi-host runs).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-if ! python -c 'import resilient_mas_ros, rclpy' 2>/dev/null; then
+if ! python3 -c 'import resilient_mas_ros, rclpy' 2>/dev/null; then
   echo "resilient_mas_ros: python cannot import resilient_mas_ros and rclpy;" \
        "run scripts/bootstrap.sh" >&2
   return 1 2>/dev/null || exit 1

@@ -7,9 +7,9 @@
 # Bootstraps the virtualenv on first use. Loopback-only discovery, a private random domain.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-if [[ -z "${ROS_DISTRO:-}" ]]; then
-  "$ROOT/scripts/bootstrap.sh"
+if [[ -z "${ROS_DISTRO:-}" && -f "$ROOT/requirements.txt" ]]; then
+  "$ROOT/scripts/bootstrap.sh"   # source tree without a sourced ROS 2: the PyPI-wheel venv
 fi
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh"
-exec python -m resilient_mas_ros.orchestrate "$@"
+exec python3 -m resilient_mas_ros.orchestrate "$@"

@@ -8,7 +8,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 set +e
-python -m pytest -ra --timeout=600 "$@"
+python3 -m pytest -ra --timeout=600 "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

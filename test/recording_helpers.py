@@ -49,11 +49,12 @@ def wait_exit(procs, name, timeout, expect=0):
     return code
 
 
-def sent_counts(procs, name):
-    """``{topic: sent}`` from the publisher helper's last output line."""
+def sent_counts(procs, name, with_elapsed=False):
+    """``{topic: sent}`` (and the seconds it took) from the publisher's last output line."""
     for line in reversed(procs.log(name).splitlines()):
         if line.startswith('{"sent"'):
-            return json.loads(line)['sent']
+            d = json.loads(line)
+            return (d['sent'], d['elapsed']) if with_elapsed else d['sent']
     raise AssertionError(f'{name} printed no sent counts:\n{procs.log(name)[-2000:]}')
 
 

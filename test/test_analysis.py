@@ -15,13 +15,14 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 def recorded_run(tmp_path_factory):
     """The demo script in lockstep (records by default): theorem3, 2 s, and standard."""
     import os
-    import random
+
+    from conftest import _next_domain
     out = tmp_path_factory.mktemp('run')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     res = subprocess.run(
         ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
          '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
-         '--domain', str(random.randint(1, 200)), '--out', str(out)],
+         '--domain', str(_next_domain()), '--out', str(out)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     return out, json.loads(res.stdout.strip().splitlines()[-1])

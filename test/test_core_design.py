@@ -433,3 +433,14 @@ def test_expensive_design_is_cached_and_reloaded_identically(plant, graph, tmp_p
     assert_designs_identical(d1, d2)
     assert d1.hinf_certificate.certified
     assert d1.hinf_certificate.gamma_achieved <= 13.84
+
+
+def test_certificate_p_is_the_stabilizing_riccati_solution():
+    """The certified P makes A_cl + D D^T P / gamma^2 Hurwitz (it is what bounds the gain)."""
+    from resilient_mas_ros.core.design import certify_sof, pole_placement_start
+    from resilient_mas_ros.core.plant import two_mass_spring
+
+    A = two_mass_spring().A
+    F1, F2 = pole_placement_start(A, 1.0, 0.9)
+    cert = certify_sof(A, F1, F2, np.eye(8), np.eye(8))
+    assert cert.certified and cert.riccati_max_real_eig < 0, cert

@@ -57,14 +57,18 @@ def test_lockstep_is_bit_reproducible(procs, tmp_path):
         out = tmp_path / f'run{r}.npz'
         start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 0.5, followers=[1, 2, 3, 4],
                    follower_extra={3: {'trajectory_file': str(out)}})
-        procs.wait(['leader', 'follower_3'], timeout=90)
+        codes = procs.wait(['leader', 'follower_3'], timeout=90)
         procs.stop_all()
         procs.p.clear()
-        runs.append(np.load(out)['x'])
+        assert all(c == 0 for c in codes.values()), codes
+        d = np.load(out)
+        assert bool(d['completed']) and d['x'].shape == (501, 4), d['x'].shape
+        runs.append(d['x'])
     assert np.array_equal(runs[0], runs[1])
 
 
-def test_follower_subscribes_only_to_its_neighbors(procs, ros_env):
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode):
     """Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones."""
     import rclpy
     from rclpy.context import Context
@@ -72,7 +76,9 @@ def test_follower_subscribes_only_to_its_neighbors(procs, ros_env):
     from resilient_mas_ros import topics
     from resilient_mas_ros.core.scenario import load_scenario
 
-    sc = start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 20.0, monitor=True)
+    # long enough that every node is still up while the graph is read
+    duration = 20.0 if mode == 'realtime' else 60.0
+    sc = start_team(procs, 'config/paper_theorem4.yaml', mode, duration, monitor=True)
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('graph_inspector', context=ctx)
@@ -93,7 +99,8 @@ def test_follower_subscribes_only_to_its_neighbors(procs, ros_env):
                             topics.follower_topic(j, topics.READY)}
             if g.pin(i) > 0:
                 allowed.add(topics.LEADER_STATE)
-            allowed.discard(topics.LOCKSTEP_WINDOW)   # realtime mode: no window
+            if mode == 'realtime':
+                allowed.discard(topics.LOCKSTEP_WINDOW)   # only lockstep has a window
             wait_until(lambda: subs(i) == allowed, 20,
                        f'follower {i} subscriptions to equal {sorted(allowed)} '
                        f'(last seen {sorted(subs(i))})')

@@ -74,13 +74,15 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         def stamp_k(m):
             return (msgs.ns_from_stamp(m.header.stamp) - start['start_ns']) // start['dt_ns']
 
-        node.create_subscription(JointState, topics.follower_topic(2, topics.MEASURED_STATE),
-                                 lambda m: start and meas.__setitem__(stamp_k(m), msgs.values(m)),
-                                 topics.STATE_QOS)
-        node.create_subscription(JointState, topics.follower_topic(2, topics.EVAL_GROUND_TRUTH),
-                                 lambda m: start and truth.__setitem__(stamp_k(m),
-                                                                       msgs.values(m)),
-                                 topics.STATE_QOS)
+        # keyed by stamp (ns): samples may arrive before the start signal does
+        node.create_subscription(
+            JointState, topics.follower_topic(2, topics.MEASURED_STATE),
+            lambda m: meas.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
+            topics.STATE_QOS)
+        node.create_subscription(
+            JointState, topics.follower_topic(2, topics.EVAL_GROUND_TRUTH),
+            lambda m: truth.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
+            topics.STATE_QOS)
         node.create_subscription(
             JointState, topics.LEADER_STATE,
             lambda m: start and leader_t.__setitem__(0, stamp_k(m) * start['dt_ns'] * 1e-9),
@@ -122,9 +124,9 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         common = sorted(set(meas) & set(truth))
         assert len(common) == 801, f'got {len(common)} of 801 samples'
         in_window = 0
-        for k in common:
-            t = k * dt
-            delta = meas[k] - truth[k]
+        for ns in common:
+            t = (ns - start['start_ns']) // start['dt_ns'] * dt
+            delta = meas[ns] - truth[ns]
             want = np.zeros(4)
             want[0] = _bias_on(t, onset, duration, slope, offset)
             assert np.allclose(delta, want, rtol=0, atol=1e-12), (t, delta, want)

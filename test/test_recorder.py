@@ -61,8 +61,14 @@ def test_write_then_read(ros_env, tmp_path):
     # the same payloads whoever recorded them
     assert [d for _, _, d in recorded['list']['/test/js']] == \
         [d for _, _, d in recorded['all']['/test/js']]
-    # publish_time: receive time by default, the publisher's source time on request
-    assert all(p == lt for lt, p, _ in recorded['all']['/test/js'])
+    # publish_time: the header stamp of stamped types by default (String: receive time), the
+    # DDS source time on request
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    for lt, p, d in recorded['all']['/test/js']:
+        st = deserialize_message(d, JointState).header.stamp
+        assert p == st.sec * 1_000_000_000 + st.nanosec
+    assert all(p == lt for lt, p, _ in recorded['all']['/test/events'])
     assert all(0 < lt - p < 2e9 for lt, p, _ in recorded['list']['/test/js'])
 
     path = files['all']
@@ -126,12 +132,15 @@ def test_no_loss_at_5000_per_second(ros_env, tmp_path):
         procs.start('pub', publisher_cmd(js='/load/js', js_rate=5000, js_count=50000, burst=50,
                                          wait_timeout=30))
         wait_exit(procs, 'pub', 90)
-        sent = sent_counts(procs, 'pub')['/load/js']
+        counts, elapsed = sent_counts(procs, 'pub', with_elapsed=True)
+        sent = counts['/load/js']
         procs.signal('rec', signal.SIGINT)
         wait_exit(procs, 'rec', 60)
     finally:
         procs.stop_all()
     assert sent == 50000
+    # the rate was really 5,000/s (publishing and acknowledgement within ~10 s)
+    assert elapsed <= 11.5, f'the publisher needed {elapsed:.1f} s: not 5,000 msg/s'
     summary = RecordingReader(out).summary()
     assert summary.complete
     assert summary.topics['/load/js'].count == sent, 'recorder lost messages'

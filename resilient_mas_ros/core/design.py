@@ -129,9 +129,13 @@ class HinfCertificate:
     max_real_eig : float
         max Re lambda(A_F1); negative when Hurwitz.
     residual_20, residual_21 : float
-        Relative residuals of Lemma 1 equations (20) and (21).
+        Relative residuals of Lemma 1 equations (20) and (21). (20) holds by construction of
+        ``M`` (a check of the arithmetic); (21) is the real condition.
     p_min_eig : float
         Smallest eigenvalue of the Lemma 1 matrix P.
+    riccati_max_real_eig : float
+        max Re lambda(A_cl + Dbar Dbar^T P / gamma^2): negative iff P is the stabilizing
+        solution of the bounded-real Riccati equation, which is what bounds the L2 gain.
     reasons : list of str
         Why certification failed (empty when certified).
     """
@@ -144,6 +148,7 @@ class HinfCertificate:
     residual_21: float
     p_min_eig: float
     reasons: list = field(default_factory=list)
+    riccati_max_real_eig: float = float('nan')
 
     def to_dict(self):
         """JSON-ready dict."""
@@ -185,13 +190,17 @@ def certify_sof(A, F1, F2, Qbar, Rbar, margin=0.01):
            + M.T @ Rinv @ M - P @ Bbar @ Rinv @ Bbar.T @ P)
     r21 = _rel_residual(lhs, P, Qbar)
     p_min = float(np.min(np.linalg.eigvalsh(P)))
+    ric = float(np.max(np.linalg.eigvals(Acl + Dbar @ Dbar.T @ P / gamma ** 2).real))
+    if not ric < 0:
+        reasons.append('P is not the stabilizing bounded-real Riccati solution (max Re eig of '
+                       f'A_cl + D D^T P / gamma^2 = {ric:.3g})')
     if not p_min > 0:
         reasons.append(f'Lemma 1 matrix P is not positive definite (min eig {p_min:.3g})')
     if not r20 < RESIDUAL_TOL:
         reasons.append(f'Lemma 1 eq. (20) residual {r20:.3g} too large')
     if not r21 < RESIDUAL_TOL:
         reasons.append(f'Lemma 1 eq. (21) residual {r21:.3g} too large')
-    return HinfCertificate(not reasons, g_ach, gamma, max_re, r20, r21, p_min, reasons)
+    return HinfCertificate(not reasons, g_ach, gamma, max_re, r20, r21, p_min, reasons, ric)
 
 
 def _require_nonsingular(A):

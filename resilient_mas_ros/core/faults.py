@@ -148,7 +148,7 @@ def make_fault(spec, dim, where=''):
     if not isinstance(spec, dict):
         raise FaultSpecError(f'{where}a fault must be a mapping, got {type(spec).__name__}')
     prof = spec.get('profile')
-    if prof not in PROFILES:
+    if not isinstance(prof, str) or prof not in PROFILES:
         raise FaultSpecError(f'{where}profile must be one of {sorted(PROFILES)}, got {prof!r}')
     req, opt = PROFILES[prof]['required'], PROFILES[prof]['optional']
     allowed = set(req) | set(opt) | {'profile', 'components', 'onset', 'duration'}

@@ -63,8 +63,9 @@ class Scenario:
         """Number of fixed steps of size dt in the run."""
         return int(round(self.duration / self.dt))
 
-    def with_overrides(self, protocol=None, duration=None, seed=None, dt=None):
-        """Copy with CLI overrides applied (and re-validated)."""
+    def with_overrides(self, protocol=None, duration=None, seed=None, dt=None,
+                       realtime_rate=None):
+        """Copy with CLI / parameter overrides applied (and re-validated)."""
         raw = dict(self.raw)
         if protocol is not None:
             raw['protocol'] = protocol
@@ -73,6 +74,8 @@ class Scenario:
             sim['duration'] = duration
         if dt is not None:
             sim['dt'] = dt
+        if realtime_rate is not None:
+            sim['realtime_rate'] = realtime_rate
         raw['simulation'] = sim
         if seed is not None:
             init = dict(raw.get('initial') or {})

@@ -38,6 +38,19 @@ def resolve_scenario(path):
     return p
 
 
+def decode_object(node, msg, what):
+    """The JSON object in a std_msgs/String, or None (logged) when it is not one."""
+    try:
+        d = json.loads(msg.data)
+    except ValueError as exc:
+        node.get_logger().error(f'ignoring malformed {what}: {exc}')
+        return None
+    if not isinstance(d, dict):
+        node.get_logger().error(f'ignoring {what}: not a JSON object')
+        return None
+    return d
+
+
 def watchdog_timer(node, period, callback):
     """A timer on the steady (wall) clock: timeouts count wall seconds even on sim time,
     where a node-clock timer would never fire while /clock is silent."""
@@ -58,7 +71,8 @@ def declare_run_parameters(node):
     """Declare the parameters every run node has; returns them as a dict.
 
     ``scenario`` (path or name), ``mode`` (lockstep|realtime), ``protocol`` ('' = scenario's),
-    ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``start_timeout`` [s],
+    ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``realtime_rate`` [Hz] and
+    ``dt`` [s] (<= 0: scenario's), ``start_timeout`` [s],
     ``step_timeout`` [s] (lockstep: longest wait for a peer's step data).
     """
     ro = ParameterDescriptor(read_only=True)
@@ -67,6 +81,8 @@ def declare_run_parameters(node):
              ('protocol', '', "protocol override ('' = the scenario's)"),
              ('duration', 0.0, 'run length override [s] (<= 0: the scenario file)'),
              ('seed', -1, 'initial-state seed override (-1: the scenario file)'),
+             ('realtime_rate', 0.0, 'realtime step rate override [Hz] (<= 0: the scenario)'),
+             ('dt', 0.0, 'lockstep step override [s] (<= 0: the scenario file)'),
              ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
              ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing')]
     for name, default, desc in specs:
@@ -101,7 +117,9 @@ def load_run_scenario(p):
     sc = load_scenario(resolve_scenario(p['scenario']))
     return sc.with_overrides(protocol=p['protocol'] or None,
                              duration=p['duration'] if p['duration'] > 0 else None,
-                             seed=p['seed'] if p['seed'] >= 0 else None)
+                             seed=p['seed'] if p['seed'] >= 0 else None,
+                             dt=p['dt'] if p['dt'] > 0 else None,
+                             realtime_rate=p['realtime_rate'] if p['realtime_rate'] > 0 else None)
 
 
 def run_dt_ns(scenario, mode):

@@ -17,10 +17,11 @@ from sensor_msgs.msg import JointState
 from .. import msgs, topics
 from ..cli_sim import design_for
 from ..core.agents import FollowerAgent
+from ..core.faults import make_fault
 from ..core.protocols import SHARED_MEANING
-from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
-                     lock_parameters, run_dt_ns, run_node, run_steps, start_subscription,
-                     watchdog_timer)
+from .common import (RunError, declare_run_parameters, decode_object, fail_run,
+                     load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                     start_subscription, watchdog_timer)
 
 
 class FollowerNode(Node):
@@ -43,6 +44,10 @@ class FollowerNode(Node):
         if not 1 <= self.agent_id <= sc.num_followers:
             raise RunError(f'parameter agent_id must be 1..{sc.num_followers} for scenario '
                            f'{sc.name}, got {self.agent_id}')
+        if self.get_namespace() != topics.follower_ns(self.agent_id):
+            raise RunError(f'follower {self.agent_id} must run in namespace '
+                           f'{topics.follower_ns(self.agent_id)} (got {self.get_namespace()!r}): '
+                           f'add --ros-args -r __ns:={topics.follower_ns(self.agent_id)}')
         self.scenario = sc
         self.mode = p['mode']
         self.dt_ns = run_dt_ns(sc, self.mode)
@@ -127,7 +132,9 @@ class FollowerNode(Node):
             'steps': self.K, 'dt_ns': self.dt_ns, 'ready': ready})))
 
     def on_neighbor_ready(self, j, msg):
-        d = json.loads(msg.data)
+        d = decode_object(self, msg, f'ready announcement of follower {j}')
+        if d is None:
+            return
         self.nbr_ready[j] = d
         mine = SHARED_MEANING[self.protocol]
         if d.get('shared') != mine or d.get('protocol') != self.protocol:
@@ -142,9 +149,15 @@ class FollowerNode(Node):
         try:
             d = json.loads(msg.data)
             f = d['faults']
-            self.agent.sensor.replace_all(f.get('sensor', []))
-            self.agent.actuator.replace_all(f.get('actuator', []))
-        except (ValueError, KeyError, TypeError) as exc:
+            sensor, actuator = f.get('sensor', []), f.get('actuator', [])
+            # validate both channels before touching either
+            for spec in sensor:
+                make_fault(spec, self.agent.sensor.dim)
+            for spec in actuator:
+                make_fault(spec, self.agent.actuator.dim)
+            self.agent.sensor.replace_all(sensor)
+            self.agent.actuator.replace_all(actuator)
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
             self.get_logger().error(f'ignoring malformed fault set: {exc}')
             return
         first = self.faults_seq is None

@@ -15,8 +15,9 @@ from std_msgs.msg import Int64, String
 
 from .. import msgs, topics
 from ..core.agents import LeaderAgent
-from .common import (RunError, declare_run_parameters, fail_run, load_run_scenario,
-                     lock_parameters, run_dt_ns, run_node, run_steps, watchdog_timer)
+from .common import (RunError, declare_run_parameters, decode_object, fail_run,
+                     load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                     watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -74,7 +75,9 @@ class LeaderNode(Node):
                                f'{self.K} steps of {self.dt_ns / 1e6:g} ms)')
 
     def on_ready(self, i, msg):
-        d = json.loads(msg.data)
+        d = decode_object(self, msg, f'ready announcement of follower {i}')
+        if d is None:
+            return
         if d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns or d.get('steps') != self.K:
             self.fail(f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
                       f'{d.get("steps")} steps, the leader for {self.mode} / {self.dt_ns} ns / '

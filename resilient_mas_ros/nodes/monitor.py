@@ -17,8 +17,8 @@ from std_msgs.msg import Int64
 
 from .. import msgs, topics
 from ..core.metrics import index_statistics, tracking_statistics
-from .common import (declare_run_parameters, load_run_scenario, lock_parameters, run_dt_ns,
-                     run_node, run_steps, start_subscription, watchdog_timer)
+from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
+                     run_dt_ns, run_node, run_steps, start_subscription, watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -34,6 +34,8 @@ class MonitorNode(Node):
         self.declare_parameter('pose_rate', 20.0)
         self.summary_file = self.get_parameter('summary_file').value
         self.pose_rate = float(self.get_parameter('pose_rate').value)
+        if not self.pose_rate > 0:
+            raise RunError(f'parameter pose_rate must be > 0 Hz, got {self.pose_rate}')
         lock_parameters(self)
         self.p = p
         self.done = None

@@ -10,13 +10,15 @@ SIGINT/SIGTERM stop it cleanly: it takes what the middleware still holds (until 
 comes, at most 1 s), writes it, and finalizes the file; it then prints the messages recorded
 per topic. The file layout is described in :mod:`resilient_mas_ros.recording.mcap_io`.
 
-``log_time`` is the node clock at the callback. ``publish_time`` is the same by default, since
-the fast EventsExecutor cannot hand over rclpy's MessageInfo; ``source_timestamps:=true``
-stores the publisher's source time instead, with a slower executor (about 5x the CPU).
+``log_time`` is the node clock at the callback. ``publish_time`` is, by default, the header
+stamp for types that start with a std_msgs/Header (every state stream of this system: the
+source's own time) and the receive time otherwise, since the fast EventsExecutor cannot hand
+over rclpy's MessageInfo; ``source_timestamps:=true`` stores the DDS source time of every
+message instead, with a slower executor (about 5x the CPU, so a lower rate without loss).
 
 Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; empty = all),
 ``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``design_json``, ``seed``,
-``flush_interval``, ``poll_interval``, ``depth``, ``source_timestamps``.
+``flush_interval``, ``poll_interval``, ``depth``, ``source_timestamps``, ``run_command``.
 
 Usage::
 
@@ -30,6 +32,7 @@ from pathlib import Path
 import re
 import signal
 import socket
+import struct
 import sys
 import time
 
@@ -43,7 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from .. import __version__
+from .. import __version__, topics
 from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
@@ -134,6 +137,12 @@ class RecorderNode(Node):
         self.writer.add_run_info(run_info, attachments)
         self.subs = {}           # topic -> Subscription
         self.ignored = set()     # topics seen and not recordable (logged once)
+        # Commands to the fault injector come from short-lived publishers (ros2 topic pub
+        # --once, resilient-mas inject) on a volatile topic: polling would miss them, so
+        # that topic is subscribed from the start.
+        if self.selection(topics.INJECTOR_COMMAND):
+            self._subscribe(topics.INJECTOR_COMMAND, ['std_msgs/msg/String'], [],
+                            topics.COMMAND_QOS)
         self.create_timer(p['poll_interval'], self.poll_graph)
         self.poll_graph()
         self.get_logger().info(f'recording to {out}')
@@ -148,8 +157,9 @@ class RecorderNode(Node):
                  ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)'),
                  ('poll_interval', 0.5, 's between looks for new topics'),
                  ('depth', 10000, 'subscription history depth'),
-                 ('source_timestamps', False, 'publish_time = source time (slower executor); '
-                  'default: publish_time = receive time')]
+                 ('source_timestamps', False, 'publish_time = the DDS source time (slower '
+                  'executor); default: the header stamp of stamped types, else receive time'),
+                 ('run_command', '', 'command line of the whole run (stored in the recording)')]
         ro = ParameterDescriptor(read_only=True)
         for name, default, desc in specs:
             self.declare_parameter(name, default, ParameterDescriptor(
@@ -170,6 +180,7 @@ class RecorderNode(Node):
         """The ``resilient_mas_ros`` metadata record and the attachments of the recording."""
         info = {'package': 'resilient_mas_ros', 'version': __version__,
                 'command_line': json.dumps(sys.argv), 'seed': p['seed'],
+                'run_command': p['run_command'],
                 'scenario': '', 'design_json': '',
                 'recorder_start_ns': self.get_clock().now().nanoseconds,
                 'hostname': socket.gethostname(), 'ros_distro': os.environ.get('ROS_DISTRO', ''),
@@ -210,7 +221,8 @@ class RecorderNode(Node):
                 continue   # only subscribers so far: QoS unknown, look again later
             self._subscribe(topic, types, infos)
 
-    def _subscribe(self, topic, types, infos):
+    def _subscribe(self, topic, types, infos, qos=None):
+        """Record ``topic``; QoS from its publishers ``infos``, or ``qos`` when none yet."""
         type_name = types[0]
         log = self.get_logger()
         if len(types) > 1:
@@ -227,21 +239,39 @@ class RecorderNode(Node):
         except (msgdef.DefinitionNotFoundError, OSError) as exc:
             log.warning(f'{topic}: {exc}; recording without a message definition')
             definition = ''
-        th = infos[0].topic_type_hash
+        th = infos[0].topic_type_hash if infos else None
         type_hash = str(th) if getattr(th, 'version', -1) > 0 else ''
         cid = self.writer.add_topic(topic, type_name, definition,
                                     [offered_qos(i) for i in infos], type_hash)
-        qos = subscription_qos(infos, self.depth)
-        self.subs[topic] = self.create_subscription(cls, topic, self._callback(cid), qos,
-                                                    raw=True)
+        qos = subscription_qos(infos, self.depth) if infos else qos
+        fields = list(cls.get_fields_and_field_types().items())
+        stamped = bool(fields) and fields[0] == ('header', 'std_msgs/Header')
+        self.subs[topic] = self.create_subscription(cls, topic, self._callback(cid, stamped),
+                                                    qos, raw=True)
         log.info(f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
                  f'{qos.durability.name.lower()})')
 
-    def _callback(self, cid):
-        """The subscription callback of channel ``cid``: stamp and queue, nothing else."""
+    def _callback(self, cid, stamped=False):
+        """The subscription callback of channel ``cid``: stamp and queue, nothing else.
+
+        Without ``source_timestamps``, the publish time of a type that starts with a
+        std_msgs/Header is its header stamp (the source's own time, read from the CDR bytes:
+        after the 4-byte encapsulation, int32 sec and uint32 nanosec); else the receive time.
+        """
         put = self.writer.put
         now = self.get_clock().now
         if not self.source_timestamps:
+            if stamped:
+                def on_stamped(data):
+                    t = now().nanoseconds
+                    try:
+                        sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+                        src = sec * 1_000_000_000 + nsec
+                    except (struct.error, IndexError):
+                        src = t
+                    put(cid, t, src, data)
+                return on_stamped
+
             def on_message(data):
                 t = now().nanoseconds
                 put(cid, t, t, data)

@@ -191,15 +191,22 @@ def estimate_errors(run):
 
 
 def fault_onsets(run):
-    """Faults in force per agent (the last fault set each follower received)."""
+    """Every fault any follower was given during the run (scheduled or live), in order of
+    first appearance; ``in_force_at_end`` False for faults cleared or replaced later."""
     out = []
     for agent, sets in sorted(run.fault_sets.items()):
-        final = sets[-1][1]
-        for ch in ('sensor', 'actuator'):
-            for f in final.get('faults', {}).get(ch, []):
-                out.append({'agent': agent, 'channel': ch, 'profile': f.get('profile'),
-                            'components': f.get('components'), 'onset': f.get('onset'),
-                            'duration': f.get('duration')})
+        seen = {}
+        for _, fs in sets:
+            for ch in ('sensor', 'actuator'):
+                for f in fs.get('faults', {}).get(ch, []):
+                    seen.setdefault((ch, json.dumps(f, sort_keys=True)), f)
+        final = {(ch, json.dumps(f, sort_keys=True)) for ch in ('sensor', 'actuator')
+                 for f in sets[-1][1].get('faults', {}).get(ch, [])}
+        for (ch, key), f in seen.items():
+            out.append({'agent': agent, 'channel': ch, 'profile': f.get('profile'),
+                        'components': f.get('components'), 'onset': f.get('onset'),
+                        'duration': f.get('duration'), 'in_force_at_end': (ch, key) in final,
+                        'spec': f})
     return out
 
 
@@ -213,7 +220,8 @@ def report(run):
            'complete': run.complete, 'problem': run.problem,
            'steps_recorded': int(ok.sum()), 'steps_expected': len(run.t),
            'package_version': run.run_info.get('version'),
-           'command_line': run.run_info.get('command_line'),
+           'command_line': run.run_info.get('run_command') or run.run_info.get('command_line'),
+           'recorder_command_line': run.run_info.get('command_line'),
            'design_fingerprint': (run.design or {}).get('fingerprint')}
     if ok.any():
         rep.update(index_statistics(run.t[ok], run.index[ok]))
@@ -243,8 +251,9 @@ def print_report(reps, file=None):
                       + ', '.join(f'{v:.4f}' for v in tr['rms_last_third']), file=f)
         for fo in r['fault_onsets']:
             dur = 'forever' if fo['duration'] is None else f'{fo["duration"]:g} s'
+            gone = '' if fo['in_force_at_end'] else ' (cleared or replaced before the end)'
             print(f'   fault: follower {fo["agent"]} {fo["channel"]} {fo["profile"]} on '
-                  f'{fo["components"]} from t = {fo["onset"]:g} s, {dur}', file=f)
+                  f'{fo["components"]} from t = {fo["onset"]:g} s, {dur}{gone}', file=f)
         for e in r['estimates']:
             rms = e['rms_error_last_third']
             print(f'   estimate follower {e["agent"]}: {e["estimate"]} vs {e["truth"]}: rms '
