@@ -48,7 +48,7 @@ def parse_args(argv):
                     help='then run the standard protocol (5) with the same faults and states')
     ap.add_argument('--json', action='store_true', help='last output line: one JSON object')
     ap.add_argument('--out', metavar='DIR', help='logs, summaries (and recordings) go here')
-    ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random free one)')
+    ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random one in 1..200)')
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
     ap.add_argument('--timeout', type=float, help='give up after this many seconds per run')
     return ap.parse_args(argv)

@@ -16,6 +16,7 @@ from ..core.errors import DesignError, GraphError, ScenarioError
 from ..core.scenario import load_scenario
 
 MODES = ('lockstep', 'realtime')
+FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
 
 
 class RunError(RuntimeError):
@@ -189,6 +190,12 @@ def run_node(factory, args=None):
         while rclpy.ok() and node.done is None:
             ex.spin_once(timeout_sec=0.1)
         status = node.done or 0
+        if status:
+            # stay reachable a moment: peers still discovering us get our latched
+            # announcements (e.g. the protocol that made us refuse) before we vanish
+            end = time.monotonic() + FAIL_LINGER
+            while rclpy.ok() and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.1)
     except (RunError, ScenarioError, DesignError, GraphError, ParameterException) as exc:
         name = node.get_name() if node is not None else os.path.basename(sys.argv[0])
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
