@@ -77,7 +77,8 @@ class FollowerNode(Node):
         self.announced_ready = None   # what the last announcement said
         self.waiting_since = None
         self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
-        self.ticks = []          # realtime: (clock ns of the tick, steps done in it)
+        # realtime: (clock ns of the tick, steps done in it), kept only for trajectory_file
+        self.ticks = []
 
         q = topics.STATE_QOS
         self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
@@ -228,11 +229,12 @@ class FollowerNode(Node):
         st = self.stamp(k)
         self.pub_meas.publish(msgs.joint_state(self.names, xbar, st))
         self.pub_shared.publish(msgs.joint_state(self.names, a.shared(), st, self.protocol))
-        h = self.history
-        h['x'].append(a.plant.x.copy())
-        h['xbar'].append(xbar)
-        h['delta_s'].append(a.delta_s)
-        h['z'].append(a.protocol.z.copy())
+        if self.trajectory_file:   # the whole run is kept only when asked for
+            h = self.history
+            h['x'].append(a.plant.x.copy())
+            h['xbar'].append(xbar)
+            h['delta_s'].append(a.delta_s)
+            h['z'].append(a.protocol.z.copy())
         if self.publish_eval:
             self.pub_gt.publish(msgs.joint_state(self.names, a.plant.x, st))
             if self.est_names:
@@ -249,10 +251,11 @@ class FollowerNode(Node):
         if self.publish_eval:
             self.pub_fault.publish(msgs.joint_state(
                 self.fault_names, np.concatenate([a.delta_s, delta_a]), st))
-        h = self.history
-        h['u'].append(u)
-        h['ubar'].append(ubar)
-        h['delta_a'].append(delta_a)
+        if self.trajectory_file:
+            h = self.history
+            h['u'].append(u)
+            h['ubar'].append(ubar)
+            h['delta_a'].append(delta_a)
         self.pub_prog.publish(Int64(data=k))
         self.k = k + 1
         self.measure_and_share()
@@ -284,7 +287,7 @@ class FollowerNode(Node):
             return
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns) // self.dt_ns + 1, self.K)
-        if due > self.k:
+        if due > self.k and self.trajectory_file:
             self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
             nbrs, leader = self.latest_nbr, self.latest_leader
