@@ -63,9 +63,10 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
     """Run the scenario in one process; returns a :class:`SimResult`.
 
     ``engine='agents'`` steps one :class:`FollowerAgent` object after the other, exactly as the
-    ROS nodes do. ``engine='batched'`` (default, ~2x faster) stacks the same protocol objects'
-    discrete-time matrices and steps all followers with one matrix product per step; the fault
-    channels are the agents' own. Both give the same numbers to rounding (tested to 1e-12).
+    ROS nodes do. ``engine='batched'`` (default, ~4x faster) assembles the same protocol
+    objects' discrete-time matrices and the graph weights into one network matrix and steps all
+    followers with one product per step; the fault channels are the agents' own. Both give the
+    same numbers to rounding (~2e-13 over the 30 s paper runs; tested).
     ``progress(k, K)`` is called about 100 times if given.
     """
     protocol = protocol or scenario.protocol
@@ -146,6 +147,27 @@ def _fault_groups(channels):
             for c, rows in groups.values()]
 
 
+def _network_matrix(protos, n, nz, m):
+    """One matrix for the whole network's protocol step, from each agent's own matrices.
+
+    Maps ``[z_1; xbar_1; ...; z_N; xbar_N; x_0]`` to ``[z_1'; u_1; ...; z_N'; u_N]``: agent
+    i's ``[z'; u] = M_i [z_i; xbar_i; nu_i; x_0]`` with ``nu_i = sum_j a_ij S_j [z_j; xbar_j]``
+    (``S_j`` maps to the vector j shares) and ``x_0`` only where pinned.
+    """
+    N = len(protos)
+    w = nz + n
+    big = np.zeros((N * (nz + m), N * w + n))
+    for i, q in enumerate(protos):
+        rows = slice(i * (nz + m), (i + 1) * (nz + m))
+        M = q._M
+        big[rows, i * w:(i + 1) * w] += M[:, :w]
+        for j, a in q.in_weights.items():
+            big[rows, (j - 1) * w:j * w] += a * (M[:, w:w + n] @ protos[j - 1]._S)
+        if q.needs_leader:
+            big[rows, N * w:] = M[:, w + n:]
+    return big
+
+
 def _simulate_batched(scenario, design, protocol, dt, K, progress):
     """All followers in one product per step; same agents, faults and matrices as 'agents'."""
     p = scenario.plant
@@ -154,10 +176,10 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
-    Mall = np.stack([q._M for q in protos])            # (N, nz + m, nz + 3n)
-    Sall = np.stack([q._S for q in protos])            # (N, n, nz + n)
-    W = np.array(scenario.graph.adjacency)             # nu = W @ shared
-    pin = np.array([[1.0] if q.needs_leader else [0.0] for q in protos])
+    big = _network_matrix(protos, n, nz, m)
+    v = np.zeros(big.shape[1])                         # [z_1; xbar_1; ...; z_N; xbar_N; x_0]
+    vzx = v[:N * (nz + n)].reshape(N, nz + n)          # views into v
+    vx0 = v[N * (nz + n):]
     Mp = agents[0].plant._M                            # [Phi, Gamma] of the ZOH plant
     PhiT, GamT = Mp[:, :n].T.copy(), Mp[:, n:].T.copy()
     X = np.array([a.plant.x for a in agents])
@@ -187,10 +209,10 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
         x0s[k], xs[k], xbars[k], dss[k], zs[k] = x0, X, Xbar, Ds, Z
         if k == K:
             break
-        ZX = np.concatenate((Z, Xbar), axis=1)
-        shared = np.matmul(Sall, ZX[:, :, None])[:, :, 0]
-        V = np.concatenate((ZX, W @ shared, pin * x0), axis=1)
-        out = np.matmul(Mall, V[:, :, None])[:, :, 0]
+        vzx[:, :nz] = Z
+        vzx[:, nz:] = Xbar
+        vx0[:] = x0
+        out = (big @ v).reshape(N, nz + m)
         Z, U = out[:, :nz], out[:, nz:]
         if act_groups is None:
             for i, c in enumerate(acts):
