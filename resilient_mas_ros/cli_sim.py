@@ -6,12 +6,10 @@ import sys
 
 import numpy as np
 
-from .core.design import compute_design
+from .core.design import compute_design, design_for
 from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
 from .core.simulator import ENGINES, simulate
-
-HINF_PROTOCOLS = ('theorem2', 'theorem3', 'theorem4')
 
 
 def register(sub):
@@ -36,13 +34,6 @@ def register(sub):
     p.add_argument('--out', metavar='DIR', help='write time series (npz, csv) and a PNG plot')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_simulate)
-
-
-def design_for(scenario, protocol=None, progress=None):
-    """The design a run of ``scenario`` needs (H-infinity gains required for Theorems 2-4)."""
-    protocol = protocol or scenario.protocol
-    return compute_design(scenario.plant, scenario.graph, scenario.design,
-                          need_hinf=protocol in HINF_PROTOCOLS, progress=progress)
 
 
 def design_summary(d):

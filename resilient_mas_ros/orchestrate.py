@@ -201,7 +201,7 @@ def main(argv=None):
         return 2
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    from .cli_sim import design_for
+    from .core.design import design_for
     from .core.design import save_design
 
     try:   # the exact gains of the run, stored in every recording

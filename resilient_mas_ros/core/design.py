@@ -535,6 +535,16 @@ def _verify_loaded(d, path, K, F_o, P_s, A, settings):
                               + '; '.join(cert.reasons))
 
 
+HINF_PROTOCOLS = ('theorem2', 'theorem3', 'theorem4')
+
+
+def design_for(scenario, protocol=None, progress=None):
+    """The design a run of ``scenario`` needs (H-infinity gains required for Theorems 2-4)."""
+    protocol = protocol or scenario.protocol
+    return compute_design(scenario.plant, scenario.graph, scenario.design,
+                          need_hinf=protocol in HINF_PROTOCOLS, progress=progress)
+
+
 def save_design(design, path):
     """Write a design as JSON (atomic rename, so concurrent readers never see half a file)."""
     path = Path(path)

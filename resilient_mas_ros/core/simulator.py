@@ -147,6 +147,20 @@ def _fault_groups(channels):
             for c, rows in groups.values()]
 
 
+def _corrupt(channels, groups, t, Y, D, out):
+    """Apply every agent's fault channel to the rows of ``Y``: ``D`` = faults, ``out = Y + D``.
+
+    With ``groups`` (see :func:`_fault_groups`) one evaluation serves a whole group.
+    """
+    if groups is None:
+        for i, c in enumerate(channels):
+            out[i], D[i] = c.apply(t, Y[i])
+    else:
+        for c, rows in groups:
+            D[rows] = c.apply(t, Y[0])[1]
+        np.add(Y, D, out=out)
+
+
 def _network_matrix(protos, n, nz, m):
     """One matrix for the whole network's protocol step, from each agent's own matrices.
 
@@ -199,13 +213,7 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     for k in range(T):
         t = k * dt
         x0 = leader.x
-        if sens_groups is None:
-            for i, c in enumerate(sens):
-                Xbar[i], Ds[i] = c.apply(t, X[i])
-        else:
-            for c, rows in sens_groups:
-                Ds[rows] = c.apply(t, X[0])[1]
-            np.add(X, Ds, out=Xbar)
+        _corrupt(sens, sens_groups, t, X, Ds, Xbar)
         x0s[k], xs[k], xbars[k], dss[k], zs[k] = x0, X, Xbar, Ds, Z
         if k == K:
             break
@@ -214,13 +222,7 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
         vx0[:] = x0
         out = (big @ v).reshape(N, nz + m)
         Z, U = out[:, :nz], out[:, nz:]
-        if act_groups is None:
-            for i, c in enumerate(acts):
-                Ub[i], Da[i] = c.apply(t, U[i])
-        else:
-            for c, rows in act_groups:
-                Da[rows] = c.apply(t, U[0])[1]
-            np.add(U, Da, out=Ub)
+        _corrupt(acts, act_groups, t, U, Da, Ub)
         us[k], ubs[k], das[k] = U, Ub, Da
         X = X @ PhiT + Ub @ GamT
         leader.advance()

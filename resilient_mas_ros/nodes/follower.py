@@ -15,8 +15,8 @@ from std_msgs.msg import Int64, String
 from sensor_msgs.msg import JointState
 
 from .. import msgs, topics
-from ..cli_sim import design_for
 from ..core.agents import FollowerAgent
+from ..core.design import design_for
 from ..core.faults import make_fault
 from ..core.protocols import SHARED_MEANING
 from .common import (RunError, declare_run_parameters, decode_object, fail_run,
