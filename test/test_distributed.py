@@ -1,4 +1,5 @@
 """Integration tests of the distributed system: real processes talking over Fast DDS."""
+import re
 import signal
 import time
 
@@ -146,7 +147,9 @@ def test_dead_follower_mid_run_gives_clear_timeout(procs):
     assert codes['follower_4'] != 0 and codes['leader'] != 0
     log4 = procs.log('follower_4')
     assert 'data from follower 3; is it still running?' in log4, log4[-1500:]
-    assert 'follower 3 stuck after step' in procs.log('leader')
+    # the dead follower is named; its out-neighbor may be held at the same step with it
+    assert re.search(r'no progress for 4 s: (follower \d, )*follower 3(, follower \d)* stuck '
+                     r'after step', procs.log('leader')), procs.log('leader')[-1500:]
 
 
 def test_realtime_on_sim_time_follows_clock(procs, tmp_path, ros_env):
