@@ -40,7 +40,8 @@ design:
     # gamma: 20                   # iteration only: target L2 gain (default: the start's certified gamma)
     # start: pole_placement       # iteration only: pole_placement | zero (the textbook M0 = 0; fails here)
     # maxiter: 4000               # gamma_min / iteration iteration budget
-  # gains_file: /path/gains.json  # load identical gains from a file (written if missing)
+  # gains_file: gains.json       # load identical gains from a file; relative to this file's folder;
+  #                              # written if missing, but only inside this folder
 
 faults:                           # scheduled faults; times in scenario seconds
   - agents: all                   # 'all' or a list of follower ids

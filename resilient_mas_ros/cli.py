@@ -37,13 +37,13 @@ def build_parser():
 
 def main(argv=None):
     """Entry point of the ``resilient-mas`` console script."""
-    from .core.errors import DesignError, GraphError, ScenarioError
+    from .core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, DesignError, GraphError, OSError) as exc:
+    except (ScenarioError, DesignError, GraphError, UnsafePathError, OSError) as exc:
         print(f'resilient-mas {args.command}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

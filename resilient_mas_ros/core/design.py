@@ -21,7 +21,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import minimize
 
-from .errors import DesignError
+from .errors import DesignError, UnsafePathError
+from .safe_files import is_within, read_json_file, write_json_file
 
 HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
 # Relative residual below which a Riccati / Lemma 1 equation counts as satisfied.
@@ -440,6 +441,10 @@ class DesignSettings:
     hinf_start: str = 'pole_placement'
     hinf_maxiter: int = 4000
     gains_file: str = None
+    # The folder of the scenario file that named gains_file: a relative gains_file is resolved
+    # against it, and a missing one is written only inside it (None: no scenario file; the
+    # caller chose the path itself).
+    gains_dir: str = None
 
     def fingerprint(self, A, B, graph_bound):
         """Stable hash of everything a design depends on."""
@@ -447,7 +452,7 @@ class DesignSettings:
         payload = {'A': np.asarray(A).tolist(), 'B': np.asarray(B).tolist(),
                    'c_min': repr(graph_bound)}
         for k, v in self.__dict__.items():
-            if k == 'gains_file':
+            if k in ('gains_file', 'gains_dir'):
                 continue
             payload[k] = v.tolist() if isinstance(v, np.ndarray) else v
         h.update(json.dumps(payload, sort_keys=True).encode())
@@ -483,13 +488,15 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
     fp = settings.fingerprint(A, B, c_min)
     cache_file = None
     if settings.gains_file:
-        cache_file = Path(settings.gains_file)
+        cache_file = gains_file_path(settings)
     elif settings.hinf_method != 'pole_placement':
-        cache_file = Path(cache_dir or default_cache_dir()) / f'design-{fp}.json'
+        cache_dir = Path(cache_dir or default_cache_dir())
+        cache_dir.mkdir(parents=True, exist_ok=True)   # the project's own folder
+        cache_file = cache_dir / f'design-{fp}.json'
     K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
     F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
     P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
-    if cache_file is not None and cache_file.is_file():
+    if cache_file is not None and os.path.lexists(cache_file):
         d = load_design(cache_file)
         if d.fingerprint != fp:
             if settings.gains_file:
@@ -520,6 +527,25 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
     return d
 
 
+def gains_file_path(settings):
+    """Where ``settings.gains_file`` lives; refuses a missing one outside the scenario's folder.
+
+    A relative path is resolved against the scenario's folder (``settings.gains_dir``). An
+    existing file is read wherever it is; a missing one is written only inside that folder, so
+    a shared scenario file cannot make the tools write anywhere else.
+    """
+    path = Path(settings.gains_file).expanduser()
+    base = settings.gains_dir
+    if base is not None and not path.is_absolute():
+        path = Path(base) / path
+    if base is not None and not os.path.lexists(path) and not is_within(path, base):
+        raise UnsafePathError(f'design.gains_file {settings.gains_file} does not exist and lies '
+                              f'outside the scenario folder {base}; refusing to write it there '
+                              '(write it yourself with `resilient-mas design SCENARIO '
+                              '--write-gains FILE`, or name a file inside the scenario folder)')
+    return path
+
+
 def _verify_loaded(d, path, K, F_o, P_s, A, settings):
     """A loaded design must match the cheap parts recomputed here and re-certify."""
     for name, ref in (('K', K), ('F_o', F_o), ('P_s', P_s)):
@@ -545,18 +571,25 @@ def design_for(scenario, protocol=None, progress=None):
                           need_hinf=protocol in HINF_PROTOCOLS, progress=progress)
 
 
+def _is_design_dict(obj):
+    """True for the JSON of a design this project wrote (the keys every design has)."""
+    return isinstance(obj, dict) and {'K', 'c_min', 'fingerprint'} <= obj.keys()
+
+
 def save_design(design, path):
-    """Write a design as JSON (atomic rename, so concurrent readers never see half a file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + f'.tmp{os.getpid()}')
-    tmp.write_text(json.dumps(design.to_dict(), indent=1))
-    os.replace(tmp, path)
+    """Write a design as JSON, atomically, never replacing anything but an earlier design.
+
+    The folder must exist; see :mod:`resilient_mas_ros.core.safe_files` for the rules.
+    :raises UnsafePathError: ``path`` is a device, FIFO, directory, symlink or foreign file.
+    """
+    write_json_file(path, design.to_dict(), _is_design_dict, what='gains file')
 
 
 def load_design(path):
-    """Read a design written by :func:`save_design`."""
+    """Read a design written by :func:`save_design` (regular files only)."""
     try:
-        return Design.from_dict(json.loads(Path(path).read_text()))
+        return Design.from_dict(read_json_file(path, what='gains file'))
+    except UnsafePathError:
+        raise
     except (OSError, ValueError, TypeError, KeyError) as exc:
         raise DesignError(f'cannot read gains file {path}: {exc}') from None

@@ -19,3 +19,7 @@ class DesignError(ValueError):
 
 class ProtocolInputError(ValueError):
     """A protocol step got inputs of the wrong shape or from the wrong agents."""
+
+
+class UnsafePathError(ValueError):
+    """A path named by a scenario (or the user) would make the tools write where they must not."""

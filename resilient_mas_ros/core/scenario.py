@@ -368,6 +368,8 @@ def parse_scenario(raw, source=''):
     for c in idx:
         if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < plant.n:
             raise ScenarioError('metrics.index_components', f'component {c!r} out of range')
+    if source:   # paths a scenario names are resolved against (and confined to) its folder
+        design = replace(design, gains_dir=str(Path(source).resolve().parent))
     name = raw.get('name', Path(source).stem if source else 'scenario')
     return Scenario(name=str(name), description=str(raw.get('description', '')), plant=plant,
                     graph=graph, protocol=protocol, design=design, faults=faults, leader_x0=x0,

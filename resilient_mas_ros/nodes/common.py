@@ -12,7 +12,7 @@ from rclpy.executors import ExternalShutdownException
 from std_msgs.msg import String
 
 from .. import topics
-from ..core.errors import DesignError, GraphError, ScenarioError
+from ..core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from ..core.scenario import load_scenario
 
 MODES = ('lockstep', 'realtime')
@@ -196,7 +196,8 @@ def run_node(factory, args=None):
             end = time.monotonic() + FAIL_LINGER
             while rclpy.ok() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.1)
-    except (RunError, ScenarioError, DesignError, GraphError, ParameterException) as exc:
+    except (RunError, ScenarioError, DesignError, GraphError, UnsafePathError,
+            ParameterException) as exc:
         name = node.get_name() if node is not None else os.path.basename(sys.argv[0])
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         status = 2
