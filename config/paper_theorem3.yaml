@@ -40,6 +40,7 @@ design:
     # gamma: 20                   # iteration only: target L2 gain (default: the start's certified gamma)
     # start: pole_placement       # iteration only: pole_placement | zero (the textbook M0 = 0; fails here)
     # maxiter: 4000               # gamma_min / iteration iteration budget
+    # time_budget: 600            # gamma_min / iteration: seconds before the search is an error
   # gains_file: gains.json       # load identical gains from a file; relative to this file's folder;
   #                              # written if missing, but only inside this folder
 
@@ -71,3 +72,6 @@ simulation:
 
 metrics:
   index_components: [y1, y2]      # Index(t) = sum_i sum_c |x_i,c - x_0,c|
+
+# limits:
+#   fault_value: 1.0e6            # largest magnitude of any fault parameter (value, slope, ...)

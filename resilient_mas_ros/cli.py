@@ -44,7 +44,8 @@ def main(argv=None):
     try:
         return int(args.func(args) or 0)
     except (ScenarioError, DesignError, GraphError, UnsafePathError, OSError) as exc:
-        print(f'resilient-mas {args.command}: error: {exc}', file=sys.stderr)
+        msg = ' '.join(str(exc).split())   # one line, always (solver messages span several)
+        print(f'resilient-mas {args.command}: error: {msg}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

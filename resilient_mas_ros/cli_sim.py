@@ -9,6 +9,7 @@ import numpy as np
 from .core.design import compute_design, design_for
 from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
+from .core.sanity import check_finite_run
 from .core.simulator import ENGINES, simulate
 
 
@@ -159,6 +160,7 @@ def cmd_simulate(args):
             results[prot] = simulate(sc, d, prot, progress=bar, engine=args.engine)
         finally:
             bar.close()
+        check_finite_run(results[prot], sc.dt)
     rows = [results[p].statistics() for p in protocols]
     if args.out:
         out = Path(args.out)
@@ -176,7 +178,7 @@ def cmd_simulate(args):
             obj['standard'] = {k: rows[1][k] for k in ('index_mean_last_third', 'index_final')}
             obj['ratio_to_standard'] = rows[0]['index_mean_last_third'] / \
                 rows[1]['index_mean_last_third']
-        print(json.dumps(obj))
+        print(json.dumps(obj, allow_nan=False))
         return 0
     print(f'scenario {sc.name}: {sc.num_followers} followers, dt = {sc.dt} s, '
           f'{sc.duration} s, seed {sc.seed}')

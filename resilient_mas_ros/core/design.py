@@ -16,6 +16,7 @@ import json
 import math
 import os
 from pathlib import Path
+import time
 
 import numpy as np
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
@@ -224,7 +225,7 @@ def pole_placement_start(A, omega, zeta):
     return omega ** 2 * np.linalg.inv(A), A + 2.0 * zeta * omega * np.eye(n)
 
 
-def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10):
+def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10, deadline=None):
     """The textbook Lemma 1 iteration (Gadewadikar, Lewis & Abu-Khalaf 2006).
 
     Repeats: solve the ARE of (21) for P given M; ``Kbar C = R^-1 (B^T P + M)`` projected on the
@@ -246,6 +247,7 @@ def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10):
     done = False
     Cpinv = Cbar.T @ np.linalg.inv(Cbar @ Cbar.T)
     for it in range(1, max_iter + 1):
+        _check_deadline(deadline, 'the Lemma 1 iteration')
         try:
             P = _sym(solve_continuous_are(Abar, np.eye(2 * n), Qbar + M.T @ Rinv @ M, Reff))
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -259,15 +261,24 @@ def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10):
     return -Kbar[n:], Kbar[:n], it, bool(done)
 
 
-def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None):
+def _check_deadline(deadline, what):
+    if deadline is not None and time.monotonic() > deadline[0]:
+        raise DesignError(f'{what} exceeded its time budget of {deadline[1]:g} s '
+                          '(design.hinf.time_budget); raise it or lower design.hinf.maxiter')
+
+
+def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None, deadline=None):
     """Minimize the certified L2 gain over ``Kbar`` from a stabilizing start (Nelder-Mead).
 
     Deterministic for a given start. ``progress(k, gamma)`` is called per iteration if given.
+    ``deadline``: ``(monotonic time, budget s)``; past it a :class:`DesignError` is raised (never
+    a result that depends on the machine's speed).
     """
     n = A.shape[0]
     Abar, Bbar, Cbar, Dbar = augmented_system(A)
 
     def gain(v):
+        _check_deadline(deadline, 'gamma_min')
         Kb = v.reshape(2 * n, n)
         Acl = Abar - Kb @ Cbar
         if np.max(np.linalg.eigvals(Acl).real) >= -1e-6:
@@ -290,18 +301,34 @@ def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None):
 
 
 def hinf_design(A, Qbar, Rbar, method='pole_placement', omega=1.0, zeta=0.9, gamma=None,
-                start='pole_placement', maxiter=4000, margin=0.01, progress=None):
+                start='pole_placement', maxiter=4000, margin=0.01, progress=None,
+                time_budget=None):
     """Design and certify H-infinity SOF gains; raise :class:`DesignError` if uncertifiable.
 
-    Returns ``(F1, F2, certificate, info)``.
+    Returns ``(F1, F2, certificate, info)``. A solver failure (scipy's Riccati or Schur
+    reordering) is a :class:`DesignError` too, and so is a search past ``time_budget`` seconds.
     """
+    deadline = None if time_budget is None else (time.monotonic() + time_budget, time_budget)
+    try:
+        return _hinf_design(A, Qbar, Rbar, method, omega, zeta, gamma, start, maxiter, margin,
+                            progress, deadline)
+    except DesignError:
+        raise
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError) as exc:
+        msg = ' '.join(str(exc).split())
+        raise DesignError(f'H-infinity method {method!r} failed in the solver: {msg}') from None
+
+
+def _hinf_design(A, Qbar, Rbar, method, omega, zeta, gamma, start, maxiter, margin, progress,
+                 deadline):
     _require_nonsingular(A)
     if method not in HINF_METHODS:
         raise DesignError(f'unknown H-infinity method {method!r}; choose one of {HINF_METHODS}')
     info = {'method': method}
     F1, F2 = pole_placement_start(A, omega, zeta)
     if method == 'gamma_min':
-        F1, F2 = gamma_min(A, Qbar, Rbar, F1, F2, maxiter=maxiter, progress=progress)
+        F1, F2 = gamma_min(A, Qbar, Rbar, F1, F2, maxiter=maxiter, progress=progress,
+                           deadline=deadline)
     elif method == 'iteration':
         n = A.shape[0]
         if start == 'zero':
@@ -318,7 +345,8 @@ def hinf_design(A, Qbar, Rbar, method='pole_placement', omega=1.0, zeta=0.9, gam
             M0 = Rbar @ Kbar @ Cbar - P
         else:
             raise DesignError(f"iteration start must be 'zero' or 'pole_placement', got {start!r}")
-        F1, F2, its, converged = lemma1_iteration(A, Qbar, Rbar, g, M0, max_iter=maxiter)
+        F1, F2, its, converged = lemma1_iteration(A, Qbar, Rbar, g, M0, max_iter=maxiter,
+                                                  deadline=deadline)
         info.update(start=start, iterations=its, gamma_target=g)
         if not converged:
             raise DesignError(f'Lemma 1 iteration from start {start!r} did not converge in {its} '
@@ -440,6 +468,7 @@ class DesignSettings:
     hinf_gamma: float = None
     hinf_start: str = 'pole_placement'
     hinf_maxiter: int = 4000
+    hinf_time_budget: float = 600.0
     gains_file: str = None
     # The folder of the scenario file that named gains_file: a relative gains_file is resolved
     # against it, and a missing one is written only inside it (None: no scenario file; the
@@ -452,7 +481,7 @@ class DesignSettings:
         payload = {'A': np.asarray(A).tolist(), 'B': np.asarray(B).tolist(),
                    'c_min': repr(graph_bound)}
         for k, v in self.__dict__.items():
-            if k in ('gains_file', 'gains_dir'):
+            if k in ('gains_file', 'gains_dir', 'hinf_time_budget'):   # no effect on gains
                 continue
             payload[k] = v.tolist() if isinstance(v, np.ndarray) else v
         h.update(json.dumps(payload, sort_keys=True).encode())
@@ -514,7 +543,7 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
         F1, F2, cert, info = hinf_design(
             A, settings.Qbar, settings.Rbar, settings.hinf_method, settings.hinf_omega,
             settings.hinf_zeta, settings.hinf_gamma, settings.hinf_start, settings.hinf_maxiter,
-            progress=progress)
+            progress=progress, time_budget=settings.hinf_time_budget)
         P_F2, rf = f2_lyapunov(A, F1, F2, settings.Q_F2)
         d.F1, d.F2, d.P_F2, d.hinf_certificate, d.hinf_info = F1, F2, P_F2, cert, info
         d.residuals['lyapunov_f2'] = rf

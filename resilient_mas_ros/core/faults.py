@@ -130,21 +130,36 @@ class Fault:
         return d
 
 
-def _num(name, v, where):
+# Physically sane bounds: a fault parameter (value, slope, amplitude, frequency, std, ...) of
+# magnitude up to FAULT_VALUE_LIMIT (a scenario may set another with limits.fault_value), times
+# (onset, duration) up to TIME_LIMIT seconds. Beyond them a run only overflows.
+FAULT_VALUE_LIMIT = 1e6
+TIME_LIMIT = 1e9
+
+
+def _num(name, v, where, limit=TIME_LIMIT):
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise FaultSpecError(f'{where}{name} must be a number, got {v!r}')
-    if not math.isfinite(v):
+    try:
+        f = float(v)
+    except OverflowError:
+        raise FaultSpecError(f'{where}{name} must be at most {limit:g} in magnitude') from None
+    if not math.isfinite(f):
         raise FaultSpecError(f'{where}{name} must be finite, got {v!r}')
-    return float(v)
+    if abs(f) > limit:
+        raise FaultSpecError(f'{where}{name} must be at most {limit:g} in magnitude, got {f:g}')
+    return f
 
 
-def make_fault(spec, dim, where=''):
+def make_fault(spec, dim, where='', value_limit=None):
     """Validate a fault dict and build a :class:`Fault`.
 
     ``spec`` keys: ``profile``, ``components`` (list of 0-based ints, or 'all'; default all),
     ``onset`` (default 0), ``duration`` (default None) and the profile's parameters.
     ``dim`` is the channel's dimension (n for sensor, m for actuator). Unknown keys are errors.
+    Parameters must not exceed ``value_limit`` (default FAULT_VALUE_LIMIT) in magnitude.
     """
+    limit = FAULT_VALUE_LIMIT if value_limit is None else value_limit
     if not isinstance(spec, dict):
         raise FaultSpecError(f'{where}a fault must be a mapping, got {type(spec).__name__}')
     prof = spec.get('profile')
@@ -196,11 +211,11 @@ def make_fault(spec, dim, where=''):
                 if len(v) != len(comps):
                     raise FaultSpecError(f'{where}{k} has {len(v)} entries but {len(comps)} '
                                          'components are selected')
-                params[k] = np.array([_num(k, x, where) for x in v])
+                params[k] = np.array([_num(k, x, where, limit) for x in v])
             else:
-                params[k] = _num(k, v, where)
+                params[k] = _num(k, v, where, limit)
         else:
-            params[k] = _num(k, v, where)
+            params[k] = _num(k, v, where, limit)
     if prof == 'noise' and np.any(np.asarray(params['std']) < 0):
         raise FaultSpecError(f'{where}std must be >= 0')
     if prof == 'loss_of_effectiveness':

@@ -10,17 +10,27 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .design import DesignSettings, HINF_METHODS
 from .errors import GraphError, ScenarioError
-from .faults import CHANNELS, FaultSpecError, make_fault
+from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault
 from .graph import make_graph
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
+from .yaml_loader import read_yaml_file
+
+# Limits on what a scenario may ask for: beyond them a run would hang or exhaust memory, and no
+# study of these protocols needs more. Each error gives the limit and what was asked.
+MAX_FOLLOWERS = 500
+MAX_STEPS = 10_000_000           # 10^4 s at 1 ms; the in-process trajectory is also budgeted
+MIN_DT = 1e-6                    # s
+MAX_RATE = 10_000.0              # Hz, realtime
+MAX_ABS = 1e9                    # any number in a scenario file (weights, gains, c, ...)
+MAX_INITIAL_ABS = 1e6            # initial-state bounds and vectors
+MAX_HINF_MAXITER = 100_000     # and design.hinf.time_budget (default 600 s) bounds the time
 
 TOP_KEYS = ('name', 'description', 'plant', 'graph', 'protocol', 'design', 'faults', 'initial',
-            'simulation', 'metrics')
+            'simulation', 'metrics', 'limits')
 
 
 @dataclass(frozen=True)
@@ -102,12 +112,24 @@ def _check_keys(d, key, allowed):
         raise ScenarioError(key, f'unknown key(s) {extra}; allowed: {sorted(allowed)}')
 
 
-def _number(v, key, positive=False, nonneg=False):
+def _short(v, limit=60):
+    """repr of ``v`` cut to ``limit`` characters (errors stay one short line)."""
+    r = repr(v)
+    return r if len(r) <= limit else r[:limit] + '...'
+
+
+def _number(v, key, positive=False, nonneg=False, max_abs=MAX_ABS):
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ScenarioError(key, f'must be a number, got {v!r}')
-    v = float(v)
+        raise ScenarioError(key, f'must be a number, got {_short(v)}')
+    try:
+        v = float(v)
+    except OverflowError:
+        raise ScenarioError(key, f'must be at most {max_abs:g} in magnitude, got an integer of '
+                            f'{len(str(abs(v)))} digits') from None
     if not math.isfinite(v):
         raise ScenarioError(key, f'must be finite, got {v}')
+    if abs(v) > max_abs:
+        raise ScenarioError(key, f'must be at most {max_abs:g} in magnitude, got {v:g}')
     if positive and v <= 0:
         raise ScenarioError(key, f'must be > 0, got {v}')
     if nonneg and v < 0:
@@ -121,25 +143,32 @@ def _matrix(v, key, shape, spd=False):
     if v == 'identity' or v is None:
         M = np.eye(r, c)
     elif isinstance(v, (int, float)) and not isinstance(v, bool):
-        M = float(v) * np.eye(r, c)
+        M = _number(v, key) * np.eye(r, c)
     else:
         try:
             M = np.array(v, dtype=float)
-        except (TypeError, ValueError):
-            raise ScenarioError(key, f'must be a matrix, a number or "identity", got {v!r}') \
-                from None
+        except (TypeError, ValueError, OverflowError):
+            raise ScenarioError(key, 'must be a matrix of finite numbers, a number or '
+                                f'"identity", got {_short(v)}') from None
         if M.ndim == 1 and r == c and M.shape == (r,):
             M = np.diag(M)
         if M.shape != (r, c):
             raise ScenarioError(key, f'must have shape {shape}, got {M.shape}')
-    if not np.all(np.isfinite(M)):
-        raise ScenarioError(key, 'entries must be finite')
+    _finite_bounded(M, key)
     if spd:
         if not np.allclose(M, M.T):
             raise ScenarioError(key, 'must be symmetric')
         if np.min(np.linalg.eigvalsh(0.5 * (M + M.T))) <= 0:
             raise ScenarioError(key, 'must be positive definite')
     return M
+
+
+def _finite_bounded(M, key, max_abs=MAX_ABS):
+    if not np.all(np.isfinite(M)):
+        raise ScenarioError(key, 'entries must be finite')
+    if M.size and np.max(np.abs(M)) > max_abs:
+        raise ScenarioError(key, f'entries must be at most {max_abs:g} in magnitude, got '
+                            f'{np.max(np.abs(M)):g}')
 
 
 def _plant(d):
@@ -160,8 +189,10 @@ def _plant(d):
         try:
             A = np.array(d['A'], dtype=float)
             B = np.array(d['B'], dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ScenarioError('plant', 'A and B must be numeric matrices') from None
+        _finite_bounded(A, 'plant.A')
+        _finite_bounded(B, 'plant.B')
         if A.ndim == 2 and B.ndim == 2 and B.shape[1] == 0:
             raise ScenarioError('plant.B', 'needs at least one input column')
         names = {}
@@ -181,10 +212,19 @@ def _graph(d):
     for k in ('adjacency', 'pinning'):
         if k not in d:
             raise ScenarioError(f'graph.{k}', 'is required')
+    for k in ('adjacency', 'pinning'):
+        if isinstance(d[k], list) and len(d[k]) > MAX_FOLLOWERS:
+            raise ScenarioError(f'graph.{k}', f'has {len(d[k])} rows; at most {MAX_FOLLOWERS} '
+                                'followers are supported')
     try:
-        return make_graph(d['adjacency'], d['pinning'])
+        g = make_graph(d['adjacency'], d['pinning'])
     except GraphError as exc:
         raise ScenarioError('graph', str(exc)) from None
+    except OverflowError:
+        raise ScenarioError('graph', 'weights must be finite numbers') from None
+    _finite_bounded(g.adjacency, 'graph.adjacency')
+    _finite_bounded(g.pinning, 'graph.pinning')
+    return g
 
 
 def _design(d, n, m):
@@ -194,7 +234,7 @@ def _design(d, n, m):
     _check_keys(d, 'design', keys)
     h = _mapping(d.get('hinf'), 'design.hinf')
     _check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
-                                   'maxiter'))
+                                   'maxiter', 'time_budget'))
     method = h.get('method', 'pole_placement')
     if method not in HINF_METHODS:
         raise ScenarioError('design.hinf.method', f'must be one of {HINF_METHODS}, got {method!r}')
@@ -204,7 +244,11 @@ def _design(d, n, m):
                             f"must be 'pole_placement' or 'zero', got {start!r}")
     maxiter = h.get('maxiter', 4000)
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
-        raise ScenarioError('design.hinf.maxiter', f'must be a positive integer, got {maxiter!r}')
+        raise ScenarioError('design.hinf.maxiter',
+                            f'must be a positive integer, got {_short(maxiter)}')
+    if maxiter > MAX_HINF_MAXITER:
+        raise ScenarioError('design.hinf.maxiter',
+                            f'must be at most {MAX_HINF_MAXITER}, got {maxiter}')
     alc = d.get('allow_low_coupling', False)
     if not isinstance(alc, bool):
         raise ScenarioError('design.allow_low_coupling', f'must be true or false, got {alc!r}')
@@ -231,6 +275,8 @@ def _design(d, n, m):
         hinf_gamma=None if gamma is None else _number(gamma, 'design.hinf.gamma', positive=True),
         hinf_start=start,
         hinf_maxiter=maxiter,
+        hinf_time_budget=_number(h.get('time_budget', 600.0), 'design.hinf.time_budget',
+                                 positive=True),
         gains_file=gains_file,
     )
 
@@ -269,7 +315,7 @@ def _components(v, key, names):
     return out
 
 
-def _faults(lst, plant, N):
+def _faults(lst, plant, N, value_limit=None):
     if lst is None:
         return ()
     if not isinstance(lst, list):
@@ -287,7 +333,7 @@ def _faults(lst, plant, N):
         dim = plant.n if channel == 'sensor' else plant.m
         e['components'] = _components(e.get('components'), f'{key}.components', names)
         try:
-            f = make_fault(e, dim)
+            f = make_fault(e, dim, value_limit=value_limit)
         except FaultSpecError as exc:
             raise ScenarioError(key, str(exc)) from None
         spec = f.to_dict()
@@ -299,10 +345,11 @@ def _faults(lst, plant, N):
 def _vector(v, key, n):
     try:
         x = np.array(v, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ScenarioError(key, f'must be a list of {n} numbers') from None
     if x.shape != (n,) or not np.all(np.isfinite(x)):
         raise ScenarioError(key, f'must be {n} finite numbers, got shape {x.shape}')
+    _finite_bounded(x, key, MAX_INITIAL_ABS)
     return x
 
 
@@ -312,8 +359,8 @@ def _initial(d, n, N):
     seed = d.get('seed', 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError('initial.seed', f'must be a non-negative integer, got {seed!r}')
-    low = _number(d.get('low', -1.0), 'initial.low')
-    high = _number(d.get('high', 1.0), 'initial.high')
+    low = _number(d.get('low', -1.0), 'initial.low', max_abs=MAX_INITIAL_ABS)
+    high = _number(d.get('high', 1.0), 'initial.high', max_abs=MAX_INITIAL_ABS)
     if not high > low:
         raise ScenarioError('initial.high', 'must be greater than initial.low')
     # Leader first, then followers 1..N, each uniform per component: documented order.
@@ -336,6 +383,9 @@ def parse_scenario(raw, source=''):
     if not isinstance(raw, dict):
         raise ScenarioError('', f'{source or "scenario"}: top level must be a mapping')
     _check_keys(raw, '(top level)', TOP_KEYS)
+    for k in ('name', 'description'):
+        if raw.get(k) is not None and not isinstance(raw[k], (str, int, float)):
+            raise ScenarioError(k, f'must be a string, got {type(raw[k]).__name__}')
     plant = _plant(raw.get('plant'))
     graph = _graph(raw.get('graph'))
     N = graph.num_followers
@@ -343,15 +393,29 @@ def parse_scenario(raw, source=''):
     if protocol not in PROTOCOLS:
         raise ScenarioError('protocol', f'must be one of {PROTOCOLS}, got {protocol!r}')
     design = _design(raw.get('design'), plant.n, plant.m)
-    faults = _faults(raw.get('faults'), plant, N)
+    lim = _mapping(raw.get('limits'), 'limits')
+    _check_keys(lim, 'limits', ('fault_value',))
+    fault_limit = _number(lim.get('fault_value', FAULT_VALUE_LIMIT), 'limits.fault_value',
+                          positive=True)
+    faults = _faults(raw.get('faults'), plant, N, fault_limit)
     x0, xs, seed = _initial(raw.get('initial'), plant.n, N)
     sim = _mapping(raw.get('simulation'), 'simulation')
     _check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate'))
     dt = _number(sim.get('dt', 0.001), 'simulation.dt', positive=True)
     duration = _number(sim.get('duration', 30.0), 'simulation.duration', positive=True)
     rate = _number(sim.get('realtime_rate', 100.0), 'simulation.realtime_rate', positive=True)
+    if dt < MIN_DT:
+        raise ScenarioError('simulation.dt', f'must be at least {MIN_DT:g} s, got {dt:g}')
+    if rate > MAX_RATE:
+        raise ScenarioError('simulation.realtime_rate',
+                            f'must be at most {MAX_RATE:g} Hz, got {rate:g}')
     if duration < dt:
         raise ScenarioError('simulation.duration', f'must be at least one step (dt = {dt})')
+    for step, what in ((dt, 'dt'), (1.0 / rate, '1 / realtime_rate')):
+        if duration / step > MAX_STEPS:
+            raise ScenarioError('simulation.duration',
+                                f'{duration:g} s at {what} = {step:g} s is {duration / step:.3g} '
+                                f'steps, more than the limit of {MAX_STEPS:.3g}')
     if abs(duration / dt - round(duration / dt)) > 1e-6:
         raise ScenarioError('simulation.duration', f'must be a whole number of steps dt = {dt}')
     met = _mapping(raw.get('metrics'), 'metrics')
@@ -378,17 +442,9 @@ def parse_scenario(raw, source=''):
 
 
 def load_scenario(path):
-    """Read and validate a scenario YAML file."""
+    """Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError('', f'cannot read scenario file {path}: {exc.strerror}') from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError('', f'{path} is not valid YAML: {exc}') from None
-    return parse_scenario(raw, str(path))
+    return parse_scenario(read_yaml_file(path), str(path))
 
 
 __all__ = ['Scenario', 'FaultEntry', 'load_scenario', 'parse_scenario', 'replace']
