@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Regenerate test/golden/golden.json, the bit-exact reference of test/test_golden.py.
+
+Regeneration is legitimate ONLY for a deliberate numerical change (a different
+discretization, a changed equation, a changed scenario file), committed together with the
+change and the reason in the commit message. Never regenerate to make a restructuring pass:
+a restructuring must reproduce the golden series bit for bit.
+
+Usage (from the repository root, after ``source scripts/env.sh``):
+    python test/golden/regenerate.py              # in-process runs and the lockstep run
+    python test/golden/regenerate.py --no-lockstep   # keep the stored lockstep digest
+The lockstep run starts real processes (leader, four followers, injector) in a private ROS
+domain with loopback-only discovery, as the integration tests do.
+"""
+import argparse
+import json
+import os
+from pathlib import Path
+import random
+import sys
+import tempfile
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+import golden_runs as g  # noqa: E402
+
+
+def lockstep_run():
+    """Run the lockstep team once and return its digest."""
+    from ros_procs import Procs, start_team
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 200)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        procs = Procs(env, tmp / 'logs')
+        traj = {i: tmp / f'f{i}.npz' for i in range(1, 5)}
+        try:
+            start_team(procs, f'config/{g.LOCKSTEP_SCENARIO}.yaml', 'lockstep',
+                       g.LOCKSTEP_DURATION,
+                       follower_extra={i: {'trajectory_file': str(traj[i])} for i in traj})
+            codes = procs.wait(['leader'] + [f'follower_{i}' for i in traj], timeout=180)
+        finally:
+            procs.stop_all()
+        if any(c != 0 for c in codes.values()):
+            sys.exit(f'regenerate: the lockstep run failed: {codes}; logs were in {tmp}')
+        return g.lockstep_digest(traj)
+
+
+def main():
+    """Recompute the golden digests and write golden.json."""
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--no-lockstep', action='store_true',
+                    help='keep the stored lockstep digest instead of rerunning it')
+    args = ap.parse_args()
+    old = json.loads(g.GOLDEN.read_text()) if g.GOLDEN.is_file() else {}
+    out = {'in_process': {}, 'lockstep': old.get('lockstep')}
+    for key, sc, prot, engine, duration in g.in_process_keys():
+        print(f'regenerate: {key}', file=sys.stderr, flush=True)
+        out['in_process'][key] = g.in_process(sc, prot, engine, duration)
+    if not args.no_lockstep:
+        print('regenerate: lockstep run (real processes)', file=sys.stderr, flush=True)
+        out['lockstep'] = lockstep_run()
+    g.GOLDEN.write_text(json.dumps(out, indent=1) + '\n')
+    changed = [k for k in out['in_process'] if old.get('in_process', {}).get(k) !=
+               out['in_process'][k]]
+    if old.get('lockstep') != out['lockstep']:
+        changed.append('lockstep')
+    print(f'regenerate: wrote {g.GOLDEN}; changed: {changed or "nothing"}', file=sys.stderr)
+
+
+if __name__ == '__main__':
+    main()
