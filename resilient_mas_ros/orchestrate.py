@@ -4,6 +4,11 @@ Every agent is started through its own per-agent script in scripts/ (exactly one
 each), in one private ROS domain with loopback-only discovery. Waits for the run, stops the
 long-lived nodes cleanly (SIGINT), prints the index summary; ``--json`` makes the last line one
 JSON object.
+
+SIGINT, SIGTERM and SIGHUP all stop the run the same way (every child stopped, the recording
+finalized; exit status 128 + the signal), also when SIGINT was ignored at start (a job started
+with ``&`` from a script). Before starting, the ROS domain is checked for other nodes: another
+run there would mix its data with this one.
 """
 import argparse
 import json
@@ -52,6 +57,77 @@ def parse_args(argv):
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
     ap.add_argument('--timeout', type=float, help='give up after this many seconds per run')
     return ap.parse_args(argv)
+
+
+class Stopped(Exception):
+    """A stop signal (SIGINT, SIGTERM, SIGHUP) arrived; the run is wound down."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _on_signal(signum, frame):
+    raise Stopped(signum)
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+# How long the domain is watched for other nodes before a run (discovery takes up to ~3 s on
+# loopback; absence cannot be waited for as an event, so this is a fixed observation window).
+DOMAIN_PROBE_S = 3.0
+
+
+def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
+    """Names of the ROS nodes seen on ``domain`` within ``window`` seconds (empty: free)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node('rmas_domain_probe', context=ctx,
+                                 enable_rosout=False, start_parameter_services=False)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + window
+        names = []
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+            names = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in
+                            node.get_node_names_and_namespaces() if n != 'rmas_domain_probe'})
+            if names:
+                break
+        node.destroy_node()
+        return names
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random):
+    """The domain for this run: ``requested`` if free, else a free random one in 1..200.
+
+    :raises RuntimeError: the requested domain is busy, or no free one was found.
+    """
+    if requested is not None:
+        busy = probe(requested)
+        if busy:
+            raise RuntimeError(f'ROS domain {requested} is in use by {len(busy)} other node(s) '
+                               f'({", ".join(busy[:5])}); another run there would mix its data '
+                               'with this one: choose another --domain or stop them')
+        return requested
+    tried = []
+    for _ in range(attempts):
+        dom = rng.randint(1, 200)
+        if dom in tried:
+            continue
+        tried.append(dom)
+        busy = probe(dom)
+        if not busy:
+            return dom
+        print(f'[run_scenario] ROS domain {dom} is in use ({", ".join(busy[:3])}); trying '
+              'another', file=sys.stderr, flush=True)
+    raise RuntimeError(f'no free ROS domain found (tried {tried}); give one with --domain')
 
 
 class Run:
@@ -107,11 +183,21 @@ class Run:
                    + ['-p', "lockstep_clients:=['/monitor/progress']"])
 
     def wait(self, timeout):
-        """Wait for leader, followers and monitor; returns {name: exit code}."""
-        run_nodes = [n for n in self.procs if n not in ('fault_injector', 'recorder')]
+        """Wait for leader, followers and monitor; returns {name: exit code}.
+
+        The long-lived helpers (injector, recorder) must outlive the run: one that exits
+        early is a failure of the run too (a recorder that died of a full disk, say), and its
+        exit code is returned with the others.
+        """
+        helpers = [n for n in ('fault_injector', 'recorder') if n in self.procs]
+        run_nodes = [n for n in self.procs if n not in helpers]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             codes = {n: self.procs[n][0].poll() for n in run_nodes}
+            early = {n: self.procs[n][0].poll() for n in helpers
+                     if self.procs[n][0].poll() is not None}
+            if early:
+                return {**codes, **{n: 'exited' if c == 0 else c for n, c in early.items()}}
             if any(c not in (None, 0) for c in codes.values()) or \
                     all(c is not None for c in codes.values()):
                 break
@@ -119,21 +205,54 @@ class Run:
         return {n: self.procs[n][0].poll() for n in run_nodes}
 
     def stop(self):
-        """SIGINT everything still running (the recorder finalizes its file), then wait."""
-        for name, (p, _) in self.procs.items():
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for name, (p, log) in self.procs.items():
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
-            log.close()
+        """SIGINT everything still running (the recorder finalizes its file), then wait.
+
+        Runs to the end even if another stop signal arrives meanwhile (they are held off), so
+        no child is ever left behind.
+        """
+        old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
+        try:
+            for name, (p, _) in self.procs.items():
+                if p.poll() is None:
+                    try:
+                        os.killpg(p.pid, signal.SIGINT)
+                    except ProcessLookupError:
+                        pass
+            for name, (p, log) in self.procs.items():
+                try:
+                    p.wait(timeout=15)
+                except subprocess.TimeoutExpired:
+                    try:
+                        os.killpg(p.pid, signal.SIGKILL)
+                    except ProcessLookupError:
+                        pass
+                    p.wait()
+                log.close()
+        finally:
+            for sig, h in old.items():
+                signal.signal(sig, h)
 
     def tail(self, name, n=6):
-        lines = (self.out / 'logs' / f'{name}.log').read_text(errors='replace').splitlines()
+        try:
+            text = (self.out / 'logs' / f'{name}.log').read_text(errors='replace')
+        except OSError as exc:
+            return f'    (its log cannot be read: {exc})'
+        lines = [ln for ln in text.splitlines() if ln.strip()]
+        if not lines:
+            return '    (its log is empty)'
         return '\n'.join('    ' + ln for ln in lines[-n:])
+
+    def cause(self, name):
+        """The most telling line of a failed process's log (an error line, else the last)."""
+        try:
+            lines = [ln.strip() for ln in (self.out / 'logs' / f'{name}.log').read_text(
+                errors='replace').splitlines() if ln.strip()]
+        except OSError:
+            return ''
+        for ln in reversed(lines):
+            if 'No space left' in ln or 'error' in ln.lower():
+                return ln
+        return lines[-1] if lines else ''
 
 
 def run_one(args, sc, protocol, out, env):
@@ -154,10 +273,16 @@ def run_one(args, sc, protocol, out, env):
     bad = {n: c for n, c in codes.items() if c != 0}
     if bad:
         lines = []
-        for n, c in bad.items():
-            state = 'still running at the timeout' if c is None else f'exit status {c}'
+        # A helper that died explains the others' failures: name it first.
+        for n in sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector')):
+            c = bad[n]
+            state = ('still running at the timeout' if c is None else
+                     'exited before the end of the run' if c == 'exited' else f'exit status {c}')
             lines.append(f'  {n}: {state}; last log lines:\n{run.tail(n)}')
-        raise RuntimeError(f'run of {protocol} failed:\n' + '\n'.join(lines))
+        first = next(iter(sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector'))))
+        why = run.cause(first)
+        raise RuntimeError(f'run of {protocol} failed: {first} died'
+                           + (f' ({why})' if why else '') + ':\n' + '\n'.join(lines))
     summary = json.loads(run.summary.read_text())
     summary['wall_time_s'] = round(time.monotonic() - t0, 2)
     if record:
@@ -185,6 +310,20 @@ def main(argv=None):
     """Entry point of scripts/run_scenario.sh."""
     args = parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
+    # Explicit handlers: SIGINT may have been ignored at start (a background job of a script),
+    # SIGTERM/SIGHUP would otherwise kill only this process and orphan the children (each in
+    # its own session); the children get default dispositions back at exec.
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _on_signal)
+    try:
+        return _main(args)
+    except Stopped as stop:
+        print(f'run_scenario: stopped by {stop}: every process of the run was stopped and the '
+              'recording finalized', file=sys.stderr)
+        return 128 + stop.signum
+
+
+def _main(args):
     try:
         sc = load_scenario(args.scenario)
         sc = sc.with_overrides(protocol=args.protocol, seed=args.seed, duration=args.duration)
@@ -195,9 +334,14 @@ def main(argv=None):
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f'rmas_{sc.name}_'))
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
-    dom = args.domain if args.domain is not None else random.randint(1, 200)
-    if not 0 <= dom <= 232:
-        print(f'run_scenario: error: --domain must be 0..232, got {dom}', file=sys.stderr)
+    if args.domain is not None and not 0 <= args.domain <= 232:
+        print(f'run_scenario: error: --domain must be 0..232, got {args.domain}', file=sys.stderr)
+        return 2
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # probe like the run
+    try:
+        dom = choose_domain(args.domain)
+    except RuntimeError as exc:
+        print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -219,8 +363,6 @@ def main(argv=None):
     except RuntimeError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        return 130
     from .cli_sim import print_table
     print(f'scenario {sc.name}, mode {args.mode}, seed {sc.seed}: index over the run')
     print_table(results)

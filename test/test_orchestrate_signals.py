@@ -1,0 +1,159 @@
+"""run_scenario.sh under stop signals, a busy ROS domain and a dying recorder (issue 13).
+
+Real processes throughout: the whole team is started by the script, the signal is sent to it
+while the run is under way, and afterwards no process of the run may be left and the recording
+must be readable by rosbags (an independent reader).
+"""
+import os
+import re
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from resilient_mas_ros.orchestrate import choose_domain, other_nodes_on_domain
+from ros_procs import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+
+
+class Orchestrator:
+    """run_scenario.sh started without --domain (it picks a free one and says which)."""
+
+    def __init__(self, ros_env, out, prefix=()):
+        self.out = out
+        self.err_path = out / 'console.err'
+        argv = list(prefix) + ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                               'config/paper_theorem4.yaml', '--mode', 'lockstep',
+                               '--duration', '20', '--out', str(out / 'run')]
+        with open(self.err_path, 'w') as err:
+            self.proc = subprocess.Popen(argv, cwd=ROOT, env=ros_env, stdout=subprocess.DEVNULL,
+                                         stderr=err, start_new_session=True)
+
+    @property
+    def err(self):
+        return self.err_path.read_text(errors='replace')
+
+    @property
+    def domain(self):
+        m = re.search(r'ROS_DOMAIN_ID (\d+)', self.err)
+        return m.group(1) if m else None
+
+    def wait_started(self, timeout=120):
+        log = self.out / 'run' / 'logs' / 'leader.log'
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if log.is_file() and ': start' in log.read_text(errors='replace'):
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f'run_scenario exited ({self.proc.returncode}) before the '
+                                     f'start of the run:\n{self.err[-3000:]}')
+            time.sleep(0.1)
+        raise AssertionError(f'the run did not start within {timeout} s:\n{self.err[-2000:]}')
+
+    def finish(self, timeout):
+        try:
+            self.proc.wait(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+        return self.proc.returncode
+
+
+def _wait_for(pred, timeout, what):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f'{what} did not happen within {timeout} s')
+
+
+def _processes_of_domain(domain):
+    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (our run's children)."""
+    pids = []
+    needle = f'ROS_DOMAIN_ID={domain}'.encode()
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit() or int(d.name) == os.getpid():
+            continue
+        try:
+            env = (d / 'environ').read_bytes().split(b'\0')
+            state = (d / 'stat').read_text().split(') ')[-1][0]
+        except OSError:
+            continue
+        if needle in env and state != 'Z':
+            pids.append(int(d.name))
+    return pids
+
+
+@pytest.mark.parametrize('sig,ignore_sigint', [
+    (signal.SIGTERM, False), (signal.SIGHUP, False), (signal.SIGINT, True)],
+    ids=['SIGTERM', 'SIGHUP', 'SIGINT ignored at start'])
+def test_stop_signal_stops_every_child_and_finalizes_the_recording(ros_env, tmp_path, sig,
+                                                                    ignore_sigint):
+    # A job started with '&' from a script inherits SIGINT as ignored: 'trap "" INT' does that.
+    prefix = ['bash', '-c', 'trap "" INT; exec "$@"', 'bash'] if ignore_sigint else []
+    run = Orchestrator(ros_env, tmp_path, prefix=prefix)
+    run.wait_started()
+    mcap = tmp_path / 'run' / 'paper_theorem4_theorem4.mcap'
+    assert mcap.exists(), 'the recorder did not open its file'
+    os.kill(run.proc.pid, sig)
+    code = run.finish(timeout=90)
+    assert code == 128 + sig, (code, run.err[-3000:])
+    assert f'stopped by {signal.Signals(sig).name}' in run.err, run.err[-2000:]
+    left = _processes_of_domain(run.domain)
+    assert not left, f'processes of the run left behind: {left}'
+    from rosbags.highlevel import AnyReader
+    with AnyReader([mcap]) as reader:
+        n = sum(1 for _ in reader.messages())
+    assert n > 0, 'the finalized recording holds no message'
+
+
+def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
+    squatter = subprocess.Popen(
+        [sys.executable, '-c', 'import rclpy; rclpy.init(); '
+         'n = rclpy.create_node("squatter"); rclpy.spin(n)'], env=ros_env)
+    try:
+        dom = int(ros_env['ROS_DOMAIN_ID'])
+        _wait_for(lambda: other_nodes_on_domain(dom, window=1.0) == ['/squatter'], 30,
+                  'discovery of the squatter node')
+        r = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                            'config/paper_theorem4.yaml', '--duration', '1', '--no-record',
+                            '--domain', str(dom), '--out', str(tmp_path)],
+                           cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=120)
+    finally:
+        squatter.terminate()
+        squatter.wait(timeout=10)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert f'ROS domain {dom} is in use' in r.stderr and '/squatter' in r.stderr, r.stderr
+    assert not (tmp_path / 'logs').exists(), 'the run started anyway'
+
+
+def test_random_domain_moves_past_busy_ones():
+    busy = {5: ['/other_run/leader'], 9: ['/x']}
+    picks = iter([5, 9, 5, 17])
+
+    class Rng:
+        @staticmethod
+        def randint(a, b):
+            return next(picks)
+    assert choose_domain(None, probe=lambda d: busy.get(d, []), rng=Rng) == 17
+    with pytest.raises(RuntimeError, match='domain 5 is in use'):
+        choose_domain(5, probe=lambda d: busy.get(d, []))
+
+
+def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):
+    run = Orchestrator(ros_env, tmp_path)
+    run.wait_started()
+    rec = [p for p in _processes_of_domain(run.domain)
+           if b'recorder' in Path(f'/proc/{p}/cmdline').read_bytes()]
+    assert rec, 'no recorder process found'
+    for p in rec:
+        os.kill(p, signal.SIGKILL)
+    code = run.finish(timeout=120)
+    assert code == 1, (code, run.err[-3000:])
+    assert 'recorder died' in run.err and 'recorder: exit status -9' in run.err, run.err[-3000:]
+    assert not _processes_of_domain(run.domain)
