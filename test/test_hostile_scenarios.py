@@ -78,8 +78,8 @@ CASES = [
     ('510-follower graph (above the 500 limit)', _with_flow(_set(
         ('graph', 'adjacency'), np.zeros((510, 510), int).tolist())).encode(), 'at most 500'),
     ('2 MB file', b'# ' + b'x' * 2_000_000 + b'\n', 'larger than'),
-    ('maxiter 1e9', _with(_set(('design', 'hinf'), {'method': 'gamma_min',
-                                                     'maxiter': 10 ** 9})).encode(),
+    ('maxiter 1e9', _with(_set(('design', 'hinf'),
+                               {'method': 'gamma_min', 'maxiter': 10 ** 9})).encode(),
      'design.hinf.maxiter'),
     ('weights of 1e308', _with(_set(('design', 'Q'), 1e308)).encode(), 'design.Q'),
     ('c of 1e308', _with(_set(('design', 'c'), 1e308)).encode(), 'design.c'),

@@ -92,8 +92,8 @@ def _processes_of_domain(domain):
 @pytest.mark.parametrize('sig,ignore_sigint', [
     (signal.SIGTERM, False), (signal.SIGHUP, False), (signal.SIGINT, True)],
     ids=['SIGTERM', 'SIGHUP', 'SIGINT ignored at start'])
-def test_stop_signal_stops_every_child_and_finalizes_the_recording(ros_env, tmp_path, sig,
-                                                                    ignore_sigint):
+def test_stop_signal_stops_every_child_and_finalizes_the_recording(
+        ros_env, tmp_path, sig, ignore_sigint):
     # A job started with '&' from a script inherits SIGINT as ignored: 'trap "" INT' does that.
     prefix = ['bash', '-c', 'trap "" INT; exec "$@"', 'bash'] if ignore_sigint else []
     run = Orchestrator(ros_env, tmp_path, prefix=prefix)

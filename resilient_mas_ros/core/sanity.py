@@ -21,8 +21,8 @@ class RunDivergedError(ScenarioError):
 
 def _first_bad(arr, step_axis):
     """(step, index tuple) of the first non-finite or huge entry along ``step_axis``."""
-    bad = ~np.isfinite(arr) | (np.abs(np.nan_to_num(arr, nan=0.0, posinf=0.0,
-                                                      neginf=0.0)) > DIVERGED_ABS)
+    finite = np.nan_to_num(arr, nan=0.0, posinf=0.0, neginf=0.0)
+    bad = ~np.isfinite(arr) | (np.abs(finite) > DIVERGED_ABS)
     if not bad.any():
         return None
     steps = np.moveaxis(bad, step_axis, 0).reshape(bad.shape[step_axis], -1).any(axis=1)
