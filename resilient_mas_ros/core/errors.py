@@ -23,3 +23,7 @@ class ProtocolInputError(ValueError):
 
 class UnsafePathError(ValueError):
     """A path named by a scenario (or the user) would make the tools write where they must not."""
+
+
+class CoordinationError(ValueError):
+    """A coordination message (start, ready, progress) is malformed or implausible."""

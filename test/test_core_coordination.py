@@ -1,0 +1,86 @@
+"""Coordination messages are validated against the reader's own run (issue 13)."""
+import json
+
+import pytest
+
+from resilient_mas_ros.core.coordination import (Expected, MAX_START_AHEAD_NS, validate_progress,
+                                                 validate_ready, validate_start)
+from resilient_mas_ros.core.errors import CoordinationError
+
+EXP = Expected(dt_ns=10**7, steps=3000, mode='realtime', num_followers=4, protocol='theorem4')
+NOW = 1_700_000_000 * 10**9
+GOOD = {'start_ns': NOW + 2 * 10**9, 'dt_ns': 10**7, 'steps': 3000, 'mode': 'realtime',
+        'protocol': 'theorem4', 'num_followers': 4}
+
+
+def _with(**kw):
+    d = dict(GOOD)
+    for k, v in kw.items():
+        if v is KeyError:
+            d.pop(k)
+        else:
+            d[k] = v
+    return json.dumps(d)
+
+
+def test_a_real_start_is_accepted():
+    assert validate_start(json.dumps(GOOD), EXP, NOW)['start_ns'] == GOOD['start_ns']
+    # the monitor follows any protocol
+    anyp = Expected(10**7, 3000, 'realtime', 4)
+    assert validate_start(_with(protocol='standard'), anyp, NOW)['protocol'] == 'standard'
+    # on sim time before /clock runs the clock reads 0: the horizon check waits for a clock
+    assert validate_start(json.dumps(GOOD), EXP, 0)
+
+
+@pytest.mark.parametrize('text,why', [
+    (_with(start_ns=KeyError), 'no start_ns'),
+    (_with(start_ns='soon'), 'start_ns must be an integer'),
+    (_with(start_ns=-5), 'start_ns must be > 0'),
+    (_with(start_ns=True), 'start_ns must be an integer'),
+    (_with(dt_ns=10**6), 'dt_ns is 1000000'),
+    (_with(steps=1), 'steps is 1'),
+    (_with(mode='lockstep'), "mode is 'lockstep'"),
+    (_with(protocol='theorem3'), "protocol is 'theorem3'"),
+    (_with(num_followers=5), 'num_followers is 5'),
+    (_with(start_ns=NOW + 3600 * 10**9), '3600 s in the future'),
+    ('not json', 'not JSON'),
+    ('[1, 2]', 'not a JSON object'),
+    ('[' * 100000 + ']' * 100000, 'bytes, more than'),
+    ('{"a": ' * 2000 + '1' + '}' * 2000, 'not JSON'),
+])
+def test_malformed_or_implausible_start_is_rejected_with_the_reason(text, why):
+    with pytest.raises(CoordinationError, match=why.replace('(', r'\(')):
+        validate_start(text, EXP, NOW)
+
+
+def test_start_horizon_is_the_documented_one():
+    ok = _with(start_ns=NOW + MAX_START_AHEAD_NS)
+    assert validate_start(ok, EXP, NOW)
+    with pytest.raises(CoordinationError):
+        validate_start(_with(start_ns=NOW + MAX_START_AHEAD_NS + 1), EXP, NOW)
+
+
+READY = {'agent': 1, 'protocol': 'theorem4', 'shared': 'xhat', 'mode': 'realtime',
+         'steps': 3000, 'dt_ns': 10**7, 'ready': True}
+
+
+@pytest.mark.parametrize('change,why', [
+    ({'agent': 3}, 'agent is 3'),
+    ({'ready': 'yes'}, 'ready must be true or false'),
+    ({'dt_ns': 'fast'}, 'dt_ns must be an integer'),
+    ({'protocol': 7}, 'protocol must be a name'),
+])
+def test_malformed_ready_is_rejected(change, why):
+    with pytest.raises(CoordinationError, match=why):
+        validate_ready(json.dumps(dict(READY, **change)), 1, EXP)
+    assert validate_ready(json.dumps(READY), 1, EXP)['ready'] is True
+
+
+def test_progress_cannot_run_ahead_of_the_window_or_back():
+    assert validate_progress(50, 40, 60, 3000, 'follower_1') == 50
+    with pytest.raises(CoordinationError, match='past the granted window'):
+        validate_progress(3000, 40, 60, 3000, '/monitor/progress')
+    with pytest.raises(CoordinationError, match='behind'):
+        validate_progress(30, 40, 60, 3000, 'follower_1')
+    with pytest.raises(CoordinationError, match='not an integer'):
+        validate_progress(True, 0, 60, 3000, 'follower_1')
