@@ -17,6 +17,17 @@ graph:
     - [0, 1, 0, 0]                # a_32 = 1
     - [0, 0, 1, 0]                # a_43 = 1
   pinning: [1, 0, 0, 0]           # g_i: only follower 1 receives the leader
+  # or, instead of adjacency/pinning, a generated graph (see config/scale_*.yaml):
+  # generate: random_tree         # ring | line | star | random_tree | grid | erdos_renyi
+  # followers: 64                 # N (at most 500)
+  # seed: 2                       # the structure, extra edges and weights are drawn from it
+  # pinned: [1]                   # followers receiving the leader (default [1])
+  # weights: 1.0                  # a_ij, or [low, high] drawn uniformly per edge
+  # pin_weight: 1.0               # g_i of the pinned followers
+  # extra_edges: 0.0              # probability of each further directed edge (not erdos_renyi)
+  # p: 0.1                        # erdos_renyi only: probability of each directed edge
+  # bidirectional: false          # every structural edge both ways (not erdos_renyi)
+  # columns: 8                    # grid only (default ceil(sqrt(N))); i receives from left, up
 
 protocol: theorem3                # standard | theorem1 | theorem2 | theorem3 | theorem4
 
@@ -45,7 +56,7 @@ design:
   #                              # written if missing, but only inside this folder
 
 faults:                           # scheduled faults; times in scenario seconds
-  - agents: all                   # 'all' or a list of follower ids
+  - agents: all                   # 'all', a list of follower ids, or {random: COUNT, seed: S}
     channel: sensor               # sensor (x_bar = x + delta_s) | actuator (u_bar = u + delta_a)
     profile: sinusoid             # bias | step | ramp | sinusoid | stuck | loss_of_effectiveness | noise
     amplitude: 0.5

@@ -1,4 +1,6 @@
 """Communication graph: Laplacian, neighbors, coupling bound (14), Assumption 1 checks."""
+import re
+
 import numpy as np
 import pytest
 
@@ -113,3 +115,113 @@ def test_invalid_graphs_raise_graph_error_naming_the_problem(label, adjacency, p
 
 def test_graph_error_is_a_value_error():
     assert issubclass(GraphError, ValueError)
+
+
+# --- generated graphs -----------------------------------------------------------------------
+
+from resilient_mas_ros.core.graph import GENERATORS, MAX_FOLLOWERS, generate_graph  # noqa: E402
+
+
+def _edges(kind, N, **kw):
+    return int((generate_graph(kind, N, **kw).adjacency > 0).sum())
+
+
+# (kind, settings, N, expected number of edges a_ij > 0 or None when random)
+SIZES = [
+    ('line', {}, 1, 0), ('line', {}, 7, 6), ('line', {'bidirectional': True}, 7, 12),
+    ('ring', {}, 4, 4), ('ring', {}, 100, 100), ('ring', {'bidirectional': True}, 5, 10),
+    ('star', {}, 1, 0), ('star', {}, 16, 15), ('star', {'pinned': [1, 2]}, 16, 15),
+    ('random_tree', {}, 64, 63), ('random_tree', {'seed': 9}, 100, 99),
+    ('grid', {}, 16, 24), ('grid', {'columns': 8}, 16, 22), ('grid', {}, 10, 13),
+    ('erdos_renyi', {'p': 0.2, 'pinned': list(range(1, 21))}, 20, None),
+    ('random_tree', {'extra_edges': 0.05}, 50, None),
+]
+
+
+@pytest.mark.parametrize('kind,kw,N,edges', SIZES,
+                         ids=[f'{k}-{N}-{"-".join(kw)}' for k, kw, N, _ in SIZES])
+def test_generated_graph_sizes_and_spanning_tree(kind, kw, N, edges):
+    g = generate_graph(kind, N, **kw)
+    assert g.num_followers == N and g.adjacency.shape == (N, N)
+    assert np.all(np.diag(g.adjacency) == 0)
+    if edges is not None:
+        assert int((g.adjacency > 0).sum()) == edges
+    # every follower reachable from the leader, by an independent BFS over powers of A
+    reach = g.pinning > 0
+    for _ in range(N):
+        reach = reach | ((g.adjacency > 0).astype(int) @ reach.astype(int) > 0)
+    assert reach.all()
+    assert g.min_real_eig() > 0                       # L + G nonsingular (Assumption 1)
+    pinned = kw.get('pinned', [1])
+    assert sorted(np.flatnonzero(g.pinning).tolist()) == [a - 1 for a in pinned]
+
+
+def test_structures_are_the_named_ones():
+    line = generate_graph('line', 4)
+    assert [line.in_neighbors(i) for i in (1, 2, 3, 4)] == [{}, {1: 1.0}, {2: 1.0}, {3: 1.0}]
+    ring = generate_graph('ring', 4)
+    np.testing.assert_array_equal(ring.adjacency, CYCLE)        # the paper's cycle
+    assert ring.coupling_bound() == pytest.approx(2.76507, abs=1e-5)
+    star = generate_graph('star', 5)
+    assert star.out_neighbors(1) == (2, 3, 4, 5)
+    grid = generate_graph('grid', 9)                            # 3 x 3, row-major
+    assert grid.in_neighbors(5) == {2: 1.0, 4: 1.0} and grid.in_neighbors(1) == {}
+    tree = generate_graph('random_tree', 30, seed=4)
+    for i in range(2, 31):
+        (parent,) = tree.in_neighbors(i)
+        assert parent < i
+
+
+@pytest.mark.parametrize('kind', GENERATORS)
+def test_generation_is_reproducible_from_the_seed(kind):
+    kw = {'p': 0.3, 'pinned': list(range(1, 11))} if kind == 'erdos_renyi' else \
+        {'extra_edges': 0.1}
+    kw['weights'] = [0.5, 2.0]
+    a = generate_graph(kind, 30, seed=5, **kw)
+    b = generate_graph(kind, 30, seed=5, **kw)
+    np.testing.assert_array_equal(a.adjacency, b.adjacency)
+    c = generate_graph(kind, 30, seed=6, **kw)
+    assert not np.array_equal(a.adjacency, c.adjacency)      # the seed matters
+    w = a.adjacency[a.adjacency > 0]
+    assert w.min() >= 0.5 and w.max() <= 2.0 and len(set(w.tolist())) > 1
+
+
+def test_weights_and_pin_weight_are_applied():
+    g = generate_graph('line', 3, weights=0.5, pin_weight=2.0)
+    assert g.in_neighbors(2) == {1: 0.5} and g.pin(1) == 2.0
+    assert g.coupling_bound() == pytest.approx(1.0)            # triangular: diag 2, 0.5, 0.5
+
+
+# (settings, text the one-line error must contain)
+BAD_GENERATOR = [
+    (dict(kind='hypercube', followers=4), 'generate must be one of'),
+    (dict(kind='line', followers=0), 'followers must be an integer >= 1'),
+    (dict(kind='line', followers=2.5), 'followers must be an integer'),
+    (dict(kind='line', followers=True), 'followers must be an integer'),
+    (dict(kind='line', followers=MAX_FOLLOWERS + 1), f'at most {MAX_FOLLOWERS}'),
+    (dict(kind='line', followers=10 ** 12), f'at most {MAX_FOLLOWERS}'),
+    (dict(kind='line', followers=4, seed=-1), 'seed must be an integer >= 0'),
+    (dict(kind='line', followers=4, pinned=[5]), 'out of range 1..4'),
+    (dict(kind='line', followers=4, pinned=[]), 'pinned must be a non-empty list'),
+    (dict(kind='line', followers=4, pinned=[1, 1]), 'pinned lists a follower twice'),
+    (dict(kind='line', followers=4, weights=0), 'weights must be a finite number > 0'),
+    (dict(kind='line', followers=4, weights=[2, 1]), 'low <= high'),
+    (dict(kind='line', followers=4, weights=[1, 2, 3]), 'weights must be a number or'),
+    (dict(kind='line', followers=4, pin_weight=float('inf')), 'pin_weight must be'),
+    (dict(kind='line', followers=4, extra_edges=1.5), 'extra_edges must be a probability'),
+    (dict(kind='line', followers=4, p=0.5), 'p applies to erdos_renyi only'),
+    (dict(kind='line', followers=4, columns=2), 'columns applies to grid only'),
+    (dict(kind='line', followers=4, bidirectional='yes'), 'bidirectional must be true or'),
+    (dict(kind='erdos_renyi', followers=4), 'erdos_renyi needs p'),
+    (dict(kind='erdos_renyi', followers=4, p=0.5, extra_edges=0.1), 'takes p only'),
+    (dict(kind='erdos_renyi', followers=40, p=0.0), 'cannot be reached'),
+    (dict(kind='line', followers=4, pinned=[2]), 'followers 1 cannot be reached'),
+]
+
+
+@pytest.mark.parametrize('kw,text', BAD_GENERATOR, ids=[t for _, t in BAD_GENERATOR])
+def test_bad_generator_settings_give_one_clear_line(kw, text):
+    kw = dict(kw)
+    with pytest.raises(GraphError, match=re.escape(text)) as exc:
+        generate_graph(kw.pop('kind'), kw.pop('followers'), **kw)
+    assert '\n' not in str(exc.value) and len(str(exc.value)) < 300

@@ -308,3 +308,111 @@ def test_state_names_must_be_a_list(base_raw, names):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(raw)
     assert info.value.key == 'plant.state_names'
+
+
+# --- generated graphs and fault subsets -----------------------------------------------------
+
+def _generated(base_raw, graph, faults=None):
+    raw = copy.deepcopy(base_raw)
+    raw['graph'] = graph
+    if faults is not None:
+        raw['faults'] = faults
+    return raw
+
+
+def test_a_generated_graph_gives_the_team_states_from_the_seed(base_raw):
+    raw = _generated(base_raw, {'generate': 'random_tree', 'followers': 40, 'seed': 3})
+    sc = parse_scenario(raw)
+    assert sc.num_followers == 40 and sc.followers_x0.shape == (40, 4)
+    again = parse_scenario(copy.deepcopy(raw))
+    np.testing.assert_array_equal(sc.graph.adjacency, again.graph.adjacency)
+    np.testing.assert_array_equal(sc.followers_x0, again.followers_x0)
+    rng = np.random.default_rng(sc.seed)                 # documented order: leader, followers
+    np.testing.assert_array_equal(sc.leader_x0, rng.uniform(-1, 1, 4))
+    np.testing.assert_array_equal(sc.followers_x0, rng.uniform(-1, 1, (40, 4)))
+    # 'all' faults reach every generated follower
+    assert {f.agent for f in sc.faults} == set(range(1, 41))
+
+
+def test_the_ring_generator_reproduces_the_paper_file(base_raw):
+    gen = parse_scenario(_generated(base_raw, {'generate': 'ring', 'followers': 4}))
+    paper = parse_scenario(base_raw)
+    np.testing.assert_array_equal(gen.graph.adjacency, paper.graph.adjacency)
+    np.testing.assert_array_equal(gen.graph.pinning, paper.graph.pinning)
+
+
+def test_faults_on_a_seeded_random_subset_or_a_list(base_raw):
+    subset = {'random': 5, 'seed': 11}
+    faults = [{'agents': subset, 'channel': 'sensor', 'profile': 'bias', 'value': 1.0},
+              {'agents': [2, 30], 'channel': 'actuator', 'profile': 'bias', 'value': 1.0}]
+    raw = _generated(base_raw, {'generate': 'line', 'followers': 30}, faults)
+    sc = parse_scenario(raw)
+    sensor = sorted(f.agent for f in sc.faults if f.channel == 'sensor')
+    assert len(sensor) == 5 and len(set(sensor)) == 5 and all(1 <= a <= 30 for a in sensor)
+    expected = sorted(int(a) + 1 for a in np.random.default_rng(11).choice(30, 5, replace=False))
+    assert sensor == expected
+    assert sorted(f.agent for f in sc.faults if f.channel == 'actuator') == [2, 30]
+    assert sensor == sorted(f.agent for f in parse_scenario(copy.deepcopy(raw)).faults
+                            if f.channel == 'sensor')
+    faults[0]['agents'] = {'random': 5, 'seed': 12}
+    other = sorted(f.agent for f in parse_scenario(raw).faults if f.channel == 'sensor')
+    assert other != sensor
+
+
+# (id, graph mapping, faults or None, key the error must name, text)
+BAD_GENERATED = [
+    ('unknown generator', {'generate': 'torus', 'followers': 4}, None, 'graph.generate',
+     'must be one of'),
+    ('no followers', {'generate': 'line'}, None, 'graph.followers', 'is required'),
+    ('huge team', {'generate': 'line', 'followers': 10 ** 9}, None, 'graph', 'at most'),
+    ('adjacency beside generate', {'generate': 'line', 'followers': 4, 'adjacency': [[0]]},
+     None, 'graph', 'unknown key'),
+    ('bad pinned', {'generate': 'star', 'followers': 4, 'pinned': [9]}, None, 'graph',
+     'out of range'),
+    ('unrooted random graph', {'generate': 'erdos_renyi', 'followers': 30, 'p': 0.01}, None,
+     'graph', 'cannot be reached'),
+    ('subset larger than the team', {'generate': 'line', 'followers': 4},
+     [{'agents': {'random': 5}, 'channel': 'sensor', 'profile': 'bias', 'value': 1}],
+     'faults[0].agents.random', 'in 1..4'),
+    ('subset with a bad seed', {'generate': 'line', 'followers': 4},
+     [{'agents': {'random': 2, 'seed': 'x'}, 'channel': 'sensor', 'profile': 'bias',
+       'value': 1}], 'faults[0].agents.seed', 'non-negative integer'),
+    ('subset with an unknown key', {'generate': 'line', 'followers': 4},
+     [{'agents': {'count': 2}, 'channel': 'sensor', 'profile': 'bias', 'value': 1}],
+     'faults[0].agents', 'unknown key'),
+    ('fault on an agent beyond the team', {'generate': 'line', 'followers': 4},
+     [{'agents': [5], 'channel': 'sensor', 'profile': 'bias', 'value': 1}],
+     'faults[0].agents', 'out of range 1..4'),
+]
+
+
+@pytest.mark.parametrize('graph,faults,key,text', [c[1:] for c in BAD_GENERATED],
+                         ids=[c[0] for c in BAD_GENERATED])
+def test_bad_generated_scenarios_name_the_key(base_raw, graph, faults, key, text):
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(_generated(base_raw, graph, faults))
+    msg = str(exc.value)
+    assert msg.startswith(key + ':') and text in msg and '\n' not in msg
+
+
+def test_c_against_the_bound_of_the_generated_graph(base_raw):
+    """A long directed ring has a large bound (14): c = 15 is refused, naming c_min."""
+    sc = parse_scenario(_generated(base_raw, {'generate': 'ring', 'followers': 100}))
+    c_min = sc.graph.coupling_bound()
+    assert c_min > 15
+    with pytest.raises(DesignError, match=rf'c_min = {c_min:.4g}'):
+        compute_design(sc.plant, sc.graph, sc.design)
+    raw = _generated(base_raw, {'generate': 'ring', 'followers': 100})
+    raw['design']['c'] = float(np.ceil(c_min + 1))
+    d = compute_design(parse_scenario(raw).plant, sc.graph, parse_scenario(raw).design)
+    assert d.c_min == pytest.approx(c_min, rel=1e-15)
+
+
+@pytest.mark.parametrize('N', (16, 64, 100))
+def test_scale_configs_are_theorem4_with_faults_on_a_subset(N):
+    sc = load_scenario(CONFIG / f'scale_{N}.yaml')
+    assert sc.num_followers == N and sc.protocol == 'theorem4'
+    faulty = {f.agent for f in sc.faults}
+    assert 0 < len(faulty) < N
+    assert sc.raw['graph']['generate'] in ('grid', 'random_tree', 'erdos_renyi', 'ring',
+                                           'line', 'star')

@@ -5,6 +5,7 @@ is the weight with which follower i receives from follower j. ``pinning[i-1] = g
 weight with which follower i receives the leader.
 """
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -105,8 +106,164 @@ def make_graph(adjacency, pinning):
                 frontier.append(int(i))
     missing = sorted(set(range(n)) - reached)
     if missing:
-        raise GraphError('the leader is not the root of a spanning tree: followers '
-                         + ', '.join(str(i + 1) for i in missing) + ' cannot be reached')
+        shown = ', '.join(str(i + 1) for i in missing[:10])
+        more = f' and {len(missing) - 10} more' if len(missing) > 10 else ''
+        raise GraphError(f'the leader is not the root of a spanning tree: followers {shown}{more} '
+                         'cannot be reached')
     A.setflags(write=False)
     g.setflags(write=False)
     return Graph(A, g)
+
+
+# --- generated graphs ------------------------------------------------------------------------
+
+#: Structures :func:`generate_graph` builds. Each is oriented so the leader, through the pinned
+#: followers, is the root of a spanning tree (except ``erdos_renyi``, which is checked).
+GENERATORS = ('ring', 'line', 'star', 'random_tree', 'grid', 'erdos_renyi')
+
+#: Largest team (generated or listed): the dense N x N matrices, the eigenvalues of L + G and
+#: the simulator's (steps x N x n) series grow with N; beyond this a file is almost surely a
+#: mistake.
+MAX_FOLLOWERS = 500
+
+
+def _edges_line(n, rng):
+    return [(i, i - 1) for i in range(1, n)]              # (receiver, sender), 0-based
+
+
+def _edges_ring(n, rng):
+    return _edges_line(n, rng) + ([(0, n - 1)] if n > 1 else [])
+
+
+def _edges_star(n, rng):
+    return [(i, 0) for i in range(1, n)]
+
+
+def _edges_random_tree(n, rng):
+    # random recursive tree: follower i+1 receives from a uniformly drawn earlier follower
+    return [(i, int(rng.integers(0, i))) for i in range(1, n)]
+
+
+def _edges_grid(n, rng, columns):
+    # row-major cells; each receives from its left and upper neighbor (a DAG from the corner)
+    out = []
+    for i in range(n):
+        r, c = divmod(i, columns)
+        if c > 0:
+            out.append((i, i - 1))
+        if r > 0:
+            out.append((i, i - columns))
+    return out
+
+
+def generate_graph(kind, followers, seed=0, pinned=(1,), weights=1.0, pin_weight=1.0,
+                   extra_edges=0.0, p=None, bidirectional=False, columns=None):
+    """Build a validated :class:`Graph` of a standard structure, reproducibly from ``seed``.
+
+    Parameters
+    ----------
+    kind : one of :data:`GENERATORS`
+        ``line``: i receives from i-1. ``ring``: the line closed (1 receives from N), the paper's
+        cycle for N = 4. ``star``: every follower receives from follower 1. ``random_tree``:
+        follower i receives from one of 1..i-1 drawn uniformly. ``grid``: ``columns`` per row
+        (default ceil(sqrt(N))), row-major; each cell receives from its left and upper neighbors.
+        ``erdos_renyi``: every ordered pair (i, j) is an edge with probability ``p`` (required).
+    followers : int, 1..MAX_FOLLOWERS
+    seed : int >= 0
+        Seeds one ``numpy.random.default_rng`` drawing, in this order, the structure, the extra
+        edges and the weights.
+    pinned : sequence of follower ids (1-based) receiving the leader.
+    weights : number or [low, high]
+        Edge weight a_ij, or uniform in [low, high] per edge.
+    pin_weight : number > 0, g_i of the pinned followers.
+    extra_edges : probability in [0, 1] of each further ordered pair becoming an edge.
+    bidirectional : every structural edge also in the reverse direction (not for erdos_renyi).
+
+    Raises
+    ------
+    GraphError
+        One line naming the setting; also when the result is not rooted at the leader.
+    """
+    if kind not in GENERATORS:
+        raise GraphError(f'generate must be one of {list(GENERATORS)}, got {kind!r}')
+    N = _int(followers, 'followers', 1)
+    if N > MAX_FOLLOWERS:
+        raise GraphError(f'followers: at most {MAX_FOLLOWERS} followers can be generated, got {N}')
+    seed = _int(seed, 'seed', 0)
+    rng = np.random.default_rng(seed)
+    if isinstance(pinned, int) and not isinstance(pinned, bool):
+        pinned = [pinned]
+    if not isinstance(pinned, (list, tuple)) or not pinned:
+        raise GraphError(f'pinned must be a non-empty list of follower ids, got {pinned!r}')
+    for a in pinned:
+        if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
+            raise GraphError(f'pinned: follower id {a!r} out of range 1..{N}')
+    if len(set(pinned)) != len(pinned):
+        raise GraphError(f'pinned lists a follower twice: {list(pinned)}')
+    pin_weight = _positive(pin_weight, 'pin_weight')
+    if isinstance(weights, (list, tuple)):
+        if len(weights) != 2:
+            raise GraphError(f'weights must be a number or [low, high], got {weights!r}')
+        lo, hi = (_positive(w, 'weights') for w in weights)
+        if hi < lo:
+            raise GraphError(f'weights: [low, high] needs low <= high, got {list(weights)}')
+    else:
+        lo = hi = _positive(weights, 'weights')
+    extra = _probability(extra_edges, 'extra_edges')
+    if not isinstance(bidirectional, bool):
+        raise GraphError(f'bidirectional must be true or false, got {bidirectional!r}')
+    if kind == 'erdos_renyi':
+        if p is None:
+            raise GraphError('erdos_renyi needs p, the probability of each directed edge')
+        p = _probability(p, 'p')
+        if bidirectional or extra:
+            raise GraphError('erdos_renyi takes p only (no bidirectional, no extra_edges)')
+        mask = rng.random((N, N)) < p
+    else:
+        if p is not None:
+            raise GraphError(f'p applies to erdos_renyi only (use extra_edges for {kind})')
+        if kind == 'grid':
+            cols = int(math.ceil(math.sqrt(N))) if columns is None else _int(columns, 'columns', 1)
+            edges = _edges_grid(N, rng, cols)
+        elif columns is not None:
+            raise GraphError(f'columns applies to grid only, not {kind}')
+        else:
+            edges = _GEN[kind](N, rng)
+        mask = np.zeros((N, N), dtype=bool)
+        for i, j in edges:
+            mask[i, j] = True
+            if bidirectional:
+                mask[j, i] = True
+        if extra:
+            mask |= rng.random((N, N)) < extra
+    np.fill_diagonal(mask, False)
+    A = np.where(mask, rng.uniform(lo, hi, (N, N)) if hi > lo else lo, 0.0)
+    g = np.zeros(N)
+    g[np.array(pinned) - 1] = pin_weight
+    try:
+        return make_graph(A, g)
+    except GraphError as exc:
+        raise GraphError(f'{kind} with followers={N}, seed={seed}: {exc}; change the seed, '
+                         'the probabilities or the pinned followers') from None
+
+
+_GEN = {'line': _edges_line, 'ring': _edges_ring, 'star': _edges_star,
+        'random_tree': _edges_random_tree}
+
+
+def _int(v, name, low):
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+        raise GraphError(f'{name} must be an integer >= {low}, got {v!r}')
+    return int(v)
+
+
+def _positive(v, name):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+        raise GraphError(f'{name} must be a finite number > 0, got {v!r}')
+    return float(v)
+
+
+def _probability(v, name):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+        raise GraphError(f'{name} must be a probability in [0, 1], got {v!r}')
+    return float(v)

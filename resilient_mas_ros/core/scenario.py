@@ -14,14 +14,13 @@ import numpy as np
 from .design import DesignSettings, HINF_METHODS
 from .errors import GraphError, ScenarioError
 from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault
-from .graph import make_graph
+from .graph import GENERATORS, MAX_FOLLOWERS, generate_graph, make_graph
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
 from .yaml_loader import read_yaml_file
 
 # Limits on what a scenario may ask for: beyond them a run would hang or exhaust memory, and no
 # study of these protocols needs more. Each error gives the limit and what was asked.
-MAX_FOLLOWERS = 500
 MAX_STEPS = 10_000_000           # 10^4 s at 1 ms; the in-process trajectory is also budgeted
 MIN_DT = 1e-6                    # s
 MAX_RATE = 10_000.0              # Hz, realtime
@@ -206,8 +205,27 @@ def _plant(d):
     raise ScenarioError('plant.model', f"must be 'two_mass_spring' or 'linear', got {model!r}")
 
 
+GENERATE_KEYS = ('generate', 'followers', 'seed', 'pinned', 'weights', 'pin_weight',
+                 'extra_edges', 'p', 'bidirectional', 'columns')
+
+
 def _graph(d):
     d = _mapping(d, 'graph')
+    if 'generate' in d:
+        _check_keys(d, 'graph', GENERATE_KEYS)
+        if d['generate'] not in GENERATORS:
+            raise ScenarioError('graph.generate',
+                                f'must be one of {list(GENERATORS)}, got {d["generate"]!r}')
+        if 'followers' not in d:
+            raise ScenarioError('graph.followers', 'is required with graph.generate')
+        kw = {k: d[k] for k in GENERATE_KEYS[2:] if k in d}
+        try:
+            g = generate_graph(d['generate'], d['followers'], **kw)
+        except GraphError as exc:
+            raise ScenarioError('graph', str(exc)) from None
+        _finite_bounded(g.adjacency, 'graph.weights')
+        _finite_bounded(g.pinning, 'graph.pin_weight')
+        return g
     _check_keys(d, 'graph', ('adjacency', 'pinning'))
     for k in ('adjacency', 'pinning'):
         if k not in d:
@@ -284,16 +302,32 @@ def _design(d, n, m):
 def _agents(v, key, N):
     if v == 'all' or v is None:
         return list(range(1, N + 1))
+    if isinstance(v, dict):
+        return _random_agents(v, key, N)
     if isinstance(v, int) and not isinstance(v, bool):
         v = [v]
     if not isinstance(v, list) or not v:
-        raise ScenarioError(key, "must be 'all', an agent id or a list of agent ids")
+        raise ScenarioError(key, "must be 'all', an agent id, a list of agent ids or "
+                            "{random: COUNT, seed: S}")
     for a in v:
         if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
             raise ScenarioError(key, f'agent id {a!r} out of range 1..{N}')
     if len(set(v)) != len(v):
         raise ScenarioError(key, f'lists an agent twice: {v}')
     return v
+
+
+def _random_agents(v, key, N):
+    """``{random: COUNT, seed: S}``: COUNT distinct followers drawn by ``default_rng(S)``."""
+    _check_keys(v, key, ('random', 'seed'))
+    count, seed = v.get('random'), v.get('seed', 0)
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= N:
+        raise ScenarioError(f'{key}.random', f'must be a number of followers in 1..{N}, '
+                            f'got {count!r}')
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f'{key}.seed', f'must be a non-negative integer, got {seed!r}')
+    picked = np.random.default_rng(seed).choice(N, size=count, replace=False)
+    return sorted(int(a) + 1 for a in picked)
 
 
 def _components(v, key, names):
