@@ -13,8 +13,9 @@ import sys
 import numpy as np
 import pytest
 from scipy.linalg import expm
+import yaml
 
-from resilient_mas_ros.core.design import compute_design
+from resilient_mas_ros.core.design import compute_design, design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.metrics import index_statistics, performance_index
 from resilient_mas_ros.core.plant import DiscretePlant
@@ -448,3 +449,75 @@ def test_numeric_core_does_not_import_rclpy():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith('ok')
+
+
+# --- generated teams: the batched engine (both of its paths) against the agents engine ----------
+
+def _team(graph, faults, protocol='theorem4'):
+    raw = yaml.safe_load((CONFIG / 'scale_16.yaml').read_text())
+    raw['graph'] = graph
+    raw['faults'] = faults
+    raw['protocol'] = protocol
+    sc = parse_scenario(raw)
+    return sc, design_for(sc)
+
+
+TEAM_CASES = [
+    # time-only faults on a seeded subset: the one-product-per-step linear path
+    ('linear-grid-theorem4', {'generate': 'grid', 'followers': 16, 'seed': 1},
+     [{'agents': {'random': 5, 'seed': 2}, 'channel': 'sensor', 'profile': 'ramp',
+       'slope': 0.2, 'components': ['y1']},
+      {'agents': [3, 9], 'channel': 'actuator', 'profile': 'sinusoid', 'amplitude': 0.3,
+       'onset': 0.2, 'duration': 0.5, 'relative': True},
+      {'agents': 'all', 'channel': 'sensor', 'profile': 'bias', 'value': [0.1, -0.2],
+       'components': [1, 3], 'onset': 0.4}], 'theorem4'),
+    ('linear-tree-theorem1', {'generate': 'random_tree', 'followers': 24, 'seed': 5,
+                              'pinned': [1, 2], 'extra_edges': 0.05, 'weights': [0.5, 1.5]},
+     [{'agents': {'random': 6, 'seed': 1}, 'channel': 'sensor', 'profile': 'sinusoid',
+       'amplitude': 0.5}], 'theorem1'),
+    ('linear-star-standard', {'generate': 'star', 'followers': 20},
+     [{'agents': [1, 20], 'channel': 'actuator', 'profile': 'step', 'value': 0.5,
+       'onset': 0.3}], 'standard'),
+    # stateful faults on some agents: the per-step path with a sparse network matrix
+    ('general-grid-theorem3', {'generate': 'grid', 'followers': 20, 'seed': 1},
+     [{'agents': [4], 'channel': 'sensor', 'profile': 'stuck', 'components': ['y2'],
+       'onset': 0.3},
+      {'agents': {'random': 4, 'seed': 7}, 'channel': 'actuator',
+       'profile': 'loss_of_effectiveness', 'effectiveness': 0.5, 'onset': 0.1},
+      {'agents': [2, 7], 'channel': 'sensor', 'profile': 'noise', 'std': 0.05, 'seed': 3},
+      {'agents': 'all', 'channel': 'sensor', 'profile': 'ramp', 'slope': 0.1}], 'theorem3'),
+]
+
+
+@pytest.mark.parametrize('graph,faults,protocol', [c[1:] for c in TEAM_CASES],
+                         ids=[c[0] for c in TEAM_CASES])
+def test_batched_engine_equals_agents_engine_on_generated_teams(graph, faults, protocol, request):
+    """Within 1e-9 (absolute, every series) over 1,000 steps of a generated team."""
+    sc, d = _team(graph, faults, protocol)
+    a = simulate(sc, d, steps=1000, engine='agents')
+    b = simulate(sc, d, steps=1000, engine='batched')
+    assert b.meta['batched_path'] == request.node.callspec.id.split('-')[0]
+    for name in ('x0', 'x', 'xbar', 'delta_s', 'u', 'ubar', 'delta_a', 'index'):
+        got, want = getattr(b, name), getattr(a, name)
+        assert got.shape == want.shape, name
+        assert np.max(np.abs(got - want)) <= 1e-9, name
+    np.testing.assert_array_equal(b.x0, a.x0)              # the leader is stepped identically
+    assert set(a.estimates) == set(b.estimates)
+    for k in a.estimates:
+        assert np.max(np.abs(b.estimates[k] - a.estimates[k])) <= 1e-9, k
+    assert np.any(a.delta_s != 0) or np.any(a.delta_a != 0)         # the faults acted
+    assert np.max(np.abs(a.x[:, -1] - a.x[:, 0])) > 1e-3            # the team moved
+
+
+def test_a_team_of_100_runs_at_1_ms():
+    """scale_100.yaml, 1 ms step, 1 s: finite, every series of the right shape, faults on the
+    subset only (the 30 s run and its speed are in benchmarks/bench_simulator.py)."""
+    sc = load_scenario(CONFIG / 'scale_100.yaml')
+    d = design_for(sc)
+    r = simulate(sc, d, steps=1000)
+    assert r.x.shape == (100, 1001, 4) and r.u.shape == (100, 1001, 1)
+    assert np.all(np.isfinite(r.x)) and np.all(np.isfinite(r.index))
+    faulty = sorted({f.agent for f in sc.faults})
+    clean = [i for i in range(100) if i + 1 not in faulty]
+    assert np.all(r.delta_s[clean] == 0) and np.all(r.delta_a[clean] == 0)
+    assert np.all(np.any(r.delta_s[[i - 1 for i in faulty], 1:, 0] != 0, axis=1))

@@ -121,6 +121,36 @@ class Fault:
             return p['mean'] + p['std'] * self._rng.standard_normal(len(self.idx))
         raise AssertionError(prof)
 
+    def dense_series(self, t):
+        """Contribution on the whole channel vector at every time of ``t`` (shape (T,)).
+
+        Only for :attr:`time_only` faults; returns (T, dim), zero outside the active window,
+        with the same float operations as :meth:`dense` at each time (``sin`` from numpy).
+        """
+        if not self.time_only:
+            raise ValueError(f'{self.profile} depends on the signal: no series ahead of time')
+        t = np.asarray(t, dtype=float)
+        p = self.params
+        prof = self.profile
+        if prof in ('bias', 'step'):
+            v = np.broadcast_to(np.asarray(p['value'], dtype=float), (len(t),) + np.shape(
+                p['value']))
+        elif prof == 'ramp':
+            v = np.multiply.outer(t - self.onset, p['slope'])
+            v = p['offset'] + v
+        else:
+            tt = t - self.onset if p['relative'] else t
+            v = p['offset'] + np.multiply.outer(np.sin(p['frequency'] * tt + p['phase']),
+                                                p['amplitude'])
+        v = np.asarray(v, dtype=float)
+        if v.ndim == 1:
+            out = v[:, None] * self._mask
+        else:
+            out = v @ self._sel.T
+        active = (self.onset - 1e-12 <= t) & (t < self._end - 1e-12)
+        out[~active] = 0.0
+        return out
+
     def to_dict(self):
         """The specification as a plain dict (inverse of :func:`make_fault`)."""
         d = {'profile': self.profile, 'components': list(self.components),
@@ -272,6 +302,17 @@ class FaultChannel:
     def signature(self):
         """Hashable description of the faults; equal signatures + time_only = equal deltas."""
         return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
+
+    def delta_series(self, t):
+        """``delta`` at every time of ``t`` (shape (T, dim)); only when :attr:`time_only`.
+
+        Sums the faults in the order :meth:`apply` does, so each row equals apply's delta.
+        """
+        t = np.asarray(t, dtype=float)
+        delta = np.zeros((len(t), self.dim))
+        for f in self.faults:
+            delta = delta + f.dense_series(t)
+        return delta
 
     def apply(self, t, y):
         """Corrupt ``y`` (shape (dim,)) at time t; returns ``(y + delta, delta)``."""

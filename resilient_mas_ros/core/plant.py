@@ -87,14 +87,26 @@ def zoh_block(A, B, dt):
 
     Returns ``(Phi, Gamma)`` with ``x[k+1] = Phi x[k] + Gamma w[k]``; shapes (n, n), (n, p).
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
+    A = np.ascontiguousarray(A, dtype=float)
+    B = np.ascontiguousarray(B, dtype=float)
     n, p = B.shape
-    M = np.zeros((n + p, n + p))
-    M[:n, :n] = A
-    M[:n, n:] = B
-    E = expm(M * dt)
-    return E[:n, :n].copy(), E[:n, n:].copy()
+    key = (A.shape, B.shape, A.tobytes(), B.tobytes(), float(dt))
+    hit = _ZOH_CACHE.get(key)
+    if hit is None:
+        M = np.zeros((n + p, n + p))
+        M[:n, :n] = A
+        M[:n, n:] = B
+        E = expm(M * dt)
+        hit = (E[:n, :n].copy(), E[:n, n:].copy())
+        if len(_ZOH_CACHE) >= 256:
+            _ZOH_CACHE.clear()
+        _ZOH_CACHE[key] = hit
+    return hit[0].copy(), hit[1].copy()
+
+
+# A team of N followers discretizes the same few matrices N times (same plant; protocols that
+# differ only by the in-degree): the exact same result, computed once.
+_ZOH_CACHE = {}
 
 
 class DiscretePlant:

@@ -7,6 +7,7 @@ shared vectors of its in-neighbors (held over the step) and the leader's x_0[k] 
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import sparse
 
 from .agents import FollowerAgent, LeaderAgent
 from .metrics import index_statistics, performance_index, tracking_statistics
@@ -182,15 +183,30 @@ def _network_matrix(protos, n, nz, m):
     return big
 
 
+#: Above this many network states the step matrices are sparse (scipy CSR); below it a dense
+#: product is cheaper than the sparse call overhead.
+DENSE_MAX_STATES = 160
+
+
+def _operator(M):
+    """``M`` (dense or sparse) as CSR when it is large (the graph makes it mostly zeros), else
+    as a dense array."""
+    if max(M.shape) > DENSE_MAX_STATES:
+        return sparse.csr_matrix(M)
+    return M.toarray() if sparse.issparse(M) else np.asarray(M)
+
+
 def _simulate_batched(scenario, design, protocol, dt, K, progress):
     """All followers in one product per step; same agents, faults and matrices as 'agents'."""
     p = scenario.plant
-    n, m, N = p.n, p.m, scenario.num_followers
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
+    if all(a.sensor.time_only and a.actuator.time_only for a in agents):
+        return _simulate_linear(scenario, protocol, dt, K, progress, leader, agents)
+    n, m, N = p.n, p.m, scenario.num_followers
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
-    big = _network_matrix(protos, n, nz, m)
+    big = _operator(_network_matrix(protos, n, nz, m))
     v = np.zeros(big.shape[1])                         # [z_1; xbar_1; ...; z_N; xbar_N; x_0]
     vzx = v[:N * (nz + n)].reshape(N, nz + n)          # views into v
     vx0 = v[N * (nz + n):]
@@ -244,4 +260,117 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
                      agent_major(us), agent_major(ubs), agent_major(das), est, idx,
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed,
-                           'engine': 'batched'})
+                           'engine': 'batched', 'batched_path': 'general'})
+
+
+def _series(channels, t, dim):
+    """(T, N, dim) deltas of time-only channels; one evaluation per distinct fault set."""
+    out = np.zeros((len(t), len(channels), dim))
+    done = {}
+    for i, c in enumerate(channels):
+        if c.faults:
+            key = c.signature()
+            if key not in done:
+                done[key] = c.delta_series(t)
+            out[:, i] = done[key]
+    return out
+
+
+def _simulate_linear(scenario, protocol, dt, K, progress, leader, agents):
+    """Batched engine when every fault is a known function of time (no stuck, no loss of
+    effectiveness, no noise): the whole team is then one linear system driven by known inputs,
+
+        [x[k+1]; z[k+1]; u[k]] = G [w[k]; x[k]; z[k]],   w[k] = [delta_s[k]; delta_a[k]; x_0[k]]
+
+    (x, z, u of all followers stacked; only the fault components that are ever nonzero enter
+    w). ``G`` is assembled once from the same plant and protocol matrices as the agents; the
+    faults and the leader are computed for all steps before the loop, which is then one matrix
+    product per step writing straight into the result rows. Equal to the agents engine to
+    rounding (the products are associated differently); the leader is bit-identical.
+    """
+    p = scenario.plant
+    n, m, N = p.n, p.m, scenario.num_followers
+    protos = [a.protocol for a in agents]
+    nz = protos[0].nz
+    T = K + 1
+    t = np.arange(T) * dt
+    # the leader: the same product as LeaderAgent.advance (DiscretePlant.step), without the calls
+    x0s = np.empty((T, n))
+    Ml = leader._plant._M
+    vl = np.zeros(Ml.shape[1])
+    x0s[0] = vl[:n] = leader.x
+    for k in range(K):
+        np.dot(Ml, vl, out=x0s[k + 1])
+        vl[:n] = x0s[k + 1]
+    ds = _series([a.sensor for a in agents], t, n).reshape(T, N * n)
+    da = _series([a.actuator for a in agents], t, m).reshape(T, N * m)
+    da[K] = 0.0                                  # no input is applied at the last sample
+    act_s = np.flatnonzero(np.any(ds != 0.0, axis=0))
+    act_a = np.flatnonzero(np.any(da != 0.0, axis=0))
+    # network matrix: [z_i; xbar_i]_i, x_0  ->  [z_i'; u_i]_i, split by columns and rows
+    big = sparse.csr_matrix(_network_matrix(protos, n, nz, m))
+    w = nz + n
+    cols = np.arange(N * w).reshape(N, w)
+    rows = np.arange(N * (nz + m)).reshape(N, nz + m)
+    cz, cx, c0 = cols[:, :nz].ravel(), cols[:, nz:].ravel(), np.arange(N * w, N * w + n)
+    Bz, Bu = big[rows[:, :nz].ravel()], big[rows[:, nz:].ravel()]
+    Zx, Zz, Z0 = Bz[:, cx], Bz[:, cz], Bz[:, c0]           # z' from xbar, z, x_0
+    Ux, Uz, U0 = Bu[:, cx], Bu[:, cz], Bu[:, c0]           # u from xbar, z, x_0
+    Mp = agents[0].plant._M                                # [Phi, Gamma] of the ZOH plant
+    eye = sparse.identity(N, format='csr')
+    Phi = sparse.kron(eye, Mp[:, :n], format='csr')
+    Gam = sparse.kron(eye, Mp[:, n:], format='csr')
+    # x' = Phi x + Gam (u + da),  u = Ux (x + ds) + Uz z + U0 x0,  z' = Zx (x + ds) + Zz z + Z0 x0
+    G = sparse.bmat([
+        [(Gam @ Ux)[:, act_s], Gam[:, act_a], Gam @ U0, Phi + Gam @ Ux, Gam @ Uz],
+        [Zx[:, act_s], None, Z0, Zx, Zz],
+        [Ux[:, act_s], None, U0, Ux, Uz]], format='csr')
+    nw, ns = len(act_s) + len(act_a) + n, N * (n + nz)
+    if G.shape != (ns + N * m, nw + ns):
+        raise AssertionError(G.shape)
+    G = _operator(G)
+    # row k: [w[k] | x[k] z[k] | u[k-1]]; the product over [w[k] | x[k] z[k]] fills row k+1
+    R = np.empty((T, nw + ns + N * m))
+    R[:, :len(act_s)] = ds[:, act_s]
+    R[:, len(act_s):nw - n] = da[:, act_a]
+    R[:, nw - n:nw] = x0s
+    R[0, nw:nw + N * n] = np.array([a.plant.x for a in agents]).ravel()
+    R[0, nw + N * n:] = 0.0                                # protocol states start at zero
+    every = max(1, K // 100)
+    dense = isinstance(G, np.ndarray)
+    head = nw + ns
+    for k in range(K):
+        if dense:
+            np.dot(G, R[k, :head], out=R[k + 1, nw:])
+        else:
+            R[k + 1, nw:] = G @ R[k, :head]
+        if progress is not None and k % every == 0:
+            progress(k, K)
+    if progress is not None:
+        progress(K, K)
+
+    x = _agent_major(R[:, nw:nw + N * n], N)
+    zz = _agent_major(R[:, nw + N * n:head], N) if nz else np.zeros((N, T, 0))
+    u = np.empty((N, T, m))
+    u[:, :K] = _agent_major(R[1:, head:], N)
+    u[:, K] = u[:, K - 1]                        # the last sample repeats the last step's input
+    da = _agent_major(da, N)
+    da[:, K] = da[:, K - 1]
+    ds = _agent_major(ds, N)
+    est = {lb: zz[:, :, sl].copy() for lb, sl in protos[0].estimate_layout}
+    idx = performance_index(x, x0s, scenario.index_components)
+    return SimResult(protocol, t, x0s, x, x + ds, ds, u, u + da, da, est, idx,
+                     scenario.index_components,
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed,
+                           'engine': 'batched', 'batched_path': 'linear'})
+
+
+def _agent_major(a, N, block=512):
+    """(T, N * w) time-major rows -> a new (N, T, w) array, copied in blocks of time (several
+    times faster than one strided copy for large teams: the blocks stay in cache)."""
+    T = a.shape[0]
+    w = a.shape[1] // N
+    out = np.empty((N, T, w))
+    for s in range(0, T, block):
+        out[:, s:s + block] = a[s:s + block].reshape(-1, N, w).transpose(1, 0, 2)
+    return out
