@@ -12,6 +12,7 @@ run there would mix its data with this one.
 """
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import random
@@ -364,6 +365,14 @@ def _main(args):
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 1
     from .cli_sim import print_table
+    for r in results:   # a diverged run has no index worth printing (and inf is not JSON)
+        bad = [k for k in ('index_mean_last_third', 'index_final', 'index_max')
+               if not math.isfinite(r.get(k, 0.0))]
+        if bad:
+            print(f'run_scenario: error: the {r.get("protocol")} run diverged: {", ".join(bad)} '
+                  'non-finite (coupling gain, weights or a fault value too large?)',
+                  file=sys.stderr)
+            return 1
     print(f'scenario {sc.name}, mode {args.mode}, seed {sc.seed}: index over the run')
     print_table(results)
     obj = {'scenario': sc.name, 'protocol': sc.protocol, 'mode': args.mode, 'seed': sc.seed,
@@ -383,7 +392,7 @@ def _main(args):
         obj['report'] = write_report(mcaps, out)
     print(f'outputs in {out}')
     if args.json:
-        print(json.dumps(obj))
+        print(json.dumps(obj, allow_nan=False))
     return 0
 
 
