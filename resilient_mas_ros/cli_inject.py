@@ -187,6 +187,7 @@ def send(text, timeout=DEFAULT_TIMEOUT):
     from std_msgs.msg import String
 
     from . import topics
+    from .nodes import qos
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
     ctx = Context()
@@ -206,8 +207,8 @@ def send(text, timeout=DEFAULT_TIMEOUT):
             if _matches(ev, text, cid):
                 answers.append(ev)
 
-        node.create_subscription(String, topics.INJECTOR_EVENTS, on_event, topics.EVENTS_QOS)
-        pub = node.create_publisher(String, topics.INJECTOR_COMMAND, topics.COMMAND_QOS)
+        node.create_subscription(String, topics.INJECTOR_EVENTS, on_event, qos.EVENTS_QOS)
+        pub = node.create_publisher(String, topics.INJECTOR_COMMAND, qos.COMMAND_QOS)
         deadline = time.monotonic() + timeout
         while (pub.get_subscription_count() == 0
                or node.count_publishers(topics.INJECTOR_EVENTS) == 0):

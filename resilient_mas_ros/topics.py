@@ -1,9 +1,10 @@
-"""Every ROS topic name and QoS of the system, in one place (no names glued elsewhere).
+"""Every ROS topic name of the system, in one place (no names glued elsewhere); no ROS import.
 
 Names are relative where a node lives in an agent namespace (``/follower_3`` etc.), so the
 same follower code serves every agent; absolute names are shared by the whole team.
 
-QoS choices (why):
+The QoS of each kind of topic is ROS-side, in :mod:`resilient_mas_ros.nodes.qos`; the
+choices (why):
 
 * state streams (measurement, shared vector, inputs, ground truth, faults, estimates, leader):
   RELIABLE, TRANSIENT_LOCAL, depth ``STATE_DEPTH``. Reliable because lockstep mode must not
@@ -16,7 +17,6 @@ QoS choices (why):
 * commands to the fault injector: RELIABLE, VOLATILE, depth ``COMMAND_DEPTH`` so a burst of
   commands is not lost; its events: RELIABLE + TRANSIENT_LOCAL, depth ``COMMAND_DEPTH``.
 """
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 LEADER_NS = '/leader'
 INJECTOR_NS = '/fault_injector'
@@ -58,21 +58,3 @@ def follower_ns(agent_id):
 def follower_topic(agent_id, relative):
     """Absolute name of a follower's relative topic, for nodes outside its namespace."""
     return f'{follower_ns(agent_id)}/{relative}'
-
-
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STATE_DEPTH,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-# A reader that only needs the newest sample of a state stream (the injector's clock).
-LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=COMMAND_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)

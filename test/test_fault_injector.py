@@ -147,21 +147,23 @@ class Client:
         from std_msgs.msg import String
 
         from resilient_mas_ros import topics
+        from resilient_mas_ros.nodes import qos
 
         for a in agents:
             self.node.create_subscription(
                 String, topics.follower_topic(a, topics.FAULTS),
                 lambda msg, a=a: self.fault_sets[a].append(json.loads(msg.data)),
-                topics.LATCHED_QOS)
+                qos.LATCHED_QOS)
 
     def subscribe_events(self):
         from std_msgs.msg import String
 
         from resilient_mas_ros import topics
+        from resilient_mas_ros.nodes import qos
 
         self.node.create_subscription(String, topics.INJECTOR_EVENTS,
                                       lambda msg: self.events.append(json.loads(msg.data)),
-                                      topics.EVENTS_QOS)
+                                      qos.EVENTS_QOS)
 
     def wait_for_injector(self):
         from resilient_mas_ros import topics
@@ -174,9 +176,10 @@ class Client:
         from std_msgs.msg import String
 
         from resilient_mas_ros import topics
+        from resilient_mas_ros.nodes import qos
 
         self.cmd_pub = self.node.create_publisher(String, topics.INJECTOR_COMMAND,
-                                                  topics.COMMAND_QOS)
+                                                  qos.COMMAND_QOS)
         self.spin_until(lambda: self.cmd_pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT,
                         'the injector to match our command publisher')
         self.spin_until(lambda: self.node.count_publishers(topics.INJECTOR_EVENTS) > 0,
@@ -281,10 +284,11 @@ def test_injector_end_to_end(injector, client):
     from std_msgs.msg import String
 
     from resilient_mas_ros import topics
-    from resilient_mas_ros.msgs import joint_state
+    from resilient_mas_ros.nodes import qos
+    from resilient_mas_ros.nodes.node_support import joint_state
 
-    start_pub = client.node.create_publisher(String, topics.START, topics.LATCHED_QOS)
-    leader_pub = client.node.create_publisher(JointState, topics.LEADER_STATE, topics.STATE_QOS)
+    start_pub = client.node.create_publisher(String, topics.START, qos.LATCHED_QOS)
+    leader_pub = client.node.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
     start_pub.publish(String(data=json.dumps({'start_ns': START_NS, 'dt_ns': DT_NS})))
     client.spin_until(lambda: leader_pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT,
                       f'the injector subscription on {topics.LEADER_STATE}')

@@ -58,7 +58,9 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from resilient_mas_ros import msgs, topics
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import node_support as msgs
+    from resilient_mas_ros.nodes import qos
 
     procs = Procs(ros_env, tmp_path / 'logs')
     ctx = Context()
@@ -69,7 +71,7 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
     meas, truth, events, start, leader_t = {}, {}, [], {}, [0]
     try:
         node.create_subscription(String, topics.START,
-                                 lambda m: start.update(json.loads(m.data)), topics.LATCHED_QOS)
+                                 lambda m: start.update(json.loads(m.data)), qos.LATCHED_QOS)
 
         def stamp_k(m):
             return (msgs.ns_from_stamp(m.header.stamp) - start['start_ns']) // start['dt_ns']
@@ -78,18 +80,18 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         node.create_subscription(
             JointState, topics.follower_topic(2, topics.MEASURED_STATE),
             lambda m: meas.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
-            topics.STATE_QOS)
+            qos.STATE_QOS)
         node.create_subscription(
             JointState, topics.follower_topic(2, topics.EVAL_GROUND_TRUTH),
             lambda m: truth.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
-            topics.STATE_QOS)
+            qos.STATE_QOS)
         node.create_subscription(
             JointState, topics.LEADER_STATE,
             lambda m: start and leader_t.__setitem__(0, stamp_k(m) * start['dt_ns'] * 1e-9),
-            topics.STATE_QOS)
+            qos.STATE_QOS)
         node.create_subscription(String, topics.INJECTOR_EVENTS,
-                                 lambda m: events.append(json.loads(m.data)), topics.EVENTS_QOS)
-        cmd_pub = node.create_publisher(String, topics.INJECTOR_COMMAND, topics.COMMAND_QOS)
+                                 lambda m: events.append(json.loads(m.data)), qos.EVENTS_QOS)
+        cmd_pub = node.create_publisher(String, topics.INJECTOR_COMMAND, qos.COMMAND_QOS)
         start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0)
 
         def spin():

@@ -27,11 +27,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .. import topics
+from . import qos
 from ..core.errors import ScenarioError
 from ..core.fault_commands import CommandError, FaultBook, RunClock, command_id, parse_command
 from ..core.scenario import load_scenario
-from ..msgs import ns_from_stamp
-from .common import lock_parameters, resolve_scenario, run_node
+from .node_support import lock_parameters, ns_from_stamp, resolve_scenario, run_node
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
 
@@ -66,18 +66,18 @@ class FaultInjector(Node):
 
         self._fault_pubs = {
             a: self.create_publisher(String, topics.follower_topic(a, topics.FAULTS),
-                                     topics.LATCHED_QOS)
+                                     qos.LATCHED_QOS)
             for a in self.book.agents}
-        self._events = self.create_publisher(String, topics.INJECTOR_EVENTS, topics.EVENTS_QOS)
+        self._events = self.create_publisher(String, topics.INJECTOR_EVENTS, qos.EVENTS_QOS)
         for a in self.book.agents:
             self._publish_fault_set(a)
-        self.create_subscription(String, topics.START, self._on_start, topics.LATCHED_QOS)
+        self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
         # only the newest leader stamp matters ("now"): a depth-1 reader costs least
         self.create_subscription(JointState, topics.LEADER_STATE, self._on_leader,
-                                 topics.LATEST_QOS)
+                                 qos.LATEST_QOS)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         self.create_subscription(String, topics.INJECTOR_COMMAND, self._on_command,
-                                 topics.COMMAND_QOS)
+                                 qos.COMMAND_QOS)
         self.get_logger().info(
             f'scenario {self.scenario.name!r}: published the scheduled fault sets of '
             f'{self.book.num_followers} followers ({len(self.scenario.faults)} faults in all); '

@@ -14,14 +14,16 @@ from rclpy.node import Node
 from std_msgs.msg import Int64, String
 from sensor_msgs.msg import JointState
 
-from .. import msgs, topics
+from .. import topics
+from . import qos
+from . import node_support as msgs
 from ..core.agents import FollowerAgent
 from ..core.design import design_for
 from ..core.faults import make_fault
 from ..core.protocols import SHARED_MEANING
-from .common import (RunError, declare_run_parameters, decode_object, fail_run,
-                     load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
-                     start_subscription, watchdog_timer)
+from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
+                           load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                           start_subscription, watchdog_timer)
 
 
 class FollowerNode(Node):
@@ -80,13 +82,13 @@ class FollowerNode(Node):
         # realtime: (clock ns of the tick, steps done in it), kept only for trajectory_file
         self.ticks = []
 
-        q = topics.STATE_QOS
+        q = qos.STATE_QOS
         self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
         self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
         self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
         self.pub_prog = self.create_publisher(Int64, topics.PROGRESS, q)
-        self.pub_ready = self.create_publisher(String, topics.READY, topics.LATCHED_QOS)
+        self.pub_ready = self.create_publisher(String, topics.READY, qos.LATCHED_QOS)
         if self.publish_eval:
             self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
             self.pub_fault = self.create_publisher(JointState, topics.EVAL_FAULT, q)
@@ -96,11 +98,11 @@ class FollowerNode(Node):
                                      lambda m, j=j: self.on_shared(j, m), q)
             self.create_subscription(String, topics.follower_topic(j, topics.READY),
                                      lambda m, j=j: self.on_neighbor_ready(j, m),
-                                     topics.LATCHED_QOS)
+                                     qos.LATCHED_QOS)
         if self.pinned:
             self.create_subscription(JointState, topics.LEADER_STATE, self.on_leader, q)
         if self.use_injector:
-            self.create_subscription(String, topics.FAULTS, self.on_faults, topics.LATCHED_QOS)
+            self.create_subscription(String, topics.FAULTS, self.on_faults, qos.LATCHED_QOS)
         start_subscription(self, self.on_start)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)

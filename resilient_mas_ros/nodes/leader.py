@@ -13,11 +13,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from .. import msgs, topics
+from .. import topics
+from . import qos
+from . import node_support as msgs
 from ..core.agents import LeaderAgent
-from .common import (RunError, declare_run_parameters, decode_object, fail_run,
-                     load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
-                     watchdog_timer)
+from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
+                           load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                           watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -51,20 +53,20 @@ class LeaderNode(Node):
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
         self.last_move = None
-        self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, topics.STATE_QOS)
-        self.pub_start = self.create_publisher(String, topics.START, topics.LATCHED_QOS)
-        self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, topics.STATE_QOS)
+        self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
+        self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
+        self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.STATE_QOS)
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
-                                     lambda m, i=i: self.on_ready(i, m), topics.LATCHED_QOS)
+                                     lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
             if self.mode == 'lockstep':
                 self.create_subscription(Int64, topics.follower_topic(i, topics.PROGRESS),
                                          lambda m, i=i: self.on_progress(f'follower {i}', m),
-                                         topics.STATE_QOS)
+                                         qos.STATE_QOS)
         if self.mode == 'lockstep':
             for t in extra:
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
-                                         topics.STATE_QOS)
+                                         qos.STATE_QOS)
         lock_parameters(self)
         self.t_created = time.monotonic()
         self.protocol = None

@@ -15,10 +15,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64
 
-from .. import msgs, topics
+from .. import topics
+from . import qos
+from . import node_support as msgs
 from ..core.metrics import index_statistics, tracking_statistics
-from .common import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
-                     run_dt_ns, run_node, run_steps, start_subscription, watchdog_timer)
+from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
+                           run_dt_ns, run_node, run_steps, start_subscription, watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -52,7 +54,7 @@ class MonitorNode(Node):
         self.series_t, self.series_idx = [], []
         self.x0s, self.xs = [], []
         self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.dt_ns))))
-        q = topics.STATE_QOS
+        q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
         self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, q)

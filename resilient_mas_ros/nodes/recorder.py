@@ -25,7 +25,6 @@ Usage::
     python -m resilient_mas_ros.nodes.recorder --ros-args -p output:=runs/a.mcap \\
         -p scenario:=config/paper_theorem3.yaml
 """
-import importlib
 import json
 import os
 from pathlib import Path
@@ -51,6 +50,8 @@ from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
+from . import qos
+from .node_support import message_class
 
 # After a stop request the recorder keeps taking messages until the middleware is empty
 # (nothing new for DRAIN_QUIET s), but at most DRAIN_MAX s, as publishers may still be sending.
@@ -81,12 +82,6 @@ def subscription_qos(infos, depth):
         reliability=ReliabilityPolicy.RELIABLE if all(rel) else ReliabilityPolicy.BEST_EFFORT,
         durability=(DurabilityPolicy.TRANSIENT_LOCAL if all(dur)
                     else DurabilityPolicy.VOLATILE))
-
-
-def message_class(type_name):
-    """The Python message class of ``pkg/msg/Type``."""
-    pkg, name = msgdef.split_type_name(type_name)
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 class TopicSelection:
@@ -142,7 +137,7 @@ class RecorderNode(Node):
         # that topic is subscribed from the start.
         if self.selection(topics.INJECTOR_COMMAND):
             self._subscribe(topics.INJECTOR_COMMAND, ['std_msgs/msg/String'], [],
-                            topics.COMMAND_QOS)
+                            qos.COMMAND_QOS)
         self.create_timer(p['poll_interval'], self.poll_graph)
         self.poll_graph()
         self.get_logger().info(f'recording to {out}')
@@ -205,7 +200,7 @@ class RecorderNode(Node):
     @staticmethod
     def _resolve(key, value):
         if key == 'scenario':
-            from .common import resolve_scenario   # names in config/ work as elsewhere
+            from .node_support import resolve_scenario   # names in config/ work as elsewhere
             return Path(resolve_scenario(value))
         return Path(value)
 

@@ -26,12 +26,10 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from ..recording import msgdef
-from ..recording.cli import add_replay_arguments
 from ..recording.mcap_io import MESSAGE_ENCODING, RecordingError, RecordingReader
-from ..recording.playback import (PlaybackError, remap, run_start_ns, select_topics, START_TOPIC,
-                                  Timeline)
-from .common import linger
-from .recorder import message_class
+from ..recording.playback import (add_replay_arguments, PlaybackError, remap, run_start_ns,
+                                  select_topics, START_TOPIC, Timeline)
+from .node_support import linger, message_class
 
 CLOCK_TOPIC = '/clock'
 MIN_SLEEP = 0.0002   # s: shorter waits are busy enough to skip (sleep overhead is ~0.1 ms)

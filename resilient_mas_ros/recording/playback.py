@@ -10,9 +10,10 @@ start_ns``, clamped at 0) when the recording holds the run's start signal
 import json
 import re
 
+from .. import topics
 from .mcap_io import cdr_string
 
-START_TOPIC = '/mas/start'   # = topics.START; repeated here to keep this module ROS-free
+START_TOPIC = topics.START
 
 
 class PlaybackError(ValueError):
@@ -113,3 +114,31 @@ class Timeline:
         if self.run_start_ns is None:
             return pos
         return max(0, pos - self.run_start_ns)
+
+
+def add_replay_arguments(parser):
+    """Options of ``replay`` (shared by ``resilient-mas replay`` and the ``replay`` script)."""
+    parser.add_argument('file', metavar='FILE.mcap', help='recording to play')
+    parser.add_argument('--rate', type=float, default=1.0,
+                        help='speed factor (2 = twice as fast; default 1)')
+    parser.add_argument('--start-offset', type=float, default=0.0, metavar='SECONDS',
+                        help='start this many seconds after the first recorded message')
+    parser.add_argument('--loop', action='store_true', help='play again and again')
+    parser.add_argument('--topics', default='', metavar='REGEX',
+                        help='play only topics that fully match (default: all)')
+    parser.add_argument('--exclude', default='', metavar='REGEX',
+                        help='do not play topics that fully match')
+    parser.add_argument('--prefix', default='', metavar='NS',
+                        help='publish /t as NS/t (e.g. /replay), next to a live system')
+    parser.add_argument('--clock', type=float, nargs='?', const=40.0, default=0.0,
+                        metavar='HZ', help='publish /clock (rosgraph_msgs/Clock) at HZ '
+                        '(default 40 if given): scenario time if the recording holds the '
+                        'run start (/mas/start), else recorded time')
+    parser.add_argument('--delay', type=float, default=1.0, metavar='SECONDS',
+                        help='wait after creating the publishers, for discovery (default 1)')
+    parser.add_argument('--wait-subscribers', type=int, default=0, metavar='N',
+                        help='before playing, wait until every publisher has N subscribers')
+    parser.add_argument('--wait-timeout', type=float, default=20.0, metavar='SECONDS',
+                        help='give up waiting for subscribers after this long (error)')
+    parser.add_argument('--depth', type=int, default=10000,
+                        help='publisher history depth (default 10000)')

@@ -10,7 +10,7 @@ import rclpy
 from rclpy.duration import Duration
 from std_msgs.msg import String
 
-from resilient_mas_ros import topics
+from resilient_mas_ros.nodes import qos
 
 
 def main():
@@ -18,7 +18,7 @@ def main():
     timeout = float(sys.argv[3]) if len(sys.argv) > 3 else 20.0
     rclpy.init()
     node = rclpy.create_node('pub_once')
-    pub = node.create_publisher(String, topic, topics.COMMAND_QOS)
+    pub = node.create_publisher(String, topic, qos.COMMAND_QOS)
     deadline = time.monotonic() + timeout
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)

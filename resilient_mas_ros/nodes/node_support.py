@@ -1,24 +1,81 @@
-"""What every node of a run shares: parameters, scenario loading, start signal, spinning."""
+"""What the nodes share (ROS side): message conversions, parameters, scenario loading, start
+signal, spinning and shutdown, message classes by type name.
+
+Message layout: state-like messages are ``sensor_msgs/JointState``: ``name`` = component names,
+``position`` = values, ``header.stamp`` = run start + k dt (integer nanoseconds, so a reader
+recovers the scenario time ``t = (stamp - start_ns) / 1e9`` and the step ``k`` exactly).
+The functions below are the only place that knows that layout.
+"""
+import importlib
 import json
 import os
 from pathlib import Path
 import sys
 import time
 
+from builtin_interfaces.msg import Time
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .. import topics
 from ..core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
+from ..recording import msgdef
 from ..core.scenario import load_scenario
+from .qos import LATCHED_QOS
 
 MODES = ('lockstep', 'realtime')
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
 
 
+# -- messages ---------------------------------------------------------------------------------
+def stamp_from_ns(ns):
+    """builtin_interfaces/Time from integer nanoseconds."""
+    ns = int(ns)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def ns_from_stamp(stamp):
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def joint_state(names, values, stamp_ns, frame_id=''):
+    """JointState with ``position = values`` (any float array of len(names))."""
+    msg = JointState()
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def values(msg):
+    """``position`` of a JointState as a float ndarray."""
+    return np.asarray(msg.position, dtype=float)
+
+
+def estimate_names(labels, state_names):
+    """Component names of the estimates message: ``'<label>/<state>'``."""
+    return [f'{lb}/{s}' for lb in labels for s in state_names]
+
+
+def fault_names(state_names, input_names):
+    """Component names of the applied-fault message: ``sensor/<state>``, ``actuator/<input>``."""
+    return [f'sensor/{s}' for s in state_names] + [f'actuator/{u}' for u in input_names]
+
+
+def message_class(type_name):
+    """The Python message class of ``pkg/msg/Type``."""
+    pkg, name = msgdef.split_type_name(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+# -- runs -------------------------------------------------------------------------------------
 class RunError(RuntimeError):
     """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
 
@@ -143,7 +200,7 @@ def start_subscription(node, callback):
             node.get_logger().error(f'ignoring malformed start signal {msg.data!r}')
             return
         callback(d)
-    return node.create_subscription(String, topics.START, cb, topics.LATCHED_QOS)
+    return node.create_subscription(String, topics.START, cb, LATCHED_QOS)
 
 
 def make_executor():

@@ -1,0 +1,170 @@
+"""The package's seams: an acyclic import graph, one-way layers, ROS-free modules stay ROS-free.
+
+The import graph is read from the source with ``ast`` (every ``import``, also those inside
+functions), so a lazy import cannot hide an arrow. The layers (arrows point one way):
+
+    core  <-  topics, recording, plotting  <-  cli  <-  nodes (only nodes/ uses rclpy)
+
+with the named exceptions below: a CLI verb that itself starts a node may import it lazily.
+"""
+import ast
+import subprocess
+import sys
+
+import pytest
+
+from ros_procs import ROOT
+
+PKG = 'resilient_mas_ros'
+SRC = ROOT / PKG
+
+
+def _module_name(path):
+    rel = path.relative_to(ROOT).with_suffix('')
+    parts = list(rel.parts)
+    if parts[-1] == '__init__':
+        parts = parts[:-1]
+    return '.'.join(parts)
+
+
+MODULES = {_module_name(p): p for p in sorted(SRC.rglob('*.py'))}
+
+
+def _resolve(mod, node):
+    """Absolute names imported by one ast Import/ImportFrom node of module ``mod``."""
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    if node.level:
+        base = mod.split('.')
+        is_pkg = MODULES[mod].name == '__init__.py'
+        base = base[:len(base) - node.level + (1 if is_pkg else 0)]
+        prefix = '.'.join(base + ([node.module] if node.module else []))
+    else:
+        prefix = node.module
+    out = []
+    for a in node.names:
+        full = f'{prefix}.{a.name}'
+        out.append(full if full in MODULES else prefix)
+    return out
+
+
+def imports_of(mod):
+    """{imported name: first line} of every import in ``mod`` (module level or lazy)."""
+    tree = ast.parse(MODULES[mod].read_text(), str(MODULES[mod]))
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            for name in _resolve(mod, node):
+                out.setdefault(name, node.lineno)
+    return out
+
+
+def package_graph():
+    """{module: set of package modules it imports}."""
+    graph = {}
+    for mod in MODULES:
+        deps = set()
+        for name in imports_of(mod):
+            # the longest package module that the name is or lies in
+            while name and name not in MODULES:
+                name = name.rpartition('.')[0]
+            if name and name != mod and name != PKG:
+                deps.add(name)
+        graph[mod] = deps
+    return graph
+
+
+def _find_cycle(graph):
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == 1:
+                return stack[stack.index(d):] + [d]
+            if d not in state:
+                c = visit(d)
+                if c:
+                    return c
+        stack.pop()
+        state[m] = 2
+        return None
+
+    for m in sorted(graph):
+        if m not in state:
+            c = visit(m)
+            if c:
+                return c
+    return None
+
+
+def _in(mod, *prefixes):
+    return any(mod == f'{PKG}.{p}' or mod.startswith(f'{PKG}.{p}.') for p in prefixes)
+
+
+#: CLI modules that start a node themselves (so they may import nodes/ or rclpy, lazily)
+NODE_STARTING_CLI = {f'{PKG}.recording.cli': 'replay starts the replay node',
+                     f'{PKG}.cli_inject': 'inject is a short-lived ROS client'}
+#: modules outside nodes/ that use rclpy lazily, and why
+RCLPY_OUTSIDE_NODES = dict(NODE_STARTING_CLI)
+RCLPY_OUTSIDE_NODES[f'{PKG}.recording.analysis'] = 'decodes JointState with rclpy.serialization'
+
+_ROS_FREE_CLI = ('cli', 'cli_sim', 'cli_analysis', 'orchestrate')
+ROS_FREE = sorted(m for m in MODULES
+                  if (_in(m, 'core', 'recording', 'topics', *_ROS_FREE_CLI))
+                  and not (_in(m, 'cli') and m != f'{PKG}.cli')
+                  and m not in NODE_STARTING_CLI)
+
+
+def test_graph_sees_the_package():
+    """The graph builder finds the modules and their arrows (it could not fail otherwise)."""
+    g = package_graph()
+    assert f'{PKG}.core.simulator' in g and f'{PKG}.nodes.follower' in g
+    assert f'{PKG}.core.agents' in g[f'{PKG}.core.simulator']
+    assert f'{PKG}.topics' in g[f'{PKG}.nodes.follower']
+    assert _find_cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}}) == ['a', 'b', 'c', 'a']
+
+
+def test_import_graph_is_acyclic():
+    """No import cycle in the package, counting imports inside functions."""
+    cycle = _find_cycle(package_graph())
+    assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)
+
+
+def test_layers_point_one_way():
+    """core imports only core; nothing outside nodes/ imports nodes/ (except node-starting
+    CLI verbs); topics imports nothing of the package."""
+    bad = []
+    for mod, deps in package_graph().items():
+        for d in deps:
+            if _in(mod, 'core') and not _in(d, 'core'):
+                bad.append(f'{mod} -> {d} (core must import only core)')
+            if _in(d, 'nodes') and not _in(mod, 'nodes') and mod not in NODE_STARTING_CLI:
+                bad.append(f'{mod} -> {d} (only nodes/ and node-starting CLI verbs)')
+        if mod == f'{PKG}.topics' and deps:
+            bad.append(f'{mod} imports {sorted(deps)} (topic names depend on nothing)')
+    assert not bad, '\n'.join(sorted(bad))
+
+
+def test_rclpy_only_in_nodes():
+    """rclpy (and ROS message packages) are imported by nodes/ only, and by the named few."""
+    ros = ('rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'builtin_interfaces',
+           'rcl_interfaces', 'rosgraph_msgs')
+    bad = []
+    for mod in MODULES:
+        if _in(mod, 'nodes') or mod in RCLPY_OUTSIDE_NODES:
+            continue
+        for name, line in imports_of(mod).items():
+            if name.split('.')[0] in ros:
+                bad.append(f'{mod}:{line} imports {name}')
+    assert not bad, '\n'.join(bad)
+
+
+@pytest.mark.parametrize('module', ROS_FREE)
+def test_module_imports_without_rclpy(module):
+    """``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every ROS-free
+    module: core, topics, recording, the CLI modules that do not start nodes."""
+    code = f"import {module}, sys; assert 'rclpy' not in sys.modules, 'rclpy was imported'"
+    res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'
