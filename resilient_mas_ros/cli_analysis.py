@@ -2,6 +2,8 @@
 import json
 import sys
 
+from .core.metrics import ratio_to_standard
+
 
 def register(sub):
     """Add the ``plot`` and ``report`` subcommands."""
@@ -44,8 +46,7 @@ def cmd_report(args):
         main = [r for r in reps if r['protocol'] != 'standard']
         if std and main and 'index_mean_last_third' in std[0] and \
                 'index_mean_last_third' in main[0]:
-            obj['ratio_to_standard'] = main[0]['index_mean_last_third'] / \
-                std[0]['index_mean_last_third']
+            obj['ratio_to_standard'] = ratio_to_standard(main[0], std[0])
         print(json.dumps(obj))
     else:
         print_report(reps)

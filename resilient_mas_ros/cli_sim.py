@@ -7,6 +7,7 @@ import sys
 import numpy as np
 
 from .core.design import compute_design, design_for
+from .core.metrics import ratio_to_standard
 from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
 from .core.sanity import check_finite_run
@@ -176,8 +177,7 @@ def cmd_simulate(args):
         obj.update({k: rows[0][k] for k in ('index_mean_last_third', 'index_final')})
         if len(rows) > 1:
             obj['standard'] = {k: rows[1][k] for k in ('index_mean_last_third', 'index_final')}
-            obj['ratio_to_standard'] = rows[0]['index_mean_last_third'] / \
-                rows[1]['index_mean_last_third']
+            obj['ratio_to_standard'] = ratio_to_standard(rows[0], rows[1])
         print(json.dumps(obj, allow_nan=False))
         return 0
     print(f'scenario {sc.name}: {sc.num_followers} followers, dt = {sc.dt} s, '
@@ -185,7 +185,7 @@ def cmd_simulate(args):
     print_table(rows)
     if len(rows) > 1:
         print(f'ratio {sc.protocol} / standard (mean over last third): '
-              f'{rows[0]["index_mean_last_third"] / rows[1]["index_mean_last_third"]:.3f}')
+              f'{ratio_to_standard(rows[0], rows[1]):.3f}')
     if args.out:
         print(f'wrote time series and {png}')
     return 0

@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 
+from .core.metrics import ratio_to_standard
 from .core.protocols import PROTOCOLS
 from .core.scenario import load_scenario
 
@@ -382,8 +383,7 @@ def _main(args):
     if len(results) > 1:
         std = results[1]
         obj['standard'] = {k: std.get(k) for k in ('index_mean_last_third', 'index_final')}
-        obj['ratio_to_standard'] = results[0]['index_mean_last_third'] / \
-            std['index_mean_last_third']
+        obj['ratio_to_standard'] = ratio_to_standard(results[0], std)
         print(f'ratio {sc.protocol} / standard (mean over last third): '
               f'{obj["ratio_to_standard"]:.3f}')
     obj['runs'] = results

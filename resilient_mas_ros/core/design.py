@@ -23,6 +23,7 @@ from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 from .errors import DesignError, UnsafePathError
+from .protocols import protocol_class
 from .safe_files import is_within, read_json_file, write_json_file
 
 HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
@@ -590,14 +591,12 @@ def _verify_loaded(d, path, K, F_o, P_s, A, settings):
                               + '; '.join(cert.reasons))
 
 
-HINF_PROTOCOLS = ('theorem2', 'theorem3', 'theorem4')
-
-
 def design_for(scenario, protocol=None, progress=None):
-    """The design a run of ``scenario`` needs (H-infinity gains required for Theorems 2-4)."""
+    """The design a run of ``scenario`` needs (H-infinity gains required when the protocol
+    uses them, as its registry entry says)."""
     protocol = protocol or scenario.protocol
     return compute_design(scenario.plant, scenario.graph, scenario.design,
-                          need_hinf=protocol in HINF_PROTOCOLS, progress=progress)
+                          need_hinf=protocol_class(protocol).needs_hinf(), progress=progress)
 
 
 def _is_design_dict(obj):

@@ -1,5 +1,15 @@
-"""Performance index of the paper (section 5) and tracking-error statistics."""
+"""Performance index of the paper (section 5), its statistics and the ratio to the standard run.
+
+The one home of: the index formula (:func:`performance_index` for a series,
+:func:`index_sample` for one step, as the live monitor scores it), the "last third" window
+(:func:`last_third`) and the ratio proposed / standard (:func:`ratio_to_standard`).
+"""
 import numpy as np
+
+#: the scored window of a run is t >= LAST_THIRD_FROM * t_end (the paper's steady state)
+LAST_THIRD_FROM = 2.0 / 3.0
+#: the statistic the ratio to the standard protocol compares
+RATIO_KEY = 'index_mean_last_third'
 
 
 def performance_index(x, x0, components):
@@ -21,11 +31,28 @@ def performance_index(x, x0, components):
     return np.abs(x[:, :, comps] - x0[None, :, comps]).sum(axis=(0, 2))
 
 
+def index_sample(xs, x0, components):
+    """The index at one step: ``xs`` (N, n) follower states, ``x0`` (n,) the leader's."""
+    comps = list(components)
+    return float(np.abs(xs[:, comps] - x0[comps]).sum())
+
+
+def last_third(t):
+    """Boolean mask of the samples of ``t`` in the last third of the run (``t >= 2 t_end / 3``)."""
+    t = np.asarray(t)
+    return t >= LAST_THIRD_FROM * t[-1] - 1e-12
+
+
+def ratio_to_standard(proposed, standard, key=RATIO_KEY):
+    """``proposed[key] / standard[key]`` of two statistics dicts (index mean over the last
+    third by default): below 1 means the proposed protocol tracks better."""
+    return proposed[key] / standard[key]
+
+
 def index_statistics(t, index):
     """Summary of an index time series; ``last third`` is ``t >= 2 t_end / 3``."""
-    t = np.asarray(t)
     index = np.asarray(index)
-    last = t >= (2.0 / 3.0) * t[-1] - 1e-12
+    last = last_third(t)
     return {
         'index_mean_last_third': float(np.mean(index[last])),
         'index_max_last_third': float(np.max(index[last])),
@@ -41,8 +68,7 @@ def tracking_statistics(t, x, x0, components):
 
     Returns a list (one dict per follower) with ``rms_last_third`` and ``final`` per component.
     """
-    t = np.asarray(t)
-    last = t >= (2.0 / 3.0) * t[-1] - 1e-12
+    last = last_third(t)
     comps = list(components)
     out = []
     for i in range(x.shape[0]):

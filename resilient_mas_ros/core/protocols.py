@@ -12,22 +12,88 @@ is exactly the exchange semantics of the distributed system: at step k every age
 ``s_i[k]``, then computes ``u_i[k]`` from the step-k data it holds and advances to k+1.
 
 Protocol states start at zero (paper section 5).
+
+The registry: every protocol class states its ``name``, what its shared vector means
+(``shared_meaning``: neighbors refuse a mismatch), the design gains it needs (``gains``) and the
+fault estimates it publishes (``estimates``), and is registered with :func:`register_protocol`.
+:data:`PROTOCOLS` and :data:`SHARED_MEANING` are live views of that one registry; adding a
+protocol is a new class here with the decorator (see the README's "Extending" section).
 """
+from collections.abc import Iterator, Mapping, Sequence
+from typing import TypeVar
+
 import numpy as np
 
-from .errors import ProtocolInputError
+from .errors import DesignError, ProtocolInputError
 from .plant import zoh_block
 
-PROTOCOLS = ('standard', 'theorem1', 'theorem2', 'theorem3', 'theorem4')
+#: Design gains that exist only when the H-infinity design succeeded (Lemma 1).
+HINF_GAINS = ('F1', 'F2', 'P_F2')
 
-# What each protocol's shared vector s_i is, so that neighbors can refuse a mismatch.
-SHARED_MEANING = {
-    'standard': 'measurement',        # xbar_i
-    'theorem1': 'leader_observer',    # r_i
-    'theorem2': 'state_observer',     # xhat_i
-    'theorem3': 'state_observer',
-    'theorem4': 'state_observer',
-}
+
+P = TypeVar('P', bound=type)
+_REGISTRY: dict = {}
+
+
+def register_protocol(cls: P) -> P:
+    """Class decorator: add a protocol class to the registry (its ``name`` must be new)."""
+    for attr in ('name', 'shared_meaning'):
+        if not isinstance(getattr(cls, attr, None), str) or not getattr(cls, attr):
+            raise TypeError(f'protocol class {cls.__name__} needs a non-empty {attr!r}')
+    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
+        raise ValueError(f'protocol {cls.name!r} is registered already '
+                         f'({_REGISTRY[cls.name].__name__})')
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def unregister_protocol(name: str) -> None:
+    """Remove a protocol from the registry (for protocols registered at test time)."""
+    _REGISTRY.pop(name, None)
+
+
+def protocol_class(name: str) -> type:
+    """The registered class of protocol ``name``; ValueError naming the choices otherwise."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ValueError(f'unknown protocol {name!r}; choose one of {tuple(_REGISTRY)}') \
+            from None
+
+
+class _Names(Sequence):
+    """Live tuple-like view of the registered protocol names, in registration order."""
+
+    def __getitem__(self, i):
+        return tuple(_REGISTRY)[i]
+
+    def __len__(self) -> int:
+        return len(_REGISTRY)
+
+    def __contains__(self, name) -> bool:
+        return isinstance(name, str) and name in _REGISTRY
+
+    def __repr__(self) -> str:
+        return repr(tuple(_REGISTRY))
+
+
+class _Meanings(Mapping):
+    """Live view ``{protocol name: shared_meaning}`` of the registry."""
+
+    def __getitem__(self, name: str) -> str:
+        return _REGISTRY[name].shared_meaning
+
+    def __iter__(self) -> Iterator:
+        return iter(_REGISTRY)
+
+    def __len__(self) -> int:
+        return len(_REGISTRY)
+
+
+#: the registered protocol names (a live view: a protocol registered later is in it)
+PROTOCOLS: Sequence = _Names()
+#: what each protocol's shared vector s_i is, so that neighbors can refuse a mismatch
+SHARED_MEANING: Mapping = _Meanings()
 
 
 class LinearProtocol:
@@ -46,11 +112,16 @@ class LinearProtocol:
         Step in seconds.
     """
 
-    name = None
+    #: the protocol's name (scenario files, parameters, messages' frame_id)
+    name: str = ''
+    #: what the shared vector s_i is (neighbors must share the same thing)
+    shared_meaning: str = ''
+    #: the Design attributes the protocol uses (H-infinity ones: see HINF_GAINS)
+    gains: tuple = ('K', 'c')
     #: names of the blocks of z, each of size n; estimates are a subset
-    state_blocks = ()
+    state_blocks: tuple = ()
     #: block name -> estimate label published for evaluation
-    estimates = {}
+    estimates: dict = {}
 
     def __init__(self, design, plant, in_weights, pin, dt):
         self.n = plant.n
@@ -59,6 +130,7 @@ class LinearProtocol:
         self.pin = float(pin)
         self.dt = float(dt)
         self.deg = sum(self.in_weights.values())
+        self.check_design(design)
         n = self.n
         Az, Bw, Cu, Du, Cs, Ds = self._continuous(design, plant)
         self.nz = Az.shape[0]
@@ -73,6 +145,26 @@ class LinearProtocol:
         self._est = [(self.estimates[b], slice(k * n, (k + 1) * n))
                      for k, b in enumerate(self.state_blocks) if b in self.estimates]
         self._nbr = tuple(self.in_weights.items())
+
+    @classmethod
+    def needs_hinf(cls) -> bool:
+        """True when the protocol uses the H-infinity gains (F1, F2 or P_F2)."""
+        return bool(set(cls.gains) & set(HINF_GAINS))
+
+    @classmethod
+    def estimate_labels(cls) -> list:
+        """Labels of the fault estimates the protocol publishes, in publication order."""
+        return [cls.estimates[b] for b in cls.state_blocks if b in cls.estimates]
+
+    @classmethod
+    def check_design(cls, design) -> None:
+        """Raise DesignError when ``design`` lacks a gain this protocol needs."""
+        if cls.needs_hinf():
+            design.require_hinf(cls.name)
+        missing = [g for g in cls.gains if getattr(design, g, None) is None]
+        if missing:
+            raise DesignError(f'protocol {cls.name} needs the gains {missing}, which the design '
+                              'does not hold')
 
     # -- to be provided by subclasses -------------------------------------------------------
     def _continuous(self, design, plant):
@@ -156,10 +248,12 @@ class LinearProtocol:
         return n, np.eye(n), np.zeros((n, n)), self.pin, self.deg + self.pin
 
 
+@register_protocol
 class Standard(LinearProtocol):
     """Eq. (5): ``u_i = c K (sum_j a_ij (xbar_j - xbar_i) + g_i (x_0 - xbar_i))``; shares xbar."""
 
     name = 'standard'
+    shared_meaning = 'measurement'        # xbar_i
 
     def _continuous(self, design, plant):
         n, I, Z, g, dg = self._blocks()
@@ -169,6 +263,7 @@ class Standard(LinearProtocol):
                 np.zeros((n, 0)), np.hstack([I, Z, Z]))
 
 
+@register_protocol
 class Theorem1(LinearProtocol):
     """Eqs. (6)-(9), adaptive, sensor faults; z = [xhat, r, dhat_s]; shares r.
 
@@ -179,6 +274,8 @@ class Theorem1(LinearProtocol):
     """
 
     name = 'theorem1'
+    shared_meaning = 'leader_observer'    # r_i
+    gains = ('K', 'c', 'F_o', 'P_s', 'a_s')
     state_blocks = ('xhat', 'r', 'dhat_s')
     estimates = {'dhat_s': 'd_s_hat'}
 
@@ -199,6 +296,7 @@ class Theorem1(LinearProtocol):
         return Az, Bw, Cu, Du, Cs, np.zeros((n, 3 * n))
 
 
+@register_protocol
 class Theorem2(LinearProtocol):
     """Eqs. (23)-(27), H-infinity, sensor faults; z = [xhat, delta_hat]; shares xhat.
 
@@ -207,11 +305,12 @@ class Theorem2(LinearProtocol):
     """
 
     name = 'theorem2'
+    shared_meaning = 'state_observer'     # xhat_i
+    gains = ('K', 'c', 'F1', 'F2')
     state_blocks = ('xhat', 'delta_hat')
     estimates = {'delta_hat': 'delta_s_hat'}
 
     def _hinf_parts(self, design, plant):
-        design.require_hinf(self.name)
         n, I, Z, g, dg = self._blocks()
         A, B = plant.A, plant.B
         cK = design.c * design.K
@@ -230,12 +329,14 @@ class Theorem2(LinearProtocol):
         return self._hinf_parts(design, plant)
 
 
+@register_protocol
 class Theorem4(Theorem2):
     """Eqs. (38)-(42): the Theorem 2 protocol, actuator fault treated as a disturbance."""
 
     name = 'theorem4'
 
 
+@register_protocol
 class Theorem3(Theorem2):
     """Eqs. (31)-(36), adaptive, sensor + actuator faults; z = [xhat, delta_hat, dhat_a].
 
@@ -244,6 +345,7 @@ class Theorem3(Theorem2):
     """
 
     name = 'theorem3'
+    gains = ('K', 'c', 'F1', 'F2', 'P_F2', 'a_d')
     state_blocks = ('xhat', 'delta_hat', 'dhat_a')
     estimates = {'delta_hat': 'delta_s_hat', 'dhat_a': 'd_a_hat'}
 
@@ -261,13 +363,7 @@ class Theorem3(Theorem2):
         return Az, Bw, Cu, Du2, Cs, Ds2
 
 
-_CLASSES = {c.name: c for c in (Standard, Theorem1, Theorem2, Theorem3, Theorem4)}
-
-
 def make_protocol(name, design, plant, graph, agent_id, dt):
     """Build the protocol object of follower ``agent_id`` from the graph's local view."""
-    try:
-        cls = _CLASSES[name]
-    except KeyError:
-        raise ValueError(f'unknown protocol {name!r}; choose one of {PROTOCOLS}') from None
-    return cls(design, plant, graph.in_neighbors(agent_id), graph.pin(agent_id), dt)
+    return protocol_class(name)(design, plant, graph.in_neighbors(agent_id),
+                                graph.pin(agent_id), dt)

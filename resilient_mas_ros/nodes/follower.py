@@ -20,7 +20,6 @@ from . import node_support as msgs
 from ..core.agents import FollowerAgent
 from ..core.design import design_for
 from ..core.faults import make_fault
-from ..core.protocols import SHARED_MEANING
 from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
                            load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
                            start_subscription, watchdog_timer)
@@ -131,7 +130,7 @@ class FollowerNode(Node):
         self.announced_ready = ready
         self.pub_ready.publish(String(data=json.dumps({
             'agent': self.agent_id, 'protocol': self.protocol,
-            'shared': SHARED_MEANING[self.protocol], 'mode': self.mode,
+            'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
             'steps': self.K, 'dt_ns': self.dt_ns, 'ready': ready})))
 
     def on_neighbor_ready(self, j, msg):
@@ -139,7 +138,7 @@ class FollowerNode(Node):
         if d is None:
             return
         self.nbr_ready[j] = d
-        mine = SHARED_MEANING[self.protocol]
+        mine = self.agent.protocol.shared_meaning
         if d.get('shared') != mine or d.get('protocol') != self.protocol:
             self.fail(f'follower {self.agent_id} runs protocol {self.protocol} but its '
                       f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '

@@ -18,7 +18,7 @@ from std_msgs.msg import Int64
 from .. import topics
 from . import qos
 from . import node_support as msgs
-from ..core.metrics import index_statistics, tracking_statistics
+from ..core.metrics import index_sample, index_statistics, tracking_statistics
 from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
                            run_dt_ns, run_node, run_steps, start_subscription, watchdog_timer)
 
@@ -92,7 +92,7 @@ class MonitorNode(Node):
             d = self.buf.pop(self.k)
             x0 = d[0]
             xs = np.array([d[i] for i in range(1, self.N + 1)])
-            index = float(np.abs(xs[:, self.comps] - x0[self.comps]).sum())
+            index = index_sample(xs, x0, self.comps)
             st = self.start_ns + self.k * self.dt_ns
             self.series_t.append(self.k * self.dt_ns * 1e-9)
             self.series_idx.append(index)

@@ -12,6 +12,8 @@ import numpy as np
 import yaml
 
 from .. import topics
+from ..core.metrics import (index_statistics, last_third, performance_index,
+                            ratio_to_standard, tracking_statistics)
 from .mcap_io import DESIGN_ATTACHMENT, RecordingReader, SCENARIO_ATTACHMENT, cdr_string
 
 
@@ -127,7 +129,7 @@ def load_run(path):
                     arr[i - 1, k] = v[li * n:(li + 1) * n]
             estimates[lb] = arr
     comps = list(start['index_components'])
-    index = np.abs(x[:, :, comps] - x0[None, :, comps]).sum(axis=(0, 2))   # NaN if missing
+    index = performance_index(x, x0, comps)   # NaN where a sample is missing
     scen = summ.attachments.get(SCENARIO_ATTACHMENT, b'').decode('utf-8', 'replace')
     design = summ.attachments.get(DESIGN_ATTACHMENT)
     return RunSeries(
@@ -171,7 +173,7 @@ def estimate_errors(run):
                 F_o = compute_design(sc.plant, sc.graph, sc.design).F_o
         except ValueError:
             pass
-    last = run.t >= (2.0 / 3.0) * run.t[-1] - 1e-12
+    last = last_third(run.t)
     pairs = []
     if 'delta_s_hat' in run.estimates:
         pairs.append(('delta_s_hat', 'delta_s', run.estimates['delta_s_hat'], run.delta_s))
@@ -212,8 +214,6 @@ def fault_onsets(run):
 
 def report(run):
     """JSON-ready report of one run."""
-    from ..core.metrics import index_statistics, tracking_statistics
-
     ok = _valid(run)
     rep = {'file': run.path, 'protocol': run.protocol, 'mode': run.mode,
            'scenario': run.scenario_name, 'seed': run.start.get('seed'),
@@ -265,7 +265,7 @@ def print_report(reps, file=None):
         for r in reps:
             if base and r['protocol'] != 'standard' and 'index_mean_last_third' in r:
                 print(f'ratio {r["protocol"]} / standard (mean over last third): '
-                      f'{r["index_mean_last_third"] / base[0]["index_mean_last_third"]:.3f}',
+                      f'{ratio_to_standard(r, base[0]):.3f}',
                       file=f)
 
 
