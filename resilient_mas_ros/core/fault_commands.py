@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import json
 import math
 
-from .faults import CHANNELS, FaultSpecError, make_fault
+from .faults import CHANNELS, FaultSpecError, make_fault, replace_or_add, resolve_components
 
 COMMANDS = ('set', 'clear')
 ONSET_TOLERANCE = 1e-9
@@ -224,26 +224,6 @@ def _channel(v, allow_all):
     return v
 
 
-def _components(v, names):
-    """Map component names to 0-based indices; range and type checks are make_fault's."""
-    if v == 'all':
-        return 'all'
-    if isinstance(v, (str, int)) and not isinstance(v, bool):
-        v = [v]
-    if not isinstance(v, list):
-        raise CommandError("components must be 'all', a component name or index, or a list of "
-                           f'them, got {v!r}')
-    out = []
-    for c in v:
-        if isinstance(c, str):
-            if c not in names:
-                raise CommandError(f'unknown component {c!r}; names are {list(names)}')
-            out.append(names.index(c))
-        else:
-            out.append(c)
-    return out
-
-
 def _parse_set(obj, plant, num_followers, now):
     if 'agent' not in obj:
         raise CommandError("set needs 'agent'")
@@ -255,7 +235,10 @@ def _parse_set(obj, plant, num_followers, now):
                   else (plant.input_names, plant.m))
     spec = {k: v for k, v in obj.items() if k not in _SET_KEYS}
     if 'components' in spec:
-        spec['components'] = _components(spec['components'], names)
+        try:
+            spec['components'] = resolve_components(spec['components'], names)
+        except FaultSpecError as exc:
+            raise CommandError(str(exc)) from None
     if 'onset' in spec:
         onset = spec['onset']
         if isinstance(onset, bool) or not isinstance(onset, (int, float)):
@@ -375,10 +358,8 @@ class FaultBook:
     def _put(self, agent, channel, spec):
         # Specs may be shared between agents (scenario entries with agents: all): copy.
         spec = copy.deepcopy(spec)
-        comps = set(spec['components'])
-        lst = self._faults[(agent, channel)]
-        lst[:] = [f for f in lst if set(f['components']) != comps]
-        lst.append(spec)
+        key = (agent, channel)
+        self._faults[key] = replace_or_add(self._faults[key], spec, lambda s: s['components'])
 
     def apply(self, command):
         """Apply a parsed command; returns the sorted ids of the agents whose set changed.

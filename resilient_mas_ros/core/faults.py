@@ -255,6 +255,39 @@ def make_fault(spec, dim, where='', value_limit=None):
     return Fault(prof, tuple(comps), params, onset, duration, dim)
 
 
+def resolve_components(v, names, none_is_all=False):
+    """Component names to 0-based indices: one name or index, a list of them, or ``'all'``.
+
+    ``'all'`` (and None when ``none_is_all``) stays ``'all'``; indices pass through unchecked
+    (their range is :func:`make_fault`'s to check). Raises FaultSpecError for anything else or
+    an unknown name. ``names`` are the channel's component names (plant state or input names).
+    """
+    if v == 'all' or (v is None and none_is_all):
+        return 'all'
+    if isinstance(v, (str, int)) and not isinstance(v, bool):
+        v = [v]
+    if not isinstance(v, list):
+        raise FaultSpecError("components must be 'all', a component name or index, or a list of "
+                             f'them, got {v!r}')
+    out = []
+    for c in v:
+        if isinstance(c, str):
+            if c not in names:
+                raise FaultSpecError(f'unknown component {c!r}; names are {list(names)}')
+            out.append(names.index(c))
+        else:
+            out.append(c)
+    return out
+
+
+def replace_or_add(faults, new, components=lambda f: f.components):
+    """The rule of ``set``: ``faults`` without those on the same component set as ``new``, then
+    ``new``. ``components(f)`` gives a fault's components (Fault objects by default; pass
+    ``lambda s: s['components']`` for spec dicts)."""
+    comps = set(components(new))
+    return [f for f in faults if set(components(f)) != comps] + [new]
+
+
 def json_key(spec):
     """Canonical JSON text of a fault spec (for equality of specs)."""
     return json.dumps(spec, sort_keys=True)
@@ -274,8 +307,7 @@ class FaultChannel:
 
     def set(self, fault):
         """Add ``fault``, replacing any existing fault with the same component set."""
-        self.faults = [f for f in self.faults if set(f.components) != set(fault.components)]
-        self.faults.append(fault)
+        self.faults = replace_or_add(self.faults, fault)
 
     def clear(self):
         """Remove every fault of this channel."""

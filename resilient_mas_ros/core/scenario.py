@@ -5,7 +5,7 @@
 naming the key (e.g. ``graph.adjacency``), never a traceback from deep inside. See
 config/paper_theorem3.yaml for a commented example of every key.
 """
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 import math
 from pathlib import Path
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from .design import DesignSettings, HINF_METHODS
 from .errors import GraphError, ScenarioError
-from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault
+from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
 from .graph import GENERATORS, MAX_FOLLOWERS, generate_graph, make_graph
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
@@ -27,6 +27,9 @@ MAX_RATE = 10_000.0              # Hz, realtime
 MAX_ABS = 1e9                    # any number in a scenario file (weights, gains, c, ...)
 MAX_INITIAL_ABS = 1e6            # initial-state bounds and vectors
 MAX_HINF_MAXITER = 100_000     # and design.hinf.time_budget (default 600 s) bounds the time
+
+# Defaults of the design keys: the DesignSettings field defaults (their one home).
+_DESIGN_DEFAULTS = {f.name: f.default for f in fields(DesignSettings)}
 
 TOP_KEYS = ('name', 'description', 'plant', 'graph', 'protocol', 'design', 'faults', 'initial',
             'simulation', 'metrics', 'limits')
@@ -253,21 +256,21 @@ def _design(d, n, m):
     h = _mapping(d.get('hinf'), 'design.hinf')
     _check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
                                    'maxiter', 'time_budget'))
-    method = h.get('method', 'pole_placement')
+    method = h.get('method', _DESIGN_DEFAULTS['hinf_method'])
     if method not in HINF_METHODS:
         raise ScenarioError('design.hinf.method', f'must be one of {HINF_METHODS}, got {method!r}')
-    start = h.get('start', 'pole_placement')
+    start = h.get('start', _DESIGN_DEFAULTS['hinf_start'])
     if start not in ('pole_placement', 'zero'):
         raise ScenarioError('design.hinf.start',
                             f"must be 'pole_placement' or 'zero', got {start!r}")
-    maxiter = h.get('maxiter', 4000)
+    maxiter = h.get('maxiter', _DESIGN_DEFAULTS['hinf_maxiter'])
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ScenarioError('design.hinf.maxiter',
                             f'must be a positive integer, got {_short(maxiter)}')
     if maxiter > MAX_HINF_MAXITER:
         raise ScenarioError('design.hinf.maxiter',
                             f'must be at most {MAX_HINF_MAXITER}, got {maxiter}')
-    alc = d.get('allow_low_coupling', False)
+    alc = d.get('allow_low_coupling', _DESIGN_DEFAULTS['allow_low_coupling'])
     if not isinstance(alc, bool):
         raise ScenarioError('design.allow_low_coupling', f'must be true or false, got {alc!r}')
     gamma = h.get('gamma')
@@ -283,18 +286,20 @@ def _design(d, n, m):
         Q_F2=_matrix(d.get('Q_F2'), 'design.Q_F2', (2 * n, 2 * n), spd=True),
         Qbar=_matrix(h.get('Qbar'), 'design.hinf.Qbar', (2 * n, 2 * n), spd=True),
         Rbar=_matrix(h.get('Rbar'), 'design.hinf.Rbar', (2 * n, 2 * n), spd=True),
-        c=_number(d.get('c', 15.0), 'design.c', positive=True),
+        c=_number(d.get('c', _DESIGN_DEFAULTS['c']), 'design.c', positive=True),
         allow_low_coupling=alc,
-        a_s=_number(d.get('a_s', 0.1), 'design.a_s', positive=True),
-        a_d=_number(d.get('a_d', 0.1), 'design.a_d', positive=True),
+        a_s=_number(d.get('a_s', _DESIGN_DEFAULTS['a_s']), 'design.a_s', positive=True),
+        a_d=_number(d.get('a_d', _DESIGN_DEFAULTS['a_d']), 'design.a_d', positive=True),
         hinf_method=method,
-        hinf_omega=_number(h.get('omega', 1.0), 'design.hinf.omega', positive=True),
-        hinf_zeta=_number(h.get('zeta', 0.9), 'design.hinf.zeta', positive=True),
+        hinf_omega=_number(h.get('omega', _DESIGN_DEFAULTS['hinf_omega']), 'design.hinf.omega',
+                           positive=True),
+        hinf_zeta=_number(h.get('zeta', _DESIGN_DEFAULTS['hinf_zeta']), 'design.hinf.zeta',
+                          positive=True),
         hinf_gamma=None if gamma is None else _number(gamma, 'design.hinf.gamma', positive=True),
         hinf_start=start,
         hinf_maxiter=maxiter,
-        hinf_time_budget=_number(h.get('time_budget', 600.0), 'design.hinf.time_budget',
-                                 positive=True),
+        hinf_time_budget=_number(h.get('time_budget', _DESIGN_DEFAULTS['hinf_time_budget']),
+                                 'design.hinf.time_budget', positive=True),
         gains_file=gains_file,
     )
 
@@ -331,22 +336,11 @@ def _random_agents(v, key, N):
 
 
 def _components(v, key, names):
-    """Map names or 0-based indices to indices."""
-    if v == 'all' or v is None:
-        return 'all'
-    if isinstance(v, (int, str)) and not isinstance(v, bool):
-        v = [v]
-    if not isinstance(v, list):
-        raise ScenarioError(key, "must be 'all' or a list of component indices or names")
-    out = []
-    for c in v:
-        if isinstance(c, str):
-            if c not in names:
-                raise ScenarioError(key, f'unknown component {c!r}; names are {list(names)}')
-            out.append(names.index(c))
-        else:
-            out.append(c)
-    return out
+    """Map names or 0-based indices to indices (``'all'`` and None stay ``'all'``)."""
+    try:
+        return resolve_components(v, names, none_is_all=True)
+    except FaultSpecError as exc:
+        raise ScenarioError(key, str(exc)) from None
 
 
 def _faults(lst, plant, N, value_limit=None):
