@@ -8,6 +8,8 @@ import argparse
 import importlib
 import sys
 
+from .core.errors import ResilientMasError
+
 SUBCOMMAND_MODULES = (
     'resilient_mas_ros.cli_sim',        # design, simulate
     'resilient_mas_ros.cli_inject',     # inject
@@ -37,13 +39,11 @@ def build_parser():
 
 def main(argv=None):
     """Entry point of the ``resilient-mas`` console script."""
-    from .core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, DesignError, GraphError, UnsafePathError, OSError) as exc:
+    except (ResilientMasError, OSError) as exc:
         msg = ' '.join(str(exc).split())   # one line, always (solver messages span several)
         print(f'resilient-mas {args.command}: error: {msg}', file=sys.stderr)
         return 2

@@ -168,3 +168,24 @@ def test_module_imports_without_rclpy(module):
     code = f"import {module}, sys; assert 'rclpy' not in sys.modules, 'rclpy was imported'"
     res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'
+
+
+def test_every_error_has_the_common_root():
+    """Every exception class of the package derives from ResilientMasError and a builtin."""
+    import importlib
+    import inspect
+
+    from resilient_mas_ros.core.errors import ResilientMasError
+
+    found = []
+    for mod in MODULES:
+        m = importlib.import_module(mod)
+        for _, cls in inspect.getmembers(m, inspect.isclass):
+            if cls.__module__ == mod and issubclass(cls, BaseException) \
+                    and not issubclass(cls, Warning) and cls is not ResilientMasError:
+                found.append(cls)
+                assert issubclass(cls, ResilientMasError), f'{mod}.{cls.__name__}: no common root'
+                builtin = [b for b in cls.__mro__[1:] if b.__module__ == 'builtins'
+                           and b not in (Exception, BaseException, object)]
+                assert builtin, f'{mod}.{cls.__name__} subclasses no specific builtin error'
+    assert len(found) >= 12, [c.__name__ for c in found]

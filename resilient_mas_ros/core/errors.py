@@ -1,7 +1,16 @@
-"""Exceptions of the numeric core. Each subclasses a builtin so callers can catch broadly."""
+"""The exceptions of the package: one root, :class:`ResilientMasError`.
+
+Every error class of the package (here and in the other modules) derives from the root *and*
+from a builtin (``ValueError``, ``RuntimeError``, ...), so ``except ResilientMasError`` catches
+every error the package raises on purpose, and existing ``except ValueError`` code keeps working.
+"""
 
 
-class ScenarioError(ValueError):
+class ResilientMasError(Exception):
+    """Root of every error this package raises on purpose; the message is for a human."""
+
+
+class ScenarioError(ResilientMasError, ValueError):
     """A scenario file (or dict) is malformed or inconsistent; the message names the key."""
 
     def __init__(self, key, message):
@@ -9,19 +18,19 @@ class ScenarioError(ValueError):
         super().__init__(f'{key}: {message}' if key else message)
 
 
-class GraphError(ValueError):
+class GraphError(ResilientMasError, ValueError):
     """The communication graph violates an assumption of the paper."""
 
 
-class DesignError(ValueError):
+class DesignError(ResilientMasError, ValueError):
     """A gain design failed or could not be certified."""
 
 
-class ProtocolInputError(ValueError):
+class ProtocolInputError(ResilientMasError, ValueError):
     """A protocol step got inputs of the wrong shape or from the wrong agents."""
 
 
-class UnsafePathError(ValueError):
+class UnsafePathError(ResilientMasError, ValueError):
     """A path named by a scenario (or the user) would make the tools write where they must not."""
 
 

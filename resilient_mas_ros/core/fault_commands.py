@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import json
 import math
 
+from .errors import ResilientMasError
 from .faults import CHANNELS, FaultSpecError, make_fault, replace_or_add, resolve_components
 
 COMMANDS = ('set', 'clear')
@@ -55,7 +56,7 @@ _SET_KEYS = ('command', 'agent', 'channel', 'id')     # the rest is the fault sp
 _CLEAR_KEYS = ('command', 'agent', 'channel', 'id')
 
 
-class CommandError(ValueError):
+class CommandError(ResilientMasError, ValueError):
     """A fault command is malformed or inconsistent; the message is the reason, for a human."""
 
 

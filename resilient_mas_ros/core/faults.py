@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from .errors import ResilientMasError
+
 PROFILES = {
     'bias': {'required': ('value',), 'optional': {}},
     'step': {'required': ('value',), 'optional': {}},
@@ -43,7 +45,7 @@ CHANNELS = ('sensor', 'actuator')
 _VECTOR_PARAMS = ('value', 'slope', 'amplitude', 'offset', 'std', 'mean', 'effectiveness')
 
 
-class FaultSpecError(ValueError):
+class FaultSpecError(ResilientMasError, ValueError):
     """A fault specification is invalid; the message says which field and why."""
 
 

@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .. import topics
-from ..core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from ..recording import msgdef
+from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario
 from .qos import LATCHED_QOS
 
@@ -76,7 +76,7 @@ def message_class(type_name):
 
 
 # -- runs -------------------------------------------------------------------------------------
-class RunError(RuntimeError):
+class RunError(ResilientMasError, RuntimeError):
     """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
 
 
@@ -253,8 +253,7 @@ def run_node(factory, args=None):
             end = time.monotonic() + FAIL_LINGER
             while rclpy.ok() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.1)
-    except (RunError, ScenarioError, DesignError, GraphError, UnsafePathError,
-            ParameterException) as exc:
+    except (ResilientMasError, ParameterException) as exc:
         name = node.get_name() if node is not None else os.path.basename(sys.argv[0])
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         status = 2

@@ -46,6 +46,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from .. import __version__, topics
+from ..core.errors import ResilientMasError
 from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
@@ -60,7 +61,7 @@ DRAIN_QUIET = 0.1
 DRAIN_MAX = 1.0
 
 
-class RecorderError(RuntimeError):
+class RecorderError(ResilientMasError, RuntimeError):
     """The recorder cannot start or go on (bad parameter, unwritable file)."""
 
 

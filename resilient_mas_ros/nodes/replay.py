@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from ..core.errors import ResilientMasError
 from ..recording import msgdef
 from ..recording.mcap_io import MESSAGE_ENCODING, RecordingError, RecordingReader
 from ..recording.playback import (add_replay_arguments, PlaybackError, remap, run_start_ns,
@@ -35,7 +36,7 @@ CLOCK_TOPIC = '/clock'
 MIN_SLEEP = 0.0002   # s: shorter waits are busy enough to skip (sleep overhead is ~0.1 ms)
 
 
-class ReplayError(RuntimeError):
+class ReplayError(ResilientMasError, RuntimeError):
     """Replay cannot go on (no subscribers in time, bad topic name); message says why."""
 
 

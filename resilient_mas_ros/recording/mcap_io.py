@@ -35,6 +35,7 @@ from mcap.writer import CompressionType, Writer
 import yaml
 
 from .. import __version__
+from ..core.errors import ResilientMasError
 
 PROFILE = 'ros2'
 SCHEMA_ENCODING = 'ros2msg'
@@ -50,7 +51,7 @@ LIBRARY = f'resilient_mas_ros/{__version__}'
 INFINITE_NS = 2**63 - 1   # RMW_DURATION_INFINITE
 
 
-class RecordingError(ValueError):
+class RecordingError(ResilientMasError, ValueError):
     """A file is not a readable MCAP recording (empty, not MCAP, unreadable header)."""
 
 

@@ -16,6 +16,8 @@ from pathlib import Path
 import re
 import sys
 
+from ..core.errors import ResilientMasError
+
 DELIMITER = '=' * 80 + '\n'
 
 # Same patterns as rosbag2_cpp/local_message_definition_source.cpp.
@@ -27,7 +29,7 @@ _PRIMITIVES = frozenset((
 _MAX_DEPTH = 50
 
 
-class DefinitionNotFoundError(LookupError):
+class DefinitionNotFoundError(ResilientMasError, LookupError):
     """No ``.msg`` file for a type (package not installed, or not a ``pkg/msg/Type`` name)."""
 
 

@@ -11,12 +11,13 @@ import json
 import re
 
 from .. import topics
+from ..core.errors import ResilientMasError
 from .mcap_io import cdr_string
 
 START_TOPIC = topics.START
 
 
-class PlaybackError(ValueError):
+class PlaybackError(ResilientMasError, ValueError):
     """Options that cannot be played (bad regex, rate <= 0, no topic left)."""
 
 
