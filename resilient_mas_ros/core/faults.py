@@ -77,7 +77,8 @@ class Fault:
     def __post_init__(self):
         self.components = tuple(int(c) for c in self.components)
         self.idx = np.array(self.components, dtype=np.intp)
-        self._end = math.inf if self.duration is None else self.onset + self.duration
+        #: end of the active interval [onset, end) in scenario seconds (inf: forever)
+        self.end = math.inf if self.duration is None else self.onset + self.duration
         dim = self.dim if self.dim is not None else int(self.idx.max()) + 1
         # scatter matrix: full vector = sel @ per-component values (cheaper than indexing)
         self._sel = np.zeros((dim, len(self.idx)))
@@ -98,7 +99,7 @@ class Fault:
 
     def active(self, t):
         """True when ``t`` lies in ``[onset, onset + duration)``."""
-        return self.onset - 1e-12 <= t < self._end - 1e-12
+        return self.onset - 1e-12 <= t < self.end - 1e-12
 
     def value(self, t, y):
         """Contribution ``delta`` on ``self.components`` (array len(components)) at time t."""
@@ -354,6 +355,6 @@ class FaultChannel:
             return np.array(y, dtype=float), self._zero
         delta = self._zero
         for f in self.faults:
-            if f.onset - 1e-12 <= t < f._end - 1e-12:
+            if f.onset - 1e-12 <= t < f.end - 1e-12:   # f.active(t), inlined: hot loop
                 delta = delta + f.dense(t, y)
         return y + delta, delta

@@ -130,4 +130,11 @@ class DiscretePlant:
         v[:n] = self.x
         v[n:] = u
         self.x = self._M @ v
+
+    @property
+    def step_matrix(self):
+        """``[Phi, Gamma]`` of the exact ZOH step, ``x' = Phi x + Gamma u`` (read-only view)."""
+        v = self._M.view()
+        v.setflags(write=False)
+        return v
         return self.x

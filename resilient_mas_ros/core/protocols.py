@@ -31,6 +31,12 @@ from .plant import zoh_block
 HINF_GAINS = ('F1', 'F2', 'P_F2')
 
 
+def _readonly(a):
+    v = a.view()
+    v.setflags(write=False)
+    return v
+
+
 P = TypeVar('P', bound=type)
 _REGISTRY: dict = {}
 
@@ -175,6 +181,17 @@ class LinearProtocol:
     def neighbor_ids(self):
         """In-neighbor ids whose shared vector this protocol needs each step."""
         return tuple(sorted(self.in_weights))
+
+    @property
+    def step_matrix(self) -> np.ndarray:
+        """``M`` with ``[z_next; u] = M [z; xbar; nu; x_0]`` (read-only view; the batched
+        simulator assembles the network from it)."""
+        return _readonly(self._M)
+
+    @property
+    def shared_matrix(self) -> np.ndarray:
+        """``S`` with ``s = S [z; xbar]``, the shared vector (read-only view)."""
+        return _readonly(self._S)
 
     @property
     def needs_leader(self):

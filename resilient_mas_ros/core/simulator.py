@@ -174,10 +174,10 @@ def _network_matrix(protos, n, nz, m):
     big = np.zeros((N * (nz + m), N * w + n))
     for i, q in enumerate(protos):
         rows = slice(i * (nz + m), (i + 1) * (nz + m))
-        M = q._M
+        M = q.step_matrix
         big[rows, i * w:(i + 1) * w] += M[:, :w]
         for j, a in q.in_weights.items():
-            big[rows, (j - 1) * w:j * w] += a * (M[:, w:w + n] @ protos[j - 1]._S)
+            big[rows, (j - 1) * w:j * w] += a * (M[:, w:w + n] @ protos[j - 1].shared_matrix)
         if q.needs_leader:
             big[rows, N * w:] = M[:, w + n:]
     return big
@@ -210,7 +210,7 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     v = np.zeros(big.shape[1])                         # [z_1; xbar_1; ...; z_N; xbar_N; x_0]
     vzx = v[:N * (nz + n)].reshape(N, nz + n)          # views into v
     vx0 = v[N * (nz + n):]
-    Mp = agents[0].plant._M                            # [Phi, Gamma] of the ZOH plant
+    Mp = agents[0].plant.step_matrix                   # [Phi, Gamma] of the ZOH plant
     PhiT, GamT = Mp[:, :n].T.copy(), Mp[:, n:].T.copy()
     X = np.array([a.plant.x for a in agents])
     Z = np.zeros((N, nz))
