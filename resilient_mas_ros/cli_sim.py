@@ -111,9 +111,9 @@ class _Bar:
             from tqdm import tqdm
             self.bar = tqdm(total=100, desc=label, unit='%', leave=False, file=sys.stderr)
 
-    def __call__(self, k, K):
+    def __call__(self, k, steps):
         if self.bar is not None:
-            self.bar.n = int(100 * k / max(K, 1))
+            self.bar.n = int(100 * k / max(steps, 1))
             self.bar.refresh()
 
     def close(self):

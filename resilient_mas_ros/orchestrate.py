@@ -42,6 +42,17 @@ def _scripts_dir():
 SCRIPTS = _scripts_dir()
 
 
+def positive_float(text):
+    """argparse type: a finite number > 0 (``--rate abc``, ``--rate 0`` get a clear error)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'must be a number, got {text!r}') from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text!r}')
+    return v
+
+
 def parse_args(argv):
     """Command line of scripts/run_scenario.sh."""
     ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__)
@@ -49,15 +60,17 @@ def parse_args(argv):
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
     ap.add_argument('--protocol', choices=PROTOCOLS)
     ap.add_argument('--seed', type=int)
-    ap.add_argument('--duration', type=float)
-    ap.add_argument('--rate', type=float, help='realtime step rate [Hz] (default: scenario)')
+    ap.add_argument('--duration', type=positive_float)
+    ap.add_argument('--rate', type=positive_float,
+                    help='realtime step rate [Hz] (default: scenario)')
     ap.add_argument('--compare-standard', action='store_true',
                     help='then run the standard protocol (5) with the same faults and states')
     ap.add_argument('--json', action='store_true', help='last output line: one JSON object')
     ap.add_argument('--out', metavar='DIR', help='logs, summaries (and recordings) go here')
     ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random one in 1..200)')
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
-    ap.add_argument('--timeout', type=float, help='give up after this many seconds per run')
+    ap.add_argument('--timeout', type=positive_float,
+                    help='give up after this many seconds per run')
     return ap.parse_args(argv)
 
 

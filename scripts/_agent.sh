@@ -13,6 +13,20 @@ set -euo pipefail
 _AG_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
 agent_fail() { echo "$(basename "$0"): $*" >&2; exit 2; }
+# agent_number OPTION VALUE [int]: VALUE as a positive decimal number (a non-negative integer
+# with "int"), or a one-line error naming the option: "--rate abc" must not become 0 (which a
+# node reads as "the scenario's").
+agent_number() {
+  local opt="$1" v="${2-}" kind="${3:-float}"
+  if [[ "$kind" == int ]]; then
+    [[ "$v" =~ ^[0-9]+$ ]] || agent_fail "$opt must be a non-negative integer, got '$v'"
+  else
+    [[ "$v" =~ ^[+]?([0-9]+[.]?[0-9]*|[.][0-9]+)([eE][-+]?[0-9]+)?$ ]] \
+      || agent_fail "$opt must be a positive number, got '$v'"
+    awk -v x="$v" 'BEGIN {exit !(x + 0 > 0)}' || agent_fail "$opt must be > 0, got '$v'"
+  fi
+  printf '%s' "$v"
+}
 agent_help() {
   # the calling script's leading comment, then the common options documented above
   awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"
@@ -33,11 +47,11 @@ agent_run() {
     case "$1" in
       --mode) params+=(-p "mode:=$2"); shift 2 ;;
       --protocol) params+=(-p "protocol:=$2"); shift 2 ;;
-      --seed) params+=(-p "seed:=$2"); shift 2 ;;
-      --rate) params+=(-p "realtime_rate:=$(printf '%s' "$2" | awk '{printf "%.6f", $1}')"); shift 2 ;;
-      --dt) params+=(-p "dt:=$(printf '%s' "$2" | awk '{printf "%.9f", $1}')"); shift 2 ;;
-      --duration) params+=(-p "duration:=$(printf '%s' "$2" | awk '{printf "%.6f", $1}')"); shift 2 ;;
-      --domain) export ROS_DOMAIN_ID="$2"; shift 2 ;;
+      --seed) params+=(-p "seed:=$(agent_number --seed "${2-}" int)"); shift 2 ;;
+      --rate) params+=(-p "realtime_rate:=$(agent_number --rate "${2-}" | awk '{printf "%.6f", $1}')"); shift 2 ;;
+      --dt) params+=(-p "dt:=$(agent_number --dt "${2-}" | awk '{printf "%.9f", $1}')"); shift 2 ;;
+      --duration) params+=(-p "duration:=$(agent_number --duration "${2-}" | awk '{printf "%.6f", $1}')"); shift 2 ;;
+      --domain) ROS_DOMAIN_ID="$(agent_number --domain "${2-}" int)"; export ROS_DOMAIN_ID; shift 2 ;;
       --network) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; shift ;;
       -p) params+=(-p "$2"); shift 2 ;;
       --) shift; extra=("$@"); break ;;

@@ -28,6 +28,11 @@ class LeaderAgent:
         """Current leader state (n,)."""
         return self._plant.x
 
+    @property
+    def step_matrix(self):
+        """``[Phi, Gamma]`` of the leader's exact step (Gamma unused: no input), read-only."""
+        return self._plant.step_matrix
+
     def advance(self):
         """Advance one step."""
         return self._plant.step(self._zero)

@@ -31,6 +31,9 @@ MAX_HINF_MAXITER = 100_000     # and design.hinf.time_budget (default 600 s) bou
 # Defaults of the design keys: the DesignSettings field defaults (their one home).
 _DESIGN_DEFAULTS = {f.name: f.default for f in fields(DesignSettings)}
 
+#: how a distributed run advances: lockstep (deterministic, step dt) or realtime (a timer)
+RUN_MODES = ('lockstep', 'realtime')
+
 TOP_KEYS = ('name', 'description', 'plant', 'graph', 'protocol', 'design', 'faults', 'initial',
             'simulation', 'metrics', 'limits')
 
@@ -74,6 +77,28 @@ class Scenario:
     def num_steps(self):
         """Number of fixed steps of size dt in the run."""
         return int(round(self.duration / self.dt))
+
+    def step_ns(self, mode, rate=None):
+        """The step of a run in integer nanoseconds, the unit every process exchanges.
+
+        ``lockstep``: ``simulation.dt``; ``realtime``: ``1 / rate`` (default
+        ``simulation.realtime_rate``) [Hz].
+        """
+        if mode not in RUN_MODES:
+            raise ScenarioError('mode', f'must be one of {RUN_MODES}, got {mode!r}')
+        if mode == 'lockstep':
+            dt = self.dt
+        else:
+            rate = self.realtime_rate if rate is None else rate
+            if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0 \
+                    or not math.isfinite(rate):
+                raise ScenarioError('simulation.realtime_rate', f'must be > 0 Hz, got {rate!r}')
+            dt = 1.0 / rate
+        return int(round(dt * 1e9))
+
+    def run_steps(self, step_ns):
+        """Number of steps of a run with step ``step_ns`` [ns] (samples 0..steps)."""
+        return int(round(self.duration * 1e9 / step_ns))
 
     def with_overrides(self, protocol=None, duration=None, seed=None, dt=None,
                        realtime_rate=None):

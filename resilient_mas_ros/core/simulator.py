@@ -68,25 +68,25 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
     objects' discrete-time matrices and the graph weights into one network matrix and steps all
     followers with one product per step; the fault channels are the agents' own. Both give the
     same numbers to rounding (~2e-13 over the 30 s paper runs; tested).
-    ``progress(k, K)`` is called about 100 times if given.
+    ``progress(k, steps)`` is called about 100 times if given.
     """
     protocol = protocol or scenario.protocol
     dt = float(dt or scenario.dt)
-    K = int(steps if steps is not None else round(scenario.duration / dt))
+    steps = int(steps if steps is not None else round(scenario.duration / dt))
     if engine == 'batched':
-        return _simulate_batched(scenario, design, protocol, dt, K, progress)
+        return _simulate_batched(scenario, design, protocol, dt, steps, progress)
     if engine != 'agents':
         raise ValueError(f'engine must be one of {ENGINES}, got {engine!r}')
     p = scenario.plant
     n, m, N = p.n, p.m, scenario.num_followers
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
-    T = K + 1
+    T = steps + 1
     # Python lists of per-step arrays are cheaper to fill than numpy slice assignment.
     x0, x, xbar, ds, z = [], [[] for _ in agents], [[] for _ in agents], \
         [[] for _ in agents], [[] for _ in agents]
     u, ub, da = [[] for _ in agents], [[] for _ in agents], [[] for _ in agents]
-    every = max(1, K // 100)
+    every = max(1, steps // 100)
     pinned = [a.protocol.needs_leader for a in agents]
     rng_agents = list(enumerate(agents))
     for k in range(T):
@@ -97,7 +97,7 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
             xbar[i].append(a.measure(k))
             ds[i].append(a.delta_s)
             z[i].append(a.protocol.z)
-        if k == K:
+        if k == steps:
             break
         shared = {a.agent_id: a.shared() for a in agents}
         for i, a in rng_agents:
@@ -107,9 +107,9 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
             da[i].append(dak)
         leader.advance()
         if progress is not None and k % every == 0:
-            progress(k, K)
+            progress(k, steps)
     if progress is not None:
-        progress(K, K)
+        progress(steps, steps)
 
     def stack(rows, width):
         out = np.empty((N, T, width))
@@ -121,7 +121,7 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
     x, xbar, ds = stack(x, n), stack(xbar, n), stack(ds, n)
     u, ub, da = stack(u, m), stack(ub, m), stack(da, m)
     # the last sample repeats the last step's input, so every series has T samples
-    u[:, K], ub[:, K], da[:, K] = u[:, K - 1], ub[:, K - 1], da[:, K - 1]
+    u[:, steps], ub[:, steps], da[:, steps] = u[:, steps - 1], ub[:, steps - 1], da[:, steps - 1]
     nz = agents[0].protocol.nz
     zz = stack(z, nz) if nz else np.zeros((N, T, 0))
     est = {lb: zz[:, :, sl].copy() for lb, sl in agents[0].protocol.estimate_layout}
@@ -129,7 +129,8 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
     idx = performance_index(x, x0, scenario.index_components)
     return SimResult(protocol, t, x0, x, xbar, ds, u, ub, da, est, idx,
                      scenario.index_components,
-                     meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed})
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
+                           'seed': scenario.seed})
 
 
 def _fault_groups(channels):
@@ -196,13 +197,13 @@ def _operator(M):
     return M.toarray() if sparse.issparse(M) else np.asarray(M)
 
 
-def _simulate_batched(scenario, design, protocol, dt, K, progress):
+def _simulate_batched(scenario, design, protocol, dt, steps, progress):
     """All followers in one product per step; same agents, faults and matrices as 'agents'."""
     p = scenario.plant
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
     if all(a.sensor.time_only and a.actuator.time_only for a in agents):
-        return _simulate_linear(scenario, protocol, dt, K, progress, leader, agents)
+        return _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents)
     n, m, N = p.n, p.m, scenario.num_followers
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
@@ -216,7 +217,7 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     Z = np.zeros((N, nz))
     sens = [a.sensor for a in agents]
     acts = [a.actuator for a in agents]
-    T = K + 1
+    T = steps + 1
     x0s = np.empty((T, n))
     xs, xbars, dss = np.empty((T, N, n)), np.empty((T, N, n)), np.empty((T, N, n))
     zs = np.empty((T, N, nz))
@@ -225,13 +226,13 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     Ub, Da = np.empty((N, m)), np.zeros((N, m))
     sens_groups = _fault_groups(sens)
     act_groups = _fault_groups(acts)
-    every = max(1, K // 100)
+    every = max(1, steps // 100)
     for k in range(T):
         t = k * dt
         x0 = leader.x
         _corrupt(sens, sens_groups, t, X, Ds, Xbar)
         x0s[k], xs[k], xbars[k], dss[k], zs[k] = x0, X, Xbar, Ds, Z
-        if k == K:
+        if k == steps:
             break
         vzx[:, :nz] = Z
         vzx[:, nz:] = Xbar
@@ -243,10 +244,10 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
         X = X @ PhiT + Ub @ GamT
         leader.advance()
         if progress is not None and k % every == 0:
-            progress(k, K)
+            progress(k, steps)
     if progress is not None:
-        progress(K, K)
-    us[K], ubs[K], das[K] = us[K - 1], ubs[K - 1], das[K - 1]
+        progress(steps, steps)
+    us[steps], ubs[steps], das[steps] = us[steps - 1], ubs[steps - 1], das[steps - 1]
 
     def agent_major(a):
         return np.ascontiguousarray(a.transpose(1, 0, 2))
@@ -259,7 +260,8 @@ def _simulate_batched(scenario, design, protocol, dt, K, progress):
     return SimResult(protocol, t, x0s, x, agent_major(xbars), agent_major(dss),
                      agent_major(us), agent_major(ubs), agent_major(das), est, idx,
                      scenario.index_components,
-                     meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed,
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
+                           'seed': scenario.seed,
                            'engine': 'batched', 'batched_path': 'general'})
 
 
@@ -276,7 +278,7 @@ def _series(channels, t, dim):
     return out
 
 
-def _simulate_linear(scenario, protocol, dt, K, progress, leader, agents):
+def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     """Batched engine when every fault is a known function of time (no stuck, no loss of
     effectiveness, no noise): the whole team is then one linear system driven by known inputs,
 
@@ -292,19 +294,19 @@ def _simulate_linear(scenario, protocol, dt, K, progress, leader, agents):
     n, m, N = p.n, p.m, scenario.num_followers
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
-    T = K + 1
+    T = steps + 1
     t = np.arange(T) * dt
     # the leader: the same product as LeaderAgent.advance (DiscretePlant.step), without the calls
     x0s = np.empty((T, n))
-    Ml = leader._plant._M
+    Ml = leader.step_matrix
     vl = np.zeros(Ml.shape[1])
     x0s[0] = vl[:n] = leader.x
-    for k in range(K):
+    for k in range(steps):
         np.dot(Ml, vl, out=x0s[k + 1])
         vl[:n] = x0s[k + 1]
     ds = _series([a.sensor for a in agents], t, n).reshape(T, N * n)
     da = _series([a.actuator for a in agents], t, m).reshape(T, N * m)
-    da[K] = 0.0                                  # no input is applied at the last sample
+    da[steps] = 0.0                                  # no input is applied at the last sample
     act_s = np.flatnonzero(np.any(ds != 0.0, axis=0))
     act_a = np.flatnonzero(np.any(da != 0.0, axis=0))
     # network matrix: [z_i; xbar_i]_i, x_0  ->  [z_i'; u_i]_i, split by columns and rows
@@ -316,7 +318,7 @@ def _simulate_linear(scenario, protocol, dt, K, progress, leader, agents):
     Bz, Bu = big[rows[:, :nz].ravel()], big[rows[:, nz:].ravel()]
     Zx, Zz, Z0 = Bz[:, cx], Bz[:, cz], Bz[:, c0]           # z' from xbar, z, x_0
     Ux, Uz, U0 = Bu[:, cx], Bu[:, cz], Bu[:, c0]           # u from xbar, z, x_0
-    Mp = agents[0].plant._M                                # [Phi, Gamma] of the ZOH plant
+    Mp = agents[0].plant.step_matrix                       # [Phi, Gamma] of the ZOH plant
     eye = sparse.identity(N, format='csr')
     Phi = sparse.kron(eye, Mp[:, :n], format='csr')
     Gam = sparse.kron(eye, Mp[:, n:], format='csr')
@@ -336,32 +338,33 @@ def _simulate_linear(scenario, protocol, dt, K, progress, leader, agents):
     R[:, nw - n:nw] = x0s
     R[0, nw:nw + N * n] = np.array([a.plant.x for a in agents]).ravel()
     R[0, nw + N * n:] = 0.0                                # protocol states start at zero
-    every = max(1, K // 100)
+    every = max(1, steps // 100)
     dense = isinstance(G, np.ndarray)
     head = nw + ns
-    for k in range(K):
+    for k in range(steps):
         if dense:
             np.dot(G, R[k, :head], out=R[k + 1, nw:])
         else:
             R[k + 1, nw:] = G @ R[k, :head]
         if progress is not None and k % every == 0:
-            progress(k, K)
+            progress(k, steps)
     if progress is not None:
-        progress(K, K)
+        progress(steps, steps)
 
     x = _agent_major(R[:, nw:nw + N * n], N)
     zz = _agent_major(R[:, nw + N * n:head], N) if nz else np.zeros((N, T, 0))
     u = np.empty((N, T, m))
-    u[:, :K] = _agent_major(R[1:, head:], N)
-    u[:, K] = u[:, K - 1]                        # the last sample repeats the last step's input
+    u[:, :steps] = _agent_major(R[1:, head:], N)
+    u[:, steps] = u[:, steps - 1]        # the last sample repeats the last step's input
     da = _agent_major(da, N)
-    da[:, K] = da[:, K - 1]
+    da[:, steps] = da[:, steps - 1]
     ds = _agent_major(ds, N)
     est = {lb: zz[:, :, sl].copy() for lb, sl in protos[0].estimate_layout}
     idx = performance_index(x, x0s, scenario.index_components)
     return SimResult(protocol, t, x0s, x, x + ds, ds, u, u + da, da, est, idx,
                      scenario.index_components,
-                     meta={'scenario': scenario.name, 'dt': dt, 'steps': K, 'seed': scenario.seed,
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
+                           'seed': scenario.seed,
                            'engine': 'batched', 'batched_path': 'linear'})
 
 

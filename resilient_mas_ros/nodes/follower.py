@@ -21,7 +21,7 @@ from ..core.agents import FollowerAgent
 from ..core.design import design_for
 from ..core.faults import make_fault
 from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
-                           load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                           load_run_scenario, lock_parameters, run_node,
                            start_subscription, watchdog_timer)
 
 
@@ -51,10 +51,10 @@ class FollowerNode(Node):
                            f'add --ros-args -r __ns:={topics.follower_ns(self.agent_id)}')
         self.scenario = sc
         self.mode = p['mode']
-        self.dt_ns = run_dt_ns(sc, self.mode)
-        self.K = run_steps(sc, self.dt_ns)
+        self.step_ns = sc.step_ns(self.mode)
+        self.steps = sc.run_steps(self.step_ns)
         design = design_for(sc)
-        self.agent = FollowerAgent(sc, design, self.agent_id, dt=self.dt_ns * 1e-9)
+        self.agent = FollowerAgent(sc, design, self.agent_id, dt=self.step_ns * 1e-9)
         proto = self.agent.protocol
         self.protocol = self.agent.protocol_name
         self.names = list(sc.plant.state_names)
@@ -111,8 +111,8 @@ class FollowerNode(Node):
         self.timer = None
         self.get_logger().info(
             f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '
-            f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.K} steps of '
-            f'{self.dt_ns / 1e6:g} ms')
+            f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.steps} steps of '
+            f'{self.step_ns / 1e6:g} ms')
         self.maybe_ready()
 
     # -- start-up -------------------------------------------------------------------------------
@@ -131,7 +131,7 @@ class FollowerNode(Node):
         self.pub_ready.publish(String(data=json.dumps({
             'agent': self.agent_id, 'protocol': self.protocol,
             'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
-            'steps': self.K, 'dt_ns': self.dt_ns, 'ready': ready})))
+            'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready})))
 
     def on_neighbor_ready(self, j, msg):
         d = decode_object(self, msg, f'ready announcement of follower {j}')
@@ -143,9 +143,9 @@ class FollowerNode(Node):
             self.fail(f'follower {self.agent_id} runs protocol {self.protocol} but its '
                       f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '
                       'mean different things; run every follower with the same protocol')
-        elif d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns:
+        elif d.get('mode') != self.mode or d.get('dt_ns') != self.step_ns:
             self.fail(f'follower {j} runs mode {d.get("mode")} with step {d.get("dt_ns")} ns, '
-                      f'this follower {self.mode} with {self.dt_ns} ns')
+                      f'this follower {self.mode} with {self.step_ns} ns')
 
     def on_faults(self, msg):
         try:
@@ -172,9 +172,10 @@ class FollowerNode(Node):
     def on_start(self, d):
         if self.start_ns is not None:
             return
-        if d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns or d.get('steps') != self.K:
+        if (d.get('mode'), d.get('dt_ns'), d.get('steps')) != \
+                (self.mode, self.step_ns, self.steps):
             self.fail(f'start signal {d} does not match this follower (mode {self.mode}, '
-                      f'dt {self.dt_ns} ns, {self.K} steps)')
+                      f'dt {self.step_ns} ns, {self.steps} steps)')
             return
         self.start_ns = int(d['start_ns'])
         pending, self.pending = self.pending, []
@@ -182,14 +183,14 @@ class FollowerNode(Node):
             cb(msg)
         self.measure_and_share()
         if self.mode == 'realtime':
-            self.timer = self.create_timer(self.dt_ns * 1e-9, self.on_tick)
+            self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
         else:
             self.try_advance()
 
     # -- data in ----------------------------------------------------------------------------------
     def step_of(self, msg):
         """Step index k of a state message (stamps are start + k dt exactly)."""
-        return (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.dt_ns
+        return (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
 
     def on_shared(self, j, msg):
         if msg.header.frame_id != self.protocol:
@@ -221,7 +222,7 @@ class FollowerNode(Node):
 
     # -- stepping ---------------------------------------------------------------------------------
     def stamp(self, k):
-        return self.start_ns + k * self.dt_ns
+        return self.start_ns + k * self.step_ns
 
     def measure_and_share(self):
         """Measure at the current step k and publish everything known at step k."""
@@ -260,12 +261,12 @@ class FollowerNode(Node):
         self.pub_prog.publish(Int64(data=k))
         self.k = k + 1
         self.measure_and_share()
-        if self.k >= self.K:
+        if self.k >= self.steps:
             self.finish_run()
 
     def try_advance(self):
         """Lockstep: compute every step whose data is complete and inside the window."""
-        while self.done is None and self.start_ns is not None and self.k < self.K:
+        while self.done is None and self.start_ns is not None and self.k < self.steps:
             k = self.k
             if k > self.window:
                 return self.mark_waiting()
@@ -287,7 +288,7 @@ class FollowerNode(Node):
         if self.done is not None:
             return
         now = self.get_clock().now().nanoseconds
-        due = min((now - self.start_ns) // self.dt_ns + 1, self.K)
+        due = min((now - self.start_ns) // self.step_ns + 1, self.steps)
         if due > self.k and self.trajectory_file:
             self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
@@ -329,7 +330,7 @@ class FollowerNode(Node):
         fail_run(self, msg)
 
     def finish_run(self):
-        self.get_logger().info(f'follower {self.agent_id}: finished {self.K} steps')
+        self.get_logger().info(f'follower {self.agent_id}: finished {self.steps} steps')
         self.done = 0
 
     def finish(self):
@@ -338,12 +339,12 @@ class FollowerNode(Node):
             return
         h = self.history
         arr = {k: np.array(v) for k, v in h.items()}
-        arr['t'] = np.arange(len(h['x'])) * self.dt_ns * 1e-9
+        arr['t'] = np.arange(len(h['x'])) * self.step_ns * 1e-9
         arr['agent_id'] = self.agent_id
         arr['protocol'] = self.protocol
         arr['completed'] = self.done == 0
         arr['start_ns'] = self.start_ns if self.start_ns is not None else -1
-        arr['dt_ns'] = self.dt_ns
+        arr['dt_ns'] = self.step_ns
         arr['tick_ns'] = np.array([t for t, _ in self.ticks], dtype=np.int64)
         arr['tick_steps'] = np.array([n for _, n in self.ticks], dtype=np.int64)
         np.savez(self.trajectory_file, **arr)

@@ -18,7 +18,7 @@ from . import qos
 from . import node_support as msgs
 from ..core.agents import LeaderAgent
 from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
-                           load_run_scenario, lock_parameters, run_dt_ns, run_node, run_steps,
+                           load_run_scenario, lock_parameters, run_node,
                            watchdog_timer)
 
 
@@ -41,9 +41,9 @@ class LeaderNode(Node):
         sc = load_run_scenario(p)
         self.scenario = sc
         self.mode = p['mode']
-        self.dt_ns = run_dt_ns(sc, self.mode)
-        self.K = run_steps(sc, self.dt_ns)
-        self.agent = LeaderAgent(sc, dt=self.dt_ns * 1e-9)
+        self.step_ns = sc.step_ns(self.mode)
+        self.steps = sc.run_steps(self.step_ns)
+        self.agent = LeaderAgent(sc, dt=self.step_ns * 1e-9)
         self.names = list(sc.plant.state_names)
         self.N = sc.num_followers
         self.ready = {}
@@ -74,16 +74,17 @@ class LeaderNode(Node):
         self.published_last = False
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.get_logger().info(f'leader: waiting for {self.N} followers ({self.mode}, '
-                               f'{self.K} steps of {self.dt_ns / 1e6:g} ms)')
+                               f'{self.steps} steps of {self.step_ns / 1e6:g} ms)')
 
     def on_ready(self, i, msg):
         d = decode_object(self, msg, f'ready announcement of follower {i}')
         if d is None:
             return
-        if d.get('mode') != self.mode or d.get('dt_ns') != self.dt_ns or d.get('steps') != self.K:
+        if (d.get('mode'), d.get('dt_ns'), d.get('steps')) != \
+                (self.mode, self.step_ns, self.steps):
             self.fail(f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
-                      f'{d.get("steps")} steps, the leader for {self.mode} / {self.dt_ns} ns / '
-                      f'{self.K} steps: start all agents with the same scenario and mode')
+                      f'{d.get("steps")} steps, the leader for {self.mode} / {self.step_ns} ns / '
+                      f'{self.steps} steps: start all agents with the same scenario and mode')
             return
         if not d.get('ready'):
             return
@@ -107,7 +108,7 @@ class LeaderNode(Node):
         now = self.get_clock().now().nanoseconds
         delay = 0 if self.mode == 'lockstep' else int(self.start_delay * 1e9)
         self.start_ns = now + delay
-        info = {'start_ns': self.start_ns, 'dt_ns': self.dt_ns, 'steps': self.K,
+        info = {'start_ns': self.start_ns, 'dt_ns': self.step_ns, 'steps': self.steps,
                 'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
                 'num_followers': self.N, 'seed': self.scenario.seed,
                 'state_names': self.names, 'index_components': list(
@@ -118,10 +119,10 @@ class LeaderNode(Node):
         if self.mode == 'lockstep':
             self.advance_lockstep()
         else:
-            self.create_timer(self.dt_ns * 1e-9, self.on_tick)
+            self.create_timer(self.step_ns * 1e-9, self.on_tick)
 
     def publish_state(self):
-        st = self.start_ns + self.k * self.dt_ns
+        st = self.start_ns + self.k * self.step_ns
         self.pub_state.publish(msgs.joint_state(self.names, self.agent.x, st))
 
     def allowed(self):
@@ -129,16 +130,16 @@ class LeaderNode(Node):
 
     def advance_lockstep(self):
         """Publish x_0[k] for every k inside the window."""
-        lim = min(self.allowed(), self.K)
+        lim = min(self.allowed(), self.steps)
         self.pub_window.publish(Int64(data=self.allowed()))
         while self.k <= lim and not self.published_last:
             self.publish_state()
-            if self.k == self.K:
-                self.published_last = True   # x_0[K] once, however often we are called
+            if self.k == self.steps:
+                self.published_last = True   # x_0[steps] once, however often we are called
                 break
             self.agent.advance()
             self.k += 1
-        if min(self.progress.values()) >= self.K - 1:
+        if min(self.progress.values()) >= self.steps - 1:
             self.get_logger().info('leader: every client finished the run')
             self.done = 0
 
@@ -151,10 +152,10 @@ class LeaderNode(Node):
 
     def on_tick(self):
         now = self.get_clock().now().nanoseconds
-        due = min((now - self.start_ns) // self.dt_ns, self.K)
+        due = min((now - self.start_ns) // self.step_ns, self.steps)
         while self.k <= due:
             self.publish_state()
-            if self.k == self.K:
+            if self.k == self.steps:
                 self.get_logger().info('leader: run finished')
                 self.done = 0
                 return

@@ -20,7 +20,7 @@ from . import qos
 from . import node_support as msgs
 from ..core.metrics import index_sample, index_statistics, tracking_statistics
 from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
-                           run_dt_ns, run_node, run_steps, start_subscription, watchdog_timer)
+                           run_node, start_subscription, watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -43,8 +43,8 @@ class MonitorNode(Node):
         self.done = None
         sc = load_run_scenario(p)
         self.scenario = sc
-        self.dt_ns = run_dt_ns(sc, p['mode'])
-        self.K = run_steps(sc, self.dt_ns)
+        self.step_ns = sc.step_ns(p['mode'])
+        self.steps = sc.run_steps(self.step_ns)
         self.N = sc.num_followers
         self.comps = list(sc.index_components)
         self.start_ns = None
@@ -53,7 +53,7 @@ class MonitorNode(Node):
         self.k = 0
         self.series_t, self.series_idx = [], []
         self.x0s, self.xs = [], []
-        self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.dt_ns))))
+        self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.step_ns))))
         q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
@@ -80,7 +80,7 @@ class MonitorNode(Node):
         if self.start_ns is None:
             self.pending.append((who, msg))
             return
-        k = (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.dt_ns
+        k = (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
         if k < self.k:
             return
         self.buf.setdefault(k, {})[who] = msgs.values(msg)
@@ -93,8 +93,8 @@ class MonitorNode(Node):
             x0 = d[0]
             xs = np.array([d[i] for i in range(1, self.N + 1)])
             index = index_sample(xs, x0, self.comps)
-            st = self.start_ns + self.k * self.dt_ns
-            self.series_t.append(self.k * self.dt_ns * 1e-9)
+            st = self.start_ns + self.k * self.step_ns
+            self.series_t.append(self.k * self.step_ns * 1e-9)
             self.series_idx.append(index)
             self.x0s.append(x0)
             self.xs.append(xs)
@@ -102,7 +102,7 @@ class MonitorNode(Node):
             if self.k % self.pose_every == 0:
                 self.publish_poses(x0, xs, st)
             self.pub_prog.publish(Int64(data=self.k))
-            if self.k >= self.K:
+            if self.k >= self.steps:
                 self.report()
                 self.done = 0
             self.k += 1
@@ -123,7 +123,8 @@ class MonitorNode(Node):
     def summary(self):
         t = np.array(self.series_t)
         out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
-               'seed': self.scenario.seed, 'steps_scored': len(t), 'steps_expected': self.K + 1}
+               'seed': self.scenario.seed, 'steps_scored': len(t),
+               'steps_expected': self.steps + 1}
         if len(t):
             out.update(index_statistics(t, np.array(self.series_idx)))
             xs = np.array(self.xs).transpose(1, 0, 2)
@@ -145,7 +146,7 @@ class MonitorNode(Node):
         if self.done is None and self.start_ns is not None and \
                 time.monotonic() - self.last_data > self.p['step_timeout']:
             msg = (f'monitor: no state data for {self.p["step_timeout"]:g} s at step {self.k} of '
-                   f'{self.K}; writing a partial summary')
+                   f'{self.steps}; writing a partial summary')
             self.get_logger().error(msg)
             print(f'[monitor] error: {msg}', file=sys.stderr, flush=True)
             self.report()

@@ -25,10 +25,9 @@ from std_msgs.msg import String
 from .. import topics
 from ..recording import msgdef
 from ..core.errors import ResilientMasError
-from ..core.scenario import load_scenario
+from ..core.scenario import load_scenario, RUN_MODES
 from .qos import LATCHED_QOS
 
-MODES = ('lockstep', 'realtime')
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
 
 
@@ -149,8 +148,8 @@ def declare_run_parameters(node):
     p = {name: node.get_parameter(name).value for name, _, _ in specs}
     if not p['scenario']:
         raise RunError('parameter "scenario" is required (a YAML path or a name in config/)')
-    if p['mode'] not in MODES:
-        raise RunError(f'parameter "mode" must be one of {MODES}, got {p["mode"]!r}')
+    if p['mode'] not in RUN_MODES:
+        raise RunError(f'parameter "mode" must be one of {RUN_MODES}, got {p["mode"]!r}')
     for k in ('start_timeout', 'step_timeout'):
         if not p[k] > 0:
             raise RunError(f'parameter "{k}" must be > 0, got {p[k]}')
@@ -178,17 +177,6 @@ def load_run_scenario(p):
                              seed=p['seed'] if p['seed'] >= 0 else None,
                              dt=p['dt'] if p['dt'] > 0 else None,
                              realtime_rate=p['realtime_rate'] if p['realtime_rate'] > 0 else None)
-
-
-def run_dt_ns(scenario, mode):
-    """Step of a run in integer ns: scenario dt in lockstep, 1 / realtime_rate in realtime."""
-    dt = scenario.dt if mode == 'lockstep' else 1.0 / scenario.realtime_rate
-    return int(round(dt * 1e9))
-
-
-def run_steps(scenario, dt_ns):
-    """Number of steps K of the run (samples 0..K)."""
-    return int(round(scenario.duration * 1e9 / dt_ns))
 
 
 def start_subscription(node, callback):

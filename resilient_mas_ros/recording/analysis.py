@@ -72,8 +72,8 @@ def load_run(path):
     N = int(start['num_followers'])
     names = tuple(start['state_names'])
     n = len(names)
-    start_ns, dt_ns, K = int(start['start_ns']), int(start['dt_ns']), int(start['steps'])
-    T = K + 1
+    start_ns, dt_ns, steps = int(start['start_ns']), int(start['dt_ns']), int(start['steps'])
+    T = steps + 1
     x0 = np.full((T, n), np.nan)
     x, xbar = np.full((N, T, n), np.nan), np.full((N, T, n), np.nan)
     want = {topics.LEADER_STATE: ('x0', 0)}

@@ -1,0 +1,36 @@
+"""The scripts refuse malformed numbers with one clear line instead of running with a default."""
+import subprocess
+import sys
+
+import pytest
+
+from ros_procs import ROOT
+
+SC = 'config/paper_theorem4.yaml'
+
+
+@pytest.mark.parametrize('argv,message', [
+    (['follower.sh', '1', SC, '--rate', 'abc'], "--rate must be a positive number, got 'abc'"),
+    (['follower.sh', '1', SC, '--rate', '0'], "--rate must be > 0, got '0'"),
+    (['leader.sh', SC, '--duration', '-1'], "--duration must be a positive number, got '-1'"),
+    (['monitor.sh', SC, '--dt', 'x1'], "--dt must be a positive number, got 'x1'"),
+    (['leader.sh', SC, '--seed', '1.5'], "--seed must be a non-negative integer, got '1.5'"),
+    (['fault_injector.sh', SC, '--domain', 'seven'],
+     "--domain must be a non-negative integer, got 'seven'"),
+])
+def test_agent_scripts_validate_numbers(argv, message):
+    """A per-agent script exits 2 naming the option; no node is started."""
+    res = subprocess.run(['bash', str(ROOT / 'scripts' / argv[0])] + argv[1:], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2, (res.returncode, res.stderr)
+    assert message in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+@pytest.mark.parametrize('value', ['abc', '0', '-2', 'nan', 'inf'])
+def test_run_scenario_validates_rate(value):
+    """run_scenario's --rate (and --duration) must be a finite number > 0: argparse error 2."""
+    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.orchestrate', SC,
+                          '--rate', value], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert "argument --rate: must be a" in res.stderr and repr(value) in res.stderr, res.stderr
