@@ -192,8 +192,9 @@ class Run:
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
-        for i in range(1, N + 1):
-            self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common())
+        for i in range(1, N + 1):   # the run's one design, handed to every follower
+            self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common()
+                       + ['--design-file', self.out / 'design.json'])
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
                    + ['-p', "lockstep_clients:=['/monitor/progress']"])
 

@@ -7,6 +7,8 @@
 #   --rate HZ                  realtime step rate        --dt S     lockstep step
 #   --domain ID                ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
 #   --network                  discover peers on the network (default: loopback only)
+#   --design-file FILE         follower: the run's design (gains JSON, checked on load) instead
+#                              of designing again (run_scenario.sh hands its one design over)
 #   -p NAME:=VALUE             extra node parameter (repeatable)
 #   -- ARGS                    everything after -- goes to the node's --ros-args
 set -euo pipefail
@@ -53,6 +55,9 @@ agent_run() {
       --duration) params+=(-p "duration:=$(agent_number --duration "${2-}" | awk '{printf "%.6f", $1}')"); shift 2 ;;
       --domain) ROS_DOMAIN_ID="$(agent_number --domain "${2-}" int)"; export ROS_DOMAIN_ID; shift 2 ;;
       --network) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; shift ;;
+      --design-file)
+        [[ -f "${2-}" ]] || agent_fail "--design-file ${2-} not found"
+        params+=(-p "design_file:=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"); shift 2 ;;
       -p) params+=(-p "$2"); shift 2 ;;
       --) shift; extra=("$@"); break ;;
       -h|--help) agent_help ;;

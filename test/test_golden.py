@@ -48,15 +48,29 @@ def test_in_process_bit_identical(key, scenario, protocol, engine, duration):
 
 @pytest.mark.ros
 @pytest.mark.timeout(300)
-def test_lockstep_bit_identical(ros_env, tmp_path):
-    """A lockstep run of real processes reproduces the golden bits."""
+@pytest.mark.parametrize('handed_design', [False, True], ids=['designed_in_each', 'design_file'])
+def test_lockstep_bit_identical(ros_env, tmp_path, handed_design):
+    """A lockstep run of real processes reproduces the golden bits, whether each follower
+    designs its gains or all load the run's one design file."""
     procs = Procs(ros_env, tmp_path / 'logs')
     traj = {i: tmp_path / f'f{i}.npz' for i in range(1, 5)}
+    extra = {i: {'trajectory_file': str(traj[i])} for i in traj}
+    if handed_design:
+        from resilient_mas_ros.core.design import design_for, save_design
+        from resilient_mas_ros.core.scenario import load_scenario
+
+        design = tmp_path / 'design.json'
+        save_design(design_for(load_scenario(ROOT / 'config' / f'{g.LOCKSTEP_SCENARIO}.yaml')),
+                    design)
+        for e in extra.values():
+            e['design_file'] = str(design)
     try:
         start_team(procs, f'config/{g.LOCKSTEP_SCENARIO}.yaml', 'lockstep', g.LOCKSTEP_DURATION,
-                   follower_extra={i: {'trajectory_file': str(traj[i])} for i in traj})
+                   follower_extra=extra)
         codes = procs.wait(['leader'] + [f'follower_{i}' for i in traj], timeout=180)
     finally:
         procs.stop_all()
     assert all(c == 0 for c in codes.values()), codes
+    if handed_design:
+        assert 'design.json (fingerprint' in procs.log('follower_1'), procs.log('follower_1')
     _compare('lockstep', g.lockstep_digest(traj), GOLD['lockstep'])

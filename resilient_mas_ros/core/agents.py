@@ -57,6 +57,17 @@ class FollowerAgent:
         self.xbar = None
         self.delta_s = np.zeros(p.n)
 
+    def set_faults(self, sensor, actuator):
+        """Hold exactly these fault specs (dicts as ``Fault.to_dict``) on the two channels.
+
+        Every spec goes through :func:`make_fault` once; both channels are validated before
+        either changes (a bad set raises FaultSpecError and leaves the faults as they were).
+        """
+        s = [make_fault(spec, self.sensor.dim) for spec in sensor]
+        a = [make_fault(spec, self.actuator.dim) for spec in actuator]
+        self.sensor.replace_faults(s)
+        self.actuator.replace_faults(a)
+
     def time(self, k):
         """Scenario time of step k (computed, never accumulated: identical in every process)."""
         return k * self.dt

@@ -591,12 +591,41 @@ def _verify_loaded(d, path, K, F_o, P_s, A, settings):
                               + '; '.join(cert.reasons))
 
 
-def design_for(scenario, protocol=None, progress=None):
+def design_for(scenario, protocol=None, progress=None, design_file=None):
     """The design a run of ``scenario`` needs (H-infinity gains required when the protocol
-    uses them, as its registry entry says)."""
+    uses them, as its registry entry says).
+
+    With ``design_file`` (the one design of a run, written by the process that started it) the
+    design is loaded and checked (:func:`load_run_design`) instead of computed again.
+    """
     protocol = protocol or scenario.protocol
+    if design_file:
+        return load_run_design(design_file, scenario, protocol)
     return compute_design(scenario.plant, scenario.graph, scenario.design,
                           need_hinf=protocol_class(protocol).needs_hinf(), progress=progress)
+
+
+def load_run_design(path, scenario, protocol=None):
+    """Load the design handed to this process and check it belongs to ``scenario``.
+
+    The checks: its fingerprint equals the one of the scenario's design settings (plant,
+    coupling bound of the graph, every weight and option), the cheap gains (K, F_o, P_s) match
+    the design equations recomputed here, the H-infinity gains re-certify (as a cached gains
+    file is checked), and the protocol finds every gain it needs. Raises DesignError otherwise.
+    """
+    d = load_design(path)
+    settings, A, B = scenario.design, scenario.plant.A, scenario.plant.B
+    fp = settings.fingerprint(A, B, scenario.graph.coupling_bound())
+    if d.fingerprint != fp:
+        raise DesignError(f'design file {path} was made for other settings (fingerprint '
+                          f'{d.fingerprint}; scenario {scenario.name} has {fp}): start every '
+                          'process of a run with the same scenario and design file')
+    K, _, _ = lqr_gain(A, B, settings.Q, settings.R)
+    F_o, _, _ = observer_gain(A, settings.Q_o, settings.R_o)
+    P_s, _ = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
+    _verify_loaded(d, path, K, F_o, P_s, A, settings)
+    protocol_class(protocol or scenario.protocol).check_design(d)
+    return d
 
 
 def _is_design_dict(obj):

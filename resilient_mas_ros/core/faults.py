@@ -322,12 +322,13 @@ class FaultChannel:
         A fault whose spec is unchanged keeps its object, so its state (the value a ``stuck``
         fault holds, a ``noise`` generator) survives an update of the set.
         """
+        self.replace_faults([make_fault(spec, self.dim) for spec in specs])
+
+    def replace_faults(self, faults):
+        """Make the channel hold exactly ``faults`` (built :class:`Fault` objects); an unchanged
+        fault keeps its old object and state, as in :meth:`replace_all`."""
         old = {json_key(f.to_dict()): f for f in self.faults}
-        new = []
-        for spec in specs:
-            f = make_fault(spec, self.dim)
-            new.append(old.get(json_key(f.to_dict()), f))
-        self.faults = new
+        self.faults = [old.get(json_key(f.to_dict()), f) for f in faults]
 
     @property
     def time_only(self):

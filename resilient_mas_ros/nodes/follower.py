@@ -19,7 +19,6 @@ from . import qos
 from . import node_support as msgs
 from ..core.agents import FollowerAgent
 from ..core.design import design_for
-from ..core.faults import make_fault
 from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
                            load_run_scenario, lock_parameters, run_node,
                            start_subscription, watchdog_timer)
@@ -30,18 +29,39 @@ class FollowerNode(Node):
 
     def __init__(self):
         super().__init__('follower')
-        p = declare_run_parameters(self)
+        self.done = None
+        self._read_parameters()
+        self._build_agent(load_run_scenario(self.p))
+        self._reset_run_state()
+        self._create_publishers()
+        self._create_subscriptions()
+        lock_parameters(self)
+        self.t_created = time.monotonic()
+        self.watchdog = watchdog_timer(self, 0.5, self.check_timeouts)
+        self.timer = None
+        self.get_logger().info(
+            f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '
+            f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.steps} steps of '
+            f'{self.step_ns / 1e6:g} ms, design {self.design_source}')
+        self.maybe_ready()
+
+    def _read_parameters(self):
+        """The run parameters every node has, and the follower's own."""
+        self.p = declare_run_parameters(self)
         self.declare_parameter('agent_id', 0)
         self.declare_parameter('use_injector', True)
         self.declare_parameter('publish_eval', True)
         self.declare_parameter('trajectory_file', '')
+        self.declare_parameter('design_file', '')
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)
         self.trajectory_file = self.get_parameter('trajectory_file').value
-        self.p = p
-        self.done = None
-        sc = load_run_scenario(p)
+        self.design_file = self.get_parameter('design_file').value
+        self.mode = self.p['mode']
+
+    def _build_agent(self, sc):
+        """Check the agent id and namespace; the run's step; the design; the core agent."""
         if not 1 <= self.agent_id <= sc.num_followers:
             raise RunError(f'parameter agent_id must be 1..{sc.num_followers} for scenario '
                            f'{sc.name}, got {self.agent_id}')
@@ -50,10 +70,12 @@ class FollowerNode(Node):
                            f'{topics.follower_ns(self.agent_id)} (got {self.get_namespace()!r}): '
                            f'add --ros-args -r __ns:={topics.follower_ns(self.agent_id)}')
         self.scenario = sc
-        self.mode = p['mode']
         self.step_ns = sc.step_ns(self.mode)
         self.steps = sc.run_steps(self.step_ns)
-        design = design_for(sc)
+        # the run's one design when handed over (checked on load), else designed here
+        design = design_for(sc, design_file=self.design_file or None)
+        self.design_source = (f'{self.design_file} (fingerprint {design.fingerprint})'
+                              if self.design_file else f'designed here ({design.fingerprint})')
         self.agent = FollowerAgent(sc, design, self.agent_id, dt=self.step_ns * 1e-9)
         proto = self.agent.protocol
         self.protocol = self.agent.protocol_name
@@ -64,6 +86,9 @@ class FollowerNode(Node):
         self.fault_names = msgs.fault_names(self.names, self.inames)
         self.neighbors = proto.neighbor_ids
         self.pinned = proto.needs_leader
+
+    def _reset_run_state(self):
+        """Buffers and progress of the run (nothing received yet)."""
         # lockstep buffers: step -> vector, per in-neighbor and for the leader
         self.nbr_buf = {j: {} for j in self.neighbors}
         self.leader_buf = {}
@@ -81,6 +106,7 @@ class FollowerNode(Node):
         # realtime: (clock ns of the tick, steps done in it), kept only for trajectory_file
         self.ticks = []
 
+    def _create_publishers(self):
         q = qos.STATE_QOS
         self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
@@ -92,6 +118,11 @@ class FollowerNode(Node):
             self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
             self.pub_fault = self.create_publisher(JointState, topics.EVAL_FAULT, q)
             self.pub_est = self.create_publisher(JointState, topics.EVAL_ESTIMATES, q)
+
+    def _create_subscriptions(self):
+        """Exactly: in-neighbors' shared and ready, the leader if pinned, own faults, start and
+        (lockstep) the window."""
+        q = qos.STATE_QOS
         for j in self.neighbors:
             self.create_subscription(JointState, topics.follower_topic(j, topics.SHARED),
                                      lambda m, j=j: self.on_shared(j, m), q)
@@ -105,15 +136,6 @@ class FollowerNode(Node):
         start_subscription(self, self.on_start)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
-        lock_parameters(self)
-        self.t_created = time.monotonic()
-        self.watchdog = watchdog_timer(self, 0.5, self.check_timeouts)
-        self.timer = None
-        self.get_logger().info(
-            f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '
-            f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.steps} steps of '
-            f'{self.step_ns / 1e6:g} ms')
-        self.maybe_ready()
 
     # -- start-up -------------------------------------------------------------------------------
     def maybe_ready(self):
@@ -151,14 +173,7 @@ class FollowerNode(Node):
         try:
             d = json.loads(msg.data)
             f = d['faults']
-            sensor, actuator = f.get('sensor', []), f.get('actuator', [])
-            # validate both channels before touching either
-            for spec in sensor:
-                make_fault(spec, self.agent.sensor.dim)
-            for spec in actuator:
-                make_fault(spec, self.agent.actuator.dim)
-            self.agent.sensor.replace_all(sensor)
-            self.agent.actuator.replace_all(actuator)
+            self.agent.set_faults(f.get('sensor', []), f.get('actuator', []))
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             self.get_logger().error(f'ignoring malformed fault set: {exc}')
             return
