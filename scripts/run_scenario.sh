@@ -12,4 +12,4 @@ if [[ -z "${ROS_DISTRO:-}" && -f "$ROOT/requirements.txt" ]]; then
 fi
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh"
-exec python3 -m resilient_mas_ros.orchestrate "$@"
+exec python3 -m resilient_mas_ros.cli.orchestrate "$@"

@@ -42,7 +42,7 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
     runs = {r['protocol']: r for r in rep['runs']}
     assert set(runs) == {'theorem3', 'standard'}
 
-    from resilient_mas_ros.cli_sim import design_for
+    from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 

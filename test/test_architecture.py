@@ -104,17 +104,15 @@ def _in(mod, *prefixes):
 
 
 #: CLI modules that start a node themselves (so they may import nodes/ or rclpy, lazily)
-NODE_STARTING_CLI = {f'{PKG}.recording.cli': 'replay starts the replay node',
-                     f'{PKG}.cli_inject': 'inject is a short-lived ROS client'}
+NODE_STARTING_CLI = {f'{PKG}.cli.replay': 'replay starts the replay node',
+                     f'{PKG}.cli.inject': 'inject is a short-lived ROS client',
+                     f'{PKG}.cli.orchestrate': 'probes the ROS domain with a short-lived node'}
 #: modules outside nodes/ that use rclpy lazily, and why
 RCLPY_OUTSIDE_NODES = dict(NODE_STARTING_CLI)
 RCLPY_OUTSIDE_NODES[f'{PKG}.recording.analysis'] = 'decodes JointState with rclpy.serialization'
 
-_ROS_FREE_CLI = ('cli', 'cli_sim', 'cli_analysis', 'orchestrate')
-ROS_FREE = sorted(m for m in MODULES
-                  if (_in(m, 'core', 'recording', 'topics', *_ROS_FREE_CLI))
-                  and not (_in(m, 'cli') and m != f'{PKG}.cli')
-                  and m not in NODE_STARTING_CLI)
+#: importing these never loads rclpy (the node-starting CLI verbs load it when they run)
+ROS_FREE = sorted(m for m in MODULES if _in(m, 'core', 'recording', 'topics', 'cli', 'plotting'))
 
 
 def test_graph_sees_the_package():
@@ -163,8 +161,8 @@ def test_rclpy_only_in_nodes():
 
 @pytest.mark.parametrize('module', ROS_FREE)
 def test_module_imports_without_rclpy(module):
-    """``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every ROS-free
-    module: core, topics, recording, the CLI modules that do not start nodes."""
+    """``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every module of
+    core, topics, recording and the CLI (a verb that starts a node imports it when it runs)."""
     code = f"import {module}, sys; assert 'rclpy' not in sys.modules, 'rclpy was imported'"
     res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from resilient_mas_ros.cli_inject import ros2_pub_line, with_id
+from resilient_mas_ros.cli.inject import ros2_pub_line, with_id
 from resilient_mas_ros.cli import build_parser
 from test_fault_commands import MALFORMED
 

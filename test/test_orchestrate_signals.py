@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from resilient_mas_ros.orchestrate import choose_domain, other_nodes_on_domain
+from resilient_mas_ros.cli.orchestrate import choose_domain, other_nodes_on_domain
 from ros_procs import ROOT
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]

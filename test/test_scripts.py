@@ -30,7 +30,7 @@ def test_agent_scripts_validate_numbers(argv, message):
 @pytest.mark.parametrize('value', ['abc', '0', '-2', 'nan', 'inf'])
 def test_run_scenario_validates_rate(value):
     """run_scenario's --rate (and --duration) must be a finite number > 0: argparse error 2."""
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.orchestrate', SC,
+    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli.orchestrate', SC,
                           '--rate', value], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert res.returncode == 2, res.stderr
     assert "argument --rate: must be a" in res.stderr and repr(value) in res.stderr, res.stderr

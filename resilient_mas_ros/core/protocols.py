@@ -347,13 +347,6 @@ class Theorem2(LinearProtocol):
 
 
 @register_protocol
-class Theorem4(Theorem2):
-    """Eqs. (38)-(42): the Theorem 2 protocol, actuator fault treated as a disturbance."""
-
-    name = 'theorem4'
-
-
-@register_protocol
 class Theorem3(Theorem2):
     """Eqs. (31)-(36), adaptive, sensor + actuator faults; z = [xhat, delta_hat, dhat_a].
 
@@ -378,6 +371,13 @@ class Theorem3(Theorem2):
         Cu = np.hstack([Cu2, np.zeros((self.m, n))])
         Cs = np.hstack([Cs2, Z])
         return Az, Bw, Cu, Du2, Cs, Ds2
+
+
+@register_protocol
+class Theorem4(Theorem2):
+    """Eqs. (38)-(42): the Theorem 2 protocol, actuator fault treated as a disturbance."""
+
+    name = 'theorem4'
 
 
 def make_protocol(name, design, plant, graph, agent_id, dt):

@@ -1,4 +1,4 @@
-"""``resilient-mas design`` and ``resilient-mas simulate`` (the in-process simulator)."""
+"""``resilient-mas simulate``: run a scenario in one process (the in-process simulator)."""
 import csv
 import json
 from pathlib import Path
@@ -6,23 +6,16 @@ import sys
 
 import numpy as np
 
-from .core.design import compute_design, design_for
-from .core.metrics import ratio_to_standard
-from .core.protocols import PROTOCOLS
-from .core.scenario import load_scenario
-from .core.sanity import check_finite_run
-from .core.simulator import ENGINES, simulate
+from ..core.design import design_for
+from ..core.metrics import ratio_to_standard
+from ..core.protocols import PROTOCOLS
+from ..core.sanity import check_finite_run
+from ..core.scenario import load_scenario
+from ..core.simulator import ENGINES, simulate
 
 
 def register(sub):
-    """Add the ``design`` and ``simulate`` subcommands."""
-    p = sub.add_parser('design', help='design and certify the gains of a scenario')
-    p.add_argument('scenario', help='scenario YAML file')
-    p.add_argument('--json', action='store_true', help='print one JSON object')
-    p.add_argument('--write-gains', metavar='FILE',
-                   help='also write the design as a gains file other processes can load')
-    p.set_defaults(func=cmd_design)
-
+    """Add the ``simulate`` subcommand."""
     p = sub.add_parser('simulate', help='run a scenario in one process (no ROS needed)')
     p.add_argument('scenario', help='scenario YAML file')
     p.add_argument('--protocol', choices=PROTOCOLS, help='override the scenario protocol')
@@ -36,70 +29,6 @@ def register(sub):
     p.add_argument('--out', metavar='DIR', help='write time series (npz, csv) and a PNG plot')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_simulate)
-
-
-def design_summary(d):
-    """JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints)."""
-    cert = d.hinf_certificate
-    out = {
-        'K': d.K.tolist(), 'c': d.c, 'c_min': d.c_min, 'F_o': d.F_o.tolist(),
-        'F1': None if d.F1 is None else d.F1.tolist(),
-        'F2': None if d.F2 is None else d.F2.tolist(),
-        'hinf_gamma': None if cert is None else cert.gamma_achieved,
-        'hinf_certified': bool(cert is not None and cert.certified),
-        'closed_loop_max_real_eig': None if cert is None else cert.max_real_eig,
-        'hinf_certificate': None if cert is None else cert.to_dict(),
-        'hinf_method': None if d.hinf_info is None else d.hinf_info.get('method'),
-        'hinf_error': d.hinf_error,
-        'a_s': d.a_s, 'a_d': d.a_d,
-        'P_s': d.P_s.tolist(), 'P_F2': None if d.P_F2 is None else d.P_F2.tolist(),
-        'residuals': d.residuals, 'fingerprint': d.fingerprint,
-    }
-    return out
-
-
-def _fmt(M):
-    return np.array2string(np.asarray(M), precision=4, suppress_small=True, max_line_width=99)
-
-
-def cmd_design(args):
-    """Print K, c and its bound, F_o, F1, F2, gamma and the certificate."""
-    from .core.design import save_design
-
-    sc = load_scenario(args.scenario)
-    d = compute_design(sc.plant, sc.graph, sc.design, progress=_design_progress())
-    if args.write_gains:
-        save_design(d, args.write_gains)
-    s = design_summary(d)
-    if args.json:
-        print(json.dumps(s))
-        return 0
-    print(f'scenario {sc.name}: n = {sc.plant.n}, m = {sc.plant.m}, N = {sc.num_followers}')
-    print(f'K   = {_fmt(d.K)}   (Riccati residual {d.residuals["riccati_12"]:.2e})')
-    print(f'c   = {d.c}   bound (14): c > c_min = {d.c_min:.4f}')
-    print(f'F_o =\n{_fmt(d.F_o)}')
-    if d.F1 is None:
-        print(f'H-infinity gains: not available: {d.hinf_error}')
-        return 0
-    c = d.hinf_certificate
-    print(f'F1  =\n{_fmt(d.F1)}\nF2  =\n{_fmt(d.F2)}')
-    print(f'H-infinity ({d.hinf_info.get("method")}): L2 gain gamma = {c.gamma_achieved:.4f}; '
-          f'certified = {c.certified}')
-    print(f'  A_F1 max Re eig = {c.max_real_eig:.4f}; Lemma 1 verified at gamma = {c.gamma:.4f}: '
-          f'residual (20) {c.residual_20:.1e}, (21) {c.residual_21:.1e}, min eig P '
-          f'{c.p_min_eig:.3g}')
-    return 0
-
-
-def _design_progress():
-    if not sys.stderr.isatty():
-        return None
-
-    def cb(k, gamma):
-        if k % 50 == 0:
-            print(f'\r  gamma minimization: iteration {k}, gamma = {gamma:.4f}', end='',
-                  file=sys.stderr, flush=True)
-    return cb
 
 
 class _Bar:
@@ -146,7 +75,7 @@ def print_table(rows, file=sys.stdout):
 
 def cmd_simulate(args):
     """Run the in-process simulator; print a table (or JSON); optionally write files."""
-    from .plotting import plot_run
+    from ..plotting import plot_run
 
     sc = load_scenario(args.scenario).with_overrides(
         protocol=args.protocol, duration=args.duration, seed=args.seed, dt=args.dt)

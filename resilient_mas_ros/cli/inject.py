@@ -23,7 +23,7 @@ import sys
 import time
 import uuid
 
-from .core.faults import CHANNELS, PROFILES
+from ..core.faults import CHANNELS, PROFILES
 
 DEFAULT_TIMEOUT = 10.0
 EXIT_ACCEPTED, EXIT_REJECTED, EXIT_NO_INJECTOR = 0, 1, 2
@@ -138,7 +138,7 @@ def ros2_pub_line(text):
     The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
     word (``\\``, ``"``, ``$`` and backquote escaped).
     """
-    from . import topics
+    from .. import topics
 
     yaml_text = "{data: '" + text.replace("'", "''") + "'}"
     for ch in ('\\', '"', '$', '`'):
@@ -186,8 +186,8 @@ def send(text, timeout=DEFAULT_TIMEOUT):
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from . import topics
-    from .nodes import qos
+    from .. import topics
+    from ..nodes import qos
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
     ctx = Context()

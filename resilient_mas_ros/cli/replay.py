@@ -1,10 +1,9 @@
-"""``resilient-mas`` subcommands that play recordings: ``replay``.
+"""``resilient-mas replay``: republish a recording with its original timing (starts a node).
 
-Kept light: the options are defined in :mod:`.playback`; the ROS side is imported when a command
-runs. (``plot``
-and ``report``, which only read recordings, are registered by ``cli_analysis``.)
+The options are defined in :mod:`resilient_mas_ros.recording.playback` (the ``replay`` node
+script shares them); the node, and with it rclpy, is imported only when the verb runs.
 """
-from .playback import add_replay_arguments
+from ..recording.playback import add_replay_arguments
 
 
 def _replay(args):
@@ -21,5 +20,3 @@ def register(subparsers):
                     'last complete chunk, with a warning.')
     add_replay_arguments(p)
     p.set_defaults(func=_replay)
-
-    # -- further subcommands on recordings: add their parsers here ----------------------------

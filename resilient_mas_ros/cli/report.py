@@ -1,27 +1,23 @@
-"""``resilient-mas plot`` and ``resilient-mas report``: figures and index reports from MCAP."""
+"""``resilient-mas report``: index statistics, faults and estimates of recordings (MCAP)."""
 import json
 import sys
 
-from .core.metrics import ratio_to_standard
+from ..core.metrics import ratio_to_standard
+from ..recording.analysis import load_run, print_report, report
+from ..recording.mcap_io import RecordingError
 
 
 def register(sub):
-    """Add the ``plot`` and ``report`` subcommands."""
+    """Add the ``report`` subcommand."""
     p = sub.add_parser('report', help='index statistics, faults and estimates of recordings')
     p.add_argument('files', nargs='+', metavar='FILE.mcap',
                    help='one or more recordings (e.g. the proposed and the standard run)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(func=cmd_report)
-    p = sub.add_parser('plot', help='paper-style figures (Figs. 2-7) from recordings')
-    p.add_argument('files', nargs='+', metavar='FILE.mcap')
-    p.add_argument('--out', required=True, metavar='DIR', help='where the PNG files go')
-    p.set_defaults(func=cmd_plot)
 
 
-def _load(files):
-    from .recording.analysis import load_run
-    from .recording.mcap_io import RecordingError
-
+def load_runs(files):
+    """The recordings as RunSeries; warns about incomplete ones, one-line errors for bad files."""
     runs = []
     for f in files:
         try:
@@ -37,9 +33,7 @@ def _load(files):
 
 def cmd_report(args):
     """Print the report (or one JSON object with a ``runs`` list)."""
-    from .recording.analysis import print_report, report
-
-    reps = [report(r) for r in _load(args.files)]
+    reps = [report(r) for r in load_runs(args.files)]
     if args.json:
         obj = {'runs': reps}
         std = [r for r in reps if r['protocol'] == 'standard']
@@ -50,13 +44,4 @@ def cmd_report(args):
         print(json.dumps(obj))
     else:
         print_report(reps)
-    return 0
-
-
-def cmd_plot(args):
-    """Write the figures; print their paths."""
-    from .recording.analysis import plot
-
-    for p in plot(_load(args.files), args.out):
-        print(p)
     return 0

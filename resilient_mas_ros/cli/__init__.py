@@ -8,13 +8,15 @@ import argparse
 import importlib
 import sys
 
-from .core.errors import ResilientMasError
+from ..core.errors import ResilientMasError
 
-SUBCOMMAND_MODULES = (
-    'resilient_mas_ros.cli_sim',        # design, simulate
-    'resilient_mas_ros.cli_inject',     # inject
-    'resilient_mas_ros.cli_analysis',   # plot, report (from recordings)
-    'resilient_mas_ros.recording.cli',  # replay
+SUBCOMMAND_MODULES = (      # one module per verb, in the order ``--help`` lists them
+    'resilient_mas_ros.cli.design',
+    'resilient_mas_ros.cli.simulate',
+    'resilient_mas_ros.cli.inject',
+    'resilient_mas_ros.cli.report',     # from recordings
+    'resilient_mas_ros.cli.plot',       # from recordings
+    'resilient_mas_ros.cli.replay',     # republishes a recording (starts a node)
 )
 
 

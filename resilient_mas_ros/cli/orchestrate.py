@@ -16,23 +16,28 @@ import math
 import os
 from pathlib import Path
 import random
+import shlex
 import signal
 import subprocess
 import sys
 import tempfile
 import time
 
-from .core.metrics import ratio_to_standard
-from .core.protocols import PROTOCOLS
-from .core.scenario import load_scenario
+from ..core.design import design_for, save_design
+from ..core.metrics import ratio_to_standard
+from ..core.protocols import PROTOCOLS
+from ..core.scenario import load_scenario
+from ..recording.analysis import load_run, plot, print_report, report
+from .simulate import print_table
 
 
 def _scripts_dir():
     """scripts/ of the source tree, or of the installed package's share/ (colcon install)."""
-    src = Path(__file__).resolve().parents[1] / 'scripts'
+    src = Path(__file__).resolve().parents[2] / 'scripts'
     if (src / 'leader.sh').is_file():
         return src
     try:
+        # optional: only a colcon install has an ament index to look in
         from ament_index_python.packages import get_package_share_directory
         return Path(get_package_share_directory('resilient_mas_ros')) / 'scripts'
     except Exception:   # noqa: BLE001 - fall back to the source layout, which then errors
@@ -95,28 +100,9 @@ DOMAIN_PROBE_S = 3.0
 
 def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
     """Names of the ROS nodes seen on ``domain`` within ``window`` seconds (empty: free)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from ..nodes.domain_probe import other_nodes   # a short-lived rclpy node: ROS side
 
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = rclpy.create_node('rmas_domain_probe', context=ctx,
-                                 enable_rosout=False, start_parameter_services=False)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        deadline = time.monotonic() + window
-        names = []
-        while time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-            names = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in
-                            node.get_node_names_and_namespaces() if n != 'rmas_domain_probe'})
-            if names:
-                break
-        node.destroy_node()
-        return names
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    return other_nodes(domain, window)
 
 
 def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random):
@@ -166,7 +152,6 @@ class Run:
     def run_command(self):
         """The whole run's command line and this run's protocol, as a YAML-quoted parameter
         value (ROS parses -p values as YAML: a bare '#' or ': ' would cut or reshape it)."""
-        import shlex
         text = shlex.join(['scripts/run_scenario.sh'] + list(self.args.argv))
         text += f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
         return "'" + text.replace("'", "''") + "'"
@@ -309,8 +294,6 @@ def run_one(args, sc, protocol, out, env):
 
 def write_report(mcaps, out):
     """Report and figures from the recordings into ``out``; returns the report path."""
-    from .recording.analysis import load_run, plot, print_report, report
-
     runs = [load_run(m) for m in mcaps]
     reps = [report(r) for r in runs]
     (out / 'report.json').write_text(json.dumps({'runs': reps}, indent=1))
@@ -361,10 +344,7 @@ def _main(args):
         return 2
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    from .core.design import design_for
-    from .core.design import save_design
-
-    try:   # the exact gains of the run, stored in every recording
+    try:   # the run's one design: handed to every follower, stored in every recording
         save_design(design_for(sc), out / 'design.json')
     except ValueError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
@@ -379,7 +359,6 @@ def _main(args):
     except RuntimeError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 1
-    from .cli_sim import print_table
     for r in results:   # a diverged run has no index worth printing (and inf is not JSON)
         bad = [k for k in ('index_mean_last_third', 'index_final', 'index_max')
                if not math.isfinite(r.get(k, 0.0))]

@@ -1,0 +1,28 @@
+"""A short-lived probe node: which ROS nodes are on a domain (run_scenario checks it is free)."""
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+
+def other_nodes(domain, window):
+    """Names of the ROS nodes seen on ``domain`` within ``window`` seconds (empty: free)."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node('rmas_domain_probe', context=ctx,
+                                 enable_rosout=False, start_parameter_services=False)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + window
+        names = []
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+            names = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in
+                            node.get_node_names_and_namespaces() if n != 'rmas_domain_probe'})
+            if names:
+                break
+        node.destroy_node()
+        return names
+    finally:
+        rclpy.try_shutdown(context=ctx)
