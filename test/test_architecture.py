@@ -168,6 +168,10 @@ def test_module_imports_without_rclpy(module):
     assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'
 
 
+#: exceptions that are no errors (control flow), and why
+NOT_ERRORS = {f'{PKG}.cli.orchestrate.Stopped': 'a stop signal, like KeyboardInterrupt'}
+
+
 def test_every_error_has_the_common_root():
     """Every exception class of the package derives from ResilientMasError and a builtin."""
     import importlib
@@ -180,7 +184,8 @@ def test_every_error_has_the_common_root():
         m = importlib.import_module(mod)
         for _, cls in inspect.getmembers(m, inspect.isclass):
             if cls.__module__ == mod and issubclass(cls, BaseException) \
-                    and not issubclass(cls, Warning) and cls is not ResilientMasError:
+                    and not issubclass(cls, Warning) and cls is not ResilientMasError \
+                    and f'{mod}.{cls.__name__}' not in NOT_ERRORS:
                 found.append(cls)
                 assert issubclass(cls, ResilientMasError), f'{mod}.{cls.__name__}: no common root'
                 builtin = [b for b in cls.__mro__[1:] if b.__module__ == 'builtins'

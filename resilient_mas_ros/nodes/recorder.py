@@ -337,7 +337,7 @@ class _StopRequest:
 def main(args=None):
     """Console script ``recorder``.
 
-    Unlike ``nodes.common.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
+    Unlike ``nodes.node_support.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
     shut the context down at once, losing what the middleware has received but not delivered.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
