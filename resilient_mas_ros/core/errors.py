@@ -34,5 +34,5 @@ class UnsafePathError(ResilientMasError, ValueError):
     """A path named by a scenario (or the user) would make the tools write where they must not."""
 
 
-class CoordinationError(ValueError):
+class CoordinationError(ResilientMasError, ValueError):
     """A coordination message (start, ready, progress) is malformed or implausible."""
