@@ -48,12 +48,23 @@ def _resolve(mod, node):
     return out
 
 
+def _type_checking_only(tree):
+    """ids of the import nodes under ``if TYPE_CHECKING:`` (annotations only, never run)."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, 'id', None) == 'TYPE_CHECKING':
+            out |= {id(n) for b in node.body for n in ast.walk(b)}
+    return out
+
+
 def imports_of(mod):
-    """{imported name: first line} of every import in ``mod`` (module level or lazy)."""
+    """{imported name: first line} of every import in ``mod`` that runs (module level or
+    lazy; not those under ``if TYPE_CHECKING:``)."""
     tree = ast.parse(MODULES[mod].read_text(), str(MODULES[mod]))
+    skip = _type_checking_only(tree)
     out = {}
     for node in ast.walk(tree):
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
+        if isinstance(node, (ast.Import, ast.ImportFrom)) and id(node) not in skip:
             for name in _resolve(mod, node):
                 out.setdefault(name, node.lineno)
     return out

@@ -21,3 +21,35 @@ def test_shell_scripts_parse():
     for script in sorted((ROOT / 'scripts').glob('*.sh')):
         res = subprocess.run(['bash', '-n', str(script)], capture_output=True, text=True)
         assert res.returncode == 0, f'{script.name}: {res.stderr}'
+
+
+def test_mypy_clean_on_core():
+    """mypy finds no error in the numeric core (configuration in setup.cfg)."""
+    pytest.importorskip('mypy', reason='mypy is installed by scripts/bootstrap.sh')
+    res = subprocess.run([sys.executable, '-m', 'mypy', 'resilient_mas_ros/core'], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_core_public_api_is_annotated():
+    """Every public function and method of core/ has annotated parameters and return type
+    (mypy checks only annotated functions, so this keeps it checking the whole API)."""
+    import ast
+
+    missing = []
+    for path in sorted((ROOT / 'resilient_mas_ros' / 'core').glob('*.py')):
+        def walk(body, prefix):
+            for n in body:
+                if isinstance(n, ast.ClassDef) and not n.name.startswith('_'):
+                    walk(n.body, f'{prefix}{n.name}.')
+                elif isinstance(n, ast.FunctionDef) and \
+                        (not n.name.startswith('_') or n.name == '__init__'):
+                    args = [a for a in n.args.args + n.args.kwonlyargs
+                            if a.arg not in ('self', 'cls')]
+                    bad = [a.arg for a in args if a.annotation is None]
+                    if n.returns is None:
+                        bad.append('return')
+                    if bad:
+                        missing.append(f'{path.name}:{n.lineno} {prefix}{n.name}: {bad}')
+        walk(ast.parse(path.read_text()).body, '')
+    assert not missing, '\n'.join(missing)

@@ -8,40 +8,49 @@ numbers. One step k of follower i, at scenario time ``t_k = k dt``:
 3. ``advance(k, neighbors, leader)``: ``u_i[k]`` from the protocol, ``ubar = u + delta_a(t_k)``
    (actuator fault), plant and protocol states advanced to k+1 (held over the step).
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Mapping, Optional, Sequence, Tuple
+
 import numpy as np
 
 from .faults import FaultChannel, make_fault
 from .plant import DiscretePlant
 from .protocols import make_protocol
 
+if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .design import Design
+    from .scenario import Scenario
+
 
 class LeaderAgent:
     """Unforced command generator ``x_0' = A x_0``, advanced by the exact discretization."""
 
-    def __init__(self, scenario, dt=None):
+    def __init__(self, scenario: Scenario, dt: Optional[float] = None) -> None:
         self.dt = float(dt or scenario.dt)
         self._plant = DiscretePlant(scenario.plant, self.dt, scenario.leader_x0)
         self._zero = np.zeros(scenario.plant.m)
 
     @property
-    def x(self):
+    def x(self) -> np.ndarray:
         """Current leader state (n,)."""
         return self._plant.x
 
     @property
-    def step_matrix(self):
+    def step_matrix(self) -> np.ndarray:
         """``[Phi, Gamma]`` of the leader's exact step (Gamma unused: no input), read-only."""
         return self._plant.step_matrix
 
-    def advance(self):
-        """Advance one step."""
+    def advance(self) -> np.ndarray:
+        """Advance one step; returns the new leader state (n,)."""
         return self._plant.step(self._zero)
 
 
 class FollowerAgent:
     """Follower ``agent_id``: its plant, its own sensor/actuator faults and its protocol."""
 
-    def __init__(self, scenario, design, agent_id, protocol=None, dt=None):
+    def __init__(self, scenario: Scenario, design: Design, agent_id: int,
+                 protocol: Optional[str] = None, dt: Optional[float] = None) -> None:
         self.agent_id = int(agent_id)
         self.dt = float(dt or scenario.dt)
         self.protocol_name = protocol or scenario.protocol
@@ -54,10 +63,10 @@ class FollowerAgent:
         self.actuator = FaultChannel(p.m, [make_fault(s, p.m)
                                            for s in scenario.faults_for(self.agent_id,
                                                                         'actuator')])
-        self.xbar = None
+        self.xbar = np.zeros(p.n)      # measured at each step before it is used
         self.delta_s = np.zeros(p.n)
 
-    def set_faults(self, sensor, actuator):
+    def set_faults(self, sensor: Sequence[dict], actuator: Sequence[dict]) -> None:
         """Hold exactly these fault specs (dicts as ``Fault.to_dict``) on the two channels.
 
         Every spec goes through :func:`make_fault` once; both channels are validated before
@@ -68,20 +77,21 @@ class FollowerAgent:
         self.sensor.replace_faults(s)
         self.actuator.replace_faults(a)
 
-    def time(self, k):
+    def time(self, k: int) -> float:
         """Scenario time of step k (computed, never accumulated: identical in every process)."""
         return k * self.dt
 
-    def measure(self, k):
+    def measure(self, k: int) -> np.ndarray:
         """Corrupted measurement at step k (n,)."""
         self.xbar, self.delta_s = self.sensor.apply(self.time(k), self.plant.x)
         return self.xbar
 
-    def shared(self):
+    def shared(self) -> np.ndarray:
         """The protocol's shared vector at the current step (n,)."""
         return self.protocol.shared(self.xbar)
 
-    def advance(self, k, neighbors, leader=None):
+    def advance(self, k: int, neighbors: Mapping[int, np.ndarray],
+                leader: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Apply the protocol and faults at step k; returns ``(u, ubar, delta_a)``."""
         u = self.protocol.step(self.xbar, neighbors, leader if self.protocol.needs_leader
                                else None)

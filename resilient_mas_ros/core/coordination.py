@@ -6,8 +6,12 @@ is rejected with a reason (the node logs and reports it and goes on), never adop
 crash. What is plausible is fixed by the reader's own scenario and parameters (the expected
 step, step count, mode, number of followers), never by the sender's word.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
 import json
+
+from typing import Any, Optional
 
 from .errors import CoordinationError
 
@@ -29,10 +33,10 @@ class Expected:
     steps: int
     mode: str
     num_followers: int
-    protocol: str = None
+    protocol: Optional[str] = None
 
 
-def decode_object(text, what):
+def decode_object(text: str, what: str) -> dict:
     """The JSON object in ``text``; :class:`CoordinationError` (one line) otherwise."""
     if not isinstance(text, str):
         raise CoordinationError(f'{what}: not text')
@@ -60,7 +64,7 @@ def _same(d, key, want, what):
                                 f'{want!r}')
 
 
-def validate_start(text, expected, now_ns):
+def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
     """Check a ``/mas/start`` message against the reader's own run; returns the dict.
 
     :param now_ns: the reader's clock now (ROS time; sim time when used), integer ns.
@@ -89,7 +93,7 @@ def validate_start(text, expected, now_ns):
     return d
 
 
-def validate_ready(text, agent, expected):
+def validate_ready(text: str, agent: int, expected: Expected) -> dict:
     """Check follower ``agent``'s ``ready`` announcement; returns the dict.
 
     A ready that names another agent or another step is rejected here; whether its protocol
@@ -112,7 +116,7 @@ def validate_ready(text, agent, expected):
     return d
 
 
-def validate_progress(step, last, window, steps, who):
+def validate_progress(step: Any, last: int, window: int, steps: int, who: str) -> int:
     """Check a lockstep progress report: ``step`` done by ``who``; returns it.
 
     A client can neither go back nor be past the window the leader granted (it may not compute

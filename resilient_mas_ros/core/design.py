@@ -10,6 +10,8 @@ All agents use identical gains:
   Lemma 1 residuals at a certified gamma.
 * Lyapunov matrices ``P_s`` (Theorem 1) and ``P_F2`` (Theorem 3).
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 import hashlib
 import json
@@ -18,13 +20,23 @@ import os
 from pathlib import Path
 import time
 
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Tuple, Union
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 from .errors import DesignError, UnsafePathError
 from .protocols import protocol_class
 from .safe_files import is_within, read_json_file, write_json_file
+
+PathLike = Union[str, os.PathLike]
+
+if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .graph import Graph
+    from .plant import Plant
+    from .scenario import Scenario
 
 HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
 # Relative residual below which a Riccati / Lemma 1 equation counts as satisfied.
@@ -40,7 +52,8 @@ def _rel_residual(R, *scale):
     return float(np.linalg.norm(R) / den)
 
 
-def lqr_gain(A, B, Q, R):
+def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
+             R: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
     """Solve the control ARE (12); return ``(K, P, relative_residual)``.
 
     ``K`` has shape (m, n), ``P`` shape (n, n).
@@ -56,7 +69,8 @@ def lqr_gain(A, B, Q, R):
     return K, P, _rel_residual(res, P, Q)
 
 
-def observer_gain(A, Q_o, R_o):
+def observer_gain(A: np.ndarray, Q_o: np.ndarray,
+                  R_o: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
     """Solve the filter ARE (13); return ``(F_o, P_o, relative_residual)``, shapes (n, n)."""
     n = A.shape[0]
     try:
@@ -68,7 +82,7 @@ def observer_gain(A, Q_o, R_o):
     return P @ Rinv, P, _rel_residual(res, P, Q_o)
 
 
-def hinf_norm(A, B, C, tol=1e-9):
+def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float = 1e-9) -> float:
     """H-infinity norm of ``C (sI - A)^-1 B`` for Hurwitz ``A`` (Hamiltonian bisection).
 
     The norm is < g iff ``[[A, B B^T / g^2], [-C^T C, -A^T]]`` has no imaginary-axis
@@ -101,7 +115,7 @@ def hinf_norm(A, B, C, tol=1e-9):
     return hi
 
 
-def augmented_system(A):
+def augmented_system(A: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(Abar, Bbar, Cbar, Dbar)`` of the augmented system (30), state ``[e; delta~]``."""
     n = A.shape[0]
     Z = np.zeros((n, n))
@@ -111,7 +125,7 @@ def augmented_system(A):
     return Abar, I2, Cbar, I2.copy()
 
 
-def closed_loop_f1(A, F1, F2):
+def closed_loop_f1(A: np.ndarray, F1: np.ndarray, F2: np.ndarray) -> np.ndarray:
     """``A_F1 = [[A - F2, -A], [F1, 0]]``, shape (2n, 2n)."""
     n = A.shape[0]
     return np.block([[A - F2, -A], [F1, np.zeros((n, n))]])
@@ -153,12 +167,13 @@ class HinfCertificate:
     reasons: list = field(default_factory=list)
     riccati_max_real_eig: float = float('nan')
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """JSON-ready dict."""
         return dict(self.__dict__)
 
 
-def certify_sof(A, F1, F2, Qbar, Rbar, margin=0.01):
+def certify_sof(A: np.ndarray, F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray,
+                margin: float = 0.01) -> HinfCertificate:
     """Certify the SOF gains ``(F1, F2)`` through Lemma 1; never raises for a bad gain.
 
     With ``A_cl`` Hurwitz and ``gamma > ||G||_inf``, the stabilizing solution ``P`` of the
@@ -214,7 +229,8 @@ def _require_nonsingular(A):
                           f'(cond(A) = {cond:.3g})')
 
 
-def pole_placement_start(A, omega, zeta):
+def pole_placement_start(A: np.ndarray, omega: float,
+                         zeta: float) -> Tuple[np.ndarray, np.ndarray]:
     """Certified-start SOF gains ``F2 = A + 2 zeta omega I``, ``F1 = omega^2 A^-1``.
 
     Each direction of A_F1 then behaves as ``s^2 + 2 zeta omega s + omega^2`` (DESIGN.md 5).
@@ -226,7 +242,10 @@ def pole_placement_start(A, omega, zeta):
     return omega ** 2 * np.linalg.inv(A), A + 2.0 * zeta * omega * np.eye(n)
 
 
-def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10, deadline=None):
+def lemma1_iteration(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, gamma: float,
+                     M0: np.ndarray,
+                     max_iter: int = 200, tol: float = 1e-10,
+                     deadline: Any = None) -> Tuple[np.ndarray, np.ndarray, int, bool]:
     """The textbook Lemma 1 iteration (Gadewadikar, Lewis & Abu-Khalaf 2006).
 
     Repeats: solve the ARE of (21) for P given M; ``Kbar C = R^-1 (B^T P + M)`` projected on the
@@ -255,7 +274,7 @@ def lemma1_iteration(A, Qbar, Rbar, gamma, M0, max_iter=200, tol=1e-10, deadline
             raise DesignError(f'iteration {it}: Riccati equation (21) unsolvable: {exc}') from None
         Knew = Rinv @ (Bbar.T @ P + M) @ Cpinv
         M = Rbar @ Knew @ Cbar - Bbar.T @ P
-        done = np.linalg.norm(Knew - Kbar) < tol * max(1.0, np.linalg.norm(Knew))
+        done = bool(np.linalg.norm(Knew - Kbar) < tol * max(1.0, float(np.linalg.norm(Knew))))
         Kbar = Knew
         if done:
             break
@@ -268,7 +287,10 @@ def _check_deadline(deadline, what):
                           '(design.hinf.time_budget); raise it or lower design.hinf.maxiter')
 
 
-def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None, deadline=None):
+def gamma_min(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, F1: np.ndarray,
+              F2: np.ndarray, maxiter: int = 4000,
+              progress: Optional[Callable[[int, float], None]] = None,
+              deadline: Any = None) -> Tuple[np.ndarray, np.ndarray]:
     """Minimize the certified L2 gain over ``Kbar`` from a stabilizing start (Nelder-Mead).
 
     Deterministic for a given start. ``progress(k, gamma)`` is called per iteration if given.
@@ -301,9 +323,12 @@ def gamma_min(A, Qbar, Rbar, F1, F2, maxiter=4000, progress=None, deadline=None)
     return -Kb[n:], Kb[:n]
 
 
-def hinf_design(A, Qbar, Rbar, method='pole_placement', omega=1.0, zeta=0.9, gamma=None,
-                start='pole_placement', maxiter=4000, margin=0.01, progress=None,
-                time_budget=None):
+def hinf_design(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, method: str = 'pole_placement',
+                omega: float = 1.0, zeta: float = 0.9, gamma: Optional[float] = None,
+                start: str = 'pole_placement', maxiter: int = 4000, margin: float = 0.01,
+                progress: Optional[Callable[[int, float], None]] = None,
+                time_budget: Optional[float] = None
+                ) -> Tuple[np.ndarray, np.ndarray, HinfCertificate, dict]:
     """Design and certify H-infinity SOF gains; raise :class:`DesignError` if uncertifiable.
 
     Returns ``(F1, F2, certificate, info)``. A solver failure (scipy's Riccati or Schur
@@ -363,7 +388,8 @@ def _hinf_design(A, Qbar, Rbar, method, omega, zeta, gamma, start, maxiter, marg
     return F1, F2, cert, info
 
 
-def adaptive_lyapunov(A, B, K, F, Q_s):
+def adaptive_lyapunov(A: np.ndarray, B: np.ndarray, K: np.ndarray, F: np.ndarray,
+                      Q_s: np.ndarray) -> Tuple[np.ndarray, float]:
     """``P_s > 0`` with ``P_s A_s + A_s^T P_s = -Q_s``, ``A_s = [[A, -BK], [F, A - BK - F]]``."""
     As = np.block([[A, -B @ K], [F, A - B @ K - F]])
     if np.max(np.linalg.eigvals(As).real) >= 0:
@@ -372,7 +398,8 @@ def adaptive_lyapunov(A, B, K, F, Q_s):
     return Ps, _rel_residual(Ps @ As + As.T @ Ps + Q_s, Ps, Q_s)
 
 
-def f2_lyapunov(A, F1, F2, Q_F2):
+def f2_lyapunov(A: np.ndarray, F1: np.ndarray, F2: np.ndarray,
+                Q_F2: np.ndarray) -> Tuple[np.ndarray, float]:
     """``P_F2 > 0`` with ``P_F2 A_F1 + A_F1^T P_F2 = -Q_F2`` (Theorem 3)."""
     Acl = closed_loop_f1(A, F1, F2)
     P = _sym(solve_continuous_lyapunov(Acl.T, -Q_F2))
@@ -392,38 +419,39 @@ class Design:
     P_s: np.ndarray
     a_s: float
     a_d: float
-    F1: np.ndarray = None
-    F2: np.ndarray = None
-    P_F2: np.ndarray = None
-    hinf_certificate: HinfCertificate = None
-    hinf_info: dict = None
-    hinf_error: str = None
+    F1: Optional[np.ndarray] = None
+    F2: Optional[np.ndarray] = None
+    P_F2: Optional[np.ndarray] = None
+    hinf_certificate: Optional[HinfCertificate] = None
+    hinf_info: Optional[dict] = None
+    hinf_error: Optional[str] = None
     residuals: dict = field(default_factory=dict)
     fingerprint: str = ''
 
     @property
-    def n(self):
+    def n(self) -> int:
         """State dimension."""
         return self.K.shape[1]
 
-    def blocks_ps(self):
+    def blocks_ps(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(P_s1, P_s2, P_s4)`` blocks of P_s, each (n, n)."""
         n = self.n
         return self.P_s[:n, :n], self.P_s[:n, n:], self.P_s[n:, n:]
 
-    def blocks_pf2(self):
+    def blocks_pf2(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(P_F21, P_F22, P_F23, P_F24)`` blocks of P_F2, each (n, n)."""
         n = self.n
         P = self.P_F2
+        assert P is not None, 'no H-infinity design (P_F2)'
         return P[:n, :n], P[:n, n:], P[n:, :n], P[n:, n:]
 
-    def require_hinf(self, protocol):
+    def require_hinf(self, protocol: str) -> None:
         """Raise DesignError if the protocol needs F1, F2 and they are unavailable."""
         if self.F1 is None:
             raise DesignError(f'protocol {protocol} needs the H-infinity gains F1, F2, which '
                               f'could not be designed: {self.hinf_error}')
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """JSON-ready dict (floats round-trip exactly through json)."""
         out = {}
         for k, v in self.__dict__.items():
@@ -436,7 +464,7 @@ class Design:
         return out
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: Mapping[str, Any]) -> 'Design':
         """Inverse of :meth:`to_dict`."""
         kw = dict(d)
         for k in ('K', 'P', 'F_o', 'P_o', 'P_s', 'F1', 'F2', 'P_F2'):
@@ -466,17 +494,17 @@ class DesignSettings:
     hinf_method: str = 'pole_placement'
     hinf_omega: float = 1.0
     hinf_zeta: float = 0.9
-    hinf_gamma: float = None
+    hinf_gamma: Optional[float] = None
     hinf_start: str = 'pole_placement'
     hinf_maxiter: int = 4000
     hinf_time_budget: float = 600.0
-    gains_file: str = None
+    gains_file: Optional[str] = None
     # The folder of the scenario file that named gains_file: a relative gains_file is resolved
     # against it, and a missing one is written only inside it (None: no scenario file; the
     # caller chose the path itself).
-    gains_dir: str = None
+    gains_dir: Optional[str] = None
 
-    def fingerprint(self, A, B, graph_bound):
+    def fingerprint(self, A: ArrayLike, B: ArrayLike, graph_bound: float) -> str:
         """Stable hash of everything a design depends on."""
         h = hashlib.sha256()
         payload = {'A': np.asarray(A).tolist(), 'B': np.asarray(B).tolist(),
@@ -493,13 +521,15 @@ class CouplingWarning(UserWarning):
     """c is below the bound (14) and the scenario allowed it."""
 
 
-def default_cache_dir():
+def default_cache_dir() -> Path:
     """Where expensive designs are cached: $RESILIENT_MAS_CACHE or ~/.cache/resilient_mas_ros."""
     env = os.environ.get('RESILIENT_MAS_CACHE')
     return Path(env) if env else Path.home() / '.cache' / 'resilient_mas_ros'
 
 
-def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache_dir=None):
+def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hinf: bool = False,
+                   progress: Optional[Callable[[int, float], None]] = None,
+                   cache_dir: Optional[PathLike] = None) -> Design:
     """Design every gain for ``plant`` on ``graph``; deterministic.
 
     The H-infinity part is attempted always; if it fails, ``hinf_error`` says why and
@@ -557,14 +587,14 @@ def compute_design(plant, graph, settings, need_hinf=False, progress=None, cache
     return d
 
 
-def gains_file_path(settings):
+def gains_file_path(settings: DesignSettings) -> Path:
     """Where ``settings.gains_file`` lives; refuses a missing one outside the scenario's folder.
 
     A relative path is resolved against the scenario's folder (``settings.gains_dir``). An
     existing file is read wherever it is; a missing one is written only inside that folder, so
     a shared scenario file cannot make the tools write anywhere else.
     """
-    path = Path(settings.gains_file).expanduser()
+    path = Path(str(settings.gains_file)).expanduser()
     base = settings.gains_dir
     if base is not None and not path.is_absolute():
         path = Path(base) / path
@@ -591,7 +621,9 @@ def _verify_loaded(d, path, K, F_o, P_s, A, settings):
                               + '; '.join(cert.reasons))
 
 
-def design_for(scenario, protocol=None, progress=None, design_file=None):
+def design_for(scenario: Scenario, protocol: Optional[str] = None,
+               progress: Optional[Callable[[int, float], None]] = None,
+               design_file: Optional[PathLike] = None) -> Design:
     """The design a run of ``scenario`` needs (H-infinity gains required when the protocol
     uses them, as its registry entry says).
 
@@ -605,7 +637,7 @@ def design_for(scenario, protocol=None, progress=None, design_file=None):
                           need_hinf=protocol_class(protocol).needs_hinf(), progress=progress)
 
 
-def load_run_design(path, scenario, protocol=None):
+def load_run_design(path: PathLike, scenario: Scenario, protocol: Optional[str] = None) -> Design:
     """Load the design handed to this process and check it belongs to ``scenario``.
 
     The checks: its fingerprint equals the one of the scenario's design settings (plant,
@@ -633,7 +665,7 @@ def _is_design_dict(obj):
     return isinstance(obj, dict) and {'K', 'c_min', 'fingerprint'} <= obj.keys()
 
 
-def save_design(design, path):
+def save_design(design: Design, path: PathLike) -> None:
     """Write a design as JSON, atomically, never replacing anything but an earlier design.
 
     The folder must exist; see :mod:`resilient_mas_ros.core.safe_files` for the rules.
@@ -642,7 +674,7 @@ def save_design(design, path):
     write_json_file(path, design.to_dict(), _is_design_dict, what='gains file')
 
 
-def load_design(path):
+def load_design(path: PathLike) -> Design:
     """Read a design written by :func:`save_design` (regular files only)."""
     try:
         return Design.from_dict(read_json_file(path, what='gains file'))

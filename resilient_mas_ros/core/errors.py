@@ -4,6 +4,7 @@ Every error class of the package (here and in the other modules) derives from th
 from a builtin (``ValueError``, ``RuntimeError``, ...), so ``except ResilientMasError`` catches
 every error the package raises on purpose, and existing ``except ValueError`` code keeps working.
 """
+from __future__ import annotations
 
 
 class ResilientMasError(Exception):
@@ -13,7 +14,7 @@ class ResilientMasError(Exception):
 class ScenarioError(ResilientMasError, ValueError):
     """A scenario file (or dict) is malformed or inconsistent; the message names the key."""
 
-    def __init__(self, key, message):
+    def __init__(self, key: str, message: str) -> None:
         self.key = key
         super().__init__(f'{key}: {message}' if key else message)
 

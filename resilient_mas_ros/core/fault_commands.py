@@ -37,13 +37,20 @@ where each ``spec`` is :meth:`resilient_mas_ros.core.faults.Fault.to_dict` (acce
 :func:`~resilient_mas_ros.core.faults.make_fault`) and ``seq`` counts the changes of that
 follower's set (0 = the scenario's scheduled faults).
 """
+from __future__ import annotations
+
 import copy
 from dataclasses import dataclass
 import json
 import math
 
+from typing import Any, Dict, Iterable, List, Optional, TYPE_CHECKING, Tuple, Union
+
 from .errors import ResilientMasError
 from .faults import CHANNELS, FaultSpecError, make_fault, replace_or_add, resolve_components
+
+if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .plant import Plant
 
 COMMANDS = ('set', 'clear')
 ONSET_TOLERANCE = 1e-9
@@ -80,9 +87,9 @@ class SetCommand:
     agent: int
     channel: str
     spec: dict
-    id: str = None
+    id: Optional[str] = None
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """The normalized command as a JSON-ready dict (what the events report)."""
         d = {'command': 'set', 'agent': self.agent, 'channel': self.channel}
         d.update(copy.deepcopy(self.spec))
@@ -90,7 +97,7 @@ class SetCommand:
             d['id'] = self.id
         return d
 
-    def summary(self):
+    def summary(self) -> str:
         """One line for logs and event reasons."""
         s = self.spec
         until = '' if s['duration'] is None else f" for {s['duration']:g} s"
@@ -112,11 +119,11 @@ class ClearCommand:
         The client's correlation id.
     """
 
-    agent: object = 'all'
-    channel: str = None
-    id: str = None
+    agent: Union[int, str] = 'all'
+    channel: Optional[str] = None
+    id: Optional[str] = None
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """The normalized command as a JSON-ready dict (what the events report)."""
         d = {'command': 'clear', 'agent': self.agent,
              'channel': 'all' if self.channel is None else self.channel}
@@ -124,7 +131,7 @@ class ClearCommand:
             d['id'] = self.id
         return d
 
-    def summary(self):
+    def summary(self) -> str:
         """One line for logs and event reasons."""
         who = 'every agent' if self.agent == 'all' else f'agent {self.agent}'
         what = 'sensor and actuator' if self.channel is None else self.channel
@@ -151,7 +158,7 @@ def _bounded_int(text):
     return v
 
 
-def decode_json(text):
+def decode_json(text: Union[str, bytes, bytearray]) -> Any:
     """Parse command text strictly: no NaN/Infinity, no numbers beyond the float range.
 
     Parameters
@@ -265,7 +272,8 @@ def _parse_clear(obj, num_followers):
     return ClearCommand(agent, channel, _command_id(obj))
 
 
-def parse_command(text, plant, num_followers, now):
+def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int,
+                  now: float) -> Union['SetCommand', 'ClearCommand']:
     """Validate one fault command.
 
     Parameters
@@ -301,7 +309,7 @@ def parse_command(text, plant, num_followers, now):
     return _parse_clear(obj, num_followers)
 
 
-def command_id(text):
+def command_id(text: Union[str, bytes]) -> Optional[str]:
     """The ``id`` of a command text if it has a valid one, else None (never raises)."""
     try:
         obj = decode_json(text)
@@ -333,12 +341,13 @@ class FaultBook:
         The scenario's scheduled faults (``Scenario.faults``), in file order.
     """
 
-    def __init__(self, num_followers, scheduled=()):
+    def __init__(self, num_followers: int, scheduled: Iterable[Any] = ()) -> None:
         if isinstance(num_followers, bool) or not isinstance(num_followers, int) \
                 or num_followers < 1:
             raise ValueError(f'num_followers must be a positive integer, got {num_followers!r}')
         self.num_followers = num_followers
-        self._faults = {(a, ch): [] for a in self.agents for ch in CHANNELS}
+        self._faults: Dict[Tuple[int, str], List[dict]] = {
+            (a, ch): [] for a in self.agents for ch in CHANNELS}
         self._seq = {a: 0 for a in self.agents}
         for e in scheduled:
             if (e.agent, e.channel) not in self._faults:
@@ -347,12 +356,12 @@ class FaultBook:
             self._put(e.agent, e.channel, e.spec)
 
     @classmethod
-    def from_scenario(cls, scenario):
+    def from_scenario(cls, scenario: Any) -> 'FaultBook':
         """Book seeded with a :class:`~resilient_mas_ros.core.scenario.Scenario`'s faults."""
         return cls(scenario.num_followers, scenario.faults)
 
     @property
-    def agents(self):
+    def agents(self) -> List[int]:
         """Follower ids, 1..N."""
         return list(range(1, self.num_followers + 1))
 
@@ -362,7 +371,7 @@ class FaultBook:
         key = (agent, channel)
         self._faults[key] = replace_or_add(self._faults[key], spec, lambda s: s['components'])
 
-    def apply(self, command):
+    def apply(self, command: Union['SetCommand', 'ClearCommand']) -> List[int]:
         """Apply a parsed command; returns the sorted ids of the agents whose set changed.
 
         Every addressed agent counts as changed (its ``seq`` increases) even when a ``clear``
@@ -373,7 +382,7 @@ class FaultBook:
             self._put(command.agent, command.channel, command.spec)
             agents = [command.agent]
         elif isinstance(command, ClearCommand):
-            agents = self.agents if command.agent == 'all' else [command.agent]
+            agents = self.agents if command.agent == 'all' else [int(command.agent)]
             channels = CHANNELS if command.channel is None else (command.channel,)
             for a in agents:
                 for ch in channels:
@@ -384,15 +393,15 @@ class FaultBook:
             self._seq[a] += 1
         return agents
 
-    def faults(self, agent, channel):
+    def faults(self, agent: int, channel: str) -> List[dict]:
         """Copy of the fault specs in force on one agent's channel, in insertion order."""
         return copy.deepcopy(self._faults[(agent, channel)])
 
-    def seq(self, agent):
+    def seq(self, agent: int) -> int:
         """Number of changes of ``agent``'s fault set so far (0 = scheduled faults only)."""
         return self._seq[agent]
 
-    def fault_set(self, agent):
+    def fault_set(self, agent: int) -> dict:
         """JSON-ready fault set message of one follower (see the module doc)."""
         if agent not in self._seq:
             raise KeyError(f'no follower {agent!r}; followers are 1..{self.num_followers}')
@@ -408,12 +417,12 @@ class RunClock:
     signal with a new ``start_ns`` (a new run) forgets the previous run's stamps.
     """
 
-    def __init__(self):
-        self.start_ns = None
-        self.dt_ns = None
-        self._stamp_ns = None
+    def __init__(self) -> None:
+        self.start_ns: Optional[int] = None
+        self.dt_ns: Optional[int] = None
+        self._stamp_ns: Optional[int] = None
 
-    def on_start(self, text):
+    def on_start(self, text: str) -> None:
         """Take a start signal (JSON object with integer ``start_ns`` and ``dt_ns``).
 
         Raises
@@ -434,11 +443,11 @@ class RunClock:
             self._stamp_ns = None
         self.start_ns, self.dt_ns = obj['start_ns'], obj['dt_ns']
 
-    def on_leader_stamp(self, stamp_ns):
+    def on_leader_stamp(self, stamp_ns: int) -> None:
         """Take the stamp (integer ns) of the latest leader state sample."""
         self._stamp_ns = int(stamp_ns)
 
-    def now(self):
+    def now(self) -> float:
         """Scenario time in s (0.0 before the run starts)."""
         if self.start_ns is None or self._stamp_ns is None or self._stamp_ns < self.start_ns:
             return 0.0

@@ -23,15 +23,20 @@ Profiles (parameters in brackets, times in scenario seconds):
 ``value``, ``slope``, ``amplitude``, ``offset``, ``std`` and ``mean`` may be scalars (same on
 every selected component) or one number per selected component.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 import json
 import math
 
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import ResilientMasError
 
-PROFILES = {
+PROFILES: Dict[str, Dict[str, Any]] = {
     'bias': {'required': ('value',), 'optional': {}},
     'step': {'required': ('value',), 'optional': {}},
     'ramp': {'required': ('slope',), 'optional': {'offset': 0.0}},
@@ -68,11 +73,11 @@ class Fault:
     components: tuple
     params: dict
     onset: float = 0.0
-    duration: float = None
-    dim: int = None
-    _held: np.ndarray = field(default=None, repr=False)
-    _rng: object = field(default=None, repr=False)
-    idx: np.ndarray = field(default=None, repr=False)
+    duration: Optional[float] = None
+    dim: Optional[int] = None
+    _held: Optional[np.ndarray] = field(default=None, repr=False)
+    _rng: Any = field(default=None, repr=False)
+    idx: Any = field(default=None, repr=False)
 
     def __post_init__(self):
         self.components = tuple(int(c) for c in self.components)
@@ -86,22 +91,22 @@ class Fault:
         self._mask = self._sel.sum(axis=1)
 
     @property
-    def time_only(self):
+    def time_only(self) -> bool:
         """True when the contribution depends on t alone (not on the signal, no state)."""
         return self.profile in ('bias', 'step', 'ramp', 'sinusoid')
 
-    def dense(self, t, y):
+    def dense(self, t: float, y: np.ndarray) -> np.ndarray:
         """Contribution on the whole channel vector (shape (dim,)) at time t."""
         v = self.value(t, y)
         if np.ndim(v) == 0:
             return v * self._mask
         return self._sel @ v
 
-    def active(self, t):
+    def active(self, t: float) -> bool:
         """True when ``t`` lies in ``[onset, onset + duration)``."""
         return self.onset - 1e-12 <= t < self.end - 1e-12
 
-    def value(self, t, y):
+    def value(self, t: float, y: np.ndarray) -> Any:
         """Contribution ``delta`` on ``self.components`` (array len(components)) at time t."""
         p = self.params
         prof = self.profile
@@ -124,7 +129,7 @@ class Fault:
             return p['mean'] + p['std'] * self._rng.standard_normal(len(self.idx))
         raise AssertionError(prof)
 
-    def dense_series(self, t):
+    def dense_series(self, t: ArrayLike) -> np.ndarray:
         """Contribution on the whole channel vector at every time of ``t`` (shape (T,)).
 
         Only for :attr:`time_only` faults; returns (T, dim), zero outside the active window,
@@ -150,11 +155,11 @@ class Fault:
             out = v[:, None] * self._mask
         else:
             out = v @ self._sel.T
-        active = (self.onset - 1e-12 <= t) & (t < self._end - 1e-12)
+        active = (self.onset - 1e-12 <= t) & (t < self.end - 1e-12)
         out[~active] = 0.0
         return out
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """The specification as a plain dict (inverse of :func:`make_fault`)."""
         d = {'profile': self.profile, 'components': list(self.components),
              'onset': self.onset, 'duration': self.duration}
@@ -184,7 +189,8 @@ def _num(name, v, where, limit=TIME_LIMIT):
     return f
 
 
-def make_fault(spec, dim, where='', value_limit=None):
+def make_fault(spec: Any, dim: int, where: str = '',
+               value_limit: Optional[float] = None) -> Fault:
     """Validate a fault dict and build a :class:`Fault`.
 
     ``spec`` keys: ``profile``, ``components`` (list of 0-based ints, or 'all'; default all),
@@ -225,7 +231,7 @@ def make_fault(spec, dim, where='', value_limit=None):
         duration = _num('duration', duration, where)
         if duration <= 0:
             raise FaultSpecError(f'{where}duration must be > 0 (or omitted), got {duration}')
-    params = {}
+    params: Dict[str, Any] = {}
     for k in req:
         if k not in spec:
             raise FaultSpecError(f'{where}profile {prof!r} needs parameter {k!r}')
@@ -258,7 +264,7 @@ def make_fault(spec, dim, where='', value_limit=None):
     return Fault(prof, tuple(comps), params, onset, duration, dim)
 
 
-def resolve_components(v, names, none_is_all=False):
+def resolve_components(v: Any, names: Sequence[str], none_is_all: bool = False) -> Any:
     """Component names to 0-based indices: one name or index, a list of them, or ``'all'``.
 
     ``'all'`` (and None when ``none_is_all``) stays ``'all'``; indices pass through unchecked
@@ -283,7 +289,9 @@ def resolve_components(v, names, none_is_all=False):
     return out
 
 
-def replace_or_add(faults, new, components=lambda f: f.components):
+def replace_or_add(faults: Sequence[Any], new: Any,
+                   components: Callable[[Any], Iterable[int]] = lambda f: f.components
+                   ) -> List[Any]:
     """The rule of ``set``: ``faults`` without those on the same component set as ``new``, then
     ``new``. ``components(f)`` gives a fault's components (Fault objects by default; pass
     ``lambda s: s['components']`` for spec dicts)."""
@@ -291,7 +299,7 @@ def replace_or_add(faults, new, components=lambda f: f.components):
     return [f for f in faults if set(components(f)) != comps] + [new]
 
 
-def json_key(spec):
+def json_key(spec: Mapping[str, Any]) -> str:
     """Canonical JSON text of a fault spec (for equality of specs)."""
     return json.dumps(spec, sort_keys=True)
 
@@ -302,21 +310,21 @@ class FaultChannel:
     ``set`` adds a fault or replaces the one on the same components; ``clear`` removes all.
     """
 
-    def __init__(self, dim, faults=()):
+    def __init__(self, dim: int, faults: Iterable[Fault] = ()) -> None:
         self.dim = dim
         self.faults = list(faults)
         self._zero = np.zeros(dim)
         self._zero.setflags(write=False)
 
-    def set(self, fault):
+    def set(self, fault: Fault) -> None:
         """Add ``fault``, replacing any existing fault with the same component set."""
         self.faults = replace_or_add(self.faults, fault)
 
-    def clear(self):
+    def clear(self) -> None:
         """Remove every fault of this channel."""
         self.faults = []
 
-    def replace_all(self, specs):
+    def replace_all(self, specs: Iterable[Mapping[str, Any]]) -> None:
         """Make the channel hold exactly ``specs`` (validated dicts as ``Fault.to_dict``).
 
         A fault whose spec is unchanged keeps its object, so its state (the value a ``stuck``
@@ -324,22 +332,22 @@ class FaultChannel:
         """
         self.replace_faults([make_fault(spec, self.dim) for spec in specs])
 
-    def replace_faults(self, faults):
+    def replace_faults(self, faults: Iterable[Fault]) -> None:
         """Make the channel hold exactly ``faults`` (built :class:`Fault` objects); an unchanged
         fault keeps its old object and state, as in :meth:`replace_all`."""
         old = {json_key(f.to_dict()): f for f in self.faults}
         self.faults = [old.get(json_key(f.to_dict()), f) for f in faults]
 
     @property
-    def time_only(self):
+    def time_only(self) -> bool:
         """True when every fault of the channel depends on t alone."""
         return all(f.time_only for f in self.faults)
 
-    def signature(self):
+    def signature(self) -> str:
         """Hashable description of the faults; equal signatures + time_only = equal deltas."""
         return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
 
-    def delta_series(self, t):
+    def delta_series(self, t: ArrayLike) -> np.ndarray:
         """``delta`` at every time of ``t`` (shape (T, dim)); only when :attr:`time_only`.
 
         Sums the faults in the order :meth:`apply` does, so each row equals apply's delta.
@@ -350,7 +358,7 @@ class FaultChannel:
             delta = delta + f.dense_series(t)
         return delta
 
-    def apply(self, t, y):
+    def apply(self, t: float, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Corrupt ``y`` (shape (dim,)) at time t; returns ``(y + delta, delta)``."""
         if not self.faults:
             return np.array(y, dtype=float), self._zero

@@ -4,10 +4,15 @@ Followers are numbered 1..N (agent ids); the leader is agent 0. ``adjacency[i-1]
 is the weight with which follower i receives from follower j. ``pinning[i-1] = g_i`` is the
 weight with which follower i receives the leader.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
 import math
 
+from typing import Dict, Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import GraphError
 
@@ -26,44 +31,44 @@ class Graph:
     pinning: np.ndarray
 
     @property
-    def num_followers(self):
+    def num_followers(self) -> int:
         """N, the number of followers."""
         return self.adjacency.shape[0]
 
     @property
-    def agent_ids(self):
+    def agent_ids(self) -> Tuple[int, ...]:
         """Follower ids ``1..N``."""
         return tuple(range(1, self.num_followers + 1))
 
-    def laplacian(self):
+    def laplacian(self) -> np.ndarray:
         """L = D - A, shape (N, N)."""
         A = self.adjacency
         return np.diag(A.sum(axis=1)) - A
 
-    def in_neighbors(self, agent_id):
+    def in_neighbors(self, agent_id: int) -> Dict[int, float]:
         """Mapping ``j -> a_ij`` over the in-neighbors of follower ``agent_id``."""
         row = self.adjacency[agent_id - 1]
-        return {j + 1: float(row[j]) for j in np.flatnonzero(row > 0)}
+        return {int(j) + 1: float(row[j]) for j in np.flatnonzero(row > 0)}
 
-    def out_neighbors(self, agent_id):
+    def out_neighbors(self, agent_id: int) -> Tuple[int, ...]:
         """Follower ids that receive from ``agent_id``."""
         col = self.adjacency[:, agent_id - 1]
         return tuple(int(i) + 1 for i in np.flatnonzero(col > 0))
 
-    def pin(self, agent_id):
+    def pin(self, agent_id: int) -> float:
         """g_i of follower ``agent_id``."""
         return float(self.pinning[agent_id - 1])
 
-    def min_real_eig(self):
+    def min_real_eig(self) -> float:
         """min_i Re lambda_i(L + G)."""
         return float(np.min(np.linalg.eigvals(self.laplacian() + np.diag(self.pinning)).real))
 
-    def coupling_bound(self):
+    def coupling_bound(self) -> float:
         """The lower bound (14) on the coupling gain: 1 / (2 min Re lambda(L + G))."""
         return 1.0 / (2.0 * self.min_real_eig())
 
 
-def make_graph(adjacency, pinning):
+def make_graph(adjacency: ArrayLike, pinning: ArrayLike) -> Graph:
     """Validate and build a :class:`Graph`.
 
     Raises

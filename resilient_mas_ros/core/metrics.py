@@ -4,7 +4,12 @@ The one home of: the index formula (:func:`performance_index` for a series,
 :func:`index_sample` for one step, as the live monitor scores it), the "last third" window
 (:func:`last_third`) and the ratio proposed / standard (:func:`ratio_to_standard`).
 """
+from __future__ import annotations
+
+from typing import Any, Dict, List, Mapping, Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: the scored window of a run is t >= LAST_THIRD_FROM * t_end (the paper's steady state)
 LAST_THIRD_FROM = 2.0 / 3.0
@@ -12,7 +17,7 @@ LAST_THIRD_FROM = 2.0 / 3.0
 RATIO_KEY = 'index_mean_last_third'
 
 
-def performance_index(x, x0, components):
+def performance_index(x: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> np.ndarray:
     """``Index(t) = sum_i sum_{c in components} |x_i,c(t) - x_0,c(t)|`` on true states.
 
     Parameters
@@ -31,25 +36,26 @@ def performance_index(x, x0, components):
     return np.abs(x[:, :, comps] - x0[None, :, comps]).sum(axis=(0, 2))
 
 
-def index_sample(xs, x0, components):
+def index_sample(xs: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> float:
     """The index at one step: ``xs`` (N, n) follower states, ``x0`` (n,) the leader's."""
     comps = list(components)
     return float(np.abs(xs[:, comps] - x0[comps]).sum())
 
 
-def last_third(t):
+def last_third(t: ArrayLike) -> np.ndarray:
     """Boolean mask of the samples of ``t`` in the last third of the run (``t >= 2 t_end / 3``)."""
     t = np.asarray(t)
     return t >= LAST_THIRD_FROM * t[-1] - 1e-12
 
 
-def ratio_to_standard(proposed, standard, key=RATIO_KEY):
+def ratio_to_standard(proposed: Mapping[str, float], standard: Mapping[str, float],
+                      key: str = RATIO_KEY) -> float:
     """``proposed[key] / standard[key]`` of two statistics dicts (index mean over the last
     third by default): below 1 means the proposed protocol tracks better."""
     return proposed[key] / standard[key]
 
 
-def index_statistics(t, index):
+def index_statistics(t: ArrayLike, index: ArrayLike) -> Dict[str, Any]:
     """Summary of an index time series; ``last third`` is ``t >= 2 t_end / 3``."""
     index = np.asarray(index)
     last = last_third(t)
@@ -63,7 +69,8 @@ def index_statistics(t, index):
     }
 
 
-def tracking_statistics(t, x, x0, components):
+def tracking_statistics(t: ArrayLike, x: np.ndarray, x0: np.ndarray,
+                        components: Sequence[int]) -> List[dict]:
     """Per-agent tracking error ``|x_i,c - x_0,c|`` over the last third and at the end.
 
     Returns a list (one dict per follower) with ``rms_last_third`` and ``final`` per component.

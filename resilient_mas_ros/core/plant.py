@@ -3,9 +3,14 @@
 Every agent (leader and followers) has the dynamics ``x' = A x + B u`` with
 ``A`` of shape (n, n) and ``B`` of shape (n, m).
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
+from typing import Tuple
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from .errors import ScenarioError
@@ -55,17 +60,18 @@ class Plant:
         object.__setattr__(self, 'input_names', inames)
 
     @property
-    def n(self):
+    def n(self) -> int:
         """State dimension."""
         return self.A.shape[0]
 
     @property
-    def m(self):
+    def m(self) -> int:
         """Input dimension."""
         return self.B.shape[1]
 
 
-def two_mass_spring(k1=3.0, k2=2.0, m1=1.1, m2=0.9):
+def two_mass_spring(k1: float = 3.0, k2: float = 2.0, m1: float = 1.1,
+                    m2: float = 0.9) -> Plant:
     """Return the paper's two-mass-spring plant, state ``[y1, y1_dot, y2, y2_dot]``.
 
     Spring k1 ties mass 1 to the wall, spring k2 ties the masses together; the input force acts
@@ -79,10 +85,10 @@ def two_mass_spring(k1=3.0, k2=2.0, m1=1.1, m2=0.9):
          [0.0, 0.0, 0.0, 1.0],
          [k2 / m2, 0.0, -k2 / m2, 0.0]]
     B = [[0.0], [1.0 / m1], [0.0], [0.0]]
-    return Plant(A, B, ('y1', 'y1_dot', 'y2', 'y2_dot'), ('force1',))
+    return Plant(np.array(A), np.array(B), ('y1', 'y1_dot', 'y2', 'y2_dot'), ('force1',))
 
 
-def zoh_block(A, B, dt):
+def zoh_block(A: np.ndarray, B: np.ndarray, dt: float) -> Tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretization of ``x' = A x + B w`` over a step ``dt``.
 
     Returns ``(Phi, Gamma)`` with ``x[k+1] = Phi x[k] + Gamma w[k]``; shapes (n, n), (n, p).
@@ -106,7 +112,7 @@ def zoh_block(A, B, dt):
 
 # A team of N followers discretizes the same few matrices N times (same plant; protocols that
 # differ only by the in-degree): the exact same result, computed once.
-_ZOH_CACHE = {}
+_ZOH_CACHE: dict = {}
 
 
 class DiscretePlant:
@@ -115,7 +121,7 @@ class DiscretePlant:
     ``step(u)`` advances ``x`` by ``dt`` with ``u`` held constant over the step.
     """
 
-    def __init__(self, plant, dt, x0):
+    def __init__(self, plant: Plant, dt: float, x0: ArrayLike) -> None:
         self.plant = plant
         self.dt = float(dt)
         Phi, Gam = zoh_block(plant.A, plant.B, dt)
@@ -123,18 +129,18 @@ class DiscretePlant:
         self._v = np.zeros(plant.n + plant.m)
         self.x = np.array(x0, dtype=float).reshape(plant.n)
 
-    def step(self, u):
+    def step(self, u: np.ndarray) -> np.ndarray:
         """Advance one step with input ``u`` (shape (m,)); returns the new state (n,)."""
         v = self._v
         n = self.plant.n
         v[:n] = self.x
         v[n:] = u
         self.x = self._M @ v
+        return self.x
 
     @property
-    def step_matrix(self):
+    def step_matrix(self) -> np.ndarray:
         """``[Phi, Gamma]`` of the exact ZOH step, ``x' = Phi x + Gamma u`` (read-only view)."""
         v = self._M.view()
         v.setflags(write=False)
         return v
-        return self.x

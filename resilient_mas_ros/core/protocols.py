@@ -19,13 +19,21 @@ fault estimates it publishes (``estimates``), and is registered with :func:`regi
 :data:`PROTOCOLS` and :data:`SHARED_MEANING` are live views of that one registry; adding a
 protocol is a new class here with the decorator (see the README's "Extending" section).
 """
+from __future__ import annotations
+
 from collections.abc import Iterator, Mapping, Sequence
-from typing import TypeVar
+
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, TypeVar
 
 import numpy as np
 
 from .errors import DesignError, ProtocolInputError
 from .plant import zoh_block
+
+if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .design import Design
+    from .graph import Graph
+    from .plant import Plant
 
 #: Design gains that exist only when the H-infinity design succeeded (Lemma 1).
 HINF_GAINS = ('F1', 'F2', 'P_F2')
@@ -37,8 +45,8 @@ def _readonly(a):
     return v
 
 
-P = TypeVar('P', bound=type)
-_REGISTRY: dict = {}
+P = TypeVar('P', bound='type[LinearProtocol]')
+_REGISTRY: Dict[str, Any] = {}
 
 
 def register_protocol(cls: P) -> P:
@@ -58,7 +66,7 @@ def unregister_protocol(name: str) -> None:
     _REGISTRY.pop(name, None)
 
 
-def protocol_class(name: str) -> type:
+def protocol_class(name: str) -> 'type[LinearProtocol]':
     """The registered class of protocol ``name``; ValueError naming the choices otherwise."""
     try:
         return _REGISTRY[name]
@@ -123,13 +131,14 @@ class LinearProtocol:
     #: what the shared vector s_i is (neighbors must share the same thing)
     shared_meaning: str = ''
     #: the Design attributes the protocol uses (H-infinity ones: see HINF_GAINS)
-    gains: tuple = ('K', 'c')
+    gains: Tuple[str, ...] = ('K', 'c')
     #: names of the blocks of z, each of size n; estimates are a subset
-    state_blocks: tuple = ()
+    state_blocks: Tuple[str, ...] = ()
     #: block name -> estimate label published for evaluation
-    estimates: dict = {}
+    estimates: Dict[str, str] = {}
 
-    def __init__(self, design, plant, in_weights, pin, dt):
+    def __init__(self, design: Design, plant: Plant, in_weights: Mapping[int, float],
+                 pin: float, dt: float) -> None:
         self.n = plant.n
         self.m = plant.m
         self.in_weights = {int(j): float(a) for j, a in in_weights.items() if a > 0}
@@ -163,7 +172,7 @@ class LinearProtocol:
         return [cls.estimates[b] for b in cls.state_blocks if b in cls.estimates]
 
     @classmethod
-    def check_design(cls, design) -> None:
+    def check_design(cls, design: Design) -> None:
         """Raise DesignError when ``design`` lacks a gain this protocol needs."""
         if cls.needs_hinf():
             design.require_hinf(cls.name)
@@ -178,7 +187,7 @@ class LinearProtocol:
 
     # -- public API -------------------------------------------------------------------------
     @property
-    def neighbor_ids(self):
+    def neighbor_ids(self) -> Tuple[int, ...]:
         """In-neighbor ids whose shared vector this protocol needs each step."""
         return tuple(sorted(self.in_weights))
 
@@ -194,11 +203,11 @@ class LinearProtocol:
         return _readonly(self._S)
 
     @property
-    def needs_leader(self):
+    def needs_leader(self) -> bool:
         """True iff the agent is pinned (g_i > 0)."""
         return self.pin > 0
 
-    def shared(self, xbar):
+    def shared(self, xbar: np.ndarray) -> np.ndarray:
         """The vector ``s_i`` this agent publishes for its out-neighbors at the current step."""
         nz = self.nz
         v = self._v
@@ -206,7 +215,8 @@ class LinearProtocol:
         v[nz:nz + self.n] = xbar
         return self._S @ v[:nz + self.n]
 
-    def step(self, xbar, neighbors, leader=None):
+    def step(self, xbar: np.ndarray, neighbors: Mapping[int, np.ndarray],
+             leader: Optional[np.ndarray] = None) -> np.ndarray:
         """Compute ``u_i[k]`` and advance the protocol states to step k+1.
 
         Parameters
@@ -245,16 +255,16 @@ class LinearProtocol:
         self.z = out[:nz]
         return out[nz:]
 
-    def estimate(self):
+    def estimate(self) -> Dict[str, np.ndarray]:
         """Current fault estimates, ``{label: ndarray (n,)}`` (empty for the standard one)."""
         return {label: self.z[s].copy() for label, s in self._est}
 
     @property
-    def estimate_layout(self):
+    def estimate_layout(self) -> List[Tuple[str, slice]]:
         """``[(label, slice of z)]`` of the fault estimates, in publication order."""
         return list(self._est)
 
-    def rhs(self, z, w):
+    def rhs(self, z: np.ndarray, w: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Continuous-time right-hand side ``(z', u)`` for analysis and tests."""
         Az, Bw, Cu, Du = self._cont
         return Az @ z + Bw @ w, Cu @ z + Du @ w
@@ -323,8 +333,8 @@ class Theorem2(LinearProtocol):
 
     name = 'theorem2'
     shared_meaning = 'state_observer'     # xhat_i
-    gains = ('K', 'c', 'F1', 'F2')
-    state_blocks = ('xhat', 'delta_hat')
+    gains: Tuple[str, ...] = ('K', 'c', 'F1', 'F2')
+    state_blocks: Tuple[str, ...] = ('xhat', 'delta_hat')
     estimates = {'delta_hat': 'delta_s_hat'}
 
     def _hinf_parts(self, design, plant):
@@ -355,8 +365,8 @@ class Theorem3(Theorem2):
     """
 
     name = 'theorem3'
-    gains = ('K', 'c', 'F1', 'F2', 'P_F2', 'a_d')
-    state_blocks = ('xhat', 'delta_hat', 'dhat_a')
+    gains: Tuple[str, ...] = ('K', 'c', 'F1', 'F2', 'P_F2', 'a_d')
+    state_blocks: Tuple[str, ...] = ('xhat', 'delta_hat', 'dhat_a')
     estimates = {'delta_hat': 'delta_s_hat', 'dhat_a': 'd_a_hat'}
 
     def _continuous(self, design, plant):
@@ -380,7 +390,8 @@ class Theorem4(Theorem2):
     name = 'theorem4'
 
 
-def make_protocol(name, design, plant, graph, agent_id, dt):
+def make_protocol(name: str, design: Design, plant: Plant, graph: Graph, agent_id: int,
+                  dt: float) -> LinearProtocol:
     """Build the protocol object of follower ``agent_id`` from the graph's local view."""
     return protocol_class(name)(design, plant, graph.in_neighbors(agent_id),
                                 graph.pin(agent_id), dt)

@@ -13,13 +13,19 @@ nor write outside the places the user chose. The rules, applied by :func:`write_
 
 :func:`read_json_file` reads only regular files and at most ``MAX_JSON_BYTES``.
 """
+from __future__ import annotations
+
 import json
 import os
 from pathlib import Path
 import stat
 import tempfile
 
+from typing import Any, Callable, Union
+
 from .errors import UnsafePathError
+
+PathLike = Union[str, os.PathLike]
 
 # A design file is a few kB; anything near this size is not one of ours.
 MAX_JSON_BYTES = 16 * 1024 * 1024
@@ -34,7 +40,7 @@ def _describe(mode):
     return 'not a regular file'
 
 
-def read_json_file(path, what='file'):
+def read_json_file(path: PathLike, what: str = 'file') -> Any:
     """Parse the JSON in the regular file ``path`` (symlinks to one are followed).
 
     :raises UnsafePathError: ``path`` is not a regular file or is larger than MAX_JSON_BYTES.
@@ -53,7 +59,8 @@ def read_json_file(path, what='file'):
     return json.loads(data.decode('utf-8'))
 
 
-def check_writable_target(path, is_ours, what='file'):
+def check_writable_target(path: PathLike, is_ours: Callable[[Any], bool],
+                          what: str = 'file') -> bool:
     """Refuse ``path`` unless writing it would create a new file or replace one of ours.
 
     :param is_ours: callable taking the parsed JSON of the existing file; true if the project
@@ -83,7 +90,8 @@ def check_writable_target(path, is_ours, what='file'):
     return True
 
 
-def write_json_file(path, obj, is_ours, what='file'):
+def write_json_file(path: PathLike, obj: Any, is_ours: Callable[[Any], bool],
+                    what: str = 'file') -> None:
     """Write ``obj`` as JSON to ``path`` following the module's rules; see there."""
     path = Path(path)
     exists = check_writable_target(path, is_ours, what)
@@ -111,7 +119,7 @@ def write_json_file(path, obj, is_ours, what='file'):
             pass
 
 
-def is_within(path, folder):
+def is_within(path: PathLike, folder: PathLike) -> bool:
     """True if ``path`` (resolved) lies inside ``folder`` (resolved)."""
     try:
         Path(path).resolve().relative_to(Path(folder).resolve())

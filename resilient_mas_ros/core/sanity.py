@@ -4,6 +4,10 @@ A diverging closed loop (a coupling gain or weights so large that the sampled lo
 at the run's step, or a fault value that overflows) ends in inf/NaN; printing its index and
 exiting 0 would pass a broken run off as a result.
 """
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
 
 from .errors import ScenarioError
@@ -15,7 +19,7 @@ DIVERGED_ABS = 1e150
 class RunDivergedError(ScenarioError):
     """A run's state became non-finite (or astronomically large); names step, agent, cause."""
 
-    def __init__(self, message):
+    def __init__(self, message: str) -> None:
         super().__init__('', message)
 
 
@@ -31,7 +35,7 @@ def _first_bad(arr, step_axis):
     return k, tuple(int(w) for w in where)
 
 
-def check_finite_run(result, dt):
+def check_finite_run(result: Any, dt: float) -> None:
     """Raise :class:`RunDivergedError` if any state of ``result`` (a SimResult) diverged.
 
     :param dt: the run's step in seconds (for the time in the message).

@@ -5,19 +5,26 @@
 naming the key (e.g. ``graph.adjacency``), never a traceback from deep inside. See
 config/paper_theorem3.yaml for a commented example of every key.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field, fields, replace
 import math
 from pathlib import Path
+
+import os
+from typing import Any, List, Optional, Union
 
 import numpy as np
 
 from .design import DesignSettings, HINF_METHODS
 from .errors import GraphError, ScenarioError
 from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
-from .graph import GENERATORS, MAX_FOLLOWERS, generate_graph, make_graph
+from .graph import GENERATORS, Graph, MAX_FOLLOWERS, generate_graph, make_graph
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
 from .yaml_loader import read_yaml_file
+
+PathLike = Union[str, os.PathLike]
 
 # Limits on what a scenario may ask for: beyond them a run would hang or exhaust memory, and no
 # study of these protocols needs more. Each error gives the limit and what was asked.
@@ -54,7 +61,7 @@ class Scenario:
     name: str
     description: str
     plant: Plant
-    graph: object
+    graph: Graph
     protocol: str
     design: DesignSettings
     faults: tuple
@@ -66,19 +73,19 @@ class Scenario:
     realtime_rate: float
     index_components: tuple
     source: str = ''
-    raw: dict = field(default=None, repr=False, compare=False)
+    raw: Any = field(default=None, repr=False, compare=False)
 
     @property
-    def num_followers(self):
+    def num_followers(self) -> int:
         """N."""
         return self.graph.num_followers
 
     @property
-    def num_steps(self):
+    def num_steps(self) -> int:
         """Number of fixed steps of size dt in the run."""
         return int(round(self.duration / self.dt))
 
-    def step_ns(self, mode, rate=None):
+    def step_ns(self, mode: str, rate: Optional[float] = None) -> int:
         """The step of a run in integer nanoseconds, the unit every process exchanges.
 
         ``lockstep``: ``simulation.dt``; ``realtime``: ``1 / rate`` (default
@@ -96,12 +103,13 @@ class Scenario:
             dt = 1.0 / rate
         return int(round(dt * 1e9))
 
-    def run_steps(self, step_ns):
+    def run_steps(self, step_ns: int) -> int:
         """Number of steps of a run with step ``step_ns`` [ns] (samples 0..steps)."""
         return int(round(self.duration * 1e9 / step_ns))
 
-    def with_overrides(self, protocol=None, duration=None, seed=None, dt=None,
-                       realtime_rate=None):
+    def with_overrides(self, protocol: Optional[str] = None, duration: Optional[float] = None,
+                       seed: Optional[int] = None, dt: Optional[float] = None,
+                       realtime_rate: Optional[float] = None) -> 'Scenario':
         """Copy with CLI / parameter overrides applied (and re-validated)."""
         raw = dict(self.raw)
         if protocol is not None:
@@ -120,7 +128,7 @@ class Scenario:
             raw['initial'] = init
         return parse_scenario(raw, self.source)
 
-    def faults_for(self, agent, channel):
+    def faults_for(self, agent: int, channel: str) -> List[dict]:
         """Scheduled fault specs of one agent's channel, in file order."""
         return [f.spec for f in self.faults if f.agent == agent and f.channel == channel]
 
@@ -431,7 +439,7 @@ def _initial(d, n, N):
     return x0, xs, seed
 
 
-def parse_scenario(raw, source=''):
+def parse_scenario(raw: Any, source: str = '') -> Scenario:
     """Validate a scenario dict; see the module doc."""
     if not isinstance(raw, dict):
         raise ScenarioError('', f'{source or "scenario"}: top level must be a mapping')
@@ -494,7 +502,7 @@ def parse_scenario(raw, source=''):
                     index_components=tuple(idx), source=str(source), raw=raw)
 
 
-def load_scenario(path):
+def load_scenario(path: PathLike) -> Scenario:
     """Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`)."""
     path = Path(path)
     return parse_scenario(read_yaml_file(path), str(path))

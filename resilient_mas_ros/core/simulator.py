@@ -4,13 +4,21 @@ The exchange semantics are exactly those of the distributed system (lockstep mod
 step dt; at step k every follower measures, publishes its shared vector, then uses the step-k
 shared vectors of its in-neighbors (held over the step) and the leader's x_0[k] if pinned.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
+
+from typing import TYPE_CHECKING, Any, Callable, Dict, Optional
 
 import numpy as np
 from scipy import sparse
 
 from .agents import FollowerAgent, LeaderAgent
 from .metrics import index_statistics, performance_index, tracking_statistics
+
+if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .design import Design
+    from .scenario import Scenario
 
 
 @dataclass
@@ -40,14 +48,14 @@ class SimResult:
     index_components: tuple
     meta: dict = field(default_factory=dict)
 
-    def statistics(self):
+    def statistics(self) -> dict:
         """Index statistics and per-agent tracking errors as a JSON-ready dict."""
         s = index_statistics(self.t, self.index)
         s['protocol'] = self.protocol
         s['tracking'] = tracking_statistics(self.t, self.x, self.x0, self.index_components)
         return s
 
-    def arrays(self):
+    def arrays(self) -> Dict[str, np.ndarray]:
         """Flat dict of arrays for ``numpy.savez``."""
         d = {'t': self.t, 'x0': self.x0, 'x': self.x, 'xbar': self.xbar, 'delta_s': self.delta_s,
              'u': self.u, 'ubar': self.ubar, 'delta_a': self.delta_a, 'index': self.index}
@@ -59,8 +67,9 @@ class SimResult:
 ENGINES = ('batched', 'agents')
 
 
-def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None,
-             engine='batched'):
+def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
+             progress: Optional[Callable[[int, int], None]] = None, dt: Optional[float] = None,
+             steps: Optional[int] = None, engine: str = 'batched') -> SimResult:
     """Run the scenario in one process; returns a :class:`SimResult`.
 
     ``engine='agents'`` steps one :class:`FollowerAgent` object after the other, exactly as the
@@ -83,6 +92,14 @@ def simulate(scenario, design, protocol=None, progress=None, dt=None, steps=None
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
     T = steps + 1
     # Python lists of per-step arrays are cheaper to fill than numpy slice assignment.
+    x0: Any
+    x: Any
+    xbar: Any
+    ds: Any
+    z: Any
+    u: Any
+    ub: Any
+    da: Any
     x0, x, xbar, ds, z = [], [[] for _ in agents], [[] for _ in agents], \
         [[] for _ in agents], [[] for _ in agents]
     u, ub, da = [[] for _ in agents], [[] for _ in agents], [[] for _ in agents]

@@ -8,9 +8,17 @@ first, measures its size as it would be once every alias is expanded (memoized, 
 measurement is linear in the file), and refuses it before any Python object is built.
 Every error is one :class:`YamlInputError` line: ``FILE:LINE:COL: message``.
 """
+from __future__ import annotations
+
+import os
+
+from typing import Any, Union
+
 import yaml
 
 from .errors import ScenarioError
+
+PathLike = Union[str, os.PathLike]
 
 MAX_FILE_BYTES = 1024 * 1024        # a scenario of 1,000 followers is ~100 kB
 MAX_DEPTH = 32                      # the schema nests 5 deep
@@ -20,7 +28,7 @@ MAX_EXPANDED_NODES = 500_000        # nodes after expanding every alias
 class YamlInputError(ScenarioError):
     """A YAML file that cannot or must not be read; the message is ``FILE:LINE:COL: why``."""
 
-    def __init__(self, message):
+    def __init__(self, message: str) -> None:
         super().__init__('', message)
 
 
@@ -73,7 +81,7 @@ def _expanded_size(node, memo, source):
     return size
 
 
-def load_yaml_text(text, source='<string>'):
+def load_yaml_text(text: str, source: str = '<string>') -> Any:
     """Parse YAML ``text`` into plain data within the module's bounds.
 
     :raises YamlInputError: malformed YAML, too deep, too large once expanded; one line.
@@ -99,7 +107,7 @@ def load_yaml_text(text, source='<string>'):
         loader.dispose()
 
 
-def read_yaml_file(path, what='scenario file'):
+def read_yaml_file(path: PathLike, what: str = 'scenario file') -> Any:
     """Read a UTF-8 YAML file of at most MAX_FILE_BYTES; see :func:`load_yaml_text`.
 
     :raises YamlInputError: unreadable, too large, not UTF-8, or not acceptable YAML.
