@@ -1,4 +1,4 @@
-# Theorem 1 (adaptive, sensor faults only), not simulated in the paper: DESIGN.md section 4
+# Theorem 1 (adaptive, sensor faults only), not simulated in the paper: docs/method.md section 5
 # defines it as the Theorem 3 sensor fault with no actuator fault. Keys: see paper_theorem3.yaml.
 name: paper_theorem1
 description: Sensor fault 0.5 sin(t) on every state component; no actuator fault.

@@ -1,4 +1,4 @@
-# Theorem 2 (H-infinity, sensor faults only), not simulated in the paper: DESIGN.md section 4
+# Theorem 2 (H-infinity, sensor faults only), not simulated in the paper: docs/method.md section 5
 # defines it as the Theorem 4 ramp with no actuator fault. Keys: see paper_theorem3.yaml.
 name: paper_theorem2
 description: Sensor fault [0.2 t, 0, 0, 0] (unbounded ramp); no actuator fault.

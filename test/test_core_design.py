@@ -25,7 +25,7 @@ I8 = np.eye(8)
 
 
 def default_settings(n=4, m=1, **kw):
-    """The DESIGN.md section 4 defaults (identity weights, c = 15, omega = 1, zeta = 0.9)."""
+    """The docs/method.md section 5 defaults (identity weights, c = 15, omega = 1, zeta = 0.9)."""
     s = DesignSettings(Q=np.eye(n), R=np.eye(m), Q_o=np.eye(n), R_o=np.eye(n),
                        Q_s=np.eye(2 * n), Q_F2=np.eye(2 * n), Qbar=np.eye(2 * n),
                        Rbar=np.eye(2 * n))
@@ -290,13 +290,13 @@ def test_unknown_hinf_method_is_a_design_error(plant):
 
 
 def test_textbook_iteration_from_zero_is_refused(plant):
-    """DESIGN.md 5: from M0 = 0 the iteration does not converge (small budget keeps it fast)."""
+    """docs/method.md 6: from M0 = 0 the iteration does not converge (small budget keeps it fast)."""
     with pytest.raises(DesignError, match='did not converge'):
         hinf_design(plant.A, I8, I8, method='iteration', start='zero', maxiter=60)
 
 
 def test_textbook_iteration_from_zero_drifts_towards_f1_zero_and_the_imaginary_axis(plant):
-    """More iterations: smaller F1 and a closed-loop eigenvalue closer to 0 (DESIGN.md 5)."""
+    """More iterations: smaller F1 and a closed-loop eigenvalue closer to 0 (docs/method.md 6)."""
     out = []
     for its in (30, 120):
         F1, F2, done, conv = lemma1_iteration(plant.A, I8, I8, 20.0, np.zeros((8, 8)),

@@ -1,4 +1,4 @@
-"""Fault profiles, windows, channels and validation (paper eqs. 3, 4; DESIGN.md section 4)."""
+"""Fault profiles, windows, channels and validation (paper eqs. 3, 4; docs/method.md section 5)."""
 import math
 from pathlib import Path
 

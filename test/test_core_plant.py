@@ -1,4 +1,4 @@
-"""Plant model, exact ZOH discretization and plant validation (DESIGN.md sections 1 and 4)."""
+"""Plant model, exact ZOH discretization and plant validation (docs/method.md sections 1 and 5)."""
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -9,7 +9,7 @@ from resilient_mas_ros.core.plant import DiscretePlant, Plant, two_mass_spring, 
 
 
 def test_two_mass_spring_matrices_match_the_paper_model():
-    """A and B of DESIGN.md 4 for k1 = 3, k2 = 2, m1 = 1.1, m2 = 0.9, written out by hand."""
+    """A and B of docs/method.md 5 for k1 = 3, k2 = 2, m1 = 1.1, m2 = 0.9, written out by hand."""
     p = two_mass_spring()
     k1, k2, m1, m2 = 3.0, 2.0, 1.1, 0.9
     A = np.zeros((4, 4))

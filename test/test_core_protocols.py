@@ -1,4 +1,4 @@
-"""The five local protocols against DESIGN.md section 3, written out term by term here."""
+"""The five local protocols against docs/method.md section 3, written out term by term here."""
 import dataclasses
 
 import numpy as np
@@ -41,7 +41,7 @@ def design(plant, graph):
 
 
 def expected_rhs(name, d, plant, z, xbar, nbrs, weights, g, x0):
-    """(z', u) of DESIGN.md section 3 from the individual neighbor vectors s_j."""
+    """(z', u) of docs/method.md section 3 from the individual neighbor vectors s_j."""
     A, B, K, c = plant.A, plant.B, d.K, d.c
     n = plant.n
     if name == 'standard':

@@ -1,8 +1,8 @@
-"""In-process simulator against DESIGN.md sections 4 and 5.
+"""In-process simulator against docs/method.md sections 5 and 6.
 
 Simulations are shared through module-scoped fixtures (about 2 s per 30 s run at dt = 1 ms).
 An independent reference is built here: the centralized continuous-time closed loop of
-DESIGN.md sections 3-4 (leader, followers, protocol states and a fault exosystem
+docs/method.md sections 3 and 5 (leader, followers, protocol states and a fault exosystem
 w = [sin t, cos t, t, 1]) is linear and autonomous, so it is solved exactly with expm.
 """
 import math
@@ -44,7 +44,7 @@ def exo_faults(name):
 
 
 def central_matrix(proto, d, sc, sens, act):
-    """State matrix of the whole network, from the DESIGN.md section 3 equations."""
+    """State matrix of the whole network, from the docs/method.md section 3 equations."""
     A, B = sc.plant.A, sc.plant.B
     adj, g = sc.graph.adjacency, sc.graph.pinning
     n, N = A.shape[0], len(g)
@@ -183,7 +183,7 @@ def clean():
     return Runs('no_faults')
 
 
-# --- (a) DESIGN.md section 5 figures ----------------------------------------------------------
+# --- (a) docs/method.md section 5 figures ----------------------------------------------------------
 
 @pytest.mark.parametrize('fixture, proposed, design_figures', [
     ('th3', 'theorem3', (0.59, 2.70)),
@@ -195,11 +195,11 @@ def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed,
     p = runs.stats(proposed)['index_mean_last_third']
     s = runs.stats('standard')['index_mean_last_third']
     msg = (f'{runs.name}: index over the last third {proposed} {p:.4f}, standard {s:.4f}, '
-           f'ratio {p / s:.3f} (DESIGN.md 5: {design_figures[0]} / {design_figures[1]})')
+           f'ratio {p / s:.3f} (docs/method.md 5: {design_figures[0]} / {design_figures[1]})')
     print(msg)
     assert p <= 0.5 * s, msg
     # The standard protocol has no observer and is insensitive to the sampling (see the
-    # continuous comparison below), so it must match DESIGN.md closely.
+    # continuous comparison below), so it must match docs/method.md closely.
     assert s == pytest.approx(design_figures[1], rel=0.02), msg
     assert p == pytest.approx(design_figures[0], rel=0.10), msg
 
@@ -209,7 +209,7 @@ def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed,
 ])
 def test_continuous_reference_reproduces_design_numbers_and_simulator(request, fixture,
                                                                       protocol):
-    """The exact continuous loop gives DESIGN.md's numbers; dt = 1 ms stays within 10 %."""
+    """The exact continuous loop gives docs/method.md's numbers; dt = 1 ms stays within 10 %."""
     runs = request.getfixturevalue(fixture)
     figures = {('paper_theorem3', 'standard'): 2.70, ('paper_theorem3', 'theorem3'): 0.59,
                ('paper_theorem4', 'standard'): 21.2, ('paper_theorem4', 'theorem4'): 3.43}
@@ -217,7 +217,7 @@ def test_continuous_reference_reproduces_design_numbers_and_simulator(request, f
     cont = window_mean(t, idx, 20.0, 30.0)
     sim = runs.stats(protocol)['index_mean_last_third']
     msg = (f'{runs.name} {protocol}: continuous {cont:.4f}, simulator dt=1ms {sim:.4f} '
-           f'({100 * (sim / cont - 1):+.2f} %), DESIGN.md {figures[(runs.name, protocol)]}')
+           f'({100 * (sim / cont - 1):+.2f} %), docs/method.md {figures[(runs.name, protocol)]}')
     print(msg)
     assert cont == pytest.approx(figures[(runs.name, protocol)], rel=0.02), msg
     assert sim == pytest.approx(cont, rel=0.10), msg

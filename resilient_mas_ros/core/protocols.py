@@ -1,4 +1,4 @@
-"""Local leader-follower protocols of follower i (DESIGN.md section 3).
+"""Local leader-follower protocols of follower i (docs/method.md sections 3 and 4).
 
 Every protocol is linear in its own states ``z`` and in the inputs it may use:
 
