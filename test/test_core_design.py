@@ -290,7 +290,7 @@ def test_unknown_hinf_method_is_a_design_error(plant):
 
 
 def test_textbook_iteration_from_zero_is_refused(plant):
-    """docs/method.md 6: from M0 = 0 the iteration does not converge (small budget keeps it fast)."""
+    """docs/method.md 6: from M0 = 0 the iteration does not converge (a small budget: fast)."""
     with pytest.raises(DesignError, match='did not converge'):
         hinf_design(plant.A, I8, I8, method='iteration', start='zero', maxiter=60)
 

@@ -183,7 +183,7 @@ def clean():
     return Runs('no_faults')
 
 
-# --- (a) docs/method.md section 5 figures ----------------------------------------------------------
+# --- (a) docs/method.md section 5 figures -----------------------------------------------------
 
 @pytest.mark.parametrize('fixture, proposed, design_figures', [
     ('th3', 'theorem3', (0.59, 2.70)),

@@ -233,7 +233,8 @@ def pole_placement_start(A: np.ndarray, omega: float,
                          zeta: float) -> Tuple[np.ndarray, np.ndarray]:
     """Certified-start SOF gains ``F2 = A + 2 zeta omega I``, ``F1 = omega^2 A^-1``.
 
-    Each direction of A_F1 then behaves as ``s^2 + 2 zeta omega s + omega^2`` (docs/method.md section 2).
+    Each direction of A_F1 then behaves as ``s^2 + 2 zeta omega s + omega^2``
+    (docs/method.md section 2).
     """
     _require_nonsingular(A)
     if not (omega > 0 and zeta > 0):
@@ -376,8 +377,9 @@ def _hinf_design(A, Qbar, Rbar, method, omega, zeta, gamma, start, maxiter, marg
         info.update(start=start, iterations=its, gamma_target=g)
         if not converged:
             raise DesignError(f'Lemma 1 iteration from start {start!r} did not converge in {its} '
-                              'iterations (docs/method.md section 6: from M0 = 0 it drifts to F1 ~ 0); use '
-                              "hinf.method 'pole_placement' or start 'pole_placement'")
+                              'iterations (docs/method.md section 6: from M0 = 0 it drifts to '
+                              "F1 ~ 0); use hinf.method 'pole_placement' or start "
+                              "'pole_placement'")
     cert = certify_sof(A, F1, F2, Qbar, Rbar, margin)
     if method == 'iteration' and cert.certified and cert.gamma_achieved > info['gamma_target']:
         raise DesignError(f'Lemma 1 iteration reached L2 gain {cert.gamma_achieved:.4g}, above '
