@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from typing import Dict, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -161,8 +161,10 @@ def _edges_grid(n, rng, columns):
     return out
 
 
-def generate_graph(kind, followers, seed=0, pinned=(1,), weights=1.0, pin_weight=1.0,
-                   extra_edges=0.0, p=None, bidirectional=False, columns=None):
+def generate_graph(kind: str, followers: int, seed: int = 0, pinned: Any = (1,),
+                   weights: Any = 1.0, pin_weight: float = 1.0, extra_edges: float = 0.0,
+                   p: Optional[float] = None, bidirectional: bool = False,
+                   columns: Optional[int] = None) -> Graph:
     """Build a validated :class:`Graph` of a standard structure, reproducibly from ``seed``.
 
     Parameters
