@@ -123,7 +123,8 @@ RCLPY_OUTSIDE_NODES = dict(NODE_STARTING_CLI)
 RCLPY_OUTSIDE_NODES[f'{PKG}.recording.analysis'] = 'decodes JointState with rclpy.serialization'
 
 #: importing these never loads rclpy (the node-starting CLI verbs load it when they run)
-ROS_FREE = sorted(m for m in MODULES if _in(m, 'core', 'recording', 'topics', 'cli', 'plotting'))
+ROS_FREE = sorted(m for m in MODULES if _in(m, 'core', 'recording', 'topics', 'cli', 'plotting')
+                  and not m.endswith('.__main__'))   # __main__ runs the CLI when imported
 
 
 def test_graph_sees_the_package():
@@ -192,6 +193,8 @@ def test_every_error_has_the_common_root():
 
     found = []
     for mod in MODULES:
+        if mod.endswith('.__main__'):
+            continue   # runs the CLI when imported; defines nothing
         m = importlib.import_module(mod)
         for _, cls in inspect.getmembers(m, inspect.isclass):
             if cls.__module__ == mod and issubclass(cls, BaseException) \
