@@ -120,7 +120,6 @@ NODE_STARTING_CLI = {f'{PKG}.cli.replay': 'replay starts the replay node',
                      f'{PKG}.cli.orchestrate': 'probes the ROS domain with a short-lived node'}
 #: modules outside nodes/ that use rclpy lazily, and why
 RCLPY_OUTSIDE_NODES = dict(NODE_STARTING_CLI)
-RCLPY_OUTSIDE_NODES[f'{PKG}.recording.analysis'] = 'decodes JointState with rclpy.serialization'
 
 #: importing these never loads rclpy (the node-starting CLI verbs load it when they run)
 ROS_FREE = sorted(m for m in MODULES if _in(m, 'core', 'recording', 'topics', 'cli', 'plotting')

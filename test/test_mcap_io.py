@@ -268,3 +268,27 @@ def test_queue_writer_drains_on_close(tmp_path):
     assert RecordingReader(path).summary().topics['/js'].count == 6000
     with RecordingWriter(tmp_path / 'x.mcap') as w, pytest.raises(ValueError):
         QueueWriter(w, flush_interval=0)
+
+
+@pytest.mark.parametrize('n_names,n_pos', [(4, 4), (0, 0), (1, 3), (9, 9)])
+def test_cdr_joint_state_decodes_what_rclpy_serializes(n_names, n_pos):
+    """The ROS-free JointState decoder returns rclpy's stamp, names and exact positions."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from resilient_mas_ros.recording.mcap_io import cdr_joint_state
+
+    rng = np.random.default_rng(n_names * 10 + n_pos)
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_700_000_123, 987_654_321
+    msg.header.frame_id = 'theorem4' if n_names % 2 else ''
+    msg.name = [f'joint/{i}' * (i + 1) for i in range(n_names)]
+    msg.position = rng.standard_normal(n_pos).tolist()
+    msg.velocity = [1.5] * (n_pos % 2)
+    got = cdr_joint_state(serialize_message(msg))
+    assert got.stamp_ns == 1_700_000_123 * 10**9 + 987_654_321
+    assert got.frame_id == msg.header.frame_id and got.name == tuple(msg.name)
+    assert np.array_equal(got.position, np.asarray(msg.position, dtype=float))
+    with pytest.raises(ValueError):
+        data = serialize_message(msg)
+        cdr_joint_state(data[:len(data) // 2] if n_pos else b'\x00\x01')

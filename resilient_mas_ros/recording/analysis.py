@@ -7,14 +7,19 @@ gives the steps it holds (``complete`` False), never an exception from deep insi
 """
 from dataclasses import dataclass, field
 import json
+from pathlib import Path
+import sys
 
 import numpy as np
 import yaml
 
 from .. import topics
+from ..core.design import compute_design
 from ..core.metrics import (index_statistics, last_third, performance_index,
                             ratio_to_standard, tracking_statistics)
-from .mcap_io import DESIGN_ATTACHMENT, RecordingReader, SCENARIO_ATTACHMENT, cdr_string
+from ..core.scenario import parse_scenario
+from .mcap_io import (cdr_joint_state, cdr_string, DESIGN_ATTACHMENT, RecordingError,
+                      RecordingReader, SCENARIO_ATTACHMENT)
 
 
 @dataclass
@@ -51,16 +56,8 @@ class RunSeries:
     events: list = field(default_factory=list)
 
 
-def _joint_state(data):
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-    return deserialize_message(data, JointState)
-
-
 def load_run(path):
     """Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError)."""
-    from .mcap_io import RecordingError
-
     reader = RecordingReader(path)
     summ = reader.summary()
     start = None
@@ -94,8 +91,8 @@ def load_run(path):
         if m.topic == topics.INJECTOR_EVENTS:
             events.append(json.loads(cdr_string(m.data)))
             continue
-        msg = _joint_state(m.data)
-        k = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec - start_ns)
+        msg = cdr_joint_state(m.data)
+        k = msg.stamp_ns - start_ns
         if k % dt_ns or not 0 <= k // dt_ns < T:
             continue
         k //= dt_ns
@@ -164,12 +161,10 @@ def estimate_errors(run):
     if run.design is not None:
         F_o = np.array(run.design.get('F_o')) if run.design.get('F_o') is not None else None
     if run.scenario_text:
-        from ..core.scenario import parse_scenario
         try:
             sc = parse_scenario(yaml.safe_load(run.scenario_text))
             B = sc.plant.B
             if F_o is None:
-                from ..core.design import compute_design
                 F_o = compute_design(sc.plant, sc.graph, sc.design).F_o
         except ValueError:
             pass
@@ -235,7 +230,6 @@ def report(run):
 
 def print_report(reps, file=None):
     """Human-readable report of one or more runs."""
-    import sys
     f = file or sys.stdout
     for r in reps:
         print(f'== {r["file"]}: {r["scenario"]}, protocol {r["protocol"]}, mode {r["mode"]}, '
@@ -272,9 +266,7 @@ def print_report(reps, file=None):
 def plot(runs, out):
     """Paper-style figure of the first non-standard run against the standard one, plus the
     fault estimates against the true faults. Returns the PNG paths."""
-    from pathlib import Path
-
-    from ..plotting import plot_estimates, plot_run
+    from ..plotting import plot_estimates, plot_run   # matplotlib: loaded only to plot
 
     out = Path(out)
     std = next((r for r in runs if r.protocol == 'standard'), None)

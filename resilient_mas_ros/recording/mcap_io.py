@@ -32,6 +32,7 @@ from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
+import numpy as np
 import yaml
 
 from .. import __version__
@@ -535,3 +536,75 @@ def cdr_string(data):
     if n == 0 or 8 + n > len(data):
         raise ValueError('CDR string length out of range')
     return data[8:8 + n - 1].decode('utf-8')
+
+
+@dataclass(frozen=True)
+class JointStateSample:
+    """The fields of a ``sensor_msgs/JointState`` the analysis reads."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple
+    position: np.ndarray
+
+
+class _CdrReader:
+    """Plain CDR (XCDR1) reading with alignment relative to the payload start."""
+
+    def __init__(self, data):
+        if len(data) < 4:
+            raise ValueError('CDR message shorter than its 4-byte encapsulation header')
+        self.data = bytes(data)
+        self.end = '<' if self.data[1] & 1 else '>'
+        self.pos = 4
+
+    def _align(self, n):
+        self.pos += (-(self.pos - 4)) % n
+
+    def _take(self, fmt, size, align):
+        self._align(align)
+        if self.pos + size > len(self.data):
+            raise ValueError('CDR message truncated')
+        v = struct.unpack_from(self.end + fmt, self.data, self.pos)
+        self.pos += size
+        return v
+
+    def u32(self):
+        return self._take('I', 4, 4)[0]
+
+    def i32(self):
+        return self._take('i', 4, 4)[0]
+
+    def string(self):
+        n = self.u32()
+        if n == 0 or self.pos + n > len(self.data):
+            raise ValueError('CDR string length out of range')
+        s = self.data[self.pos:self.pos + n - 1].decode('utf-8')
+        self.pos += n
+        return s
+
+    def doubles(self):
+        n = self.u32()
+        if n:
+            self._align(8)
+        if self.pos + 8 * n > len(self.data):
+            raise ValueError('CDR double sequence truncated')
+        a = np.frombuffer(self.data, dtype=self.end + 'f8', count=n, offset=self.pos)
+        self.pos += 8 * n
+        return a.astype(float)
+
+
+def cdr_joint_state(data):
+    """Decode a CDR-serialized ``sensor_msgs/JointState`` without ROS (exact float64 values).
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is truncated or malformed.
+    """
+    r = _CdrReader(data)
+    sec, nanosec = r.i32(), r.u32()
+    frame_id = r.string()
+    names = tuple(r.string() for _ in range(r.u32()))
+    position = r.doubles()
+    return JointStateSample(sec * 1_000_000_000 + nanosec, frame_id, names, position)
