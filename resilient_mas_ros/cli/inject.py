@@ -17,12 +17,14 @@ Validation is the injector's (it knows the scenario); this tool only shapes the 
 its own answer among other clients' events it adds an ``"id"`` to the command (``raw`` too,
 when the text is a JSON object without one).
 """
+import argparse
 import json
 import os
 import sys
 import time
 import uuid
 
+from .. import topics
 from ..core.faults import CHANNELS, PROFILES
 
 DEFAULT_TIMEOUT = 10.0
@@ -32,8 +34,6 @@ _SPIN_STEP = 0.05
 
 def register(subparsers):
     """Add ``inject`` (with verbs ``set``, ``clear``, ``raw``) to the ``resilient-mas`` CLI."""
-    import argparse
-
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument('--timeout', type=float, default=DEFAULT_TIMEOUT, metavar='S',
                         help='seconds to wait for the injector, and again for its answer '
@@ -92,7 +92,6 @@ def _agent_arg(s):
     try:
         return int(s)
     except ValueError:
-        import argparse
         raise argparse.ArgumentTypeError(f"must be a follower id or 'all', got {s!r}") from None
 
 
@@ -138,7 +137,6 @@ def ros2_pub_line(text):
     The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
     word (``\\``, ``"``, ``$`` and backquote escaped).
     """
-    from .. import topics
 
     yaml_text = "{data: '" + text.replace("'", "''") + "'}"
     for ch in ('\\', '"', '$', '`'):
@@ -186,7 +184,6 @@ def send(text, timeout=DEFAULT_TIMEOUT):
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from .. import topics
     from ..nodes import qos
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')

@@ -7,7 +7,7 @@ from ..recording.playback import add_replay_arguments
 
 
 def _replay(args):
-    from ..nodes.replay import run
+    from ..nodes.replay import run   # the node, and rclpy, only when the verb runs
     return run(args, prog='resilient-mas replay')
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 import sys
 
 import numpy as np
+from tqdm import tqdm
 
 from ..core.design import design_for
 from ..core.metrics import ratio_to_standard
@@ -37,7 +38,6 @@ class _Bar:
     def __init__(self, label):
         self.bar = None
         if sys.stderr.isatty():
-            from tqdm import tqdm
             self.bar = tqdm(total=100, desc=label, unit='%', leave=False, file=sys.stderr)
 
     def __call__(self, k, steps):
@@ -75,7 +75,7 @@ def print_table(rows, file=sys.stdout):
 
 def cmd_simulate(args):
     """Run the in-process simulator; print a table (or JSON); optionally write files."""
-    from ..plotting import plot_run
+    from ..plotting import plot_run   # matplotlib: loaded only when a run is simulated
 
     sc = load_scenario(args.scenario).with_overrides(
         protocol=args.protocol, duration=args.duration, seed=args.seed, dt=args.dt)

@@ -18,6 +18,7 @@ import json
 import math
 import os
 from pathlib import Path
+import warnings
 import time
 
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Tuple, Union
@@ -538,8 +539,6 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
     ``need_hinf=True`` turns that into a :class:`DesignError`. Expensive H-infinity methods
     (``gamma_min``, ``iteration``) are cached as a JSON gains file, re-certified on load.
     """
-    import warnings
-
     A, B = plant.A, plant.B
     c_min = graph.coupling_bound()
     if not settings.c > c_min:

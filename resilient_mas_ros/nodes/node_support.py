@@ -17,8 +17,10 @@ from builtin_interfaces.msg import Time
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -111,7 +113,6 @@ def decode_object(node, msg, what):
 def watchdog_timer(node, period, callback):
     """A timer on the steady (wall) clock: timeouts count wall seconds even on sim time,
     where a node-clock timer would never fire while /clock is silent."""
-    from rclpy.clock import Clock, ClockType
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
@@ -197,7 +198,6 @@ def make_executor():
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     except ImportError:   # pragma: no cover - older rclpy
-        from rclpy.executors import SingleThreadedExecutor
         return SingleThreadedExecutor()
 
 
@@ -206,8 +206,6 @@ def linger(node, timeout=3.0):
 
     Without it a node that exits right after its last publish loses those samples.
     """
-    from rclpy.duration import Duration
-
     deadline = time.monotonic() + timeout
     for pub in list(node.publishers):
         left = deadline - time.monotonic()

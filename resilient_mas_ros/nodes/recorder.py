@@ -52,7 +52,7 @@ from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
 from . import qos
-from .node_support import message_class
+from .node_support import message_class, resolve_scenario
 
 # After a stop request the recorder keeps taking messages until the middleware is empty
 # (nothing new for DRAIN_QUIET s), but at most DRAIN_MAX s, as publishers may still be sending.
@@ -201,7 +201,6 @@ class RecorderNode(Node):
     @staticmethod
     def _resolve(key, value):
         if key == 'scenario':
-            from .node_support import resolve_scenario   # names in config/ work as elsewhere
             return Path(resolve_scenario(value))
         return Path(value)
 

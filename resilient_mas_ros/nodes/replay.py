@@ -24,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
 
 from ..core.errors import ResilientMasError
 from ..recording import msgdef
@@ -80,7 +81,6 @@ class ReplayNode(Node):
         self.clock_pub = None
         self.clock_period = 0.0
         if args.clock > 0:
-            from rosgraph_msgs.msg import Clock
             self.clock_msg = Clock()
             self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
             self.clock_period = 1.0 / args.clock
