@@ -15,11 +15,13 @@ SC4 = ROOT / 'config' / 'paper_theorem4.yaml'
 
 @pytest.fixture(scope='module')
 def sc4():
+    """The paper's Theorem 4 scenario."""
     return load_scenario(SC4)
 
 
 @pytest.fixture
 def design_file(sc4, tmp_path):
+    """The scenario's design written as the run's design file."""
     path = tmp_path / 'design.json'
     save_design(design_for(sc4), path)
     return path
