@@ -273,3 +273,21 @@ def test_follower_agent_applies_the_scenario_faults_at_step_time(theorem4):
     u, ubar, da = agent.advance(k, {2: agent.shared()})
     np.testing.assert_allclose(da, [0.1 * math.sin(t)], rtol=1e-14)
     np.testing.assert_allclose(ubar, u + da, rtol=1e-15)
+
+
+def test_agent_fault_set_is_all_or_nothing():
+    """FollowerAgent.set_faults validates both channels before changing either; an unchanged
+    spec keeps its fault object (a stuck fault keeps the value it holds)."""
+    from resilient_mas_ros.core.design import design_for
+
+    sc = load_scenario(Path(__file__).resolve().parents[1] / 'config' / 'paper_theorem3.yaml')
+    agent = FollowerAgent(sc, design_for(sc), 1)
+    before_s, before_a = list(agent.sensor.faults), list(agent.actuator.faults)
+    stuck = {'profile': 'stuck', 'components': [0], 'onset': 0.0}
+    with pytest.raises(FaultSpecError):
+        agent.set_faults([stuck], [{'profile': 'bias', 'value': 1.0, 'components': [3]}])
+    assert agent.sensor.faults == before_s and agent.actuator.faults == before_a
+    agent.set_faults([stuck], [])
+    held = agent.sensor.faults[0]
+    agent.set_faults([stuck], [{'profile': 'bias', 'value': 0.5}])
+    assert agent.sensor.faults[0] is held and len(agent.actuator.faults) == 1
