@@ -38,8 +38,16 @@ def performance_index(x: np.ndarray, x0: np.ndarray, components: Sequence[int]) 
 
 def index_sample(xs: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> float:
     """The index at one step: ``xs`` (N, n) follower states, ``x0`` (n,) the leader's."""
+    return _index_of_errors(_errors_sample(xs, x0, components))
+
+
+def _errors_sample(xs: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> np.ndarray:
     comps = list(components)
-    return float(np.abs(xs[:, comps] - x0[comps]).sum())
+    return xs[:, comps] - x0[comps]
+
+
+def _index_of_errors(err: np.ndarray) -> float:
+    return float(np.abs(err).sum())
 
 
 def last_third(t: ArrayLike) -> np.ndarray:
@@ -86,3 +94,65 @@ def tracking_statistics(t: ArrayLike, x: np.ndarray, x0: np.ndarray,
             'final_abs': np.abs(err[-1]).tolist(),
         })
     return out
+
+
+class RunningIndexStatistics:
+    """The statistics of :func:`index_statistics` and :func:`tracking_statistics`, one step at a
+    time in constant memory (a live monitor over a long run must not keep the series).
+
+    The last third is fixed in advance from the run's expected end ``t_end`` (a run that ends
+    early, e.g. on a timeout, is scored over the samples it had in that window). Sums are
+    sequential, so means agree with the batch functions to rounding (~1e-15 relative).
+
+    :param t_end: expected scenario time of the last sample, s.
+    :param num_followers: N.  :param components: index components.
+    """
+
+    def __init__(self, t_end: float, num_followers: int, components: Sequence[int]) -> None:
+        self.threshold = LAST_THIRD_FROM * t_end - 1e-12
+        self.comps = list(components)
+        self.count = 0
+        self.count_last = 0
+        self.sum = 0.0
+        self.sum_last = 0.0
+        self.max = -np.inf
+        self.max_last = -np.inf
+        self.initial = None
+        self.final = None
+        self.sq_err_last = np.zeros((num_followers, len(self.comps)))
+        self.final_abs = np.zeros((num_followers, len(self.comps)))
+
+    def add(self, t: float, xs: np.ndarray, x0: np.ndarray) -> float:
+        """Score one step (``xs`` (N, n), ``x0`` (n,)); returns its index."""
+        err = _errors_sample(xs, x0, self.comps)
+        index = _index_of_errors(err)
+        if self.initial is None:
+            self.initial = index
+        self.final = index
+        self.count += 1
+        self.sum += index
+        self.max = max(self.max, index)
+        if t >= self.threshold:
+            self.count_last += 1
+            self.sum_last += index
+            self.max_last = max(self.max_last, index)
+            self.sq_err_last += err ** 2
+        self.final_abs = np.abs(err)
+        return index
+
+    def statistics(self) -> Dict[str, float]:
+        """As :func:`index_statistics` (empty before the first sample)."""
+        if not self.count:
+            return {}
+        out = {'index_final': self.final, 'index_mean': self.sum / self.count,
+               'index_max': self.max, 'index_initial': self.initial}
+        if self.count_last:
+            out['index_mean_last_third'] = self.sum_last / self.count_last
+            out['index_max_last_third'] = self.max_last
+        return out
+
+    def tracking(self) -> List[dict]:
+        """As :func:`tracking_statistics`."""
+        n = max(self.count_last, 1)
+        return [{'agent': i + 1, 'rms_last_third': np.sqrt(self.sq_err_last[i] / n).tolist(),
+                 'final_abs': self.final_abs[i].tolist()} for i in range(len(self.final_abs))]

@@ -18,9 +18,11 @@ from .. import topics
 from . import qos
 from . import node_support as msgs
 from ..core.agents import FollowerAgent
+from ..core.coordination import Expected, validate_ready
 from ..core.design import design_for
-from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
-                           load_run_scenario, lock_parameters, run_node,
+from ..core.errors import CoordinationError
+from .node_support import (RunError, declare_run_parameters, fail_run, load_run_scenario,
+                           lock_parameters, only_publisher_is, publishers_of, reject, run_node,
                            start_subscription, watchdog_timer)
 
 
@@ -86,6 +88,9 @@ class FollowerNode(Node):
         self.fault_names = msgs.fault_names(self.names, self.inames)
         self.neighbors = proto.neighbor_ids
         self.pinned = proto.needs_leader
+        # what this follower's own configuration says the run is (coordination checks)
+        self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
+                                     num_followers=sc.num_followers, protocol=self.protocol)
 
     def _reset_run_state(self):
         """Buffers and progress of the run (nothing received yet)."""
@@ -133,7 +138,7 @@ class FollowerNode(Node):
             self.create_subscription(JointState, topics.LEADER_STATE, self.on_leader, q)
         if self.use_injector:
             self.create_subscription(String, topics.FAULTS, self.on_faults, qos.LATCHED_QOS)
-        start_subscription(self, self.on_start)
+        start_subscription(self, self.on_start, self.expected_run)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
 
@@ -156,18 +161,34 @@ class FollowerNode(Node):
             'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready})))
 
     def on_neighbor_ready(self, j, msg):
-        d = decode_object(self, msg, f'ready announcement of follower {j}')
-        if d is None:
+        what = f'ready announcement of follower {j}'
+        try:
+            d = validate_ready(msg.data, j, self.expected_run)
+        except CoordinationError as exc:
+            reject(self, what, str(exc))
             return
-        self.nbr_ready[j] = d
         mine = self.agent.protocol.shared_meaning
+        problem = None
         if d.get('shared') != mine or d.get('protocol') != self.protocol:
-            self.fail(f'follower {self.agent_id} runs protocol {self.protocol} but its '
-                      f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '
-                      'mean different things; run every follower with the same protocol')
+            problem = (f'follower {self.agent_id} runs protocol {self.protocol} but its '
+                       f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '
+                       'mean different things; run every follower with the same protocol')
         elif d.get('mode') != self.mode or d.get('dt_ns') != self.step_ns:
-            self.fail(f'follower {j} runs mode {d.get("mode")} with step {d.get("dt_ns")} ns, '
-                      f'this follower {self.mode} with {self.step_ns} ns')
+            problem = (f'follower {j} runs mode {d.get("mode")} with step {d.get("dt_ns")} ns, '
+                       f'this follower {self.mode} with {self.step_ns} ns')
+        if problem is None:
+            self.nbr_ready[j] = d
+        elif self.from_peer(j, topics.READY):
+            self.fail(problem)     # the neighbor itself says so: a real misconfiguration
+        else:
+            pubs = publishers_of(self, topics.follower_topic(j, topics.READY))
+            reject(self, what, f'{problem} -- but it does not come from follower {j} alone '
+                   f'(publishers: {", ".join(pubs)})')
+
+    def from_peer(self, j, relative):
+        """True if follower j's node is the only publisher of its topic ``relative``."""
+        return only_publisher_is(self, topics.follower_topic(j, relative),
+                                 f'{topics.follower_ns(j)}/follower')
 
     def on_faults(self, msg):
         try:
@@ -185,12 +206,7 @@ class FollowerNode(Node):
             self.maybe_ready()
 
     def on_start(self, d):
-        if self.start_ns is not None:
-            return
-        if (d.get('mode'), d.get('dt_ns'), d.get('steps')) != \
-                (self.mode, self.step_ns, self.steps):
-            self.fail(f'start signal {d} does not match this follower (mode {self.mode}, '
-                      f'dt {self.step_ns} ns, {self.steps} steps)')
+        if self.start_ns is not None:   # validated (start_subscription); the first one holds
             return
         self.start_ns = int(d['start_ns'])
         pending, self.pending = self.pending, []
@@ -209,8 +225,19 @@ class FollowerNode(Node):
 
     def on_shared(self, j, msg):
         if msg.header.frame_id != self.protocol:
-            self.fail(f'follower {j} shares a {msg.header.frame_id!r} vector but follower '
-                      f'{self.agent_id} runs {self.protocol}: protocols must match')
+            problem = (f'follower {j} shares a {msg.header.frame_id!r:.40} vector but follower '
+                       f'{self.agent_id} runs {self.protocol}: protocols must match')
+            if self.from_peer(j, topics.SHARED):
+                self.fail(problem)
+            else:
+                pubs = publishers_of(self, topics.follower_topic(j, topics.SHARED))
+                reject(self, f'shared vector of follower {j}', f'{problem} -- not from '
+                       f'follower {j} alone (publishers: {", ".join(pubs)})')
+            return
+        if len(msg.position) != self.scenario.plant.n or \
+                not np.all(np.isfinite(msg.position)):
+            reject(self, f'shared vector of follower {j}',
+                   f'{len(msg.position)} values (want {self.scenario.plant.n} finite ones)')
             return
         if self.start_ns is None:
             self.pending.append((lambda m, j=j: self.on_shared(j, m), msg))

@@ -17,7 +17,10 @@ from .. import topics
 from . import qos
 from . import node_support as msgs
 from ..core.agents import LeaderAgent
-from .node_support import (RunError, declare_run_parameters, decode_object, fail_run,
+from ..core.coordination import Expected, validate_progress, validate_ready
+from ..core.errors import CoordinationError
+from .node_support import (only_publisher_is, reject, RunError, declare_run_parameters,
+                           fail_run,
                            load_run_scenario, lock_parameters, run_node,
                            watchdog_timer)
 
@@ -53,6 +56,9 @@ class LeaderNode(Node):
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
         self.last_move = None
+        self.granted = -1   # the highest lockstep window published so far
+        self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
+                                     num_followers=self.N)
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.STATE_QOS)
@@ -77,14 +83,22 @@ class LeaderNode(Node):
                                f'{self.steps} steps of {self.step_ns / 1e6:g} ms)')
 
     def on_ready(self, i, msg):
-        d = decode_object(self, msg, f'ready announcement of follower {i}')
-        if d is None:
+        what = f'ready announcement of follower {i}'
+        try:
+            d = validate_ready(msg.data, i, self.expected_run)
+        except CoordinationError as exc:
+            reject(self, what, str(exc))
             return
         if (d.get('mode'), d.get('dt_ns'), d.get('steps')) != \
                 (self.mode, self.step_ns, self.steps):
-            self.fail(f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
-                      f'{d.get("steps")} steps, the leader for {self.mode} / {self.step_ns} ns / '
-                      f'{self.steps} steps: start all agents with the same scenario and mode')
+            problem = (f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
+                       f'{d.get("steps")} steps, the leader for {self.mode} / {self.step_ns} ns '
+                       f'/ {self.steps} steps: start all agents with the same scenario and mode')
+            if only_publisher_is(self, topics.follower_topic(i, topics.READY),
+                                 f'{topics.follower_ns(i)}/follower'):
+                self.fail(problem)   # the follower itself says so: a real misconfiguration
+            else:
+                reject(self, what, problem + ' -- and not from that follower alone')
             return
         if not d.get('ready'):
             return
@@ -131,6 +145,7 @@ class LeaderNode(Node):
     def advance_lockstep(self):
         """Publish x_0[k] for every k inside the window."""
         lim = min(self.allowed(), self.steps)
+        self.granted = max(self.granted, self.allowed())
         self.pub_window.publish(Int64(data=self.allowed()))
         while self.k <= lim and not self.published_last:
             self.publish_state()
@@ -144,11 +159,18 @@ class LeaderNode(Node):
             self.done = 0
 
     def on_progress(self, who, msg):
-        if int(msg.data) > self.progress[who]:
-            self.progress[who] = int(msg.data)
-            self.last_move = time.monotonic()
-            if self.start_ns is not None:
-                self.advance_lockstep()
+        step = int(msg.data)
+        if step <= self.progress[who]:
+            return   # old news (a repeated sample): harmless
+        try:   # a real client cannot be past the window granted to it
+            validate_progress(step, self.progress[who], self.granted, self.steps, who)
+        except CoordinationError as exc:
+            reject(self, f'lockstep progress of {who}', str(exc))
+            return
+        self.progress[who] = step
+        self.last_move = time.monotonic()
+        if self.start_ns is not None:
+            self.advance_lockstep()
 
     def on_tick(self):
         now = self.get_clock().now().nanoseconds

@@ -18,7 +18,8 @@ from std_msgs.msg import Int64
 from .. import topics
 from . import qos
 from . import node_support as msgs
-from ..core.metrics import index_sample, index_statistics, tracking_statistics
+from ..core.coordination import Expected
+from ..core.metrics import RunningIndexStatistics
 from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
                            run_node, start_subscription, watchdog_timer)
 
@@ -51,8 +52,8 @@ class MonitorNode(Node):
         self.pending = []        # samples that arrived before the start signal
         self.buf = {}            # step -> {agent: x (n,)} ; agent 0 = leader
         self.k = 0
-        self.series_t, self.series_idx = [], []
-        self.x0s, self.xs = [], []
+        # constant memory however long the run: statistics accumulate step by step
+        self.stats = RunningIndexStatistics(self.steps * self.step_ns * 1e-9, self.N, self.comps)
         self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.step_ns))))
         q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
@@ -63,7 +64,8 @@ class MonitorNode(Node):
             self.create_subscription(JointState,
                                      topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
                                      lambda m, i=i: self.on_state(i, m), q)
-        start_subscription(self, self.on_start)
+        start_subscription(self, self.on_start, Expected(
+            dt_ns=self.step_ns, steps=self.steps, mode=p["mode"], num_followers=self.N))
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
 
@@ -92,12 +94,8 @@ class MonitorNode(Node):
             d = self.buf.pop(self.k)
             x0 = d[0]
             xs = np.array([d[i] for i in range(1, self.N + 1)])
-            index = index_sample(xs, x0, self.comps)
+            index = self.stats.add(self.k * self.step_ns * 1e-9, xs, x0)
             st = self.start_ns + self.k * self.step_ns
-            self.series_t.append(self.k * self.step_ns * 1e-9)
-            self.series_idx.append(index)
-            self.x0s.append(x0)
-            self.xs.append(xs)
             self.pub_idx.publish(msgs.joint_state(['index'], [index], st))
             if self.k % self.pose_every == 0:
                 self.publish_poses(x0, xs, st)
@@ -121,14 +119,12 @@ class MonitorNode(Node):
         self.pub_poses.publish(pa)
 
     def summary(self):
-        t = np.array(self.series_t)
         out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
-               'seed': self.scenario.seed, 'steps_scored': len(t),
+               'seed': self.scenario.seed, 'steps_scored': self.stats.count,
                'steps_expected': self.steps + 1}
-        if len(t):
-            out.update(index_statistics(t, np.array(self.series_idx)))
-            xs = np.array(self.xs).transpose(1, 0, 2)
-            out['tracking'] = tracking_statistics(t, xs, np.array(self.x0s), self.comps)
+        if self.stats.count:
+            out.update(self.stats.statistics())
+            out['tracking'] = self.stats.tracking()
         return out
 
     def report(self):

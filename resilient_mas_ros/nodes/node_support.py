@@ -180,13 +180,61 @@ def load_run_scenario(p):
                              realtime_rate=p['realtime_rate'] if p['realtime_rate'] > 0 else None)
 
 
-def start_subscription(node, callback):
-    """Subscribe to the latched start signal; callback gets the decoded dict."""
+def publishers_of(node, topic):
+    """``['/ns/name', ...]`` of the nodes publishing ``topic`` now (from the ROS graph)."""
+    return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                  for i in node.get_publishers_info_by_topic(topic))
+
+
+def only_publisher_is(node, topic, expected):
+    """True if the ROS graph shows exactly one publisher of ``topic``, the node ``expected``.
+
+    Decides whether a message that contradicts this node's configuration comes from the peer
+    itself (a real misconfiguration: stop with an error) or from someone else (reject, report,
+    go on): a single message from a stranger must never stop a node.
+    """
+    return publishers_of(node, topic) == [expected]
+
+
+REJECT_LOG_EVERY = 5.0   # s between log lines about the same kind of rejected message
+
+
+def reject(node, what, reason):
+    """Log a rejected coordination or data message; the same rejection (``what`` and
+    ``reason``) at most once every REJECT_LOG_EVERY seconds (a stream must not flood the log),
+    with the count of the repeats in between."""
+    book = node.__dict__.setdefault('_rejections', {})
+    key = (what, reason)
+    last, skipped = book.get(key, (None, 0))
+    now = time.monotonic()
+    if last is not None and now - last < REJECT_LOG_EVERY:
+        book[key] = (last, skipped + 1)
+        return
+    more = f' ({skipped} more since the last report)' if skipped else ''
+    node.get_logger().error(f'rejected {what}: {reason}{more}')
+    book[key] = (now, 0)
+
+
+def start_subscription(node, callback, expected):
+    """Subscribe to the latched start signal; ``callback`` gets the validated dict.
+
+    :param expected: :class:`..core.coordination.Expected`, this node's own view of the run.
+        A start that does not match it, lies implausibly far in the future, or arrives while
+        more than one node publishes the start topic is rejected (logged), never adopted.
+    """
+    from ..core.coordination import validate_start
+    from ..core.errors import CoordinationError
+
     def cb(msg):
         try:
-            d = json.loads(msg.data)
-        except ValueError:
-            node.get_logger().error(f'ignoring malformed start signal {msg.data!r}')
+            d = validate_start(msg.data, expected, node.get_clock().now().nanoseconds)
+        except CoordinationError as exc:
+            reject(node, 'start signal', str(exc))
+            return
+        pubs = publishers_of(node, topics.START)
+        if len(pubs) > 1:
+            reject(node, 'start signal', f'{len(pubs)} nodes publish {topics.START} '
+                   f'({", ".join(pubs)}); only the leader may: refusing to start on it')
             return
         callback(d)
     return node.create_subscription(String, topics.START, cb, LATCHED_QOS)

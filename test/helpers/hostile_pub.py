@@ -1,0 +1,52 @@
+"""A stranger on the ROS domain: publishes one crafted message on a coordination topic.
+
+Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS]
+KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
+{"frame_id": ..., "values": [...], "stamp_ns": ...} for a JointState). QOS is the name of a
+profile in resilient_mas_ros.nodes.qos (default LATCHED_QOS). Waits for MIN_SUBSCRIBERS (default
+1) matched subscribers, publishes once, waits for the acknowledgements, exits.
+"""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Int64, String
+
+from resilient_mas_ros.nodes import node_support, qos
+
+
+def main():
+    topic, kind, payload = sys.argv[1:4]
+    profile = getattr(qos, sys.argv[4] if len(sys.argv) > 4 else 'LATCHED_QOS')
+    need = int(sys.argv[5]) if len(sys.argv) > 5 else 1
+    rclpy.init()
+    node = rclpy.create_node('stranger')
+    if kind == 'string':
+        pub, msg = node.create_publisher(String, topic, profile), String(data=payload)
+    elif kind == 'int64':
+        pub, msg = node.create_publisher(Int64, topic, profile), Int64(data=int(payload))
+    else:
+        d = json.loads(payload)
+        pub = node.create_publisher(JointState, topic, profile)
+        msg = node_support.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
+                                       d['stamp_ns'])
+        msg.header.frame_id = d['frame_id']
+    deadline = time.monotonic() + 30.0
+    while pub.get_subscription_count() < need and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if pub.get_subscription_count() < need:
+        print(f'only {pub.get_subscription_count()} subscribers on {topic} within 30 s',
+              file=sys.stderr)
+        return 1
+    pub.publish(msg)
+    pub.wait_for_all_acked(Duration(seconds=5))
+    print(f'published on {topic}', flush=True)
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

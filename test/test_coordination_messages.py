@@ -1,0 +1,85 @@
+"""Malformed and spoofed coordination messages: every node survives, reports, and the run is
+unchanged (issue 13). Real processes: a lockstep team, and a stranger process that publishes one
+crafted message on a coordination topic at a time, then leaves."""
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ros_procs import Procs, ROOT, start_team, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
+HOSTILE = ROOT / 'test' / 'helpers' / 'hostile_pub.py'
+SCEN = 'config/paper_theorem4.yaml'
+
+
+@pytest.fixture
+def procs(ros_env, tmp_path):
+    p = Procs(ros_env, tmp_path / 'logs')
+    yield p
+    p.stop_all()
+
+
+def _stranger(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
+    r = subprocess.run([sys.executable, str(HOSTILE), topic, kind, payload, qos,
+                        str(subscribers)], env=env, capture_output=True, text=True, timeout=60,
+                       cwd=ROOT)
+    assert r.returncode == 0, f'the stranger could not publish on {topic}: {r.stderr[-1500:]}'
+
+
+def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_env, tmp_path):
+    duration = 3.0   # long enough that the stranger still finds the leader running
+    traj = tmp_path / 'f2.npz'
+    start_team(procs, SCEN, 'lockstep', duration, leader=False, monitor=True,
+               follower_extra={2: {'trajectory_file': str(traj)}})
+    for n in ('follower_1', 'follower_2', 'monitor'):
+        wait_until(lambda n=n: 'fault set' in procs.log(n) or 'listening' in procs.log(n)
+                   or n == 'monitor', 60, f'{n} to come up')
+    # followers 1..4 and the monitor read /mas/start: wait until all five match the stranger
+    start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
+             'num_followers': 4}
+    _stranger(ros_env, '/mas/start', 'string', json.dumps(start), subscribers=5)   # no start_ns
+    future = dict(start, start_ns=time.time_ns() + 3600 * 10**9)
+    _stranger(ros_env, '/mas/start', 'string', json.dumps(future), subscribers=5)
+    _stranger(ros_env, '/mas/start', 'string', 'not json at all', subscribers=5)
+    # a fake ready of follower 1 saying another protocol, read by follower 2 (and the leader,
+    # not yet started)
+    _stranger(ros_env, '/follower_1/ready', 'string', json.dumps(
+        {'agent': 1, 'protocol': 'theorem3', 'shared': 'xhat', 'mode': 'lockstep',
+         'dt_ns': 10**6, 'steps': 3000, 'ready': True}))
+    # one shared vector of another protocol on follower 1's topic (follower 2 reads it)
+    _stranger(ros_env, '/follower_1/shared', 'shared', json.dumps(
+        {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
+    for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
+        assert procs.alive(n), f'{n} died of a stranger\'s message:\n{procs.log(n)[-2000:]}'
+    wait_until(lambda: procs.log('follower_2').count('rejected start signal') >= 3, 20,
+               'follower 2 to report the three bad start signals')
+    log2 = procs.log('follower_2')
+    assert 'no start_ns' in log2 and 'in the future' in log2 and 'not JSON' in log2, log2[-3000:]
+    assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
+    assert 'rejected shared vector of follower 1' in log2, log2[-3000:]
+    assert 'no start_ns' in procs.log('monitor'), procs.log('monitor')[-2000:]
+    # now the real leader: the run must go through exactly as without the stranger
+    procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
+                           '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
+                           '-p', f'duration:={duration}',
+                           '-p', "lockstep_clients:=['/monitor/progress']"])
+    # spoofed progress: "follower 3 is done" -- the leader must not believe it (sent as soon
+    # as the leader subscribes: before and around the start)
+    _stranger(ros_env, '/follower_3/lockstep/progress', 'int64', '1000', 'STATE_QOS')
+    codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
+                       timeout=180)
+    assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
+    assert 'rejected lockstep progress of follower 3' in procs.log('leader'), \
+        procs.log('leader')[-2000:]
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+    sc = load_scenario(ROOT / SCEN).with_overrides(duration=duration)
+    ref = simulate(sc, design_for(sc), engine='agents')
+    f = np.load(traj)
+    assert bool(f['completed'])
+    assert np.array_equal(f['x'], ref.x[1]), 'the stranger changed the run'
