@@ -1,4 +1,5 @@
-"""Coordination messages are validated against the reader's own run (issue 13)."""
+"""Coordination messages are validated against the reader's own run; the monitor's running
+statistics equal the batch ones (issue 13)."""
 import json
 
 import pytest
@@ -84,3 +85,25 @@ def test_progress_cannot_run_ahead_of_the_window_or_back():
         validate_progress(30, 40, 60, 3000, 'follower_1')
     with pytest.raises(CoordinationError, match='not an integer'):
         validate_progress(True, 0, 60, 3000, 'follower_1')
+
+
+def test_running_index_statistics_equal_the_batch_ones():
+    """The monitor's constant-memory statistics equal the batch functions on a whole run."""
+    import numpy as np
+    from resilient_mas_ros.core.metrics import (index_statistics, performance_index,
+                                                RunningIndexStatistics, tracking_statistics)
+    rng = np.random.default_rng(3)
+    N, T, n, comps = 4, 301, 4, [0, 2]
+    x, x0 = rng.normal(size=(N, T, n)), rng.normal(size=(T, n))
+    t = np.arange(T) * 0.1
+    run = RunningIndexStatistics(t[-1], N, comps)
+    idx = [run.add(t[k], x[:, k], x0[k]) for k in range(T)]
+    np.testing.assert_allclose(idx, performance_index(x, x0, comps), rtol=1e-14)
+    want = index_statistics(t, performance_index(x, x0, comps))
+    got = run.statistics()
+    assert sorted(got) == sorted(want)
+    for k in want:
+        assert abs(got[k] - want[k]) <= 1e-12 * abs(want[k]), k
+    for a, b in zip(run.tracking(), tracking_statistics(t, x, x0, comps)):
+        np.testing.assert_allclose(a['rms_last_third'], b['rms_last_third'], rtol=1e-12)
+        np.testing.assert_allclose(a['final_abs'], b['final_abs'], rtol=1e-14)

@@ -117,8 +117,8 @@ class RunningIndexStatistics:
         self.sum_last = 0.0
         self.max = -np.inf
         self.max_last = -np.inf
-        self.initial = None
-        self.final = None
+        self.initial = 0.0
+        self.final = 0.0
         self.sq_err_last = np.zeros((num_followers, len(self.comps)))
         self.final_abs = np.zeros((num_followers, len(self.comps)))
 
@@ -126,7 +126,7 @@ class RunningIndexStatistics:
         """Score one step (``xs`` (N, n), ``x0`` (n,)); returns its index."""
         err = _errors_sample(xs, x0, self.comps)
         index = _index_of_errors(err)
-        if self.initial is None:
+        if self.count == 0:
             self.initial = index
         self.final = index
         self.count += 1
