@@ -14,13 +14,24 @@ choices (why):
   Lockstep's bounded window keeps every client within the depth.
 * configuration that late joiners need (start signal, per-follower fault sets, protocol
   announcements): RELIABLE + TRANSIENT_LOCAL, depth 1 (the latest value is the truth).
-* commands to the fault injector: RELIABLE, VOLATILE, depth ``COMMAND_DEPTH`` so a burst of
-  commands is not lost; its events: RELIABLE + TRANSIENT_LOCAL, depth ``COMMAND_DEPTH``.
+* commands to the fault injector: RELIABLE, VOLATILE, KEEP_ALL: the injector's reader never
+  drops a command it has not taken (a burst is flow-controlled, not lost); a writer that
+  keeps fewer (``ros2 topic pub`` keeps 10) can lose its own oldest unacknowledged commands
+  in a burst, and the injector then counts them in an ``overloaded`` event. The injector is
+  the only subscriber (the recorder records the events, which echo every command). Its
+  events: RELIABLE + TRANSIENT_LOCAL, depth ``EVENTS_DEPTH``.
 """
+import re
 
 LEADER_NS = '/leader'
 INJECTOR_NS = '/fault_injector'
 MONITOR_NS = '/monitor'
+
+# -- node names (the graph check below knows who may publish what by these) ---------------------
+LEADER_NODE = 'leader'                      # in namespace /
+FOLLOWER_NODE = 'follower'                  # in namespace /follower_<id>
+INJECTOR_NODE = 'fault_injector'            # in namespace /
+MONITOR_NODE = 'monitor'                    # in namespace /
 
 # -- leader (absolute) -------------------------------------------------------------------------
 LEADER_STATE = '/leader/state'              # sensor_msgs/JointState x_0
@@ -45,9 +56,36 @@ INJECTOR_COMMAND = '/fault_injector/command'    # std_msgs/String JSON commands
 INJECTOR_EVENTS = '/fault_injector/events'      # std_msgs/String JSON events
 MONITOR_INDEX = '/monitor/index'                # JointState ['index'] live performance index
 MONITOR_PROGRESS = '/monitor/progress'          # std_msgs/Int64: last step the monitor scored
+DIAGNOSTICS = '/diagnostics'                    # diagnostic_msgs/DiagnosticArray (ROS standard)
 
 STATE_DEPTH = 1000
 COMMAND_DEPTH = 100
+EVENTS_DEPTH = 1000
+
+_FOLLOWER_OWN = (MEASURED_STATE, SHARED, INPUT_COMMANDED, INPUT_APPLIED, PROGRESS, READY,
+                 EVAL_GROUND_TRUTH, EVAL_FAULT, EVAL_ESTIMATES)
+_FOLLOWER_TOPIC = re.compile(r'/follower_([1-9][0-9]*)/(.+)')
+
+
+def expected_publishers(topic):
+    """The nodes (fully qualified names) that may publish on ``topic``, or None when anyone
+    may (commands, /clock, topics of other systems): the contract the intruder check uses.
+
+    :param topic: absolute topic name.
+    """
+    fixed = {LEADER_STATE: '/' + LEADER_NODE, START: '/' + LEADER_NODE,
+             LOCKSTEP_WINDOW: '/' + LEADER_NODE, TEAM_POSES: '/' + MONITOR_NODE,
+             MONITOR_INDEX: '/' + MONITOR_NODE, MONITOR_PROGRESS: '/' + MONITOR_NODE,
+             INJECTOR_EVENTS: '/' + INJECTOR_NODE}
+    if topic in fixed:
+        return frozenset({fixed[topic]})
+    m = _FOLLOWER_TOPIC.fullmatch(topic)
+    if m:
+        if m.group(2) == FAULTS:
+            return frozenset({'/' + INJECTOR_NODE})
+        if m.group(2) in _FOLLOWER_OWN:
+            return frozenset({f'{follower_ns(m.group(1))}/{FOLLOWER_NODE}'})
+    return None
 
 
 def follower_ns(agent_id):

@@ -9,6 +9,15 @@
 #   --network                  discover peers on the network (default: loopback only)
 #   --design-file FILE         follower: the run's design (gains JSON, checked on load) instead
 #                              of designing again (run_scenario.sh hands its one design over)
+#   --fault-key FILE           shared key (mode 0600) of signed fault commands and fault sets
+#                              (injector and followers; without it the channel is open)
+#   --strict                   stop with an error when a stranger publishes on a topic read
+#   --keystore DIR             SROS2: ROS_SECURITY_KEYSTORE=DIR, ROS_SECURITY_ENABLE=true,
+#                              ROS_SECURITY_STRATEGY=Enforce (unless set); every ROS_SECURITY_*
+#                              variable set by the caller passes through. With security on,
+#                              each node runs in its own enclave /resilient_mas/<role>
+#                              (leader, follower_<id>, fault_injector, monitor, recorder)
+#                              unless ROS_SECURITY_ENCLAVE_OVERRIDE is set.
 #   -p NAME:=VALUE             extra node parameter (repeatable)
 #   -- ARGS                    everything after -- goes to the node's --ros-args
 set -euo pipefail
@@ -58,6 +67,14 @@ agent_run() {
       --design-file)
         [[ -f "${2-}" ]] || agent_fail "--design-file ${2-} not found"
         params+=(-p "design_file:=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"); shift 2 ;;
+      --fault-key)
+        [[ -f "$2" ]] || agent_fail "fault key file $2 not found"
+        params+=(-p "fault_key:=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"); shift 2 ;;
+      --strict) params+=(-p "strict:=true"); shift ;;
+      --keystore)
+        [[ -d "$2" ]] || agent_fail "keystore $2 is not a directory"
+        export ROS_SECURITY_KEYSTORE="$(cd "$2" && pwd)" ROS_SECURITY_ENABLE=true
+        export ROS_SECURITY_STRATEGY="${ROS_SECURITY_STRATEGY:-Enforce}"; shift 2 ;;
       -p) params+=(-p "$2"); shift 2 ;;
       --) shift; extra=("$@"); break ;;
       -h|--help) agent_help ;;
@@ -79,6 +96,11 @@ agent_run() {
   export ROS_DOMAIN_ID="$dom"
   local -a ros=(--ros-args)
   [[ -n "$ns" ]] && ros+=(-r "__ns:=$ns")
+  if [[ "${ROS_SECURITY_ENABLE:-}" == "true" && -z "${ROS_SECURITY_ENCLAVE_OVERRIDE:-}" ]]; then
+    local role="${ns#/}"
+    [[ -n "$role" ]] || role="${module##*.}"
+    ros+=(--enclave "/resilient_mas/$role")
+  fi
   [[ "$scenario" != "-" ]] && ros+=(-p "scenario:=$scenario")
   ros+=("${params[@]}" "${extra[@]}")
   exec python3 -m "$module" "${ros[@]}"

@@ -94,7 +94,10 @@ MALFORMED = [
     ('{"command": "clear", "channel": "both"}', "channel must be one of"),
     ('{"command": "clear", "profile": "bias"}', "unknown key(s) ['profile'] for clear"),
     ('[' * 100000, 'too long'),
-    ('[' * 5000 + ']' * 5000, 'not valid JSON'),
+    ('[' * 5000 + ']' * 5000, 'JSON nested 5000 deep, at most 16'),
+    ('{"a": ' * 17 + '1' + '}' * 17, 'JSON nested 17 deep'),
+    ('"' + '\u00e9' * 32768 + '"', 'too long (65538 bytes'),   # 32,770 characters
+    ('{"command": "list", "agent": 1}', "unknown key(s) ['agent'] for list"),
 ]
 
 
@@ -263,8 +266,9 @@ def test_book_seeded_from_scenario_schedule():
         assert act['components'] == [0]
         assert fs['faults'] == json.loads(json.dumps(fs['faults']))
     # The scenario shares one spec dict between agents: changing one agent leaves the others.
-    book.apply(_cmd(agent=1, profile='ramp', value=_DROP, slope=0.7))
-    assert book.faults(1, 'sensor')[0]['slope'] == 0.7
+    book.apply(_cmd(agent=1, profile='ramp', value=_DROP, slope=0.7), now=NOW)
+    (new,) = book.faults(1, 'sensor')          # begins now: replaces the ramp at once
+    assert (new['slope'], new['onset'], new['duration']) == (0.7, NOW, None)
     assert book.faults(2, 'sensor')[0]['slope'] == 0.2
     assert sc.faults_for(1, 'sensor')[0]['slope'] == 0.2
 
@@ -306,3 +310,80 @@ def test_run_clock():
         with pytest.raises(ValueError):
             clk.on_start(bad)
     assert clk.start_ns == 9 * 10**9
+
+
+def test_future_onset_keeps_the_present_fault_until_then():
+    """A set with a future onset replaces the fault on the same components at its onset only:
+    the scenario's ramp stays until then (issue 9, item 6)."""
+    sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
+    book = FaultBook.from_scenario(sc)
+    cmd = parse_command(_set(agent=1, components=['y1'], value=0.5, onset=12.0), PLANT, N, NOW)
+    assert book.apply(cmd, now=NOW) == [1]
+    ramp, bias = book.faults(1, 'sensor')
+    assert ramp['profile'] == 'ramp' and ramp['onset'] == 0.0 and ramp['duration'] == 12.0
+    assert bias['profile'] == 'bias' and bias['onset'] == 12.0
+    # what the follower does with that set: the ramp until 12 s, the bias from 12 s
+    ch = FaultChannel(PLANT.n)
+    ch.replace_all(book.faults(1, 'sensor'))
+    y = np.zeros(PLANT.n)
+    assert ch.apply(11.999, y)[1][0] == pytest.approx(0.2 * 11.999)
+    assert ch.apply(12.0, y)[1][0] == 0.5
+    sched = book.schedule(NOW)[1]
+    assert [f['profile'] for f in sched['in_force']['sensor']] == ['ramp']
+    assert [f['profile'] for f in sched['scheduled']['sensor']] == ['bias']
+    assert book.schedule(13.0)[1]['in_force']['sensor'][0]['profile'] == 'bias'
+    assert book.schedule(13.0)[1]['scheduled']['sensor'] == []
+    # A second future set with an earlier onset replaces the scheduled one (it begins later),
+    # and the ramp now ends at the earlier onset.
+    cmd = parse_command(_set(agent=1, components=['y1'], value=0.7, onset=8.0), PLANT, N, NOW)
+    book.apply(cmd, now=NOW)
+    specs = book.faults(1, 'sensor')
+    assert [(f['profile'], f['onset'], f['duration']) for f in specs] == \
+        [('ramp', 0.0, 8.0), ('bias', 8.0, None)]
+    # Faults that are over are dropped when the set changes again.
+    cmd = parse_command(_set(agent=1, components=['y2'], value=0.1), PLANT, N, 9.0)
+    book.apply(cmd, now=9.0)
+    assert [(f['profile'], f['components']) for f in book.faults(1, 'sensor')] == \
+        [('bias', [0]), ('bias', [2])]
+    # Another agent's scheduled ramp is untouched.
+    assert book.faults(2, 'sensor')[0]['duration'] is None
+
+
+def test_list_command_changes_nothing():
+    book = FaultBook(N)
+    cmd = parse_command('{"command": "list", "id": "q"}', PLANT, N, NOW)
+    assert cmd.to_dict() == {'command': 'list', 'id': 'q'} and cmd.summary()
+    assert book.apply(cmd) == [] and book.seq(1) == 0
+
+
+def test_nesting_depth_ignores_brackets_in_strings():
+    from resilient_mas_ros.core.fault_commands import nesting_depth
+
+    assert nesting_depth('{"a": [1, {"b": 2}]}') == 3
+    assert nesting_depth('{"a": "[[[[[[[[[[[[[[[[[[[[[[[[\\"[["}') == 1
+    assert nesting_depth('17') == 0
+    with pytest.raises(CommandError, match='nested 17 deep'):
+        parse_command('[' * 17 + ']' * 17, PLANT, N, NOW)
+
+
+def test_signed_commands_with_a_verifier():
+    from resilient_mas_ros.core.fault_auth import CommandVerifier, sign
+
+    key = b'k' * 32
+    clock = [1000.0]
+    ver = CommandVerifier(key, window=30.0, clock=lambda: clock[0])
+    cmd = json.loads(_set())
+    ok = json.dumps(sign(cmd, key, ts=1000.0))
+    assert parse_command(ok, PLANT, N, NOW, ver).spec['value'] == 0.5
+    cases = [
+        (json.dumps(cmd), 'unsigned'),
+        (json.dumps(sign(cmd, b'x' * 32, ts=1000.0)), 'bad signature'),
+        (json.dumps(dict(sign(cmd, key, ts=1000.0), value=0.6)), 'bad signature'),
+        (json.dumps(sign(cmd, key, ts=960.0)), 'stale timestamp'),
+        (ok, 'replayed nonce'),
+    ]
+    for text, reason in cases:
+        with pytest.raises(CommandError, match=reason):
+            parse_command(text, PLANT, N, NOW, ver)
+    # without a verifier an auth block is ignored
+    assert parse_command(ok, PLANT, N, NOW).spec['value'] == 0.5

@@ -56,14 +56,16 @@ def test_cli_print_only_line_round_trips(capsys):
                         '--print-only')
     assert args.func(args) == 0
     text, line = capsys.readouterr().out.strip().split('\n')
-    assert line.startswith('ros2 topic pub --once /fault_injector/command std_msgs/msg/String ')
+    assert line.startswith('ros2 topic pub --once -w 1 --keep-alive 2 /fault_injector/command '
+                           'std_msgs/msg/String ')
     # What bash hands to ros2: run the line with printf in place of ros2.
     out = subprocess.run(['bash', '-c', "printf '%s\\0' " + line[len('ros2 '):]],
                          capture_output=True, text=True, check=True).stdout
     words = out.split('\0')[:-1]
-    assert words[:4] == ['topic', 'pub', '--once', '/fault_injector/command'], words
-    assert words[4] == 'std_msgs/msg/String'
-    assert yaml.safe_load(words[5]) == {'data': text}
+    assert words[:8] == ['topic', 'pub', '--once', '-w', '1', '--keep-alive', '2',
+                         '/fault_injector/command'], words
+    assert words[8] == 'std_msgs/msg/String'
+    assert yaml.safe_load(words[9]) == {'data': text}
     assert json.loads(text)['note'] == "it's $HOME `x`"
     assert ros2_pub_line('{}').endswith('"{data: \'{}\'}"')
 
@@ -108,6 +110,11 @@ def injector(ros_env, tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def _sha(text):
+    import hashlib
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _log(proc):
@@ -249,16 +256,18 @@ def test_injector_end_to_end(injector, client):
 
     def all_rejected():
         for e in client.events:
-            if e.get('event') == 'rejected' and isinstance(e.get('command'), str):
-                rejected[e['command']] = e
-        return all(t in rejected for t, _ in REMOTE_MALFORMED)
+            if e.get('event') == 'rejected':
+                rejected[e['sha256']] = e
+        return all(_sha(t) in rejected for t, _ in REMOTE_MALFORMED)
 
     client.spin_until(all_rejected, 30.0, 'a rejection event for every malformed command '
                       f'({len(REMOTE_MALFORMED)} sent)')
     for text, reason in REMOTE_MALFORMED:
-        ev = rejected[text]
+        ev = rejected[_sha(text)]
         assert reason in ev['reason'], (text[:80], ev['reason'])
         assert ev['t'] == 0.0
+        assert ev['command'] == text[:1000]       # echoed, truncated
+        assert ev['size'] == len(text.encode())
     assert not any(e.get('event') == 'accepted' for e in client.events)
     assert injector.poll() is None, f'injector died:\n{_log(injector)}'
     assert all(client.latest(a)['seq'] == 0 for a in range(1, N + 1)), \

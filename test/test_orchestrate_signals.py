@@ -149,7 +149,9 @@ def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):
     run = Orchestrator(ros_env, tmp_path)
     run.wait_started()
     rec = [p for p in _processes_of_domain(run.domain)
-           if b'recorder' in Path(f'/proc/{p}/cmdline').read_bytes()]
+           # the module, not the word: the test's tmp path (in every node's file parameters)
+           # holds 'recorder' too
+           if b'resilient_mas_ros.nodes.recorder' in Path(f'/proc/{p}/cmdline').read_bytes()]
     assert rec, 'no recorder process found'
     for p in rec:
         os.kill(p, signal.SIGKILL)

@@ -6,12 +6,18 @@
         --components y1 [--onset T] [--duration D] [--param key=value ...]
     resilient-mas inject clear [--agent 2|all] [--channel sensor|actuator]
     resilient-mas inject raw '{"command": "clear", "agent": 2}'
+    resilient-mas inject list [--json]
+    resilient-mas inject keygen FILE
 
 It builds the JSON command (format: :mod:`resilient_mas_ros.core.fault_commands`), waits up to
 ``--timeout`` s for the injector's subscription to match, publishes the command once, waits up
 to ``--timeout`` s more for the injector's event answering it, and prints that event. Exit
 status: 0 accepted, 1 rejected, 2 no injector (or no answer) within the timeout.
 ``--print-only`` prints the JSON and the equivalent ``ros2 topic pub`` line without ROS.
+``--fault-key FILE`` (or ``$RESILIENT_MAS_FAULT_KEY``) signs the command for an injector that
+has a key (see :mod:`resilient_mas_ros.core.fault_auth`); ``keygen`` writes a new key file
+(mode 0600). ``list`` prints the injector's schedule: per agent and channel, the faults in
+force and those scheduled for later.
 
 Validation is the injector's (it knows the scenario); this tool only shapes the JSON. To find
 its own answer among other clients' events it adds an ``"id"`` to the command (``raw`` too,
@@ -40,6 +46,10 @@ def register(subparsers):
                         f'(default {DEFAULT_TIMEOUT:g})')
     common.add_argument('--print-only', action='store_true',
                         help='print the JSON and the equivalent ros2 topic pub line; no ROS')
+    common.add_argument('--fault-key', metavar='FILE',
+                        default=os.environ.get('RESILIENT_MAS_FAULT_KEY') or None,
+                        help='sign the command with this shared key file (mode 0600; default '
+                        '$RESILIENT_MAS_FAULT_KEY)')
 
     p = subparsers.add_parser('inject', help='send a live fault command to the fault injector',
                               description=__doc__.split('::')[0].strip(),
@@ -77,6 +87,43 @@ def register(subparsers):
     r = verbs.add_parser('raw', parents=[common], help='send a JSON command text as it is')
     r.add_argument('text', help='the JSON command')
     r.set_defaults(func=_run, build=lambda a: a.text)
+
+    lst = verbs.add_parser('list', parents=[common], help="the injector's schedule: faults "
+                           'in force and scheduled, per agent')
+    lst.add_argument('--json', action='store_true', help='print the schedule as JSON')
+    lst.set_defaults(func=_run, build=lambda a: json.dumps({'command': 'list'}))
+
+    k = verbs.add_parser('keygen', help='write a new shared key file (mode 0600)')
+    k.add_argument('file', help='the key file to create (never overwritten)')
+    k.set_defaults(func=_keygen)
+
+
+def _keygen(args):
+    from ..core.fault_auth import KeyFileError, generate_key_file
+    try:
+        generate_key_file(args.file)
+    except KeyFileError as exc:
+        print(f'resilient-mas inject keygen: error: {exc}', file=sys.stderr)
+        return 2
+    print(f'wrote a new fault key to {args.file} (mode 0600); give it to the injector, the '
+          'followers and inject: --fault-key', file=sys.stderr)
+    return 0
+
+
+def signed(text, key):
+    """The command text signed with ``key`` (a JSON object), or unchanged (anything else: the
+    injector then rejects it for what it is)."""
+    from ..core.fault_auth import sign
+    try:
+        obj = json.loads(text)
+    except (ValueError, RecursionError):
+        return text
+    if not isinstance(obj, dict):
+        return text
+    try:
+        return json.dumps(sign(obj, key), allow_nan=False)
+    except ValueError:
+        return text
 
 
 def _json_value(s):
@@ -132,7 +179,12 @@ def _build_clear(args):
 
 
 def ros2_pub_line(text):
-    """The ``ros2 topic pub --once`` shell line that publishes command ``text``.
+    """The ``ros2 topic pub --once`` shell line that publishes command ``text`` reliably.
+
+    ``-w 1`` waits for the injector (the command topic's only subscriber); ``--keep-alive 2``
+    keeps the publisher up 2 s after publishing, so that the injector, which may discover the
+    new publisher a moment after the publisher discovered it, still gets the command (with
+    ros2's default 0.1 s, that race loses about one command in fifty).
 
     The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
     word (``\\``, ``"``, ``$`` and backquote escaped).
@@ -141,7 +193,8 @@ def ros2_pub_line(text):
     yaml_text = "{data: '" + text.replace("'", "''") + "'}"
     for ch in ('\\', '"', '$', '`'):
         yaml_text = yaml_text.replace(ch, '\\' + ch)
-    return f'ros2 topic pub --once {topics.INJECTOR_COMMAND} std_msgs/msg/String "{yaml_text}"'
+    return (f'ros2 topic pub --once -w 1 --keep-alive 2 {topics.INJECTOR_COMMAND} '
+            f'std_msgs/msg/String "{yaml_text}"')
 
 
 def with_id(text, cid):
@@ -172,11 +225,12 @@ def _matches(ev, text, cid):
     return ev.get('command') == text
 
 
-def send(text, timeout=DEFAULT_TIMEOUT):
+def send(text, timeout=DEFAULT_TIMEOUT, key=None):
     """Publish one command and wait for the injector's answer.
 
     :param text: the JSON command (an id is added, see :func:`with_id`).
     :param timeout: seconds to wait for the injector's subscription, and again for the answer.
+    :param key: shared key (bytes) to sign the command with, or None.
     :returns: ``(event dict or None, message)``; None when no injector or no answer in time.
     """
     import rclpy
@@ -187,6 +241,8 @@ def send(text, timeout=DEFAULT_TIMEOUT):
     from ..nodes import qos
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
+    if key is not None:
+        text = signed(text, key)
     ctx = Context()
     rclpy.init(context=ctx)
     node = None
@@ -213,14 +269,21 @@ def send(text, timeout=DEFAULT_TIMEOUT):
                 return None, (f'no fault injector found: nothing subscribed to '
                               f'{topics.INJECTOR_COMMAND} within {timeout:g} s (is it running, '
                               f'with the same ROS_DOMAIN_ID '
-                              f"{os.environ.get('ROS_DOMAIN_ID', '0')}?)")
+                              f"{os.environ.get('ROS_DOMAIN_ID', '0')} and discovery range "
+                              f"{os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')}? "
+                              'on another host: --network on both sides)')
             executor.spin_once(timeout_sec=_SPIN_STEP)
         pub.publish(String(data=text))
         deadline = time.monotonic() + timeout
         while not answers:
             if time.monotonic() > deadline:
+                subs = node.count_subscribers(topics.INJECTOR_COMMAND)
+                why = (f'{subs} subscribers on {topics.INJECTOR_COMMAND}: a node other than '
+                       'the injector reads the commands' if subs > 1 else
+                       'the injector is gone, or busy (an overloaded event on '
+                       f'{topics.INJECTOR_EVENTS} counts what it dropped)')
                 return None, (f'the fault injector did not answer on {topics.INJECTOR_EVENTS} '
-                              f'within {timeout:g} s')
+                              f'within {timeout:g} s; likely cause: {why}')
             executor.spin_once(timeout_sec=_SPIN_STEP)
         return answers[0], ''
     finally:
@@ -235,11 +298,43 @@ def _run(args):
         print(text)
         print(ros2_pub_line(text))
         return EXIT_ACCEPTED
-    ev, message = send(text, args.timeout)
+    key = None
+    if args.fault_key:
+        from ..core.fault_auth import KeyFileError, load_key
+        try:
+            key = load_key(args.fault_key)
+        except KeyFileError as exc:
+            print(f'resilient-mas inject: error: {exc}', file=sys.stderr)
+            return EXIT_NO_INJECTOR
+    ev, message = send(text, args.timeout, key)
     if ev is None:
         print(f'resilient-mas inject: {message}', file=sys.stderr)
         return EXIT_NO_INJECTOR
-    print(json.dumps(ev))
+    if 'schedule' in ev and not getattr(args, 'json', True):
+        print_schedule(ev)
+    else:
+        print(json.dumps(ev))
     status = ev.get('event')
     print(f"{status}: {ev.get('reason', '')}", file=sys.stderr)
     return EXIT_ACCEPTED if status == 'accepted' else EXIT_REJECTED
+
+
+def print_schedule(ev):
+    """The answer to ``list`` as a table: agent, channel, in force / scheduled, fault."""
+    print(f"fault injector schedule at scenario time t = {ev.get('t', 0.0):.3f} s")
+    for agent, entry in sorted(ev['schedule'].items(), key=lambda kv: int(kv[0])):
+        print(f"follower {agent} (fault set #{entry['seq']}):")
+        empty = True
+        for when in ('in_force', 'scheduled'):
+            for ch, specs in sorted(entry[when].items()):
+                for f in specs:
+                    empty = False
+                    until = '' if f.get('duration') is None else \
+                        f" until {f['onset'] + f['duration']:g} s"
+                    params = {k: v for k, v in f.items()
+                              if k not in ('profile', 'components', 'onset', 'duration')}
+                    label = 'in force ' if when == 'in_force' else 'scheduled'
+                    print(f"  {label}  {ch:<8} {f['profile']:<22} components "
+                          f"{f['components']} from {f['onset']:g} s{until} {params}")
+        if empty:
+            print('  no faults')

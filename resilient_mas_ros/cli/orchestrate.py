@@ -76,6 +76,12 @@ def parse_args(argv):
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
     ap.add_argument('--timeout', type=positive_float,
                     help='give up after this many seconds per run')
+    key = ap.add_mutually_exclusive_group()
+    key.add_argument('--fault-key', metavar='FILE',
+                     help='shared key of signed fault commands (default: a fresh one per run, '
+                     'DIR/fault.key, mode 0600)')
+    key.add_argument('--open-channel', action='store_true',
+                     help='no key: unsigned fault commands and fault sets (as before issue 9)')
     return ap.parse_args(argv)
 
 
@@ -139,6 +145,10 @@ class Run:
         self.procs = {}
         (out / 'logs').mkdir(parents=True, exist_ok=True)
 
+    def keyed(self):
+        """``--fault-key FILE`` for the injector and the followers (nothing when open)."""
+        return ['--fault-key', self.args.key_file] if self.args.key_file else []
+
     def common(self):
         a = ['--mode', self.args.mode, '--protocol', self.protocol]
         if self.args.seed is not None:
@@ -165,7 +175,7 @@ class Run:
     def launch(self, record):
         sc_path = self.args.scenario
         N = self.sc.num_followers
-        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path])
+        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed())
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
@@ -179,7 +189,7 @@ class Run:
                    + ['-p', f'summary_file:={self.summary}'])
         for i in range(1, N + 1):   # the run's one design, handed to every follower
             self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common()
-                       + ['--design-file', self.out / 'design.json'])
+                       + ['--design-file', self.out / 'design.json'] + self.keyed())
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
                    + ['-p', "lockstep_clients:=['/monitor/progress']"])
 
@@ -349,6 +359,24 @@ def _main(args):
     except ValueError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2
+    args.key_file = None
+    if args.fault_key:
+        from ..core.fault_auth import KeyFileError, load_key
+        try:
+            load_key(args.fault_key)
+        except KeyFileError as exc:
+            print(f'run_scenario: error: {exc}', file=sys.stderr)
+            return 2
+        args.key_file = str(Path(args.fault_key).resolve())
+    elif not args.open_channel:
+        from ..core.fault_auth import generate_key_file
+        key_path = out / 'fault.key'
+        if key_path.exists():
+            key_path.unlink()
+        generate_key_file(key_path)
+        args.key_file = str(key_path.resolve())
+        print(f'[run_scenario] fault commands must be signed: resilient-mas inject --fault-key '
+              f'{key_path} ...', file=sys.stderr, flush=True)
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')

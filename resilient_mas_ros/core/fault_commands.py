@@ -24,6 +24,12 @@ parameters, see :data:`resilient_mas_ros.core.faults.PROFILES`.
 ``agent`` is an id or ``"all"`` (default); ``channel`` is ``"sensor"``, ``"actuator"`` or
 ``"all"`` (default: both).
 
+``list`` asks for the injector's schedule (``{"command": "list"}``): its event carries, per
+agent and channel, the faults in force and the faults scheduled for later.
+
+A ``set`` with a future ``onset`` takes effect at its onset: until then the fault it replaces
+(same agent, channel and components) stays in force; that fault then ends at the new onset.
+
 Every command may carry ``"id"``: a client-chosen string echoed in the injector's event, so a
 client can find the answer to its own command among other clients' events.
 
@@ -36,35 +42,54 @@ Fault sets
 where each ``spec`` is :meth:`resilient_mas_ros.core.faults.Fault.to_dict` (accepted again by
 :func:`~resilient_mas_ros.core.faults.make_fault`) and ``seq`` counts the changes of that
 follower's set (0 = the scenario's scheduled faults).
+
+Bounded input
+-------------
+A command longer than :data:`MAX_COMMAND_BYTES` (UTF-8) is rejected before it is parsed, JSON
+nesting deeper than :data:`MAX_NESTING` is rejected before it is parsed, and every number must
+be finite. With a shared key (:mod:`resilient_mas_ros.core.fault_auth`) every command must be
+signed; the ``auth`` block is checked and removed before the command itself is read.
 """
 from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from itertools import accumulate
 import json
 import math
+import re
 
 from typing import Any, Dict, Iterable, List, Optional, TYPE_CHECKING, Tuple, Union
 
 from .errors import ResilientMasError
+from .fault_auth import AUTH_KEY, AuthError
 from .faults import CHANNELS, FaultSpecError, make_fault, replace_or_add, resolve_components
 
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
+    from .fault_auth import CommandVerifier
     from .plant import Plant
 
-COMMANDS = ('set', 'clear')
+COMMANDS = ('set', 'clear', 'list')
 ONSET_TOLERANCE = 1e-9
 """An explicit onset earlier than ``now - ONSET_TOLERANCE`` (s) is rejected as in the past."""
-MAX_COMMAND_CHARS = 65536
-"""Longest command text accepted; a fault command is a few hundred characters."""
+MAX_COMMAND_BYTES = 65536
+"""Longest command accepted (bytes of UTF-8, 64 KiB); a fault command is a few hundred."""
+MAX_NESTING = 16
+"""Deepest JSON nesting accepted (a fault command needs 3)."""
 MAX_ID_CHARS = 200
 
 _SET_KEYS = ('command', 'agent', 'channel', 'id')     # the rest is the fault spec
 _CLEAR_KEYS = ('command', 'agent', 'channel', 'id')
+_LIST_KEYS = ('command', 'id')
+_STRINGS = re.compile(r'"(?:[^"\\]|\\.)*"')
 
 
 class CommandError(ResilientMasError, ValueError):
     """A fault command is malformed or inconsistent; the message is the reason, for a human."""
+
+
+class UnauthorizedCommand(CommandError):
+    """A command refused by the signature check (unsigned, bad signature, stale, replayed)."""
 
 
 @dataclass(frozen=True)
@@ -138,6 +163,31 @@ class ClearCommand:
         return f'clear {what} faults of {who}'
 
 
+@dataclass(frozen=True)
+class ListCommand:
+    """A validated ``list`` command (the injector answers with its schedule)."""
+
+    id: Optional[str] = None
+
+    def to_dict(self) -> dict:
+        """The normalized command as a JSON-ready dict."""
+        d = {'command': 'list'}
+        if self.id is not None:
+            d['id'] = self.id
+        return d
+
+    def summary(self) -> str:
+        """One line for logs and event reasons."""
+        return 'list the faults in force and scheduled'
+
+
+def nesting_depth(text: str) -> int:
+    """Deepest ``[``/``{`` nesting of JSON text, brackets inside strings not counted."""
+    bare = _STRINGS.sub('', text)
+    steps = (1 if c in '[{' else -1 for c in bare if c in '[]{}')
+    return max(accumulate(steps, initial=0))
+
+
 def _reject_constant(name):
     raise CommandError(f'not valid JSON: {name} is not allowed, numbers must be finite')
 
@@ -176,19 +226,26 @@ def decode_json(text: Union[str, bytes, bytearray]) -> Any:
     CommandError
         With a reason naming what is wrong (empty, too long, syntax position, ...).
     """
-    if isinstance(text, (bytes, bytearray)):
+    if isinstance(text, (bytes, bytearray, memoryview)):
+        if len(text) > MAX_COMMAND_BYTES:
+            raise CommandError(f'command too long ({len(text)} bytes, at most '
+                               f'{MAX_COMMAND_BYTES})')
         try:
-            text = text.decode('utf-8')
+            text = bytes(text).decode('utf-8')
         except UnicodeDecodeError:
             raise CommandError('command is not UTF-8 text') from None
     if not isinstance(text, str):
         raise CommandError(f'command must be JSON text, got {type(text).__name__}')
+    if len(text) > MAX_COMMAND_BYTES or len(text.encode('utf-8', 'surrogatepass')) > \
+            MAX_COMMAND_BYTES:
+        raise CommandError(f'command too long ({len(text.encode("utf-8", "surrogatepass"))} '
+                           f'bytes, at most {MAX_COMMAND_BYTES})')
     if not text.strip():
         raise CommandError('empty command: expected a JSON object such as '
                            '{"command": "clear", "agent": "all"}')
-    if len(text) > MAX_COMMAND_CHARS:
-        raise CommandError(f'command too long ({len(text)} characters, at most '
-                           f'{MAX_COMMAND_CHARS})')
+    depth = nesting_depth(text)
+    if depth > MAX_NESTING:
+        raise CommandError(f'JSON nested {depth} deep, at most {MAX_NESTING}')
     try:
         return json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
                           parse_int=_bounded_int)
@@ -272,8 +329,16 @@ def _parse_clear(obj, num_followers):
     return ClearCommand(agent, channel, _command_id(obj))
 
 
-def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int,
-                  now: float) -> Union['SetCommand', 'ClearCommand']:
+def _parse_list(obj: dict) -> 'ListCommand':
+    extra = sorted(set(obj) - set(_LIST_KEYS))
+    if extra:
+        raise CommandError(f'unknown key(s) {extra} for list; allowed: {sorted(_LIST_KEYS)}')
+    return ListCommand(_command_id(obj))
+
+
+def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now: float,
+                  verifier: Optional['CommandVerifier'] = None
+                  ) -> Union['SetCommand', 'ClearCommand', 'ListCommand']:
     """Validate one fault command.
 
     Parameters
@@ -286,10 +351,13 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int,
         N; agent ids are 1..N.
     now : float
         Current scenario time (s): the default onset, and the bound for explicit onsets.
+    verifier : resilient_mas_ros.core.fault_auth.CommandVerifier, optional
+        With a shared key: the command must be signed (checked before anything else is
+        read). Without one an ``auth`` block is ignored.
 
     Returns
     -------
-    SetCommand or ClearCommand
+    SetCommand, ClearCommand or ListCommand
 
     Raises
     ------
@@ -299,6 +367,13 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int,
     obj = decode_json(text)
     if not isinstance(obj, dict):
         raise CommandError(f'command must be a JSON object, got a JSON {_json_type(obj)}')
+    if verifier is not None:
+        try:
+            obj = verifier.verify(obj)
+        except AuthError as exc:
+            raise UnauthorizedCommand(str(exc)) from None
+    else:
+        obj = {k: v for k, v in obj.items() if k != AUTH_KEY}
     if 'command' not in obj:
         raise CommandError(f"missing 'command': must be one of {list(COMMANDS)}")
     name = obj['command']
@@ -306,6 +381,8 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int,
         raise CommandError(f'unknown command {name!r}: must be one of {list(COMMANDS)}')
     if name == 'set':
         return _parse_set(obj, plant, num_followers, float(now))
+    if name == 'list':
+        return _parse_list(obj)
     return _parse_clear(obj, num_followers)
 
 
@@ -316,6 +393,12 @@ def command_id(text: Union[str, bytes]) -> Optional[str]:
         return _command_id(obj) if isinstance(obj, dict) else None
     except CommandError:
         return None
+
+
+def _end(spec: dict) -> float:
+    """End time (s) of a fault spec; inf when it lasts forever."""
+    d = spec.get('duration')
+    return math.inf if d is None else spec['onset'] + d
 
 
 def _json_type(v):
@@ -371,15 +454,38 @@ class FaultBook:
         key = (agent, channel)
         self._faults[key] = replace_or_add(self._faults[key], spec, lambda s: s['components'])
 
-    def apply(self, command: Union['SetCommand', 'ClearCommand']) -> List[int]:
-        """Apply a parsed command; returns the sorted ids of the agents whose set changed.
+    def _schedule(self, agent: int, channel: str, spec: dict, now: float) -> None:
+        """A live ``set``: the fault it replaces stays until the new onset, then ends."""
+        spec = copy.deepcopy(spec)
+        comps, onset = set(spec['components']), spec['onset']
+        kept = []
+        for f in self._faults[(agent, channel)]:
+            if _end(f) <= now + ONSET_TOLERANCE:
+                continue                  # over: forget it
+            if set(f['components']) == comps:
+                if f['onset'] >= onset - ONSET_TOLERANCE:
+                    continue              # not begun before the new one: replaced
+                if _end(f) > onset:
+                    if onset <= now + ONSET_TOLERANCE:
+                        continue          # the new one starts now: replaced
+                    f = dict(f, duration=onset - f['onset'])   # ends at the new onset
+            kept.append(f)
+        kept.append(spec)
+        self._faults[(agent, channel)] = kept
 
-        Every addressed agent counts as changed (its ``seq`` increases) even when a ``clear``
-        had nothing to remove, so a client always sees its command answered on the faults
-        topic.
+    def apply(self, command: Union['SetCommand', 'ClearCommand', 'ListCommand'],
+              now: float = 0.0) -> List[int]:
+        """Apply a parsed command at scenario time ``now``; returns the sorted ids of the
+        agents whose set changed.
+
+        A ``set`` replaces the fault on the same components from its onset on (a future
+        onset leaves the present fault in force until then); faults that are over by ``now``
+        are dropped from the set. Every addressed agent counts as changed (its ``seq``
+        increases) even when a ``clear`` had nothing to remove, so a client always sees its
+        command answered on the faults topic. ``list`` changes nothing (returns []).
         """
         if isinstance(command, SetCommand):
-            self._put(command.agent, command.channel, command.spec)
+            self._schedule(command.agent, command.channel, command.spec, float(now))
             agents = [command.agent]
         elif isinstance(command, ClearCommand):
             agents = self.agents if command.agent == 'all' else [int(command.agent)]
@@ -387,11 +493,30 @@ class FaultBook:
             for a in agents:
                 for ch in channels:
                     self._faults[(a, ch)] = []
+        elif isinstance(command, ListCommand):
+            return []
         else:
             raise TypeError(f'not a fault command: {command!r}')
         for a in agents:
             self._seq[a] += 1
         return agents
+
+    def schedule(self, now: float) -> Dict[int, dict]:
+        """Per agent and channel, the faults in force at ``now`` and those scheduled later.
+
+        Returns ``{agent: {'seq': int, 'in_force': {channel: [spec]},
+        'scheduled': {channel: [spec]}}}`` (faults already over are left out).
+        """
+        out = {}
+        for a in self.agents:
+            in_force: Dict[str, List[dict]] = {}
+            scheduled: Dict[str, List[dict]] = {}
+            for ch in CHANNELS:
+                specs = self.faults(a, ch)
+                in_force[ch] = [f for f in specs if f['onset'] <= now + ONSET_TOLERANCE < _end(f)]
+                scheduled[ch] = [f for f in specs if f['onset'] > now + ONSET_TOLERANCE]
+            out[a] = {'seq': self._seq[a], 'in_force': in_force, 'scheduled': scheduled}
+        return out
 
     def faults(self, agent: int, channel: str) -> List[dict]:
         """Copy of the fault specs in force on one agent's channel, in insertion order."""

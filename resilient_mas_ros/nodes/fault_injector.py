@@ -1,39 +1,66 @@
 """Fault injector node: live JSON fault commands in, per-follower fault sets out.
 
 Subscribes to ``/fault_injector/command`` (std_msgs/String JSON, see
-:mod:`resilient_mas_ros.core.fault_commands` for the format), validates every command against
-the scenario's plant and team, and publishes the changed follower's fault set on
-``/follower_<i>/faults`` (latched, so late-starting followers get the faults in force). At
-start it publishes every follower's scheduled faults from the scenario file. Every command is
-answered by one event on ``/fault_injector/events``::
+:mod:`resilient_mas_ros.core.fault_commands` for the format) as its only subscriber, validates
+every command against the scenario's plant and team, and publishes the changed follower's
+fault set on ``/follower_<i>/faults`` (latched, so late-starting followers get the faults in
+force). At start it publishes every follower's scheduled faults from the scenario file. Every
+command is answered by one event on ``/fault_injector/events``::
 
     {"event": "accepted" | "rejected", "reason": str, "command": <parsed dict | raw text>,
-     "t": <scenario time, s>, "id": <the command's id, when it had one>}
+     "t": <scenario time, s>, "id": <the command's id, when it had one>,
+     "sha256": <of the command text as received>, "size": <bytes, rejected only>}
+
+A rejected command's text is echoed only up to :data:`ECHO_CHARS` characters (its sha256
+identifies it); one refused by the signature check is not echoed at all. Commands the
+middleware reports lost (a writer that kept too few in a burst) are counted in an
+``{"event": "overloaded", "reason": "overloaded: N dropped", "dropped": N}`` event. ``list``
+is answered with ``"schedule"``: per agent, the faults in force and those scheduled.
+
+Input is bounded: the command subscription takes the serialized bytes and refuses more than
+64 KiB before anything is decoded (see :mod:`~resilient_mas_ros.core.fault_commands`).
+
+With ``fault_key`` (a shared key file, mode 0600) every command must be signed and the fault
+sets are signed for the followers to verify (:mod:`resilient_mas_ros.core.fault_auth`); without
+one the injector warns once that the channel is open. ``strict:=true`` stops it when another
+node publishes on a topic it reads (start signal, leader state).
 
 Scenario time comes from the start signal and the leader's state stamps
 (:class:`~resilient_mas_ros.core.fault_commands.RunClock`). The node never dies on input: any
 failure while handling a command is reported as a rejection.
 
-Run: ``scripts/fault_injector.sh SCENARIO`` or
+Run: ``scripts/fault_injector.sh SCENARIO [--fault-key FILE]`` or
 ``ros2 run resilient_mas_ros fault_injector --ros-args -p scenario:=<file.yaml or name>``.
 """
+import ctypes
+import hashlib
 import json
+import os
+import struct
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .. import topics
 from . import qos
 from ..core.errors import ScenarioError
-from ..core.fault_commands import CommandError, FaultBook, RunClock, command_id, parse_command
+from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
+from ..core.fault_commands import (CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES,
+                                   RunClock, UnauthorizedCommand, command_id, parse_command)
 from ..core.scenario import load_scenario
+from .channel import channel_checks, declare_channel_parameters
 from .node_support import lock_parameters, ns_from_stamp, resolve_scenario, run_node
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
+ECHO_CHARS = 1000         # rejected command texts are echoed in events up to this many
+_CDR_HEADER = 8           # encapsulation (4 bytes) + string length (uint32)
 
 
 class FaultInjector(Node):
@@ -46,7 +73,7 @@ class FaultInjector(Node):
         :raises ScenarioError: when the ``scenario`` parameter is empty, not a string or names
             a bad scenario file.
         """
-        super().__init__('fault_injector', **kwargs)
+        super().__init__(topics.INJECTOR_NODE, **kwargs)
         self.done = None          # run_node: runs until shut down
         try:
             self.declare_parameter('scenario', '', ParameterDescriptor(
@@ -59,10 +86,29 @@ class FaultInjector(Node):
         if not path:
             raise ScenarioError('scenario', 'parameter is required: pass --ros-args -p '
                                 'scenario:=<file.yaml or name in config/>')
+        self.declare_parameter('auth_window', DEFAULT_WINDOW, ParameterDescriptor(
+            description='seconds a signed command\'s timestamp may differ from this clock',
+            read_only=True))
+        ch = declare_channel_parameters(self)
         lock_parameters(self)
         self.scenario = load_scenario(resolve_scenario(path))
         self.book = FaultBook.from_scenario(self.scenario)
         self.clock = RunClock()
+        self.key = ch['key']
+        self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value)
+                         if self.key is not None else None)
+        self.dropped = 0              # commands the middleware reported lost
+        self._since_ack = 0           # events published since the last wait for their acks
+        self.diag, self.watch = channel_checks(self, ch['strict'])
+        if self.key is None:
+            msg = ('the fault channel is open: anyone on ROS_DOMAIN_ID '
+                   f"{os.environ.get('ROS_DOMAIN_ID', '0')} can send fault commands and "
+                   'publish fault sets (give fault_key, a shared key file, to sign them)')
+            self.get_logger().warning(msg)
+            self.diag.warn('fault channel', msg, signed='false')
+        else:
+            self.diag.ok('fault channel', 'commands and fault sets are signed (HMAC-SHA256)',
+                         signed='true', key_file=ch['fault_key'])
 
         self._fault_pubs = {
             a: self.create_publisher(String, topics.follower_topic(a, topics.FAULTS),
@@ -76,8 +122,10 @@ class FaultInjector(Node):
         self.create_subscription(JointState, topics.LEADER_STATE, self._on_leader,
                                  qos.LATEST_QOS)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
-        self.create_subscription(String, topics.INJECTOR_COMMAND, self._on_command,
-                                 qos.COMMAND_QOS)
+        # Raw bytes: the size is checked before anything is decoded.
+        self.create_subscription(
+            String, topics.INJECTOR_COMMAND, self._on_command, qos.COMMAND_QOS, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost))
         self.get_logger().info(
             f'scenario {self.scenario.name!r}: published the scheduled fault sets of '
             f'{self.book.num_followers} followers ({len(self.scenario.faults)} faults in all); '
@@ -88,7 +136,10 @@ class FaultInjector(Node):
 
         :param agent: follower id.
         """
-        self._fault_pubs[agent].publish(String(data=json.dumps(self.book.fault_set(agent))))
+        fs = self.book.fault_set(agent)
+        if self.key is not None:
+            fs = sign(fs, self.key)
+        self._fault_pubs[agent].publish(String(data=json.dumps(fs)))
 
     def _on_start(self, msg):
         """Take the start signal (scenario time origin).
@@ -110,52 +161,138 @@ class FaultInjector(Node):
         except Exception as exc:
             self.get_logger().warning(f'ignoring leader state with a bad stamp: {exc}')
 
-    def _on_command(self, msg):
+    def _on_lost(self, info):
+        """The middleware lost commands (a writer overwrote them before they arrived)."""
+        n = int(info.total_count_change)
+        if n <= 0:
+            return
+        self.dropped += n
+        ev = {'event': 'overloaded', 'reason': f'overloaded: {n} dropped', 'dropped': n,
+              'total_dropped': self.dropped, 't': self.clock.now()}
+        self.get_logger().error(f'{n} commands lost before they reached the injector (a '
+                                f'burst from a writer that keeps fewer; {self.dropped} in all)')
+        self.diag.error('commands', f'overloaded: {self.dropped} commands dropped in all',
+                        dropped=self.dropped)
+        self._publish_event(ev)
+
+    def _on_command(self, raw):
         """Validate and apply one command, publish the changed fault sets, report an event.
 
-        :param msg: std_msgs/String JSON fault command.
+        :param raw: the serialized std_msgs/String (CDR bytes) of the command.
         """
-        text = msg.data
         now = 0.0
+        text = None
         try:
             now = self.clock.now()
-            cmd = parse_command(text, self.scenario.plant, self.book.num_followers, now)
-            agents = self.book.apply(cmd)
+            size = _cdr_string_size(raw)
+            if size > MAX_COMMAND_BYTES:
+                self._reject(f'command too long ({size} bytes, at most {MAX_COMMAND_BYTES}); '
+                             'not read', _cdr_prefix(raw, ECHO_CHARS), now, None,
+                             _cdr_digest(raw), size)
+                return
+            text = deserialize_message(raw, String).data
+            cmd = parse_command(text, self.scenario.plant, self.book.num_followers, now,
+                                self.verifier)
+            agents = self.book.apply(cmd, now)
             for a in agents:
                 self._publish_fault_set(a)
+        except UnauthorizedCommand as exc:       # say only why
+            self._reject(str(exc), None, now, command_id(text), _digest(text),
+                         len(text.encode('utf-8', 'surrogatepass')))
         except CommandError as exc:
-            self._report('rejected', str(exc), text, now, command_id(text))
+            self._reject(str(exc), text[:ECHO_CHARS], now, command_id(text), _digest(text),
+                         len(text.encode('utf-8', 'surrogatepass')))
         except Exception as exc:        # never die on input: report whatever went wrong
             self.get_logger().error(f'internal error handling a command: {exc!r}')
-            self._report('rejected', f'internal error: {exc!r}', text, now, command_id(text))
+            shown = text[:ECHO_CHARS] if text is not None else _cdr_prefix(raw, ECHO_CHARS)
+            self._reject(f'internal error: {exc!r}', shown, now,
+                         command_id(text) if text is not None else None,
+                         _digest(text) if text is not None else _cdr_digest(raw),
+                         len(raw))
         else:
-            self._report('accepted', cmd.summary(), cmd.to_dict(), now, cmd.id,
-                         seqs={a: self.book.seq(a) for a in agents})
+            extra = {}
+            if isinstance(cmd, ListCommand):
+                extra['schedule'] = {str(a): v for a, v in self.book.schedule(now).items()}
+            ev = {'event': 'accepted', 'reason': cmd.summary(), 'command': cmd.to_dict(),
+                  't': now, 'sha256': _digest(text)}
+            if cmd.id is not None:
+                ev['id'] = cmd.id
+            ev.update(extra)
+            self._publish_event(ev)
+            seqs = {a: self.book.seq(a) for a in agents}
+            self.get_logger().info(f'accepted at t = {now:.3f} s: {cmd.summary()} (seq {seqs})')
 
-    def _report(self, event, reason, command, now, cid, seqs=None):
-        """Publish one event and log it.
+    def _reject(self, reason, shown, now, cid, digest, size):
+        """Publish and log one rejection.
 
-        :param event: ``'accepted'`` or ``'rejected'``.
-        :param reason: human-readable reason or summary.
-        :param command: the parsed command dict, or the raw text.
+        :param reason: why, for a human.
+        :param shown: the command text to echo (truncated), or None to echo nothing.
         :param now: scenario time (s) the command was handled at.
         :param cid: the command's id, or None.
-        :param seqs: for accepted commands, ``{agent: new seq}`` (logged only).
+        :param digest: sha256 (hex) of the command text.
+        :param size: bytes of the command text.
         """
+        ev = {'event': 'rejected', 'reason': reason, 't': now, 'sha256': digest, 'size': size}
+        if shown is not None:
+            ev['command'] = shown
+        if cid is not None:
+            ev['id'] = cid
+        self._publish_event(ev)
+        logged = '' if shown is None else (
+            shown if len(shown) <= _LOG_TEXT_CHARS else shown[:_LOG_TEXT_CHARS] + '...')
+        self.get_logger().warning(f'rejected at t = {now:.3f} s: {reason}; command: '
+                                  f'{logged!r} ({size} bytes, sha256 {digest[:12]})')
+
+    def _publish_event(self, ev):
+        """Publish one event; every half history, wait (at most 2 s) until the readers have
+        acknowledged the events so far, so a burst never overwrites an unread answer."""
         try:
-            ev = {'event': event, 'reason': reason, 'command': command, 't': now}
-            if cid is not None:
-                ev['id'] = cid
             self._events.publish(String(data=json.dumps(ev)))
-            if event == 'accepted':
-                self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
-            else:
-                shown = command if len(command) <= _LOG_TEXT_CHARS else \
-                    command[:_LOG_TEXT_CHARS] + '...'
-                self.get_logger().warning(f'rejected at t = {now:.3f} s: {reason}; command: '
-                                          f'{shown!r}')
         except Exception as exc:
-            self.get_logger().error(f'could not report a command event: {exc!r}')
+            self.get_logger().error(f'could not publish a command event: {exc!r}')
+            return
+        self._since_ack += 1
+        if self._since_ack >= topics.EVENTS_DEPTH // 2:
+            self._since_ack = 0
+            try:
+                self._events.wait_for_all_acked(Duration(seconds=2))
+            except Exception:   # noqa: BLE001 - best effort
+                pass
+
+
+def _cdr_string_size(raw):
+    """Bytes of the text in a serialized std_msgs/String (without the terminating NUL)."""
+    if len(raw) < _CDR_HEADER:
+        return 0
+    n = struct.unpack_from('<I' if raw[1] & 1 else '>I', raw, 4)[0]
+    return max(0, min(n, len(raw) - _CDR_HEADER) - 1)
+
+
+def _cdr_prefix(raw, chars):
+    """The first ``chars`` characters of a serialized String's text (invalid UTF-8 replaced)."""
+    size = _cdr_string_size(raw)
+    return bytes(memoryview(raw)[_CDR_HEADER:_CDR_HEADER + min(size, 4 * chars)]).decode(
+        'utf-8', 'replace')[:chars]
+
+
+def _cdr_digest(raw):
+    """sha256 (hex) of a serialized String's text, read in place."""
+    size = _cdr_string_size(raw)
+    return hashlib.sha256(memoryview(raw)[_CDR_HEADER:_CDR_HEADER + size]).hexdigest()
+
+
+def _digest(text):
+    return hashlib.sha256(text.encode('utf-8', 'surrogatepass')).hexdigest()
+
+
+def _bound_heap():
+    """Large buffers straight from mmap (freed at once): glibc's adaptive threshold would
+    otherwise keep the heap grown by big hostile commands. Best effort (glibc only)."""
+    try:
+        libc = ctypes.CDLL('libc.so.6')
+        libc.mallopt(-3, 128 * 1024)        # M_MMAP_THRESHOLD, fixed: no adaptation
+    except (OSError, AttributeError):
+        pass
 
 
 def main(args=None):
@@ -164,6 +301,7 @@ def main(args=None):
     :param args: command-line arguments for :func:`rclpy.init` (default ``sys.argv``).
     :returns: exit status: 0 on shutdown, 2 on a bad ``scenario`` parameter.
     """
+    _bound_heap()
     return run_node(FaultInjector, args)
 
 

@@ -21,6 +21,8 @@ from ..core.agents import FollowerAgent
 from ..core.coordination import Expected, validate_ready
 from ..core.design import design_for
 from ..core.errors import CoordinationError
+from ..core.fault_auth import AuthError, FaultSetVerifier
+from .channel import channel_checks, declare_channel_parameters
 from .node_support import (RunError, declare_run_parameters, fail_run, load_run_scenario,
                            lock_parameters, only_publisher_is, publishers_of, reject, run_node,
                            start_subscription, watchdog_timer)
@@ -30,7 +32,7 @@ class FollowerNode(Node):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`."""
 
     def __init__(self):
-        super().__init__('follower')
+        super().__init__(topics.FOLLOWER_NODE)
         self.done = None
         self._read_parameters()
         self._build_agent(load_run_scenario(self.p))
@@ -38,6 +40,7 @@ class FollowerNode(Node):
         self._create_publishers()
         self._create_subscriptions()
         lock_parameters(self)
+        self._start_channel_checks()
         self.t_created = time.monotonic()
         self.watchdog = watchdog_timer(self, 0.5, self.check_timeouts)
         self.timer = None
@@ -61,6 +64,22 @@ class FollowerNode(Node):
         self.trajectory_file = self.get_parameter('trajectory_file').value
         self.design_file = self.get_parameter('design_file').value
         self.mode = self.p['mode']
+        self.channel = declare_channel_parameters(self)
+        key = self.channel['key']
+        self.fault_sets = FaultSetVerifier(key, self.agent_id) if key is not None else None
+        self.rejected_sets = 0
+
+    def _start_channel_checks(self):
+        """/diagnostics, the intruder check, and the status of the fault-set check."""
+        self.diag, self.watch = channel_checks(self, self.channel['strict'])
+        if not self.use_injector:
+            return
+        if self.fault_sets is None:
+            self.diag.warn('fault sets', 'fault sets are not verified (no fault_key): anyone '
+                           'on the domain can publish them', signed='false')
+        else:
+            self.diag.ok('fault sets', 'only fault sets signed by the injector are taken',
+                         signed='true')
 
     def _build_agent(self, sc):
         """Check the agent id and namespace; the run's step; the design; the core agent."""
@@ -137,7 +156,9 @@ class FollowerNode(Node):
         if self.pinned:
             self.create_subscription(JointState, topics.LEADER_STATE, self.on_leader, q)
         if self.use_injector:
-            self.create_subscription(String, topics.FAULTS, self.on_faults, qos.LATCHED_QOS)
+            # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
+            self.create_subscription(String, topics.FAULTS, self.on_faults,
+                                     qos.FAULT_SET_READER_QOS)
         start_subscription(self, self.on_start, self.expected_run)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
@@ -193,6 +214,16 @@ class FollowerNode(Node):
     def on_faults(self, msg):
         try:
             d = json.loads(msg.data)
+            if self.fault_sets is not None:
+                try:
+                    d = self.fault_sets.verify(d)
+                except AuthError as exc:
+                    self.rejected_sets += 1
+                    self.get_logger().error(f'ignoring a fault set that is not the injector\'s: '
+                                            f'{exc}')
+                    self.diag.error('fault sets', f'ignored a forged or replayed fault set: '
+                                    f'{exc}', rejected=self.rejected_sets)
+                    return
             f = d['faults']
             self.agent.set_faults(f.get('sensor', []), f.get('actuator', []))
         except (ValueError, KeyError, TypeError, AttributeError) as exc:

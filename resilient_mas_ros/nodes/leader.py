@@ -19,6 +19,7 @@ from . import node_support as msgs
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
+from .channel import channel_checks, declare_channel_parameters
 from .node_support import (only_publisher_is, reject, RunError, declare_run_parameters,
                            fail_run,
                            load_run_scenario, lock_parameters, run_node,
@@ -29,8 +30,9 @@ class LeaderNode(Node):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
 
     def __init__(self):
-        super().__init__('leader')
+        super().__init__(topics.LEADER_NODE)
         p = declare_run_parameters(self)
+        ch = declare_channel_parameters(self, key=False)
         self.declare_parameter('window', 20)
         self.declare_parameter('lockstep_clients', [''])
         self.declare_parameter('start_delay', 1.0)
@@ -74,6 +76,7 @@ class LeaderNode(Node):
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
                                          qos.STATE_QOS)
         lock_parameters(self)
+        self.diag, self.watch = channel_checks(self, ch['strict'])
         self.t_created = time.monotonic()
         self.protocol = None
         self.waiting_clock = False

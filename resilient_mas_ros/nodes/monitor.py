@@ -20,6 +20,7 @@ from . import qos
 from . import node_support as msgs
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
+from .channel import channel_checks, declare_channel_parameters
 from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
                            run_node, start_subscription, watchdog_timer)
 
@@ -31,8 +32,9 @@ class MonitorNode(Node):
     """Scores the run: Index(t) = sum_i sum_c |x_i,c - x_0,c| on true states."""
 
     def __init__(self):
-        super().__init__('monitor')
+        super().__init__(topics.MONITOR_NODE)
         p = declare_run_parameters(self)
+        ch = declare_channel_parameters(self, key=False)
         self.declare_parameter('summary_file', '')
         self.declare_parameter('pose_rate', 20.0)
         self.summary_file = self.get_parameter('summary_file').value
@@ -68,6 +70,7 @@ class MonitorNode(Node):
             dt_ns=self.step_ns, steps=self.steps, mode=p["mode"], num_followers=self.N))
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
+        self.diag, self.watch = channel_checks(self, ch['strict'])
 
     def on_start(self, d):
         if self.start_ns is None:

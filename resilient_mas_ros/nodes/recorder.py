@@ -10,6 +10,10 @@ SIGINT/SIGTERM stop it cleanly: it takes what the middleware still holds (until 
 comes, at most 1 s), writes it, and finalizes the file; it then prints the messages recorded
 per topic. The file layout is described in :mod:`resilient_mas_ros.recording.mcap_io`.
 
+The fault injector's command topic is never subscribed (the injector must be its only
+subscriber, so that a command published once reaches it); the events, which echo every
+command, are recorded instead.
+
 ``log_time`` is the node clock at the callback. ``publish_time`` is, by default, the header
 stamp for types that start with a std_msgs/Header (every state stream of this system: the
 source's own time) and the receive time otherwise, since the fast EventsExecutor cannot hand
@@ -51,7 +55,6 @@ from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
-from . import qos
 from .node_support import message_class, resolve_scenario
 
 # After a stop request the recorder keeps taking messages until the middleware is empty
@@ -133,12 +136,14 @@ class RecorderNode(Node):
         self.writer.add_run_info(run_info, attachments)
         self.subs = {}           # topic -> Subscription
         self.ignored = set()     # topics seen and not recordable (logged once)
-        # Commands to the fault injector come from short-lived publishers (ros2 topic pub
-        # --once, resilient-mas inject) on a volatile topic: polling would miss them, so
-        # that topic is subscribed from the start.
+        # Never the command topic: the injector must be its only subscriber (a command
+        # published "as soon as a subscriber matched" must reach it); every command is
+        # echoed by its event on the (transient-local) events topic, which is recorded.
+        self.ignored.add(topics.INJECTOR_COMMAND)
         if self.selection(topics.INJECTOR_COMMAND):
-            self._subscribe(topics.INJECTOR_COMMAND, ['std_msgs/msg/String'], [],
-                            qos.COMMAND_QOS)
+            self.get_logger().info(f'not recording {topics.INJECTOR_COMMAND}: the injector is '
+                                   f'its only subscriber; {topics.INJECTOR_EVENTS} echoes every '
+                                   'command')
         self.create_timer(p['poll_interval'], self.poll_graph)
         self.poll_graph()
         self.get_logger().info(f'recording to {out}')

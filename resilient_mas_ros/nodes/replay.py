@@ -27,6 +27,7 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from ..core.errors import ResilientMasError
+from .. import topics
 from ..recording import msgdef
 from ..recording.mcap_io import MESSAGE_ENCODING, RecordingError, RecordingReader
 from ..recording.playback import (add_replay_arguments, PlaybackError, remap, run_start_ns,
@@ -177,6 +178,10 @@ def run(args, prog='replay', ros_args=None):
     for topic, info in sorted(summary.topics.items()):
         if info.message_encoding != MESSAGE_ENCODING:
             warn(f'not playing {topic}: message encoding {info.message_encoding!r} is not cdr')
+        elif topic == topics.INJECTOR_COMMAND and remap(topic, args.prefix) == topic:
+            # (older recordings hold it) replayed live, old commands would drive the team
+            warn(f'not playing {topic}: recorded fault commands are never re-sent to a live '
+                 'injector (use --prefix to play them under another name)')
         elif info.count > 0 and not (args.clock > 0 and topic == '/clock'):
             playable.append(topic)
     try:

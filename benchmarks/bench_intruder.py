@@ -1,0 +1,78 @@
+"""How fast is an intruder reported? A stranger process-like participant publishes on
+/follower_2/shared; the time until follower 3 (which reads it) reports it on /diagnostics.
+
+    python benchmarks/bench_intruder.py [--trials 10] [--domain 77]
+
+Each trial creates the stranger on a fresh rclpy Context (a new DDS participant, as a new
+process would be), waits for the ERROR status of follower 3's intruder check, removes the
+stranger and waits for the OK status again. Prints every latency and the median and maximum.
+"""
+import argparse
+import os
+from pathlib import Path
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--trials', type=int, default=10)
+    ap.add_argument('--domain', type=int, default=77)
+    args = ap.parse_args()
+    os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    import rclpy
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import qos
+    from ros_procs import node_cmd
+    from test_fault_channel import Peer, _lvl
+
+    sc = str(ROOT / 'config/paper_theorem4.yaml')
+    common = {'scenario': sc, 'mode': 'lockstep', 'duration': 600.0, 'use_injector': False,
+              'start_timeout': 600.0}
+    procs = [subprocess.Popen(node_cmd('follower', dict(common, agent_id=i),
+                                       ns=f'/follower_{i}'),
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+             for i in (2, 3)]
+    peer = Peer('bench_observer')
+    peer.listen_diagnostics()
+    name = '/follower_3/follower: intruders'
+
+    def status_since(t0, level):
+        return next((t for t, st in peer.diags if t >= t0 and name in st.name
+                     and _lvl(st) == level), None)
+    lat = []
+    try:
+        peer.spin_until(lambda: status_since(0, 0) is not None, 30, 'follower 3 diagnostics')
+        for k in range(args.trials):
+            ctx = Context()
+            rclpy.init(context=ctx)
+            stranger = rclpy.create_node(f'stranger_{k}', context=ctx)
+            t0 = time.monotonic()
+            stranger.create_publisher(JointState, topics.follower_topic(2, topics.SHARED),
+                                      qos.STATE_QOS)
+            peer.spin_until(lambda: status_since(t0, 2) is not None, 30, 'the intruder report')
+            lat.append(status_since(t0, 2) - t0)
+            print(f'trial {k + 1}: reported after {lat[-1]:.3f} s', flush=True)
+            stranger.destroy_node()
+            ctx.try_shutdown()
+            t1 = time.monotonic()
+            peer.spin_until(lambda: status_since(t1, 0) is not None, 30, 'the OK status again')
+    finally:
+        for p in procs:
+            p.terminate()
+            p.wait()
+        peer.close()
+    print(f'intruder reported after median {statistics.median(lat):.3f} s, max {max(lat):.3f} s '
+          f'({len(lat)} trials)')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,103 @@
+"""Intruder check: who publishes on the topics a node reads, from the live ROS graph.
+
+Every ``period`` s (steady clock) the node's subscribed topics that have an expected publisher
+in the topics contract (:func:`resilient_mas_ros.topics.expected_publishers`) are looked up
+with ``get_publishers_info_by_topic``; a publisher from another node, or more publishers than
+expected (a stranger that took a team member's name), is an intruder. It is reported on
+/diagnostics (ERROR, with the topic, the publisher count and node names) and in the log, once
+per change; with ``strict`` the node stops with a clear error instead of following the topic.
+Topics republished under a prefix (``resilient-mas replay --prefix``) are other topics and are
+not checked; a replay without a prefix into a live team is reported, as it should be.
+"""
+from .. import topics
+from .node_support import watchdog_timer
+
+UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
+UNKNOWN_GRACE = 3
+"""Checks in a row a publisher may stay nameless before it counts (3 x 0.5 s)."""
+
+
+class GraphWatch:
+    """Checks the publishers of ``node``'s subscribed topics; see the module doc.
+
+    :param node: the rclpy node (its subscriptions are read at every check).
+    :param diagnostics: a :class:`~resilient_mas_ros.nodes.diagnostics.Diagnostics`.
+    :param strict: stop the node on an intruder (``on_strict(message)`` is called).
+    :param on_strict: callable taking the error message (e.g. ``fail_run``).
+    :param period: seconds between checks.
+    """
+
+    NAME = 'intruders'
+
+    def __init__(self, node, diagnostics, strict=False, on_strict=None, period=0.5):
+        self.node, self.diag, self.strict, self.on_strict = node, diagnostics, strict, on_strict
+        self.reported = {}        # topic -> sorted unexpected publisher names (last reported)
+        self._unknown = {}        # topic -> checks in a row with a nameless publisher
+        self._timer = watchdog_timer(node, period, self.check)
+        self.diag.ok(self.NAME, 'no unexpected publishers')
+
+    def watched(self):
+        """``{topic: expected node names}`` of the node's subscriptions that have a contract."""
+        out = {}
+        for sub in self.node.subscriptions:
+            exp = topics.expected_publishers(sub.topic_name)
+            if exp is not None:
+                out[sub.topic_name] = exp
+        return out
+
+    def intruders(self):
+        """``{topic: [publisher node names]}`` for every watched topic with an intruder.
+
+        A publisher whose node is not known yet (``_NODE_NAME_UNKNOWN_``: its endpoint was
+        discovered before its node's graph information, normal for a moment at start-up)
+        counts only when it stays unknown for :data:`UNKNOWN_GRACE` checks in a row (a plain
+        DDS writer, outside ROS, never gets a name).
+        """
+        found = {}
+        for topic, expected in self.watched().items():
+            infos = self.node.get_publishers_info_by_topic(topic)
+            names = sorted(_fqn(i.node_namespace, i.node_name) for i in infos)
+            unknown = sum(UNKNOWN_NAME in n for n in names)
+            self._unknown[topic] = self._unknown.get(topic, 0) + 1 if unknown else 0
+            if unknown and self._unknown[topic] < UNKNOWN_GRACE:
+                names = [n for n in names if UNKNOWN_NAME not in n]
+            strangers = [n for n in names if n not in expected]
+            if strangers or len(names) > len(expected):
+                found[topic] = names
+        return found
+
+    def check(self):
+        """One look at the graph; reports changes (see the module doc)."""
+        try:
+            found = self.intruders()
+        except Exception as exc:   # noqa: BLE001 - a graph query failing must not kill the node
+            self.node.get_logger().warning(f'graph check failed: {exc!r}')
+            return
+        if found == self.reported:
+            return
+        log = self.node.get_logger()
+        for topic, names in found.items():
+            if self.reported.get(topic) != names:
+                exp = ', '.join(sorted(topics.expected_publishers(topic)))
+                log.error(f'intruder on {topic}: {len(names)} publishers {names}, expected '
+                          f'only {exp}')
+        for topic in set(self.reported) - set(found):
+            log.info(f'{topic}: the unexpected publisher is gone')
+        self.reported = found
+        if found:
+            values = {}
+            for topic, names in sorted(found.items()):
+                values[topic] = f'{len(names)} publishers: {", ".join(names)}'
+            first = sorted(found)[0]
+            msg = (f'unexpected publisher on {first}: {", ".join(found[first])}'
+                   + (f' (and {len(found) - 1} more topics)' if len(found) > 1 else ''))
+            self.diag.error(self.NAME, msg, **values)
+            if self.strict and self.on_strict is not None:
+                self.on_strict(f'strict: {msg}; stopping rather than following it')
+        else:
+            self.diag.ok(self.NAME, 'no unexpected publishers')
+
+
+def _fqn(ns, name):
+    ns = ns if ns.endswith('/') else ns + '/'
+    return f'{ns}{name}'

@@ -1,0 +1,469 @@
+"""The fault channel against real processes: delivery, bursts, signatures, forgeries, intruders.
+
+Each test starts the real fault injector (and, where the check needs them, the recorder or
+followers) on its own ROS domain and talks to it from a private rclpy Context.
+"""
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ros_procs import Procs, ROOT, node_cmd, start_team, wait_until
+
+pytestmark = [pytest.mark.ros]
+
+SCENARIO = str(ROOT / 'config/paper_theorem4.yaml')
+DISCOVERY = 20.0
+
+
+def _lvl(st):
+    """A DiagnosticStatus level as an int (0 OK, 1 WARN, 2 ERROR): rclpy gives a byte."""
+    return ord(st.level) if isinstance(st.level, bytes) else int(st.level)
+
+
+def _sha(text):
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class Peer:
+    """rclpy on its own Context: events (keep-all, with a lost-message count), diagnostics."""
+
+    def __init__(self, name='test_peer'):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node(name, context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.events, self.diags, self.events_lost = [], [], [0]
+
+    def close(self):
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+    def spin_until(self, pred, timeout, what, procs=None, alive=()):
+        deadline = time.monotonic() + timeout
+        while not pred():
+            for n in alive:
+                assert procs.alive(n), f'{n} died while waiting for {what}:\n{procs.log(n)}'
+            assert time.monotonic() < deadline, f'timed out after {timeout} s waiting for {what}'
+            self.ex.spin_once(timeout_sec=0.02)
+
+    def listen_events(self):
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        from resilient_mas_ros import topics
+
+        def lost(info):
+            self.events_lost[0] = info.total_count
+        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(
+            String, topics.INJECTOR_EVENTS, lambda m: self.events.append(json.loads(m.data)),
+            keep_all, event_callbacks=SubscriptionEventCallbacks(message_lost=lost))
+
+    def listen_diagnostics(self):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from resilient_mas_ros import topics
+        from resilient_mas_ros.nodes import qos
+
+        def on(msg):
+            t = time.monotonic()
+            for st in msg.status:
+                self.diags.append((t, st))
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on,
+                                      qos.DIAGNOSTICS_QOS)
+
+    def diag(self, name_part, level=None):
+        """The latest diagnostic status whose name contains ``name_part``."""
+        hits = [st for _, st in self.diags if name_part in st.name
+                and (level is None or _lvl(st) == level)]
+        return hits[-1] if hits else None
+
+    def command_publisher(self, profile=None):
+        from std_msgs.msg import String
+
+        from resilient_mas_ros import topics
+        from resilient_mas_ros.nodes import qos
+
+        pub = self.node.create_publisher(String, topics.INJECTOR_COMMAND,
+                                         profile or qos.COMMAND_QOS)
+        self.spin_until(lambda: pub.get_subscription_count() > 0
+                        and self.node.count_publishers(topics.INJECTOR_EVENTS) > 0, DISCOVERY,
+                        'the injector to match our command publisher and events subscriber')
+        return pub
+
+    def event(self, cid=None, sha=None):
+        for e in self.events:
+            if (cid is not None and e.get('id') == cid) or (sha is not None
+                                                            and e.get('sha256') == sha):
+                return e
+        return None
+
+    def request(self, pub, text, cid, timeout=10.0):
+        from std_msgs.msg import String
+
+        pub.publish(String(data=text))
+        self.spin_until(lambda: self.event(cid=cid) is not None, timeout,
+                        f'the event answering {cid}')
+        return self.event(cid=cid)
+
+
+@pytest.fixture
+def procs(ros_env, tmp_path):
+    p = Procs(ros_env, tmp_path / 'logs')
+    yield p
+    p.stop_all()
+
+
+@pytest.fixture
+def peer(ros_env):
+    p = Peer()
+    yield p
+    p.close()
+
+
+def _injector(procs, key=None, **params):
+    p = {'scenario': SCENARIO}
+    if key:
+        p['fault_key'] = str(key)
+    p.update(params)
+    procs.start('fault_injector', node_cmd('fault_injector', p))
+
+
+def _key(tmp_path, name='fault.key'):
+    from resilient_mas_ros.core.fault_auth import generate_key_file
+    path = tmp_path / name
+    generate_key_file(path)
+    return path
+
+
+# -- delivery ------------------------------------------------------------------------------------
+
+@pytest.mark.timeout(240)
+def test_fifty_one_shot_publishers_all_answered_beside_the_recorder(procs, peer, tmp_path):
+    """50 commands, each from a fresh participant that publishes as soon as one subscriber
+    matched (what ros2 topic pub --once does), with the recorder running: 50 answered. The
+    recorder records the events and does not subscribe to the command topic."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
+
+    _injector(procs)
+    mcap = tmp_path / 'run.mcap'
+    procs.start('recorder', node_cmd('recorder', {'output': str(mcap), 'poll_interval': 0.2}))
+    peer.listen_events()
+    peer.command_publisher()
+    # the recorder is up and recording the events
+    peer.spin_until(lambda: peer.node.count_subscribers(topics.INJECTOR_EVENTS) >= 2, DISCOVERY,
+                    'the recorder to subscribe to the events', procs, ['recorder'])
+    n = 50
+    for i in range(n):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node(f'one_shot_{i}', context=ctx)
+        pub = node.create_publisher(String, topics.INJECTOR_COMMAND, 10)   # ros2 pub's QoS
+        deadline = time.monotonic() + DISCOVERY
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, f'publisher {i} never matched the injector'
+            time.sleep(0.002)
+        assert pub.get_subscription_count() == 1, 'a second subscriber on the command topic'
+        pub.publish(String(data=json.dumps({'command': 'clear', 'agent': 1, 'id': f'once-{i}'})))
+        assert pub.wait_for_all_acked(Duration(seconds=10)), f'command {i} never acknowledged'
+        node.destroy_node()
+        ctx.try_shutdown()
+    peer.spin_until(lambda: all(peer.event(cid=f'once-{i}') for i in range(n)), 20,
+                    f'answers to all {n} one-shot commands')
+    assert all(peer.event(cid=f'once-{i}')['event'] == 'accepted' for i in range(n))
+    assert peer.node.count_subscribers(topics.INJECTOR_COMMAND) == 1
+    procs.signal('recorder')
+    assert procs.wait(['recorder'], 30)['recorder'] == 0
+    from resilient_mas_ros.recording.mcap_io import RecordingReader
+    from resilient_mas_ros.recording.mcap_io import cdr_string
+
+    reader = RecordingReader(mcap)
+    recorded = reader.summary().topics
+    assert topics.INJECTOR_COMMAND not in recorded
+    ids = {json.loads(cdr_string(m.data)).get('id')
+           for m in reader.messages({topics.INJECTOR_EVENTS})}
+    assert {f'once-{i}' for i in range(n)} <= ids, 'the recording misses answered commands'
+
+
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize('writer', ['keep_all', 'keep_last_10'])
+def test_burst_of_1000_every_command_answered_or_counted(procs, peer, writer):
+    """1,000 commands back to back: every one answered, or counted in an overloaded event
+    (a writer keeping only 10, like ros2 topic pub, can lose its own oldest in a burst: the
+    injector hears of it from the middleware and says how many)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    _injector(procs)
+    peer.listen_events()
+    qos = None if writer == 'keep_all' else QoSProfile(depth=10,
+                                                       reliability=ReliabilityPolicy.RELIABLE)
+    pub = peer.command_publisher(qos)
+    if writer != 'keep_all':
+        # A volatile reader never hears of what a writer published before the reader matched
+        # it, and a writer that keeps 10 has overwritten those by then: such a writer must
+        # first see an answer (then both sides are matched). A keep-all writer needs not: it
+        # keeps every command until the injector acknowledged it.
+        peer.request(pub, json.dumps({'command': 'list', 'id': 'probe'}), 'probe')
+    n = 1000
+    for i in range(n):
+        pub.publish(String(data=json.dumps({'command': 'clear', 'agent': 1 + i % 4,
+                                            'id': f'burst-{i}'})))
+
+    def accounted():
+        answered = {e['id'] for e in peer.events if e.get('id', '').startswith('burst-')
+                    and e['event'] == 'accepted'}
+        dropped = sum(e['dropped'] for e in peer.events if e['event'] == 'overloaded')
+        return len(answered), dropped
+
+    peer.spin_until(lambda: sum(accounted()) >= n, 120,
+                    f'{n} commands answered or counted as dropped (so far {accounted()})',
+                    procs, ['fault_injector'])
+    answered, dropped = accounted()
+    print(f'{writer}: {answered} answered, {dropped} counted as dropped')
+    assert answered + dropped == n
+    assert peer.events_lost[0] == 0, 'events were lost on the way to this listener'
+    if writer == 'keep_all':
+        assert dropped == 0 and answered == n
+
+
+# -- signatures ----------------------------------------------------------------------------------
+
+def _signed(cmd, key, **kw):
+    from resilient_mas_ros.core.fault_auth import sign
+    return json.dumps(sign(cmd, key, **kw))
+
+
+@pytest.mark.timeout(180)
+def test_signed_commands_live(procs, peer, tmp_path, ros_env):
+    from resilient_mas_ros.core.fault_auth import load_key, sign
+
+    keyfile = _key(tmp_path)
+    key = load_key(keyfile)
+    _injector(procs, keyfile)
+    peer.listen_events()
+    pub = peer.command_publisher()
+    base = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias', 'value': 0.5}
+    ev = peer.request(pub, _signed(dict(base, id='good'), key), 'good')
+    assert ev['event'] == 'accepted', ev
+    replay = _signed(dict(base, id='replay'), key)
+    assert peer.request(pub, replay, 'replay')['event'] == 'accepted'
+    peer.events.clear()
+    altered = sign(dict(base, id='altered'), key)
+    altered['value'] = 50.0
+    cases = {
+        'unsigned': (json.dumps(dict(base, id='unsigned')), 'unsigned'),
+        'wrongkey': (_signed(dict(base, id='wrongkey'), b'not the key, but long enough'),
+                     'bad signature'),
+        'altered': (json.dumps(altered), 'bad signature'),
+        'stale': (_signed(dict(base, id='stale'), key, ts=time.time() - 600), 'stale timestamp'),
+        'replay': (replay, 'replayed nonce'),
+    }
+    for cid, (text, reason) in cases.items():
+        ev = peer.request(pub, text, cid)
+        assert ev['event'] == 'rejected' and reason in ev['reason'], (cid, ev)
+        assert 'command' not in ev, f'a refused command was echoed: {ev}'
+        assert ev['sha256'] == _sha(text)
+    log = procs.log('fault_injector')
+    assert 'the fault channel is open' not in log
+    # the CLI signs with --fault-key; without it the injector refuses
+    cli = [sys.executable, '-m', 'resilient_mas_ros.cli', 'inject']
+    env = dict(ros_env, PYTHONPATH=str(ROOT))
+    res = subprocess.run(cli + ['set', '--agent', '3', '--channel', 'actuator', '--profile',
+                                'bias', '--value', '0.2', '--onset', '50', '--fault-key',
+                                str(keyfile), '--timeout', str(DISCOVERY)],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    res = subprocess.run(cli + ['clear', '--timeout', str(DISCOVERY)], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1 and 'unsigned' in res.stdout, res.stdout + res.stderr
+    # inject list: the schedule, signed too
+    res = subprocess.run(cli + ['list', '--fault-key', str(keyfile), '--timeout',
+                                str(DISCOVERY)], env=env, capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'follower 3' in res.stdout and 'scheduled  actuator bias' in res.stdout, res.stdout
+    assert 'in force   sensor   bias' in res.stdout, res.stdout      # follower 2's, from now
+    res = subprocess.run(cli + ['list', '--json', '--fault-key', str(keyfile), '--timeout',
+                                str(DISCOVERY)], env=env, capture_output=True, text=True,
+                         timeout=60)
+    sched = json.loads(res.stdout.strip().splitlines()[-1])['schedule']
+    assert sched['3']['scheduled']['actuator'][0]['onset'] == 50.0
+    assert [f['profile'] for f in sched['1']['in_force']['sensor']] == ['ramp']
+    assert procs.alive('fault_injector')
+
+
+@pytest.mark.timeout(60)
+def test_key_file_readable_by_others_is_refused(procs, tmp_path, ros_env):
+    keyfile = _key(tmp_path)
+    os.chmod(keyfile, 0o644)
+    argv = node_cmd('fault_injector', {'scenario': SCENARIO, 'fault_key': str(keyfile)})
+    res = subprocess.run(argv,
+                         env=ros_env, cwd=ROOT, capture_output=True, text=True, timeout=40)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert 'readable by group or others (mode 0644): chmod 600' in res.stderr
+    assert 'Traceback' not in res.stderr
+
+
+def test_open_channel_warns_once(procs, peer):
+    _injector(procs)
+    peer.listen_diagnostics()
+    peer.spin_until(lambda: peer.diag('fault_injector: fault channel') is not None, DISCOVERY,
+                    'the injector fault-channel diagnostic', procs, ['fault_injector'])
+    st = peer.diag('fault_injector: fault channel')
+    assert _lvl(st) == 1 and 'open' in st.message      # WARN
+    assert procs.log('fault_injector').count('the fault channel is open') == 1
+
+
+@pytest.mark.timeout(300)
+def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
+    """With a key, a stranger's fault sets on /follower_2/faults (unsigned, wrong key, and a
+    genuine set of follower 1 replayed) are ignored by follower 2 and reported; the lockstep
+    run stays bit-identical to the in-process run (its index unchanged)."""
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import qos
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.fault_auth import sign
+    from resilient_mas_ros.core.metrics import performance_index
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+
+    keyfile = _key(tmp_path)
+    forged_fault = {'profile': 'bias', 'components': [0], 'onset': 0.0, 'duration': None,
+                    'value': 100.0}
+    forged = {'agent': 2, 'seq': 99, 'faults': {'sensor': [forged_fault], 'actuator': []}}
+    peer.listen_diagnostics()
+    got_f1 = []
+    peer.node.create_subscription(String, topics.follower_topic(1, topics.FAULTS),
+                                  lambda m: got_f1.append(m.data), qos.LATCHED_QOS)
+    pubs = [peer.node.create_publisher(String, topics.follower_topic(2, topics.FAULTS),
+                                       qos.LATCHED_QOS) for _ in range(3)]
+    pubs[0].publish(String(data=json.dumps(forged)))
+    pubs[1].publish(String(data=json.dumps(sign(forged, b'a guessed key, 16+ bytes'))))
+    duration = 1.0
+    traj = {i: tmp_path / f'f{i}.npz' for i in range(1, 5)}
+    extra = {i: {'trajectory_file': str(traj[i]), 'fault_key': str(keyfile), 'use_injector': True}
+             for i in traj}
+    _injector(procs, keyfile)
+    start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', duration, injector=False,
+               follower_extra=extra, extra={'step_timeout': 60.0})
+    # follower 1's genuine, signed set, replayed on follower 2's topic
+    peer.spin_until(lambda: got_f1, DISCOVERY, "follower 1's signed fault set")
+    pubs[2].publish(String(data=got_f1[-1]))
+    names = ['leader'] + [f'follower_{i}' for i in traj]
+    # spin meanwhile: the diagnostics are volatile and arrive while the run goes on
+    peer.spin_until(lambda: not any(procs.alive(n) for n in names), 200,
+                    'the lockstep run to end')
+    codes = procs.wait(names, timeout=10)
+    assert all(c == 0 for c in codes.values()), codes
+    log = procs.log('follower_2')
+    assert log.count("ignoring a fault set that is not the injector's") >= 3, log[-3000:]
+    assert 'unsigned' in log and 'bad signature' in log and "agent 1 on follower 2's" in log
+    st = peer.diag('/follower_2/follower: fault sets', level=2)
+    assert st is not None, 'no ERROR diagnostic about the forged fault sets'
+    st = peer.diag('/follower_2/follower: intruders', level=2)
+    assert st is not None and '/test_peer' in st.message, st
+    assert any(kv.key == topics.follower_topic(2, topics.FAULTS) for kv in st.values)
+    # the run is the in-process run, bit for bit: the forgery changed nothing
+    sc = load_scenario(SCENARIO).with_overrides(duration=duration)
+    ref = simulate(sc, design_for(sc), engine='agents')
+    xs = np.stack([np.load(traj[i])['x'] for i in traj])
+    assert np.array_equal(xs, ref.x)
+    idx = performance_index(xs, ref.x0, sc.index_components)
+    assert np.array_equal(idx, ref.index)
+
+
+# -- intruders -----------------------------------------------------------------------------------
+
+@pytest.mark.timeout(180)
+def test_second_publisher_on_shared_is_reported(procs, peer):
+    """A stranger publishing on /follower_2/shared is reported by follower 3 (which reads it)
+    on /diagnostics with its node name and in the log; the latency is printed (the benchmark
+    benchmarks/bench_intruder.py measures it)."""
+    from sensor_msgs.msg import JointState
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import qos
+
+    common = {'scenario': SCENARIO, 'mode': 'lockstep', 'duration': 60.0, 'use_injector': False}
+    for i in (2, 3):
+        procs.start(f'follower_{i}', node_cmd('follower', dict(common, agent_id=i),
+                                              ns=f'/follower_{i}'))
+    peer.listen_diagnostics()
+    peer.spin_until(lambda: peer.diag('/follower_3/follower: intruders') is not None, DISCOVERY,
+                    "follower 3's intruder check on /diagnostics", procs, ['follower_3'])
+    assert _lvl(peer.diag('/follower_3/follower: intruders')) == 0
+    # follower 2 itself publishing on its topic is no intruder
+    peer.spin_until(lambda: peer.node.count_publishers('/follower_2/shared') == 1, DISCOVERY,
+                    'follower 2 publishing its shared vector')
+    time.sleep(1.0)
+    assert _lvl(peer.diag('/follower_3/follower: intruders')) == 0
+    t0 = time.monotonic()
+    peer.node.create_publisher(JointState, topics.follower_topic(2, topics.SHARED),
+                               qos.STATE_QOS)
+
+    def reported():
+        return any(t >= t0 and _lvl(st) == 2 and '/follower_3/follower: intruders' in st.name
+                   for t, st in peer.diags)
+    peer.spin_until(reported, 10.0, 'the intruder report of follower 3', procs,
+                    ['follower_3'])
+    latency = next(t for t, st in peer.diags if t >= t0 and _lvl(st) == 2
+                   and 'intruders' in st.name) - t0
+    print(f'intruder on /follower_2/shared reported after {latency:.2f} s')
+    st = peer.diag('/follower_3/follower: intruders', level=2)
+    assert '/follower_2/shared' in st.message and '/test_peer' in st.message, st.message
+    kv = {k.key: k.value for k in st.values}
+    assert kv['/follower_2/shared'] == '2 publishers: /follower_2/follower, /test_peer'
+    wait_until(lambda: 'intruder on /follower_2/shared: 2 publishers' in procs.log('follower_3'),
+               10, 'the intruder line in the log of follower 3')
+    assert procs.alive('follower_3')
+
+
+@pytest.mark.timeout(120)
+def test_strict_node_stops_on_an_intruder(procs, peer):
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import qos
+
+    _injector(procs, strict=True)
+    peer.command_publisher()
+    peer.node.create_publisher(String, topics.START, qos.LATCHED_QOS)
+    code = procs.wait(['fault_injector'], 30)['fault_injector']
+    log = procs.log('fault_injector')
+    assert code == 3, log
+    assert 'strict: unexpected publisher on /mas/start: /test_peer' in log, log[-2000:]
+
+
+def test_expected_publishers_contract():
+    from resilient_mas_ros import topics
+
+    assert topics.expected_publishers('/follower_2/shared') == {'/follower_2/follower'}
+    assert topics.expected_publishers('/follower_12/faults') == {'/fault_injector'}
+    assert topics.expected_publishers('/leader/state') == {'/leader'}
+    assert topics.expected_publishers('/mas/start') == {'/leader'}
+    assert topics.expected_publishers('/replay/leader/state') is None      # replay --prefix
+    assert topics.expected_publishers(topics.INJECTOR_COMMAND) is None     # anyone, signed
+    assert topics.expected_publishers('/clock') is None
+    assert topics.expected_publishers('/follower_0/shared') is None
