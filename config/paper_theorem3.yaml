@@ -80,6 +80,8 @@ simulation:
   dt: 0.001                       # s, fixed step of the in-process simulator and of lockstep mode
   duration: 30.0                  # s
   realtime_rate: 100.0            # Hz, timer rate of the distributed realtime mode
+  discretization: innovation_hold # protocol step: innovation_hold (default; zoh, predictor
+                                  # for comparison only; see docs/discretization.md)
 
 metrics:
   index_components: [y1, y2]      # Index(t) = sum_i sum_c |x_i,c - x_0,c|

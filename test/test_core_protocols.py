@@ -7,7 +7,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from resilient_mas_ros.core.design import DesignSettings, compute_design
-from resilient_mas_ros.core.errors import DesignError, ProtocolInputError
+from resilient_mas_ros.core.errors import DesignError, ProtocolInputError, ScenarioError
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.protocols import (PROTOCOLS, SHARED_MEANING, Standard, Theorem1,
@@ -117,11 +117,91 @@ def held_input_solution(name, design, plant, z0, xbar, nbrs, pin, x0, dt):
     return (expm(M * dt) @ np.append(z0, 1.0))[:nz], f
 
 
+def expected_internal_model(name, d, plant):
+    """DESIGN.md section 3's model part of each protocol state block (written out here).
+
+    xhat (of x_i, or of x_i - x_0 in Theorem 1) and r (of x_0) follow A; delta_hat is an
+    integrator; the adaptive estimates leak at a_s, a_d. The model input B u is an
+    innovation-side term (held, as the plant holds u).
+    """
+    A, n = plant.A, plant.n
+    Z, I = np.zeros((n, n)), np.eye(n)
+    blocks = {'standard': [], 'theorem1': [A, A, -d.a_s * I], 'theorem2': [A, Z],
+              'theorem4': [A, Z], 'theorem3': [A, Z, -d.a_d * I]}[name]
+    nz = len(blocks) * n
+    Am = np.zeros((nz, nz))
+    for k, b in enumerate(blocks):
+        Am[k * n:(k + 1) * n, k * n:(k + 1) * n] = b
+    return Am
+
+
 @pytest.mark.parametrize('name', PROTOCOLS)
-def test_discrete_step_is_the_exact_solution_with_inputs_held(name, plant, design):
+def test_default_step_holds_the_innovation_and_propagates_the_model_exactly(name, plant,
+                                                                            design):
+    """z' = Am z + (f(z_k) - Am z_k) over the step: innovations frozen at the step's start."""
     dt = 0.05
     pin = 0.6
     p = CLASSES[name](design, plant, WEIGHTS, pin, dt)
+    assert p.scheme == 'innovation_hold'
+    nz = BLOCKS[name] * N_STATE
+    z0, xbar, nbrs, x0 = random_inputs(7, nz)
+    p.z = z0.copy()
+    u = p.step(xbar, nbrs, x0)
+    _, u_exp = expected_rhs(name, design, plant, z0, xbar, nbrs, WEIGHTS, pin, x0)
+    np.testing.assert_allclose(u, u_exp, rtol=1e-12, atol=1e-12)     # u[k] from step-k data
+    if nz == 0:
+        assert p.z.size == 0
+        return
+    Am = expected_internal_model(name, design, plant)
+    np.testing.assert_array_equal(p.Am, Am)
+    held = expected_rhs(name, design, plant, z0, xbar, nbrs, WEIGHTS, pin, x0)[0] - Am @ z0
+    sol = solve_ivp(lambda t, z: Am @ z + held, (0.0, dt), z0, method='DOP853', rtol=1e-12,
+                    atol=1e-13)
+    np.testing.assert_allclose(p.z, sol.y[:, -1], rtol=1e-8, atol=1e-10)
+    # ... which differs from integrating the whole protocol ODE (the 'zoh' scheme) at O(dt^2).
+    z1, _ = held_input_solution(name, design, plant, z0, xbar, nbrs, pin, x0, dt)
+    assert np.max(np.abs(p.z - z1)) > 1e-6
+
+
+@pytest.mark.parametrize('name', ['theorem1', 'theorem2', 'theorem3', 'theorem4'])
+def test_zero_innovation_leaves_the_estimate_on_the_sampled_plant(name, plant, design):
+    """At a sync point (every innovation zero) one step moves xhat, r by e^{A dt} exactly.
+
+    This is why the default scheme has no no-fault floor; the 'zoh' scheme leaves the point.
+    """
+    dt = 0.01
+    n = N_STATE
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=n)
+    Phi = expm(plant.A * dt)
+    for scheme, exact in (('innovation_hold', True), ('zoh', False)):
+        p = CLASSES[name](design, plant, WEIGHTS, 0.6, dt, scheme)
+        z = np.zeros(p.nz)
+        if name == 'theorem1':
+            # r = x_0 = neighbors' r; xhat = xbar - r (= x_i - x_0) with u = -K xhat applied:
+            # zero innovation needs xhat = 0 here (xtilde - xhat = 0 and dhat = 0 at rest).
+            z[n:2 * n] = x
+            xbar, nbrs, x0 = x.copy(), {j: x.copy() for j in WEIGHTS}, x.copy()
+            want = np.concatenate([np.zeros(n), Phi @ x, np.zeros(n)])
+        else:
+            z[:n] = x                                 # xhat = xbar, delta_hat = 0, ehat = 0
+            xbar, nbrs, x0 = x.copy(), {j: x.copy() for j in WEIGHTS}, x.copy()
+            want = np.concatenate([Phi @ x, np.zeros(p.nz - n)])
+        p.z = z
+        u = p.step(xbar, nbrs, x0)
+        np.testing.assert_allclose(u, 0.0, atol=1e-12)
+        gap = np.max(np.abs(p.z - want))
+        if exact:
+            assert gap < 1e-13, (name, scheme, gap)
+        else:
+            assert gap > 1e-7, (name, scheme, gap)
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_zoh_scheme_is_the_exact_solution_with_inputs_held(name, plant, design):
+    dt = 0.05
+    pin = 0.6
+    p = CLASSES[name](design, plant, WEIGHTS, pin, dt, 'zoh')
     nz = BLOCKS[name] * N_STATE
     z0, xbar, nbrs, x0 = random_inputs(7, nz)
     p.z = z0.copy()
@@ -139,12 +219,40 @@ def test_discrete_step_is_the_exact_solution_with_inputs_held(name, plant, desig
 
 
 @pytest.mark.parametrize('name', PROTOCOLS)
-def test_repeated_steps_compose(name, plant, design):
-    """Two steps of dt with constant inputs equal one step of 2 dt (exact ZOH, no drift)."""
+def test_predictor_scheme_extrapolates_the_samples_with_the_model(name, plant, design):
+    """'predictor': the exact solution with w(t) = e^{A t} w[k], block by block."""
+    dt = 0.05
+    pin = 0.6
+    p = CLASSES[name](design, plant, WEIGHTS, pin, dt, 'predictor')
+    nz = BLOCKS[name] * N_STATE
+    if nz == 0:
+        return
+    z0, xbar, nbrs, x0 = random_inputs(9, nz)
+    p.z = z0.copy()
+    p.step(xbar, nbrs, x0)
+    A = plant.A
+
+    def f(t, z):
+        E = expm(A * t)
+        return expected_rhs(name, design, plant, z, E @ xbar, {j: E @ v for j, v in nbrs.items()},
+                            WEIGHTS, pin, E @ x0)[0]
+
+    sol = solve_ivp(f, (0.0, dt), z0, method='DOP853', rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(p.z, sol.y[:, -1], rtol=1e-8, atol=1e-10)
+
+
+def test_unknown_scheme_is_refused(plant, design):
+    with pytest.raises(ScenarioError, match="discretization: must be one of"):
+        Theorem2(design, plant, WEIGHTS, 0.6, 0.01, 'euler')
+
+
+@pytest.mark.parametrize('name', PROTOCOLS)
+def test_zoh_repeated_steps_compose(name, plant, design):
+    """'zoh': two steps of dt with constant inputs equal one step of 2 dt (no drift)."""
     nz = BLOCKS[name] * N_STATE
     z0, xbar, nbrs, x0 = random_inputs(3, nz)
-    p1 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.01)
-    p2 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.02)
+    p1 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.01, 'zoh')
+    p2 = CLASSES[name](design, plant, WEIGHTS, 0.6, 0.02, 'zoh')
     p1.z, p2.z = z0.copy(), z0.copy()
     p1.step(xbar, nbrs, x0)
     p1.step(xbar, nbrs, x0)

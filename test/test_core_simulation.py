@@ -1,9 +1,8 @@
 """In-process simulator against docs/method.md sections 5 and 6.
 
 Simulations are shared through module-scoped fixtures (about 2 s per 30 s run at dt = 1 ms).
-An independent reference is built here: the centralized continuous-time closed loop of
-docs/method.md sections 3 and 5 (leader, followers, protocol states and a fault exosystem
-w = [sin t, cos t, t, 1]) is linear and autonomous, so it is solved exactly with expm.
+The independent reference is the exact continuous-time closed loop of
+test/continuous_reference.py.
 """
 import math
 from pathlib import Path
@@ -12,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 import yaml
 
 from resilient_mas_ros.core.design import compute_design, design_for
@@ -23,122 +21,10 @@ from resilient_mas_ros.core.protocols import PROTOCOLS, make_protocol
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 
+from continuous_reference import continuous_index, window_mean
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
-NBLOCKS = {'standard': 0, 'theorem1': 3, 'theorem2': 2, 'theorem3': 3, 'theorem4': 2}
-
-
-# --- independent continuous-time reference ---------------------------------------------------
-
-def exo_faults(name):
-    """(delta_s(w), delta_a(w)) of the scenario as linear maps of w = [sin t, cos t, t, 1]."""
-    if name in ('paper_theorem3', 'paper_theorem1'):
-        amp_a = 0.5 if name == 'paper_theorem3' else 0.0
-        return (lambda w: 0.5 * w[0] * np.ones(4)), (lambda w: np.array([amp_a * w[0]]))
-    if name in ('paper_theorem4', 'paper_theorem2'):
-        amp_a = 0.1 if name == 'paper_theorem4' else 0.0
-        return (lambda w: np.array([0.2 * w[2], 0.0, 0.0, 0.0])), \
-            (lambda w: np.array([amp_a * w[0]]))
-    assert name == 'no_faults'
-    return (lambda w: np.zeros(4)), (lambda w: np.zeros(1))
-
-
-def central_matrix(proto, d, sc, sens, act):
-    """State matrix of the whole network, from the docs/method.md section 3 equations."""
-    A, B = sc.plant.A, sc.plant.B
-    adj, g = sc.graph.adjacency, sc.graph.pinning
-    n, N = A.shape[0], len(g)
-    nz = NBLOCKS[proto] * n
-    K, c = d.K, d.c
-    Ps2, Ps4 = d.P_s[:n, n:], d.P_s[n:, n:]
-    PF21, PF23 = d.P_F2[:n, :n], d.P_F2[n:, :n]
-
-    def f(X):
-        x0 = X[:n]
-        xs = X[n:n + N * n].reshape(N, n)
-        zs = X[n + N * n:n + N * n + N * nz].reshape(N, nz)
-        w = X[-4:]
-        xbar = xs + sens(w)
-        dX = np.zeros_like(X)
-        dX[:n] = A @ x0
-        dxs = dX[n:n + N * n].reshape(N, n)
-        dzs = dX[n + N * n:n + N * n + N * nz].reshape(N, nz)
-        for i in range(N):
-            if proto == 'standard':
-                u = c * K @ (sum(adj[i, j] * (xbar[j] - xbar[i]) for j in range(N))
-                             + g[i] * (x0 - xbar[i]))
-            elif proto == 'theorem1':
-                xh, r, dh = zs[i, :n], zs[i, n:2 * n], zs[i, 2 * n:]
-                xt = xbar[i] - r
-                u = -K @ xh
-                dzs[i, :n] = d.F_o @ (xt - xh) + (A - B @ K) @ xh - dh
-                dzs[i, n:2 * n] = A @ r + c * d.F_o @ (
-                    sum(adj[i, j] * (zs[j, n:2 * n] - r) for j in range(N)) + g[i] * (x0 - r))
-                dzs[i, 2 * n:] = Ps4 @ xh + Ps2.T @ xt - d.a_s * dh
-            else:
-                xh, dl = zs[i, :n], zs[i, n:2 * n]
-                eh = sum(adj[i, j] * (zs[j, :n] - xh) for j in range(N)) + g[i] * (x0 - xh)
-                e = xbar[i] - xh - dl
-                u = c * K @ eh
-                dzs[i, :n] = A @ xh + c * B @ K @ eh + (d.F1 + d.F2) @ e
-                dzs[i, n:2 * n] = -d.F1 @ e
-                if proto == 'theorem3':
-                    dzs[i, :n] += zs[i, 2 * n:]
-                    dzs[i, 2 * n:] = PF21 @ e - PF23.T @ dl - d.a_d * zs[i, 2 * n:]
-            dxs[i] = A @ xs[i] + B @ (u + act(w))
-        dX[-4:] = [w[1], -w[0], w[3], 0.0]
-        return dX
-
-    dim = n + N * n + N * nz + 4
-    return np.column_stack([f(col) for col in np.eye(dim)])
-
-
-def continuous_index(proto, d, sc, name, duration, h=0.01):
-    """Exact continuous-time Index(t) at t = 0, h, 2h, ... (protocol states start at zero)."""
-    sens, act = exo_faults(name)
-    M = central_matrix(proto, d, sc, sens, act)
-    n, N = sc.plant.n, sc.num_followers
-    nz = NBLOCKS[proto] * n
-    X = np.concatenate([sc.leader_x0, sc.followers_x0.ravel(), np.zeros(N * nz),
-                        [0.0, 1.0, 0.0, 1.0]])
-    E = expm(M * h)
-    T = int(round(duration / h)) + 1
-    comps = list(sc.index_components)
-    idx = np.empty(T)
-    states = np.empty((N, T, n))
-    for k in range(T):
-        states[:, k] = X[n:n + N * n].reshape(N, n)
-        idx[k] = np.abs(states[:, k][:, comps] - X[:n][comps]).sum()
-        X = E @ X
-    return np.arange(T) * h, idx, error_abscissa(M, proto, n, N), states
-
-
-def error_abscissa(M, proto, n, N):
-    """max Re eig of the tracking-error dynamics (leader and fault exosystem removed).
-
-    Coordinates: x_i - x_0, and x_0 subtracted from the protocol blocks that estimate
-    absolute states (r of Theorem 1, xhat of Theorems 2-4). The error dynamics must not
-    depend on x_0 at all (that is what makes tracking exact without faults); checked here.
-    """
-    nb = NBLOCKS[proto]
-    absolute = {'theorem1': (1,), 'theorem2': (0,), 'theorem3': (0,), 'theorem4': (0,)}
-    dim = M.shape[0]
-    T = np.eye(dim)
-    for i in range(N):
-        T[n + i * n:n + (i + 1) * n, :n] = -np.eye(n)
-        for b in absolute.get(proto, ()):
-            r0 = n + N * n + i * nb * n + b * n
-            T[r0:r0 + n, :n] = -np.eye(n)
-    Mt = T @ M @ np.linalg.inv(T)
-    err = slice(n, dim - 4)
-    leak = np.linalg.norm(Mt[err, :n]) / np.linalg.norm(M)
-    assert leak < 1e-12, f'{proto}: error dynamics depend on the leader state ({leak:.2e})'
-    return float(np.max(np.linalg.eigvals(Mt[err, err]).real))
-
-
-def window_mean(t, index, a, b):
-    sel = (t >= a - 1e-9) & (t <= b + 1e-9)
-    return float(np.mean(index[sel]))
 
 
 # --- shared runs ------------------------------------------------------------------------------
@@ -179,48 +65,62 @@ def th4_long():
 
 
 @pytest.fixture(scope='module')
+def th1():
+    return Runs('paper_theorem1')
+
+
+@pytest.fixture(scope='module')
+def th2():
+    return Runs('paper_theorem2')
+
+
+@pytest.fixture(scope='module')
 def clean():
-    return Runs('no_faults')
+    return Runs('no_faults', duration=120.0)
 
 
 # --- (a) docs/method.md section 5 figures -----------------------------------------------------
 
-@pytest.mark.parametrize('fixture, proposed, design_figures', [
-    ('th3', 'theorem3', (0.59, 2.70)),
-    ('th4', 'theorem4', (3.43, 21.2)),
+# docs/method.md section 5: index over the last third of the exact continuous loop.
+DESIGN_FIGURES = {('paper_theorem1', 'theorem1'): 0.35, ('paper_theorem1', 'standard'): 3.13,
+                  ('paper_theorem2', 'theorem2'): 3.34, ('paper_theorem2', 'standard'): 21.2,
+                  ('paper_theorem3', 'theorem3'): 0.59, ('paper_theorem3', 'standard'): 2.70,
+                  ('paper_theorem4', 'theorem4'): 3.43, ('paper_theorem4', 'standard'): 21.2}
+
+
+@pytest.mark.parametrize('fixture, proposed', [
+    ('th1', 'theorem1'), ('th2', 'theorem2'), ('th3', 'theorem3'), ('th4', 'theorem4'),
 ])
-def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed,
-                                                    design_figures):
+def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed):
     runs = request.getfixturevalue(fixture)
     p = runs.stats(proposed)['index_mean_last_third']
     s = runs.stats('standard')['index_mean_last_third']
     msg = (f'{runs.name}: index over the last third {proposed} {p:.4f}, standard {s:.4f}, '
-           f'ratio {p / s:.3f} (docs/method.md 5: {design_figures[0]} / {design_figures[1]})')
+           f'ratio {p / s:.3f} (docs/method.md 5: {DESIGN_FIGURES[(runs.name, proposed)]} / '
+           f'{DESIGN_FIGURES[(runs.name, "standard")]})')
     print(msg)
     assert p <= 0.5 * s, msg
-    # The standard protocol has no observer and is insensitive to the sampling (see the
-    # continuous comparison below), so it must match docs/method.md closely.
-    assert s == pytest.approx(design_figures[1], rel=0.02), msg
-    assert p == pytest.approx(design_figures[0], rel=0.10), msg
 
 
-@pytest.mark.parametrize('fixture, protocol', [
-    ('th3', 'standard'), ('th3', 'theorem3'), ('th4', 'standard'), ('th4', 'theorem4'),
-])
-def test_continuous_reference_reproduces_design_numbers_and_simulator(request, fixture,
-                                                                      protocol):
-    """The exact continuous loop gives docs/method.md's numbers; dt = 1 ms stays within 10 %."""
+@pytest.mark.parametrize('fixture', ['th1', 'th2', 'th3', 'th4'])
+@pytest.mark.parametrize('proposed', [True, False])
+def test_simulator_at_1ms_within_1_percent_of_the_continuous_figures(request, fixture,
+                                                                     proposed):
+    """dt = 1 ms within 1 % of docs/method.md section 5 and of the exact continuous loop here."""
     runs = request.getfixturevalue(fixture)
-    figures = {('paper_theorem3', 'standard'): 2.70, ('paper_theorem3', 'theorem3'): 0.59,
-               ('paper_theorem4', 'standard'): 21.2, ('paper_theorem4', 'theorem4'): 3.43}
+    protocol = runs.name.replace('paper_', '') if proposed else 'standard'
+    figure = DESIGN_FIGURES[(runs.name, protocol)]
     t, idx, _, _ = continuous_index(protocol, runs.design, runs.scenario, runs.name, 30.0)
     cont = window_mean(t, idx, 20.0, 30.0)
     sim = runs.stats(protocol)['index_mean_last_third']
     msg = (f'{runs.name} {protocol}: continuous {cont:.4f}, simulator dt=1ms {sim:.4f} '
-           f'({100 * (sim / cont - 1):+.2f} %), docs/method.md {figures[(runs.name, protocol)]}')
+           f'({100 * (sim / cont - 1):+.2f} %), docs/method.md {figure}')
     print(msg)
-    assert cont == pytest.approx(figures[(runs.name, protocol)], rel=0.02), msg
-    assert sim == pytest.approx(cont, rel=0.10), msg
+    # The reference reproduces docs/method.md's rounded figures (to their last digit) ...
+    assert abs(cont - figure) <= 0.006 * max(1.0, figure) + 1e-9, msg
+    # ... and the sampled loop is within 1 % of both.
+    assert sim == pytest.approx(cont, rel=0.01), msg
+    assert sim == pytest.approx(figure, rel=0.01), msg
 
 
 # --- (b) unbounded ramp ---------------------------------------------------------------------
@@ -258,25 +158,44 @@ def test_standard_index_grows_under_the_ramp_while_theorem4_stays_bounded(th4, t
 
 @pytest.mark.parametrize('protocol', PROTOCOLS)
 def test_every_protocol_converges_without_faults(clean, protocol):
-    """Exponential decay at the continuous loop's rate down to a small O(dt) sampling floor.
+    """Exponential decay at the continuous loop's rate, no sampling floor.
 
-    Thresholds: the initial index is ~4.6; the slowest continuous mode decays at least as
-    exp(-0.088 t) (Theorem 3's leakage a_d), i.e. by >= 14x over 30 s; the final index must
-    be < 0.1, and the mean over [20, 30] at least 3x below the mean over [0, 10].
+    The initial index is ~4.6 and the slowest continuous mode decays as about exp(-0.09 t), so
+    the exact loop itself is at ~5e-5 at t = 60 s and below 1e-6 from about t = 100 s: the
+    run lasts 120 s and the index must stay <= 1e-6 over its last 10 s, at dt = 1 ms and 10 ms,
+    and follow the continuous decay within 10 % (means over the 10 s windows of [30, 120] s;
+    early on, the O(dt) transient error dominates).
     """
-    r = clean(protocol)
-    s = index_statistics(r.t, r.index)
     t, idx, abscissa, _ = continuous_index(protocol, clean.design, clean.scenario,
-                                           'no_faults', 30.0, h=0.1)
-    early, late = window_mean(r.t, r.index, 0, 10), window_mean(r.t, r.index, 20, 30)
-    msg = (f'{protocol}: initial {s["index_initial"]:.3f} final {s["index_final"]:.4f} '
-           f'(continuous {idx[-1]:.4f}), mean [0,10] {early:.3f} [20,30] {late:.4f}, '
-           f'spectral abscissa of the continuous loop {abscissa:.4f}')
-    print(msg)
-    assert abscissa < -0.05, msg
-    assert s['index_final'] < 0.1, msg
-    assert late < early / 3.0, msg
-    assert s['index_final'] < 0.02 * s['index_initial'], msg
+                                           'no_faults', 120.0, h=0.1)
+    assert abscissa < -0.05, abscissa
+    for dt, r in ((0.001, clean(protocol)),
+                  (0.01, simulate(clean.scenario, clean.design, protocol=protocol, dt=0.01))):
+        every = int(round(0.1 / dt))
+        sampled = r.index[::every]
+        tail = float(np.max(r.index[r.t >= 110.0 - 1e-9]))
+        gap = max(abs(window_mean(t, sampled, a, a + 10) / window_mean(t, idx, a, a + 10) - 1)
+                  for a in range(30, 120, 10))
+        at60 = float(r.index[int(round(60.0 / dt))])
+        msg = (f'{protocol} dt={dt}: index at 60 s {at60:.2e} (continuous {idx[600]:.2e}), '
+               f'max over [110,120] s {tail:.2e} (continuous {np.max(idx[1100:]):.2e}); '
+               f'spectral abscissa {abscissa:.4f}; max relative gap to the continuous 10 s '
+               f'window means over [30, 120] s {gap:.3f}')
+        print(msg)
+        assert tail <= 1e-6, msg
+        assert gap <= 0.10, msg
+
+
+@pytest.mark.parametrize('protocol', ['theorem1', 'theorem3', 'theorem4'])
+def test_the_zoh_scheme_keeps_a_no_fault_floor(clean, protocol):
+    """The alternative that integrates the whole protocol ODE with the samples held does not
+    converge (docs/discretization.md): the check above would catch a return to it."""
+    raw = dict(clean.scenario.raw)
+    raw['simulation'] = dict(raw['simulation'], discretization='zoh', duration=60.0)
+    r = simulate(parse_scenario(raw), clean.design, protocol=protocol, dt=0.01)
+    tail = float(np.max(r.index[r.t >= 50.0]))
+    print(f'{protocol} zoh dt=10ms: max index over [50, 60] s {tail:.3e}')
+    assert tail > 0.05
 
 
 @pytest.mark.parametrize('protocol', PROTOCOLS)

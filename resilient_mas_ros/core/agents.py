@@ -57,7 +57,7 @@ class FollowerAgent:
         p = scenario.plant
         self.plant = DiscretePlant(p, self.dt, scenario.followers_x0[self.agent_id - 1])
         self.protocol = make_protocol(self.protocol_name, design, p, scenario.graph,
-                                      self.agent_id, self.dt)
+                                      self.agent_id, self.dt, scenario.discretization)
         self.sensor = FaultChannel(p.n, [make_fault(s, p.n)
                                          for s in scenario.faults_for(self.agent_id, 'sensor')])
         self.actuator = FaultChannel(p.m, [make_fault(s, p.m)

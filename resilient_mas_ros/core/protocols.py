@@ -6,10 +6,11 @@ Every protocol is linear in its own states ``z`` and in the inputs it may use:
 
 ``xbar_i`` is the agent's own corrupted measurement, ``s_j`` the vector in-neighbor j shares
 under this protocol, ``x_0`` the leader state (zeros when not pinned, ``g_i = 0``). The classes
-write ``z' = Az z + Bw w``, ``u = Cu z + Du w`` and ``s_i = Cs z + Ds w`` and step them with the
-exact zero-order hold over ``dt`` (neighbor data and the measurement held over the step), which
-is exactly the exchange semantics of the distributed system: at step k every agent publishes
-``s_i[k]``, then computes ``u_i[k]`` from the step-k data it holds and advances to k+1.
+write ``z' = Az z + Bw w``, ``u = Cu z + Du w`` and ``s_i = Cs z + Ds w``, name their internal
+model ``Am`` and are stepped over ``dt`` by :mod:`.discretization` (default: innovations held,
+internal model exact; docs/discretization.md), with the exchange semantics of the distributed
+system: at step k every agent publishes ``s_i[k]``, then computes ``u_i[k]`` from the step-k
+data it holds (held over the step) and advances to k+1.
 
 Protocol states start at zero (paper section 5).
 
@@ -26,9 +27,10 @@ from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, TypeVar
 
 import numpy as np
+from scipy.linalg import block_diag
 
+from .discretization import DEFAULT_SCHEME, discretize
 from .errors import DesignError, ProtocolInputError
-from .plant import zoh_block
 
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
     from .design import Design
@@ -124,6 +126,8 @@ class LinearProtocol:
         ``g_i`` (0 when the agent does not receive the leader).
     dt : float
         Step in seconds.
+    scheme : str
+        Discretization, one of :data:`.discretization.SCHEMES`.
     """
 
     #: the protocol's name (scenario files, parameters, messages' frame_id)
@@ -138,7 +142,7 @@ class LinearProtocol:
     estimates: Dict[str, str] = {}
 
     def __init__(self, design: Design, plant: Plant, in_weights: Mapping[int, float],
-                 pin: float, dt: float) -> None:
+                 pin: float, dt: float, scheme: str = DEFAULT_SCHEME) -> None:
         self.n = plant.n
         self.m = plant.m
         self.in_weights = {int(j): float(a) for j, a in in_weights.items() if a > 0}
@@ -149,7 +153,10 @@ class LinearProtocol:
         n = self.n
         Az, Bw, Cu, Du, Cs, Ds = self._continuous(design, plant)
         self.nz = Az.shape[0]
-        Phi, Gam = zoh_block(Az, Bw, self.dt) if self.nz else (Az, Bw)
+        self.scheme = scheme
+        Am = self._internal_model(design, plant)
+        self.Am = Az if Am is None else Am
+        Phi, Gam = discretize(scheme, Az, Bw, self.Am, plant.A, self.dt)
         # One matrix maps v = [z; w] to [z_next; u]: a single matvec per step.
         self._M = np.block([[Phi, Gam], [Cu, Du]])
         self._S = np.hstack([Cs, Ds[:, :n]])   # s depends on z and xbar only
@@ -184,6 +191,12 @@ class LinearProtocol:
     # -- to be provided by subclasses -------------------------------------------------------
     def _continuous(self, design, plant):
         raise NotImplementedError
+
+    def _internal_model(self, design: Design, plant: Plant) -> Optional[np.ndarray]:
+        """``Am``: the part of ``Az`` propagated exactly over a step, the innovations held
+        (docs/discretization.md). None (the default): all of ``Az`` is, i.e. the exact ZOH of
+        the protocol ODE with its inputs held."""
+        return None
 
     # -- public API -------------------------------------------------------------------------
     @property
@@ -322,6 +335,11 @@ class Theorem1(LinearProtocol):
         Cs = np.hstack([Z, I, Z])
         return Az, Bw, Cu, Du, Cs, np.zeros((n, 3 * n))
 
+    def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
+        # xhat models x_i - x_0 (input -BK xhat = B u held, as the plant holds u), r models
+        # x_0; dhat_s leaks at a_s.
+        return block_diag(plant.A, plant.A, -design.a_s * np.eye(self.n))
+
 
 @register_protocol
 class Theorem2(LinearProtocol):
@@ -355,6 +373,10 @@ class Theorem2(LinearProtocol):
     def _continuous(self, design, plant):
         return self._hinf_parts(design, plant)
 
+    def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
+        # xhat models x_i (input c B K ehat = B u held); delta_hat is a pure integrator.
+        return block_diag(plant.A, np.zeros((self.n, self.n)))
+
 
 @register_protocol
 class Theorem3(Theorem2):
@@ -382,6 +404,11 @@ class Theorem3(Theorem2):
         Cs = np.hstack([Cs2, Z])
         return Az, Bw, Cu, Du2, Cs, Ds2
 
+    def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
+        # dhat_a (the estimate of B delta_a) enters xhat held, as the plant holds delta_a[k];
+        # it leaks at a_d.
+        return block_diag(plant.A, np.zeros((self.n, self.n)), -design.a_d * np.eye(self.n))
+
 
 @register_protocol
 class Theorem4(Theorem2):
@@ -391,7 +418,7 @@ class Theorem4(Theorem2):
 
 
 def make_protocol(name: str, design: Design, plant: Plant, graph: Graph, agent_id: int,
-                  dt: float) -> LinearProtocol:
+                  dt: float, scheme: str = DEFAULT_SCHEME) -> LinearProtocol:
     """Build the protocol object of follower ``agent_id`` from the graph's local view."""
     return protocol_class(name)(design, plant, graph.in_neighbors(agent_id),
-                                graph.pin(agent_id), dt)
+                                graph.pin(agent_id), dt, scheme)

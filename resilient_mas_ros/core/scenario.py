@@ -17,6 +17,7 @@ from typing import Any, List, Optional, Union
 import numpy as np
 
 from .design import DesignSettings, HINF_METHODS
+from .discretization import DEFAULT_SCHEME, check_scheme
 from .errors import GraphError, ScenarioError
 from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
 from .graph import GENERATORS, Graph, MAX_FOLLOWERS, generate_graph, make_graph
@@ -72,6 +73,7 @@ class Scenario:
     duration: float
     realtime_rate: float
     index_components: tuple
+    discretization: str = DEFAULT_SCHEME
     source: str = ''
     raw: Any = field(default=None, repr=False, compare=False)
 
@@ -461,7 +463,8 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     faults = _faults(raw.get('faults'), plant, N, fault_limit)
     x0, xs, seed = _initial(raw.get('initial'), plant.n, N)
     sim = _mapping(raw.get('simulation'), 'simulation')
-    _check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate'))
+    _check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate', 'discretization'))
+    scheme = check_scheme(sim.get('discretization', DEFAULT_SCHEME))
     dt = _number(sim.get('dt', 0.001), 'simulation.dt', positive=True)
     duration = _number(sim.get('duration', 30.0), 'simulation.duration', positive=True)
     rate = _number(sim.get('realtime_rate', 100.0), 'simulation.realtime_rate', positive=True)
@@ -499,7 +502,8 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     return Scenario(name=str(name), description=str(raw.get('description', '')), plant=plant,
                     graph=graph, protocol=protocol, design=design, faults=faults, leader_x0=x0,
                     followers_x0=xs, seed=seed, dt=dt, duration=duration, realtime_rate=rate,
-                    index_components=tuple(idx), source=str(source), raw=raw)
+                    index_components=tuple(idx), discretization=scheme, source=str(source),
+                    raw=raw)
 
 
 def load_scenario(path: PathLike) -> Scenario:
