@@ -58,12 +58,14 @@ design:
 faults:                           # scheduled faults; times in scenario seconds
   - agents: all                   # 'all', a list of follower ids, or {random: COUNT, seed: S}
     channel: sensor               # sensor (x_bar = x + delta_s) | actuator (u_bar = u + delta_a)
-    profile: sinusoid             # bias | step | ramp | sinusoid | stuck | loss_of_effectiveness | noise
+    profile: sinusoid             # bias | step | ramp | sinusoid | stuck | loss_of_effectiveness | noise | samples
     amplitude: 0.5
     frequency: 1.0                # rad/s
     components: all               # 'all', or indices (0-based) / names, e.g. [y1, y2]
     onset: 0.0                    # optional; default 0
     # duration: 5.0               # optional; default: forever
+    # shared: true                # noise only: one stream for all listed agents (default: each
+                                  # agent its own, seeded from seed and the agent id)
   - agents: all
     channel: actuator
     profile: sinusoid

@@ -1,4 +1,4 @@
-"""Independent exact continuous-time reference of the paper example (docs/method.md sections 3 and 5).
+"""Independent exact continuous-time reference of the paper example (docs/method.md 3, 5).
 
 The centralized closed loop (leader, followers, protocol states and a fault exosystem
 w = [sin t, cos t, t, 1]) is linear and autonomous, so it is solved exactly with expm. Used by

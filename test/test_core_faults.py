@@ -291,3 +291,29 @@ def test_agent_fault_set_is_all_or_nothing():
     held = agent.sensor.faults[0]
     agent.set_faults([stuck], [{'profile': 'bias', 'value': 0.5}])
     assert agent.sensor.faults[0] is held and len(agent.actuator.faults) == 1
+
+
+def test_samples_profile_interpolates_linearly_and_holds_the_last_value():
+    f = make_fault({'profile': 'samples', 'times': [0.0, 1.0, 3.0],
+                    'values': [[0.0, 1.0], [2.0, 1.0], [2.0, -3.0]], 'components': [1, 3],
+                    'onset': 0.5}, 4)
+    assert f.time_only
+    np.testing.assert_allclose(f.dense(1.0, None), [0, 1.0, 0, 1.0])        # t' = 0.5
+    np.testing.assert_allclose(f.dense(2.5, None), [0, 2.0, 0, -1.0])       # t' = 2
+    np.testing.assert_allclose(f.dense(9.0, None), [0, 2.0, 0, -3.0])       # held
+    g = make_fault(f.to_dict(), 4)                                           # round trip
+    np.testing.assert_array_equal(g.dense(2.5, None), f.dense(2.5, None))
+    one = make_fault({'profile': 'samples', 'times': [0, 2], 'values': [0, 4]}, 2)
+    np.testing.assert_allclose(one.dense(1.0, None), [2.0, 2.0])             # one for all
+
+
+@pytest.mark.parametrize('spec, msg', [
+    ({'times': [0, 1, 1], 'values': [0, 1, 2]}, 'strictly increasing'),
+    ({'times': [0, 1], 'values': [0, 1, 2]}, 'values has 3 rows but times has 2'),
+    ({'times': [0, 1], 'values': [[0, 1, 2], [0, 1, 2]]}, 'rows must have 1 or 2'),
+    ({'times': [0, 'a'], 'values': [0, 1]}, 'times must be a list of numbers'),
+    ({'times': [0, 1]}, "needs parameter 'values'"),
+])
+def test_bad_samples_specs(spec, msg):
+    with pytest.raises(FaultSpecError, match=msg):
+        make_fault(dict(spec, profile='samples', components=[0, 1]), 2)

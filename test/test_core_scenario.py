@@ -1,5 +1,6 @@
 """Scenario files: every malformed entry is one ScenarioError naming its key."""
 import copy
+import re
 import dataclasses
 from pathlib import Path
 import warnings
@@ -416,3 +417,59 @@ def test_scale_configs_are_theorem4_with_faults_on_a_subset(N):
     assert 0 < len(faulty) < N
     assert sc.raw['graph']['generate'] in ('grid', 'random_tree', 'erdos_renyi', 'ring',
                                            'line', 'star')
+
+
+# --- noise streams (issue 12) ------------------------------------------------------------------
+
+def _noise_scenario(shared=None, agents='all'):
+    raw = yaml.safe_load((CONFIG / 'no_faults.yaml').read_text())
+    entry = {'agents': agents, 'channel': 'sensor', 'profile': 'noise', 'std': 0.1, 'seed': 7}
+    if shared is not None:
+        entry['shared'] = shared
+    raw['faults'] = [entry]
+    return parse_scenario(raw)
+
+
+def _noise_samples(sc, agent, steps=200):
+    from resilient_mas_ros.core.agents import FollowerAgent
+    from resilient_mas_ros.core.design import compute_design
+    d = compute_design(sc.plant, sc.graph, sc.design)
+    a = FollowerAgent(sc, d, agent, protocol='standard')
+    return np.array([a.sensor.apply(k * sc.dt, np.zeros(4))[1] for k in range(steps)])
+
+
+def test_noise_streams_differ_between_agents_and_are_reproducible():
+    sc = _noise_scenario()
+    seeds = [sc.faults_for(i, 'sensor')[0]['seed'] for i in (1, 2, 3, 4)]
+    assert len(set(seeds)) == 4 and 7 not in seeds
+    s = [_noise_samples(sc, i) for i in (1, 2, 3, 4)]
+    for i in range(4):
+        for j in range(i + 1, 4):
+            c = np.corrcoef(s[i].ravel(), s[j].ravel())[0, 1]
+            assert abs(c) < 0.25, (i, j, c)            # independent streams, not copies
+    np.testing.assert_array_equal(_noise_samples(_noise_scenario(), 2), s[1])   # same again
+    # The seed of agent i depends on the entry's seed and i only, not on who else is listed.
+    assert _noise_scenario(agents=[3]).faults_for(3, 'sensor')[0]['seed'] == seeds[2]
+
+
+def test_shared_noise_reproduces_one_stream_for_all_agents():
+    from resilient_mas_ros.core.faults import make_fault
+    sc = _noise_scenario(shared=True)
+    assert [sc.faults_for(i, 'sensor')[0]['seed'] for i in (1, 2, 3, 4)] == [7] * 4
+    s = [_noise_samples(sc, i) for i in (1, 2, 3, 4)]
+    for other in s[1:]:
+        np.testing.assert_array_equal(other, s[0])
+    # ... and it is the stream the entry's seed gives (the behaviour before per-agent streams)
+    f = make_fault({'profile': 'noise', 'std': 0.1, 'seed': 7}, 4)
+    np.testing.assert_array_equal(s[0], [f.dense(k * sc.dt, np.zeros(4)) for k in range(200)])
+
+
+@pytest.mark.parametrize('entry, msg', [
+    ({'profile': 'noise', 'std': 0.1, 'shared': 'yes'}, 'faults[0].shared: must be true or'),
+    ({'profile': 'bias', 'value': 0.1, 'shared': True}, 'only a noise fault has a stream'),
+])
+def test_bad_shared_key(entry, msg):
+    raw = yaml.safe_load((CONFIG / 'no_faults.yaml').read_text())
+    raw['faults'] = [dict(entry, channel='sensor')]
+    with pytest.raises(ScenarioError, match=re.escape(msg)):
+        parse_scenario(raw)

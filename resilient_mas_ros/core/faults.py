@@ -18,7 +18,12 @@ Profiles (parameters in brackets, times in scenario seconds):
 * ``loss_of_effectiveness`` [effectiveness in [0, 1]]: ``y -> effectiveness * y``,
   i.e. ``delta = (effectiveness - 1) y``.
 * ``noise`` [std, mean = 0, seed]: Gaussian, one draw per component per evaluation from
-  ``numpy.random.default_rng(seed)``; deterministic when evaluated once per step.
+  ``numpy.random.default_rng(seed)``; deterministic when evaluated once per step. (A scenario
+  entry for several agents gives each agent its own seed, see :func:`agent_noise_seed`.)
+* ``samples`` [times, values]: a signal given by samples, linear between them and held
+  beyond the last: ``times`` (s after the onset, increasing), ``values`` one row per time
+  (one number per selected component, or one number for all). Used by ``certify`` for its
+  worst-case input; any measured fault signal can be played this way.
 
 ``value``, ``slope``, ``amplitude``, ``offset``, ``std`` and ``mean`` may be scalars (same on
 every selected component) or one number per selected component.
@@ -45,6 +50,7 @@ PROFILES: Dict[str, Dict[str, Any]] = {
     'stuck': {'required': (), 'optional': {}},
     'loss_of_effectiveness': {'required': ('effectiveness',), 'optional': {}},
     'noise': {'required': ('std',), 'optional': {'mean': 0.0, 'seed': 0}},
+    'samples': {'required': ('times', 'values'), 'optional': {}},
 }
 CHANNELS = ('sensor', 'actuator')
 _VECTOR_PARAMS = ('value', 'slope', 'amplitude', 'offset', 'std', 'mean', 'effectiveness')
@@ -93,7 +99,7 @@ class Fault:
     @property
     def time_only(self) -> bool:
         """True when the contribution depends on t alone (not on the signal, no state)."""
-        return self.profile in ('bias', 'step', 'ramp', 'sinusoid')
+        return self.profile in ('bias', 'step', 'ramp', 'sinusoid', 'samples')
 
     def dense(self, t: float, y: np.ndarray) -> np.ndarray:
         """Contribution on the whole channel vector (shape (dim,)) at time t."""
@@ -123,6 +129,9 @@ class Fault:
             return self._held - y[self.idx]
         if prof == 'loss_of_effectiveness':
             return (p['effectiveness'] - 1.0) * y[self.idx]
+        if prof == 'samples':
+            tt, vv = p['times'], p['values']
+            return np.array([np.interp(t - self.onset, tt, vv[:, j]) for j in range(vv.shape[1])])
         if prof == 'noise':
             if self._rng is None:
                 self._rng = np.random.default_rng(int(p['seed']))
@@ -241,6 +250,8 @@ def make_fault(spec: Any, dim: int, where: str = '',
             if not isinstance(v, bool):
                 raise FaultSpecError(f'{where}relative must be true or false, got {v!r}')
             params[k] = v
+        elif k in ('times', 'values'):
+            params[k] = _samples_param(k, v, len(comps), where, limit)
         elif k == 'seed':
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise FaultSpecError(f'{where}seed must be a non-negative integer, got {v!r}')
@@ -255,6 +266,13 @@ def make_fault(spec: Any, dim: int, where: str = '',
                 params[k] = _num(k, v, where, limit)
         else:
             params[k] = _num(k, v, where, limit)
+    if prof == 'samples':
+        tt, vv = params['times'], params['values']
+        if vv.shape[0] != tt.size:
+            raise FaultSpecError(f'{where}values has {vv.shape[0]} rows but times has '
+                                 f'{tt.size} entries')
+        if vv.shape[1] == 1 and len(comps) > 1:
+            params['values'] = np.repeat(vv, len(comps), axis=1)
     if prof == 'noise' and np.any(np.asarray(params['std']) < 0):
         raise FaultSpecError(f'{where}std must be >= 0')
     if prof == 'loss_of_effectiveness':
@@ -262,6 +280,36 @@ def make_fault(spec: Any, dim: int, where: str = '',
         if np.any(e < 0) or np.any(e > 1):
             raise FaultSpecError(f'{where}effectiveness must lie in [0, 1], got {e.tolist()}')
     return Fault(prof, tuple(comps), params, onset, duration, dim)
+
+
+def _samples_param(k: str, v: Any, ncomp: int, where: str, limit: float) -> np.ndarray:
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise FaultSpecError(f'{where}{k} must be a list of numbers') from None
+    if not a.size or not np.all(np.isfinite(a)):
+        raise FaultSpecError(f'{where}{k} must be a non-empty list of finite numbers')
+    if k == 'values' and np.max(np.abs(a)) > limit:
+        raise FaultSpecError(f'{where}values must not exceed {limit:g} in magnitude')
+    if k == 'times':
+        if a.ndim != 1 or a[0] < 0 or np.any(np.diff(a) <= 0):
+            raise FaultSpecError(f'{where}times must be >= 0 and strictly increasing')
+        return a
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[1] not in (1, ncomp):
+        raise FaultSpecError(f'{where}values rows must have 1 or {ncomp} entries (one per '
+                             'selected component)')
+    return a
+
+
+def agent_noise_seed(seed: int, agent: int) -> int:
+    """The seed of agent ``agent``'s own noise stream, derived from the entry's ``seed``.
+
+    ``numpy.random.SeedSequence([seed, agent])``: distinct, independent streams per agent,
+    identical in every process that reads the same scenario.
+    """
+    return int(np.random.SeedSequence([int(seed), int(agent)]).generate_state(1)[0])
 
 
 def resolve_components(v: Any, names: Sequence[str], none_is_all: bool = False) -> Any:

@@ -19,7 +19,8 @@ import numpy as np
 from .design import DesignSettings, HINF_METHODS
 from .discretization import DEFAULT_SCHEME, check_scheme
 from .errors import GraphError, ScenarioError
-from .faults import CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
+from .faults import (CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, agent_noise_seed, make_fault,
+                     resolve_components)
 from .graph import GENERATORS, Graph, MAX_FOLLOWERS, generate_graph, make_graph
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
@@ -389,6 +390,11 @@ def _faults(lst, plant, N, value_limit=None):
         e = _mapping(e, key)
         e = dict(e)
         agents = _agents(e.pop('agents', 'all'), f'{key}.agents', N)
+        shared = e.pop('shared', False)
+        if not isinstance(shared, bool):
+            raise ScenarioError(f'{key}.shared', f'must be true or false, got {shared!r}')
+        if shared and e.get('profile') != 'noise':
+            raise ScenarioError(f'{key}.shared', 'only a noise fault has a stream to share')
         channel = e.pop('channel', None)
         if channel not in CHANNELS:
             raise ScenarioError(f'{key}.channel', f'must be one of {CHANNELS}, got {channel!r}')
@@ -401,7 +407,12 @@ def _faults(lst, plant, N, value_limit=None):
             raise ScenarioError(key, str(exc)) from None
         spec = f.to_dict()
         for a in agents:
-            out.append(FaultEntry(a, channel, spec))
+            if spec['profile'] == 'noise' and not shared:
+                # every agent its own stream (shared: true gives all the entry's one seed)
+                out.append(FaultEntry(a, channel, dict(spec, seed=agent_noise_seed(
+                    spec['seed'], a))))
+            else:
+                out.append(FaultEntry(a, channel, spec))
     return tuple(out)
 
 
