@@ -317,3 +317,13 @@ def test_samples_profile_interpolates_linearly_and_holds_the_last_value():
 def test_bad_samples_specs(spec, msg):
     with pytest.raises(FaultSpecError, match=msg):
         make_fault(dict(spec, profile='samples', components=[0, 1]), 2)
+
+
+def test_samples_series_equals_the_step_by_step_values():
+    f = make_fault({'profile': 'samples', 'times': [0.0, 0.3, 1.1, 2.0],
+                    'values': [[0.0, 1.0], [2.0, 1.5], [2.0, -3.0], [0.1, 0.2]],
+                    'components': [0, 2], 'onset': 0.25, 'duration': 2.0}, 3)
+    t = np.arange(0, 3.0, 0.001)
+    series = f.dense_series(t)
+    step = np.array([f.dense(tk, None) if f.active(tk) else np.zeros(3) for tk in t])
+    np.testing.assert_array_equal(series, step)

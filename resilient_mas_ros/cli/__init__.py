@@ -13,6 +13,8 @@ from ..core.errors import ResilientMasError
 SUBCOMMAND_MODULES = (      # one module per verb, in the order ``--help`` lists them
     'resilient_mas_ros.cli.design',
     'resilient_mas_ros.cli.simulate',
+    'resilient_mas_ros.cli.certify',    # measured L2 ratio against the H-infinity certificate
+    'resilient_mas_ros.cli.sweep',      # parameter studies (resilient_mas_ros.study)
     'resilient_mas_ros.cli.inject',
     'resilient_mas_ros.cli.report',     # from recordings
     'resilient_mas_ros.cli.plot',       # from recordings

@@ -18,8 +18,13 @@ def register(sub):
     p.set_defaults(func=cmd_design)
 
 
-def design_summary(d):
-    """JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints)."""
+def design_summary(d, scenario=None):
+    """JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints).
+
+    With ``scenario``, also the H-infinity norms of the fault channels per unit of |d|.
+    """
+    from ..core.l2gain import CHANNELS, STATEMENT, channel_gain
+
     cert = d.hinf_certificate
     out = {
         'K': d.K.tolist(), 'c': d.c, 'c_min': d.c_min, 'F_o': d.F_o.tolist(),
@@ -34,7 +39,13 @@ def design_summary(d):
         'a_s': d.a_s, 'a_d': d.a_d,
         'P_s': d.P_s.tolist(), 'P_F2': None if d.P_F2 is None else d.P_F2.tolist(),
         'residuals': d.residuals, 'fingerprint': d.fingerprint,
+        'hinf_statement': None if cert is None else STATEMENT,
     }
+    if scenario is not None and d.F1 is not None:
+        st, p = scenario.design, scenario.plant
+        out['hinf_channel_norms'] = {
+            ch: channel_gain(p.A, p.B, d.F1, d.F2, st.Qbar, st.Rbar, ch)['norm']
+            for ch in CHANNELS}
     return out
 
 
@@ -48,7 +59,7 @@ def cmd_design(args):
     d = compute_design(sc.plant, sc.graph, sc.design, progress=_design_progress())
     if args.write_gains:
         save_design(d, args.write_gains)
-    s = design_summary(d)
+    s = design_summary(d, sc)
     if args.json:
         print(json.dumps(s))
         return 0
@@ -66,6 +77,12 @@ def cmd_design(args):
     print(f'  A_F1 max Re eig = {c.max_real_eig:.4f}; Lemma 1 verified at gamma = {c.gamma:.4f}: '
           f'residual (20) {c.residual_20:.1e}, (21) {c.residual_21:.1e}, min eig P '
           f'{c.p_min_eig:.3g}')
+    print('  What gamma bounds: ' + s['hinf_statement'])
+    norms = s['hinf_channel_norms']
+    print('  Fault channels of (29), H-infinity norm per unit of |d| (at most gamma): '
+          f'sensor (d = [I; I] d(delta_s)/dt) {norms["sensor"]:.4f}, actuator '
+          f'(d = [B; 0] delta_a) {norms["actuator"]:.4f}, both {norms["both"]:.4f}; '
+          'measure them with resilient-mas certify')
     return 0
 
 

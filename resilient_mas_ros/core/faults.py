@@ -131,7 +131,14 @@ class Fault:
             return (p['effectiveness'] - 1.0) * y[self.idx]
         if prof == 'samples':
             tt, vv = p['times'], p['values']
-            return np.array([np.interp(t - self.onset, tt, vv[:, j]) for j in range(vv.shape[1])])
+            s = t - self.onset
+            k = int(np.searchsorted(tt, s, side='right'))
+            if k == 0:
+                return vv[0]
+            if k == tt.size:
+                return vv[-1]
+            a = (s - tt[k - 1]) / (tt[k] - tt[k - 1])
+            return (1.0 - a) * vv[k - 1] + a * vv[k]
         if prof == 'noise':
             if self._rng is None:
                 self._rng = np.random.default_rng(int(p['seed']))
@@ -155,6 +162,15 @@ class Fault:
         elif prof == 'ramp':
             v = np.multiply.outer(t - self.onset, p['slope'])
             v = p['offset'] + v
+        elif prof == 'samples':
+            tt, vv = p['times'], p['values']
+            s = t - self.onset
+            k = np.searchsorted(tt, s, side='right')
+            inner = (k > 0) & (k < tt.size)
+            v = np.where((k == 0)[:, None], vv[0], vv[-1])
+            ki = k[inner]
+            a = (s[inner] - tt[ki - 1]) / (tt[ki] - tt[ki - 1])
+            v[inner] = (1.0 - a)[:, None] * vv[ki - 1] + a[:, None] * vv[ki]
         else:
             tt = t - self.onset if p['relative'] else t
             v = p['offset'] + np.multiply.outer(np.sin(p['frequency'] * tt + p['phase']),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from typing import TYPE_CHECKING, Any, Callable, Dict, Optional
+from typing import TYPE_CHECKING, Any, Callable, Dict, Optional, Tuple
 
 import numpy as np
 from scipy import sparse
@@ -32,6 +32,7 @@ class SimResult:
     u, ubar, delta_a : (N, T, m)   (the last sample repeats the last step's values)
     estimates : dict label -> (N, T, n)
     index : (T,)
+    protocol_state : (N, T, nz)   every protocol state (blocks ``protocol_blocks``, each n)
     """
 
     protocol: str
@@ -47,6 +48,8 @@ class SimResult:
     index: np.ndarray
     index_components: tuple
     meta: dict = field(default_factory=dict)
+    protocol_state: Optional[np.ndarray] = None
+    protocol_blocks: Tuple[str, ...] = ()
 
     def statistics(self) -> dict:
         """Index statistics and per-agent tracking errors as a JSON-ready dict."""
@@ -147,7 +150,8 @@ def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
     return SimResult(protocol, t, x0, x, xbar, ds, u, ub, da, est, idx,
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
-                           'seed': scenario.seed})
+                           'seed': scenario.seed},
+                     protocol_state=zz, protocol_blocks=agents[0].protocol.state_blocks)
 
 
 def _fault_groups(channels):
@@ -279,7 +283,8 @@ def _simulate_batched(scenario, design, protocol, dt, steps, progress):
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
                            'seed': scenario.seed,
-                           'engine': 'batched', 'batched_path': 'general'})
+                           'engine': 'batched', 'batched_path': 'general'},
+                     protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
 def _series(channels, t, dim):
@@ -382,7 +387,8 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
                            'seed': scenario.seed,
-                           'engine': 'batched', 'batched_path': 'linear'})
+                           'engine': 'batched', 'batched_path': 'linear'},
+                     protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
 def _agent_major(a, N, block=512):

@@ -26,9 +26,10 @@ from .mcap_io import (cdr_joint_state, cdr_string, DESIGN_ATTACHMENT, RecordingE
 class RunSeries:
     """Series of one recorded run, shaped like a SimResult: N followers, T steps, n states.
 
-    ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``delta_s`` (N, T, n)
-    and ``delta_a`` (N, T, m) applied faults, ``estimates`` label -> (N, T, n); NaN where a
-    sample is missing. ``index`` (T,) on the steps where all agents are present.
+    ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``shared`` the shared
+    vectors (xhat for Theorems 2-4), ``delta_s`` (N, T, n) and ``delta_a`` (N, T, m) applied
+    faults, ``estimates`` label -> (N, T, n); NaN where a sample is missing. ``index`` (T,)
+    on the steps where all agents are present.
     """
 
     path: str
@@ -54,6 +55,7 @@ class RunSeries:
     design: dict = None
     fault_sets: dict = field(default_factory=dict)     # agent -> list of (log_time, set)
     events: list = field(default_factory=list)
+    shared: np.ndarray = None
 
 
 def load_run(path):
@@ -73,10 +75,12 @@ def load_run(path):
     T = steps + 1
     x0 = np.full((T, n), np.nan)
     x, xbar = np.full((N, T, n), np.nan), np.full((N, T, n), np.nan)
+    shared = np.full((N, T, n), np.nan)
     want = {topics.LEADER_STATE: ('x0', 0)}
     for i in range(1, N + 1):
         want[topics.follower_topic(i, topics.EVAL_GROUND_TRUTH)] = ('x', i)
         want[topics.follower_topic(i, topics.MEASURED_STATE)] = ('xbar', i)
+        want[topics.follower_topic(i, topics.SHARED)] = ('shared', i)
         want[topics.follower_topic(i, topics.EVAL_FAULT)] = ('fault', i)
         want[topics.follower_topic(i, topics.EVAL_ESTIMATES)] = ('est', i)
     fault_topics = {topics.follower_topic(i, topics.FAULTS): i for i in range(1, N + 1)}
@@ -104,6 +108,8 @@ def load_run(path):
             x[i - 1, k] = v
         elif kind == 'xbar':
             xbar[i - 1, k] = v
+        elif kind == 'shared':
+            shared[i - 1, k] = v
         elif kind == 'fault':
             fault_names = list(msg.name)
             faults.setdefault(i, {})[k] = v
@@ -136,7 +142,8 @@ def load_run(path):
         index=index, index_components=tuple(comps), state_names=names, input_names=inames,
         complete=bool(reader.complete) and not reader.problem, problem=reader.problem,
         run_info=summ.run_info, scenario_text=scen,
-        design=json.loads(design) if design else None, fault_sets=fault_sets, events=events)
+        design=json.loads(design) if design else None, fault_sets=fault_sets, events=events,
+        shared=shared)
 
 
 def _valid(series):
@@ -187,6 +194,48 @@ def estimate_errors(run):
     return out
 
 
+def hinf_empirical(run):
+    """For a Theorem 2/4 run: the L2 ratio of the run's own fault signals (see core.l2gain).
+
+    ``ratio`` = sqrt(int |w|^2 / int |d|^2) over the run, with w from the recorded errors
+    e = xbar - xhat - delta_hat, delta_tilde = delta_s - delta_hat and d from the applied
+    faults; beside it gamma and the certified bound on sqrt(int |w|^2), which adds the
+    initial-error term x_T(0)^T P x_T(0) (the run does not start from zero error). None for
+    other protocols, or when the recording lacks what is needed (the reason is given).
+    """
+    from ..core import l2gain
+
+    if run.protocol not in l2gain.HINF_PROTOCOLS:
+        return None
+    out = {'statement': l2gain.STATEMENT}
+    d = run.design or {}
+    if d.get('F1') is None or not run.scenario_text or 'delta_s_hat' not in run.estimates:
+        out['unavailable'] = 'the recording lacks the design, the scenario or delta_s_hat'
+        return out
+    from ..core.scenario import parse_scenario
+    try:
+        sc = parse_scenario(yaml.safe_load(run.scenario_text))
+    except ValueError as exc:
+        out['unavailable'] = f'recorded scenario unreadable: {exc}'
+        return out
+    F1, F2 = np.array(d['F1']), np.array(d['F2'])
+    st, B = sc.design, sc.plant.B
+    if run.delta_a.shape[-1] != B.shape[1]:
+        out['unavailable'] = 'applied actuator faults not recorded'
+        return out
+    cert = d.get('hinf_certificate') or {}
+    gamma = cert.get('gamma')
+    Qt = l2gain.performance_weight(F1, F2, st.Qbar, st.Rbar)
+    P = None
+    if gamma:
+        from ..core.design import closed_loop_f1
+        P = l2gain.storage_matrix(closed_loop_f1(sc.plant.A, F1, F2), Qt, gamma)
+    r = l2gain.empirical_ratio(run.t, run.xbar, run.shared, run.estimates['delta_s_hat'],
+                               run.delta_s, run.delta_a, B, Qt, gamma, P)
+    out.update(r, gamma=gamma)
+    return out
+
+
 def fault_onsets(run):
     """Every fault any follower was given during the run (scheduled or live), in order of
     first appearance; ``in_force_at_end`` False for faults cleared or replaced later."""
@@ -225,6 +274,7 @@ def report(run):
     rep['fault_onsets'] = fault_onsets(run)
     rep['live_commands'] = [e for e in run.events if e.get('event') == 'accepted']
     rep['estimates'] = estimate_errors(run)
+    rep['hinf_empirical'] = hinf_empirical(run)
     return rep
 
 
@@ -254,6 +304,15 @@ def print_report(reps, file=None):
                   f'error {rms if rms is None else round(rms, 4)} (truth rms '
                   f'{e["rms_truth_last_third"] and round(e["rms_truth_last_third"], 4)})',
                   file=f)
+        h = r.get('hinf_empirical')
+        if h and 'ratio' in h:
+            print(f'   H-infinity, this run\'s own faults: ||w|| / ||d|| = {h["ratio"]:.4f} '
+                  f'(certified gamma {h["gamma"]:.4f}); ||w|| = {h["measured_w"]:.4f} <= bound '
+                  f'{h["bound_w"]:.4f} = sqrt(gamma^2 ||d||^2 + x_T(0)\' P x_T(0)), the run '
+                  'starting from a nonzero error', file=f)
+            print(f'   (what gamma bounds: {h["statement"]})', file=f)
+        elif h:
+            print(f'   H-infinity check unavailable: {h["unavailable"]}', file=f)
     if len(reps) > 1:
         base = [r for r in reps if r['protocol'] == 'standard']
         for r in reps:
