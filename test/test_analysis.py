@@ -69,6 +69,51 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
     assert abs(summary['index_mean_last_third'] - th3['index_mean_last_third']) <= 1e-9
 
 
+def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
+    """A recorded Theorem 4 run (lockstep, 2 s): the report's empirical L2 ratio is the one
+    computed from the in-process run (lockstep is bit-identical), below the certified bound."""
+    import os
+    from types import SimpleNamespace
+
+    import yaml
+
+    from conftest import _next_domain
+    from resilient_mas_ros.core import l2gain
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+    from resilient_mas_ros.recording.analysis import hinf_empirical, load_run
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    res = subprocess.run(
+        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
+         '--mode', 'lockstep', '--duration', '2', '--json', '--domain', str(_next_domain()),
+         '--out', str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
+        timeout=360)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    rep = _cli('report', tmp_path / 'paper_theorem4_theorem4.mcap', '--json')
+    assert rep.returncode == 0, rep.stderr
+    h = json.loads(rep.stdout)['runs'][0]['hinf_empirical']
+    assert h['statement'] == l2gain.STATEMENT
+    assert h['measured_w'] <= h['bound_w'], h
+    sc = load_scenario(ROOT / 'config/paper_theorem4.yaml').with_overrides(duration=2.0)
+    d = design_for(sc)
+    r = simulate(sc, d)
+    xbar, xhat, dhat, ds, da = l2gain.run_signals(r, sc.plant.B)
+    # the recording has no applied-fault sample at the last step (no input is applied there)
+    rec = load_run(tmp_path / 'paper_theorem4_theorem4.mcap')
+    assert np.isnan(rec.delta_a[:, -1]).all() and not np.isnan(rec.delta_a[:, :-1]).any()
+    ds = np.where(np.isnan(rec.delta_s), np.nan, ds)
+    da = np.where(np.isnan(rec.delta_a), np.nan, da)
+    ref = hinf_empirical(SimpleNamespace(
+        protocol='theorem4', design=d.to_dict(), scenario_text=yaml.safe_dump(sc.raw), t=r.t,
+        xbar=xbar, shared=xhat, estimates={'delta_s_hat': dhat}, delta_s=ds, delta_a=da))
+    for key in ('ratio', 'energy_w', 'energy_d', 'bound_w'):
+        assert h[key] == pytest.approx(ref[key], rel=1e-9), (key, h[key], ref[key])
+    text = _cli('report', tmp_path / 'paper_theorem4_theorem4.mcap')
+    assert "H-infinity, this run's own faults: ||w|| / ||d|| = " in text.stdout, text.stdout
+
+
 def test_plot_from_recording(recorded_run, tmp_path):
     out, _ = recorded_run
     res = _cli('plot', out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap',
