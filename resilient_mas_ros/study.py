@@ -348,10 +348,13 @@ def box_plot(rows, paths, metric, path, title=''):
                  and r.get(metric) is not None] for c in combos]
         pos = [i + (j - (len(protos) - 1) / 2) * width for i in range(len(combos))]
         bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
-                        manage_ticks=False)
+                        manage_ticks=False, showfliers=False)
         for b in bp['boxes']:
             b.set_facecolor(colors[j % len(colors)])
             b.set_alpha(0.6)
+        for x, vals in zip(pos, data):                      # every run, as a dot
+            ax.plot([x] * len(vals), vals, 'o', ms=3, color=colors[j % len(colors)],
+                    markeredgecolor='k', markeredgewidth=0.4)
         ax.plot([], [], 's', color=colors[j % len(colors)], label=p)
     ax.set_xticks(range(len(combos)))
     ax.set_xticklabels([labels[c] for c in combos], fontsize=8)

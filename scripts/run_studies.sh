@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate the figures of the README section "Where the proposed protocols lose":
-# five modest sweeps (30 s runs at 1 ms, seeds 1-4) into docs/studies/<study>/.
+# five modest sweeps (30 s runs at 1 ms, the ramp 120 s at 10 ms; seeds 1-4) into docs/studies/<study>/.
 #   scripts/run_studies.sh [--jobs N] [--seeds S] [--out DIR]   (defaults: 2, 1-4, docs/studies)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -27,9 +27,9 @@ sweep config/studies/actuator_loe.yaml --set faults.0.effectiveness=1.0,0.5,0.2,
 sweep config/studies/sensor_noise.yaml --set faults.0.std=0.01,0.05,0.2 \
   --protocols theorem1,theorem2,theorem3,standard --title 'sensor noise (std)' \
   --out "$OUT/sensor_noise"
-sweep config/paper_theorem2.yaml --set faults.0.slope=0.05,0.2 \
+sweep config/paper_theorem2.yaml --set faults.0.slope=0.05,0.2 --duration 120 --dt 0.01 \
   --protocols theorem1,theorem3,theorem2,standard \
-  --title 'unbounded sensor ramp: Theorems 1/3 outside their assumptions' \
+  --title 'unbounded sensor ramp, 120 s: Theorems 1/3 outside their assumptions' \
   --out "$OUT/ramp_adaptive"
 sweep config/studies/sensor_bias.yaml --set faults.0.value=0.1,0.5,1.0 \
   --protocols theorem3,theorem2,standard --title 'constant sensor bias' \
