@@ -26,6 +26,10 @@ engine, the batched engine and the ROS nodes all step the same two matrices.
     ``w(t_k + s) = (I_3 (x) e^{A s}) w[k]`` (exact for the leader, ignores the input for the
     measurement and the neighbors); kept for comparison.
 """
+from __future__ import annotations
+
+from typing import Tuple
+
 import numpy as np
 from scipy.linalg import expm
 
@@ -36,14 +40,15 @@ SCHEMES = ('innovation_hold', 'zoh', 'predictor')
 DEFAULT_SCHEME = 'innovation_hold'
 
 
-def check_scheme(scheme, key='simulation.discretization'):
+def check_scheme(scheme: str, key: str = 'simulation.discretization') -> str:
     """Return ``scheme`` if known, else raise :class:`ScenarioError` naming ``key``."""
     if scheme not in SCHEMES:
         raise ScenarioError(key, f'must be one of {SCHEMES}, got {scheme!r}')
     return scheme
 
 
-def discretize(scheme, Az, Bw, Am, A, dt):
+def discretize(scheme: str, Az: np.ndarray, Bw: np.ndarray, Am: np.ndarray, A: np.ndarray,
+               dt: float) -> Tuple[np.ndarray, np.ndarray]:
     """``(Phi, Gamma)`` of ``z' = Az z + Bw w`` over ``dt`` under ``scheme``.
 
     Parameters

@@ -19,13 +19,21 @@ gamma), its peak frequency and direction; :func:`worst_input` builds that input,
 :func:`empirical_ratio` measures ``sqrt(int |w|^2 / int |d|^2)`` from sampled signals (used by
 ``resilient-mas certify`` and by the report of a recording).
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Any, Dict, Optional, Tuple
 
 import numpy as np
 from scipy.linalg import orth, solve_continuous_are
 from scipy.optimize import minimize_scalar
 
 from .design import closed_loop_f1, hinf_norm
+
+if TYPE_CHECKING:
+    from .design import Design
+    from .scenario import Scenario
+    from .simulator import SimResult
 
 STATEMENT = (
     'gamma bounds, per follower and from zero initial error, the L2 gain from the disturbance '
@@ -39,7 +47,8 @@ CHANNELS = ('sensor', 'actuator', 'both')
 HINF_PROTOCOLS = ('theorem2', 'theorem4')
 
 
-def performance_weight(F1, F2, Qbar, Rbar):
+def performance_weight(F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray,
+                       Rbar: np.ndarray) -> np.ndarray:
     """``Qt`` with ``|w|^2 = x_T^T Qt x_T`` (``Qbar + Cbar^T Kbar^T Rbar Kbar Cbar``)."""
     n = F1.shape[0]
     Kbar = np.vstack([F2, -F1])
@@ -48,14 +57,14 @@ def performance_weight(F1, F2, Qbar, Rbar):
     return 0.5 * (Qt + Qt.T)
 
 
-def storage_matrix(Acl, Qt, gamma):
+def storage_matrix(Acl: np.ndarray, Qt: np.ndarray, gamma: float) -> np.ndarray:
     """Stabilizing solution P of ``Acl^T P + P Acl + Qt + P P / gamma^2 = 0`` (Dbar = I)."""
     m = Acl.shape[0]
     P = solve_continuous_are(Acl, np.eye(m), Qt, -gamma ** 2 * np.eye(m))
     return 0.5 * (P + P.T)
 
 
-def channel_matrix(channel, B):
+def channel_matrix(channel: str, B: np.ndarray) -> np.ndarray:
     """``D`` with ``d = D p``: the physical input p of a channel enters eq. (29) through D."""
     n, m = B.shape
     I, Z = np.eye(n), np.zeros((n, m))
@@ -68,12 +77,13 @@ def channel_matrix(channel, B):
     raise ValueError(f'channel must be one of {CHANNELS}, got {channel!r}')
 
 
-def _sigma(Acl, Cz, Q, w):
+def _sigma(Acl: np.ndarray, Cz: np.ndarray, Q: np.ndarray, w: float) -> Any:
     G = Cz @ np.linalg.solve(1j * w * np.eye(Acl.shape[0]) - Acl, Q)
     return np.linalg.svd(G)
 
 
-def channel_gain(A, B, F1, F2, Qbar, Rbar, channel):
+def channel_gain(A: np.ndarray, B: np.ndarray, F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray,
+                 Rbar: np.ndarray, channel: str) -> Dict[str, Any]:
     """H-infinity norm of a channel per unit of ``|d|``, with its peak frequency and direction.
 
     Returns a dict: ``norm`` (Hamiltonian bisection), ``peak_frequency`` (rad/s, from a grid
@@ -104,7 +114,7 @@ def channel_gain(A, B, F1, F2, Qbar, Rbar, channel):
             'peak_sigma': s_pk, 'd_direction': Q @ v}
 
 
-def tukey_window(t, length, rise):
+def tukey_window(t: np.ndarray, length: float, rise: float) -> np.ndarray:
     """1 on ``[rise, length - rise]``, raised-cosine ramps of ``rise`` s, 0 outside [0, length]."""
     t = np.asarray(t, dtype=float)
     w = np.ones_like(t)
@@ -116,7 +126,8 @@ def tukey_window(t, length, rise):
     return w
 
 
-def worst_input(gain, B, t, length, rise, amplitude=0.2):
+def worst_input(gain: Dict[str, Any], B: np.ndarray, t: np.ndarray, length: float, rise: float,
+                amplitude: float = 0.2) -> Tuple[np.ndarray, np.ndarray]:
     """Sampled fault signals realizing the channel's worst direction at its peak frequency.
 
     ``d(t) = amplitude * window(t) * Re(v e^{j w t})`` in the peak direction ``v``; returns
@@ -143,7 +154,10 @@ def worst_input(gain, B, t, length, rise, amplitude=0.2):
     return ds, da
 
 
-def empirical_ratio(t, xbar, xhat, delta_hat, delta_s, delta_a, B, Qt, gamma=None, P=None):
+def empirical_ratio(t: np.ndarray, xbar: np.ndarray, xhat: np.ndarray, delta_hat: np.ndarray,
+                    delta_s: np.ndarray, delta_a: np.ndarray, B: np.ndarray, Qt: np.ndarray,
+                    gamma: Optional[float] = None,
+                    P: Optional[np.ndarray] = None) -> Dict[str, Any]:
     """Measured L2 ratio of a run's own signals; arrays (N, T, n) / (N, T, m), t (T,).
 
     ``d`` on each interval [t_k, t_k+1] from the samples: ``(delta_s[k+1] - delta_s[k]) / dt``
@@ -179,18 +193,21 @@ def empirical_ratio(t, xbar, xhat, delta_hat, delta_s, delta_a, B, Qt, gamma=Non
     return out
 
 
-def run_signals(res, B):
+def run_signals(res: SimResult, B: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                        np.ndarray, np.ndarray]:
     """``(xbar, xhat, delta_hat, delta_s, delta_a)`` of a Theorem 2/4 :class:`SimResult`."""
     n = B.shape[0]
     blocks = list(res.protocol_blocks)
     z = res.protocol_state
+    assert z is not None, 'the result holds no protocol states'
     xhat = z[:, :, blocks.index('xhat') * n:(blocks.index('xhat') + 1) * n]
     dhat = z[:, :, blocks.index('delta_hat') * n:(blocks.index('delta_hat') + 1) * n]
     return res.xbar, xhat, dhat, res.delta_s, res.delta_a
 
 
-def certify(scenario, design, channel=None, length=60.0, rise=10.0, tail=30.0,
-            progress=None):
+def certify(scenario: Scenario, design: Design, channel: Optional[str] = None,
+            length: float = 60.0, rise: float = 10.0, tail: float = 30.0,
+            progress: Any = None) -> Dict[str, Any]:
     """Drive the sampled closed loop (the in-process simulator, every follower) with the
     worst-direction input of ``channel`` and measure the L2 ratio it achieves.
 
@@ -212,10 +229,12 @@ def certify(scenario, design, channel=None, length=60.0, rise=10.0, tail=30.0,
     if not 0 < 2 * rise <= length:
         raise ValueError(f'need 0 < 2 rise <= length, got rise {rise}, length {length}')
     design.require_hinf(protocol)
+    F1, F2, cert = design.F1, design.F2, design.hinf_certificate
+    assert F1 is not None and F2 is not None and cert is not None    # require_hinf checked it
     plant, st = scenario.plant, scenario.design
     A, B = plant.A, plant.B
     n, m, N = plant.n, plant.m, scenario.num_followers
-    gain = channel_gain(A, B, design.F1, design.F2, st.Qbar, st.Rbar, channel)
+    gain = channel_gain(A, B, F1, F2, st.Qbar, st.Rbar, channel)
     dt = scenario.dt
     K = int(round((length + tail) / dt))
     t = np.arange(K + 1) * dt
@@ -231,8 +250,7 @@ def certify(scenario, design, channel=None, length=60.0, rise=10.0, tail=30.0,
     raw['simulation'] = dict(raw.get('simulation') or {}, duration=K * dt)
     sc = parse_scenario(raw, scenario.source)
     res = simulate(sc, design, progress=progress)
-    Qt = performance_weight(design.F1, design.F2, st.Qbar, st.Rbar)
-    cert = design.hinf_certificate
+    Qt = performance_weight(F1, F2, st.Qbar, st.Rbar)
     meas = empirical_ratio(res.t, *run_signals(res, B), B, Qt)
     return {'scenario': scenario.name, 'protocol': protocol, 'channel': channel,
             'dt': dt, 'window_length': length, 'window_rise': rise, 'tail': tail,
