@@ -166,7 +166,17 @@ def test_realtime_on_sim_time_follows_clock(procs, tmp_path, ros_env):
     d = np.load(traj)
     assert bool(d['completed']) and d['x'].shape[0] == 601
     assert int(d['start_ns']) > 1000 * 10**9, 'the start did not come from /clock'
-    ticks = np.diff(d['tick_ns'])
-    assert np.median(ticks) == 10_000_000, 'ticks are not 10 ms apart on the sim clock'
-    # ticks follow /clock (on 2 loaded cores a late tick catches up, so only most are single)
-    assert np.mean(d['tick_steps'] == 1) > 0.5, 'the timer did not tick with /clock'
+    # Everything below is exact (counts, stamps, orderings), never a wall-clock duration:
+    # the clock readings of the ticks are /clock values (whole ms from 1000 s; a wall-clock
+    # reading is not), the start was taken on that clock, and every tick did exactly the steps
+    # that were due at its reading, so the run is paced by /clock and nothing else.
+    tick_ns, steps = d['tick_ns'].astype(np.int64), d['tick_steps'].astype(np.int64)
+    start, dt, K = int(d['start_ns']), int(d['dt_ns']), 600
+    assert dt == 10_000_000
+    assert start % 10**6 == 0, f'start {start} ns is not a /clock value'
+    assert len(tick_ns) > 0 and np.all(tick_ns % 10**6 == 0), 'ticks read a clock not /clock'
+    assert np.all(np.diff(tick_ns) > 0), 'tick clock readings do not increase'
+    assert np.all(steps >= 1) and int(steps.sum()) == K, (int(steps.sum()), K)
+    due = np.minimum((tick_ns - start) // dt + 1, K)
+    assert np.array_equal(np.cumsum(steps), due), 'a tick did other steps than were due'
+    assert tick_ns[-1] >= start + (K - 1) * dt

@@ -124,7 +124,8 @@ def test_write_then_read(ros_env, tmp_path):
 
 
 def test_no_loss_at_5000_per_second(ros_env, tmp_path):
-    """50,000 JointState in 10 s from a reliable publisher: the file holds every one."""
+    """50,000 JointState paced at 5,000/s from a reliable publisher: the file holds every one
+    (the rate reached is measured by benchmarks/bench_recorder.py, not asserted here)."""
     out = tmp_path / 'load.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -132,15 +133,13 @@ def test_no_loss_at_5000_per_second(ros_env, tmp_path):
         procs.start('pub', publisher_cmd(js='/load/js', js_rate=5000, js_count=50000, burst=50,
                                          wait_timeout=30))
         wait_exit(procs, 'pub', 90)
-        counts, elapsed = sent_counts(procs, 'pub', with_elapsed=True)
-        sent = counts['/load/js']
+        sent = sent_counts(procs, 'pub')['/load/js']
         procs.signal('rec', signal.SIGINT)
         wait_exit(procs, 'rec', 60)
     finally:
         procs.stop_all()
     assert sent == 50000
-    # the rate was really 5,000/s (publishing and acknowledgement within ~10 s)
-    assert elapsed <= 11.5, f'the publisher needed {elapsed:.1f} s: not 5,000 msg/s'
+    # the rate the publisher reached is a timing figure: benchmarks/bench_recorder.py
     summary = RecordingReader(out).summary()
     assert summary.complete
     assert summary.topics['/load/js'].count == sent, 'recorder lost messages'

@@ -87,7 +87,7 @@ def spin_until(spin, pred, timeout, what):
 @pytest.mark.ros
 def test_round_trip_record_replay_record(ros_env, tmp_path):
     """record -> replay --prefix /replay while recording the replay -> same payloads, in
-    the same order per topic, spread over about the original time."""
+    the same order per topic (the pacing is checked on a fake clock below, not on the wall)."""
     first, second = tmp_path / 'first.mcap', tmp_path / 'second.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -114,9 +114,59 @@ def test_round_trip_record_replay_record(ros_env, tmp_path):
     assert set(b) == {'/replay/rt/js', '/replay/rt/ev'}
     for topic in ('/rt/js', '/rt/ev'):
         assert [d for _, _, d in b['/replay' + topic]] == [d for _, _, d in a[topic]], topic
-    span_a = a['/rt/js'][-1][0] - a['/rt/js'][0][0]
-    span_b = b['/replay/rt/js'][-1][0] - b['/replay/rt/js'][0][0]
-    assert span_b > 0.5 * span_a, 'replay did not keep the recorded timing'
+
+
+def test_play_paces_messages_by_the_timeline():
+    """The replay loop on a fake clock: every message is published at (never before) the
+    moment its timeline says, in file order, with /clock ticks at the asked period between."""
+    from types import SimpleNamespace
+
+    from resilient_mas_ros.nodes import replay as rp
+    from resilient_mas_ros.recording.mcap_io import RecordedMessage
+    from resilient_mas_ros.recording.playback import Timeline
+
+    now = [100.0]
+    published, ticks = [], []
+    msgs = [RecordedMessage('/a' if k % 3 else '/b', JS, T0 + k * 37_000_000, 0, k, bytes([k]))
+            for k in range(30)]
+
+    class Pub:
+        def __init__(self, topic):
+            self.topic = topic
+
+        def publish(self, data):
+            published.append((now[0], self.topic, data))
+
+    fake = SimpleNamespace(pubs={'/a': Pub('/a'), '/b': Pub('/b')},
+                           clock_pub=SimpleNamespace(publish=lambda m: None),
+                           clock_period=0.05)
+    fake._publish_clock = lambda ns: ticks.append((now[0], ns))
+    fake._wait_until = lambda *a: rp.ReplayNode._wait_until(fake, *a)
+    reader = SimpleNamespace(messages=lambda topics: iter(msgs))
+
+    def monotonic():   # the fake clock: every reading costs 1 us (a busy wait ends)
+        now[0] += 1e-6
+        return now[0]
+
+    def sleep(s):
+        now[0] += s
+
+    orig = rp.time.monotonic, rp.time.sleep
+    rp.time.monotonic, rp.time.sleep = monotonic, sleep
+    try:
+        tl = Timeline(T0, start_offset=0.1, rate=2.0)
+        counts = rp.ReplayNode.play(fake, reader, tl, loop=False)
+    finally:
+        rp.time.monotonic, rp.time.sleep = orig
+    played = [m for m in msgs if m.log_time >= T0 + 100_000_000]
+    assert [d for _, _, d in published] == [m.data for m in played]
+    assert sum(counts.values()) == len(played)
+    for (w, topic, _), m in zip(published, played):
+        due = 100.0 + tl.due(m.log_time)
+        assert topic == m.topic and due <= w <= due + rp.MIN_SLEEP + 1e-5, (w, due)
+    assert [ns for _, ns in ticks] == sorted(ns for _, ns in ticks)
+    gaps = np.diff([w for w, _ in ticks])
+    assert len(ticks) >= int(tl.due(played[-1].log_time) / 0.05) and np.all(gaps >= 0.05), gaps
 
 
 @pytest.mark.ros

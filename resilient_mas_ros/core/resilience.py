@@ -1,0 +1,213 @@
+"""Resilience of the distributed layer, free of ROS: liveness of the inputs and recovery.
+
+A follower in a realtime run steps on its own clock with the latest sample of each input (its
+in-neighbors' shared vectors, the leader's state when pinned). The pieces here decide what it
+does when an input falls silent, and how an agent that was killed resumes:
+
+* :class:`LivenessTracker`: the age of each input's latest sample (its stamp against the
+  follower's own clock), ``stale`` / ``returned`` transitions as events;
+* :class:`LeaderModel`: a pinned follower whose leader is silent propagates the leader with its
+  model ``x0' = A x0`` (exact zero-order hold from the last sample) and resumes on the next one;
+* :func:`advance_open_loop`: the plant of a follower whose controller was down, advanced over
+  the outage with ``u = 0`` plus the actuator fault in force (the robot does not stop);
+* :func:`leader_state_at`: the leader's ``x0[k]`` at any step from the latched start (its
+  trajectory is a known function of time), identical to an uninterrupted leader.
+
+Stamps are integer nanoseconds ``start + k dt`` (the senders' clocks; hosts of a realtime run
+need synchronized clocks anyway, since the start is an absolute time).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plant import DiscretePlant
+
+#: default ``stale_after`` of a realtime run, in steps of the run
+STALE_AFTER_STEPS = 5
+STALE = 'stale'
+RETURNED = 'returned'
+
+
+@dataclass(frozen=True)
+class LivenessEvent:
+    """An input went stale or came back.
+
+    Attributes
+    ----------
+    source : str
+        Who: ``'leader'`` or ``'follower j'``.
+    kind : str
+        :data:`STALE` or :data:`RETURNED`.
+    t_ns : int
+        The follower's clock when it noticed [ns].
+    age_ns : int
+        Age of the source's latest sample then [ns] (``t_ns`` minus its stamp).
+    last_stamp_ns : int or None
+        Stamp of that sample; None when nothing was ever received.
+    """
+
+    source: str
+    kind: str
+    t_ns: int
+    age_ns: int
+    last_stamp_ns: object = None
+
+    def describe(self, start_ns=0):
+        """One line, times in seconds from ``start_ns`` (the run start)."""
+        t = (self.t_ns - start_ns) * 1e-9
+        if self.kind == STALE:
+            last = ('nothing received' if self.last_stamp_ns is None
+                    else f'last sample {(self.last_stamp_ns - start_ns) * 1e-9:.3f} s')
+            return f't={t:.3f} s: {self.source} stale ({last}, {self.age_ns * 1e-9:.3f} s old)'
+        return f't={t:.3f} s: {self.source} returned (sample {self.age_ns * 1e-9:.3f} s old)'
+
+
+class LivenessTracker:
+    """Age of the latest sample of each input against the owner's clock.
+
+    Parameters
+    ----------
+    sources : iterable of str
+        The inputs, e.g. ``['follower 1', 'leader']``.
+    stale_after_ns : int
+        A source whose latest sample is older than this is stale (> 0).
+    since_ns : int
+        Reference for a source never heard from (the run start): it is stale once
+        ``now - since_ns > stale_after_ns``.
+    """
+
+    def __init__(self, sources, stale_after_ns, since_ns):
+        stale_after_ns = int(stale_after_ns)
+        if stale_after_ns <= 0:
+            raise ValueError(f'stale_after must be > 0 ns, got {stale_after_ns}')
+        self.stale_after_ns = stale_after_ns
+        self.since_ns = int(since_ns)
+        self.latest = {s: None for s in sources}
+        self._stale = set()
+
+    def heard(self, source, stamp_ns):
+        """Record a sample of ``source`` stamped ``stamp_ns``; an older one changes nothing."""
+        if source not in self.latest:
+            raise KeyError(f'unknown source {source!r}; known: {sorted(self.latest)}')
+        last = self.latest[source]
+        if last is None or stamp_ns > last:
+            self.latest[source] = int(stamp_ns)
+
+    def age_ns(self, source, now_ns):
+        """Age of ``source``'s latest sample at ``now_ns`` (since ``since_ns`` if none)."""
+        last = self.latest[source]
+        return int(now_ns) - (self.since_ns if last is None else last)
+
+    def is_stale(self, source):
+        """Stale as of the last :meth:`update`."""
+        return source in self._stale
+
+    @property
+    def stale(self):
+        """Sources stale as of the last :meth:`update`, sorted."""
+        return sorted(self._stale)
+
+    def update(self, now_ns):
+        """Re-evaluate every source at ``now_ns``; returns the transitions, in source order."""
+        events = []
+        for s in self.latest:
+            age = self.age_ns(s, now_ns)
+            old = age > self.stale_after_ns
+            if old and s not in self._stale:
+                self._stale.add(s)
+                events.append(LivenessEvent(s, STALE, int(now_ns), age, self.latest[s]))
+            elif not old and s in self._stale:
+                self._stale.discard(s)
+                events.append(LivenessEvent(s, RETURNED, int(now_ns), age, self.latest[s]))
+        return events
+
+
+class LeaderModel:
+    """The leader as a pinned follower knows it: the last sample, propagated by the model.
+
+    The leader is the unforced ``x0' = A x0``; from a sample ``x0[k_s]`` its state at step
+    ``k >= k_s`` is ``Phi^(k - k_s) x0[k_s]`` with ``Phi = e^(A dt)``, computed by the same
+    exact zero-order-hold step the leader itself takes, so a follower that propagates from an
+    exact sample holds the leader's own numbers.
+
+    Parameters
+    ----------
+    plant : Plant
+    dt : float
+        Step [s].
+    """
+
+    def __init__(self, plant, dt):
+        self._plant = DiscretePlant(plant, dt, np.zeros(plant.n))
+        self._zero = np.zeros(plant.m)
+        self.k = None          # step of the state held in self._plant.x
+        self.sample_k = None   # step of the last real sample
+
+    def observe(self, k, x0):
+        """A real sample ``x0[k]`` (shape (n,)); one older than the last is ignored."""
+        if self.sample_k is not None and k < self.sample_k:
+            return
+        self._plant.x = np.array(x0, dtype=float)
+        self.k = self.sample_k = int(k)
+
+    def at(self, k):
+        """``x0[k]`` (n,): the last sample propagated to step ``k`` (>= the sample's step)."""
+        if self.k is None:
+            raise ValueError('no leader sample yet')
+        if k < self.k:
+            raise ValueError(f'step {k} is before the model state at step {self.k}')
+        while self.k < k:
+            self._plant.step(self._zero)
+            self.k += 1
+        return self._plant.x.copy()
+
+    def steps_on_model(self, k):
+        """How many steps past the last real sample step ``k`` is (0: on a sample)."""
+        return 0 if self.sample_k is None else max(0, int(k) - self.sample_k)
+
+
+def advance_open_loop(plant, dt, x, k_from, k_to, actuator):
+    """The plant over a controller outage: ``u = 0``, plus the actuator fault in force.
+
+    Parameters
+    ----------
+    plant : Plant
+    dt : float
+        Step [s] (scenario time of step k is ``k dt``, as :class:`FollowerAgent` computes it).
+    x : array (n,)
+        State at step ``k_from`` (the last one the follower published).
+    k_from, k_to : int
+        Steps, ``k_from <= k_to``.
+    actuator : FaultChannel
+        The actuator faults of this follower; ``ubar[k] = 0 + delta_a(k dt, 0)``.
+
+    Returns
+    -------
+    ndarray (n,)
+        The state at step ``k_to``.
+    """
+    if k_to < k_from:
+        raise ValueError(f'cannot advance backwards from step {k_from} to {k_to}')
+    p = DiscretePlant(plant, dt, x)
+    zero = np.zeros(plant.m)
+    for k in range(int(k_from), int(k_to)):
+        ubar, _ = actuator.apply(k * p.dt, zero)
+        p.step(ubar)
+    return p.x.copy()
+
+
+def leader_state_at(scenario, dt, k):
+    """The leader's ``x0[k]`` (n,) from the scenario's ``x0[0]``: exactly the state an
+    uninterrupted leader holds at step ``k`` (the same steps in the same order)."""
+    from .agents import LeaderAgent
+
+    if k < 0:
+        raise ValueError(f'step must be >= 0, got {k}')
+    agent = LeaderAgent(scenario, dt=dt)
+    for _ in range(int(k)):
+        agent.advance()
+    return agent.x.copy()
+
+
+__all__ = ['LivenessTracker', 'LivenessEvent', 'LeaderModel', 'advance_open_loop',
+           'leader_state_at', 'STALE_AFTER_STEPS', 'STALE', 'RETURNED']

@@ -1,0 +1,150 @@
+"""Liveness tracking, the leader model, open-loop advance over an outage, the restarted leader
+(core.resilience; no ROS)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
+from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.faults import FaultChannel, make_fault
+from resilient_mas_ros.core.plant import two_mass_spring
+from resilient_mas_ros.core.resilience import (advance_open_loop, leader_state_at, LeaderModel,
+                                               LivenessTracker, RETURNED, STALE)
+from resilient_mas_ros.core.scenario import load_scenario
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+MS = 10**6
+
+
+def test_liveness_transitions_are_events_once_each():
+    tr = LivenessTracker(['follower 1', 'leader'], stale_after_ns=50 * MS, since_ns=1000 * MS)
+    assert tr.update(1040 * MS) == [] and tr.stale == []
+    tr.heard('follower 1', 1040 * MS)
+    # the leader was never heard from: stale 50 ms after the start, once
+    ev = tr.update(1051 * MS)
+    assert [(e.source, e.kind, e.age_ns, e.last_stamp_ns) for e in ev] == \
+        [('leader', STALE, 51 * MS, None)]
+    assert tr.update(1060 * MS) == [] and tr.is_stale('leader')
+    # follower 1: exactly stale_after old is still fresh, one ns more is stale
+    assert tr.update(1090 * MS) == []
+    ev = tr.update(1090 * MS + 1)
+    assert [(e.source, e.kind) for e in ev] == [('follower 1', STALE)]
+    assert ev[0].age_ns == 50 * MS + 1 and ev[0].last_stamp_ns == 1040 * MS
+    # an older sample changes nothing; a fresh one makes it return at the next update
+    tr.heard('follower 1', 1000 * MS)
+    assert tr.update(1100 * MS) == []
+    tr.heard('follower 1', 1095 * MS)
+    tr.heard('leader', 1099 * MS)
+    ev = tr.update(1100 * MS)
+    assert [(e.source, e.kind, e.age_ns) for e in ev] == \
+        [('follower 1', RETURNED, 5 * MS), ('leader', RETURNED, 1 * MS)]
+    assert tr.stale == []
+    # a sample that arrives already older than stale_after does not make it return
+    ev = tr.update(1200 * MS)
+    assert [(e.source, e.kind) for e in ev] == [('follower 1', STALE), ('leader', STALE)]
+    assert ev[0].describe(start_ns=1000 * MS) == \
+        't=0.200 s: follower 1 stale (last sample 0.095 s, 0.105 s old)'
+    tr.heard('leader', 1140 * MS)
+    assert tr.update(1200 * MS) == [] and tr.is_stale('leader')
+    assert tr.age_ns('leader', 1200 * MS) == 60 * MS
+    tr.heard('leader', 1290 * MS)
+    ev = tr.update(1300 * MS)
+    assert ev[0].describe(start_ns=1000 * MS) == 't=0.300 s: leader returned (sample 0.010 s old)'
+
+
+def test_liveness_rejects_bad_input():
+    with pytest.raises(ValueError, match='stale_after'):
+        LivenessTracker(['leader'], 0, 0)
+    with pytest.raises(KeyError, match='unknown source'):
+        LivenessTracker(['leader'], 1, 0).heard('follower 9', 5)
+
+
+def test_leader_model_is_the_exact_zoh_and_matches_the_leader_bit_for_bit():
+    sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
+    dt = 0.01
+    leader = LeaderAgent(sc, dt=dt)
+    xs = [leader.x.copy()]
+    for _ in range(600):
+        leader.advance()
+        xs.append(leader.x.copy())
+    model = LeaderModel(sc.plant, dt)
+    with pytest.raises(ValueError, match='no leader sample'):
+        model.at(0)
+    model.observe(100, xs[100])
+    # silent from step 100 on: the model holds the leader's own numbers (same ZOH steps)
+    for k in (100, 101, 250, 400):
+        assert np.array_equal(model.at(k), xs[k]), k
+    assert model.steps_on_model(400) == 300
+    # and that is the continuous solution x0(t) = e^(A (t - t_s)) x0(t_s)
+    np.testing.assert_allclose(model.at(400), expm(sc.plant.A * 300 * dt) @ xs[100],
+                               rtol=0, atol=1e-11)
+    # resume on the next sample; an older sample is ignored
+    model.observe(450, xs[450] + 1.0)
+    model.observe(420, xs[420])
+    assert model.steps_on_model(450) == 0
+    np.testing.assert_array_equal(model.at(450), xs[450] + 1.0)
+    with pytest.raises(ValueError, match='before the model state'):
+        model.at(449)
+
+
+def test_open_loop_advance_is_exact_with_the_actuator_fault_in_force():
+    p = two_mass_spring()
+    dt, N = 0.01, 500
+    x = np.array([0.3, -0.2, 0.1, 0.4])
+    # no fault: x(T) = e^(A T) x
+    none = FaultChannel(p.m)
+    np.testing.assert_allclose(advance_open_loop(p, dt, x, 1000, 1000 + N, none),
+                               expm(p.A * N * dt) @ x, rtol=0, atol=1e-12)
+    # a loss of effectiveness scales u = 0: nothing is applied either
+    loe = FaultChannel(p.m, [make_fault({'profile': 'loss_of_effectiveness',
+                                         'effectiveness': 0.3}, p.m)])
+    np.testing.assert_array_equal(advance_open_loop(p, dt, x, 0, N, loe),
+                                  advance_open_loop(p, dt, x, 0, N, none))
+    # an additive bias b in force the whole time: x(T) = e^(AT) x + A^-1 (e^(AT) - I) B b
+    b = 0.7
+    bias = FaultChannel(p.m, [make_fault({'profile': 'bias', 'value': b}, p.m)])
+    E = expm(p.A * N * dt)
+    ref = E @ x + np.linalg.solve(p.A, (E - np.eye(4)) @ p.B[:, 0] * b)
+    np.testing.assert_allclose(advance_open_loop(p, dt, x, 0, N, bias), ref, rtol=0, atol=1e-11)
+    # the fault acts by scenario time k dt: a bias with onset 3 s inside the outage [2 s, 7 s]
+    late = FaultChannel(p.m, [make_fault({'profile': 'bias', 'value': b, 'onset': 3.0}, p.m)])
+    E1, E2 = expm(p.A * 1.0), expm(p.A * 4.0)
+    ref = E2 @ (E1 @ x) + np.linalg.solve(p.A, (E2 - np.eye(4)) @ p.B[:, 0] * b)
+    np.testing.assert_allclose(advance_open_loop(p, dt, x, 200, 700, late), ref, rtol=0,
+                               atol=1e-10)
+    assert np.array_equal(advance_open_loop(p, dt, x, 5, 5, bias), x)
+    with pytest.raises(ValueError, match='backwards'):
+        advance_open_loop(p, dt, x, 5, 4, none)
+
+
+def test_open_loop_advance_equals_a_follower_whose_protocol_outputs_zero():
+    """The same plant steps the follower agent takes, with its actuator faults (Theorem 4's
+    sinusoid), when the controller contributes u = 0."""
+    sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
+    dt = 0.01
+    agent = FollowerAgent(sc, design_for(sc), 2, dt=dt)
+    x = agent.plant.x.copy()
+    zero = np.zeros(sc.plant.m)
+    for k in range(300):
+        ubar, _ = agent.actuator.apply(agent.time(k), zero)
+        agent.plant.step(ubar)
+    assert agent.actuator.faults, 'the scenario should give follower 2 an actuator fault'
+    assert np.array_equal(advance_open_loop(sc.plant, dt, x, 0, 300, agent.actuator),
+                          agent.plant.x)
+
+
+def test_restarted_leader_state_is_the_uninterrupted_one():
+    sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
+    dt = 0.01
+    leader = LeaderAgent(sc, dt=dt)
+    for _ in range(1234):
+        leader.advance()
+    assert np.array_equal(leader_state_at(sc, dt, 1234), leader.x)
+    np.testing.assert_array_equal(leader_state_at(sc, dt, 0), sc.leader_x0)
+    np.testing.assert_allclose(leader_state_at(sc, dt, 1234),
+                               expm(sc.plant.A * 12.34) @ np.asarray(sc.leader_x0),
+                               rtol=0, atol=1e-10)
+    with pytest.raises(ValueError):
+        leader_state_at(sc, dt, -1)
