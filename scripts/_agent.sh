@@ -6,7 +6,10 @@
 #   --mode lockstep|realtime   --protocol NAME   --seed S   --duration T
 #   --rate HZ                  realtime step rate        --dt S     lockstep step
 #   --domain ID                ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)
-#   --network                  discover peers on the network (default: loopback only)
+#   --network                  discover peers on the network (default: loopback only), with
+#                              the Fast DDS profile config/fastdds_network.xml (UDPv4, 50 ms
+#                              heartbeat: lossy links work) unless FASTDDS_DEFAULT_PROFILES_FILE
+#                              is set
 #   --design-file FILE         follower: the run's design (gains JSON, checked on load) instead
 #                              of designing again (run_scenario.sh hands its one design over)
 #   --fault-key FILE           shared key (mode 0600) of signed fault commands and fault sets
@@ -63,7 +66,10 @@ agent_run() {
       --dt) params+=(-p "dt:=$(agent_number --dt "${2-}" | awk '{printf "%.9f", $1}')"); shift 2 ;;
       --duration) params+=(-p "duration:=$(agent_number --duration "${2-}" | awk '{printf "%.6f", $1}')"); shift 2 ;;
       --domain) ROS_DOMAIN_ID="$(agent_number --domain "${2-}" int)"; export ROS_DOMAIN_ID; shift 2 ;;
-      --network) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET; shift ;;
+      --network)
+        export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+        export FASTDDS_DEFAULT_PROFILES_FILE="${FASTDDS_DEFAULT_PROFILES_FILE:-$_AG_DIR/../config/fastdds_network.xml}"
+        shift ;;
       --design-file)
         [[ -f "${2-}" ]] || agent_fail "--design-file ${2-} not found"
         params+=(-p "design_file:=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"); shift 2 ;;

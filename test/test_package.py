@@ -45,6 +45,7 @@ def test_colcon_build_installs_the_package(tmp_path):
     for cfg in ('paper_theorem1.yaml', 'paper_theorem2.yaml', 'paper_theorem3.yaml',
                 'paper_theorem4.yaml'):
         assert (share / 'config' / cfg).is_file(), cfg
+    assert (share / 'config' / 'fastdds_network.xml').is_file()   # used by --network
     assert (share / 'scripts' / 'run_scenario.sh').is_file()
     for exe in ('leader', 'follower', 'fault_injector', 'monitor', 'recorder', 'replay',
                 'resilient-mas'):
