@@ -105,8 +105,9 @@ def main():
         if 'failed' in r:
             print(f'loss {loss:.0%}: run failed {r["failed"]}', flush=True)
             continue
-        print(f'loss {loss:.0%}, delay {a.delay * 1e3:g} ms: index {r["index_mean_last_third"]:.3f}'
-              f' ({r["index_mean_last_third"] / ref:.3f} x in-process), link {r["link"]}',
+        idx = r['index_mean_last_third']
+        print(f'loss {loss:.0%}, delay {a.delay * 1e3:g} ms: index {idx:.3f}'
+              f' ({idx / ref:.3f} x in-process), link {r["link"]}',
               flush=True)
 
 

@@ -1,4 +1,4 @@
-"""Hosts on a network, made of Linux network namespaces (root only): a test bed for multi-host runs.
+"""Hosts on a network made of Linux network namespaces (root only): a multi-host test bed.
 
 ``Testbed(3, lossy={3: (0.05, 0.02)})`` makes namespaces ``<prefix>-h1..h3``, each with an
 ``eth0`` (10.99.0.i/24, multicast route ``224.0.0.0/4 dev eth0`` for DDS discovery) and a
