@@ -22,8 +22,9 @@ import numpy as np
 
 from .plant import DiscretePlant
 
-#: default ``stale_after`` of a realtime run, in steps of the run
-STALE_AFTER_STEPS = 5
+#: default ``stale_after`` of a realtime run, in steps (0.1 s at 100 Hz: about two heartbeats
+#: of the network profile, the time a lost sample takes to be repaired on a lossy link)
+STALE_AFTER_STEPS = 10
 STALE = 'stale'
 RETURNED = 'returned'
 

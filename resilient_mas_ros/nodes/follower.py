@@ -23,6 +23,8 @@ from ..core.design import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
 from .channel import channel_checks, declare_channel_parameters
+from ..core.resilience import STALE_AFTER_STEPS
+from .liveness import InputLiveness
 from .node_support import (RunError, declare_run_parameters, fail_run, load_run_scenario,
                            lock_parameters, only_publisher_is, publishers_of, reject, run_node,
                            start_subscription, watchdog_timer)
@@ -58,6 +60,7 @@ class FollowerNode(Node):
         self.declare_parameter('publish_eval', True)
         self.declare_parameter('trajectory_file', '')
         self.declare_parameter('design_file', '')
+        self.declare_parameter('stale_after', STALE_AFTER_STEPS)
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)
@@ -110,6 +113,10 @@ class FollowerNode(Node):
         # what this follower's own configuration says the run is (coordination checks)
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
                                      num_followers=sc.num_followers, protocol=self.protocol)
+        # realtime: the inputs' liveness and the policy for silent ones (nodes/liveness.py)
+        self.live = InputLiveness(self, self.neighbors, self.pinned, sc.plant, self.step_ns,
+                                  int(self.get_parameter('stale_after').value)) \
+            if self.mode == 'realtime' else None
 
     def _reset_run_state(self):
         """Buffers and progress of the run (nothing received yet)."""
@@ -126,7 +133,8 @@ class FollowerNode(Node):
         self.pending = []        # state messages that arrived before the start signal
         self.announced_ready = None   # what the last announcement said
         self.waiting_since = None
-        self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a')}
+        self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a',
+                                        'leader')}
         # realtime: (clock ns of the tick, steps done in it), kept only for trajectory_file
         self.ticks = []
 
@@ -240,6 +248,8 @@ class FollowerNode(Node):
         if self.start_ns is not None:   # validated (start_subscription); the first one holds
             return
         self.start_ns = int(d['start_ns'])
+        if self.live is not None:
+            self.live.start(self.start_ns)
         pending, self.pending = self.pending, []
         for cb, msg in pending:
             cb(msg)
@@ -275,6 +285,8 @@ class FollowerNode(Node):
             return
         v = msgs.values(msg)
         self.latest_nbr[j] = v
+        if self.live is not None:
+            self.live.heard_neighbor(j, msgs.ns_from_stamp(msg.header.stamp))
         if self.mode == 'lockstep':
             self.nbr_buf[j][self.step_of(msg)] = v
             self.try_advance()
@@ -285,6 +297,8 @@ class FollowerNode(Node):
             return
         v = msgs.values(msg)
         self.latest_leader = v
+        if self.live is not None:
+            self.live.heard_leader(msgs.ns_from_stamp(msg.header.stamp), v)
         if self.mode == 'lockstep':
             self.leader_buf[self.step_of(msg)] = v
             self.try_advance()
@@ -331,6 +345,9 @@ class FollowerNode(Node):
             h['u'].append(u)
             h['ubar'].append(ubar)
             h['delta_a'].append(delta_a)
+            # the leader state stepped with (received, or the model's), NaN when not pinned
+            h['leader'].append(np.full(len(self.names), np.nan) if leader is None else
+                               np.array(leader, dtype=float))
         self.pub_prog.publish(Int64(data=k))
         self.k = k + 1
         self.measure_and_share()
@@ -365,14 +382,11 @@ class FollowerNode(Node):
         if due > self.k and self.trajectory_file:
             self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
-            nbrs, leader = self.latest_nbr, self.latest_leader
-            if self.pinned and leader is None or len(nbrs) < len(self.neighbors):
-                # a neighbor's first sample is not in yet: stand in our own shared vector, so
-                # that its coupling term is zero (no information, no correction)
-                own = self.agent.shared()
-                nbrs = {j: nbrs.get(j, own) for j in self.neighbors}
-                leader = own if leader is None else leader
-            self.compute(nbrs, leader if self.pinned else None)
+            # a neighbor not heard yet, or stale, stands in our own shared vector, so that its
+            # coupling term is zero (no information, no correction); a stale leader is on model
+            nbrs, leader = self.live.inputs(self.k, self.latest_nbr, self.latest_leader,
+                                            self.agent.shared())
+            self.compute(nbrs, leader)
 
     def check_timeouts(self):
         if self.done is not None:
@@ -420,6 +434,8 @@ class FollowerNode(Node):
         arr['dt_ns'] = self.step_ns
         arr['tick_ns'] = np.array([t for t, _ in self.ticks], dtype=np.int64)
         arr['tick_steps'] = np.array([n for _, n in self.ticks], dtype=np.int64)
+        if self.live is not None:
+            arr.update(self.live.as_arrays())
         np.savez(self.trajectory_file, **arr)
 
 

@@ -1,0 +1,138 @@
+"""A realtime follower's inputs and what it does when one falls silent (the node side).
+
+The policy (numbers in :mod:`..core.resilience`): at each step ``k`` the follower judges every
+input by the age of its latest sample against the step's time ``start + k dt`` on its own clock
+(so a step done late, catching up, is judged as if on time: the same step gets the same
+verdict under load). An input older than ``stale_after`` steps is *stale*:
+
+* a stale in-neighbor's term is dropped from the coupling (its shared vector replaced by the
+  follower's own, so ``a_ij (s_j - s_i) = 0``: no information, no correction) until a fresh
+  sample returns it;
+* a stale leader (pinned followers) is propagated with the model ``x0' = A x0`` from its last
+  sample (exact ZOH), until the next sample.
+
+Each transition is logged, kept for the trajectory file, and shown as this node's ``liveness``
+status on /diagnostics: OK, or WARN naming the stale inputs and the leader on model.
+"""
+from ..core.resilience import LeaderModel, LivenessTracker, STALE, STALE_AFTER_STEPS
+
+LEADER = 'leader'
+
+
+def neighbor_name(j):
+    """The liveness source name of in-neighbor ``j``."""
+    return f'follower {j}'
+
+
+class InputLiveness:
+    """Liveness of a follower's inputs and the inputs it steps with.
+
+    :param node: the follower node (for its logger).
+    :param neighbors: in-neighbor ids.
+    :param pinned: True if the follower reads the leader.
+    :param plant: the scenario's Plant (the leader model).
+    :param step_ns: the run's step [ns].
+    :param stale_after: steps after which an input is stale (>= 1).
+    :param status: callable ``status(level, message, **values)`` (the node's /diagnostics), or
+        None.
+    """
+
+    def __init__(self, node, neighbors, pinned, plant, step_ns, stale_after=STALE_AFTER_STEPS,
+                 status=None):
+        if stale_after < 1:
+            raise ValueError(f'parameter stale_after must be >= 1 step, got {stale_after}')
+        self.node = node
+        self.neighbors = tuple(neighbors)
+        self.pinned = bool(pinned)
+        self.step_ns = int(step_ns)
+        self.stale_after = int(stale_after)
+        self.status = status
+        self.model = LeaderModel(plant, step_ns * 1e-9) if pinned else None
+        self.tracker = None
+        self.start_ns = None
+        self.events = []          # every transition, in order (LivenessEvent)
+        self.model_steps = 0      # steps taken with the leader on model
+
+    def start(self, start_ns):
+        """The run started at ``start_ns``: inputs are judged from now on."""
+        self.start_ns = int(start_ns)
+        sources = [neighbor_name(j) for j in self.neighbors] + ([LEADER] if self.pinned else [])
+        self.tracker = LivenessTracker(sources, self.stale_after * self.step_ns, start_ns)
+        self._report()
+
+    def heard_neighbor(self, j, stamp_ns):
+        if self.tracker is not None:
+            self.tracker.heard(neighbor_name(j), stamp_ns)
+
+    def heard_leader(self, stamp_ns, x0):
+        """A leader sample ``x0`` stamped ``stamp_ns`` (= start + k dt)."""
+        if self.tracker is None:
+            return
+        self.tracker.heard(LEADER, stamp_ns)
+        self.model.observe((stamp_ns - self.start_ns) // self.step_ns, x0)
+
+    def inputs(self, k, latest_nbr, latest_leader, own):
+        """``(neighbors, leader)`` to step ``k`` with, by the policy above.
+
+        :param latest_nbr: {j: latest shared vector} (missing: none received yet).
+        :param latest_leader: latest leader state or None.
+        :param own: the follower's own shared vector now (the stand-in that adds no term).
+        """
+        events = self.tracker.update(self.start_ns + k * self.step_ns)
+        nbrs = {}
+        for j in self.neighbors:
+            v = latest_nbr.get(j)
+            nbrs[j] = own if v is None or self.tracker.is_stale(neighbor_name(j)) else v
+        leader = None
+        if self.pinned:
+            if self.tracker.is_stale(LEADER) and self.model.k is not None:
+                leader = self.model.at(k)
+                self.model_steps += 1
+            else:
+                leader = own if latest_leader is None else latest_leader
+        for ev in events:
+            self.events.append(ev)
+            line = ev.describe(self.start_ns)
+            if ev.source == LEADER and ev.kind == STALE:
+                line += ': leader on model' if self.model.k is not None else \
+                    ': no leader sample yet, its term stays out'
+            elif ev.kind == STALE:
+                line += ': its term is dropped from the coupling'
+            if ev.kind == STALE:   # one severity per call site (rclpy)
+                self.node.get_logger().warning(f'liveness: {line}')
+            else:
+                self.node.get_logger().info(f'liveness: {line}')
+        if events:
+            self._report(k)
+        return nbrs, leader
+
+    def _report(self, k=0):
+        if self.status is None:
+            return
+        stale = self.tracker.stale
+        if not stale:
+            self.status('ok', 'all inputs fresh', stale_after_steps=self.stale_after)
+            return
+        parts = [s for s in stale if s != LEADER]
+        msg = []
+        if parts:
+            msg.append(f'stale: {", ".join(parts)} (term dropped)')
+        if LEADER in stale:
+            msg.append('leader on model' if self.model.k is not None else 'no leader sample')
+        last = self.events[-1] if self.events else None
+        self.status('warn', '; '.join(msg), stale=', '.join(stale), step=k,
+                    stale_after_steps=self.stale_after,
+                    last_event=last.describe(self.start_ns) if last else '')
+
+    def as_arrays(self):
+        """The transitions for a trajectory file: {name: array}."""
+        import numpy as np
+        ev = self.events
+        return {'liveness_t_ns': np.array([e.t_ns for e in ev], dtype=np.int64),
+                'liveness_source': np.array([e.source for e in ev], dtype=str),
+                'liveness_kind': np.array([e.kind for e in ev], dtype=str),
+                'liveness_age_ns': np.array([e.age_ns for e in ev], dtype=np.int64),
+                'liveness_last_ns': np.array([-1 if e.last_stamp_ns is None
+                                              else e.last_stamp_ns for e in ev],
+                                             dtype=np.int64),
+                'leader_model_steps': self.model_steps}
