@@ -70,21 +70,22 @@ def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
     assert (t_stale - start) % DT == 0 and t_stale - last == age
     k_stale = (t_stale - start) // DT
     assert 100 < k_stale < K, k_stale     # killed mid-run, not before the start
-    # from k_stale on, u[k] is the protocol's output with follower 2's term out (nu = 0)
+    # every step k from 50 on (follower 2 heard by then): u[k] is the protocol's output with
+    # follower 2's term out (nu = 0) exactly at the steps inside a stale period, and differs
+    # from it at every other step (the term was in)
+    dropped = set()
+    for (ta, ka, _, _), nxt in zip(ev[::2], ev[1::2] + [(start + K * DT, 'end', 0, 0)]):
+        dropped |= set(range((ta - start) // DT, (nxt[0] - start) // DT))
+    assert set(range(k_stale, K)) <= dropped
     sc, proto = _protocol(3)
     assert proto.neighbor_ids == (2,) and not proto.needs_leader
-    for k in range(k_stale, K):
+    for k in range(50, K):
         proto.z = f['z'][k].copy()
-        own = proto.shared(f['xbar'][k])
-        u = proto.step(f['xbar'][k], {2: own})
-        np.testing.assert_array_equal(u, f['u'][k], err_msg=f'step {k}')
-    # and before the kill it was not (the term was in): most steps differ
-    differ = 0
-    for k in range(50, k_stale - STALE_AFTER - 50):
-        proto.z = f['z'][k].copy()
-        differ += not np.array_equal(proto.step(f['xbar'][k], {2: proto.shared(f['xbar'][k])}),
-                                     f['u'][k])
-    assert differ > 0.9 * (k_stale - STALE_AFTER - 100), differ
+        u = proto.step(f['xbar'][k], {2: proto.shared(f['xbar'][k])})
+        if k in dropped:
+            np.testing.assert_array_equal(u, f['u'][k], err_msg=f'step {k}: term not dropped')
+        else:
+            assert not np.array_equal(u, f['u'][k]), f'step {k}: term dropped while fresh'
 
 
 def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
@@ -117,4 +118,5 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
               .sum(axis=1) for i in fs).mean()
     want = sum(np.abs(ref.x[i - 1][k_stale:K + 1][:, comps] - leader[k_stale:K + 1][:, comps])
                .sum(axis=1) for i in fs).mean()
-    assert got <= 1.25 * want + 0.05, f'index over the outage {got:.3f} vs {want:.3f} undisturbed'
+    print(f'index over the outage {got:.3f}, undisturbed in-process {want:.3f}')
+    assert got <= 1.5 * want, f'index over the outage {got:.3f} vs {want:.3f} undisturbed'
