@@ -3,6 +3,7 @@
 Nothing here asserts a wall-clock time: the liveness verdicts are judged at the steps' own
 times (start + k dt), so the checks are on stamps, steps and the recorded states and inputs.
 """
+import json
 import signal
 import time
 
@@ -31,6 +32,18 @@ def _protocol(agent_id):
 
     sc = load_scenario(ROOT / SCENARIO)
     return sc, FollowerAgent(sc, design_for(sc), agent_id, dt=DT * 1e-9).protocol
+
+
+def leader_trajectory(sc, K):
+    """x0[0..K] (K+1, n) of an uninterrupted leader at the realtime step."""
+    from resilient_mas_ros.core.agents import LeaderAgent
+
+    leader = LeaderAgent(sc, dt=DT * 1e-9)
+    xs = [leader.x.copy()]
+    for _ in range(K):
+        leader.advance()
+        xs.append(leader.x.copy())
+    return np.array(xs)
 
 
 def _events(f, source):
@@ -120,3 +133,113 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
                .sum(axis=1) for i in fs).mean()
     print(f'index over the outage {got:.3f}, undisturbed in-process {want:.3f}')
     assert got <= 1.5 * want, f'index over the outage {got:.3f} vs {want:.3f} undisturbed'
+
+
+def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
+    """Follower 3 SIGKILLed at t = 10 s of a 30 s realtime run and back at t = 15 s (its new
+    process is started beforehand with resume_at:=15, so the machine's process start-up time,
+    many seconds under load, does not lengthen the outage; nobody else restarts): the run
+    completes; its plant continues from the last state it published, advanced open-loop over
+    the outage (exactly), not from the initial state, and its protocol from its last
+    published estimates. The index over the last third: the policy costs at most 10 % against
+    the undisturbed run (both in-process, for the very outage the distributed run had: exact,
+    free of the realtime noise of a loaded machine, which moves two undisturbed realtime runs
+    by +-15 %), and the distributed run itself is at most 15 % above the undisturbed one (the
+    tolerance of test_realtime)."""
+    from ros_procs import node_cmd
+    from resilient_mas_ros.core.agents import FollowerAgent
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.resilience import advance_open_loop
+
+    duration, K = 30.0, 3000
+    sc, _ = _protocol(3)
+    comps, lo = list(sc.index_components), 2000
+    x0 = leader_trajectory(sc, K)[lo:][:, comps]
+
+    def index_last_third(fs):
+        return sum(np.abs(f['x'][lo - int(f['k_first']):][:, comps] - x0).sum(axis=1)
+                   for f in fs.values()).mean()
+
+    traj = {i: tmp_path / f'f{i}.npz' for i in range(1, 5)}
+    store = tmp_path / 'plant_3.json'
+    extra = {i: {'trajectory_file': str(p)} for i, p in traj.items()}
+    extra[3]['plant_state_file'] = str(store)
+    start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra)
+    wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
+    params = {'scenario': str(ROOT / SCENARIO), 'mode': 'realtime', 'duration': duration,
+              'agent_id': 3, 'use_injector': True, 'trajectory_file': str(traj[3]),
+              'plant_state_file': str(store), 'resume_at': 15.0}
+    procs.start('follower_3b', node_cmd('follower', params, ns='/follower_3'))
+
+    def step_saved():
+        try:
+            return json.loads(store.read_text())['k']
+        except (OSError, ValueError, KeyError):
+            return -1
+    wait_until(lambda: step_saved() >= 1000, 60, 'follower 3 to reach t = 10 s')
+    procs.signal('follower_3', signal.SIGKILL)
+    procs.wait(['follower_3'], timeout=10)
+    saved = json.loads(store.read_text())      # what it last published, as it died
+    names = ['follower_1', 'follower_2', 'follower_4', 'follower_3b', 'leader']
+    codes = procs.wait(names, timeout=duration + 60)
+    assert all(c == 0 for c in codes.values()), (codes, procs.log('follower_3b')[-2000:])
+    fs = {i: np.load(p) for i, p in traj.items()}
+    f3 = fs[3]
+    k0, k_saved = int(f3['k_first']), saved['k']
+    assert int(f3['start_ns']) == saved['start_ns']
+    assert k0 in (1500, 1501) and 1000 <= k_saved <= 1100, (k_saved, k0)
+    assert f3['x'].shape[0] == K + 1 - k0 and bool(f3['completed'])
+    agent = FollowerAgent(sc, design_for(sc), 3, dt=DT * 1e-9)
+    want = advance_open_loop(sc.plant, DT * 1e-9, np.array(saved['x']), k_saved, k0,
+                             agent.actuator)
+    np.testing.assert_array_equal(f3['x'][0], want)
+    np.testing.assert_array_equal(f3['z'][0], saved['z'])   # protocol from its last estimates
+    init = np.asarray(sc.followers_x0[2])
+    assert np.abs(f3['x'][0] - init).max() > 0.1, 'the plant went back to its initial state'
+    got = index_last_third(fs)
+    undisturbed = _in_process_outage(sc, K, None, None)
+    policy = _in_process_outage(sc, K, k_saved, k0)
+    print(f'outage {(k0 - k_saved) * DT * 1e-9:.2f} s from step {k_saved}: index over the last '
+          f'third {got:.3f} distributed; in-process {policy:.3f} with this outage, '
+          f'{undisturbed:.3f} undisturbed')
+    assert abs(policy - undisturbed) <= 0.10 * undisturbed, (policy, undisturbed)
+    assert got <= 1.15 * undisturbed, (got, undisturbed)
+
+
+def _in_process_outage(sc, K, k_kill, k_back):
+    """Index over the last third of the team stepped in-process at the realtime step, with
+    follower 3 down over [k_kill, k_back) and resumed as the node does (plant advanced
+    open-loop, protocol state of step k_kill); its out-neighbor drops its term meanwhile."""
+    from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.resilience import advance_open_loop
+
+    d, dt = design_for(sc), DT * 1e-9
+    leader = LeaderAgent(sc, dt=dt)
+    fs = {i: FollowerAgent(sc, d, i, dt=dt) for i in range(1, 5)}
+    comps, idx, saved = list(sc.index_components), [], None
+    for k in range(K + 1):
+        for f in fs.values():
+            f.measure(k)
+        if k == k_back:
+            new = FollowerAgent(sc, d, 3, dt=dt)
+            new.plant.x = advance_open_loop(sc.plant, dt, saved[0], k_kill, k_back,
+                                            new.actuator)
+            new.protocol.z = saved[1]
+            new.measure(k)
+            fs[3] = new
+        idx.append(sum(np.abs(f.plant.x[comps] - leader.x[comps]).sum() for f in fs.values()))
+        if k == K:
+            break
+        if k == k_kill:
+            saved = (fs[3].plant.x.copy(), fs[3].protocol.z.copy())
+        down = k_kill is not None and k_kill <= k < k_back
+        s = {i: f.shared() for i, f in fs.items()}
+        for i, f in fs.items():
+            if down and i == 3:
+                continue
+            p = f.protocol
+            f.advance(k, {j: s[i] if down and j == 3 else s[j] for j in p.neighbor_ids},
+                      leader.x if p.needs_leader else None)
+        leader.advance()
+    return float(np.mean(idx[2 * K // 3:]))

@@ -23,8 +23,9 @@ from ..core.design import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
 from .channel import channel_checks, declare_channel_parameters
-from ..core.resilience import STALE_AFTER_STEPS
+from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
 from .liveness import InputLiveness
+from .plant_store import PlantStore
 from .node_support import (RunError, declare_run_parameters, fail_run, load_run_scenario,
                            lock_parameters, only_publisher_is, publishers_of, reject, run_node,
                            start_subscription, watchdog_timer)
@@ -61,6 +62,8 @@ class FollowerNode(Node):
         self.declare_parameter('trajectory_file', '')
         self.declare_parameter('design_file', '')
         self.declare_parameter('stale_after', STALE_AFTER_STEPS)
+        self.declare_parameter('plant_state_file', '')
+        self.declare_parameter('resume_at', -1.0)
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)
@@ -71,6 +74,12 @@ class FollowerNode(Node):
         key = self.channel['key']
         self.fault_sets = FaultSetVerifier(key, self.agent_id) if key is not None else None
         self.rejected_sets = 0
+        # realtime: the plant's last published state survives this process (a restart resumes it)
+        self.plant_store = PlantStore(self.get_parameter('plant_state_file').value
+                                      if self.mode == 'realtime' else '')
+        # a scheduled restart: resume no earlier than this scenario time (s; < 0: at once)
+        self.resume_at = float(self.get_parameter('resume_at').value)
+        self.resume_timer = None
 
     def _start_channel_checks(self):
         """/diagnostics, the intruder check, and the status of the fault-set check."""
@@ -129,6 +138,8 @@ class FollowerNode(Node):
         self.k = 0
         self.start_ns = None
         self.faults_seq = None if self.use_injector else -1
+        self.deferred_start = None   # a running run joined before the fault set arrived
+        self.k_first = 0             # first step of this process (> 0 after a restart)
         self.nbr_ready = {}
         self.pending = []        # state messages that arrived before the start signal
         self.announced_ready = None   # what the last announcement said
@@ -243,9 +254,15 @@ class FollowerNode(Node):
                                f'{len(f.get("actuator", []))} actuator faults')
         if first:
             self.maybe_ready()
+        if self.deferred_start is not None:
+            d, self.deferred_start = self.deferred_start, None
+            self.on_start(d)
 
     def on_start(self, d):
         if self.start_ns is not None:   # validated (start_subscription); the first one holds
+            return
+        if self.mode == 'realtime' and self.plant_store.path is not None and \
+                self.resume_running_run(d):
             return
         self.start_ns = int(d['start_ns'])
         if self.live is not None:
@@ -258,6 +275,64 @@ class FollowerNode(Node):
             self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
         else:
             self.try_advance()
+
+    def resume_running_run(self, d):
+        """A restart into a running realtime run: resume the plant, or False (a normal start).
+
+        The plant continues from the last state this follower published (its plant store),
+        advanced open-loop over the outage (u = 0 plus the actuator fault in force, which needs
+        the fault set: the start waits for it). The protocol restarts from its state at that
+        last published step (for Theorems 2-4 exactly the x_hat it shared and the fault
+        estimates it published), not from zero: a fault estimate (a sensor ramp's, say) is
+        still close after seconds, while from zero the protocol must learn it again; measured
+        in-process on paper_theorem4 (5 s outage at t = 10 s, index over [20, 30] s): +16.5 %
+        from zero, -0.3 % from the last estimates.
+        """
+        start = int(d['start_ns'])
+        saved = self.plant_store.load(start)
+        now = self.get_clock().now().nanoseconds
+        due = min((now - start) // self.step_ns, self.steps - 1)
+        if self.resume_at < 0:
+            if saved is None or due <= saved[0]:
+                return False     # a first start (perhaps late): the normal path
+            wait = False
+        else:   # a scheduled comeback: at resume_at, from the last state of the dead process
+            wait = due < round(self.resume_at * 1e9 / self.step_ns) or saved is None or \
+                saved[0] >= due
+        if wait or self.use_injector and self.faults_seq is None:
+            # not yet (the scheduled moment, the fault set, or the process it replaces still
+            # publishing)
+            self.deferred_start = d
+            if self.resume_timer is None:
+                self.resume_timer = self.create_timer(self.step_ns * 1e-9, self._retry_start)
+            return True
+        if self.resume_timer is not None:
+            self.destroy_timer(self.resume_timer)
+            self.resume_timer = None
+        k_saved, x, z = saved
+        self.agent.plant.x = advance_open_loop(self.scenario.plant, self.step_ns * 1e-9,
+                                               np.array(x), k_saved, due, self.agent.actuator)
+        if len(z) == len(self.agent.protocol.z):
+            self.agent.protocol.z = np.array(z)
+        self.start_ns = start
+        self.k = self.k_first = due
+        self.get_logger().warning(
+            f'follower {self.agent_id}: restarted into the running run at step {due}: plant '
+            f'resumed from its state at step {k_saved}, advanced open-loop over '
+            f'{(due - k_saved) * self.step_ns * 1e-9:.2f} s; protocol state from that step')
+        if self.live is not None:
+            self.live.start(start)
+        pending, self.pending = self.pending, []
+        for cb, msg in pending:
+            cb(msg)
+        self.measure_and_share()
+        self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
+        return True
+
+    def _retry_start(self):
+        if self.deferred_start is not None and self.start_ns is None:
+            d, self.deferred_start = self.deferred_start, None
+            self.on_start(d)
 
     # -- data in ----------------------------------------------------------------------------------
     def step_of(self, msg):
@@ -316,6 +391,7 @@ class FollowerNode(Node):
         k, a = self.k, self.agent
         xbar = a.measure(k)
         st = self.stamp(k)
+        self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
         self.pub_meas.publish(msgs.joint_state(self.names, xbar, st))
         self.pub_shared.publish(msgs.joint_state(self.names, a.shared(), st, self.protocol))
         if self.trajectory_file:   # the whole run is kept only when asked for
@@ -426,12 +502,13 @@ class FollowerNode(Node):
             return
         h = self.history
         arr = {k: np.array(v) for k, v in h.items()}
-        arr['t'] = np.arange(len(h['x'])) * self.step_ns * 1e-9
+        arr['t'] = (self.k_first + np.arange(len(h['x']))) * self.step_ns * 1e-9
         arr['agent_id'] = self.agent_id
         arr['protocol'] = self.protocol
         arr['completed'] = self.done == 0
         arr['start_ns'] = self.start_ns if self.start_ns is not None else -1
         arr['dt_ns'] = self.step_ns
+        arr['k_first'] = self.k_first
         arr['tick_ns'] = np.array([t for t, _ in self.ticks], dtype=np.int64)
         arr['tick_steps'] = np.array([n for _, n in self.ticks], dtype=np.int64)
         if self.live is not None:
