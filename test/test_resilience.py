@@ -4,6 +4,7 @@ Nothing here asserts a wall-clock time: the liveness verdicts are judged at the 
 times (start + k dt), so the checks are on stamps, steps and the recorded states and inputs.
 """
 import json
+import re
 import signal
 import time
 
@@ -243,3 +244,36 @@ def _in_process_outage(sc, K, k_kill, k_back):
                       leader.x if p.needs_leader else None)
         leader.advance()
     return float(np.mean(idx[2 * K // 3:]))
+
+
+def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
+    """The leader SIGKILLed at t ~ 4 s of a 12 s realtime run and started again at once: it
+    resumes the run (from a follower's announcement of the start; its own latched start died
+    with it) at the current step; every x0 the pinned follower 1 stepped with is exactly the
+    uninterrupted leader's state of some step, and those steps never go back more than the
+    stale_after window (x0 is continuous across the restart; no restart from step 0)."""
+    from ros_procs import node_cmd
+
+    duration, K = 12.0, 1200
+    traj = tmp_path / 'f1.npz'
+    start_team(procs, SCENARIO, 'realtime', duration,
+               follower_extra={1: {'trajectory_file': str(traj)}})
+    wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
+    time.sleep(1.0 + 4.0)
+    procs.signal('leader', signal.SIGKILL)
+    procs.wait(['leader'], timeout=10)
+    procs.start('leader_b', node_cmd('leader', {'scenario': str(ROOT / SCENARIO),
+                                                'mode': 'realtime', 'duration': duration}))
+    codes = procs.wait(['leader_b'] + [f'follower_{i}' for i in range(1, 5)],
+                       timeout=duration + 60)
+    assert all(c == 0 for c in codes.values()), (codes, procs.log('leader_b')[-1500:])
+    m = re.search(r'restarted into the running run at step (\d+)', procs.log('leader_b'))
+    assert m and 400 < int(m.group(1)) < K, procs.log('leader_b')[-1500:]
+    f = np.load(traj)
+    sc, _ = _protocol(1)
+    table = {tuple(x): k for k, x in enumerate(leader_trajectory(sc, K))}
+    used = [table.get(tuple(x)) for x in f['leader'][50:]]
+    assert None not in used, 'follower 1 stepped with an x0 that is no leader state'
+    back = max(a - b for a, b in zip(used, used[1:]))
+    assert back <= STALE_AFTER + 1, f'x0 went back {back} steps'
+    assert int(f['leader_model_steps']) > 0   # the outage was bridged by the model

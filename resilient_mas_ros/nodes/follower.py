@@ -192,13 +192,17 @@ class FollowerNode(Node):
         # on sim time the clock reads 0 until /clock arrives: not ready before that, or the
         # first tick would find the whole run already due
         ready = self.faults_seq is not None and self.get_clock().now().nanoseconds > 0
-        if ready == self.announced_ready:
+        # once running, the announcement also carries the run's start: a restarted leader
+        # (whose latched start signal died with it) resumes the run from it
+        state = (ready, self.start_ns)
+        if state == self.announced_ready:
             return
-        self.announced_ready = ready
+        self.announced_ready = state
         self.pub_ready.publish(String(data=json.dumps({
             'agent': self.agent_id, 'protocol': self.protocol,
             'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
-            'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready})))
+            'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready,
+            'start_ns': self.start_ns})))
 
     def on_neighbor_ready(self, j, msg):
         what = f'ready announcement of follower {j}'
@@ -271,6 +275,7 @@ class FollowerNode(Node):
         for cb, msg in pending:
             cb(msg)
         self.measure_and_share()
+        self.maybe_ready()
         if self.mode == 'realtime':
             self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
         else:
@@ -327,6 +332,7 @@ class FollowerNode(Node):
             cb(msg)
         self.measure_and_share()
         self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
+        self.maybe_ready()
         return True
 
     def _retry_start(self):

@@ -105,8 +105,40 @@ class LeaderNode(Node):
             return
         if not d.get('ready'):
             return
+        start = d.get('start_ns')
+        if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
+                not isinstance(start, bool):
+            self.resume(start, d)
+            return
         self.ready[i] = d
         self.maybe_begin()
+
+    def resume(self, start_ns, d):
+        """A restart into a running realtime run (a follower announced its start): resume x0
+        at the current step, exactly the uninterrupted leader's (x0 is a known function of
+        time from the start), and latch the same start signal again."""
+        now = self.get_clock().now().nanoseconds
+        if start_ns + self.steps * self.step_ns <= now:
+            return   # that run is over
+        due = max(0, (now - start_ns) // self.step_ns)
+        self.protocol = d.get('protocol')
+        self.start_ns = start_ns
+        for _ in range(due):   # the very steps an uninterrupted leader took
+            self.agent.advance()
+        self.k = due
+        self.pub_start.publish(String(data=json.dumps(self.start_info())))
+        self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
+                                  'resumed from the run\'s start')
+        self.last_move = time.monotonic()
+        self.create_timer(self.step_ns * 1e-9, self.on_tick)
+
+    def start_info(self):
+        """The start signal's content."""
+        return {'start_ns': self.start_ns, 'dt_ns': self.step_ns, 'steps': self.steps,
+                'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
+                'num_followers': self.N, 'seed': self.scenario.seed,
+                'state_names': self.names, 'index_components': list(
+                    self.scenario.index_components)}
 
     def maybe_begin(self):
         """Start once every follower is ready and the clock runs (on sim time: /clock seen)."""
@@ -125,12 +157,7 @@ class LeaderNode(Node):
         now = self.get_clock().now().nanoseconds
         delay = 0 if self.mode == 'lockstep' else int(self.start_delay * 1e9)
         self.start_ns = now + delay
-        info = {'start_ns': self.start_ns, 'dt_ns': self.step_ns, 'steps': self.steps,
-                'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
-                'num_followers': self.N, 'seed': self.scenario.seed,
-                'state_names': self.names, 'index_components': list(
-                    self.scenario.index_components)}
-        self.pub_start.publish(String(data=json.dumps(info)))
+        self.pub_start.publish(String(data=json.dumps(self.start_info())))
         self.get_logger().info(f'all {self.N} followers ready (protocol {self.protocol}): start')
         self.last_move = time.monotonic()
         if self.mode == 'lockstep':
