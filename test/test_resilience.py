@@ -165,7 +165,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     store = tmp_path / 'plant_3.json'
     extra = {i: {'trajectory_file': str(p)} for i, p in traj.items()}
     extra[3]['plant_state_file'] = str(store)
-    start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra)
+    start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra, monitor=True)
     wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
     params = {'scenario': str(ROOT / SCENARIO), 'mode': 'realtime', 'duration': duration,
               'agent_id': 3, 'use_injector': True, 'trajectory_file': str(traj[3]),
@@ -181,7 +181,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     procs.signal('follower_3', signal.SIGKILL)
     procs.wait(['follower_3'], timeout=10)
     saved = json.loads(store.read_text())      # what it last published, as it died
-    names = ['follower_1', 'follower_2', 'follower_4', 'follower_3b', 'leader']
+    names = ['follower_1', 'follower_2', 'follower_4', 'follower_3b', 'leader', 'monitor']
     codes = procs.wait(names, timeout=duration + 60)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('follower_3b')[-2000:])
     fs = {i: np.load(p) for i, p in traj.items()}
@@ -195,6 +195,12 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
                              agent.actuator)
     np.testing.assert_array_equal(f3['x'][0], want)
     np.testing.assert_array_equal(f3['z'][0], saved['z'])   # protocol from its last estimates
+    # the monitor scored the run around the outage and names it with its times
+    line = [ln for ln in procs.log('monitor').splitlines() if ln.startswith('MONITOR_SUMMARY')]
+    summary = json.loads(line[-1].split(' ', 1)[1])
+    assert [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
+            for o in summary['outages']] == [(['follower 3'], k_saved + 1, k0)], summary['outages']
+    assert summary['steps_scored'] == K + 1 - (k0 - k_saved - 1)
     init = np.asarray(sc.followers_x0[2])
     assert np.abs(f3['x'][0] - init).max() > 0.1, 'the plant went back to its initial state'
     got = index_last_third(fs)
@@ -247,14 +253,14 @@ def _in_process_outage(sc, K, k_kill, k_back):
 
 
 def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
-    """The leader SIGKILLed at t ~ 4 s of a 12 s realtime run and started again at once: it
+    """The leader SIGKILLed at t ~ 4 s of a 20 s realtime run and started again at once: it
     resumes the run (from a follower's announcement of the start; its own latched start died
     with it) at the current step; every x0 the pinned follower 1 stepped with is exactly the
     uninterrupted leader's state of some step, and those steps never go back more than the
     stale_after window (x0 is continuous across the restart; no restart from step 0)."""
     from ros_procs import node_cmd
 
-    duration, K = 12.0, 1200
+    duration, K = 20.0, 2000   # long enough for the new process's start-up under load
     traj = tmp_path / 'f1.npz'
     start_team(procs, SCENARIO, 'realtime', duration,
                follower_extra={1: {'trajectory_file': str(traj)}})

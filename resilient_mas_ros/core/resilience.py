@@ -16,11 +16,18 @@ does when an input falls silent, and how an agent that was killed resumes:
 Stamps are integer nanoseconds ``start + k dt`` (the senders' clocks; hosts of a realtime run
 need synchronized clocks anyway, since the start is an absolute time).
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import Iterable, List, Optional, TYPE_CHECKING
 
 import numpy as np
 
-from .plant import DiscretePlant
+from .plant import DiscretePlant, Plant
+
+if TYPE_CHECKING:   # annotations only
+    from .faults import FaultChannel
+    from .scenario import Scenario
 
 #: default ``stale_after`` of a realtime run, in steps (0.1 s at 100 Hz: about two heartbeats
 #: of the network profile, the time a lost sample takes to be repaired on a lossy link)
@@ -51,9 +58,9 @@ class LivenessEvent:
     kind: str
     t_ns: int
     age_ns: int
-    last_stamp_ns: object = None
+    last_stamp_ns: Optional[int] = None
 
-    def describe(self, start_ns=0):
+    def describe(self, start_ns: int = 0) -> str:
         """One line, times in seconds from ``start_ns`` (the run start)."""
         t = (self.t_ns - start_ns) * 1e-9
         if self.kind == STALE:
@@ -77,16 +84,16 @@ class LivenessTracker:
         ``now - since_ns > stale_after_ns``.
     """
 
-    def __init__(self, sources, stale_after_ns, since_ns):
+    def __init__(self, sources: Iterable[str], stale_after_ns: int, since_ns: int) -> None:
         stale_after_ns = int(stale_after_ns)
         if stale_after_ns <= 0:
             raise ValueError(f'stale_after must be > 0 ns, got {stale_after_ns}')
         self.stale_after_ns = stale_after_ns
         self.since_ns = int(since_ns)
-        self.latest = {s: None for s in sources}
-        self._stale = set()
+        self.latest: dict = {s: None for s in sources}
+        self._stale: set = set()
 
-    def heard(self, source, stamp_ns):
+    def heard(self, source: str, stamp_ns: int) -> None:
         """Record a sample of ``source`` stamped ``stamp_ns``; an older one changes nothing."""
         if source not in self.latest:
             raise KeyError(f'unknown source {source!r}; known: {sorted(self.latest)}')
@@ -94,21 +101,21 @@ class LivenessTracker:
         if last is None or stamp_ns > last:
             self.latest[source] = int(stamp_ns)
 
-    def age_ns(self, source, now_ns):
+    def age_ns(self, source: str, now_ns: int) -> int:
         """Age of ``source``'s latest sample at ``now_ns`` (since ``since_ns`` if none)."""
         last = self.latest[source]
         return int(now_ns) - (self.since_ns if last is None else last)
 
-    def is_stale(self, source):
+    def is_stale(self, source: str) -> bool:
         """Stale as of the last :meth:`update`."""
         return source in self._stale
 
     @property
-    def stale(self):
+    def stale(self) -> List[str]:
         """Sources stale as of the last :meth:`update`, sorted."""
         return sorted(self._stale)
 
-    def update(self, now_ns):
+    def update(self, now_ns: int) -> List[LivenessEvent]:
         """Re-evaluate every source at ``now_ns``; returns the transitions, in source order."""
         events = []
         for s in self.latest:
@@ -138,20 +145,20 @@ class LeaderModel:
         Step [s].
     """
 
-    def __init__(self, plant, dt):
+    def __init__(self, plant: Plant, dt: float) -> None:
         self._plant = DiscretePlant(plant, dt, np.zeros(plant.n))
         self._zero = np.zeros(plant.m)
-        self.k = None          # step of the state held in self._plant.x
-        self.sample_k = None   # step of the last real sample
+        self.k: Optional[int] = None          # step of the state held in self._plant.x
+        self.sample_k: Optional[int] = None   # step of the last real sample
 
-    def observe(self, k, x0):
+    def observe(self, k: int, x0: np.ndarray) -> None:
         """A real sample ``x0[k]`` (shape (n,)); one older than the last is ignored."""
         if self.sample_k is not None and k < self.sample_k:
             return
         self._plant.x = np.array(x0, dtype=float)
         self.k = self.sample_k = int(k)
 
-    def at(self, k):
+    def at(self, k: int) -> np.ndarray:
         """``x0[k]`` (n,): the last sample propagated to step ``k`` (>= the sample's step)."""
         if self.k is None:
             raise ValueError('no leader sample yet')
@@ -162,12 +169,13 @@ class LeaderModel:
             self.k += 1
         return self._plant.x.copy()
 
-    def steps_on_model(self, k):
+    def steps_on_model(self, k: int) -> int:
         """How many steps past the last real sample step ``k`` is (0: on a sample)."""
         return 0 if self.sample_k is None else max(0, int(k) - self.sample_k)
 
 
-def advance_open_loop(plant, dt, x, k_from, k_to, actuator):
+def advance_open_loop(plant: Plant, dt: float, x: np.ndarray, k_from: int, k_to: int,
+                      actuator: FaultChannel) -> np.ndarray:
     """The plant over a controller outage: ``u = 0``, plus the actuator fault in force.
 
     Parameters
@@ -197,7 +205,7 @@ def advance_open_loop(plant, dt, x, k_from, k_to, actuator):
     return p.x.copy()
 
 
-def leader_state_at(scenario, dt, k):
+def leader_state_at(scenario: Scenario, dt: float, k: int) -> np.ndarray:
     """The leader's ``x0[k]`` (n,) from the scenario's ``x0[0]``: exactly the state an
     uninterrupted leader holds at step ``k`` (the same steps in the same order)."""
     from .agents import LeaderAgent

@@ -53,6 +53,7 @@ class MonitorNode(Node):
         self.start_ns = None
         self.pending = []        # samples that arrived before the start signal
         self.buf = {}            # step -> {agent: x (n,)} ; agent 0 = leader
+        self.gaps = []           # realtime outages: steps nobody can score
         self.k = 0
         # constant memory however long the run: statistics accumulate step by step
         self.stats = RunningIndexStatistics(self.steps * self.step_ns * 1e-9, self.N, self.comps)
@@ -92,7 +93,32 @@ class MonitorNode(Node):
         self.last_data = time.monotonic()
         self.score()
 
+    def skip_gap(self):
+        """Realtime: skip the steps some agent never published (it was down) once a later
+        step is complete; each agent publishes every step in order on a reliable stream, so a
+        complete later step proves the earlier one will never be. Kept as an outage."""
+        if self.mode != 'realtime' or self.done is not None:
+            return
+        if len(self.buf.get(self.k, {})) == self.N + 1:
+            return
+        later = [k for k, d in self.buf.items() if k > self.k and len(d) == self.N + 1]
+        if not later:
+            return
+        k_to = min(later)
+        missing = sorted({w for k in range(self.k, k_to) for w in range(self.N + 1)
+                          if w not in self.buf.get(k, {})})
+        names = ['leader' if w == 0 else f'follower {w}' for w in missing]
+        self.gaps.append({'from_s': self.k * self.step_ns * 1e-9,
+                          'to_s': k_to * self.step_ns * 1e-9, 'missing': names})
+        self.get_logger().warning(f'monitor: no data from {", ".join(names)} for t in '
+                                  f'[{self.k * self.step_ns * 1e-9:.2f}, '
+                                  f'{k_to * self.step_ns * 1e-9:.2f}) s: an outage, not scored')
+        for k in range(self.k, k_to):
+            self.buf.pop(k, None)
+        self.k = k_to
+
     def score(self):
+        self.skip_gap()
         while self.k in self.buf and len(self.buf[self.k]) == self.N + 1 and self.done is None:
             d = self.buf.pop(self.k)
             x0 = d[0]
@@ -124,7 +150,7 @@ class MonitorNode(Node):
     def summary(self):
         out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
                'seed': self.scenario.seed, 'steps_scored': self.stats.count,
-               'steps_expected': self.steps + 1}
+               'steps_expected': self.steps + 1, 'outages': self.gaps}
         if self.stats.count:
             out.update(self.stats.statistics())
             out['tracking'] = self.stats.tracking()
