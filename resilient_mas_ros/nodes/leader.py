@@ -107,8 +107,10 @@ class LeaderNode(Node):
             return
         start = d.get('start_ns')
         if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
-                not isinstance(start, bool):
-            self.resume(start, d)
+                not isinstance(start, bool) and 0 < start <= self.get_clock().now().nanoseconds \
+                and only_publisher_is(self, topics.follower_topic(i, topics.READY),
+                                      f'{topics.follower_ns(i)}/follower'):
+            self.resume(start, d)   # a run is going on (the follower itself says so)
             return
         self.ready[i] = d
         self.maybe_begin()
