@@ -26,9 +26,9 @@ from .channel import channel_checks, declare_channel_parameters
 from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
 from .liveness import InputLiveness
 from .plant_store import PlantStore
-from .node_support import (RunError, declare_run_parameters, fail_run, load_run_scenario,
-                           lock_parameters, only_publisher_is, publishers_of, reject, run_node,
-                           start_subscription, watchdog_timer)
+from .node_support import (RunError, declare_run_parameters, fail_run, judge_contradiction,
+                           load_run_scenario, lock_parameters, reject,
+                           rejudge_contradictions, run_node, start_subscription, watchdog_timer)
 
 
 class FollowerNode(Node):
@@ -222,17 +222,9 @@ class FollowerNode(Node):
                        f'this follower {self.mode} with {self.step_ns} ns')
         if problem is None:
             self.nbr_ready[j] = d
-        elif self.from_peer(j, topics.READY):
-            self.fail(problem)     # the neighbor itself says so: a real misconfiguration
-        else:
-            pubs = publishers_of(self, topics.follower_topic(j, topics.READY))
-            reject(self, what, f'{problem} -- but it does not come from follower {j} alone '
-                   f'(publishers: {", ".join(pubs)})')
-
-    def from_peer(self, j, relative):
-        """True if follower j's node is the only publisher of its topic ``relative``."""
-        return only_publisher_is(self, topics.follower_topic(j, relative),
-                                 f'{topics.follower_ns(j)}/follower')
+        else:   # the neighbor itself says so: a real misconfiguration; else a stranger
+            judge_contradiction(self, topics.follower_topic(j, topics.READY),
+                                f'{topics.follower_ns(j)}/follower', what, problem, self.fail)
 
     def on_faults(self, msg):
         try:
@@ -349,12 +341,9 @@ class FollowerNode(Node):
         if msg.header.frame_id != self.protocol:
             problem = (f'follower {j} shares a {msg.header.frame_id!r:.40} vector but follower '
                        f'{self.agent_id} runs {self.protocol}: protocols must match')
-            if self.from_peer(j, topics.SHARED):
-                self.fail(problem)
-            else:
-                pubs = publishers_of(self, topics.follower_topic(j, topics.SHARED))
-                reject(self, f'shared vector of follower {j}', f'{problem} -- not from '
-                       f'follower {j} alone (publishers: {", ".join(pubs)})')
+            judge_contradiction(self, topics.follower_topic(j, topics.SHARED),
+                                f'{topics.follower_ns(j)}/follower',
+                                f'shared vector of follower {j}', problem, self.fail)
             return
         if len(msg.position) != self.scenario.plant.n or \
                 not np.all(np.isfinite(msg.position)):
@@ -471,6 +460,9 @@ class FollowerNode(Node):
             self.compute(nbrs, leader)
 
     def check_timeouts(self):
+        if self.done is not None:
+            return
+        rejudge_contradictions(self)
         if self.done is not None:
             return
         now = time.monotonic()

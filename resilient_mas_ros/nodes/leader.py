@@ -20,10 +20,9 @@ from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (only_publisher_is, reject, RunError, declare_run_parameters,
-                           fail_run,
-                           load_run_scenario, lock_parameters, run_node,
-                           watchdog_timer)
+from .node_support import (judge_contradiction, only_publisher_is, reject, rejudge_contradictions,
+                           RunError, declare_run_parameters, fail_run, load_run_scenario,
+                           lock_parameters, run_node, watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -97,11 +96,9 @@ class LeaderNode(Node):
             problem = (f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
                        f'{d.get("steps")} steps, the leader for {self.mode} / {self.step_ns} ns '
                        f'/ {self.steps} steps: start all agents with the same scenario and mode')
-            if only_publisher_is(self, topics.follower_topic(i, topics.READY),
-                                 f'{topics.follower_ns(i)}/follower'):
-                self.fail(problem)   # the follower itself says so: a real misconfiguration
-            else:
-                reject(self, what, problem + ' -- and not from that follower alone')
+            # the follower itself says so: a real misconfiguration; else a stranger's message
+            judge_contradiction(self, topics.follower_topic(i, topics.READY),
+                                f'{topics.follower_ns(i)}/follower', what, problem, self.fail)
             return
         if not d.get('ready'):
             return
@@ -217,6 +214,9 @@ class LeaderNode(Node):
             self.k += 1
 
     def check_timeouts(self):
+        if self.done is not None:
+            return
+        rejudge_contradictions(self)
         if self.done is not None:
             return
         now = time.monotonic()

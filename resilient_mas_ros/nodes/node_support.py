@@ -199,6 +199,61 @@ def only_publisher_is(node, topic, expected):
 REJECT_LOG_EVERY = 5.0   # s between log lines about the same kind of rejected message
 
 
+# The ROS graph learns node names a moment after data can flow (rmw_fastrtps sends them on a
+# discovery topic of its own), so a contradiction is judged again for this long before the
+# sender is taken for a stranger.
+PEER_JUDGE_S = 5.0
+
+
+def _verdict(node, topic, expected):
+    """'peer' (only ``expected`` publishes), 'stranger' (someone else known publishes) or None
+    (the graph does not know the publishers' names yet)."""
+    pubs = publishers_of(node, topic)
+    if pubs == [expected]:
+        return 'peer'
+    if any(p != expected and '_UNKNOWN_' not in p for p in pubs):
+        return 'stranger'
+    return None
+
+
+def judge_contradiction(node, topic, expected, what, problem, fail):
+    """A message on ``topic`` contradicts this node's configuration: decide who sent it.
+
+    If the graph shows ``expected`` (``/ns/name``) as the only publisher, the peer itself says
+    so: ``fail(problem)`` (a real misconfiguration). If another known node publishes there too,
+    the message is rejected as a stranger's (logged with the publishers), never a stop. If the
+    graph does not know the names yet, the case is judged again by
+    :func:`rejudge_contradictions` for up to PEER_JUDGE_S, then rejected.
+    """
+    verdict = _verdict(node, topic, expected)
+    if verdict == 'peer':
+        fail(problem)
+    elif verdict == 'stranger':
+        _reject_stranger(node, topic, expected, what, problem)
+    else:
+        book = node.__dict__.setdefault('_contradictions', {})
+        book.setdefault(topic, (expected, what, problem, fail,
+                                time.monotonic() + PEER_JUDGE_S))
+
+
+def _reject_stranger(node, topic, expected, what, problem):
+    reject(node, what, f'{problem} -- but it does not come from {expected} alone '
+           f'(publishers: {", ".join(publishers_of(node, topic)) or "none known"})')
+
+
+def rejudge_contradictions(node):
+    """Judge the kept contradictions again (call it from a periodic timer)."""
+    book = node.__dict__.get('_contradictions') or {}
+    for topic, (expected, what, problem, fail, deadline) in list(book.items()):
+        verdict = _verdict(node, topic, expected)
+        if verdict == 'peer':
+            del book[topic]
+            fail(problem)
+        elif verdict == 'stranger' or time.monotonic() > deadline:
+            del book[topic]
+            _reject_stranger(node, topic, expected, what, problem)
+
+
 def reject(node, what, reason):
     """Log a rejected coordination or data message; the same rejection (``what`` and
     ``reason``) at most once every REJECT_LOG_EVERY seconds (a stream must not flood the log),
