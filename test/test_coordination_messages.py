@@ -60,7 +60,9 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     log2 = procs.log('follower_2')
     assert 'no start_ns' in log2 and 'in the future' in log2 and 'not JSON' in log2, log2[-3000:]
     assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
-    assert 'rejected shared vector of follower 1' in log2, log2[-3000:]
+    # judged when the graph knows who published (up to PEER_JUDGE_S after receipt)
+    wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
+               'follower 2 to reject the shared vector of another protocol')
     assert 'no start_ns' in procs.log('monitor'), procs.log('monitor')[-2000:]
     # now the real leader: the run must go through exactly as without the stranger
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',

@@ -205,53 +205,72 @@ REJECT_LOG_EVERY = 5.0   # s between log lines about the same kind of rejected m
 PEER_JUDGE_S = 5.0
 
 
-def _verdict(node, topic, expected):
-    """'peer' (only ``expected`` publishes), 'stranger' (someone else known publishes) or None
-    (the graph does not know the publishers' names yet)."""
-    pubs = publishers_of(node, topic)
-    if pubs == [expected]:
-        return 'peer'
-    if any(p != expected and '_UNKNOWN_' not in p for p in pubs):
+def _endpoints(node, topic):
+    """{endpoint gid: '/ns/name'} of the publishers of ``topic`` now (names may still be
+    unknown: they contain ``_UNKNOWN_``)."""
+    return {bytes(i.endpoint_gid): f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+            for i in node.get_publishers_info_by_topic(topic)}
+
+
+def _verdict(node, topic, expected, at_receipt):
+    """'peer', 'stranger' or None (not known yet) for a message that arrived while the
+    publishers ``at_receipt`` ({gid: name}) were on ``topic``.
+
+    It is the peer's only if the peer was the sole publisher when it arrived: with several
+    publishers nobody can tell who sent it, and a message that may be a stranger's never stops
+    a node. A sole publisher whose name the graph did not know yet is looked up again by its
+    endpoint, so a stranger that has left meanwhile is not taken for the peer.
+    """
+    if len(at_receipt) > 1:
         return 'stranger'
-    return None
+    if not at_receipt:
+        return None
+    (gid, name), = at_receipt.items()
+    if '_UNKNOWN_' in name:
+        name = _endpoints(node, topic).get(gid, name)
+    if '_UNKNOWN_' in name:
+        return None
+    return 'peer' if name == expected else 'stranger'
 
 
 def judge_contradiction(node, topic, expected, what, problem, fail):
     """A message on ``topic`` contradicts this node's configuration: decide who sent it.
 
-    If the graph shows ``expected`` (``/ns/name``) as the only publisher, the peer itself says
-    so: ``fail(problem)`` (a real misconfiguration). If another known node publishes there too,
-    the message is rejected as a stranger's (logged with the publishers), never a stop. If the
-    graph does not know the names yet, the case is judged again by
-    :func:`rejudge_contradictions` for up to PEER_JUDGE_S, then rejected.
+    If ``expected`` (``/ns/name``) was the only publisher of ``topic`` when it arrived, the
+    peer itself says so: ``fail(problem)`` (a real misconfiguration). If anyone else published
+    there too, the message is rejected as possibly a stranger's (logged with the publishers),
+    never a stop. If the graph does not know the sole publisher's name yet, the case is judged
+    again by :func:`rejudge_contradictions` for up to PEER_JUDGE_S, then rejected.
     """
-    verdict = _verdict(node, topic, expected)
+    at_receipt = _endpoints(node, topic)
+    verdict = _verdict(node, topic, expected, at_receipt)
     if verdict == 'peer':
         fail(problem)
     elif verdict == 'stranger':
-        _reject_stranger(node, topic, expected, what, problem)
+        _reject_stranger(node, expected, what, problem, at_receipt)
     else:
         book = node.__dict__.setdefault('_contradictions', {})
-        book.setdefault(topic, (expected, what, problem, fail,
+        book.setdefault(topic, (expected, what, problem, fail, at_receipt,
                                 time.monotonic() + PEER_JUDGE_S))
 
 
-def _reject_stranger(node, topic, expected, what, problem):
+def _reject_stranger(node, expected, what, problem, at_receipt):
+    names = ', '.join(sorted(at_receipt.values())) or 'none known'
     reject(node, what, f'{problem} -- but it does not come from {expected} alone '
-           f'(publishers: {", ".join(publishers_of(node, topic)) or "none known"})')
+           f'(publishers: {names})')
 
 
 def rejudge_contradictions(node):
     """Judge the kept contradictions again (call it from a periodic timer)."""
     book = node.__dict__.get('_contradictions') or {}
-    for topic, (expected, what, problem, fail, deadline) in list(book.items()):
-        verdict = _verdict(node, topic, expected)
+    for topic, (expected, what, problem, fail, at_receipt, deadline) in list(book.items()):
+        verdict = _verdict(node, topic, expected, at_receipt)
         if verdict == 'peer':
             del book[topic]
             fail(problem)
         elif verdict == 'stranger' or time.monotonic() > deadline:
             del book[topic]
-            _reject_stranger(node, topic, expected, what, problem)
+            _reject_stranger(node, expected, what, problem, at_receipt)
 
 
 def reject(node, what, reason):

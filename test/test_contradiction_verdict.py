@@ -1,0 +1,77 @@
+"""Who sent a message that contradicts a node's configuration (issue 13): the verdict of
+node_support.judge_contradiction on a stand-in for the ROS graph. The peer itself stops the
+run (a real misconfiguration); anything that may be a stranger's is rejected, never a stop --
+also when the stranger has left before the graph learned its name."""
+from types import SimpleNamespace
+
+import pytest
+
+from resilient_mas_ros.nodes import node_support
+
+PEER = '/follower_1/follower'
+TOPIC = '/follower_1/shared'
+
+
+class Graph:
+    """A node whose ROS graph is ``self.pubs``: [(gid, namespace, name)]."""
+
+    def __init__(self, pubs):
+        self.pubs = pubs
+        self.failed, self.logged = [], []
+        self._logger = SimpleNamespace(error=self.logged.append)
+
+    def get_publishers_info_by_topic(self, topic):
+        assert topic == TOPIC
+        return [SimpleNamespace(endpoint_gid=list(g), node_namespace=ns, node_name=n)
+                for g, ns, n in self.pubs]
+
+    def get_logger(self):
+        return self._logger
+
+
+PEER_EP = (b'\x01' * 16, '/follower_1', 'follower')
+STRANGER_EP = (b'\x02' * 16, '/', 'stranger')
+UNKNOWN_STRANGER = (b'\x02' * 16, '/', '_NODE_NAME_UNKNOWN_')
+UNKNOWN_PEER = (b'\x01' * 16, '/', '_NODE_NAME_UNKNOWN_')
+
+
+def judge(node):
+    node_support.judge_contradiction(node, TOPIC, PEER, 'shared vector of follower 1',
+                                     'protocols differ', node.failed.append)
+
+
+def test_the_peer_alone_stops_the_run():
+    node = Graph([PEER_EP])
+    judge(node)
+    assert node.failed == ['protocols differ'] and not node.logged
+
+
+@pytest.mark.parametrize('pubs', [[PEER_EP, STRANGER_EP], [PEER_EP, UNKNOWN_STRANGER],
+                                  [STRANGER_EP]])
+def test_anyone_else_publishing_is_rejected_not_a_stop(pubs):
+    node = Graph(pubs)
+    judge(node)
+    assert not node.failed
+    assert len(node.logged) == 1 and 'rejected shared vector of follower 1' in node.logged[0]
+
+
+def test_a_stranger_that_left_before_its_name_was_known_is_not_taken_for_the_peer(monkeypatch):
+    node = Graph([UNKNOWN_STRANGER])     # the peer not up yet; the stranger's name not known
+    judge(node)
+    assert not node.failed and not node.logged      # judged again later
+    node.pubs = [PEER_EP]                # the stranger left, the peer came up
+    node_support.rejudge_contradictions(node)
+    assert not node.failed and not node.logged      # its endpoint is not the peer's
+    monkeypatch.setattr(node_support.time, 'monotonic',
+                        lambda t=node_support.time.monotonic(): t + node_support.PEER_JUDGE_S + 1)
+    node_support.rejudge_contradictions(node)
+    assert not node.failed and len(node.logged) == 1, 'undecided after the grace: rejected'
+
+
+def test_the_peer_whose_name_arrives_late_is_still_the_peer():
+    node = Graph([UNKNOWN_PEER])
+    judge(node)
+    assert not node.failed
+    node.pubs = [PEER_EP]
+    node_support.rejudge_contradictions(node)
+    assert node.failed == ['protocols differ'] and not node.logged
