@@ -221,7 +221,7 @@ def test_loop_until_interrupted(probe, ros_env, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130 and 'Traceback' not in err, err
+    assert proc.returncode == 0 and 'Traceback' not in err, err
     assert 'published' in out
     assert got[:12] == (payloads['/loop/js'] * 3)[:12]
 

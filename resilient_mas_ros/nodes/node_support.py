@@ -366,7 +366,13 @@ def run_node(factory, args=None):
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        status = 130 if node is None or node.done is None else node.done
+        # SIGINT/SIGTERM is the normal way to stop a node (ros2 launch, run_scenario.sh):
+        # a clean shutdown, exit 0, unless the run had already failed
+        status = 0 if node is None or node.done is None else node.done
+    except Exception:   # noqa: BLE001 - a signal during start-up shuts the context down
+        if rclpy.ok():
+            raise
+        status = 0   # whatever the constructor was doing failed because we were stopped
     finally:
         if node is not None:
             fin = getattr(node, 'finish', None)

@@ -359,8 +359,8 @@ def main(args=None):
     except (RecorderError, ParameterException) as exc:
         print(f'[recorder] error: {exc}', file=sys.stderr, flush=True)
         status = 2
-    except KeyboardInterrupt:
-        status = 130
+    except KeyboardInterrupt:   # a second signal: finalize without the drain, still clean
+        status = 0
     finally:
         stop.ignore()
         if node is not None:

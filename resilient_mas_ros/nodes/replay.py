@@ -205,8 +205,8 @@ def run(args, prog='replay', ros_args=None):
         counts = node.play(reader, timeline, args.loop)
     except ReplayError as exc:
         status = error(exc)
-    except KeyboardInterrupt:
-        status = 130
+    except KeyboardInterrupt:   # SIGINT/SIGTERM: the normal end of a --loop replay
+        status = 0
     finally:
         if node is not None:
             linger(node)

@@ -1,0 +1,52 @@
+"""SIGINT and SIGTERM are the normal way to stop a node (ros2 launch, run_scenario.sh): every
+node shuts down cleanly and exits 0."""
+import signal
+
+import pytest
+import rclpy
+from rclpy.context import Context
+
+from recording_helpers import recorder_cmd
+from ros_procs import node_cmd, Procs, ROOT, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+
+SCENARIO = str(ROOT / 'config' / 'paper_theorem4.yaml')
+NODES = {   # process name -> (node name, namespace, argv)
+    'fault_injector': ('fault_injector', '/', node_cmd('fault_injector', {'scenario': SCENARIO})),
+    'follower_1': ('follower', '/follower_1',
+                   node_cmd('follower', {'scenario': SCENARIO, 'agent_id': 1},
+                            ns='/follower_1')),
+    'monitor': ('monitor', '/', node_cmd('monitor', {'scenario': SCENARIO})),
+    'leader': ('leader', '/', node_cmd('leader', {'scenario': SCENARIO})),
+}
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_every_node_exits_0_on_signal(ros_env, tmp_path, sig):
+    nodes = dict(NODES, recorder=('recorder', '/', recorder_cmd(tmp_path / 'r.mcap')))
+    procs = Procs(ros_env, tmp_path / 'logs')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    probe = rclpy.create_node('exit_probe', context=ctx)
+    try:
+        for name, (_, _, argv) in nodes.items():
+            procs.start(name, argv)
+        want = {(n, ns) for n, ns, _ in nodes.values()}
+
+        def all_up():
+            for name in nodes:
+                assert procs.alive(name), f'{name} died before the signal:\n{procs.log(name)}'
+            return want <= set(probe.get_node_names_and_namespaces())
+        wait_until(all_up, 60, f'nodes {sorted(want)} on the ROS graph')
+        for name in nodes:
+            procs.signal(name, sig)
+        codes = procs.wait(list(nodes), timeout=30)
+        for name, code in codes.items():
+            log = procs.log(name)
+            assert code == 0, f'{name} exited {code} on {sig.name}:\n{log[-2000:]}'
+            assert 'Traceback' not in log, f'{name} printed a traceback:\n{log[-2000:]}'
+    finally:
+        procs.stop_all()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
