@@ -473,3 +473,26 @@ def test_bad_shared_key(entry, msg):
     raw['faults'] = [dict(entry, channel='sensor')]
     with pytest.raises(ScenarioError, match=re.escape(msg)):
         parse_scenario(raw)
+
+
+def test_bare_scenario_names_resolve_in_config(tmp_path, monkeypatch):
+    from resilient_mas_ros.core.scenario import resolve_scenario
+
+    monkeypatch.chdir(tmp_path)   # not the checkout: names must not depend on the cwd
+    want = (CONFIG / 'paper_theorem4.yaml').resolve()
+    assert resolve_scenario('paper_theorem4').resolve() == want
+    assert resolve_scenario('paper_theorem4.yaml').resolve() == want
+    assert load_scenario('paper_theorem4').name == load_scenario(want).name
+    # a file in the cwd wins over a name; a path with directories is never rewritten
+    (tmp_path / 'paper_theorem4.yaml').write_text('x')
+    assert resolve_scenario('paper_theorem4.yaml') == Path('paper_theorem4.yaml')
+    assert resolve_scenario('sub/paper_theorem4') == Path('sub/paper_theorem4')
+
+
+def test_unknown_scenario_name_is_one_error_naming_where_it_looked(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario('paper_theorem9')
+    msg = str(err.value)
+    assert "'paper_theorem9'" in msg and str(CONFIG) in msg
+    assert 'known: ' in msg and 'paper_theorem4' in msg and '\n' not in msg

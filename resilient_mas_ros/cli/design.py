@@ -11,7 +11,7 @@ from ..core.scenario import load_scenario
 def register(sub):
     """Add the ``design`` subcommand."""
     p = sub.add_parser('design', help='design and certify the gains of a scenario')
-    p.add_argument('scenario', help='scenario YAML file')
+    p.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--write-gains', metavar='FILE',
                    help='also write the design as a gains file other processes can load')

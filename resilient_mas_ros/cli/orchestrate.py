@@ -26,7 +26,7 @@ import time
 from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
-from ..core.scenario import load_scenario
+from ..core.scenario import load_scenario, resolve_scenario
 from ..recording.analysis import load_run, plot, print_report, report
 from .simulate import print_table
 
@@ -61,7 +61,7 @@ def positive_float(text):
 def parse_args(argv):
     """Command line of scripts/run_scenario.sh."""
     ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__)
-    ap.add_argument('scenario', help='scenario YAML file')
+    ap.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
     ap.add_argument('--protocol', choices=PROTOCOLS)
     ap.add_argument('--seed', type=int)
@@ -335,6 +335,8 @@ def main(argv=None):
 def _main(args):
     try:
         sc = load_scenario(args.scenario)
+        # every agent gets the same file, whatever directory its script runs in
+        args.scenario = str(resolve_scenario(args.scenario).resolve())
         sc = sc.with_overrides(protocol=args.protocol, seed=args.seed, duration=args.duration)
     except ValueError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)

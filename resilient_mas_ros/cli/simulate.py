@@ -18,7 +18,7 @@ from ..core.simulator import ENGINES, simulate
 def register(sub):
     """Add the ``simulate`` subcommand."""
     p = sub.add_parser('simulate', help='run a scenario in one process (no ROS needed)')
-    p.add_argument('scenario', help='scenario YAML file')
+    p.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
     p.add_argument('--protocol', choices=PROTOCOLS, help='override the scenario protocol')
     p.add_argument('--compare-standard', action='store_true',
                    help='also run the standard protocol (5) with the same faults and states')

@@ -517,10 +517,53 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
                     raw=raw)
 
 
+def scenario_dirs() -> list:
+    """Where bare scenario names are looked up: the checkout's config/ (when running from a
+    source tree), then the installed package's share/resilient_mas_ros/config."""
+    dirs = []
+    src = Path(__file__).resolve().parents[2]
+    if (src / 'package.xml').is_file() and (src / 'config').is_dir():
+        dirs.append(src / 'config')
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('resilient_mas_ros')) / 'config'
+    except Exception:   # noqa: BLE001 - not installed through ament (or no ament index)
+        share = None
+    if share is not None and share.is_dir() and share not in dirs:
+        dirs.append(share)
+    return dirs
+
+
+def resolve_scenario(path: PathLike) -> Path:
+    """A scenario file path, or a bare name (``paper_theorem4`` or ``paper_theorem4.yaml``)
+    looked up in :func:`scenario_dirs`; an unknown name is returned as it is (then loading it
+    fails with a message naming the places searched)."""
+    p = Path(path)
+    if p.is_file() or p.parent != Path('.'):
+        return p
+    for d in scenario_dirs():
+        for cand in (d / p.name, d / f'{p.name}.yaml'):
+            if cand.is_file():
+                return cand
+    return p
+
+
+def known_scenarios() -> list:
+    """Bare names that :func:`resolve_scenario` finds, sorted."""
+    return sorted({f.stem for d in scenario_dirs() for f in d.glob('*.yaml')})
+
+
 def load_scenario(path: PathLike) -> Scenario:
-    """Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`)."""
-    path = Path(path)
+    """Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`), given as a
+    path or a bare name (:func:`resolve_scenario`)."""
+    given = Path(path)
+    path = resolve_scenario(path)
+    if given.parent == Path('.') and not path.exists():
+        where = ', '.join(str(d) for d in scenario_dirs()) or 'no config/ directory found'
+        raise ScenarioError('', f'no scenario file {str(given)!r} and no scenario of that '
+                            f'name in {where} (known: {", ".join(known_scenarios())})')
     return parse_scenario(read_yaml_file(path), str(path))
 
 
-__all__ = ['Scenario', 'FaultEntry', 'load_scenario', 'parse_scenario', 'replace']
+__all__ = ['Scenario', 'FaultEntry', 'known_scenarios', 'load_scenario', 'parse_scenario',
+           'replace', 'resolve_scenario', 'scenario_dirs']

@@ -9,7 +9,6 @@ The functions below are the only place that knows that layout.
 import importlib
 import json
 import os
-from pathlib import Path
 import sys
 import time
 
@@ -27,7 +26,7 @@ from std_msgs.msg import String
 from .. import topics
 from ..recording import msgdef
 from ..core.errors import ResilientMasError
-from ..core.scenario import load_scenario, RUN_MODES
+from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: F401
 from .qos import LATCHED_QOS
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
@@ -79,22 +78,6 @@ def message_class(type_name):
 # -- runs -------------------------------------------------------------------------------------
 class RunError(ResilientMasError, RuntimeError):
     """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
-
-
-def resolve_scenario(path):
-    """A scenario path, or a bare name looked up in the installed package's config/."""
-    p = Path(path)
-    if p.is_file() or p.suffix in ('.yaml', '.yml') and p.parent != Path('.'):
-        return p
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory('resilient_mas_ros')) / 'config'
-    except Exception:   # noqa: BLE001 - not installed through ament: use the source tree
-        share = Path(__file__).resolve().parents[2] / 'config'
-    for cand in (share / p.name, share / f'{p.name}.yaml'):
-        if cand.is_file():
-            return cand
-    return p
 
 
 def decode_object(node, msg, what):
@@ -172,7 +155,7 @@ def _reject_runtime_changes(params):
 
 def load_run_scenario(p):
     """The scenario with the node's overrides applied (identical in every process)."""
-    sc = load_scenario(resolve_scenario(p['scenario']))
+    sc = load_scenario(p['scenario'])
     return sc.with_overrides(protocol=p['protocol'] or None,
                              duration=p['duration'] if p['duration'] > 0 else None,
                              seed=p['seed'] if p['seed'] >= 0 else None,
