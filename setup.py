@@ -1,13 +1,17 @@
-"""ament_python package set-up for resilient_mas_ros."""
+"""ament_python package set-up for resilient_mas_ros (the version comes from package.xml)."""
 from glob import glob
+import os
+import xml.etree.ElementTree as ET
 
 from setuptools import find_packages, setup
 
 package_name = 'resilient_mas_ros'
+_here = os.path.dirname(os.path.abspath(__file__))
+version = ET.parse(os.path.join(_here, 'package.xml')).getroot().findtext('version')
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version=version,
     packages=find_packages(exclude=['test', 'test.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -15,13 +19,14 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         ('share/' + package_name + '/scripts', glob('scripts/*.sh')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap', 'tqdm'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap',
+                      'zstandard', 'tqdm'],
+    extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli']},
     zip_safe=True,
     maintainer='resilient_mas_ros developers',
     maintainer_email='dev@resilient-mas-ros.invalid',
     description='Resilient adaptive and H-infinity leader-follower control on ROS 2.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'resilient-mas = resilient_mas_ros.cli:main',

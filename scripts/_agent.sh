@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Shared by the per-agent scripts (source me; not executable on its own).
 # Each per-agent script starts exactly one process, in the foreground, so it can run on its own
 # host of the ROS domain: all hosts need the same scenario file and --domain.

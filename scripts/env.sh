@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Source me: puts the project's virtualenv (or a sourced ROS 2 install) on the environment.
 # Used by every script in scripts/. Works two ways:
 #   (a) a sourced ROS 2 installation with this package built by colcon (ROS_DISTRO is set and
@@ -15,6 +16,7 @@ elif [[ -x "$_RMAS_VENV/bin/python" ]]; then
 else
   echo "resilient_mas_ros: no environment: run scripts/bootstrap.sh (PyPI wheels) or source" \
        "a ROS 2 installation with this package built (source install/setup.bash) first" >&2
+  # shellcheck disable=SC2317  # the exit is reached when this file is run, not sourced
   return 1 2>/dev/null || exit 1
 fi
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
@@ -23,5 +25,6 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 if ! python3 -c 'import resilient_mas_ros, rclpy' 2>/dev/null; then
   echo "resilient_mas_ros: python cannot import resilient_mas_ros and rclpy;" \
        "run scripts/bootstrap.sh" >&2
+  # shellcheck disable=SC2317  # the exit is reached when this file is run, not sourced
   return 1 2>/dev/null || exit 1
 fi

@@ -80,3 +80,26 @@ def run_cli(args, env, timeout=60):
     """``python -m resilient_mas_ros.cli ARGS`` as a subprocess (completed process)."""
     return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *args], env=env,
                           cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+
+
+def assert_doctor_clean(path):
+    """``pymcap-cli doctor`` (the MCAP checker from PyPI) finds 0 errors and 0 warnings."""
+    import os
+    import shutil
+
+    import pytest
+    exe = os.path.join(os.path.dirname(sys.executable), 'pymcap-cli')
+    exe = exe if os.path.exists(exe) else shutil.which('pymcap-cli')
+    if exe is None:
+        pytest.skip('pymcap-cli is not installed (requirements.txt; scripts/bootstrap.sh)')
+    res = subprocess.run([exe, 'doctor', '--format', 'jsonl', str(path)], capture_output=True,
+                         text=True, timeout=300)
+    lines = [json.loads(ln) for ln in res.stdout.splitlines() if ln.startswith('{')]
+    summary = [d for d in lines if d.get('type') == 'summary']
+    assert summary, f'pymcap-cli doctor gave no summary:\n{res.stdout[-2000:]}{res.stderr[-2000:]}'
+    bad = [d for d in lines if d.get('type') == 'finding'
+           and d.get('severity') in ('error', 'warning')]
+    assert summary[-1]['errors'] == 0 and summary[-1]['warnings'] == 0, \
+        f'{path}: {summary[-1]}; first findings: {bad[:5]}'
+    assert summary[-1]['complete'], summary[-1]
+    return summary[-1]

@@ -1,4 +1,5 @@
-"""Lint as tests: flake8 (99 columns, setup.cfg) over the package, tests, benchmarks."""
+"""Lint as tests: flake8 (99 columns, setup.cfg) over the package, tests, benchmarks;
+bash -n and shellcheck over the scripts."""
 import shutil
 import subprocess
 import sys
@@ -53,3 +54,14 @@ def test_core_public_api_is_annotated():
                         missing.append(f'{path.name}:{n.lineno} {prefix}{n.name}: {bad}')
         walk(ast.parse(path.read_text()).body, '')
     assert not missing, '\n'.join(missing)
+
+
+def test_shellcheck_clean():
+    """shellcheck (Debian's ``shellcheck``) finds nothing in scripts/ and .ci/run."""
+    exe = shutil.which('shellcheck')
+    if exe is None:
+        pytest.skip('shellcheck is not installed (apt-get install shellcheck)')
+    files = sorted(str(p.relative_to(ROOT)) for p in (ROOT / 'scripts').glob('*.sh'))
+    res = subprocess.run([exe, '-x', *files, '.ci/run'], cwd=ROOT, capture_output=True,
+                         text=True)
+    assert res.returncode == 0, res.stdout + res.stderr

@@ -21,6 +21,67 @@ def test_package_xml_is_format_3_with_real_dependencies():
     assert root.find('export/build_type').text == 'ament_python'
 
 
+# what each third-party import of the package is declared as, in package.xml and setup.py
+IMPORTS = {'rclpy': ('rclpy', None), 'rcl_interfaces': ('rcl_interfaces', None),
+           'builtin_interfaces': ('builtin_interfaces', None),
+           'ament_index_python': ('ament_index_python', None),
+           'std_msgs': ('std_msgs', None), 'sensor_msgs': ('sensor_msgs', None),
+           'geometry_msgs': ('geometry_msgs', None), 'rosgraph_msgs': ('rosgraph_msgs', None),
+           'launch': ('launch', None), 'launch_ros': ('launch_ros', None),
+           'numpy': ('python3-numpy', 'numpy'), 'scipy': ('python3-scipy', 'scipy'),
+           'yaml': ('python3-yaml', 'PyYAML'), 'matplotlib': ('python3-matplotlib', 'matplotlib'),
+           'mcap': ('python3-mcap-pip', 'mcap'), 'zstandard': ('python3-zstandard', 'zstandard'),
+           'tqdm': ('python3-tqdm', 'tqdm')}
+
+
+def _third_party_imports():
+    import ast
+    found = set()
+    files = list((ROOT / 'resilient_mas_ros').rglob('*.py')) + list((ROOT / 'launch').glob('*.py'))
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split('.')[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split('.')[0])
+    return {m for m in found if m not in sys.stdlib_module_names and m != 'resilient_mas_ros'}
+
+
+def test_every_import_is_a_declared_dependency():
+    root = ET.parse(ROOT / 'package.xml').getroot()
+    deps = {e.text for e in root if e.tag.endswith('depend')}
+    text = (ROOT / 'setup.py').read_text()
+    for mod in sorted(_third_party_imports()):
+        assert mod in IMPORTS, f'{mod} is imported but not known to this test: declare it'
+        key, pip = IMPORTS[mod]
+        assert key in deps, f'package.xml lacks {key} (imported as {mod})'
+        if pip is not None:
+            assert f"'{pip}'" in text, f'setup.py install_requires lacks {pip}'
+    for key in ('python3-pytest', 'python3-pytest-timeout'):
+        assert key in deps, key
+    assert 'tests_require' not in text   # deprecated in setuptools
+
+
+def test_one_version_source():
+    """package.xml holds the version; setup.py and __version__ take it from there."""
+    import re
+
+    from resilient_mas_ros import __version__
+    version = ET.parse(ROOT / 'package.xml').getroot().findtext('version')
+    assert re.fullmatch(r'\d+\.\d+\.\d+', version)
+    assert __version__ == version
+    for path in [ROOT / 'setup.py'] + list((ROOT / 'resilient_mas_ros').rglob('*.py')):
+        assert version not in path.read_text(), f'{path} writes the version {version} again'
+
+
+def test_license_is_the_apache_2_text():
+    text = (ROOT / 'LICENSE').read_text()
+    assert 'Apache License' in text and 'Version 2.0, January 2004' in text
+    assert 'END OF TERMS AND CONDITIONS' in text and len(text) > 10000
+    assert ET.parse(ROOT / 'package.xml').getroot().findtext('license') == 'Apache-2.0'
+    assert "license='Apache-2.0'" in (ROOT / 'setup.py').read_text()
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_colcon_build_installs_the_package(tmp_path):

@@ -1,6 +1,7 @@
 """Recorder node as a real process: write-then-read with two independent readers, no loss at
 5,000 msg/s, SIGTERM (complete file) and SIGKILL (readable up to the last flush)."""
 import json
+import os
 import signal
 import time
 
@@ -11,8 +12,9 @@ from rosbags.rosbag2 import Reader as BagReader
 from rosbags.typesys import get_types_from_msg
 import yaml
 
-from recording_helpers import (by_topic, js_seq, publisher_cmd, recorder_cmd, ROOT, run_cli,
-                               sent_counts, STORE, str_seq, wait_exit, wait_for_log)
+from recording_helpers import (assert_doctor_clean, by_topic, js_seq, publisher_cmd,
+                               recorder_cmd, ROOT, run_cli, sent_counts, STORE, str_seq,
+                               wait_exit, wait_for_log)
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording.mcap_io import parse_qos_yaml, RecordingReader
 from ros_procs import Procs
@@ -61,15 +63,11 @@ def test_write_then_read(ros_env, tmp_path):
     # the same payloads whoever recorded them
     assert [d for _, _, d in recorded['list']['/test/js']] == \
         [d for _, _, d in recorded['all']['/test/js']]
-    # publish_time: the header stamp of stamped types by default (String: receive time), the
-    # DDS source time on request
-    from rclpy.serialization import deserialize_message
-    from sensor_msgs.msg import JointState
-    for lt, p, d in recorded['all']['/test/js']:
-        st = deserialize_message(d, JointState).header.stamp
-        assert p == st.sec * 1_000_000_000 + st.nanosec
-    assert all(p == lt for lt, p, _ in recorded['all']['/test/events'])
-    assert all(0 < lt - p < 2e9 for lt, p, _ in recorded['list']['/test/js'])
+    # publish_time: never later than log_time (rosbag2, pymcap-cli doctor): the receive time
+    # by default, the DDS source time (at most the receive time) on request
+    for k in ('all', 'regex'):
+        assert all(p == lt for rec in recorded[k].values() for lt, p, _ in rec), k
+    assert all(0 <= lt - p < 2e9 for lt, p, _ in recorded['list']['/test/js'])
 
     path = files['all']
     with open(path, 'rb') as f:   # the mcap library's own (indexed) reader
@@ -77,8 +75,10 @@ def test_write_then_read(ros_env, tmp_path):
         assert reader.get_header().profile == 'ros2'
         summ = reader.get_summary()
         lib = {}
+        seqs = {}
         for schema, channel, msg in reader.iter_messages(log_time_order=False):
             lib.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, msg.data))
+            seqs.setdefault(channel.topic, []).append(msg.sequence)
         meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
     assert lib == recorded['all']
@@ -88,9 +88,13 @@ def test_write_then_read(ros_env, tmp_path):
     assert js.message_encoding == 'cdr'
     assert schemas[js.schema_id].name == 'sensor_msgs/msg/JointState'
     assert schemas[js.schema_id].encoding == 'ros2msg'
-    assert js.metadata['topic_type_hash'].startswith('RIHS01_')
     qos = parse_qos_yaml(js.metadata['offered_qos_profiles'])
     assert [(q.reliability, q.durability) for q in qos] == [('reliable', 'volatile')]
+    for c in channels.values():   # every channel: QoS profiles and type hash, as rosbag2's
+        assert c.metadata['topic_type_hash'].startswith('RIHS01_'), c.topic
+        assert parse_qos_yaml(c.metadata['offered_qos_profiles']), c.topic
+    # sequence: the recorder's count per channel (the publisher's is not delivered)
+    assert all(s == list(range(1, len(s) + 1)) for s in seqs.values()), seqs
     for s in summ.schemas.values():   # every schema parses, and as the reference types do
         for name, fields in get_types_from_msg(s.data.decode(), s.name).items():
             assert fields == STORE.fielddefs[name], (s.name, name)
@@ -107,6 +111,7 @@ def test_write_then_read(ros_env, tmp_path):
     assert counts == {t: len(v) for t, v in recorded['all'].items()} | \
         {t: 0 for t in counts if t not in recorded['all']}
     assert bag['version'] == 9 and bag['message_count'] == sum(counts.values())
+    assert bag['ros_distro'] == (os.environ.get('ROS_DISTRO') or 'kilted')
 
     with BagReader(path) as r:   # rosbags (independent rosbag2 implementation)
         got = {}
@@ -190,3 +195,21 @@ def test_sigterm_completes_sigkill_keeps_flushed(ros_env, tmp_path):
     assert res.returncode == 0, res.stderr
     assert 'warning' in res.stderr and 'Traceback' not in res.stderr
     assert 'published' in res.stdout
+
+    # repair: rosbags cannot open the killed recorder's file; after the repair it reads
+    # exactly what our reader read from the cut file, and pymcap-cli doctor finds nothing
+    with pytest.raises(Exception):
+        with BagReader(kill) as r:
+            list(r.messages())
+    cut_msgs = [(m.topic, m.log_time, m.data) for m in RecordingReader(kill).messages()]
+    fixed = tmp_path / 'fixed.mcap'
+    res = run_cli(['repair', str(kill), '--out', str(fixed)], ros_env)
+    assert res.returncode == 0 and 'was incomplete' in res.stdout, res.stdout + res.stderr
+    with BagReader(fixed) as r:
+        assert [(c.topic, t, d) for c, t, d in r.messages()] == cut_msgs
+    assert RecordingReader(fixed).summary().complete
+    assert_doctor_clean(fixed)
+    res = run_cli(['repair', str(kill)], ros_env)   # in place
+    assert res.returncode == 0, res.stderr
+    assert RecordingReader(kill).summary().complete
+    assert [(m.topic, m.log_time, m.data) for m in RecordingReader(kill).messages()] == cut_msgs

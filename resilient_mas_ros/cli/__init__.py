@@ -19,6 +19,7 @@ SUBCOMMAND_MODULES = (      # one module per verb, in the order ``--help`` lists
     'resilient_mas_ros.cli.report',     # from recordings
     'resilient_mas_ros.cli.plot',       # from recordings
     'resilient_mas_ros.cli.replay',     # republishes a recording (starts a node)
+    'resilient_mas_ros.cli.repair',     # completes a killed recorder's file
 )
 
 

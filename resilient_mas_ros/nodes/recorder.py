@@ -14,11 +14,14 @@ The fault injector's command topic is never subscribed (the injector must be its
 subscriber, so that a command published once reaches it); the events, which echo every
 command, are recorded instead.
 
-``log_time`` is the node clock at the callback. ``publish_time`` is, by default, the header
-stamp for types that start with a std_msgs/Header (every state stream of this system: the
-source's own time) and the receive time otherwise, since the fast EventsExecutor cannot hand
-over rclpy's MessageInfo; ``source_timestamps:=true`` stores the DDS source time of every
-message instead, with a slower executor (about 5x the CPU, so a lower rate without loss).
+``log_time`` is the node clock at the callback. ``publish_time`` is the receive time too
+(never later than ``log_time``, as rosbag2 and ``pymcap-cli doctor`` expect), since the fast
+EventsExecutor cannot hand over rclpy's MessageInfo; ``source_timestamps:=true`` stores the DDS
+source time of every message instead (capped at the receive time: another host's clock may run
+ahead), with a slower executor (about 5x the CPU, so a lower rate without loss). The header
+stamps, which the analysis uses, stay inside the messages. ``sequence`` is the publisher's
+sequence number with ``source_timestamps``, else the recorder's count per channel (from 1), as
+the MCAP specification asks when the publisher's is unknown.
 
 Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; empty = all),
 ``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``design_json``, ``seed``,
@@ -35,7 +38,6 @@ from pathlib import Path
 import re
 import signal
 import socket
-import struct
 import sys
 import time
 
@@ -53,7 +55,7 @@ from .. import __version__, topics
 from ..core.errors import ResilientMasError
 from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
-                                 SCENARIO_ATTACHMENT)
+                                 ros_distro, SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
 from .node_support import message_class, resolve_scenario
 
@@ -68,9 +70,8 @@ class RecorderError(ResilientMasError, RuntimeError):
     """The recorder cannot start or go on (bad parameter, unwritable file)."""
 
 
-def offered_qos(info):
-    """:class:`OfferedQos` of an rclpy ``TopicEndpointInfo``."""
-    q = info.qos_profile
+def offered_qos(q):
+    """:class:`OfferedQos` of an rclpy QoSProfile (e.g. a ``TopicEndpointInfo.qos_profile``)."""
     return OfferedQos(q.history.name.lower(), int(q.depth), q.reliability.name.lower(),
                       q.durability.name.lower(), q.deadline.nanoseconds, q.lifespan.nanoseconds,
                       q.liveliness.name.lower(), q.liveliness_lease_duration.nanoseconds,
@@ -159,7 +160,7 @@ class RecorderNode(Node):
                  ('poll_interval', 0.5, 's between looks for new topics'),
                  ('depth', 10000, 'subscription history depth'),
                  ('source_timestamps', False, 'publish_time = the DDS source time (slower '
-                  'executor); default: the header stamp of stamped types, else receive time'),
+                  'executor); default: the receive time'),
                  ('run_command', '', 'command line of the whole run (stored in the recording)')]
         ro = ParameterDescriptor(read_only=True)
         for name, default, desc in specs:
@@ -184,7 +185,7 @@ class RecorderNode(Node):
                 'run_command': p['run_command'],
                 'scenario': '', 'design_json': '',
                 'recorder_start_ns': self.get_clock().now().nanoseconds,
-                'hostname': socket.gethostname(), 'ros_distro': os.environ.get('ROS_DISTRO', ''),
+                'hostname': socket.gethostname(), 'ros_distro': ros_distro(),
                 'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION', ''),
                 'selection': json.dumps({'topics': p['topics'], 'regex': p['regex'],
                                          'exclude_regex': p['exclude_regex']})}
@@ -239,48 +240,45 @@ class RecorderNode(Node):
         except (msgdef.DefinitionNotFoundError, OSError) as exc:
             log.warning(f'{topic}: {exc}; recording without a message definition')
             definition = ''
-        th = infos[0].topic_type_hash if infos else None
-        type_hash = str(th) if getattr(th, 'version', -1) > 0 else ''
-        cid = self.writer.add_topic(topic, type_name, definition,
-                                    [offered_qos(i) for i in infos], type_hash)
         qos = subscription_qos(infos, self.depth) if infos else qos
-        fields = list(cls.get_fields_and_field_types().items())
-        stamped = bool(fields) and fields[0] == ('header', 'std_msgs/Header')
-        self.subs[topic] = self.create_subscription(cls, topic, self._callback(cid, stamped),
-                                                    qos, raw=True)
+        box = []   # the channel id, known once the channel is registered below
+        sub = self.create_subscription(cls, topic, lambda data: box[0](data), qos, raw=True) \
+            if not self.source_timestamps else \
+            self.create_subscription(cls, topic, lambda data, mi: box[0](data, mi), qos,
+                                     raw=True)
+        if infos:
+            offered = [offered_qos(i.qos_profile) for i in infos]
+        else:   # no publisher yet (the command topic): the QoS this system publishes it with
+            offered = [offered_qos(qos)]
+        # the type hash is the type's, whoever reports it: the publishers or our own endpoint
+        own = [i for i in self.get_subscriptions_info_by_topic(topic)
+               if i.node_name == self.get_name() and i.node_namespace == self.get_namespace()]
+        hashes = [i.topic_type_hash for i in list(infos) + own
+                  if i.topic_type == type_name and getattr(i.topic_type_hash, 'version', -1) > 0]
+        type_hash = str(hashes[0]) if hashes else ''
+        cid = self.writer.add_topic(topic, type_name, definition, offered, type_hash)
+        box.append(self._callback(cid))
+        self.subs[topic] = sub
         log.info(f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
                  f'{qos.durability.name.lower()})')
 
-    def _callback(self, cid, stamped=False):
-        """The subscription callback of channel ``cid``: stamp and queue, nothing else.
-
-        Without ``source_timestamps``, the publish time of a type that starts with a
-        std_msgs/Header is its header stamp (the source's own time, read from the CDR bytes:
-        after the 4-byte encapsulation, int32 sec and uint32 nanosec); else the receive time.
-        """
+    def _callback(self, cid):
+        """The subscription callback of channel ``cid``: stamp and queue, nothing else."""
         put = self.writer.put
         now = self.get_clock().now
         if not self.source_timestamps:
-            if stamped:
-                def on_stamped(data):
-                    t = now().nanoseconds
-                    try:
-                        sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-                        src = sec * 1_000_000_000 + nsec
-                    except (struct.error, IndexError):
-                        src = t
-                    put(cid, t, src, data)
-                return on_stamped
+            seq = [0]
 
             def on_message(data):
                 t = now().nanoseconds
-                put(cid, t, t, data)
+                seq[0] += 1
+                put(cid, t, t, data, seq[0])
             return on_message
 
         def on_message_info(data, msg_info):
             t = now().nanoseconds
-            put(cid, t, msg_info.get('source_timestamp') or t, data,
-                msg_info.get('publication_sequence_number') or 0)
+            src = msg_info.get('source_timestamp') or t
+            put(cid, t, min(src, t), data, msg_info.get('publication_sequence_number') or 0)
         return on_message_info
 
     def make_executor(self):

@@ -87,6 +87,16 @@ class OfferedQos(NamedTuple):
                 'avoid_ros_namespace_conventions': bool(self.avoid_ros_namespace_conventions)}
 
 
+# The ROS 2 distribution of the PyPI wheels pinned in requirements.txt; a sourced ROS 2 sets
+# ROS_DISTRO, which then wins.
+WHEEL_DISTRO = 'kilted'
+
+
+def ros_distro():
+    """The ROS 2 distribution the recording is made with (rosbag2's ``ros_distro``)."""
+    return os.environ.get('ROS_DISTRO') or WHEEL_DISTRO
+
+
 def _dump(obj):
     return yaml.safe_dump(obj, sort_keys=False, default_flow_style=False).rstrip('\n')
 
@@ -198,6 +208,25 @@ def _end_chunk(writer):
     writer._Writer__stream.flush()     # noqa: SLF001
 
 
+def _drop_empty_index_groups(writer):
+    """mcap 1.6 writes a SummaryOffset for every index group, even an empty one (no
+    attachments, no chunks), which MCAP checkers report as an error ("SummaryOffset points
+    to a missing group"): leave those index types out before ``finish()``. Private names
+    (name-mangled), as in :func:`_end_chunk`, so that they appear in one place only."""
+    try:
+        from mcap.writer import IndexType
+        types = writer._Writer__index_types                     # noqa: SLF001
+        if not writer._Writer__attachment_indexes:              # noqa: SLF001
+            types &= ~IndexType.ATTACHMENT
+        if not writer._Writer__metadata_indexes:                # noqa: SLF001
+            types &= ~IndexType.METADATA
+        if not writer._Writer__chunk_indices:                   # noqa: SLF001
+            types &= ~IndexType.CHUNK
+        writer._Writer__index_types = types                     # noqa: SLF001
+    except (AttributeError, ImportError):   # another mcap release: leave it as it is
+        pass
+
+
 class RecordingWriter:
     """Writes one MCAP recording; a context manager that finalizes the file on exit.
 
@@ -211,22 +240,26 @@ class RecordingWriter:
         Uncompressed bytes after which a chunk is closed (a flush also closes it).
     compression : {'zstd', 'none'}
         Chunk compression.
+    profile, library : str
+        Of the MCAP header (a repaired file keeps its original ones).
     """
 
-    def __init__(self, path, chunk_size=1024 * 1024, compression='zstd'):
+    def __init__(self, path, chunk_size=1024 * 1024, compression='zstd', profile=PROFILE,
+                 library=LIBRARY):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         comp = {'zstd': CompressionType.ZSTD, 'none': CompressionType.NONE}[compression]
         self._file = open(self.path, 'wb')
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp)
-        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._writer.start(profile=profile, library=library)
         self._schemas = {}            # type name -> schema id
         self.topics = {}              # topic -> TopicInfo
         self._by_id = {}              # channel id -> TopicInfo
         self.start_ns = None
         self.end_ns = None
         self.custom_data = {}
-        self.ros_distro = os.environ.get('ROS_DISTRO', '')
+        self.ros_distro = ros_distro()
+        self.file_name = self.path.name   # the bag's file name in the rosbag2 metadata
         self.closed = False
 
     def __enter__(self):
@@ -308,10 +341,11 @@ class RecordingWriter:
             return
         self.closed = True
         try:
-            meta = bag_metadata(self.topics.values(), self.path.name, self.start_ns or 0,
+            meta = bag_metadata(self.topics.values(), self.file_name, self.start_ns or 0,
                                 self.end_ns or 0, self.custom_data, self.ros_distro)
             self._writer.add_metadata(ROSBAG2_METADATA,
                                       {ROSBAG2_METADATA_KEY: bag_metadata_yaml(meta)})
+            _drop_empty_index_groups(self._writer)
             self._writer.finish()
         finally:
             self._file.close()
@@ -507,6 +541,81 @@ class RecordingReader:
             elif isinstance(rec, Channel):
                 sch = schemas.get(rec.schema_id)
                 by_id[rec.id] = (rec.topic, sch.name if sch is not None else '')
+
+
+def repair_recording(src, dst=None):
+    """Rewrite a recording whose writer was killed as a complete file (summary, indexes,
+    ``rosbag2`` metadata record, footer), so that every MCAP reader, rosbags too, opens it.
+
+    Everything the stream holds up to its last complete record is kept as it is: header,
+    schemas, channels (with their metadata), messages (times and sequence), metadata records
+    and attachments; the ``rosbag2`` record is made anew from the messages kept.
+
+    Parameters
+    ----------
+    src : str or Path
+        The damaged (or complete) recording.
+    dst : str or Path, optional
+        Where to write; default: replace ``src`` (through a temporary file beside it, so an
+        interrupted repair leaves ``src`` as it was).
+
+    Returns
+    -------
+    (RecordingSummary, RecordingSummary)
+        Of ``src`` as read, and of the repaired file.
+    """
+    reader = RecordingReader(src)
+    before = reader.summary()
+    src = Path(src)
+    out = Path(dst) if dst is not None else src.with_name(f'.{src.name}.repair.tmp')
+    writer = None
+    try:
+        channels = {}    # old channel id -> new
+        schemas = {}     # old schema id -> Schema
+        run_info = {}
+        for rec in reader._records():
+            if isinstance(rec, Header):
+                writer = RecordingWriter(out, profile=rec.profile or PROFILE,
+                                         library=rec.library or LIBRARY)
+                writer.file_name = (out if dst is not None else src).name
+            elif writer is None:
+                continue
+            elif isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel) and rec.id not in channels:
+                sch = schemas.get(rec.schema_id)
+                info = _topic_info(rec, sch)
+                channels[rec.id] = writer.add_topic(rec.topic, info.type_name,
+                                                    info.definition, info.offered_qos,
+                                                    info.type_hash)
+            elif isinstance(rec, Message) and rec.channel_id in channels:
+                writer.write(channels[rec.channel_id], rec.log_time, rec.publish_time,
+                             rec.data, rec.sequence)
+            elif isinstance(rec, Metadata) and rec.name != ROSBAG2_METADATA:
+                if rec.name == RUN_METADATA:
+                    run_info = dict(rec.metadata)
+                writer._writer.add_metadata(rec.name, dict(rec.metadata))
+            elif isinstance(rec, Attachment):
+                writer._writer.add_attachment(create_time=rec.create_time,
+                                              log_time=rec.log_time, name=rec.name,
+                                              media_type=rec.media_type, data=bytes(rec.data))
+        if writer is None:
+            raise RecordingError(f'{src}: no MCAP header could be read: nothing to repair')
+        if 'version' in run_info:
+            writer.custom_data = {'resilient_mas_ros.version': run_info['version'],
+                                  'resilient_mas_ros.seed': run_info.get('seed', '-1')}
+        writer.ros_distro = run_info.get('ros_distro') or writer.ros_distro
+        writer.close()
+        if dst is None:
+            os.replace(out, src)
+            out = src
+    except BaseException:
+        if writer is not None and not writer.closed:
+            writer._file.close()
+        if dst is None and out.exists() and out != src:
+            out.unlink()
+        raise
+    return before, RecordingReader(out).summary()
 
 
 def _topic_info(channel, schema):

@@ -1,0 +1,45 @@
+"""A recording from scripts/run_scenario.sh is one that rosbag2's tools accept without a
+warning: ``pymcap-cli doctor`` finds 0 errors and 0 warnings, publish_time is never later than
+log_time, ros_distro is filled, every channel carries its QoS profiles and type hash."""
+import json
+import os
+import subprocess
+
+from mcap.reader import make_reader
+import pytest
+import yaml
+
+from recording_helpers import assert_doctor_clean
+from resilient_mas_ros.recording.mcap_io import parse_qos_yaml
+from ros_procs import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
+
+
+def test_run_scenario_recording_is_doctor_clean(tmp_path):
+    from conftest import _next_domain
+    out = tmp_path / 'run'
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    # a bare scenario name, from another directory: names work for run_scenario.sh too
+    res = subprocess.run(
+        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'paper_theorem4', '--mode',
+         'realtime', '--duration', '2', '--json', '--domain', str(_next_domain()),
+         '--out', str(out)],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=360)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    mcap = out / 'paper_theorem4_theorem4.mcap'
+    assert json.loads(res.stdout.strip().splitlines()[-1])['runs'][0]['mcap'] == str(mcap)
+    assert_doctor_clean(mcap)
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        late = sum(1 for _, _, m in reader.iter_messages() if m.publish_time > m.log_time)
+        assert late == 0
+    bag = yaml.safe_load(meta['rosbag2']['serialized_metadata'])
+    assert bag['ros_distro'] == (os.environ.get('ROS_DISTRO') or 'kilted')
+    channels = list(summary.channels.values())
+    assert len(channels) > 20, [c.topic for c in channels]
+    for c in channels:
+        assert c.metadata['topic_type_hash'].startswith('RIHS01_'), c.topic
+        assert parse_qos_yaml(c.metadata['offered_qos_profiles']), c.topic
