@@ -80,7 +80,8 @@ agent_run() {
       --strict) params+=(-p "strict:=true"); shift ;;
       --keystore)
         [[ -d "$2" ]] || agent_fail "keystore $2 is not a directory"
-        export ROS_SECURITY_KEYSTORE="$(cd "$2" && pwd)" ROS_SECURITY_ENABLE=true
+        ROS_SECURITY_KEYSTORE="$(cd "$2" && pwd)" || agent_fail "keystore $2 is not readable"
+        export ROS_SECURITY_KEYSTORE ROS_SECURITY_ENABLE=true
         export ROS_SECURITY_STRATEGY="${ROS_SECURITY_STRATEGY:-Enforce}"; shift 2 ;;
       -p) params+=(-p "$2"); shift 2 ;;
       --) shift; extra=("$@"); break ;;
