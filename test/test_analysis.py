@@ -126,6 +126,35 @@ def test_plot_from_recording(recorded_run, tmp_path):
         assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+def test_a_long_run_is_read_at_every_kth_step_with_bounded_memory(recorded_run, monkeypatch):
+    """The value budget per series: a recording read under a small budget holds exactly the
+    full read's rows at every stride-th step and the last (so memory is bounded by the budget,
+    not the run length), says its stride, and reports progress on the way."""
+    from resilient_mas_ros.recording import analysis
+    from resilient_mas_ros.recording.analysis import load_run, report
+    monkeypatch.setattr(analysis, 'PROGRESS_EVERY', 1000)
+    out, _ = recorded_run
+    path = out / 'paper_theorem3_theorem3.mcap'
+    full = load_run(path)
+    calls = []
+    budget = full.x.shape[0] * full.x.shape[2] * 300     # 300 steps of 2001
+    part = load_run(path, progress=lambda done, total: calls.append((done, total)),
+                    max_values=budget)
+    stride = part.stride
+    assert stride == 7 and part.x.size <= budget + part.x.shape[0] * part.x.shape[2]
+    rows = list(range(0, 2001, stride)) + ([2000] if 2000 % stride else [])
+    assert np.array_equal(part.t, full.t[rows])
+    for name in ('x', 'xbar', 'shared', 'delta_s', 'delta_a'):
+        assert np.array_equal(getattr(part, name), getattr(full, name)[:, rows],
+                              equal_nan=True), name
+    assert np.array_equal(part.x0, full.x0[rows])
+    for lb, est in full.estimates.items():
+        assert np.array_equal(part.estimates[lb], est[:, rows], equal_nan=True), lb
+    assert np.array_equal(part.index, full.index[rows], equal_nan=True)
+    assert report(part)['every_kth_step'] == 7 and report(full)['every_kth_step'] == 1
+    assert calls and all(t is not None and 0 < d <= t for d, t in calls), calls
+
+
 def test_truncated_recording_gives_partial_report_with_warning(recorded_run, tmp_path):
     out, _ = recorded_run
     src = out / 'paper_theorem3_theorem3.mcap'

@@ -75,3 +75,24 @@ def test_the_peer_whose_name_arrives_late_is_still_the_peer():
     node.pubs = [PEER_EP]
     node_support.rejudge_contradictions(node)
     assert node.failed == ['protocols differ'] and not node.logged
+
+
+class Diag:
+    def __init__(self):
+        self.calls = []
+
+    def warn(self, name, message, **values):
+        self.calls.append((name, message, values))
+
+
+def test_a_rejection_is_on_diagnostics_as_often_as_in_the_log():
+    node = Graph([])
+    node.diag = Diag()
+    for _ in range(3):
+        node_support.reject(node, 'start signal', 'no start_ns')
+    node_support.reject(node, 'shared vector of follower 1', '2 values (want 4 finite ones)')
+    assert len(node.logged) == 2, 'a repeat within REJECT_LOG_EVERY is not logged again'
+    assert [c[0] for c in node.diag.calls] == ['rejected messages'] * 2
+    name, message, values = node.diag.calls[-1]
+    assert message == 'rejected shared vector of follower 1: 2 values (want 4 finite ones)'
+    assert values == {'what': 'shared vector of follower 1', 'total': 4}

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from ros_peer import diag_level, Peer
 from ros_procs import Procs, ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
@@ -64,6 +65,19 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
                'follower 2 to reject the shared vector of another protocol')
     assert 'no start_ns' in procs.log('monitor'), procs.log('monitor')[-2000:]
+    # ... and on /diagnostics (republished every second: a listener that comes now sees it)
+    peer = Peer('diagnostics_listener')
+    try:
+        peer.listen_diagnostics()
+        peer.spin_until(lambda: peer.diag('follower_2/follower: rejected messages') is not None,
+                        30, "follower 2's 'rejected messages' status on /diagnostics",
+                        procs, ['follower_2'])
+        st = peer.diag('follower_2/follower: rejected messages')
+        values = {kv.key: kv.value for kv in st.values}
+        assert diag_level(st) == 1 and st.message.startswith('rejected '), st
+        assert int(values['total']) >= 5, values
+    finally:
+        peer.close()
     # now the real leader: the run must go through exactly as without the stranger
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',

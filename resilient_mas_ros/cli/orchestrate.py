@@ -27,7 +27,7 @@ from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
-from ..recording.analysis import load_run, plot, print_report, report
+from ..recording.analysis import load_run, plot, print_progress, print_report, report
 from .simulate import print_table
 
 
@@ -304,7 +304,7 @@ def run_one(args, sc, protocol, out, env):
 
 def write_report(mcaps, out):
     """Report and figures from the recordings into ``out``; returns the report path."""
-    runs = [load_run(m) for m in mcaps]
+    runs = [load_run(m, progress=print_progress(m)) for m in mcaps]
     reps = [report(r) for r in runs]
     (out / 'report.json').write_text(json.dumps({'runs': reps}, indent=1))
     with open(out / 'report.txt', 'w') as fh:

@@ -3,7 +3,7 @@ import json
 import sys
 
 from ..core.metrics import ratio_to_standard
-from ..recording.analysis import load_run, print_report, report
+from ..recording.analysis import load_run, print_progress, print_report, report
 from ..recording.mcap_io import RecordingError
 
 
@@ -21,7 +21,7 @@ def load_runs(files):
     runs = []
     for f in files:
         try:
-            r = load_run(f)
+            r = load_run(f, progress=print_progress(f))
         except (RecordingError, FileNotFoundError) as exc:
             raise FileNotFoundError(str(exc)) from None
         if not r.complete:

@@ -257,19 +257,29 @@ def rejudge_contradictions(node):
 
 
 def reject(node, what, reason):
-    """Log a rejected coordination or data message; the same rejection (``what`` and
-    ``reason``) at most once every REJECT_LOG_EVERY seconds (a stream must not flood the log),
-    with the count of the repeats in between."""
+    """Report a rejected coordination or data message, in the log and on /diagnostics.
+
+    The same rejection (``what`` and ``reason``) is logged at most once every
+    REJECT_LOG_EVERY seconds (a stream must not flood the log), with the count of the repeats
+    in between. A node with a :class:`.diagnostics.Diagnostics` (``node.diag``: every run
+    node) also shows the status ``rejected messages`` at WARN with the latest rejection and
+    the total count, updated as often as the log.
+    """
     book = node.__dict__.setdefault('_rejections', {})
     key = (what, reason)
     last, skipped = book.get(key, (None, 0))
     now = time.monotonic()
+    node.__dict__['_rejected_total'] = node.__dict__.get('_rejected_total', 0) + 1
     if last is not None and now - last < REJECT_LOG_EVERY:
         book[key] = (last, skipped + 1)
         return
     more = f' ({skipped} more since the last report)' if skipped else ''
     node.get_logger().error(f'rejected {what}: {reason}{more}')
     book[key] = (now, 0)
+    diag = node.__dict__.get('diag')
+    if diag is not None:
+        diag.warn('rejected messages', f'rejected {what}: {reason}'[:400], what=what,
+                  total=node.__dict__['_rejected_total'])
 
 
 def start_subscription(node, callback, expected):

@@ -29,7 +29,9 @@ class RunSeries:
     ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``shared`` the shared
     vectors (xhat for Theorems 2-4), ``delta_s`` (N, T, n) and ``delta_a`` (N, T, m) applied
     faults, ``estimates`` label -> (N, T, n); NaN where a sample is missing. ``index`` (T,)
-    on the steps where all agents are present.
+    on the steps where all agents are present. ``t`` holds the times of the steps kept
+    (every step, unless the run was longer than MAX_SERIES_VALUES allows: then every
+    ``stride``-th).
     """
 
     path: str
@@ -56,15 +58,44 @@ class RunSeries:
     fault_sets: dict = field(default_factory=dict)     # agent -> list of (log_time, set)
     events: list = field(default_factory=list)
     shared: np.ndarray = None
+    stride: int = 1        # series hold every stride-th step (and the last): see load_run
 
 
-def load_run(path):
-    """Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError)."""
+# At most this many values per recorded series (steps x followers x states) are kept: a longer
+# run is read at every s-th step (``RunSeries.stride``, the report says so), so the report's
+# memory stays bounded however long the run was. 2**21 values = 16 MiB per series; a 4-follower
+# run of the paper's plant keeps every step up to 131,072 steps (21 min at 100 Hz).
+MAX_SERIES_VALUES = 2 ** 21
+PROGRESS_EVERY = 200_000   # messages between progress reports on long recordings
+
+
+def _first_start(reader):
+    """The run's start signal: the first message on /mas/start (latched, recorded first)."""
+    for m in reader.messages({topics.START}):
+        return json.loads(cdr_string(m.data))
+    return None
+
+
+def print_progress(path, file=None):
+    """A ``progress`` callback for :func:`load_run` that prints one line per call."""
+    def show(done, total):
+        of = f' of {total:,} ({100 * done / total:.0f} %)' if total else ''
+        print(f'reading {path}: {done:,} messages{of}', file=file or sys.stderr, flush=True)
+    return show
+
+
+def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
+    """Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError).
+
+    Reads the file once, message by message, into arrays allocated up front (their size is
+    known from the start signal), so memory does not depend on how many messages there are.
+    A run with more than ``max_values`` values per series is read at every ``stride``-th step
+    and the last one. ``progress(done, total)`` is called every PROGRESS_EVERY messages
+    (``total`` from the file's index, None for a file without one).
+    """
     reader = RecordingReader(path)
     summ = reader.summary()
-    start = None
-    for m in reader.messages({topics.START}):
-        start = json.loads(cdr_string(m.data))
+    start = _first_start(reader)
     if start is None:
         raise RecordingError(f'{path}: no start signal ({topics.START}) recorded: not a run of '
                              'this system, or the recorder stopped before the run started')
@@ -72,10 +103,25 @@ def load_run(path):
     names = tuple(start['state_names'])
     n = len(names)
     start_ns, dt_ns, steps = int(start['start_ns']), int(start['dt_ns']), int(start['steps'])
-    T = steps + 1
+    stride = max(1, -(-(steps + 1) * N * n // max_values))
+    kept = np.arange(0, steps + 1, stride)
+    if kept[-1] != steps:
+        kept = np.append(kept, steps)
+    T = len(kept)
+
+    def row(stamp_ns):
+        """Row of a sample stamped ``stamp_ns`` (None: not a kept step of this run)."""
+        d = stamp_ns - start_ns
+        if d % dt_ns:
+            return None
+        k = d // dt_ns
+        if 0 <= k <= steps and k % stride == 0:
+            return k // stride
+        return T - 1 if k == steps else None
+
     x0 = np.full((T, n), np.nan)
-    x, xbar = np.full((N, T, n), np.nan), np.full((N, T, n), np.nan)
-    shared = np.full((N, T, n), np.nan)
+    series = {'x': np.full((N, T, n), np.nan), 'xbar': np.full((N, T, n), np.nan),
+              'shared': np.full((N, T, n), np.nan)}
     want = {topics.LEADER_STATE: ('x0', 0)}
     for i in range(1, N + 1):
         want[topics.follower_topic(i, topics.EVAL_GROUND_TRUTH)] = ('x', i)
@@ -84,10 +130,14 @@ def load_run(path):
         want[topics.follower_topic(i, topics.EVAL_FAULT)] = ('fault', i)
         want[topics.follower_topic(i, topics.EVAL_ESTIMATES)] = ('est', i)
     fault_topics = {topics.follower_topic(i, topics.FAULTS): i for i in range(1, N + 1)}
-    faults, ests = {}, {}
+    fault = est = None                   # (N, T, width) arrays, made at their first sample
     fault_names = est_names = None
     fault_sets, events = {}, []
-    for m in reader.messages(set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS}):
+    read = set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS}
+    total = sum(info.count for t, info in summ.topics.items() if t in read) or None
+    for count, m in enumerate(reader.messages(read), 1):
+        if progress is not None and count % PROGRESS_EVERY == 0:
+            progress(count, total)
         if m.topic in fault_topics:
             fault_sets.setdefault(fault_topics[m.topic], []).append(
                 (m.log_time, json.loads(cdr_string(m.data))))
@@ -96,54 +146,50 @@ def load_run(path):
             events.append(json.loads(cdr_string(m.data)))
             continue
         msg = cdr_joint_state(m.data)
-        k = msg.stamp_ns - start_ns
-        if k % dt_ns or not 0 <= k // dt_ns < T:
+        k = row(msg.stamp_ns)
+        if k is None:
             continue
-        k //= dt_ns
         kind, i = want[m.topic]
-        v = np.asarray(msg.position, dtype=float)
+        v = msg.position
         if kind == 'x0':
             x0[k] = v
-        elif kind == 'x':
-            x[i - 1, k] = v
-        elif kind == 'xbar':
-            xbar[i - 1, k] = v
-        elif kind == 'shared':
-            shared[i - 1, k] = v
         elif kind == 'fault':
-            fault_names = list(msg.name)
-            faults.setdefault(i, {})[k] = v
+            if fault is None:
+                fault_names = list(msg.name)
+                fault = np.full((N, T, len(v)), np.nan)
+            fault[i - 1, k, :len(v)] = v[:fault.shape[2]]
+        elif kind == 'est':
+            if est is None:
+                est_names = list(msg.name)
+                est = np.full((N, T, len(v)), np.nan)
+            est[i - 1, k, :len(v)] = v[:est.shape[2]]
         else:
-            est_names = list(msg.name)
-            ests.setdefault(i, {})[k] = v
+            series[kind][i - 1, k] = v
+    x = series['x']
     inames = tuple(s.split('/', 1)[1] for s in (fault_names or []) if s.startswith('actuator/'))
     m_in = len(inames)
-    ds, da = np.full((N, T, n), np.nan), np.full((N, T, max(m_in, 1)), np.nan)
-    for i, d in faults.items():
-        for k, v in d.items():
-            ds[i - 1, k], da[i - 1, k, :m_in] = v[:n], v[n:]
+    if fault is None:
+        ds, da = np.full((N, T, n), np.nan), np.full((N, T, 0), np.nan)
+    else:
+        ds, da = fault[:, :, :n], fault[:, :, n:n + m_in]
     estimates = {}
     if est_names:
         labels = list(dict.fromkeys(s.split('/', 1)[0] for s in est_names))
         for li, lb in enumerate(labels):
-            arr = np.full((N, T, n), np.nan)
-            for i, d in ests.items():
-                for k, v in d.items():
-                    arr[i - 1, k] = v[li * n:(li + 1) * n]
-            estimates[lb] = arr
+            estimates[lb] = est[:, :, li * n:(li + 1) * n]
     comps = list(start['index_components'])
     index = performance_index(x, x0, comps)   # NaN where a sample is missing
     scen = summ.attachments.get(SCENARIO_ATTACHMENT, b'').decode('utf-8', 'replace')
     design = summ.attachments.get(DESIGN_ATTACHMENT)
     return RunSeries(
         path=str(path), protocol=start.get('protocol', ''), mode=start.get('mode', ''),
-        scenario_name=start.get('scenario', ''), start=start, t=np.arange(T) * dt_ns * 1e-9,
-        x0=x0, x=x, xbar=xbar, delta_s=ds, delta_a=da[:, :, :m_in], estimates=estimates,
+        scenario_name=start.get('scenario', ''), start=start, t=kept * dt_ns * 1e-9,
+        x0=x0, x=x, xbar=series['xbar'], delta_s=ds, delta_a=da, estimates=estimates,
         index=index, index_components=tuple(comps), state_names=names, input_names=inames,
         complete=bool(reader.complete) and not reader.problem, problem=reader.problem,
         run_info=summ.run_info, scenario_text=scen,
         design=json.loads(design) if design else None, fault_sets=fault_sets, events=events,
-        shared=shared)
+        shared=series['shared'], stride=stride)
 
 
 def _valid(series):
@@ -263,6 +309,7 @@ def report(run):
            'scenario': run.scenario_name, 'seed': run.start.get('seed'),
            'complete': run.complete, 'problem': run.problem,
            'steps_recorded': int(ok.sum()), 'steps_expected': len(run.t),
+           'every_kth_step': run.stride,
            'package_version': run.run_info.get('version'),
            'command_line': run.run_info.get('run_command') or run.run_info.get('command_line'),
            'recorder_command_line': run.run_info.get('command_line'),
@@ -287,6 +334,9 @@ def print_report(reps, file=None):
         if not r['complete']:
             print(f'   warning: {r["problem"] or "incomplete recording"}', file=f)
         print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]}', file=f)
+        if r.get('every_kth_step', 1) > 1:
+            print(f'   (a long run: read at every {r["every_kth_step"]}th step and the last, '
+                  'so that memory stays bounded; the statistics are over those steps)', file=f)
         if 'index_mean_last_third' in r:
             print(f'   index: mean over last third {r["index_mean_last_third"]:.4f}, final '
                   f'{r["index_final"]:.4f}, max {r["index_max"]:.4f}', file=f)
