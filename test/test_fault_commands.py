@@ -387,3 +387,27 @@ def test_signed_commands_with_a_verifier():
             parse_command(text, PLANT, N, NOW, ver)
     # without a verifier an auth block is ignored
     assert parse_command(ok, PLANT, N, NOW).spec['value'] == 0.5
+
+
+def test_live_fault_values_are_bounded_by_the_scenarios_limit(tmp_path):
+    """``limits.fault_value`` of the scenario bounds live commands as it bounds the file's
+    faults; without it the default bound (1e6) applies: ``set bias 1e300`` is refused."""
+    import yaml
+
+    from resilient_mas_ros.core.faults import FAULT_VALUE_LIMIT
+    with pytest.raises(CommandError, match='at most 1e\\+06 in magnitude'):
+        parse_command(_set(value=1e300), PLANT, N, NOW)
+    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem4.yaml').read_text())
+    assert load_scenario(ROOT / 'config' / 'paper_theorem4.yaml').fault_value_limit == \
+        FAULT_VALUE_LIMIT
+    raw['limits'] = {'fault_value': 10.0}
+    path = tmp_path / 'tight.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    sc = load_scenario(path)
+    assert sc.fault_value_limit == 10.0
+    ok = parse_command(_set(value=9.5), sc.plant, sc.num_followers, NOW,
+                       value_limit=sc.fault_value_limit)
+    assert ok.spec['value'] == 9.5
+    with pytest.raises(CommandError, match='value must be at most 10 in magnitude, got 50'):
+        parse_command(_set(value=50.0), sc.plant, sc.num_followers, NOW,
+                      value_limit=sc.fault_value_limit)

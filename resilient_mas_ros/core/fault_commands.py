@@ -289,7 +289,7 @@ def _channel(v, allow_all):
     return v
 
 
-def _parse_set(obj, plant, num_followers, now):
+def _parse_set(obj, plant, num_followers, now, value_limit=None):
     if 'agent' not in obj:
         raise CommandError("set needs 'agent'")
     agent = _agent(obj['agent'], num_followers, allow_all=False)
@@ -314,7 +314,7 @@ def _parse_set(obj, plant, num_followers, now):
     else:
         spec['onset'] = float(now)
     try:
-        fault = make_fault(spec, dim)
+        fault = make_fault(spec, dim, value_limit=value_limit)
     except FaultSpecError as exc:
         raise CommandError(str(exc)) from None
     return SetCommand(agent, channel, fault.to_dict(), _command_id(obj))
@@ -337,7 +337,8 @@ def _parse_list(obj: dict) -> 'ListCommand':
 
 
 def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now: float,
-                  verifier: Optional['CommandVerifier'] = None
+                  verifier: Optional['CommandVerifier'] = None,
+                  value_limit: Optional[float] = None
                   ) -> Union['SetCommand', 'ClearCommand', 'ListCommand']:
     """Validate one fault command.
 
@@ -354,6 +355,9 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
     verifier : resilient_mas_ros.core.fault_auth.CommandVerifier, optional
         With a shared key: the command must be signed (checked before anything else is
         read). Without one an ``auth`` block is ignored.
+    value_limit : float, optional
+        Bound on the magnitude of fault parameters (the scenario's ``limits.fault_value``;
+        default :data:`~resilient_mas_ros.core.faults.FAULT_VALUE_LIMIT`).
 
     Returns
     -------
@@ -380,7 +384,7 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
     if name not in COMMANDS:
         raise CommandError(f'unknown command {name!r}: must be one of {list(COMMANDS)}')
     if name == 'set':
-        return _parse_set(obj, plant, num_followers, float(now))
+        return _parse_set(obj, plant, num_followers, float(now), value_limit)
     if name == 'list':
         return _parse_list(obj)
     return _parse_clear(obj, num_followers)

@@ -75,6 +75,7 @@ class Scenario:
     realtime_rate: float
     index_components: tuple
     discretization: str = DEFAULT_SCHEME
+    fault_value_limit: float = FAULT_VALUE_LIMIT   # limits.fault_value: bound of fault params
     source: str = ''
     raw: Any = field(default=None, repr=False, compare=False)
 
@@ -513,8 +514,8 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     return Scenario(name=str(name), description=str(raw.get('description', '')), plant=plant,
                     graph=graph, protocol=protocol, design=design, faults=faults, leader_x0=x0,
                     followers_x0=xs, seed=seed, dt=dt, duration=duration, realtime_rate=rate,
-                    index_components=tuple(idx), discretization=scheme, source=str(source),
-                    raw=raw)
+                    index_components=tuple(idx), discretization=scheme,
+                    fault_value_limit=fault_limit, source=str(source), raw=raw)
 
 
 def scenario_dirs() -> list:

@@ -192,7 +192,7 @@ class FaultInjector(Node):
                 return
             text = deserialize_message(raw, String).data
             cmd = parse_command(text, self.scenario.plant, self.book.num_followers, now,
-                                self.verifier)
+                                self.verifier, self.scenario.fault_value_limit)
             agents = self.book.apply(cmd, now)
             for a in agents:
                 self._publish_fault_set(a)
