@@ -159,3 +159,32 @@ def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):
     assert code == 1, (code, run.err[-3000:])
     assert 'recorder died' in run.err and 'recorder: exit status -9' in run.err, run.err[-3000:]
     assert not _processes_of_domain(run.domain)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 600 KiB tmpfs: a real 'No space left on device' (needs root; skips otherwise)."""
+    mnt = tmp_path / 'tiny'
+    mnt.mkdir()
+    res = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=600k', 'tmpfs', str(mnt)],
+                         capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.skip(f'cannot mount a small tmpfs to fill (needs root): {res.stderr.strip()}')
+    yield mnt
+    subprocess.run(['umount', '-l', str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
+    """The run folder on a disk that fills up: the console says that the recorder died of a
+    full disk, with its log line; exit status 1; no process of the run left."""
+    res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                          'config/paper_theorem4.yaml', '--mode', 'lockstep', '--duration', '3',
+                          '--out', str(full_disk / 'run')],
+                         cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 1, (res.returncode, res.stderr[-3000:])
+    first = next(ln for ln in res.stderr.splitlines() if 'error' in ln)
+    assert 'recorder died' in first and 'No space left on device' in first, res.stderr[-3000:]
+    assert 'at the timeout' not in res.stderr, res.stderr[-3000:]
+    assert 'Traceback' not in res.stderr
+    m = re.search(r'ROS_DOMAIN_ID (\d+)', res.stderr)
+    assert m and not _processes_of_domain(int(m.group(1)))

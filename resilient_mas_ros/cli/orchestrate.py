@@ -143,6 +143,7 @@ class Run:
     def __init__(self, args, scenario, protocol, out, env):
         self.args, self.sc, self.protocol, self.out, self.env = args, scenario, protocol, out, env
         self.procs = {}
+        self.timed_out = False
         (out / 'logs').mkdir(parents=True, exist_ok=True)
 
     def keyed(self):
@@ -213,6 +214,8 @@ class Run:
                     all(c is not None for c in codes.values()):
                 break
             time.sleep(0.2)
+        else:
+            self.timed_out = True
         return {n: self.procs[n][0].poll() for n in run_nodes}
 
     def stop(self):
@@ -287,7 +290,8 @@ def run_one(args, sc, protocol, out, env):
         # A helper that died explains the others' failures: name it first.
         for n in sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector')):
             c = bad[n]
-            state = ('still running at the timeout' if c is None else
+            state = (('still running at the timeout' if run.timed_out else
+                      'stopped: still running when the run failed') if c is None else
                      'exited before the end of the run' if c == 'exited' else f'exit status {c}')
             lines.append(f'  {n}: {state}; last log lines:\n{run.tail(n)}')
         first = next(iter(sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector'))))
