@@ -6,6 +6,7 @@ times (start + k dt), so the checks are on stamps, steps and the recorded states
 import json
 import re
 import signal
+import subprocess
 import time
 
 import numpy as np
@@ -283,3 +284,26 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
     back = max(a - b for a, b in zip(used, used[1:]))
     assert back <= STALE_AFTER + 1, f'x0 went back {back} steps'
     assert int(f['leader_model_steps']) > 0   # the outage was bridged by the model
+
+
+def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
+    """``run_scenario.sh --outage follower_2@6:4`` in realtime: follower 2's process is
+    SIGKILLed once it has reached t = 6 s and its new process (started by the script) rejoins
+    at t = 10 s or later; the run completes (exit 0), the console says so, the monitor names
+    the outage and the report from the recording lists follower 2's gap -- and no other."""
+    out = tmp_path / 'run'
+    res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), SCENARIO,
+                          '--mode', 'realtime', '--duration', '20', '--outage', 'follower_2@6:4',
+                          '--out', str(out), '--json'],
+                         cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=280)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
+    assert re.search(r'outage: follower 2 killed \(SIGKILL\) at t = \d+\.\d+ s', res.stderr), \
+        res.stderr[-2000:]
+    obj = json.loads(res.stdout.strip().splitlines()[-1])
+    outages = obj['runs'][0]['outages']
+    assert [o['missing'] for o in outages] == [['follower 2']], outages
+    rep = json.loads((out / 'report.json').read_text())['runs'][0]
+    gaps = rep['gaps']
+    assert [g['agent'] for g in gaps] == [2], gaps
+    assert 6.0 <= gaps[0]['from_s'] < gaps[0]['to_s'] and 10.0 <= gaps[0]['to_s'] < 20.0, gaps
+    assert 'gap: follower 2 has no samples from t = ' in (out / 'report.txt').read_text()

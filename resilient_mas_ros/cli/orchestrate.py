@@ -16,12 +16,14 @@ import math
 import os
 from pathlib import Path
 import random
+import re
 import shlex
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from typing import NamedTuple
 
 from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
@@ -58,6 +60,46 @@ def positive_float(text):
     return v
 
 
+class Outage(NamedTuple):
+    """``--outage follower_I@T:D``: follower ``agent`` down from run time ``at`` for
+    ``length`` seconds."""
+
+    agent: int
+    at: float
+    length: float
+
+
+def outage_spec(text):
+    """Parse ``follower_I@T:D`` (argparse type)."""
+    m = re.fullmatch(r'follower_(\d+)@([0-9.]+(?:[eE][-+]?\d+)?):([0-9.]+(?:[eE][-+]?\d+)?)',
+                     text.strip())
+    try:
+        o = Outage(int(m.group(1)), float(m.group(2)), float(m.group(3)))
+    except (AttributeError, ValueError):
+        raise argparse.ArgumentTypeError(
+            f'expected follower_I@T:D (kill follower I at run time T s, back at T + D s), '
+            f'got {text!r}') from None
+    if not (o.agent >= 1 and o.at > 0 and o.length > 0):
+        raise argparse.ArgumentTypeError(f'{text!r}: I >= 1, T > 0 and D > 0 are needed')
+    return o
+
+
+def check_outages(outages, sc, mode):
+    """One-line error for outages this run cannot have, else None."""
+    if outages and mode != 'realtime':
+        return '--outage needs --mode realtime (a lockstep team waits for every follower)'
+    for o in outages:
+        if o.agent > sc.num_followers:
+            return (f'--outage follower_{o.agent}: the scenario has {sc.num_followers} '
+                    'followers')
+        if o.at + o.length >= sc.duration:
+            return (f'--outage follower_{o.agent}@{o.at:g}:{o.length:g} ends at '
+                    f'{o.at + o.length:g} s, not before the end of the {sc.duration:g} s run')
+    if len({o.agent for o in outages}) < len(outages):
+        return '--outage: at most one outage per follower'
+    return None
+
+
 def parse_args(argv):
     """Command line of scripts/run_scenario.sh."""
     ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__)
@@ -74,6 +116,11 @@ def parse_args(argv):
     ap.add_argument('--out', metavar='DIR', help='logs, summaries (and recordings) go here')
     ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random one in 1..200)')
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    ap.add_argument('--outage', action='append', default=[], type=outage_spec,
+                    metavar='follower_I@T:D',
+                    help='realtime: SIGKILL follower I at run time T s and start it again with '
+                    'its script, rejoining at T + D s (its plant resumes from its last '
+                    'published state); repeatable, e.g. follower_3@10:5')
     ap.add_argument('--timeout', type=positive_float,
                     help='give up after this many seconds per run')
     key = ap.add_mutually_exclusive_group()
@@ -144,6 +191,9 @@ class Run:
         self.args, self.sc, self.protocol, self.out, self.env = args, scenario, protocol, out, env
         self.procs = {}
         self.timed_out = False
+        self.outages = {o.agent: o for o in args.outage}
+        self.outage_phase = {i: 'armed' for i in self.outages}   # -> 'started' -> 'done'
+        self.victims = {}                 # agent -> (process, log) an outage is to kill
         (out / 'logs').mkdir(parents=True, exist_ok=True)
 
     def keyed(self):
@@ -167,15 +217,63 @@ class Run:
         text += f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
         return "'" + text.replace("'", "''") + "'"
 
-    def start(self, name, argv):
-        log = open(self.out / 'logs' / f'{name}.log', 'w')
+    def start(self, name, argv, log_name=None):
+        log = open(self.out / 'logs' / f'{log_name or name}.log', 'w')
         self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
                                              stdout=log, stderr=subprocess.STDOUT,
                                              start_new_session=True), log)
 
+    def follower_argv(self, i):
+        argv = [SCRIPTS / 'follower.sh', i, self.args.scenario] + self.common() + \
+            ['--design-file', self.out / 'design.json'] + self.keyed()
+        if i in self.outages:   # where it keeps its plant's state for its comeback
+            argv += ['-p', f'plant_state_file:={self.plant_file(i)}']
+        return argv
+
+    def plant_file(self, i):
+        return self.out / f'plant_{i}_{self.protocol}.json'
+
+    # the replacement starts this long before the kill, so that its start-up (seconds on a
+    # loaded machine) does not lengthen the outage: it waits for its resume_at
+    OUTAGE_LEAD_S = 3.0
+
+    def outage_tick(self):
+        """Carry out the --outage schedule at the steps the followers say they are at."""
+        step_s = self.sc.step_ns('realtime', self.args.rate) * 1e-9
+        for i, o in self.outages.items():
+            phase = self.outage_phase[i]
+            if phase == 'done':
+                continue
+            try:
+                t = json.loads(self.plant_file(i).read_text())['k'] * step_s
+            except (OSError, ValueError, KeyError, TypeError):
+                continue      # not started yet
+            name = f'follower_{i}'
+            if phase == 'armed' and t >= o.at - self.OUTAGE_LEAD_S:
+                self.victims[i] = self.procs[name]
+                self.start(name, self.follower_argv(i)
+                           + ['-p', f'resume_at:={o.at + o.length}'],
+                           log_name=f'{name}.restarted')
+                self.outage_phase[i] = 'started'
+            elif phase == 'started' and t >= o.at:
+                victim, log = self.victims.pop(i)
+                try:
+                    os.killpg(victim.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                victim.wait()
+                log.close()
+                self.outage_phase[i] = 'done'
+                print(f'[run_scenario] outage: follower {i} killed (SIGKILL) at t = {t:.2f} s; '
+                      f'its new process rejoins at t = {o.at + o.length:g} s (log '
+                      f'{self.out / "logs" / (name + ".restarted.log")})', file=sys.stderr,
+                      flush=True)
+
     def launch(self, record):
         sc_path = self.args.scenario
         N = self.sc.num_followers
+        for i in self.outages:   # a file of an earlier run in this folder would trigger at once
+            self.plant_file(i).unlink(missing_ok=True)
         self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed())
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
@@ -189,8 +287,7 @@ class Run:
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
         for i in range(1, N + 1):   # the run's one design, handed to every follower
-            self.start(f'follower_{i}', [SCRIPTS / 'follower.sh', i, sc_path] + self.common()
-                       + ['--design-file', self.out / 'design.json'] + self.keyed())
+            self.start(f'follower_{i}', self.follower_argv(i))
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
                    + ['-p', "lockstep_clients:=['/monitor/progress']"])
 
@@ -205,6 +302,7 @@ class Run:
         run_nodes = [n for n in self.procs if n not in helpers]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            self.outage_tick()
             codes = {n: self.procs[n][0].poll() for n in run_nodes}
             early = {n: self.procs[n][0].poll() for n in helpers
                      if self.procs[n][0].poll() is not None}
@@ -226,6 +324,8 @@ class Run:
         """
         old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
         try:
+            for i, pl in self.victims.items():   # an outage's victim, if not killed yet
+                self.procs[f'follower_{i} (before its outage)'] = pl
             for name, (p, _) in self.procs.items():
                 if p.poll() is None:
                     try:
@@ -346,6 +446,10 @@ def _main(args):
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2
     args.protocol = sc.protocol
+    problem = check_outages(args.outage, sc, args.mode)
+    if problem:
+        print(f'run_scenario: error: {problem}', file=sys.stderr)
+        return 2
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f'rmas_{sc.name}_'))
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)

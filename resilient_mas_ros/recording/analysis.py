@@ -302,6 +302,26 @@ def fault_onsets(run):
     return out
 
 
+def gaps(run):
+    """Steps a follower has no sample of, between samples (an outage, a lost stretch): a list
+    of ``{'agent', 'from_s', 'to_s', 'steps'}`` (``to_s``: its first step back)."""
+    out = []
+    for i in range(run.x.shape[0]):
+        ok = np.all(np.isfinite(run.x[i]), axis=-1)
+        have = np.flatnonzero(ok)
+        if have.size < 2:
+            continue
+        missing = np.flatnonzero(~ok[have[0]:have[-1] + 1]) + have[0]
+        if not missing.size:
+            continue
+        starts = missing[np.r_[True, np.diff(missing) > 1]]
+        ends = missing[np.r_[np.diff(missing) > 1, True]] + 1
+        for a, b in zip(starts, ends):
+            out.append({'agent': i + 1, 'from_s': float(run.t[a]), 'to_s': float(run.t[b]),
+                        'steps': int(b - a)})
+    return out
+
+
 def report(run):
     """JSON-ready report of one run."""
     ok = _valid(run)
@@ -318,6 +338,7 @@ def report(run):
         rep.update(index_statistics(run.t[ok], run.index[ok]))
         rep['tracking'] = tracking_statistics(run.t[ok], run.x[:, ok], run.x0[ok],
                                               run.index_components)
+    rep['gaps'] = gaps(run)
     rep['fault_onsets'] = fault_onsets(run)
     rep['live_commands'] = [e for e in run.events if e.get('event') == 'accepted']
     rep['estimates'] = estimate_errors(run)
@@ -343,6 +364,10 @@ def print_report(reps, file=None):
             for tr in r['tracking']:
                 print(f'   follower {tr["agent"]}: |error| rms over last third '
                       + ', '.join(f'{v:.4f}' for v in tr['rms_last_third']), file=f)
+        for g in r.get('gaps', []):
+            print(f'   gap: follower {g["agent"]} has no samples from t = {g["from_s"]:.2f} s '
+                  f'to {g["to_s"]:.2f} s ({g["steps"]} steps: an outage, or lost samples)',
+                  file=f)
         for fo in r['fault_onsets']:
             dur = 'forever' if fo['duration'] is None else f'{fo["duration"]:g} s'
             gone = '' if fo['in_force_at_end'] else ' (cleared or replaced before the end)'
