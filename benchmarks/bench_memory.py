@@ -102,7 +102,7 @@ def main():
     pids = {}
     while orch.poll() is None:
         for pid in children(orch.pid):
-            if pid not in pids:
+            if pids.get(pid) is None:     # (still the agent's shell script before its exec)
                 pids[pid] = role_of(pid)
         for pid, role in pids.items():
             r = rss_mb(pid) if role else None
