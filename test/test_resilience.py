@@ -55,9 +55,10 @@ def _events(f, source):
             for i in range(len(t)) if str(f['liveness_source'][i]) == source]
 
 
-def _run_and_kill(procs, tmp_path, victim, watched, duration=8.0, kill_after=3.0):
+def _run_and_kill(procs, tmp_path, victim, watched, duration=8.0, kill_after=3.0,
+                  monitor=False):
     traj = {i: tmp_path / f'f{i}.npz' for i in watched}
-    start_team(procs, SCENARIO, 'realtime', duration,
+    start_team(procs, SCENARIO, 'realtime', duration, monitor=monitor,
                follower_extra={i: {'trajectory_file': str(p)} for i, p in traj.items()})
     wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
     time.sleep(1.0 + kill_after)   # start_delay 1 s, then into the run
@@ -112,7 +113,14 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
     from resilient_mas_ros.core.resilience import leader_state_at
     from resilient_mas_ros.core.simulator import simulate
 
-    fs = _run_and_kill(procs, tmp_path, 'leader', [1, 2, 3, 4])
+    fs = _run_and_kill(procs, tmp_path, 'leader', [1, 2, 3, 4], monitor=True)
+    # the monitor scores the run up to the loss and closes the rest as an outage to the end
+    # (it does not wait for a leader that never returns, nor fail)
+    assert procs.wait(['monitor'], timeout=60) == {'monitor': 0}, procs.log('monitor')[-2000:]
+    line = [ln for ln in procs.log('monitor').splitlines() if ln.startswith('MONITOR_SUMMARY')]
+    outages = json.loads(line[-1].split(' ', 1)[1])['outages']
+    assert outages and outages[-1]['missing'] == ['leader'] and outages[-1]['to_the_end'], \
+        outages
     f1 = fs[1]
     start, K = int(f1['start_ns']), 800
     ev = _events(f1, 'leader')
@@ -287,13 +295,13 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
 
 
 def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
-    """``run_scenario.sh --outage follower_2@6:4`` in realtime: follower 2's process is
-    SIGKILLed once it has reached t = 6 s and its new process (started by the script) rejoins
-    at t = 10 s or later; the run completes (exit 0), the console says so, the monitor names
+    """``run_scenario.sh --outage follower_2@8:4`` in realtime: follower 2's process is
+    SIGKILLed once it has reached t = 8 s and its new process (started by the script) rejoins
+    at t = 12 s or later; the run completes (exit 0), the console says so, the monitor names
     the outage and the report from the recording lists follower 2's gap -- and no other."""
     out = tmp_path / 'run'
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), SCENARIO,
-                          '--mode', 'realtime', '--duration', '20', '--outage', 'follower_2@6:4',
+                          '--mode', 'realtime', '--duration', '30', '--outage', 'follower_2@8:4',
                           '--out', str(out), '--json'],
                          cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=280)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
@@ -305,5 +313,17 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     rep = json.loads((out / 'report.json').read_text())['runs'][0]
     gaps = rep['gaps']
     assert [g['agent'] for g in gaps] == [2], gaps
-    assert 6.0 <= gaps[0]['from_s'] < gaps[0]['to_s'] and 10.0 <= gaps[0]['to_s'] < 20.0, gaps
+    assert 8.0 <= gaps[0]['from_s'] < gaps[0]['to_s'] and 12.0 <= gaps[0]['to_s'] < 30.0, gaps
     assert 'gap: follower 2 has no samples from t = ' in (out / 'report.txt').read_text()
+    # follower 3 reads follower 2: its liveness WARN on /diagnostics during the gap, with the
+    # run time, and its recovery after, are in the monitor's summary (live) and in the report
+    # (from the recording). (Under load a late neighbor is also stale for a moment at other
+    # times: those events are there too, and not asserted on.)
+    g = gaps[0]
+    for events in (obj['runs'][0]['status_events'], rep['status_events']):
+        mine = [e for e in events if e['name'] == '/follower_3/follower: liveness']
+        warn = [e for e in mine if e['level'] == 'WARN' and g['from_s'] - 0.5 <= e['t_s']
+                <= g['to_s'] and 'stale: follower 2 (term dropped)' in e['message']]
+        assert warn, (g, events)
+        assert any(e['level'] == 'OK' and e['t_s'] >= g['to_s'] for e in mine), (g, mine)
+    assert 'status WARN at t = ' in (out / 'report.txt').read_text()

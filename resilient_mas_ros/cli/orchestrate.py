@@ -233,9 +233,11 @@ class Run:
     def plant_file(self, i):
         return self.out / f'plant_{i}_{self.protocol}.json'
 
-    # the replacement starts this long before the kill, so that its start-up (seconds on a
-    # loaded machine) does not lengthen the outage: it waits for its resume_at
-    OUTAGE_LEAD_S = 3.0
+    # the replacement starts this long before the kill (or at the start), so that its start-up
+    # (up to 20 s seen on a loaded 2-core machine) does not lengthen the outage: it waits for
+    # its resume_at, publishing nothing but its ready announcement (the intruder checks report
+    # the two processes of one follower meanwhile)
+    OUTAGE_LEAD_S = 10.0
 
     def outage_tick(self):
         """Carry out the --outage schedule at the steps the followers say they are at."""

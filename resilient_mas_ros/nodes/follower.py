@@ -123,8 +123,12 @@ class FollowerNode(Node):
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
                                      num_followers=sc.num_followers, protocol=self.protocol)
         # realtime: the inputs' liveness and the policy for silent ones (nodes/liveness.py)
+        # its verdicts are this node's 'liveness' status on /diagnostics (self.diag exists by
+        # the time the run starts)
         self.live = InputLiveness(self, self.neighbors, self.pinned, sc.plant, self.step_ns,
-                                  int(self.get_parameter('stale_after').value)) \
+                                  int(self.get_parameter('stale_after').value),
+                                  status=lambda level, message, **values: self.diag.set(
+                                      level, 'liveness', message, **values)) \
             if self.mode == 'realtime' else None
 
     def _reset_run_state(self):

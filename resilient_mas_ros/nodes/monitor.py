@@ -9,6 +9,7 @@ from pathlib import Path
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose, PoseArray
 import numpy as np
 from rclpy.node import Node
@@ -20,6 +21,7 @@ from . import qos
 from . import node_support as msgs
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
+from ..core.status_events import StatusEvents
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
                            run_node, start_subscription, watchdog_timer)
@@ -67,6 +69,11 @@ class MonitorNode(Node):
             self.create_subscription(JointState,
                                      topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
                                      lambda m, i=i: self.on_state(i, m), q)
+        # every node's status changes (stale inputs, leader on model, intruders, rejected
+        # messages, ...): logged with their run times and listed in the summary
+        self.status_events = StatusEvents()
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
+                                 qos.DIAGNOSTICS_QOS)
         start_subscription(self, self.on_start, Expected(
             dt_ns=self.step_ns, steps=self.steps, mode=p["mode"], num_followers=self.N))
         self.last_data = time.monotonic()
@@ -81,6 +88,17 @@ class MonitorNode(Node):
             pending, self.pending = self.pending, []
             for who, msg in pending:
                 self.on_state(who, msg)
+
+    def on_diagnostics(self, msg):
+        stamp = msgs.ns_from_stamp(msg.header.stamp)
+        t = None if self.start_ns is None else round((stamp - self.start_ns) * 1e-9, 3)
+        for st in msg.status:
+            lvl = ord(st.level) if isinstance(st.level, bytes) else int(st.level)
+            ev = self.status_events.feed(t, st.name, lvl, st.message)
+            if ev is not None:
+                when = 'before the start' if t is None else f'at t = {t:.2f} s'
+                self.get_logger().info(f'status {ev["level"]} {when}: {st.name}: '
+                                       f'{st.message}')
 
     def on_state(self, who, msg):
         if self.start_ns is None:
@@ -150,7 +168,9 @@ class MonitorNode(Node):
     def summary(self):
         out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
                'seed': self.scenario.seed, 'steps_scored': self.stats.count,
-               'steps_expected': self.steps + 1, 'outages': self.gaps}
+               'steps_expected': self.steps + 1, 'outages': self.gaps,
+               'status_events': self.status_events.events,
+               'status_events_not_kept': self.status_events.dropped}
         if self.stats.count:
             out.update(self.stats.statistics())
             out['tracking'] = self.stats.tracking()
@@ -167,7 +187,35 @@ class MonitorNode(Node):
             f'{s["protocol"]}: index mean over last third {s.get("index_mean_last_third", 0):.4f}'
             f', final {s.get("index_final", 0):.4f} ({s["steps_scored"]} steps)')
 
+    # realtime: this long after the run's scheduled end (and 1 s without data) the steps still
+    # missing an agent are closed as an outage (the run is over; an agent that never came back
+    # is reported, not waited for)
+    END_GRACE_S = 2.0
+
+    def close_realtime_run(self):
+        """Realtime, past the end: score what came, list the rest as an outage; True if done."""
+        if self.start_ns is None or self.mode != 'realtime' or self.done is not None:
+            return False
+        end_ns = self.start_ns + self.steps * self.step_ns
+        if self.get_clock().now().nanoseconds < end_ns + self.END_GRACE_S * 1e9 or \
+                time.monotonic() - self.last_data < 1.0:
+            return False
+        have = self.buf.get(self.k, {})
+        names = ['leader' if w == 0 else f'follower {w}' for w in range(self.N + 1)
+                 if w not in have]
+        self.gaps.append({'from_s': self.k * self.step_ns * 1e-9,
+                          'to_s': (self.steps + 1) * self.step_ns * 1e-9, 'missing': names,
+                          'to_the_end': True})
+        self.get_logger().warning(f'monitor: no data from {", ".join(names)} from t = '
+                                  f'{self.k * self.step_ns * 1e-9:.2f} s to the end of the run: '
+                                  'an outage to the end, not scored')
+        self.report()
+        self.done = 0
+        return True
+
     def check_timeouts(self):
+        if self.close_realtime_run():
+            return
         if self.done is None and self.start_ns is not None and \
                 time.monotonic() - self.last_data > self.p['step_timeout']:
             msg = (f'monitor: no state data for {self.p["step_timeout"]:g} s at step {self.k} of '

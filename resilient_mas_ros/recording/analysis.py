@@ -18,8 +18,9 @@ from ..core.design import compute_design
 from ..core.metrics import (index_statistics, last_third, performance_index,
                             ratio_to_standard, tracking_statistics)
 from ..core.scenario import parse_scenario
-from .mcap_io import (cdr_joint_state, cdr_string, DESIGN_ATTACHMENT, RecordingError,
-                      RecordingReader, SCENARIO_ATTACHMENT)
+from ..core.status_events import StatusEvents
+from .mcap_io import (cdr_diagnostic_array, cdr_joint_state, cdr_string, DESIGN_ATTACHMENT,
+                      RecordingError, RecordingReader, SCENARIO_ATTACHMENT)
 
 
 @dataclass
@@ -59,6 +60,7 @@ class RunSeries:
     events: list = field(default_factory=list)
     shared: np.ndarray = None
     stride: int = 1        # series hold every stride-th step (and the last): see load_run
+    status_events: list = field(default_factory=list)   # /diagnostics changes (status_events)
 
 
 # At most this many values per recorded series (steps x followers x states) are kept: a longer
@@ -133,7 +135,8 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
     fault = est = None                   # (N, T, width) arrays, made at their first sample
     fault_names = est_names = None
     fault_sets, events = {}, []
-    read = set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS}
+    status = StatusEvents()
+    read = set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS, topics.DIAGNOSTICS}
     total = sum(info.count for t, info in summ.topics.items() if t in read) or None
     for count, m in enumerate(reader.messages(read), 1):
         if progress is not None and count % PROGRESS_EVERY == 0:
@@ -144,6 +147,11 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
             continue
         if m.topic == topics.INJECTOR_EVENTS:
             events.append(json.loads(cdr_string(m.data)))
+            continue
+        if m.topic == topics.DIAGNOSTICS:
+            for st in cdr_diagnostic_array(m.data):
+                status.feed(round((st.stamp_ns - start_ns) * 1e-9, 3)
+                            if st.stamp_ns >= start_ns else None, st.name, st.level, st.message)
             continue
         msg = cdr_joint_state(m.data)
         k = row(msg.stamp_ns)
@@ -189,7 +197,7 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
         complete=bool(reader.complete) and not reader.problem, problem=reader.problem,
         run_info=summ.run_info, scenario_text=scen,
         design=json.loads(design) if design else None, fault_sets=fault_sets, events=events,
-        shared=series['shared'], stride=stride)
+        shared=series['shared'], stride=stride, status_events=status.events)
 
 
 def _valid(series):
@@ -339,6 +347,7 @@ def report(run):
         rep['tracking'] = tracking_statistics(run.t[ok], run.x[:, ok], run.x0[ok],
                                               run.index_components)
     rep['gaps'] = gaps(run)
+    rep['status_events'] = run.status_events
     rep['fault_onsets'] = fault_onsets(run)
     rep['live_commands'] = [e for e in run.events if e.get('event') == 'accepted']
     rep['estimates'] = estimate_errors(run)
@@ -364,6 +373,9 @@ def print_report(reps, file=None):
             for tr in r['tracking']:
                 print(f'   follower {tr["agent"]}: |error| rms over last third '
                       + ', '.join(f'{v:.4f}' for v in tr['rms_last_third']), file=f)
+        for e in r.get('status_events', []):
+            when = 'before the start' if e['t_s'] is None else f'at t = {e["t_s"]:.2f} s'
+            print(f'   status {e["level"]} {when}: {e["name"]}: {e["message"]}', file=f)
         for g in r.get('gaps', []):
             print(f'   gap: follower {g["agent"]} has no samples from t = {g["from_s"]:.2f} s '
                   f'to {g["to_s"]:.2f} s ({g["steps"]} steps: an outage, or lost samples)',

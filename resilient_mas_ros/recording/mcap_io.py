@@ -678,6 +678,9 @@ class _CdrReader:
         self.pos += size
         return v
 
+    def u8(self):
+        return self._take('B', 1, 1)[0]
+
     def u32(self):
         return self._take('I', 4, 4)[0]
 
@@ -717,3 +720,39 @@ def cdr_joint_state(data):
     names = tuple(r.string() for _ in range(r.u32()))
     position = r.doubles()
     return JointStateSample(sec * 1_000_000_000 + nanosec, frame_id, names, position)
+
+
+class DiagnosticSample(NamedTuple):
+    """One ``diagnostic_msgs/DiagnosticStatus`` of a recorded ``DiagnosticArray``."""
+
+    stamp_ns: int        # the array's header stamp
+    level: int           # 0 OK, 1 WARN, 2 ERROR, 3 STALE
+    name: str
+    message: str
+    values: dict
+
+
+def cdr_diagnostic_array(data):
+    """Decode a CDR-serialized ``diagnostic_msgs/DiagnosticArray`` without ROS: a list of
+    :class:`DiagnosticSample`.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is truncated or malformed.
+    """
+    r = _CdrReader(data)
+    sec, nanosec = r.i32(), r.u32()
+    r.string()                                   # frame_id
+    stamp = sec * 1_000_000_000 + nanosec
+    out = []
+    for _ in range(r.u32()):
+        level = r.u8()
+        name, message = r.string(), r.string()
+        r.string()                               # hardware_id
+        values = {}
+        for _ in range(r.u32()):
+            k = r.string()
+            values[k] = r.string()
+        out.append(DiagnosticSample(stamp, level, name, message, values))
+    return out
