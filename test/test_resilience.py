@@ -307,6 +307,9 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     assert re.search(r'outage: follower 2 killed \(SIGKILL\) at t = \d+\.\d+ s', res.stderr), \
         res.stderr[-2000:]
+    # progress on the console, every tenth of the run (from the monitor)
+    assert re.search(r'\[run_scenario\] theorem4: step 300 of 3000 \(t = 3\.0 s of 30 s\), index ',
+                     res.stderr), res.stderr[-2000:]
     obj = json.loads(res.stdout.strip().splitlines()[-1])
     outages = obj['runs'][0]['outages']
     assert [o['missing'] for o in outages] == [['follower 2']], outages

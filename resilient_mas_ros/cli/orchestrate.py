@@ -194,6 +194,7 @@ class Run:
         self.outages = {o.agent: o for o in args.outage}
         self.outage_phase = {i: 'armed' for i in self.outages}   # -> 'started' -> 'done'
         self.victims = {}                 # agent -> (process, log) an outage is to kill
+        self.progress_pos = 0             # how far show_progress has read the monitor's log
         (out / 'logs').mkdir(parents=True, exist_ok=True)
 
     def keyed(self):
@@ -238,6 +239,24 @@ class Run:
     # its resume_at, publishing nothing but its ready announcement (the intruder checks report
     # the two processes of one follower meanwhile)
     OUTAGE_LEAD_S = 10.0
+
+    def show_progress(self):
+        """Echo the monitor's progress lines (every tenth of the run) on the console."""
+        if 'monitor' not in self.procs:
+            return
+        try:
+            with open(self.out / 'logs' / 'monitor.log', errors='replace') as f:
+                f.seek(self.progress_pos)
+                text = f.read()
+        except OSError:
+            return
+        cut = text.rfind('\n') + 1       # whole lines only
+        self.progress_pos += len(text[:cut].encode())
+        for ln in text[:cut].splitlines():
+            i = ln.find('progress: step ')
+            if i >= 0:
+                print(f'[run_scenario] {self.protocol}: {ln[i + 10:]}', file=sys.stderr,
+                      flush=True)
 
     def outage_tick(self):
         """Carry out the --outage schedule at the steps the followers say they are at."""
@@ -305,6 +324,7 @@ class Run:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             self.outage_tick()
+            self.show_progress()
             codes = {n: self.procs[n][0].poll() for n in run_nodes}
             early = {n: self.procs[n][0].poll() for n in helpers
                      if self.procs[n][0].poll() is not None}

@@ -60,6 +60,7 @@ class MonitorNode(Node):
         # constant memory however long the run: statistics accumulate step by step
         self.stats = RunningIndexStatistics(self.steps * self.step_ns * 1e-9, self.N, self.comps)
         self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.step_ns))))
+        self.progress_every = max(1, self.steps // 10)    # a log line at every tenth
         q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
@@ -147,6 +148,11 @@ class MonitorNode(Node):
             if self.k % self.pose_every == 0:
                 self.publish_poses(x0, xs, st)
             self.pub_prog.publish(Int64(data=self.k))
+            if self.k % self.progress_every == 0 and 0 < self.k < self.steps:
+                self.get_logger().info(
+                    f'progress: step {self.k} of {self.steps} (t = '
+                    f'{self.k * self.step_ns * 1e-9:.1f} s of '
+                    f'{self.steps * self.step_ns * 1e-9:g} s), index {index:.4f}')
             if self.k >= self.steps:
                 self.report()
                 self.done = 0
