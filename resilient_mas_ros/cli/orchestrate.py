@@ -184,6 +184,14 @@ def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random
     raise RuntimeError(f'no free ROS domain found (tried {tried}); give one with --domain')
 
 
+def _killpg(proc, sig):
+    """Send ``sig`` to the process group of ``proc`` (each agent runs in its own session)."""
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
 class Run:
     """The processes of one protocol run."""
 
@@ -278,10 +286,7 @@ class Run:
                 self.outage_phase[i] = 'started'
             elif phase == 'started' and t >= o.at:
                 victim, log = self.victims.pop(i)
-                try:
-                    os.killpg(victim.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
+                _killpg(victim, signal.SIGKILL)
                 victim.wait()
                 log.close()
                 self.outage_phase[i] = 'done'
@@ -350,18 +355,12 @@ class Run:
                 self.procs[f'follower_{i} (before its outage)'] = pl
             for name, (p, _) in self.procs.items():
                 if p.poll() is None:
-                    try:
-                        os.killpg(p.pid, signal.SIGINT)
-                    except ProcessLookupError:
-                        pass
+                    _killpg(p, signal.SIGINT)
             for name, (p, log) in self.procs.items():
                 try:
                     p.wait(timeout=15)
                 except subprocess.TimeoutExpired:
-                    try:
-                        os.killpg(p.pid, signal.SIGKILL)
-                    except ProcessLookupError:
-                        pass
+                    _killpg(p, signal.SIGKILL)
                     p.wait()
                 log.close()
         finally:

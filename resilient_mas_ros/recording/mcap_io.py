@@ -681,6 +681,11 @@ class _CdrReader:
     def u8(self):
         return self._take('B', 1, 1)[0]
 
+    def header(self):
+        """A ``std_msgs/Header``: ``(stamp_ns, frame_id)``."""
+        sec, nanosec = self.i32(), self.u32()
+        return sec * 1_000_000_000 + nanosec, self.string()
+
     def u32(self):
         return self._take('I', 4, 4)[0]
 
@@ -715,11 +720,9 @@ def cdr_joint_state(data):
         If ``data`` is truncated or malformed.
     """
     r = _CdrReader(data)
-    sec, nanosec = r.i32(), r.u32()
-    frame_id = r.string()
+    stamp, frame_id = r.header()
     names = tuple(r.string() for _ in range(r.u32()))
-    position = r.doubles()
-    return JointStateSample(sec * 1_000_000_000 + nanosec, frame_id, names, position)
+    return JointStateSample(stamp, frame_id, names, r.doubles())
 
 
 class DiagnosticSample(NamedTuple):
@@ -742,9 +745,7 @@ def cdr_diagnostic_array(data):
         If ``data`` is truncated or malformed.
     """
     r = _CdrReader(data)
-    sec, nanosec = r.i32(), r.u32()
-    r.string()                                   # frame_id
-    stamp = sec * 1_000_000_000 + nanosec
+    stamp, _ = r.header()
     out = []
     for _ in range(r.u32()):
         level = r.u8()
