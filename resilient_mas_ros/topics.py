@@ -6,20 +6,27 @@ same follower code serves every agent; absolute names are shared by the whole te
 The QoS of each kind of topic is ROS-side, in :mod:`resilient_mas_ros.nodes.qos`; the
 choices (why):
 
-* state streams (measurement, shared vector, inputs, ground truth, faults, estimates, leader):
-  RELIABLE, TRANSIENT_LOCAL, depth ``STATE_DEPTH``. Reliable because lockstep mode must not
-  lose a step; a deep history so bursts are not dropped; transient-local because discovery
-  takes up to seconds: a reader that matches a moment after the run started (the monitor, the
-  recorder, a follower on a slow host) still gets the first samples instead of losing step 0.
-  Lockstep's bounded window keeps every client within the depth.
-* configuration that late joiners need (start signal, per-follower fault sets, protocol
-  announcements): RELIABLE + TRANSIENT_LOCAL, depth 1 (the latest value is the truth).
+* state streams (measurement, shared vector, inputs, ground truth, faults, estimates, leader,
+  index): RELIABLE, VOLATILE, depth ``STATE_DEPTH``. Reliable because lockstep mode must not
+  lose a step; a deep writer history so that a slow reader is not overrun; volatile so that a
+  reader that comes later (``ros2 topic echo``, which adopts the publishers' reliability and
+  durability) gets the current samples, not an old history it cannot hold ("message lost").
+  A participant still gets every step from step 0: the leader starts the run only when every
+  participant's subscriptions and the publishers they need are matched, both ways
+  (:mod:`resilient_mas_ros.start_barrier`). A participant that comes back into a running run
+  (a restarted follower or leader) gets no history; it never needed one: it resumes from its
+  own store and the current samples (``core.resilience``).
+* configuration that late joiners need (start signal, per-follower fault sets, ready
+  announcements, the injector's last event) and the monotonic lockstep counters (progress,
+  window: the latest value is the truth): RELIABLE + TRANSIENT_LOCAL, depth 1.
 * commands to the fault injector: RELIABLE, VOLATILE, KEEP_ALL: the injector's reader never
   drops a command it has not taken (a burst is flow-controlled, not lost); a writer that
   keeps fewer (``ros2 topic pub`` keeps 10) can lose its own oldest unacknowledged commands
   in a burst, and the injector then counts them in an ``overloaded`` event. The injector is
   the only subscriber (the recorder records the events, which echo every command). Its
-  events: RELIABLE + TRANSIENT_LOCAL, depth ``EVENTS_DEPTH``.
+  events: RELIABLE + TRANSIENT_LOCAL, depth ``EVENTS_DEPTH`` (a sender that subscribes a
+  moment late still finds its answer, by command id); the newest event alone is latched on
+  ``INJECTOR_LAST_EVENT`` (depth 1), so that ``ros2 topic echo --once`` shows the latest answer.
 """
 import re
 
@@ -32,6 +39,7 @@ LEADER_NODE = 'leader'                      # in namespace /
 FOLLOWER_NODE = 'follower'                  # in namespace /follower_<id>
 INJECTOR_NODE = 'fault_injector'            # in namespace /
 MONITOR_NODE = 'monitor'                    # in namespace /
+RECORDER_NODE = 'recorder'                  # in namespace /
 
 # -- leader (absolute) -------------------------------------------------------------------------
 LEADER_STATE = '/leader/state'              # sensor_msgs/JointState x_0
@@ -57,6 +65,9 @@ INJECTOR_EVENTS = '/fault_injector/events'      # std_msgs/String JSON events
 MONITOR_INDEX = '/monitor/index'                # JointState ['index'] live performance index
 MONITOR_PROGRESS = '/monitor/progress'          # std_msgs/Int64: last step the monitor scored
 DIAGNOSTICS = '/diagnostics'                    # diagnostic_msgs/DiagnosticArray (ROS standard)
+INJECTOR_LAST_EVENT = '/fault_injector/last_event'  # std_msgs/String JSON, latched: the newest
+MONITOR_READY = '/monitor/ready'                # std_msgs/String JSON, latched: start barrier
+RECORDER_READY = '/recorder/ready'              # std_msgs/String JSON, latched: start barrier
 
 STATE_DEPTH = 1000
 COMMAND_DEPTH = 100
@@ -76,7 +87,8 @@ def expected_publishers(topic):
     fixed = {LEADER_STATE: '/' + LEADER_NODE, START: '/' + LEADER_NODE,
              LOCKSTEP_WINDOW: '/' + LEADER_NODE, TEAM_POSES: '/' + MONITOR_NODE,
              MONITOR_INDEX: '/' + MONITOR_NODE, MONITOR_PROGRESS: '/' + MONITOR_NODE,
-             INJECTOR_EVENTS: '/' + INJECTOR_NODE}
+             INJECTOR_EVENTS: '/' + INJECTOR_NODE, INJECTOR_LAST_EVENT: '/' + INJECTOR_NODE,
+             MONITOR_READY: '/' + MONITOR_NODE, RECORDER_READY: '/' + RECORDER_NODE}
     if topic in fixed:
         return frozenset({fixed[topic]})
     m = _FOLLOWER_TOPIC.fullmatch(topic)
@@ -96,3 +108,12 @@ def follower_ns(agent_id):
 def follower_topic(agent_id, relative):
     """Absolute name of a follower's relative topic, for nodes outside its namespace."""
     return f'{follower_ns(agent_id)}/{relative}'
+
+
+FOLLOWER_STREAMS = (MEASURED_STATE, SHARED, INPUT_COMMANDED, INPUT_APPLIED, EVAL_GROUND_TRUTH,
+                    EVAL_FAULT, EVAL_ESTIMATES)
+
+
+def run_streams(agent_ids):
+    """Absolute names of every state stream of a run (leader and followers ``agent_ids``)."""
+    return [LEADER_STATE] + [follower_topic(i, t) for i in agent_ids for t in FOLLOWER_STREAMS]

@@ -200,6 +200,8 @@ def start_team_on_hosts(tb, procs, scenario, mode, duration, domain, out, trajec
             else:
                 argv = ['bash', str(ROOT / 'scripts' / script)] + pre + common + extra
             procs.start(name, tb.exec_argv(host, argv))
+    # a monitor must get step 0 too (volatile state streams): the leader waits for it
+    wait = ['--wait-for', 'monitor'] if summary is not None else []
     procs.start('leader', tb.exec_argv(LEADER_HOST, ['bash', str(ROOT / 'scripts' / 'leader.sh')]
-                                       + common))
+                                       + common + wait))
     return summary

@@ -29,6 +29,7 @@ class Procs:
 
     def __init__(self, env, logdir):
         self.env = env
+        self.cwd = ROOT   # the checkout whose package `python -m` runs
         self.logdir = Path(logdir)
         self.logdir.mkdir(parents=True, exist_ok=True)
         self.p = {}
@@ -36,7 +37,7 @@ class Procs:
     def start(self, name, argv):
         log = open(self.logdir / f'{name}.log', 'w')
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                cwd=ROOT, start_new_session=True)
+                                cwd=self.cwd, start_new_session=True)
         self.p[name] = (proc, log)
         return proc
 
@@ -98,6 +99,7 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
         lp = dict(common)
         if monitor:
             lp['lockstep_clients'] = "['/monitor/progress']"
+            lp['clients'] = "['/monitor/ready']"
         procs.start('leader', node_cmd('leader', lp))
     return sc
 

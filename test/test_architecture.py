@@ -181,11 +181,14 @@ def test_module_imports_without_rclpy(module):
 
 #: exceptions that are no errors (control flow), and why
 NOT_ERRORS = {f'{PKG}.cli.orchestrate.Stopped': 'a stop signal, like KeyboardInterrupt'}
+#: modules that need a package only a sourced ROS 2 has (not on PyPI): checked where it is
+OPTIONAL = {f'{PKG}.nodes.launch_support': 'launch_ros'}
 
 
 def test_every_error_has_the_common_root():
     """Every exception class of the package derives from ResilientMasError and a builtin."""
     import importlib
+    import importlib.util
     import inspect
 
     from resilient_mas_ros.core.errors import ResilientMasError
@@ -194,6 +197,8 @@ def test_every_error_has_the_common_root():
     for mod in MODULES:
         if mod.endswith('.__main__'):
             continue   # runs the CLI when imported; defines nothing
+        if mod in OPTIONAL and importlib.util.find_spec(OPTIONAL[mod]) is None:
+            continue
         m = importlib.import_module(mod)
         for _, cls in inspect.getmembers(m, inspect.isclass):
             if cls.__module__ == mod and issubclass(cls, BaseException) \

@@ -85,7 +85,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                            '-p', "lockstep_clients:=['/monitor/progress']"])
     # spoofed progress: "follower 3 is done" -- the leader must not believe it (sent as soon
     # as the leader subscribes: before and around the start)
-    _stranger(ros_env, '/follower_3/lockstep/progress', 'int64', '1000', 'STATE_QOS')
+    _stranger(ros_env, '/follower_3/lockstep/progress', 'int64', '1000')
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=180)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])

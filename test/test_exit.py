@@ -50,3 +50,35 @@ def test_every_node_exits_0_on_signal(ros_env, tmp_path, sig):
         procs.stop_all()
         probe.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_signal_as_the_run_ends_still_exits_0(ros_env, tmp_path):
+    """What ros2 launch does when the monitor has scored the last step: SIGINT to every node,
+    whatever it is doing then (finishing, waiting for acknowledgements, tearing down DDS).
+    Every node still exits 0."""
+    from ros_procs import start_team
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 0.3, monitor=True)
+        assert procs.wait(['monitor'], timeout=90) == {'monitor': 0}, procs.log('monitor')
+        rest = [n for n in procs.p if n != 'monitor']
+        for name in rest:
+            procs.signal(name, signal.SIGINT)
+        codes = procs.wait(rest, timeout=30)
+        for name, code in codes.items():
+            assert code == 0, f'{name} exited {code}:\n{procs.log(name)[-2000:]}'
+    finally:
+        procs.stop_all()
+
+
+def test_exit_guard_ends_a_hung_clean_up_with_the_status():
+    """If the middleware's teardown hangs after a run, the process still exits, with the
+    run's status, and says why."""
+    import subprocess
+    import sys
+    code = ('import time\nfrom resilient_mas_ros.nodes.common import exit_guard\n'
+            'exit_guard(3, "hung", 0.2)\ntime.sleep(60)\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=30)
+    assert res.returncode == 3, res.stderr
+    assert '[hung] warning: shutting down the middleware took over 0.2 s' in res.stderr

@@ -308,14 +308,15 @@ class Run:
                                     f'design_json:={self.out / "design.json"}',
                                     '-p', f'seed:={self.sc.seed}',
                                     '-p', f'run_command:={self.run_command()}'])
-            time.sleep(1.0)   # let it subscribe as the other nodes' topics appear
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
         for i in range(1, N + 1):   # the run's one design, handed to every follower
             self.start(f'follower_{i}', self.follower_argv(i))
+        clients = ['/monitor/ready'] + (['/recorder/ready'] if record else [])
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
-                   + ['-p', "lockstep_clients:=['/monitor/progress']"])
+                   + ['-p', "lockstep_clients:=['/monitor/progress']",
+                      '-p', 'clients:=[' + ', '.join(f"'{c}'" for c in clients) + ']'])
 
     def wait(self, timeout):
         """Wait for leader, followers and monitor; returns {name: exit code}.

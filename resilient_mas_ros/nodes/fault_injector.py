@@ -115,6 +115,9 @@ class FaultInjector(Node):
                                      qos.LATCHED_QOS)
             for a in self.book.agents}
         self._events = self.create_publisher(String, topics.INJECTOR_EVENTS, qos.EVENTS_QOS)
+        # the newest event alone, latched: `ros2 topic echo --once` shows the latest answer
+        self._last_event = self.create_publisher(String, topics.INJECTOR_LAST_EVENT,
+                                                 qos.LATCHED_QOS)
         for a in self.book.agents:
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
@@ -247,7 +250,9 @@ class FaultInjector(Node):
         """Publish one event; every half history, wait (at most 2 s) until the readers have
         acknowledged the events so far, so a burst never overwrites an unread answer."""
         try:
-            self._events.publish(String(data=json.dumps(ev)))
+            msg = String(data=json.dumps(ev))
+            self._events.publish(msg)
+            self._last_event.publish(msg)
         except Exception as exc:
             self.get_logger().error(f'could not publish a command event: {exc!r}')
             return

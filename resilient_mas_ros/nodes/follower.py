@@ -6,6 +6,7 @@ window (coordination), the in-neighbors' ``ready`` announcements (protocol check
 when ``use_sim_time`` is set. Never to ground truth.
 """
 import json
+import os
 import sys
 import time
 
@@ -26,8 +27,8 @@ from .channel import channel_checks, declare_channel_parameters
 from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
 from .liveness import InputLiveness
 from .plant_store import PlantStore
-from .node_support import (RunError, declare_run_parameters, fail_run, judge_contradiction,
-                           load_run_scenario, lock_parameters, reject,
+from .node_support import (barrier_announcement, RunError, declare_run_parameters, fail_run,
+                           judge_contradiction, load_run_scenario, lock_parameters, reject,
                            rejudge_contradictions, run_node, start_subscription, watchdog_timer)
 
 
@@ -159,32 +160,39 @@ class FollowerNode(Node):
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
         self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
         self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
-        self.pub_prog = self.create_publisher(Int64, topics.PROGRESS, q)
+        self.pub_prog = self.create_publisher(Int64, topics.PROGRESS, qos.LATCHED_QOS)
         self.pub_ready = self.create_publisher(String, topics.READY, qos.LATCHED_QOS)
         if self.publish_eval:
             self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
             self.pub_fault = self.create_publisher(JointState, topics.EVAL_FAULT, q)
             self.pub_est = self.create_publisher(JointState, topics.EVAL_ESTIMATES, q)
+        self.outputs = [self.pub_meas, self.pub_shared, self.pub_u, self.pub_ubar]
+        if self.publish_eval:
+            self.outputs += [self.pub_gt, self.pub_fault, self.pub_est]
 
     def _create_subscriptions(self):
         """Exactly: in-neighbors' shared and ready, the leader if pinned, own faults, start and
         (lockstep) the window."""
         q = qos.STATE_QOS
+        self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
-            self.create_subscription(JointState, topics.follower_topic(j, topics.SHARED),
-                                     lambda m, j=j: self.on_shared(j, m), q)
+            self.needed.append(self.create_subscription(
+                JointState, topics.follower_topic(j, topics.SHARED),
+                lambda m, j=j: self.on_shared(j, m), q))
             self.create_subscription(String, topics.follower_topic(j, topics.READY),
                                      lambda m, j=j: self.on_neighbor_ready(j, m),
                                      qos.LATCHED_QOS)
         if self.pinned:
-            self.create_subscription(JointState, topics.LEADER_STATE, self.on_leader, q)
+            self.needed.append(self.create_subscription(JointState, topics.LEADER_STATE,
+                                                        self.on_leader, q))
         if self.use_injector:
             # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
             self.create_subscription(String, topics.FAULTS, self.on_faults,
                                      qos.FAULT_SET_READER_QOS)
         start_subscription(self, self.on_start, self.expected_run)
         if self.mode == 'lockstep':
-            self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window, q)
+            self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window,
+                                     qos.LATCHED_QOS)
 
     # -- start-up -------------------------------------------------------------------------------
     def maybe_ready(self):
@@ -198,15 +206,18 @@ class FollowerNode(Node):
         ready = self.faults_seq is not None and self.get_clock().now().nanoseconds > 0
         # once running, the announcement also carries the run's start: a restarted leader
         # (whose latched start signal died with it) resumes the run from it
-        state = (ready, self.start_ns)
-        if state == self.announced_ready:
+        d = {'agent': self.agent_id, 'protocol': self.protocol,
+             'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
+             'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready,
+             'start_ns': self.start_ns}
+        # the start barrier: what this follower needs and what of it is matched, both ways
+        d.update(barrier_announcement(self, [s.topic_name for s in self.needed], self.needed,
+                                      self.outputs))
+        text = json.dumps(d, sort_keys=True)
+        if text == self.announced_ready:
             return
-        self.announced_ready = state
-        self.pub_ready.publish(String(data=json.dumps({
-            'agent': self.agent_id, 'protocol': self.protocol,
-            'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
-            'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready,
-            'start_ns': self.start_ns})))
+        self.announced_ready = text
+        self.pub_ready.publish(String(data=text))
 
     def on_neighbor_ready(self, j, msg):
         what = f'ready announcement of follower {j}'
@@ -476,9 +487,9 @@ class FollowerNode(Node):
             if now - self.t_created > self.p['start_timeout']:
                 what = 'its fault set from the fault_injector' if self.faults_seq is None \
                     else 'the start signal from the leader'
-                self.fail(f'follower {self.agent_id}: no {what} within '
-                          f'{self.p["start_timeout"]:g} s (is it running in ROS_DOMAIN_ID '
-                          'of this node?)')
+                self.fail(f'follower {self.agent_id}: {what} did not arrive within '
+                          f'{self.p["start_timeout"]:g} s (is it running, in ROS_DOMAIN_ID '
+                          f'{os.environ.get("ROS_DOMAIN_ID", "0")} as this node?)')
             return
         if self.waiting_since is not None and now - self.waiting_since > self.p['step_timeout']:
             k = self.k

@@ -6,6 +6,7 @@ never runs more than ``window`` steps ahead of the slowest follower (or extra cl
 monitor), and publishes the window so followers stay inside it too.
 """
 import json
+import os
 import sys
 import time
 
@@ -13,16 +14,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from .. import topics
+from .. import start_barrier, topics
 from . import qos
 from . import node_support as msgs
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (judge_contradiction, only_publisher_is, reject, rejudge_contradictions,
-                           RunError, declare_run_parameters, fail_run, load_run_scenario,
-                           lock_parameters, run_node, watchdog_timer)
+from .node_support import (compatible_readers, decode_object, judge_contradiction,
+                           only_publisher_is, reject, rejudge_contradictions, RunError,
+                           declare_run_parameters, fail_run, load_run_scenario, lock_parameters,
+                           run_node, watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -34,12 +36,14 @@ class LeaderNode(Node):
         ch = declare_channel_parameters(self, key=False)
         self.declare_parameter('window', 20)
         self.declare_parameter('lockstep_clients', [''])
+        self.declare_parameter('clients', [''])
         self.declare_parameter('start_delay', 1.0)
         self.p = p
         self.window = int(self.get_parameter('window').value)
         if self.window < 1:
             raise RunError(f'parameter window must be >= 1, got {self.window}')
         extra = [t for t in self.get_parameter('lockstep_clients').value if t]
+        self.barrier_clients = {t: None for t in self.get_parameter('clients').value if t}
         self.start_delay = float(self.get_parameter('start_delay').value)
         self.done = None
         sc = load_run_scenario(p)
@@ -62,18 +66,21 @@ class LeaderNode(Node):
                                      num_followers=self.N)
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
-        self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.STATE_QOS)
+        self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
                                      lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
             if self.mode == 'lockstep':
                 self.create_subscription(Int64, topics.follower_topic(i, topics.PROGRESS),
                                          lambda m, i=i: self.on_progress(f'follower {i}', m),
-                                         qos.STATE_QOS)
+                                         qos.LATCHED_QOS)
         if self.mode == 'lockstep':
             for t in extra:
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
-                                         qos.STATE_QOS)
+                                         qos.LATCHED_QOS)
+        for t in self.barrier_clients:
+            self.create_subscription(String, t, lambda m, t=t: self.on_client(t, m),
+                                     qos.LATCHED_QOS)
         lock_parameters(self)
         self.diag, self.watch = channel_checks(self, ch['strict'])
         self.t_created = time.monotonic()
@@ -101,6 +108,7 @@ class LeaderNode(Node):
                                 f'{topics.follower_ns(i)}/follower', what, problem, self.fail)
             return
         if not d.get('ready'):
+            self.ready.pop(i, None)
             return
         start = d.get('start_ns')
         if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
@@ -139,9 +147,28 @@ class LeaderNode(Node):
                 'state_names': self.names, 'index_components': list(
                     self.scenario.index_components)}
 
+    def on_client(self, topic, msg):
+        d = decode_object(self, msg, f'announcement on {topic}')
+        if d is not None:
+            self.barrier_clients[topic] = d
+            self.maybe_begin()
+
+    def barrier(self):
+        """What keeps the run from starting (empty: nothing); see start_barrier."""
+        silent = [t for t, d in self.barrier_clients.items() if d is None]
+        if silent:
+            return [f'no announcement on {", ".join(silent)} yet']
+        parts = {f'follower {i}': d for i, d in self.ready.items()}
+        parts.update(self.barrier_clients)
+        t = self.pub_state.topic_name
+        return start_barrier.missing(
+            parts, {t: [self.pub_state.get_subscription_count(),
+                        compatible_readers(self, self.pub_state)]})
+
     def maybe_begin(self):
-        """Start once every follower is ready and the clock runs (on sim time: /clock seen)."""
-        if self.start_ns is not None or len(self.ready) < self.N:
+        """Start once every follower is ready, every reader of a run stream is matched (the
+        start barrier) and the clock runs (on sim time: /clock seen)."""
+        if self.start_ns is not None or len(self.ready) < self.N or self.barrier():
             return
         if self.get_clock().now().nanoseconds == 0:
             if not self.waiting_clock:
@@ -224,9 +251,16 @@ class LeaderNode(Node):
         if self.start_ns is None:
             if now - self.t_created > self.p['start_timeout']:
                 missing = [str(i) for i in self.scenario.graph.agent_ids if i not in self.ready]
-                self.fail(f'followers {", ".join(missing)} did not announce themselves within '
-                          f'{self.p["start_timeout"]:g} s (started? same ROS_DOMAIN_ID? fault '
-                          'injector running, or use_injector:=false?)')
+                if missing:
+                    self.fail(f'followers {", ".join(missing)} did not announce themselves '
+                              f'within {self.p["start_timeout"]:g} s (started? in ROS_DOMAIN_ID '
+                              f'{os.environ.get("ROS_DOMAIN_ID", "0")} as the leader? fault '
+                              'injector running, or use_injector:=false?)')
+                else:
+                    why = self.barrier()
+                    self.fail(f'the run could not start within {self.p["start_timeout"]:g} s: '
+                              + '; '.join(why[:4]) + (f' (and {len(why) - 4} more)'
+                                                      if len(why) > 4 else ''))
             return
         if self.mode == 'lockstep' and now - self.last_move > self.p['step_timeout']:
             low = min(self.progress.values())

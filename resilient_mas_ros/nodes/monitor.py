@@ -14,7 +14,7 @@ from geometry_msgs.msg import Pose, PoseArray
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Int64
+from std_msgs.msg import Int64, String
 
 from .. import topics
 from . import qos
@@ -23,8 +23,9 @@ from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (RunError, declare_run_parameters, load_run_scenario, lock_parameters,
-                           run_node, start_subscription, watchdog_timer)
+from .node_support import (barrier_announcement, RunError, declare_run_parameters,
+                           load_run_scenario, lock_parameters, run_node, start_subscription,
+                           watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -64,12 +65,15 @@ class MonitorNode(Node):
         q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
-        self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, q)
-        self.create_subscription(JointState, topics.LEADER_STATE, lambda m: self.on_state(0, m), q)
+        self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, qos.LATCHED_QOS)
+        self.pub_ready = self.create_publisher(String, topics.MONITOR_READY, qos.LATCHED_QOS)
+        self.needed = [self.create_subscription(JointState, topics.LEADER_STATE,
+                                                lambda m: self.on_state(0, m), q)]
         for i in sc.graph.agent_ids:
-            self.create_subscription(JointState,
-                                     topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
-                                     lambda m, i=i: self.on_state(i, m), q)
+            self.needed.append(self.create_subscription(
+                JointState, topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
+                lambda m, i=i: self.on_state(i, m), q))
+        self.announced = None
         # every node's status changes (stale inputs, leader on model, intruders, rejected
         # messages, ...): logged with their run times and listed in the summary
         self.status_events = StatusEvents()
@@ -80,6 +84,15 @@ class MonitorNode(Node):
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.diag, self.watch = channel_checks(self, ch['strict'])
+        self.announce()
+
+    def announce(self):
+        """The start barrier: every stream the index needs, matched (the leader waits)."""
+        d = barrier_announcement(self, [s.topic_name for s in self.needed], self.needed, [])
+        text = json.dumps(dict(d, client='monitor'), sort_keys=True)
+        if text != self.announced:
+            self.announced = text
+            self.pub_ready.publish(String(data=text))
 
     def on_start(self, d):
         if self.start_ns is None:
@@ -222,6 +235,8 @@ class MonitorNode(Node):
     def check_timeouts(self):
         if self.close_realtime_run():
             return
+        if self.start_ns is None:
+            self.announce()
         if self.done is None and self.start_ns is not None and \
                 time.monotonic() - self.last_data > self.p['step_timeout']:
             msg = (f'monitor: no state data for {self.p["step_timeout"]:g} s at step {self.k} of '

@@ -9,6 +9,7 @@ The functions below are the only place that knows that layout.
 import importlib
 import json
 import os
+import signal
 import sys
 import time
 
@@ -30,6 +31,7 @@ from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: 
 from .qos import LATCHED_QOS
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
+CLEANUP_LIMIT = 10.0   # s the clean-up after a run may take before the process just exits
 
 
 # -- messages ---------------------------------------------------------------------------------
@@ -282,6 +284,28 @@ def reject(node, what, reason):
                   total=node.__dict__['_rejected_total'])
 
 
+def barrier_announcement(node, needs, subscriptions, publishers):
+    """The start-barrier part of a ready announcement (see :mod:`..start_barrier`):
+    ``needs`` (topics), ``reads`` {topic: publishers matched} of ``subscriptions`` and
+    ``outputs`` {topic: [subscriptions matched, discovered]} of ``publishers``, with absolute
+    names."""
+    return {'needs': list(needs),
+            'reads': {s.topic_name: s.get_publisher_count() for s in subscriptions},
+            'outputs': {p.topic_name: [p.get_subscription_count(), compatible_readers(node, p)]
+                        for p in publishers}}
+
+
+def compatible_readers(node, pub):
+    """Subscriptions of ``pub``'s topic on the graph that can match it (QoS compatible)."""
+    from rclpy.qos import qos_check_compatible, QoSCompatibility
+    n = 0
+    for info in node.get_subscriptions_info_by_topic(pub.topic_name):
+        if qos_check_compatible(pub.qos_profile, info.qos_profile)[0] != \
+                QoSCompatibility.ERROR:
+            n += 1
+    return n
+
+
 def start_subscription(node, callback, expected):
     """Subscribe to the latched start signal; ``callback`` gets the validated dict.
 
@@ -367,11 +391,41 @@ def run_node(factory, args=None):
             raise
         status = 0   # whatever the constructor was doing failed because we were stopped
     finally:
+        # the run is over (or stopped): a signal now (ros2 launch stops every node once the
+        # run ends) must not cut the orderly exit short; it takes at most a few seconds
+        ignore_stop_signals()
         if node is not None:
             fin = getattr(node, 'finish', None)
             if fin is not None:
                 fin()
+        # the work is done; the middleware's teardown must not keep the process (seen once on
+        # a loaded machine: a node hung in it for minutes after its run had finished)
+        guard = exit_guard(status, node.get_name() if node is not None else 'node')
+        if node is not None:
             linger(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        ignore_stop_signals()   # try_shutdown puts back the handlers from before init
+        guard.cancel()
     return status
+
+
+def exit_guard(status, name, limit=CLEANUP_LIMIT):
+    """A timer that ends the process with ``status`` if the clean-up takes over ``limit`` s."""
+    import threading
+
+    def force():
+        print(f'[{name}] warning: shutting down the middleware took over {limit:g} s; '
+              f'exiting with status {status} anyway', file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(status)
+    t = threading.Timer(limit, force)
+    t.daemon = True
+    t.start()
+    return t
+
+
+def ignore_stop_signals():
+    """SIGINT and SIGTERM are ignored from here on (the process is on its way out)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)

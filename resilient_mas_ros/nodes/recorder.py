@@ -50,6 +50,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
@@ -58,6 +59,7 @@ from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  ros_distro, SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
 from .node_support import message_class, resolve_scenario
+from .qos import LATCHED_QOS
 
 # After a stop request the recorder keeps taking messages until the middleware is empty
 # (nothing new for DRAIN_QUIET s), but at most DRAIN_MAX s, as publishers may still be sending.
@@ -117,7 +119,7 @@ class RecorderNode(Node):
     """Subscribes to the selected topics as they appear; hands raw messages to the writer."""
 
     def __init__(self):
-        super().__init__('recorder')
+        super().__init__(topics.RECORDER_NODE)
         p = self._declare_parameters()
         self.selection = TopicSelection(p['topics'], p['regex'], p['exclude_regex'])
         self.depth = p['depth']
@@ -145,6 +147,12 @@ class RecorderNode(Node):
             self.get_logger().info(f'not recording {topics.INJECTOR_COMMAND}: the injector is '
                                    f'its only subscriber; {topics.INJECTOR_EVENTS} echoes every '
                                    'command')
+        # the start barrier: with a scenario, the leader (-p clients:=['/recorder/ready']) waits
+        # until every run stream the selection takes is matched, so step 0 is recorded too
+        self.needs = [t for t in topics.run_streams(self._agent_ids(p['scenario']))
+                      if self.selection(t)] if p['scenario'] else []
+        self.pub_ready = self.create_publisher(String, topics.RECORDER_READY, LATCHED_QOS)
+        self.announced = None
         self.create_timer(p['poll_interval'], self.poll_graph)
         self.poll_graph()
         self.get_logger().info(f'recording to {out}')
@@ -210,10 +218,27 @@ class RecorderNode(Node):
             return Path(resolve_scenario(value))
         return Path(value)
 
+    def _agent_ids(self, scenario):
+        from ..core.scenario import load_scenario
+        try:
+            return load_scenario(self._resolve('scenario', scenario)).graph.agent_ids
+        except ValueError as exc:
+            raise RecorderError(f'parameter "scenario": {exc}') from None
+
+    def announce(self):
+        """Publish the start-barrier announcement when it changed."""
+        d = {'client': 'recorder', 'needs': self.needs, 'outputs': {},
+             'reads': {t: s.get_publisher_count() for t, s in self.subs.items()}}
+        text = json.dumps(d, sort_keys=True)
+        if text != self.announced:
+            self.announced = text
+            self.pub_ready.publish(String(data=text))
+
     def poll_graph(self):
         """Subscribe to every new selected topic that has a publisher."""
         if self.writer.error is not None:
             return
+        self.announce()
         for topic, types in self.get_topic_names_and_types():
             if topic in self.subs or topic in self.ignored or not self.selection(topic):
                 continue

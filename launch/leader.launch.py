@@ -1,0 +1,12 @@
+"""One leader process (usable on its own host of the ROS domain).
+
+    ros2 launch resilient_mas_ros leader.launch.py scenario:=paper_theorem4
+
+Arguments: `ros2 launch resilient_mas_ros leader.launch.py --show-args`.
+"""
+from resilient_mas_ros.nodes.launch_support import launch_description
+
+
+def generate_launch_description():
+    """Launch description of the leader."""
+    return launch_description('leader')

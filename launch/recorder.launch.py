@@ -1,0 +1,12 @@
+"""One recorder process (usable on its own host of the ROS domain).
+
+    ros2 launch resilient_mas_ros recorder.launch.py output:=run.mcap scenario:=paper_theorem4
+
+Arguments: `ros2 launch resilient_mas_ros recorder.launch.py --show-args`.
+"""
+from resilient_mas_ros.nodes.launch_support import launch_description
+
+
+def generate_launch_description():
+    """Launch description of the recorder."""
+    return launch_description('recorder')

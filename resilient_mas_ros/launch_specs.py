@@ -1,0 +1,133 @@
+"""What a launch of the team (or of one role) starts: one spec per process, no launch import.
+
+The launch files in ``launch/`` turn each spec into a ``launch_ros.actions.Node``; tests start
+the very same specs as plain processes (:func:`spec_argv`) where ``launch`` is not installed.
+Run nodes get the scenario as an absolute file path (a bare name is resolved once, here), so
+that every process of a run reads the same file.
+"""
+from pathlib import Path
+import sys
+
+from . import topics
+from .core.scenario import load_scenario, resolve_scenario
+
+PACKAGE = 'resilient_mas_ros'
+# clients the leader can be told to wait for (start barrier): name -> their ready topic
+CLIENTS = {'monitor': topics.MONITOR_READY, 'recorder': topics.RECORDER_READY}
+ROLES = ('team', 'leader', 'follower', 'fault_injector', 'monitor', 'recorder')
+# executable -> module of its main() (the console scripts of setup.py)
+MODULES = {'leader': 'resilient_mas_ros.nodes.leader',
+           'follower': 'resilient_mas_ros.nodes.follower',
+           'fault_injector': 'resilient_mas_ros.nodes.fault_injector',
+           'monitor': 'resilient_mas_ros.nodes.monitor',
+           'recorder': 'resilient_mas_ros.nodes.recorder'}
+
+
+def _truthy(value):
+    if isinstance(value, bool):
+        return value
+    v = str(value).strip().lower()
+    if v in ('true', '1', 'yes', 'on'):
+        return True
+    if v in ('false', '0', 'no', 'off', ''):
+        return False
+    raise ValueError(f'not a boolean: {value!r} (true or false)')
+
+
+def run_parameters(scenario_file, args):
+    """The parameters every run node takes, from launch arguments (strings or values)."""
+    p = {'scenario': scenario_file, 'mode': str(args.get('mode', 'lockstep'))}
+    if p['mode'] not in ('lockstep', 'realtime'):
+        raise ValueError(f"mode must be lockstep or realtime, got {p['mode']!r}")
+    if args.get('protocol'):
+        p['protocol'] = str(args['protocol'])
+    for key, param, conv in (('duration', 'duration', float), ('seed', 'seed', int),
+                             ('rate', 'realtime_rate', float)):
+        value = args.get(key)
+        if value not in (None, ''):
+            p[param] = conv(value)
+    return p
+
+
+def specs(role, args):
+    """Process specs of ``role`` (one of :data:`ROLES`) for launch arguments ``args``.
+
+    ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate; team and
+    recorder also record / output; follower agent_id; leader wait_for (e.g. 'monitor,recorder':
+    the clients on other hosts whose start-barrier announcement it waits for); fault_key (a
+    key file: injector and followers) and strict (true: stop on an intruder). Returns a list
+    of dicts with ``executable``, ``namespace`` ('' = root) and ``parameters``.
+    """
+    if role not in ROLES:
+        raise ValueError(f'unknown role {role!r} (one of {", ".join(ROLES)})')
+    sc_file = str(Path(resolve_scenario(args.get('scenario') or 'paper_theorem4')).resolve())
+    sc = load_scenario(sc_file)
+    run = run_parameters(sc_file, args)
+    out = []
+
+    def add(exe, params, ns=''):
+        out.append({'executable': exe, 'namespace': ns, 'parameters': params})
+
+    if role in ('team', 'fault_injector'):
+        add('fault_injector', {'scenario': sc_file})
+    if role == 'recorder' or role == 'team' and _truthy(args.get('record', False)):
+        protocol = run.get('protocol', sc.protocol)
+        output = args.get('output') or f'{sc.name}_{protocol}_{run["mode"]}.mcap'
+        add('recorder', {'output': str(Path(output).resolve()), 'scenario': sc_file,
+                         'seed': int(run.get('seed', sc.seed))})
+    if role in ('team', 'monitor'):
+        add('monitor', dict(run))
+    if role == 'team':
+        for i in sc.graph.agent_ids:
+            add('follower', dict(run, agent_id=i), topics.follower_ns(i))
+    elif role == 'follower':
+        i = int(args.get('agent_id') or 0)
+        if i not in sc.graph.agent_ids:
+            raise ValueError(f'agent_id must be one of {list(sc.graph.agent_ids)} for '
+                             f'scenario {sc.name}, got {args.get("agent_id")!r}')
+        add('follower', dict(run, agent_id=i), topics.follower_ns(i))
+    if role == 'team':
+        recording = any(x['executable'] == 'recorder' for x in out)
+        clients = [topics.MONITOR_READY] + ([topics.RECORDER_READY] if recording else [])
+        add('leader', dict(run, lockstep_clients=[topics.MONITOR_PROGRESS], clients=clients))
+    elif role == 'leader':
+        wait = [w.strip() for w in str(args.get('wait_for') or '').split(',') if w.strip()]
+        bad = [w for w in wait if w not in CLIENTS]
+        if bad:
+            raise ValueError(f'wait_for: unknown {bad} (a comma-separated list of '
+                             f'{", ".join(CLIENTS)})')
+        # [''] = none (a ROS string-array parameter cannot be an empty list)
+        params = dict(run, clients=[CLIENTS[w] for w in wait] or [''])
+        if 'monitor' in wait:
+            params['lockstep_clients'] = [topics.MONITOR_PROGRESS]
+        add('leader', params)
+    _channel(out, args)
+    return out
+
+
+def _channel(out, args):
+    """The fault channel's launch arguments: ``fault_key`` (injector and followers: signed
+    commands and fault sets) and ``strict`` (every node with an intruder check)."""
+    key = str(args.get('fault_key') or '')
+    strict = _truthy(args.get('strict', False))
+    for x in out:
+        if key and x['executable'] in ('fault_injector', 'follower'):
+            x['parameters']['fault_key'] = str(Path(key).resolve())
+        if strict and x['executable'] != 'recorder':
+            x['parameters']['strict'] = True
+
+
+def spec_argv(spec, python=None):
+    """The command line that starts ``spec`` without launch (``python -m module --ros-args``)."""
+    argv = [python or sys.executable, '-m', MODULES[spec['executable']], '--ros-args']
+    if spec['namespace']:
+        argv += ['-r', f'__ns:={spec["namespace"]}']
+    for k, v in spec['parameters'].items():
+        if isinstance(v, bool):
+            v = 'true' if v else 'false'
+        elif isinstance(v, float):
+            v = repr(v)
+        elif isinstance(v, list):
+            v = '[' + ', '.join(f"'{x}'" for x in v) + ']'
+        argv += ['-p', f'{k}:={v}']
+    return argv

@@ -1,0 +1,81 @@
+"""Launch descriptions of the whole team and of each role, for the files in ``launch/``.
+
+Needs ``launch`` and ``launch_ros`` (a sourced ROS 2; they are not on PyPI). What each launch
+starts comes from :mod:`resilient_mas_ros.launch_specs`, which does not need them. The team
+launch ends when the monitor has scored the last step (every node then gets SIGINT and exits
+0), or as soon as a run node exits with an error.
+"""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction
+from launch.actions import RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from ..launch_specs import PACKAGE, ROLES, specs
+
+RUN_ARGUMENTS = {   # name -> (default, description)
+    'scenario': ('paper_theorem4', 'scenario YAML file, or a name in config/'),
+    'mode': ('lockstep', 'lockstep | realtime'),
+    'protocol': ('', "protocol override ('' = the scenario's)"),
+    'duration': ('', "run length [s] ('' = the scenario's)"),
+    'seed': ('', "initial-state seed ('' = the scenario's)"),
+    'rate': ('', "realtime step rate [Hz] ('' = the scenario's)"),
+}
+OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
+FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")
+STRICT = ('false', 'true: a node stops with an error when a stranger publishes on its topics')
+ROLE_ARGUMENTS = {
+    'team': {**RUN_ARGUMENTS, 'record': ('false', 'also start the MCAP recorder'),
+             'output': OUTPUT, 'fault_key': FAULT_KEY, 'strict': STRICT},
+    'leader': {**RUN_ARGUMENTS, 'wait_for': ('', 'clients to wait for before the start, '
+                                                 'comma-separated: monitor,recorder'),
+               'strict': STRICT},
+    'follower': {**RUN_ARGUMENTS, 'agent_id': ('1', 'which follower, 1..N'),
+                 'fault_key': FAULT_KEY, 'strict': STRICT},
+    'fault_injector': {'scenario': RUN_ARGUMENTS['scenario'], 'fault_key': FAULT_KEY,
+                       'strict': STRICT},
+    'monitor': {**RUN_ARGUMENTS, 'strict': STRICT},
+    'recorder': {'scenario': RUN_ARGUMENTS['scenario'], 'output': OUTPUT,
+                 'mode': RUN_ARGUMENTS['mode'], 'protocol': RUN_ARGUMENTS['protocol'],
+                 'seed': RUN_ARGUMENTS['seed']},
+}
+RUN_NODES = ('leader', 'follower', 'monitor')
+
+
+def launch_description(role):
+    """The LaunchDescription of ``role`` ('team' or one node's role)."""
+    if role not in ROLES:
+        raise ValueError(f'unknown role {role!r} (one of {", ".join(ROLES)})')
+    args = ROLE_ARGUMENTS[role]
+    decl = [DeclareLaunchArgument(name, default_value=default, description=text)
+            for name, (default, text) in args.items()]
+    return LaunchDescription(decl + [OpaqueFunction(function=_nodes, args=[role, list(args)])])
+
+
+def _nodes(context, role, names):
+    values = {n: LaunchConfiguration(n).perform(context) for n in names}
+    actions = []
+    for spec in specs(role, values):
+        node = Node(package=PACKAGE, executable=spec['executable'],
+                    namespace=spec['namespace'] or None, parameters=[spec['parameters']],
+                    output='screen')
+        actions.append(node)
+        if role == 'team' and spec['executable'] in RUN_NODES:
+            actions.append(RegisterEventHandler(OnProcessExit(
+                target_action=node, on_exit=_on_run_node_exit(spec))))
+    return actions
+
+
+def _on_run_node_exit(spec):
+    who = spec['executable'] + (f' {spec["namespace"]}' if spec['namespace'] else '')
+
+    def on_exit(event, context):
+        if event.returncode != 0:
+            return [EmitEvent(event=Shutdown(
+                reason=f'{who} exited with status {event.returncode}: the run failed'))]
+        if spec['executable'] == 'monitor':
+            return [EmitEvent(event=Shutdown(reason='run finished (the monitor scored it)'))]
+        return []
+    return on_exit

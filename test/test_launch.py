@@ -1,0 +1,134 @@
+"""Launch files: what they start (checked always, without launch), the same processes run as a
+team (always), and the launch file itself through launch's LaunchService where launch and
+launch_ros import and the package is installed in an ament prefix (skipped with the reason
+otherwise: neither is on PyPI)."""
+import signal
+
+import pytest
+
+from resilient_mas_ros.launch_specs import ROLES, spec_argv, specs
+from ros_procs import Procs, ROOT
+
+SC_FILE = str((ROOT / 'config' / 'paper_theorem4.yaml').resolve())
+
+
+def _launch_missing():
+    """Why the launch-file test cannot run here, or '' if it can."""
+    try:
+        import launch  # noqa: F401
+        import launch_ros.actions  # noqa: F401
+    except ImportError as exc:
+        return f'launch / launch_ros do not import ({exc}); they come with a sourced ROS 2'
+    try:
+        from ament_index_python.packages import get_package_prefix
+        prefix = get_package_prefix('resilient_mas_ros')
+    except Exception as exc:   # noqa: BLE001
+        return f'resilient_mas_ros is not in an ament prefix ({exc}): colcon build it first'
+    from pathlib import Path
+    if not (Path(prefix) / 'lib' / 'resilient_mas_ros' / 'leader').is_file():
+        return f'no lib/resilient_mas_ros/leader under {prefix}: colcon build the package'
+    return ''
+
+
+def test_team_specs_follow_the_scenario():
+    s = specs('team', {'scenario': 'paper_theorem4', 'mode': 'realtime', 'duration': '5',
+                       'record': 'true', 'output': 'x.mcap'})
+    assert [x['executable'] for x in s] == ['fault_injector', 'recorder', 'monitor'] + \
+        ['follower'] * 4 + ['leader']
+    followers = [x for x in s if x['executable'] == 'follower']
+    assert [(f['namespace'], f['parameters']['agent_id']) for f in followers] == \
+        [(f'/follower_{i}', i) for i in range(1, 5)]
+    assert all(x['parameters']['scenario'] == SC_FILE for x in s)
+    for x in s:
+        if x['executable'] in ('leader', 'follower', 'monitor'):
+            assert x['parameters']['mode'] == 'realtime'
+            assert x['parameters']['duration'] == 5.0
+            assert 'protocol' not in x['parameters'] and 'seed' not in x['parameters']
+    leader = s[-1]['parameters']
+    assert leader['clients'] == ['/monitor/ready', '/recorder/ready']
+    assert leader['lockstep_clients'] == ['/monitor/progress']
+    assert s[1]['parameters']['output'].endswith('/x.mcap')
+    plain = specs('team', {'scenario': SC_FILE, 'protocol': 'standard', 'seed': '3'})
+    assert 'recorder' not in [x['executable'] for x in plain]
+    assert plain[-1]['parameters']['clients'] == ['/monitor/ready']
+    assert plain[-1]['parameters']['protocol'] == 'standard'
+    assert plain[-1]['parameters']['seed'] == 3
+
+
+def test_role_specs_and_bad_arguments():
+    for role in ROLES[1:]:
+        s = specs(role, {'scenario': 'paper_theorem4', 'agent_id': '3'})
+        assert [x['executable'] for x in s] == [role]
+    assert specs('follower', {'agent_id': '3'})[0]['namespace'] == '/follower_3'
+    lead = specs('leader', {'wait_for': 'monitor, recorder'})[0]['parameters']
+    assert lead['clients'] == ['/monitor/ready', '/recorder/ready']
+    assert lead['lockstep_clients'] == ['/monitor/progress']
+    assert specs('leader', {})[0]['parameters']['clients'] == ['']
+    with pytest.raises(ValueError):
+        specs('leader', {'wait_for': 'monitr'})
+    for args in ({'agent_id': '9'}, {'mode': 'fast'}):
+        with pytest.raises(ValueError):
+            specs('follower', args)
+    with pytest.raises(ValueError):
+        specs('team', {'record': 'maybe'})
+    with pytest.raises(ValueError):
+        specs('nobody', {})
+
+
+def test_fault_channel_arguments(tmp_path):
+    """fault_key goes to the injector and the followers (absolute), strict to every node
+    with an intruder check (not the recorder)."""
+    key = tmp_path / 'k.key'
+    s = specs('team', {'record': 'true', 'output': str(tmp_path / 'r.mcap'),
+                       'fault_key': str(key), 'strict': 'true'})
+    for x in s:
+        keyed = x['executable'] in ('fault_injector', 'follower')
+        assert (x['parameters'].get('fault_key') == str(key.resolve())) == keyed, x
+        assert x['parameters'].get('strict', False) == (x['executable'] != 'recorder'), x
+    assert all('fault_key' not in x['parameters'] and 'strict' not in x['parameters']
+               for x in specs('team', {}))
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(180)
+def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
+    """The processes the team launch file starts, started without launch: the run finishes
+    and every node exits 0 (the injector on SIGINT, as launch stops it)."""
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        names = []
+        for x in specs('team', {'scenario': 'paper_theorem4', 'duration': '0.3'}):
+            name = x['executable'] + x['namespace'].replace('/', '_')
+            names.append(name)
+            procs.start(name, spec_argv(x))
+        run = [n for n in names if n != 'fault_injector']
+        codes = procs.wait(run, timeout=150)
+        assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
+        assert 'MONITOR_SUMMARY' in procs.log('monitor')
+        procs.signal('fault_injector', signal.SIGINT)
+        assert procs.wait(['fault_injector'], timeout=20) == {'fault_injector': 0}
+    finally:
+        procs.stop_all()
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(240)
+@pytest.mark.skipif(bool(_launch_missing()), reason=_launch_missing() or 'runs')
+def test_team_launch_file_runs(ros_env, tmp_path):
+    """launch/team.launch.py through LaunchService: the run ends by itself, status 0, and
+    the recording is complete (the recorder was stopped with SIGINT and finalized it)."""
+    from launch import LaunchService
+    from launch.actions import IncludeLaunchDescription
+    from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+    from resilient_mas_ros.recording.mcap_io import RecordingReader
+
+    out = tmp_path / 'run.mcap'
+    ls = LaunchService()
+    ls.include_launch_description(IncludeLaunchDescription(
+        PythonLaunchDescriptionSource(str(ROOT / 'launch' / 'team.launch.py')),
+        launch_arguments={'scenario': 'paper_theorem4', 'mode': 'lockstep',
+                          'duration': '0.3', 'record': 'true', 'output': str(out)}.items()))
+    assert ls.run() == 0
+    summary = RecordingReader(out).summary()
+    assert summary.complete and summary.topics['/follower_1/measured_state'].count == 301

@@ -1,0 +1,82 @@
+"""QoS people can read: a subscriber with the QoS `ros2 topic echo` picks (it adopts the
+publishers' reliability and durability, depth 10), created in the middle of a realtime run,
+gets a live sample first (one published after it subscribed, judged by step stamps against a
+reader that was there all along) and no message-lost event, on every state stream of follower
+1, the leader's and the index; the latched /fault_injector/last_event gives a late reader the
+newest answer. The first sample's age in wall time is measured by benchmarks/bench_echo.py
+(no wall-clock assertion here)."""
+import json
+import subprocess
+import sys
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy
+from std_msgs.msg import String
+
+from resilient_mas_ros import topics
+from resilient_mas_ros.nodes import qos
+from echo_probe import echo_qos, EchoProbe
+from ros_procs import Procs, ROOT, start_team, wait_until
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+INTO_RUN = 150    # steps the run is under way when the echo subscribes (1.5 s at 100 Hz)
+
+
+def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
+    procs = Procs(ros_env, tmp_path / 'logs')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('echo_probe', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+
+    def spin():
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.005)
+    try:
+        start = {}
+        node.create_subscription(String, topics.START, lambda m: start.update(json.loads(m.data)),
+                                 qos.LATCHED_QOS)
+        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 10.0, monitor=True)
+        wait_until(lambda: start, 90, 'the start signal', spin)
+        streams = topics.run_streams([1]) + [topics.MONITOR_INDEX]
+        probe = EchoProbe(node, streams, start['start_ns'], start['dt_ns'])
+        wait_until(lambda: all(probe.latest.get(t, -1) >= INTO_RUN for t in streams), 60,
+                   f'the reference reader to get step {INTO_RUN} on every one of {streams}',
+                   spin)
+        probe.attach()
+        wait_until(lambda: all(len(probe.steps.get(t, ())) >= 50 for t in streams), 60,
+                   f'50 echoed samples on each of {streams}', spin)
+        assert set(probe.durability.values()) == {DurabilityPolicy.VOLATILE}, probe.durability
+        assert probe.lost == {}, f'message-lost events: {probe.lost}'
+        # with a transient-local history the first would be step 0 (or 1000 back)
+        assert probe.stale_first() == {}, \
+            f'first echoed step vs newest step before the echo subscribed: {probe.stale_first()}'
+        for t, s in probe.steps.items():
+            assert all(a < b for a, b in zip(s, s[1:])), f'{t}: steps out of order {s[:20]}'
+        print('first sample age (ms, informative):',
+              {t: round(a / 1e6, 1) for t, a in probe.first_age_ns.items()})
+
+        # the answer to a command, for a reader that comes after it
+        cmd = [sys.executable, '-m', 'resilient_mas_ros.cli', 'inject', 'set', '--agent', '2',
+               '--channel', 'sensor', '--profile', 'bias', '--param', 'value=0.25']
+        res = subprocess.run(cmd, env=ros_env, cwd=ROOT, capture_output=True, text=True,
+                             timeout=60)
+        assert res.returncode == 0, res.stdout + res.stderr
+        answer = json.loads(res.stdout.strip().splitlines()[-1])
+        got = []
+        q = echo_qos(node, topics.INJECTOR_LAST_EVENT)
+        assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        node.create_subscription(String, topics.INJECTOR_LAST_EVENT,
+                                 lambda m: got.append(json.loads(m.data)), q)
+        wait_until(lambda: got, 20, f'the latched {topics.INJECTOR_LAST_EVENT}', spin)
+        assert got[0] == answer and got[0]['event'] == 'accepted'
+        codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)], 60)
+        assert all(c == 0 for c in codes.values()), codes
+    finally:
+        procs.stop_all()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,55 @@
+"""The start barrier: the leader starts only when every needed stream is matched both ways."""
+from resilient_mas_ros.start_barrier import missing
+
+S1, S2, L = '/follower_1/shared', '/follower_2/shared', '/leader/state'
+
+
+def _f(needs, reads, outputs):
+    return {'needs': needs, 'reads': reads, 'outputs': outputs}
+
+
+def test_all_matched_starts():
+    parts = {'follower 1': _f([L], {L: 1}, {S1: 1}),
+             'follower 2': _f([S1], {S1: 1}, {S2: 1}),
+             'monitor': _f([L, S2], {L: 1, S2: 1}, {})}
+    assert missing(parts, {L: 2}) == []
+
+
+def test_reader_side_and_writer_side_are_both_required():
+    parts = {'follower 1': _f([L], {L: 1}, {S1: 0}),
+             'follower 2': _f([S1], {S1: 1}, {})}
+    # follower 2 sees follower 1's writer, but that writer has not matched it yet
+    assert missing(parts, {L: 1}) == [f'{S1} has matched 0 of its 1 readers (follower 2)']
+    parts['follower 1']['outputs'][S1] = 1
+    parts['follower 2']['reads'][S1] = 0
+    assert missing(parts, {L: 1}) == [f'follower 2 has not matched the publisher of {S1} yet']
+
+
+def test_extra_readers_count_and_unpublished_needs_are_ignored():
+    parts = {'follower 1': _f([L], {L: 1}, {S1: 3}),
+             'recorder': _f([S1, '/follower_1/eval/estimates'], {S1: 1}, {})}
+    # /leader/state: follower 1 and nobody else needs it; the leader has 1 match
+    assert missing(parts, {L: 1}) == []
+    assert missing(parts, {L: 0}) == [f'{L} has matched 0 of its 1 readers (follower 1)']
+
+
+def test_a_discovered_but_unmatched_reader_holds_the_start():
+    """An extra reader (the injector's clock, an echo) cannot stand in for a participant."""
+    parts = {'follower 1': _f([L], {L: 1}, {}), 'monitor': _f([L], {L: 1}, {})}
+    assert missing(parts, {L: [2, 3]}) == [
+        f'{L} has matched 2 of the 3 subscriptions its publisher discovered']
+    assert missing(parts, {L: [3, 3]}) == []
+    assert missing(parts, {L: [1, 1]}) == [
+        f'{L} has matched 1 of its 2 readers (follower 1, monitor)']
+
+
+def test_malformed_announcements_count_as_not_matched():
+    """A stranger's garbage on a ready topic neither crashes the leader nor opens the gate."""
+    for bad in ({'needs': 'x', 'reads': [], 'outputs': 3},
+                {'needs': [L, 7, None], 'reads': {L: True}, 'outputs': {S1: ['a', None]}},
+                {'needs': [L], 'reads': {L: -4}, 'outputs': {S1: [1, 2, 3]}}):
+        got = missing({'follower 1': _f([L], {L: 1}, {S1: 1}), 'stranger': bad}, {L: 2})
+        assert isinstance(got, list)
+    got = missing({'follower 1': _f([L], {L: 1}, {S1: 1}),
+                   'follower 2': _f([S1], {S1: True}, {})}, {L: 1})
+    assert got == [f'follower 2 has not matched the publisher of {S1} yet']
