@@ -93,8 +93,9 @@ def test_colcon_build_installs_the_package(tmp_path):
     (ws / 'src').mkdir(parents=True)
     # a clean copy of the sources, as a workspace would have them
     shutil.copytree(ROOT, ws / 'src' / 'resilient_mas_ros',
-                    ignore=shutil.ignore_patterns('.venv', '.git', 'build', 'install', 'log',
-                                                  '__pycache__', '*.egg-info', 'out'))
+                    ignore=shutil.ignore_patterns('.venv', '.ament-lint', '.git', 'build',
+                                                  'install', 'log', '__pycache__',
+                                                  '*.egg-info', 'out'))
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
     res = subprocess.run([colcon, 'build', '--packages-select', 'resilient_mas_ros'],
                          cwd=ws, env=env, capture_output=True, text=True, timeout=540)

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Run the ament linters (ament_flake8, ament_pep257, with their own configurations, as a ROS 2
+# build farm would) over the package, tests, launch files and benchmarks; prints their findings
+# and exits non-zero if there are any. scripts/ament_lint.sh [PATHS...]
+# The linters go into .ament-lint/ (pip --target), not into .venv: their flake8 plugins would
+# change what the suite's own flake8 test reports. Not part of scripts/run_tests.sh yet.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$ROOT/scripts/bootstrap.sh"
+# shellcheck source=scripts/env.sh
+source "$ROOT/scripts/env.sh"
+LINT="$ROOT/.ament-lint"
+STAMP="$LINT/.stamp"
+want="$(sha256sum "$ROOT/requirements-ament-lint.txt" | cut -d' ' -f1)"
+if [[ ! -f "$STAMP" || "$(cat "$STAMP")" != "$want" ]]; then
+  echo "ament_lint: installing the ament linters into $LINT" >&2
+  rm -rf "$LINT"
+  python3 -m pip install --quiet --no-deps --target "$LINT" -r "$ROOT/requirements-ament-lint.txt"
+  echo "$want" > "$STAMP"
+fi
+cd "$ROOT"
+if [[ $# -eq 0 ]]; then
+  set -- resilient_mas_ros test launch benchmarks setup.py
+fi
+rc=0
+PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_flake8.main "$@" || rc=1
+PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_pep257.main "$@" || rc=1
+exit $rc
