@@ -76,7 +76,7 @@ def test_exit_guard_ends_a_hung_clean_up_with_the_status():
     run's status, and says why."""
     import subprocess
     import sys
-    code = ('import time\nfrom resilient_mas_ros.nodes.common import exit_guard\n'
+    code = ('import time\nfrom resilient_mas_ros.nodes.node_support import exit_guard\n'
             'exit_guard(3, "hung", 0.2)\ntime.sleep(60)\n')
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=30)
