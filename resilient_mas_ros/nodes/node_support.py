@@ -347,11 +347,10 @@ def linger(node, timeout=3.0):
     """
     deadline = time.monotonic() + timeout
     for pub in list(node.publishers):
-        left = deadline - time.monotonic()
-        if left <= 0:
-            break
-        try:
-            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        try:   # in slices: a run that was stopped (SIGINT/SIGTERM) does not wait
+            while not _STOP['requested'] and time.monotonic() < deadline:
+                if pub.wait_for_all_acked(Duration(nanoseconds=100_000_000)):
+                    break
         except Exception:   # noqa: BLE001 - best effort on the way out
             pass
 
@@ -386,6 +385,7 @@ def run_node(factory, args=None):
         # SIGINT/SIGTERM is the normal way to stop a node (ros2 launch, run_scenario.sh):
         # a clean shutdown, exit 0, unless the run had already failed
         status = 0 if node is None or node.done is None else node.done
+        _STOP['requested'] = True
     except Exception:   # noqa: BLE001 - a signal during start-up shuts the context down
         if rclpy.ok():
             raise
@@ -423,6 +423,9 @@ def exit_guard(status, name, limit=CLEANUP_LIMIT):
     t.daemon = True
     t.start()
     return t
+
+
+_STOP = {'requested': False}
 
 
 def ignore_stop_signals():
