@@ -39,13 +39,13 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     for n in ('follower_1', 'follower_2', 'monitor'):
         wait_until(lambda n=n: 'fault set' in procs.log(n) or 'listening' in procs.log(n)
                    or n == 'monitor', 60, f'{n} to come up')
-    # followers 1..4 and the monitor read /mas/start: wait until all five match the stranger
+    # followers 1..4, the monitor and the injector read /mas/start: wait until all six match
     start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
              'num_followers': 4}
-    _stranger(ros_env, '/mas/start', 'string', json.dumps(start), subscribers=5)   # no start_ns
+    _stranger(ros_env, '/mas/start', 'string', json.dumps(start), subscribers=6)   # no start_ns
     future = dict(start, start_ns=time.time_ns() + 3600 * 10**9)
-    _stranger(ros_env, '/mas/start', 'string', json.dumps(future), subscribers=5)
-    _stranger(ros_env, '/mas/start', 'string', 'not json at all', subscribers=5)
+    _stranger(ros_env, '/mas/start', 'string', json.dumps(future), subscribers=6)
+    _stranger(ros_env, '/mas/start', 'string', 'not json at all', subscribers=6)
     # a fake ready of follower 1 saying another protocol, read by follower 2 (and the leader,
     # not yet started)
     _stranger(ros_env, '/follower_1/ready', 'string', json.dumps(
