@@ -42,6 +42,11 @@ ROLE_ARGUMENTS = {
                  'seed': RUN_ARGUMENTS['seed']},
 }
 RUN_NODES = ('leader', 'follower', 'monitor')
+# launch sends SIGINT to the long-lived helpers when the run is over and escalates to SIGTERM
+# after sigterm_timeout (5 s by default); the recorder finalizes its file then, which a loaded
+# machine once took longer than 5 s for (the injector too): give them longer before the
+# escalation (an ERROR line in launch's log, though they then still exit 0)
+HELPER_SIGTERM_TIMEOUT = '20'
 
 
 def launch_description(role):
@@ -58,9 +63,11 @@ def _nodes(context, role, names):
     values = {n: LaunchConfiguration(n).perform(context) for n in names}
     actions = []
     for spec in specs(role, values):
+        extra = {} if spec['executable'] in RUN_NODES else {
+            'sigterm_timeout': HELPER_SIGTERM_TIMEOUT}
         node = Node(package=PACKAGE, executable=spec['executable'],
                     namespace=spec['namespace'] or None, parameters=[spec['parameters']],
-                    output='screen')
+                    output='screen', **extra)
         actions.append(node)
         if role == 'team' and spec['executable'] in RUN_NODES:
             actions.append(RegisterEventHandler(OnProcessExit(
