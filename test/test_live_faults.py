@@ -92,13 +92,28 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         node.create_subscription(String, topics.INJECTOR_EVENTS,
                                  lambda m: events.append(json.loads(m.data)), qos.EVENTS_QOS)
         cmd_pub = node.create_publisher(String, topics.INJECTOR_COMMAND, qos.COMMAND_QOS)
-        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0)
+        ready2 = {}
+        node.create_subscription(String, topics.follower_topic(2, topics.READY),
+                                 lambda m: ready2.update(json.loads(m.data)), qos.LATCHED_QOS)
+        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0, leader=False)
 
         def spin():
             # drain: the streams arrive at 3 x 100 Hz, one callback per spin_once
             t_end = time.monotonic() + 0.05
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.005)
+
+        # the state streams are volatile and this reader is no participant of the start
+        # barrier: it gets step 0 only if follower 2's writers matched it before the start.
+        # Wait for that on follower 2's own announcement (nobody else reads these two
+        # streams here), then start the leader.
+        def matched():
+            out = ready2.get('outputs', {})
+            return all(out.get(topics.follower_topic(2, t), [0])[0] >= 1
+                       for t in (topics.MEASURED_STATE, topics.EVAL_GROUND_TRUTH))
+        wait_until(matched, 60, "follower 2's writers to match this test's readers", spin)
+        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0, followers=[],
+                   injector=False)
         wait_until(lambda: start, 40, 'the start signal', spin)
         wait_until(lambda: leader_t[0] > 1.0 and cmd_pub.get_subscription_count() > 0, 20,
                    'the run to pass t = 1 s with the injector listening', spin)

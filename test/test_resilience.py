@@ -207,9 +207,14 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     # the monitor scored the run around the outage and names it with its times
     line = [ln for ln in procs.log('monitor').splitlines() if ln.startswith('MONITOR_SUMMARY')]
     summary = json.loads(line[-1].split(' ', 1)[1])
-    assert [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
-            for o in summary['outages']] == [(['follower 3'], k_saved + 1, k0)], summary['outages']
-    assert summary['steps_scored'] == K + 1 - (k0 - k_saved - 1)
+    # the store is written just before the step's samples are published: a kill at that
+    # moment leaves the last saved step undelivered (seen once under load), so the outage
+    # starts there or at the step after it
+    got = [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
+           for o in summary['outages']]
+    assert len(got) == 1 and got[0][0] == ['follower 3'] and got[0][2] == k0 and \
+        got[0][1] in (k_saved, k_saved + 1), (summary['outages'], k_saved, k0)
+    assert summary['steps_scored'] == K + 1 - (k0 - got[0][1])
     init = np.asarray(sc.followers_x0[2])
     assert np.abs(f3['x'][0] - init).max() > 0.1, 'the plant went back to its initial state'
     got = index_last_third(fs)
