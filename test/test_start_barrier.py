@@ -1,5 +1,12 @@
 """The start barrier: the leader starts only when every needed stream is matched both ways."""
+import json
+
+import pytest
+
 from resilient_mas_ros.start_barrier import missing
+from ros_procs import node_cmd, Procs, ROOT, start_team, wait_until
+
+SCENARIO = 'config/paper_theorem4.yaml'
 
 S1, S2, L = '/follower_1/shared', '/follower_2/shared', '/leader/state'
 
@@ -53,3 +60,33 @@ def test_malformed_announcements_count_as_not_matched():
     got = missing({'follower 1': _f([L], {L: 1}, {S1: 1}),
                    'follower 2': _f([S1], {S1: True}, {})}, {L: 1})
     assert got == [f'follower 2 has not matched the publisher of {S1} yet']
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(240)
+def test_leader_waits_for_a_late_monitor_which_scores_every_step(ros_env, tmp_path):
+    """Lockstep, the leader told to wait for the monitor (clients), the monitor started only
+    after the leader said every follower is ready and the start waits for the barrier: the
+    run had not started then, and the monitor scores every step from step 0 (volatile
+    streams: without the barrier the first steps would have gone out before it matched)."""
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        start_team(procs, SCENARIO, 'lockstep', 0.5, leader=False)
+        start_team(procs, SCENARIO, 'lockstep', 0.5, followers=[], injector=False,
+                   extra={'lockstep_clients': "['/monitor/progress']",
+                          'clients': "['/monitor/ready']"})
+        wait_until(lambda: 'the start waits for the start barrier' in procs.log('leader'), 90,
+                   'the leader to wait for the barrier with every follower ready')
+        assert 'no announcement on /monitor/ready yet' in procs.log('leader')
+        assert '): start' not in procs.log('leader'), procs.log('leader')[-2000:]
+        procs.start('monitor', node_cmd('monitor', {'scenario': str(ROOT / SCENARIO),
+                                                    'mode': 'lockstep', 'duration': 0.5}))
+        names = ['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)]
+        codes = procs.wait(names, timeout=150)
+        assert all(c == 0 for c in codes.values()), (codes, procs.log('monitor')[-2000:])
+        line = [ln for ln in procs.log('monitor').splitlines()
+                if ln.startswith('MONITOR_SUMMARY')][-1]
+        s = json.loads(line.split(' ', 1)[1])
+        assert s['steps_scored'] == s['steps_expected'] == 501, s
+    finally:
+        procs.stop_all()

@@ -86,6 +86,7 @@ class LeaderNode(Node):
         self.t_created = time.monotonic()
         self.protocol = None
         self.waiting_clock = False
+        self.waiting_barrier = False
         self.published_last = False
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.get_logger().info(f'leader: waiting for {self.N} followers ({self.mode}, '
@@ -168,7 +169,14 @@ class LeaderNode(Node):
     def maybe_begin(self):
         """Start once every follower is ready, every reader of a run stream is matched (the
         start barrier) and the clock runs (on sim time: /clock seen)."""
-        if self.start_ns is not None or len(self.ready) < self.N or self.barrier():
+        if self.start_ns is not None or len(self.ready) < self.N:
+            return
+        why = self.barrier()
+        if why:
+            if not self.waiting_barrier:   # said once; the start timeout lists the rest
+                self.get_logger().info(f'all {self.N} followers ready; the start waits for '
+                                       f'the start barrier: {why[0]}')
+                self.waiting_barrier = True
             return
         if self.get_clock().now().nanoseconds == 0:
             if not self.waiting_clock:
