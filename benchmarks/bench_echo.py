@@ -1,4 +1,19 @@
-"""Age of the first sample a late ``ros2 topic echo`` gets, on every state stream of a run.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Age of the first sample a late ``ros2 topic echo`` gets, on every state stream of a run.
 
 For each trial: the paper Theorem 4 team in realtime (100 Hz, monitor included), and once the
 run is ``--into`` steps under way a reader with echo's QoS (it adopts the publishers'

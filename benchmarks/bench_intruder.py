@@ -1,5 +1,22 @@
-"""How fast is an intruder reported? A stranger process-like participant publishes on
-/follower_2/shared; the time until follower 3 (which reads it) reports it on /diagnostics.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Measure how fast an intruder is reported.
+
+A stranger process-like participant publishes on /follower_2/shared; the time until follower 3
+(which reads it) reports it on /diagnostics.
 
     python benchmarks/bench_intruder.py [--trials 10] [--domain 77]
 

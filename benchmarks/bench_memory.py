@@ -1,5 +1,22 @@
-"""Memory over a long run: resident memory of every process of ``run_scenario.sh``, and the
-peak of the end-of-run report and plots read back from the recording.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Memory over a long run.
+
+Resident memory of every process of ``run_scenario.sh``, and the peak of the end-of-run report and
+plots read back from the recording.
 
 Starts ``scripts/run_scenario.sh SCENARIO --mode realtime --duration D`` (records by default),
 samples VmRSS of each of its agent processes from /proc every ``--every`` seconds, and prints
@@ -10,7 +27,7 @@ prints their peak RSS (ru_maxrss of the child). The last line is one JSON object
 
 Usage::
 
-    AMENT_PREFIX_PATH=.venv PYTHONPATH=. .venv/bin/python benchmarks/bench_memory.py \\
+    AMENT_PREFIX_PATH=.venv PYTHONPATH=. .venv/bin/python benchmarks/bench_memory.py \
         --duration 600 --json
 """
 import argparse
@@ -54,7 +71,7 @@ def role_of(pid):
 
 
 def children(pid):
-    """PIDs whose parent is ``pid``."""
+    """Return the PIDs whose parent is ``pid``."""
     out = []
     for d in Path('/proc').iterdir():
         if d.name.isdigit():

@@ -1,4 +1,19 @@
-"""The team across three hosts (network namespaces, root only) over a lossy, delayed link.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The team across three hosts (network namespaces, root only) over a lossy, delayed link.
 
 For each loss rate, makes the test bed of test/netns.py (host 1: injector, monitor, leader;
 host 2: followers 1, 2; host 3: followers 3, 4 behind a userspace link with that loss each way

@@ -1,4 +1,19 @@
-"""Recorder throughput: the highest JointState rate it records without losing a message.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Recorder throughput: the highest JointState rate it records without losing a message.
 
 For each rate, starts a fresh recorder process and the test publisher (reliable, deep
 history, bursts from a timer), stops the recorder with SIGINT and counts the messages in the
@@ -8,7 +23,7 @@ still exact, but the rate was not reached).
 
 Usage::
 
-    AMENT_PREFIX_PATH=.venv PYTHONPATH=. .venv/bin/python benchmarks/bench_recorder.py \\
+    AMENT_PREFIX_PATH=.venv PYTHONPATH=. .venv/bin/python benchmarks/bench_recorder.py \
         --rates 2000 5000 10000 15000 --duration 5
 """
 import argparse
@@ -30,7 +45,7 @@ TOPIC = '/bench/joint_states'
 
 
 def cpu_seconds(pid):
-    """utime + stime of a process [s] from /proc (Linux)."""
+    """Return ``utime + stime`` of a process [s] from /proc (Linux)."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 

@@ -1,4 +1,19 @@
-"""What a launch of the team (or of one role) starts: one spec per process, no launch import.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What a launch of the team (or of one role) starts: one spec per process, no launch import.
 
 The launch files in ``launch/`` turn each spec into a ``launch_ros.actions.Node``; tests start
 the very same specs as plain processes (:func:`spec_argv`) where ``launch`` is not installed.
@@ -35,7 +50,7 @@ def _truthy(value):
 
 
 def run_parameters(scenario_file, args):
-    """The parameters every run node takes, from launch arguments (strings or values)."""
+    """Return the parameters every run node takes, from launch arguments (strings or values)."""
     p = {'scenario': scenario_file, 'mode': str(args.get('mode', 'lockstep'))}
     if p['mode'] not in ('lockstep', 'realtime'):
         raise ValueError(f"mode must be lockstep or realtime, got {p['mode']!r}")
@@ -50,7 +65,8 @@ def run_parameters(scenario_file, args):
 
 
 def specs(role, args):
-    """Process specs of ``role`` (one of :data:`ROLES`) for launch arguments ``args``.
+    """
+    Process specs of ``role`` (one of :data:`ROLES`) for launch arguments ``args``.
 
     ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate; team and
     recorder also record / output; follower agent_id; leader wait_for (e.g. 'monitor,recorder':
@@ -106,8 +122,12 @@ def specs(role, args):
 
 
 def _channel(out, args):
-    """The fault channel's launch arguments: ``fault_key`` (injector and followers: signed
-    commands and fault sets) and ``strict`` (every node with an intruder check)."""
+    """
+    Return the fault channel's launch arguments.
+
+    ``fault_key`` (injector and followers: signed commands and fault sets) and ``strict`` (every
+    node with an intruder check).
+    """
     key = str(args.get('fault_key') or '')
     strict = _truthy(args.get('strict', False))
     for x in out:
@@ -118,7 +138,11 @@ def _channel(out, args):
 
 
 def spec_argv(spec, python=None):
-    """The command line that starts ``spec`` without launch (``python -m module --ros-args``)."""
+    """
+    Return the command line that starts ``spec`` without launch.
+
+    ``python -m module --ros-args``.
+    """
     argv = [python or sys.executable, '-m', MODULES[spec['executable']], '--ros-args']
     if spec['namespace']:
         argv += ['-r', f'__ns:={spec["namespace"]}']

@@ -1,4 +1,19 @@
-"""Paper-style figures (Figs. 2-7): y_i,1 and y_i,2 against the leader, and the index.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Paper-style figures (Figs. 2-7): y_i,1 and y_i,2 against the leader, and the index.
 
 Works on any object with the :class:`~resilient_mas_ros.core.simulator.SimResult` fields
 ``t, x0, x, index, protocol`` (simulator results and series read back from recordings).
@@ -12,7 +27,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def plot_run(result, state_names, components, path, standard=None, title=''):
-    """Write one PNG: a panel per index component plus the index panel.
+    """
+    Write one PNG: a panel per index component plus the index panel.
 
     :param result: proposed protocol's series.
     :param state_names: component names of the plant state.
@@ -58,7 +74,8 @@ def _save(fig, path):
 
 
 def plot_estimates(run, path):
-    """Fault estimates against the true applied faults, one panel per estimate, all agents.
+    """
+    Fault estimates against the true applied faults, one panel per estimate, all agents.
 
     :param run: a recorded run (``estimates``, ``delta_s``, ``delta_a``, ``t``).
     :param path: output PNG path.

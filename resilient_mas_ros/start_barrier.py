@@ -1,4 +1,19 @@
-"""When the leader may start a run: every reader of a run stream is matched, both ways.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+When the leader may start a run: every reader of a run stream is matched, both ways.
 
 State streams are reliable and volatile (``nodes.qos.STATE_QOS``): a reader gets every sample
 published after its subscription and the publisher's writer have matched each other, and none
@@ -24,13 +39,17 @@ announcement that is a moment old errs on the safe side. Plain data, no rclpy: u
 
 
 def _count(v):
-    """A non-negative count from an announcement, 0 for anything else (a stranger's garbage
-    cannot crash the leader, nor count as a match)."""
+    """
+    Return a non-negative count from an announcement, 0 for anything else.
+
+    Return a non-negative count from an announcement, 0 for anything else (a stranger's garbage
+    cannot crash the leader, nor count as a match).
+    """
     return v if isinstance(v, int) and not isinstance(v, bool) and v > 0 else 0
 
 
 def _writer(v):
-    """``(matched, discovered)`` of an ``outputs`` value (a count, or a pair of counts)."""
+    """Return ``(matched, discovered)`` of an ``outputs`` value (a count, or a pair of counts)."""
     if isinstance(v, (list, tuple)) and len(v) == 2:
         return _count(v[0]), _count(v[1])
     return _count(v), 0
@@ -41,7 +60,8 @@ def _mapping(v):
 
 
 def missing(participants, leader_outputs):
-    """What keeps the run from starting, as a list of short sentences (empty: start).
+    """
+    Return what keeps the run from starting, as a list of short sentences (empty: start).
 
     Parameters
     ----------
@@ -50,6 +70,7 @@ def missing(participants, leader_outputs):
         [matched, discovered]}}``; anything malformed counts as not matched.
     leader_outputs : dict
         The leader's own state publishers, as ``outputs``.
+
     """
     outputs = dict(leader_outputs)
     for p in participants.values():

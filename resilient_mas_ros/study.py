@@ -1,4 +1,19 @@
-"""``resilient-mas sweep``: parameter studies of the in-process simulator.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``resilient-mas sweep``: parameter studies of the in-process simulator.
 
     resilient-mas sweep SCENARIO --set c=5,10,15 --set faults.0.value=0.1,0.5 --seeds 1-20
                       --protocols theorem4,standard --jobs 2 --out DIR
@@ -116,7 +131,8 @@ def parse_protocols(text):
 # --- scenario edits -------------------------------------------------------------------------
 
 def set_path(raw, path, value):
-    """Set ``path`` (dotted, or an alias) in the scenario dict ``raw`` (in place).
+    """
+    Set ``path`` (dotted, or an alias) in the scenario dict ``raw`` (in place).
 
     Intermediate mappings of the scenario schema are created when missing; a list index must
     exist. Raises ScenarioError naming the ``--set`` path when the path cannot be followed.

@@ -1,4 +1,19 @@
-"""Every ROS topic name of the system, in one place (no names glued elsewhere); no ROS import.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Every ROS topic name of the system, in one place (no names glued elsewhere); no ROS import.
 
 Names are relative where a node lives in an agent namespace (``/follower_3`` etc.), so the
 same follower code serves every agent; absolute names are shared by the whole team.
@@ -79,8 +94,11 @@ _FOLLOWER_TOPIC = re.compile(r'/follower_([1-9][0-9]*)/(.+)')
 
 
 def expected_publishers(topic):
-    """The nodes (fully qualified names) that may publish on ``topic``, or None when anyone
-    may (commands, /clock, topics of other systems): the contract the intruder check uses.
+    """
+    Return the nodes that may publish on ``topic``, or None when anyone may.
+
+    Return the nodes (fully qualified names) that may publish on ``topic``, or None when anyone may
+    (commands, /clock, topics of other systems): the contract the intruder check uses.
 
     :param topic: absolute topic name.
     """

@@ -24,6 +24,21 @@
 #                              unless ROS_SECURITY_ENCLAVE_OVERRIDE is set.
 #   -p NAME:=VALUE             extra node parameter (repeatable)
 #   -- ARGS                    everything after -- goes to the node's --ros-args
+
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 set -euo pipefail
 _AG_DIR="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 

@@ -2,6 +2,21 @@
 # Idempotent bootstrap: creates .venv with the ROS 2 "kilted" PyPI wheels, the numeric and file
 # dependencies, and this package (editable). Safe to run again: a stamp file records what was
 # installed, and nothing is reinstalled while requirements.txt and setup.py are unchanged.
+
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${RESILIENT_MAS_VENV:-$ROOT/.venv}"

@@ -4,6 +4,21 @@
 #   (a) a sourced ROS 2 installation with this package built by colcon (ROS_DISTRO is set and
 #       resilient_mas_ros is importable): nothing to do;
 #   (b) the PyPI-wheel virtualenv made by scripts/bootstrap.sh (.venv next to scripts/).
+
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 _RMAS_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _RMAS_VENV="${RESILIENT_MAS_VENV:-$_RMAS_ROOT/.venv}"
 if [[ -n "${ROS_DISTRO:-}" ]] && python3 -c 'import rclpy, resilient_mas_ros' 2>/dev/null; then

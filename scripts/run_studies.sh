@@ -2,6 +2,21 @@
 # Regenerate the figures of the README section "Where the proposed protocols lose":
 # five modest sweeps (30 s runs at 1 ms, the ramp 120 s at 10 ms; seeds 1-4) into docs/studies/<study>/.
 #   scripts/run_studies.sh [--jobs N] [--seeds S] [--out DIR]   (defaults: 2, 1-4, docs/studies)
+
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 JOBS=2

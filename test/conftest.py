@@ -1,8 +1,22 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Shared fixtures: ROS isolation per test, and helpers to start real processes."""
 import itertools
 import os
-import sys
 from pathlib import Path
+import sys
 
 import pytest
 
@@ -19,7 +33,8 @@ def _next_domain():
 
 @pytest.fixture
 def ros_env():
-    """Environment for child processes: a fresh ROS_DOMAIN_ID and loopback-only discovery.
+    """
+    Environment for child processes: a fresh ROS_DOMAIN_ID and loopback-only discovery.
 
     Also applied to this process, so an in-test rclpy Context uses the same domain.
     """

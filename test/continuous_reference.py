@@ -1,4 +1,19 @@
-"""Independent exact continuous-time reference of the paper example (docs/method.md 3, 5).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Independent exact continuous-time reference of the paper example (docs/method.md 3, 5).
 
 The centralized closed loop (leader, followers, protocol states and a fault exosystem
 w = [sin t, cos t, t, 1]) is linear and autonomous, so it is solved exactly with expm. Used by
@@ -94,7 +109,8 @@ def continuous_index(proto, d, sc, name, duration, h=0.01):
 
 
 def error_abscissa(M, proto, n, N):
-    """max Re eig of the tracking-error dynamics (leader and fault exosystem removed).
+    """
+    Return the max Re eig of the tracking-error dynamics (leader and fault exosystem removed).
 
     Coordinates: x_i - x_0, and x_0 subtracted from the protocol blocks that estimate
     absolute states (r of Theorem 1, xhat of Theorems 2-4). The error dynamics must not

@@ -1,6 +1,23 @@
-"""A reader that comes in the middle of a run with the QoS ``ros2 topic echo`` picks (it adopts
-the publishers' reliability and durability, depth 10), beside a reference reader that was
-there all along; shared by test_qos.py and benchmarks/bench_echo.py.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A late reader with the QoS ``ros2 topic echo`` picks, beside a reference.
+
+A reader that comes in the middle of a run with the QoS ``ros2 topic echo`` picks (it adopts the
+publishers' reliability and durability, depth 10), beside a reference reader that was there all
+along; shared by test_qos.py and benchmarks/bench_echo.py.
 
 Everything is judged on the samples' step stamps (start + k dt): the reference tells which
 step had already been published when the echo's subscription was made, so "the echo's first
@@ -11,9 +28,8 @@ import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-
 from resilient_mas_ros.nodes import node_support as msgs, qos
+from sensor_msgs.msg import JointState
 
 
 def echo_qos(node, topic):
@@ -29,7 +45,8 @@ def echo_qos(node, topic):
 
 
 class EchoProbe:
-    """Reference readers on ``streams`` at once; echo readers when :meth:`attach` is called.
+    """
+    Reference readers on ``streams`` at once; echo readers when :meth:`attach` is called.
 
     :param start_ns: the run's start (from /mas/start); :param dt_ns: its step.
     """
@@ -70,7 +87,11 @@ class EchoProbe:
                                           event_callbacks=ev)
 
     def stale_first(self):
-        """``{topic: (first step the echo got, newest step published before it subscribed)}``
-        for every stream whose first echoed sample is history, not a live one."""
+        """
+        Return the streams whose first echoed sample is history, not a live one.
+
+        ``{topic: (first step the echo got, newest step published before it subscribed)}`` for
+        every stream whose first echoed sample is history, not a live one.
+        """
         return {t: (s[0], self.at_attach[t]) for t, s in self.steps.items()
                 if s[0] <= self.at_attach[t]}

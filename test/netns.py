@@ -1,4 +1,19 @@
-"""Hosts on a network made of Linux network namespaces (root only): a multi-host test bed.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Hosts on a network made of Linux network namespaces (root only): a multi-host test bed.
 
 ``Testbed(3, lossy={3: (0.05, 0.02)})`` makes namespaces ``<prefix>-h1..h3``, each with an
 ``eth0`` (10.99.0.i/24, multicast route ``224.0.0.0/4 dev eth0`` for DDS discovery) and a
@@ -154,7 +169,7 @@ class Testbed:
         self.made = []
 
     def link_stats(self, i):
-        """``{"forwarded": n, "dropped": n}`` of host i's lossy link after :meth:`close`."""
+        """Return ``{"forwarded": n, "dropped": n}`` of host i's lossy link after :meth:`close`."""
         import json
         if not self.logdir:
             return None
@@ -173,7 +188,8 @@ LEADER_HOST = 1
 
 def start_team_on_hosts(tb, procs, scenario, mode, duration, domain, out, trajectories=False,
                         split=SPLIT):
-    """Start a team with the per-agent scripts and ``--network``, split over the hosts.
+    """
+    Start a team with the per-agent scripts and ``--network``, split over the hosts.
 
     The leader (on :data:`LEADER_HOST`) starts last. Returns the monitor's summary file path
     (None when no monitor is in ``split``); follower i writes ``out/f<i>.npz`` if

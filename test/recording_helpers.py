@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Helpers of the recorder/replay tests: commands, waits with messages, reading files back."""
 import json
 from pathlib import Path
@@ -5,10 +19,9 @@ import subprocess
 import sys
 import time
 
-from rosbags.typesys import get_typestore, Stores
-
 from resilient_mas_ros.recording.mcap_io import RecordingReader
 from ros_procs import node_cmd
+from rosbags.typesys import get_typestore, Stores
 
 ROOT = Path(__file__).resolve().parents[1]
 PUBLISHER = ROOT / 'test' / 'helpers' / 'pub_joint_states.py'
@@ -16,12 +29,16 @@ STORE = get_typestore(Stores.ROS2_KILTED)
 
 
 def recorder_cmd(output, **params):
-    """argv of the recorder node writing ``output`` with ``-p key:=value`` parameters."""
+    """Return the argv of the recorder writing ``output`` with ``-p key:=value`` parameters."""
     return node_cmd('recorder', dict(params, output=str(output)))
 
 
 def publisher_cmd(**opts):
-    """argv of test/helpers/pub_joint_states.py; ``js_rate=5`` becomes ``--js-rate 5``."""
+    """
+    Return the argv of test/helpers/pub_joint_states.py.
+
+    ``js_rate=5`` becomes ``--js-rate 5``.
+    """
     argv = [sys.executable, str(PUBLISHER)]
     for k, v in opts.items():
         argv += [f'--{k.replace("_", "-")}', str(v)]

@@ -1,5 +1,23 @@
-"""An rclpy peer on its own Context for tests: it listens to the fault injector's events
-(keep-all, with a lost-message count) and to /diagnostics, and sends commands."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+An rclpy peer on its own Context for tests.
+
+It listens to the fault injector's events (keep-all, with a lost-message count) and to
+/diagnostics, and sends commands.
+"""
 import json
 import time
 
@@ -7,7 +25,7 @@ DISCOVERY = 20.0   # s to wait for discovery and matching
 
 
 def diag_level(st):
-    """A DiagnosticStatus level as an int (0 OK, 1 WARN, 2 ERROR): rclpy gives a byte."""
+    """Return a DiagnosticStatus level as an int (0 OK, 1 WARN, 2 ERROR): rclpy gives a byte."""
     return ord(st.level) if isinstance(st.level, bytes) else int(st.level)
 
 
@@ -68,7 +86,7 @@ class Peer:
                                       qos.DIAGNOSTICS_QOS)
 
     def diag(self, name_part, level=None):
-        """The latest diagnostic status whose name contains ``name_part``."""
+        """Return the latest diagnostic status whose name contains ``name_part``."""
         hits = [st for _, st in self.diags if name_part in st.name
                 and (level is None or diag_level(st) == level)]
         return hits[-1] if hits else None

@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Start real node processes for integration tests, and wait on real events with timeouts."""
 import os
 from pathlib import Path
@@ -11,7 +25,7 @@ PY = sys.executable
 
 
 def node_cmd(module, params, ns=None):
-    """argv of ``python -m module --ros-args [-r __ns:=ns] -p k:=v ...``."""
+    """Return the argv of ``python -m module --ros-args [-r __ns:=ns] -p k:=v ...``."""
     argv = [PY, '-m', f'resilient_mas_ros.nodes.{module}', '--ros-args']
     if ns:
         argv += ['-r', f'__ns:={ns}']

@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Report and plots from a real recorded run; bad recordings get clear errors or warnings."""
 import json
 import subprocess
@@ -13,7 +27,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
 @pytest.fixture(scope='module')
 def recorded_run(tmp_path_factory):
-    """The demo script in lockstep (records by default): theorem3, 2 s, and standard."""
+    """Return the demo script in lockstep (records by default): theorem3, 2 s, and standard."""
     import os
 
     from conftest import _next_domain
@@ -70,8 +84,12 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
 
 
 def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
-    """A recorded Theorem 4 run (lockstep, 2 s): the report's empirical L2 ratio is the one
-    computed from the in-process run (lockstep is bit-identical), below the certified bound."""
+    """
+    A recorded Theorem 4 run (lockstep, 2 s).
+
+    The report's empirical L2 ratio is the one computed from the in-process run (lockstep is
+    bit-identical), below the certified bound.
+    """
     import os
     from types import SimpleNamespace
 
@@ -127,9 +145,13 @@ def test_plot_from_recording(recorded_run, tmp_path):
 
 
 def test_a_long_run_is_read_at_every_kth_step_with_bounded_memory(recorded_run, monkeypatch):
-    """The value budget per series: a recording read under a small budget holds exactly the
-    full read's rows at every stride-th step and the last (so memory is bounded by the budget,
-    not the run length), says its stride, and reports progress on the way."""
+    """
+    The value budget per series.
+
+    A recording read under a small budget holds exactly the full read's rows at every stride-th
+    step and the last (so memory is bounded by the budget, not the run length), says its stride,
+    and reports progress on the way.
+    """
     from resilient_mas_ros.recording import analysis
     from resilient_mas_ros.recording.analysis import load_run, report
     monkeypatch.setattr(analysis, 'PROGRESS_EVERY', 1000)

@@ -1,4 +1,19 @@
-"""The package's seams: an acyclic import graph, one-way layers, ROS-free modules stay ROS-free.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The package's seams: an acyclic import graph, one-way layers, ROS-free modules stay ROS-free.
 
 The import graph is read from the source with ``ast`` (every ``import``, also those inside
 functions), so a lazy import cannot hide an arrow. The layers (arrows point one way):
@@ -49,7 +64,11 @@ def _resolve(mod, node):
 
 
 def _type_checking_only(tree):
-    """ids of the import nodes under ``if TYPE_CHECKING:`` (annotations only, never run)."""
+    """
+    Return the ids of the import nodes under ``if TYPE_CHECKING:``.
+
+    Annotations only, never run.
+    """
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.If) and getattr(node.test, 'id', None) == 'TYPE_CHECKING':
@@ -58,8 +77,12 @@ def _type_checking_only(tree):
 
 
 def imports_of(mod):
-    """{imported name: first line} of every import in ``mod`` that runs (module level or
-    lazy; not those under ``if TYPE_CHECKING:``)."""
+    """
+    Return {imported name: first line} of every import in ``mod`` that runs.
+
+    {imported name: first line} of every import in ``mod`` that runs (module level or lazy; not
+    those under ``if TYPE_CHECKING:``).
+    """
     tree = ast.parse(MODULES[mod].read_text(), str(MODULES[mod]))
     skip = _type_checking_only(tree)
     out = {}
@@ -71,7 +94,7 @@ def imports_of(mod):
 
 
 def package_graph():
-    """{module: set of package modules it imports}."""
+    """Return {module: set of package modules it imports}."""
     graph = {}
     for mod in MODULES:
         deps = set()
@@ -142,8 +165,12 @@ def test_import_graph_is_acyclic():
 
 
 def test_layers_point_one_way():
-    """core imports only core; nothing outside nodes/ imports nodes/ (except node-starting
-    CLI verbs); topics imports nothing of the package."""
+    """
+    ``core`` imports only core.
+
+    Nothing outside nodes/ imports nodes/ (except node-starting CLI verbs); topics imports nothing
+    of the package.
+    """
     bad = []
     for mod, deps in package_graph().items():
         for d in deps:
@@ -157,7 +184,7 @@ def test_layers_point_one_way():
 
 
 def test_rclpy_only_in_nodes():
-    """rclpy (and ROS message packages) are imported by nodes/ only, and by the named few."""
+    """``rclpy`` (and ROS message packages) are imported by nodes/ only, and by the named few."""
     ros = ('rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs', 'builtin_interfaces',
            'rcl_interfaces', 'rosgraph_msgs')
     bad = []
@@ -172,8 +199,12 @@ def test_rclpy_only_in_nodes():
 
 @pytest.mark.parametrize('module', ROS_FREE)
 def test_module_imports_without_rclpy(module):
-    """``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every module of
-    core, topics, recording and the CLI (a verb that starts a node imports it when it runs)."""
+    """
+    Import each ROS-free module in a fresh interpreter: no rclpy.
+
+    ``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every module of core,
+    topics, recording and the CLI (a verb that starts a node imports it when it runs).
+    """
     code = f"import {module}, sys; assert 'rclpy' not in sys.modules, 'rclpy was imported'"
     res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'

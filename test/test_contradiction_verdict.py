@@ -1,7 +1,24 @@
-"""Who sent a message that contradicts a node's configuration (issue 13): the verdict of
-node_support.judge_contradiction on a stand-in for the ROS graph. The peer itself stops the
-run (a real misconfiguration); anything that may be a stranger's is rejected, never a stop --
-also when the stranger has left before the graph learned its name."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Who sent a message that contradicts a node's configuration (issue 13).
+
+The verdict of node_support.judge_contradiction on a stand-in for the ROS graph. The peer itself
+stops the run (a real misconfiguration); anything that may be a stranger's is rejected, never a
+stop -- also when the stranger has left before the graph learned its name.
+"""
 from types import SimpleNamespace
 
 import pytest

@@ -1,6 +1,24 @@
-"""Malformed and spoofed coordination messages: every node survives, reports, and the run is
-unchanged (issue 13). Real processes: a lockstep team, and a stranger process that publishes one
-crafted message on a coordination topic at a time, then leaves."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Malformed and spoofed coordination messages.
+
+Every node survives, reports, and the run is unchanged (issue 13). Real processes: a lockstep team,
+and a stranger process that publishes one crafted message on a coordination topic at a time, then
+leaves.
+"""
 import json
 import subprocess
 import sys

@@ -1,4 +1,19 @@
-"""Offline gain design: Riccati (12), (13), H-infinity SOF certificate (Lemma 1), Lyapunov.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Offline gain design: Riccati (12), (13), H-infinity SOF certificate (Lemma 1), Lyapunov.
 
 Every number is checked against the equation it must satisfy, recomputed here from the
 returned matrices, and where possible against an independent computation (Hamiltonian
@@ -9,15 +24,14 @@ import json
 
 import numpy as np
 import pytest
-from scipy.linalg import solve_continuous_are
-
 from resilient_mas_ros.core import design as dsg
-from resilient_mas_ros.core.design import (DesignError, DesignSettings, certify_sof,
-                                           compute_design, gamma_min, hinf_design, hinf_norm,
-                                           lemma1_iteration, load_design,
-                                           pole_placement_start)
+from resilient_mas_ros.core.design import (
+    certify_sof, compute_design, DesignError, DesignSettings, gamma_min, hinf_design, hinf_norm,
+    lemma1_iteration, load_design, pole_placement_start
+)
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import Plant, two_mass_spring
+from scipy.linalg import solve_continuous_are
 
 PAPER_K = np.array([[0.7885, 1.6537, -0.4718, 0.7075]])
 CYCLE = [[0, 0, 0, 1], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]
@@ -25,7 +39,11 @@ I8 = np.eye(8)
 
 
 def default_settings(n=4, m=1, **kw):
-    """The docs/method.md section 5 defaults (identity weights, c = 15, omega = 1, zeta = 0.9)."""
+    """
+    Return the docs/method.md section 5 defaults.
+
+    Identity weights, c = 15, omega = 1, zeta = 0.9.
+    """
     s = DesignSettings(Q=np.eye(n), R=np.eye(m), Q_o=np.eye(n), R_o=np.eye(n),
                        Q_s=np.eye(2 * n), Q_F2=np.eye(2 * n), Qbar=np.eye(2 * n),
                        Rbar=np.eye(2 * n))

@@ -1,13 +1,27 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Signing of fault commands and fault sets (core, no ROS): canonical JSON, HMAC, windows."""
 import json
 import os
 import stat
 
 import pytest
-
 from resilient_mas_ros.core.fault_auth import (
-    AuthError, CommandVerifier, FaultSetVerifier, KeyFileError, MIN_KEY_BYTES, canonical_json,
-    check_signature, generate_key_file, load_key, sign, strip_auth)
+    AuthError, canonical_json, check_signature, CommandVerifier, FaultSetVerifier,
+    generate_key_file, KeyFileError, load_key, MIN_KEY_BYTES, sign, strip_auth
+)
 
 KEY = b'0123456789abcdef0123456789abcdef'
 CMD = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias', 'value': 0.5,

@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Fault profiles, windows, channels and validation (paper eqs. 3, 4; docs/method.md section 5)."""
 import math
 from pathlib import Path
@@ -276,8 +290,11 @@ def test_follower_agent_applies_the_scenario_faults_at_step_time(theorem4):
 
 
 def test_agent_fault_set_is_all_or_nothing():
-    """FollowerAgent.set_faults validates both channels before changing either; an unchanged
-    spec keeps its fault object (a stuck fault keeps the value it holds)."""
+    """
+    FollowerAgent.set_faults validates both channels before changing either.
+
+    An unchanged spec keeps its fault object (a stuck fault keeps the value it holds).
+    """
     from resilient_mas_ros.core.design import design_for
 
     sc = load_scenario(Path(__file__).resolve().parents[1] / 'config' / 'paper_theorem3.yaml')

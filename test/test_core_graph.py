@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Communication graph: Laplacian, neighbors, coupling bound (14), Assumption 1 checks."""
 import re
 
@@ -42,7 +56,8 @@ def test_in_and_out_neighbors_and_pins_of_the_paper_cycle(cycle):
 
 
 def test_coupling_bound_of_the_paper_cycle_from_the_characteristic_polynomial(cycle):
-    """det(s I - (L + G)) = (s - 2)(s - 1)^3 - 1 for the cycle with g_1 = 1 (cofactor expansion).
+    """
+    det(s I - (L + G)) = (s - 2)(s - 1)^3 - 1 for the cycle with g_1 = 1 (cofactor expansion).
 
     With mu = s - 1: mu^4 - mu^3 - 1 = 0.
     """
@@ -119,7 +134,7 @@ def test_graph_error_is_a_value_error():
 
 # --- generated graphs -----------------------------------------------------------------------
 
-from resilient_mas_ros.core.graph import GENERATORS, MAX_FOLLOWERS, generate_graph  # noqa: E402
+from resilient_mas_ros.core.graph import generate_graph, GENERATORS, MAX_FOLLOWERS  # noqa: E402
 
 
 def _edges(kind, N, **kw):

@@ -1,11 +1,24 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Plant model, exact ZOH discretization and plant validation (docs/method.md sections 1 and 5)."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.signal import cont2discrete
-
 from resilient_mas_ros.core.errors import ScenarioError
 from resilient_mas_ros.core.plant import DiscretePlant, Plant, two_mass_spring, zoh_block
+from scipy.integrate import solve_ivp
+from scipy.signal import cont2discrete
 
 
 def test_two_mass_spring_matrices_match_the_paper_model():

@@ -1,17 +1,31 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The five local protocols against docs/method.md section 3, written out term by term here."""
 import dataclasses
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.linalg import expm
-
-from resilient_mas_ros.core.design import DesignSettings, compute_design
+from resilient_mas_ros.core.design import compute_design, DesignSettings
 from resilient_mas_ros.core.errors import DesignError, ProtocolInputError, ScenarioError
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring
-from resilient_mas_ros.core.protocols import (PROTOCOLS, SHARED_MEANING, Standard, Theorem1,
-                                              Theorem2, Theorem3, Theorem4, make_protocol)
+from resilient_mas_ros.core.protocols import (
+    make_protocol, PROTOCOLS, SHARED_MEANING, Standard, Theorem1, Theorem2, Theorem3, Theorem4
+)
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
 
 N_STATE = 4
 CLASSES = {'standard': Standard, 'theorem1': Theorem1, 'theorem2': Theorem2,
@@ -118,7 +132,8 @@ def held_input_solution(name, design, plant, z0, xbar, nbrs, pin, x0, dt):
 
 
 def expected_internal_model(name, d, plant):
-    """DESIGN.md section 3's model part of each protocol state block (written out here).
+    """
+    DESIGN.md section 3's model part of each protocol state block (written out here).
 
     xhat (of x_i, or of x_i - x_0 in Theorem 1) and r (of x_0) follow A; delta_hat is an
     integrator; the adaptive estimates leak at a_s, a_d. The model input B u is an
@@ -138,7 +153,7 @@ def expected_internal_model(name, d, plant):
 @pytest.mark.parametrize('name', PROTOCOLS)
 def test_default_step_holds_the_innovation_and_propagates_the_model_exactly(name, plant,
                                                                             design):
-    """z' = Am z + (f(z_k) - Am z_k) over the step: innovations frozen at the step's start."""
+    """``z' = Am z + (f(z_k) - Am z_k)`` over the step: innovations frozen at the step's start."""
     dt = 0.05
     pin = 0.6
     p = CLASSES[name](design, plant, WEIGHTS, pin, dt)
@@ -165,7 +180,8 @@ def test_default_step_holds_the_innovation_and_propagates_the_model_exactly(name
 
 @pytest.mark.parametrize('name', ['theorem1', 'theorem2', 'theorem3', 'theorem4'])
 def test_zero_innovation_leaves_the_estimate_on_the_sampled_plant(name, plant, design):
-    """At a sync point (every innovation zero) one step moves xhat, r by e^{A dt} exactly.
+    """
+    At a sync point (every innovation zero) one step moves xhat, r by e^{A dt} exactly.
 
     This is why the default scheme has no no-fault floor; the 'zoh' scheme leaves the point.
     """

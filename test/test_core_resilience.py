@@ -1,11 +1,27 @@
-"""Liveness tracking, the leader model, open-loop advance over an outage, the restarted leader
-(core.resilience; no ROS)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Liveness, the leader model, open-loop advance, restarts (core.resilience).
+
+Liveness tracking, the leader model, open-loop advance over an outage, the restarted leader
+(core.resilience; no ROS).
+"""
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
-
 from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
@@ -13,6 +29,7 @@ from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.resilience import (advance_open_loop, leader_state_at, LeaderModel,
                                                LivenessTracker, RETURNED, STALE)
 from resilient_mas_ros.core.scenario import load_scenario
+from scipy.linalg import expm
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 MS = 10**6
@@ -120,8 +137,12 @@ def test_open_loop_advance_is_exact_with_the_actuator_fault_in_force():
 
 
 def test_open_loop_advance_equals_a_follower_whose_protocol_outputs_zero():
-    """The same plant steps the follower agent takes, with its actuator faults (Theorem 4's
-    sinusoid), when the controller contributes u = 0."""
+    """
+    Return the plant steps the follower agent takes when u = 0.
+
+    The same plant steps the follower agent takes, with its actuator faults (Theorem 4's sinusoid),
+    when the controller contributes u = 0.
+    """
     sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
     dt = 0.01
     agent = FollowerAgent(sc, design_for(sc), 2, dt=dt)

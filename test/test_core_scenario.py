@@ -1,18 +1,31 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Scenario files: every malformed entry is one ScenarioError naming its key."""
 import copy
-import re
 import dataclasses
 from pathlib import Path
+import re
 import warnings
 
 import numpy as np
 import pytest
-import yaml
-
-from resilient_mas_ros.core.design import CouplingWarning, DesignError, compute_design
+from resilient_mas_ros.core.design import compute_design, CouplingWarning, DesignError
 from resilient_mas_ros.core.errors import ScenarioError
 from resilient_mas_ros.core.protocols import PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
+import yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CONFIG_FILES = sorted(CONFIG.glob('*.yaml'))

@@ -1,4 +1,19 @@
-"""In-process simulator against docs/method.md sections 5 and 6.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+In-process simulator against docs/method.md sections 5 and 6.
 
 Simulations are shared through module-scoped fixtures (about 2 s per 30 s run at dt = 1 ms).
 The independent reference is the exact continuous-time closed loop of
@@ -9,19 +24,17 @@ from pathlib import Path
 import subprocess
 import sys
 
+from continuous_reference import continuous_index, window_mean
 import numpy as np
 import pytest
-import yaml
-
 from resilient_mas_ros.core.design import compute_design, design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.metrics import index_statistics, performance_index
 from resilient_mas_ros.core.plant import DiscretePlant
-from resilient_mas_ros.core.protocols import PROTOCOLS, make_protocol
+from resilient_mas_ros.core.protocols import make_protocol, PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
-
-from continuous_reference import continuous_index, window_mean
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
@@ -106,7 +119,7 @@ def test_proposed_protocol_at_most_half_of_standard(request, fixture, proposed):
 @pytest.mark.parametrize('proposed', [True, False])
 def test_simulator_at_1ms_within_1_percent_of_the_continuous_figures(request, fixture,
                                                                      proposed):
-    """dt = 1 ms within 1 % of docs/method.md section 5 and of the exact continuous loop here."""
+    """``dt`` = 1 ms within 1 % of docs/method.md section 5 and of the exact continuous loop."""
     runs = request.getfixturevalue(fixture)
     protocol = runs.name.replace('paper_', '') if proposed else 'standard'
     figure = DESIGN_FIGURES[(runs.name, protocol)]
@@ -158,7 +171,8 @@ def test_standard_index_grows_under_the_ramp_while_theorem4_stays_bounded(th4, t
 
 @pytest.mark.parametrize('protocol', PROTOCOLS)
 def test_every_protocol_converges_without_faults(clean, protocol):
-    """Exponential decay at the continuous loop's rate, no sampling floor.
+    """
+    Exponential decay at the continuous loop's rate, no sampling floor.
 
     The initial index is ~4.6 and the slowest continuous mode decays as about exp(-0.09 t), so
     the exact loop itself is at ~5e-5 at t = 60 s and below 1e-6 from about t = 100 s: the
@@ -188,8 +202,12 @@ def test_every_protocol_converges_without_faults(clean, protocol):
 
 @pytest.mark.parametrize('protocol', ['theorem1', 'theorem3', 'theorem4'])
 def test_the_zoh_scheme_keeps_a_no_fault_floor(clean, protocol):
-    """The alternative that integrates the whole protocol ODE with the samples held does not
-    converge (docs/discretization.md): the check above would catch a return to it."""
+    """
+    The alternative that integrates the protocol ODE does not converge.
+
+    The alternative that integrates the whole protocol ODE with the samples held does not converge
+    (docs/discretization.md): the check above would catch a return to it.
+    """
     raw = dict(clean.scenario.raw)
     raw['simulation'] = dict(raw['simulation'], discretization='zoh', duration=60.0)
     r = simulate(parse_scenario(raw), clean.design, protocol=protocol, dt=0.01)
@@ -200,7 +218,8 @@ def test_the_zoh_scheme_keeps_a_no_fault_floor(clean, protocol):
 
 @pytest.mark.parametrize('protocol', PROTOCOLS)
 def test_simulator_converges_to_the_continuous_loop_at_first_order(clean, protocol):
-    """Halving dt halves the gap to the exact continuous loop; Richardson removes it.
+    """
+    Halving dt halves the gap to the exact continuous loop; Richardson removes it.
 
     Richardson extrapolation of the follower states (2 x(dt) - x(2 dt)) must leave an error an
     order of magnitude smaller: the sampled loop is a consistent discretization of section 3.
@@ -429,8 +448,12 @@ def test_batched_engine_equals_agents_engine_on_generated_teams(graph, faults, p
 
 
 def test_a_team_of_100_runs_at_1_ms():
-    """scale_100.yaml, 1 ms step, 1 s: finite, every series of the right shape, faults on the
-    subset only (the 30 s run and its speed are in benchmarks/bench_simulator.py)."""
+    """
+    scale_100.yaml, 1 ms step, 1 s.
+
+    Finite, every series of the right shape, faults on the subset only (the 30 s run and its speed
+    are in benchmarks/bench_simulator.py).
+    """
     sc = load_scenario(CONFIG / 'scale_100.yaml')
     d = design_for(sc)
     r = simulate(sc, d, steps=1000)

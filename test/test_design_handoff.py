@@ -1,27 +1,39 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """One design per run: written once, handed to every process, checked on load."""
 import json
 
 import numpy as np
 import pytest
-
-from ros_procs import Procs, ROOT, start_team
-
 from resilient_mas_ros.core.design import design_for, load_run_design, save_design
 from resilient_mas_ros.core.errors import DesignError
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
+from ros_procs import Procs, ROOT, start_team
 
 SC4 = ROOT / 'config' / 'paper_theorem4.yaml'
 
 
 @pytest.fixture(scope='module')
 def sc4():
-    """The paper's Theorem 4 scenario."""
+    """Return the paper's Theorem 4 scenario."""
     return load_scenario(SC4)
 
 
 @pytest.fixture
 def design_file(sc4, tmp_path):
-    """The scenario's design written as the run's design file."""
+    """Return the scenario's design written as the run's design file."""
     path = tmp_path / 'design.json'
     save_design(design_for(sc4), path)
     return path

@@ -1,5 +1,22 @@
-"""SIGINT and SIGTERM are the normal way to stop a node (ros2 launch, run_scenario.sh): every
-node shuts down cleanly and exits 0."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+SIGINT and SIGTERM are the normal way to stop a node (ros2 launch, run_scenario.sh).
+
+Every node shuts down cleanly and exits 0.
+"""
 import signal
 
 import pytest
@@ -53,9 +70,12 @@ def test_every_node_exits_0_on_signal(ros_env, tmp_path, sig):
 
 
 def test_signal_as_the_run_ends_still_exits_0(ros_env, tmp_path):
-    """What ros2 launch does when the monitor has scored the last step: SIGINT to every node,
-    whatever it is doing then (finishing, waiting for acknowledgements, tearing down DDS).
-    Every node still exits 0."""
+    """
+    What ros2 launch does when the monitor has scored the last step.
+
+    SIGINT to every node, whatever it is doing then (finishing, waiting for acknowledgements,
+    tearing down DDS). Every node still exits 0.
+    """
     from ros_procs import start_team
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -72,8 +92,12 @@ def test_signal_as_the_run_ends_still_exits_0(ros_env, tmp_path):
 
 
 def test_exit_guard_ends_a_hung_clean_up_with_the_status():
-    """If the middleware's teardown hangs after a run, the process still exits, with the
-    run's status, and says why."""
+    """
+    A hanging middleware teardown does not keep the process from exiting.
+
+    If the middleware's teardown hangs after a run, the process still exits, with the run's status,
+    and says why.
+    """
     import subprocess
     import sys
     code = ('import time\nfrom resilient_mas_ros.nodes.node_support import exit_guard\n'

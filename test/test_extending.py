@@ -1,25 +1,41 @@
-"""The README's "Extending" section, followed literally: its protocol block, run as written,
-adds a sixth protocol that the whole in-process stack then uses (registered at test time)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The README's "Extending" section, followed literally.
+
+Its protocol block, run as written, adds a sixth protocol that the whole in-process stack then uses
+(registered at test time).
+"""
 import json
 import re
 
 import numpy as np
 import pytest
-import yaml
-
-from ros_procs import ROOT
-
 from resilient_mas_ros import cli
 from resilient_mas_ros.core import protocols
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
+from ros_procs import ROOT
+import yaml
 
 NAME = 'integral_standard'
 
 
 def readme_protocol_block():
-    """The python block under "### A new protocol" of README.md."""
+    """Return the python block under "### A new protocol" of README.md."""
     text = (ROOT / 'README.md').read_text()
     section = text.split('### A new protocol', 1)[1].split('\n### ', 1)[0]
     blocks = re.findall(r'```python\n(.*?)```', section, re.S)
@@ -56,8 +72,11 @@ def test_registry_knows_it(toy):
 
 
 def test_scenario_file_and_both_engines(toy, tmp_path):
-    """A scenario file names it; both engines run it; its state integrates the consensus
-    error of eq. (5) exactly as the block says (z[k] = dt * sum of e over the steps before)."""
+    """
+    A scenario file names it; both engines run it; its state integrates the consensus error of eq.
+
+    (5) exactly as the block says (z[k] = dt * sum of e over the steps before).
+    """
     sc = load_scenario(_scenario(tmp_path))
     assert sc.protocol == NAME
     d = design_for(sc)

@@ -1,4 +1,19 @@
-"""The fault channel against real processes: delivery, bursts, signatures, forgeries, intruders.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The fault channel against real processes: delivery, bursts, signatures, forgeries, intruders.
 
 Each test starts the real fault injector (and, where the check needs them, the recorder or
 followers) on its own ROS domain and talks to it from a private rclpy Context.
@@ -12,9 +27,8 @@ import time
 
 import numpy as np
 import pytest
-
 from ros_peer import diag_level as _lvl, Peer
-from ros_procs import Procs, ROOT, node_cmd, start_team, wait_until
+from ros_procs import node_cmd, Procs, ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros]
 
@@ -59,9 +73,13 @@ def _key(tmp_path, name='fault.key'):
 
 @pytest.mark.timeout(240)
 def test_fifty_one_shot_publishers_all_answered_beside_the_recorder(procs, peer, tmp_path):
-    """50 commands, each from a fresh participant that publishes as soon as one subscriber
-    matched (what ros2 topic pub --once does), with the recorder running: 50 answered. The
-    recorder records the events and does not subscribe to the command topic."""
+    """
+    50 commands, each from a fresh participant, all answered.
+
+    50 commands, each from a fresh participant that publishes as soon as one subscriber matched
+    (what ros2 topic pub --once does), with the recorder running: 50 answered. The recorder records
+    the events and does not subscribe to the command topic.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.duration import Duration
@@ -112,9 +130,13 @@ def test_fifty_one_shot_publishers_all_answered_beside_the_recorder(procs, peer,
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize('writer', ['keep_all', 'keep_last_10'])
 def test_burst_of_1000_every_command_answered_or_counted(procs, peer, writer):
-    """1,000 commands back to back: every one answered, or counted in an overloaded event
-    (a writer keeping only 10, like ros2 topic pub, can lose its own oldest in a burst: the
-    injector hears of it from the middleware and says how many)."""
+    """
+    1,000 commands back to back.
+
+    Every one answered, or counted in an overloaded event (a writer keeping only 10, like ros2
+    topic pub, can lose its own oldest in a burst: the injector hears of it from the middleware and
+    says how many).
+    """
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
@@ -241,9 +263,13 @@ def test_open_channel_warns_once(procs, peer):
 
 @pytest.mark.timeout(300)
 def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
-    """With a key, a stranger's fault sets on /follower_2/faults (unsigned, wrong key, and a
-    genuine set of follower 1 replayed) are ignored by follower 2 and reported; the lockstep
-    run stays bit-identical to the in-process run (its index unchanged)."""
+    """
+    With a key, a stranger's fault sets are ignored and reported.
+
+    With a key, a stranger's fault sets on /follower_2/faults (unsigned, wrong key, and a genuine
+    set of follower 1 replayed) are ignored by follower 2 and reported; the lockstep run stays
+    bit-identical to the in-process run (its index unchanged).
+    """
     from std_msgs.msg import String
 
     from resilient_mas_ros import topics
@@ -303,9 +329,13 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
 
 @pytest.mark.timeout(180)
 def test_second_publisher_on_shared_is_reported(procs, peer):
-    """A stranger publishing on /follower_2/shared is reported by follower 3 (which reads it)
-    on /diagnostics with its node name and in the log; the latency is printed (the benchmark
-    benchmarks/bench_intruder.py measures it)."""
+    """
+    A stranger on /follower_2/shared is reported by its reader.
+
+    A stranger publishing on /follower_2/shared is reported by follower 3 (which reads it) on
+    /diagnostics with its node name and in the log; the latency is printed (the benchmark
+    benchmarks/bench_intruder.py measures it).
+    """
     from sensor_msgs.msg import JointState
 
     from resilient_mas_ros import topics

@@ -1,12 +1,26 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Fault-injection commands and the injector's fault book (plain pytest, no ROS)."""
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from resilient_mas_ros.core.fault_commands import (
-    ClearCommand, CommandError, FaultBook, RunClock, SetCommand, command_id, parse_command)
+    ClearCommand, command_id, CommandError, FaultBook, parse_command, RunClock, SetCommand
+)
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.scenario import FaultEntry, load_scenario
@@ -313,8 +327,11 @@ def test_run_clock():
 
 
 def test_future_onset_keeps_the_present_fault_until_then():
-    """A set with a future onset replaces the fault on the same components at its onset only:
-    the scenario's ramp stays until then (issue 9, item 6)."""
+    """
+    A set with a future onset replaces the fault on the same components at its onset only.
+
+    The scenario's ramp stays until then (issue 9, item 6).
+    """
     sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
     book = FaultBook.from_scenario(sc)
     cmd = parse_command(_set(agent=1, components=['y1'], value=0.5, onset=12.0), PLANT, N, NOW)
@@ -390,8 +407,11 @@ def test_signed_commands_with_a_verifier():
 
 
 def test_live_fault_values_are_bounded_by_the_scenarios_limit(tmp_path):
-    """``limits.fault_value`` of the scenario bounds live commands as it bounds the file's
-    faults; without it the default bound (1e6) applies: ``set bias 1e300`` is refused."""
+    """
+    ``limits.fault_value`` of the scenario bounds live commands as it bounds the file's faults.
+
+    Without it the default bound (1e6) applies: ``set bias 1e300`` is refused.
+    """
     import yaml
 
     from resilient_mas_ros.core.faults import FAULT_VALUE_LIMIT

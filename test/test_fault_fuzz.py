@@ -1,4 +1,19 @@
-"""Property-based test of the live fault injector with hostile input (hypothesis).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Property-based test of the live fault injector with hostile input (hypothesis).
 
 At least 1,000 generated malformed and hostile commands (random text, random JSON, mutated
 commands, deep nesting, non-finite and huge numbers, forged signature blocks, oversized
@@ -13,10 +28,9 @@ import json
 import string
 import time
 
+from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
-
-from ros_procs import Procs, ROOT, node_cmd
+from ros_procs import node_cmd, Procs, ROOT
 
 pytestmark = [pytest.mark.ros]
 
@@ -107,7 +121,7 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
         sc = load_scenario(SCENARIO)
 
         def offline(text):
-            """The core parser's verdict on the text as the wire carries it (t = 0)."""
+            """Return the core parser's verdict on the text as the wire carries it (t = 0)."""
             try:
                 parse_command(text.split('\x00', 1)[0], sc.plant, sc.num_followers, 0.0)
             except CommandError as exc:

@@ -1,18 +1,31 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Fault injector: the real node process, driven from a private rclpy Context, and its CLI."""
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
-import yaml
-
-from resilient_mas_ros.cli.inject import ros2_pub_line, with_id
 from resilient_mas_ros.cli import build_parser
+from resilient_mas_ros.cli.inject import ros2_pub_line, with_id
 from test_fault_commands import MALFORMED
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = 'config/paper_theorem4.yaml'
@@ -92,7 +105,7 @@ def _env(ros_env):
 
 @pytest.fixture
 def injector(ros_env, tmp_path):
-    """The real fault injector process on the test's private domain."""
+    """Return the real fault injector process on the test's private domain."""
     log_path = tmp_path / 'fault_injector.log'
     with open(log_path, 'w') as log:
         proc = subprocess.Popen(

@@ -1,4 +1,19 @@
-"""A scenario (or the user) can never make the tools replace what is not the project's own file.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A scenario (or the user) can never make the tools replace what is not the project's own file.
 
 Issue 13: ``design.gains_file: /dev/null`` made ``resilient-mas design`` (run as root) replace the
 device node with a JSON file. Every case here uses a temp folder of its own; the device case makes
@@ -14,8 +29,6 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
-
 from resilient_mas_ros.core import design as design_mod
 from resilient_mas_ros.core.design import compute_design, load_design, save_design
 from resilient_mas_ros.core.errors import UnsafePathError
@@ -23,6 +36,7 @@ from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.safe_files import read_json_file
 from resilient_mas_ros.core.scenario import load_scenario
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 

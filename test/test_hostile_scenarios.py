@@ -1,4 +1,19 @@
-"""Hostile and careless scenario files get one clear line, never a hang or a traceback (issue 13).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Hostile and careless scenario files get one clear line, never a hang or a traceback (issue 13).
 
 Two tiers: a table of the cases found by hand (each through the real command line, in its own
 process: exit status 2, exactly one line on stderr, nothing written), and a property-based test
@@ -10,17 +25,16 @@ from pathlib import Path
 import subprocess
 import sys
 
-from hypothesis import event, HealthCheck, given, settings, strategies as st
+from hypothesis import event, given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
-import yaml
-
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from resilient_mas_ros.core.sanity import check_finite_run
 from resilient_mas_ros.core.scenario import parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 from resilient_mas_ros.core.yaml_loader import load_yaml_text
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / 'config' / 'paper_theorem4.yaml'
@@ -163,7 +177,7 @@ def mutated_scenarios(draw):
 
 
 def _run_mutation(raw):
-    """The outcome of a scenario as the tools treat it: None if valid and finite."""
+    """Return the outcome of a scenario as the tools treat it: None if valid and finite."""
     try:
         text = yaml.safe_dump(raw)
     except (yaml.YAMLError, RecursionError):

@@ -1,5 +1,22 @@
-"""What the H-infinity certificate bounds (core.l2gain), measured: ``certify``, the
-empirical ratio of a run's own faults, and the statement in the ``design`` output."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the H-infinity certificate bounds (core.l2gain), measured.
+
+``certify``, the empirical ratio of a run's own faults, and the statement in the ``design`` output.
+"""
 import json
 import subprocess
 import sys
@@ -7,15 +24,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-import yaml
-
 from resilient_mas_ros.core import l2gain
 from resilient_mas_ros.core.design import closed_loop_f1, compute_design
 from resilient_mas_ros.core.scenario import load_scenario
 from resilient_mas_ros.core.simulator import simulate
-
 from ros_procs import ROOT
+from scipy.integrate import solve_ivp
+import yaml
 
 CONFIG = ROOT / 'config'
 
@@ -33,8 +48,11 @@ def _norm_by_frequency_sweep(Acl, Q, Cz):
 
 
 def test_channel_norms_from_the_matrices(th4):
-    """Each physical channel's norm per unit |d| is at most gamma; checked by a frequency
-    sweep; 'both' contains the two others; the full d input (D = I) gives gamma itself."""
+    """
+    Each physical channel's norm per unit |d| is at most gamma; checked by a frequency sweep.
+
+    'both' contains the two others; the full d input (D = I) gives gamma itself.
+    """
     sc, d = th4
     A, B, st = sc.plant.A, sc.plant.B, sc.design
     Acl = closed_loop_f1(A, d.F1, d.F2)
@@ -58,7 +76,7 @@ def test_channel_norms_from_the_matrices(th4):
 
 
 def test_storage_matrix_gives_the_dissipation_inequality(th4):
-    """int |w|^2 <= gamma^2 int |d|^2 + x(0)' P x(0) on an exact ODE solution of (29)."""
+    """``int |w|^2 <= gamma^2 int |d|^2 + x(0)' P x(0)`` on an exact ODE solution of (29)."""
     sc, d = th4
     A, st = sc.plant.A, sc.design
     Acl = closed_loop_f1(A, d.F1, d.F2)
@@ -120,7 +138,11 @@ def test_certify_text_and_refusals():
 
 
 def _series_from_sim(res, sc, d):
-    """The fields hinf_empirical reads, filled from an in-process run (as a recording is)."""
+    """
+    Return the fields hinf_empirical reads, filled from an in-process run.
+
+    As a recording is.
+    """
     xbar, xhat, dhat, ds, da = l2gain.run_signals(res, sc.plant.B)
     return SimpleNamespace(protocol=res.protocol, design=d.to_dict(),
                            scenario_text=yaml.safe_dump(sc.raw), t=res.t, xbar=xbar,

@@ -1,7 +1,25 @@
-"""Launch files: what they start (checked always, without launch), the same processes run as a
-team (always), and the launch file itself through launch's LaunchService where launch and
-launch_ros import and the package is installed in an ament prefix (skipped with the reason
-otherwise: neither is on PyPI)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Launch files: what they start, run as a team, and through launch.
+
+Launch files: what they start (checked always, without launch), the same processes run as a team
+(always), and the launch file itself through launch's LaunchService where launch and launch_ros
+import and the package is installed in an ament prefix (skipped with the reason otherwise: neither
+is on PyPI).
+"""
 import signal
 
 import pytest
@@ -76,8 +94,12 @@ def test_role_specs_and_bad_arguments():
 
 
 def test_fault_channel_arguments(tmp_path):
-    """fault_key goes to the injector and the followers (absolute), strict to every node
-    with an intruder check (not the recorder)."""
+    """
+    ``fault_key`` and ``strict`` go to the nodes that use them.
+
+    fault_key goes to the injector and the followers (absolute), strict to every node with an
+    intruder check (not the recorder).
+    """
     key = tmp_path / 'k.key'
     s = specs('team', {'record': 'true', 'output': str(tmp_path / 'r.mcap'),
                        'fault_key': str(key), 'strict': 'true'})
@@ -92,8 +114,11 @@ def test_fault_channel_arguments(tmp_path):
 @pytest.mark.ros
 @pytest.mark.timeout(180)
 def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
-    """The processes the team launch file starts, started without launch: the run finishes
-    and every node exits 0 (the injector on SIGINT, as launch stops it)."""
+    """
+    The processes the team launch file starts, started without launch.
+
+    The run finishes and every node exits 0 (the injector on SIGINT, as launch stops it).
+    """
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
         names = []
@@ -115,8 +140,12 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
 @pytest.mark.timeout(240)
 @pytest.mark.skipif(bool(_launch_missing()), reason=_launch_missing() or 'runs')
 def test_team_launch_file_runs(ros_env, tmp_path):
-    """launch/team.launch.py through LaunchService: the run ends by itself, status 0, and
-    the recording is complete (the recorder was stopped with SIGINT and finalized it)."""
+    """
+    launch/team.launch.py through LaunchService.
+
+    The run ends by itself, status 0, and the recording is complete (the recorder was stopped with
+    SIGINT and finalized it).
+    """
     from launch import LaunchService
     from launch.actions import IncludeLaunchDescription
     from launch.launch_description_sources import PythonLaunchDescriptionSource

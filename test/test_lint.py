@@ -1,5 +1,22 @@
-"""Lint as tests: flake8 (99 columns, setup.cfg) over the package, tests, benchmarks;
-bash -n and shellcheck over the scripts."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Lint as tests: flake8 (99 columns, setup.cfg) over the package, tests, benchmarks.
+
+bash -n and shellcheck over the scripts.
+"""
 import shutil
 import subprocess
 import sys
@@ -25,7 +42,7 @@ def test_shell_scripts_parse():
 
 
 def test_mypy_clean_on_core():
-    """mypy finds no error in the numeric core (configuration in setup.cfg)."""
+    """``mypy`` finds no error in the numeric core (configuration in setup.cfg)."""
     pytest.importorskip('mypy', reason='mypy is installed by scripts/bootstrap.sh')
     res = subprocess.run([sys.executable, '-m', 'mypy', 'resilient_mas_ros/core'], cwd=ROOT,
                          capture_output=True, text=True)
@@ -33,8 +50,12 @@ def test_mypy_clean_on_core():
 
 
 def test_core_public_api_is_annotated():
-    """Every public function and method of core/ has annotated parameters and return type
-    (mypy checks only annotated functions, so this keeps it checking the whole API)."""
+    """
+    Every public function and method of core/ is annotated.
+
+    Every public function and method of core/ has annotated parameters and return type (mypy checks
+    only annotated functions, so this keeps it checking the whole API).
+    """
     import ast
 
     missing = []
@@ -57,7 +78,7 @@ def test_core_public_api_is_annotated():
 
 
 def test_shellcheck_clean():
-    """shellcheck (Debian's ``shellcheck``) finds nothing in scripts/ and .ci/run."""
+    """``shellcheck`` (Debian's ``shellcheck``) finds nothing in scripts/ and .ci/run."""
     exe = shutil.which('shellcheck')
     if exe is None:
         pytest.skip('shellcheck is not installed (apt-get install shellcheck)')

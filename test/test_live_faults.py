@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Live fault injection during a realtime run, through the command topic, checked exactly."""
 import json
 import shutil
@@ -50,8 +64,11 @@ def _bias_on(t, onset, duration, slope, offset):
 
 
 def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
-    """A ramp injected mid-run shows in xbar - x exactly as the profile says; bad commands are
-    rejected with reasons and no node dies."""
+    """
+    A ramp injected mid-run shows in xbar - x exactly as the profile says.
+
+    Bad commands are rejected with reasons and no node dies.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor

@@ -1,4 +1,19 @@
-"""The recording layer without ROS: schema text, QoS YAML, MCAP write-then-read, truncation.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The recording layer without ROS: schema text, QoS YAML, MCAP write-then-read, truncation.
 
 Independent checks: message definitions against rosbags' bundled ROS 2 (kilted) type store,
 files against the mcap library's own reader and rosbags' rosbag2 readers.
@@ -9,11 +24,6 @@ import threading
 from mcap.reader import make_reader
 import numpy as np
 import pytest
-from rosbags.rosbag2 import Reader as BagReader
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-import yaml
-
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording import msgdef
 from resilient_mas_ros.recording.mcap_io import (bag_metadata, cdr_string, metadata_file_yaml,
@@ -24,6 +34,10 @@ from resilient_mas_ros.recording.mcap_io import (bag_metadata, cdr_string, metad
 from resilient_mas_ros.recording.playback import (PlaybackError, remap, run_start_ns,
                                                   select_topics, Timeline)
 from resilient_mas_ros.recording.queue_writer import QueueWriter
+from rosbags.rosbag2 import Reader as BagReader
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+import yaml
 
 STORE = get_typestore(Stores.ROS2_KILTED)
 JS = 'sensor_msgs/msg/JointState'
@@ -100,7 +114,7 @@ def test_qos_yaml_is_rosbag2_version_9():
 # -- write then read ---------------------------------------------------------------------------
 
 def write_sample(path, n=300, flush_every=50):
-    """A recording with two topics; returns the written (topic, log, pub, data) in order."""
+    """Return a recording with two topics; returns the written (topic, log, pub, data) in order."""
     written = []
     with RecordingWriter(path) as w:
         w.add_run_info({'version': __version__, 'seed': 3},

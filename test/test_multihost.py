@@ -1,4 +1,19 @@
-"""The team on three hosts: network namespaces on a bridge, the per-agent scripts with --network.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The team on three hosts: network namespaces on a bridge, the per-agent scripts with --network.
 
 Needs root (skipped with the reason otherwise). Host 1 runs the fault injector, the monitor and
 the leader, host 2 followers 1 and 2, host 3 followers 3 and 4. Discovery and data go over the
@@ -7,10 +22,9 @@ delay: benchmarks/bench_network.py.
 """
 import json
 
+import netns
 import numpy as np
 import pytest
-
-import netns
 from ros_procs import Procs, ROOT
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]

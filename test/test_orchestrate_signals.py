@@ -1,19 +1,33 @@
-"""run_scenario.sh under stop signals, a busy ROS domain and a dying recorder (issue 13).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+run_scenario.sh under stop signals, a busy ROS domain and a dying recorder (issue 13).
 
 Real processes throughout: the whole team is started by the script, the signal is sent to it
 while the run is under way, and afterwards no process of the run may be left and the recording
 must be readable by rosbags (an independent reader).
 """
 import os
-import re
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
-
 from resilient_mas_ros.cli.orchestrate import choose_domain, other_nodes_on_domain
 from ros_procs import ROOT
 
@@ -73,7 +87,11 @@ def _wait_for(pred, timeout, what):
 
 
 def _processes_of_domain(domain):
-    """PIDs of live processes whose environment has ROS_DOMAIN_ID=domain (our run's children)."""
+    """
+    Return the PIDs of live processes whose environment has ROS_DOMAIN_ID=domain.
+
+    Our run's children.
+    """
     pids = []
     needle = f'ROS_DOMAIN_ID={domain}'.encode()
     for d in Path('/proc').iterdir():
@@ -163,7 +181,7 @@ def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):
 
 @pytest.fixture
 def full_disk(tmp_path):
-    """A 600 KiB tmpfs: a real 'No space left on device' (needs root; skips otherwise)."""
+    """Return a 600 KiB tmpfs: a real 'No space left on device' (needs root; skips otherwise)."""
     mnt = tmp_path / 'tiny'
     mnt.mkdir()
     res = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=600k', 'tmpfs', str(mnt)],
@@ -175,8 +193,12 @@ def full_disk(tmp_path):
 
 
 def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
-    """The run folder on a disk that fills up: the console says that the recorder died of a
-    full disk, with its log line; exit status 1; no process of the run left."""
+    """
+    The run folder on a disk that fills up.
+
+    The console says that the recorder died of a full disk, with its log line; exit status 1; no
+    process of the run left.
+    """
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                           'config/paper_theorem4.yaml', '--mode', 'lockstep', '--duration', '3',
                           '--out', str(full_disk / 'run')],

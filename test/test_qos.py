@@ -1,25 +1,41 @@
-"""QoS people can read: a subscriber with the QoS `ros2 topic echo` picks (it adopts the
-publishers' reliability and durability, depth 10), created in the middle of a realtime run,
-gets a live sample first (one published after it subscribed, judged by step stamps against a
-reader that was there all along) and no message-lost event, on every state stream of follower
-1, the leader's and the index; the latched /fault_injector/last_event gives a late reader the
-newest answer. The first sample's age in wall time is measured by benchmarks/bench_echo.py
-(no wall-clock assertion here)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+QoS people can read: a late ``ros2 topic echo`` reader gets live samples.
+
+QoS people can read: a subscriber with the QoS `ros2 topic echo` picks (it adopts the publishers'
+reliability and durability, depth 10), created in the middle of a realtime run, gets a live sample
+first (one published after it subscribed, judged by step stamps against a reader that was there all
+along) and no message-lost event, on every state stream of follower 1, the leader's and the index;
+the latched /fault_injector/last_event gives a late reader the newest answer. The first sample's
+age in wall time is measured by benchmarks/bench_echo.py (no wall-clock assertion here).
+"""
 import json
 import subprocess
 import sys
 
+from echo_probe import echo_qos, EchoProbe
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
-from std_msgs.msg import String
-
 from resilient_mas_ros import topics
 from resilient_mas_ros.nodes import qos
-from echo_probe import echo_qos, EchoProbe
 from ros_procs import Procs, ROOT, start_team, wait_until
+from std_msgs.msg import String
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 INTO_RUN = 150    # steps the run is under way when the echo subscribes (1.5 s at 100 Hz)

@@ -1,5 +1,23 @@
-"""Recorder node as a real process: write-then-read with two independent readers, no loss at
-5,000 msg/s, SIGTERM (complete file) and SIGKILL (readable up to the last flush)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Recorder node as a real process.
+
+Write-then-read with two independent readers, no loss at 5,000 msg/s, SIGTERM (complete file) and
+SIGKILL (readable up to the last flush).
+"""
 import json
 import os
 import signal
@@ -7,17 +25,16 @@ import time
 
 from mcap.reader import make_reader
 import pytest
-from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import Reader as BagReader
-from rosbags.typesys import get_types_from_msg
-import yaml
-
 from recording_helpers import (assert_doctor_clean, by_topic, js_seq, publisher_cmd,
                                recorder_cmd, ROOT, run_cli, sent_counts, STORE, str_seq,
                                wait_exit, wait_for_log)
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording.mcap_io import parse_qos_yaml, RecordingReader
 from ros_procs import Procs
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader as BagReader
+from rosbags.typesys import get_types_from_msg
+import yaml
 
 pytestmark = pytest.mark.ros
 
@@ -25,8 +42,11 @@ SCENARIO = ROOT / 'config' / 'paper_theorem3.yaml'
 
 
 def test_write_then_read(ros_env, tmp_path):
-    """Three recorders (all topics / a list with source times / regex minus exclude) of one
-    publisher; each file read back by mcap, rosbags and our reader, which must agree."""
+    """
+    Three recorders (all topics / a list with source times / regex minus exclude) of one publisher.
+
+    Each file read back by mcap, rosbags and our reader, which must agree.
+    """
     design = tmp_path / 'gains.json'
     design.write_text(json.dumps({'K': [[1.0, 2.0]]}))
     files = {k: tmp_path / 'rec' / f'{k}.mcap' for k in ('all', 'list', 'regex')}
@@ -129,14 +149,16 @@ def test_write_then_read(ros_env, tmp_path):
 
 
 def test_no_loss_at_5000_per_second(ros_env, tmp_path):
-    """10,000 JointState paced at 5,000/s from a reliable publisher: the file holds every one.
+    """
+    10,000 JointState paced at 5,000/s from a reliable publisher: the file holds every one.
 
     The publisher's history and the recorder's subscription (depth 10,000 each) can hold the
     whole stream, so any loss is the recorder's own, however the machine's load delays it.
     How fast it records without loss when the stream outgrows the queues is a figure of
     benchmarks/bench_recorder.py (README), not asserted here: a starved recorder's DDS queue
     (KEEP_LAST, parameter ``depth``) then overflows, which no test on a shared machine can
-    rule out."""
+    rule out.
+    """
     out = tmp_path / 'load.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -156,8 +178,12 @@ def test_no_loss_at_5000_per_second(ros_env, tmp_path):
 
 
 def test_sigterm_completes_sigkill_keeps_flushed(ros_env, tmp_path):
-    """Two recorders of one stream: SIGTERM leaves a complete file, SIGKILL a readable one
-    up to its last flush, which replay plays with a warning."""
+    """
+    Two recorders of one stream.
+
+    SIGTERM leaves a complete file, SIGKILL a readable one up to its last flush, which replay plays
+    with a warning.
+    """
     term, kill = tmp_path / 'term.mcap', tmp_path / 'kill.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')
     try:

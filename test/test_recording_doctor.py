@@ -1,17 +1,33 @@
-"""A recording from scripts/run_scenario.sh is one that rosbag2's tools accept without a
-warning: ``pymcap-cli doctor`` finds 0 errors and 0 warnings, publish_time is never later than
-log_time, ros_distro is filled, every channel carries its QoS profiles and type hash."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A recording from scripts/run_scenario.sh is one that rosbag2's tools accept without a warning.
+
+``pymcap-cli doctor`` finds 0 errors and 0 warnings, publish_time is never later than log_time,
+ros_distro is filled, every channel carries its QoS profiles and type hash.
+"""
 import json
 import os
 import subprocess
 
 from mcap.reader import make_reader
 import pytest
-import yaml
-
 from recording_helpers import assert_doctor_clean
 from resilient_mas_ros.recording.mcap_io import parse_qos_yaml
 from ros_procs import ROOT
+import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 

@@ -1,5 +1,23 @@
-"""Replay as a real process: round trip through the recorder, options seen by a live
-subscriber (selection, offset, prefix, scenario /clock, loop), and bad input files."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Replay as a real process.
+
+Round trip through the recorder, options seen by a live subscriber (selection, offset, prefix,
+scenario /clock, loop), and bad input files.
+"""
 import json
 import signal
 import subprocess
@@ -12,14 +30,13 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
 from recording_helpers import (by_topic, publisher_cmd, recorder_cmd, ROOT, run_cli,
                                sent_counts, STORE, wait_exit, wait_for_log)
 from resilient_mas_ros.recording import msgdef
 from resilient_mas_ros.recording.mcap_io import OfferedQos, RecordingWriter
 from ros_procs import Procs
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 JS = 'sensor_msgs/msg/JointState'
 STR = 'std_msgs/msg/String'
@@ -42,8 +59,12 @@ def str_bytes(text):
 
 
 def synthetic(path, streams, start_ns=None, flush_every=0):
-    """A recording: ``streams`` = {topic: [(offset_ns, payload), ...]} (JointState), plus a
-    /mas/start at T0 carrying ``start_ns`` if given; returns {topic: [payload, ...]}."""
+    """
+    Write a recording of ``streams`` and return its payloads per topic.
+
+    Return a recording: ``streams`` = {topic: [(offset_ns, payload), ...]} (JointState), plus a
+    /mas/start at T0 carrying ``start_ns`` if given; returns {topic: [payload, ...]}.
+    """
     events = [(off, t, d) for t, items in streams.items() for off, d in items]
     with RecordingWriter(path) as w:
         cids = {t: w.add_topic(t, JS, msgdef.full_text(JS), [RELIABLE]) for t in streams}
@@ -59,7 +80,7 @@ def synthetic(path, streams, start_ns=None, flush_every=0):
 
 @pytest.fixture
 def probe(ros_env):
-    """A node on a private Context in the test's domain, and a spin function."""
+    """Return a node on a private Context in the test's domain, and a spin function."""
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('replay_probe', context=ctx)
@@ -86,8 +107,12 @@ def spin_until(spin, pred, timeout, what):
 
 @pytest.mark.ros
 def test_round_trip_record_replay_record(ros_env, tmp_path):
-    """record -> replay --prefix /replay while recording the replay -> same payloads, in
-    the same order per topic (the pacing is checked on a fake clock below, not on the wall)."""
+    """
+    Record, replay and record the replay: same payloads, same order.
+
+    Record -> replay --prefix /replay while recording the replay -> same payloads, in the same
+    order per topic (the pacing is checked on a fake clock below, not on the wall).
+    """
     first, second = tmp_path / 'first.mcap', tmp_path / 'second.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -117,8 +142,12 @@ def test_round_trip_record_replay_record(ros_env, tmp_path):
 
 
 def test_play_paces_messages_by_the_timeline():
-    """The replay loop on a fake clock: every message is published at (never before) the
-    moment its timeline says, in file order, with /clock ticks at the asked period between."""
+    """
+    The replay loop on a fake clock.
+
+    Every message is published at (never before) the moment its timeline says, in file order, with
+    /clock ticks at the asked period between.
+    """
     from types import SimpleNamespace
 
     from resilient_mas_ros.nodes import replay as rp

@@ -1,4 +1,19 @@
-"""Silent inputs in realtime (issue 8): real processes, a neighbor or the leader killed mid-run.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Silent inputs in realtime (issue 8): real processes, a neighbor or the leader killed mid-run.
 
 Nothing here asserts a wall-clock time: the liveness verdicts are judged at the steps' own
 times (start + k dt), so the checks are on stamps, steps and the recorded states and inputs.
@@ -70,9 +85,13 @@ def _run_and_kill(procs, tmp_path, victim, watched, duration=8.0, kill_after=3.0
 
 
 def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
-    """Follower 2 killed: its out-neighbor follower 3 finishes the run, declares it stale at
-    the first step its last sample is more than stale_after steps old, and from that step on
-    steps exactly as the protocol does with follower 2's term dropped."""
+    """
+    Follower 2 killed: its out-neighbor finishes the run without its term.
+
+    Follower 2 killed: its out-neighbor follower 3 finishes the run, declares it stale at the first
+    step its last sample is more than stale_after steps old, and from that step on steps exactly as
+    the protocol does with follower 2's term dropped.
+    """
     f = _run_and_kill(procs, tmp_path, 'follower_2', [3])[3]
     start, K = int(f['start_ns']), 800
     assert bool(f['completed']) and f['x'].shape[0] == K + 1
@@ -105,10 +124,13 @@ def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
 
 
 def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
-    """The leader killed at t ~ 3 s of an 8 s run (an outage of about 5 s to the end): every
-    follower finishes; the pinned follower 1 declares the leader stale after stale_after steps
-    and steps with the model's x0, which is the leader's own trajectory to the bit; the team's
-    tracking over the outage stays near the undisturbed run's."""
+    """
+    The leader killed at t ~ 3 s of an 8 s run (an outage of about 5 s to the end).
+
+    Every follower finishes; the pinned follower 1 declares the leader stale after stale_after
+    steps and steps with the model's x0, which is the leader's own trajectory to the bit; the
+    team's tracking over the outage stays near the undisturbed run's.
+    """
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.resilience import leader_state_at
     from resilient_mas_ros.core.simulator import simulate
@@ -146,16 +168,20 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
 
 
 def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
-    """Follower 3 SIGKILLed at t = 10 s of a 30 s realtime run and back at t = 15 s (its new
-    process is started beforehand with resume_at:=15, so the machine's process start-up time,
-    many seconds under load, does not lengthen the outage; nobody else restarts): the run
-    completes; its plant continues from the last state it published, advanced open-loop over
-    the outage (exactly), not from the initial state, and its protocol from its last
-    published estimates. The index over the last third: the policy costs at most 10 % against
-    the undisturbed run (both in-process, for the very outage the distributed run had: exact,
-    free of the realtime noise of a loaded machine, which moves two undisturbed realtime runs
-    by 15 % and more), and the distributed run itself stays bounded: at most 1.5 x the
-    undisturbed one (3.27 and 4.28 seen under different loads, against 3.318)."""
+    """
+    Follower 3 SIGKILLed and restarted: it resumes its plant and protocol.
+
+    Follower 3 SIGKILLed at t = 10 s of a 30 s realtime run and back at t = 15 s (its new process
+    is started beforehand with resume_at:=15, so the machine's process start-up time, many seconds
+    under load, does not lengthen the outage; nobody else restarts): the run completes; its plant
+    continues from the last state it published, advanced open-loop over the outage (exactly), not
+    from the initial state, and its protocol from its last published estimates. The index over the
+    last third: the policy costs at most 10 % against the undisturbed run (both in-process, for the
+    very outage the distributed run had: exact, free of the realtime noise of a loaded machine,
+    which moves two undisturbed realtime runs by 15 % and more), and the distributed run itself
+    stays bounded: at most 1.5 x the undisturbed one (3.27 and 4.28 seen under different loads,
+    against 3.318).
+    """
     from ros_procs import node_cmd
     from resilient_mas_ros.core.agents import FollowerAgent
     from resilient_mas_ros.core.design import design_for
@@ -228,9 +254,13 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
 
 
 def _in_process_outage(sc, K, k_kill, k_back):
-    """Index over the last third of the team stepped in-process at the realtime step, with
-    follower 3 down over [k_kill, k_back) and resumed as the node does (plant advanced
-    open-loop, protocol state of step k_kill); its out-neighbor drops its term meanwhile."""
+    """
+    Return the in-process index of the outage run of follower 3.
+
+    Index over the last third of the team stepped in-process at the realtime step, with follower 3
+    down over [k_kill, k_back) and resumed as the node does (plant advanced open-loop, protocol
+    state of step k_kill); its out-neighbor drops its term meanwhile.
+    """
     from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop
@@ -267,11 +297,14 @@ def _in_process_outage(sc, K, k_kill, k_back):
 
 
 def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
-    """The leader SIGKILLed at t ~ 4 s of a 20 s realtime run and started again at once: it
-    resumes the run (from a follower's announcement of the start; its own latched start died
+    """
+    The leader SIGKILLed at t ~ 4 s of a 20 s realtime run and started again at once.
+
+    It resumes the run (from a follower's announcement of the start; its own latched start died
     with it) at the current step; every x0 the pinned follower 1 stepped with is exactly the
     uninterrupted leader's state of some step, and those steps never go back more than the
-    stale_after window (x0 is continuous across the restart; no restart from step 0)."""
+    stale_after window (x0 is continuous across the restart; no restart from step 0).
+    """
     from ros_procs import node_cmd
 
     duration, K = 20.0, 2000   # long enough for the new process's start-up under load
@@ -300,10 +333,14 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
 
 
 def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
-    """``run_scenario.sh --outage follower_2@8:4`` in realtime: follower 2's process is
-    SIGKILLed once it has reached t = 8 s and its new process (started by the script) rejoins
-    at t = 12 s or later; the run completes (exit 0), the console says so, the monitor names
-    the outage and the report from the recording lists follower 2's gap -- and no other."""
+    """
+    ``run_scenario.sh --outage follower_2@8:4`` in realtime.
+
+    Follower 2's process is SIGKILLed once it has reached t = 8 s and its new process (started by
+    the script) rejoins at t = 12 s or later; the run completes (exit 0), the console says so, the
+    monitor names the outage and the report from the recording lists follower 2's gap -- and no
+    other.
+    """
     out = tmp_path / 'run'
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), SCENARIO,
                           '--mode', 'realtime', '--duration', '30', '--outage', 'follower_2@8:4',

@@ -1,5 +1,23 @@
-"""SROS2 pass-through: a keystore made with openssl, scripts that hand ROS_SECURITY_* and an
-enclave per node to the nodes, and a secured exchange where the middleware has security."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+SROS2 pass-through: keystore, enclaves per node, a secured exchange.
+
+SROS2 pass-through: a keystore made with openssl, scripts that hand ROS_SECURITY_* and an enclave
+per node to the nodes, and a secured exchange where the middleware has security.
+"""
 import shutil
 import subprocess
 import sys
@@ -88,8 +106,11 @@ def _probe(ros_env, keystore, enclave, role, seconds):
 
 
 def test_secured_nodes_talk_where_the_rmw_has_security(keystore, ros_env):
-    """Skipped, with the middleware's own words, when the rmw has no security (as the PyPI
-    Fast DDS): detected by creating a secured node for real."""
+    """
+    Skipped, with the middleware's own words, when the rmw has no security (as the PyPI Fast DDS).
+
+    Detected by creating a secured node for real.
+    """
     probe = _probe(ros_env, keystore, '/resilient_mas/probe_talker', 'none', 0)
     out, _ = probe.communicate(timeout=60)
     if probe.returncode != 0:

@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The start barrier: the leader starts only when every needed stream is matched both ways."""
 import json
 
@@ -65,10 +79,14 @@ def test_malformed_announcements_count_as_not_matched():
 @pytest.mark.ros
 @pytest.mark.timeout(240)
 def test_leader_waits_for_a_late_monitor_which_scores_every_step(ros_env, tmp_path):
-    """Lockstep, the leader told to wait for the monitor (clients), the monitor started only
-    after the leader said every follower is ready and the start waits for the barrier: the
-    run had not started then, and the monitor scores every step from step 0 (volatile
-    streams: without the barrier the first steps would have gone out before it matched)."""
+    """
+    A monitor started after the leader's barrier message still scores every step.
+
+    Lockstep, the leader told to wait for the monitor (clients), the monitor started only after the
+    leader said every follower is ready and the start waits for the barrier: the run had not
+    started then, and the monitor scores every step from step 0 (volatile streams: without the
+    barrier the first steps would have gone out before it matched).
+    """
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
         start_team(procs, SCENARIO, 'lockstep', 0.5, leader=False)

@@ -1,4 +1,19 @@
-"""``resilient-mas`` command line: one entry point, subcommands registered by modules.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``resilient-mas`` command line: one entry point, subcommands registered by modules.
 
 Each module in ``SUBCOMMAND_MODULES`` provides ``register(subparsers)``, which adds its
 subcommands and sets ``func(args) -> int`` on them. Errors the user can fix (bad scenario, bad
@@ -24,7 +39,7 @@ SUBCOMMAND_MODULES = (      # one module per verb, in the order ``--help`` lists
 
 
 def build_parser():
-    """The argparse parser with every available subcommand."""
+    """Return the argparse parser with every available subcommand."""
     parser = argparse.ArgumentParser(
         prog='resilient-mas',
         description='Resilient adaptive and H-infinity leader-follower control '

@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``resilient-mas design``: design and certify the gains of a scenario (no ROS needed)."""
 import json
 import sys
@@ -19,7 +33,8 @@ def register(sub):
 
 
 def design_summary(d, scenario=None):
-    """JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints).
+    """
+    JSON-ready summary of a design (the keys ``resilient-mas design --json`` prints).
 
     With ``scenario``, also the H-infinity norms of the fault channels per unit of |d|.
     """

@@ -1,8 +1,23 @@
-"""``resilient-mas inject``: send one fault command to the running fault injector.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+``resilient-mas inject``: send one fault command to the running fault injector.
 
 ::
 
-    resilient-mas inject set --agent 2 --channel sensor --profile bias --value 0.5 \\
+    resilient-mas inject set --agent 2 --channel sensor --profile bias --value 0.5 \
         --components y1 [--onset T] [--duration D] [--param key=value ...]
     resilient-mas inject clear [--agent 2|all] [--channel sensor|actuator]
     resilient-mas inject raw '{"command": "clear", "agent": 2}'
@@ -111,8 +126,12 @@ def _keygen(args):
 
 
 def signed(text, key):
-    """The command text signed with ``key`` (a JSON object), or unchanged (anything else: the
-    injector then rejects it for what it is)."""
+    """
+    Sign a fault command with ``key``.
+
+    Return the command text signed with ``key`` (a JSON object), or unchanged (anything else: the
+    injector then rejects it for what it is).
+    """
     from ..core.fault_auth import sign
     try:
         obj = json.loads(text)
@@ -179,7 +198,8 @@ def _build_clear(args):
 
 
 def ros2_pub_line(text):
-    """The ``ros2 topic pub --once`` shell line that publishes command ``text`` reliably.
+    r"""
+    Return the ``ros2 topic pub --once`` shell line that publishes command ``text`` reliably.
 
     ``-w 1`` waits for the injector (the command topic's only subscriber); ``--keep-alive 2``
     keeps the publisher up 2 s after publishing, so that the injector, which may discover the
@@ -187,7 +207,7 @@ def ros2_pub_line(text):
     ros2's default 0.1 s, that race loses about one command in fifty).
 
     The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
-    word (``\\``, ``"``, ``$`` and backquote escaped).
+    word (``\``, ``"``, ``$`` and backquote escaped).
     """
 
     yaml_text = "{data: '" + text.replace("'", "''") + "'}"
@@ -198,7 +218,8 @@ def ros2_pub_line(text):
 
 
 def with_id(text, cid):
-    """Give a JSON-object command text the id ``cid`` unless it has one.
+    """
+    Give a JSON-object command text the id ``cid`` unless it has one.
 
     Returns ``(text, id)``: the text with ``"id"`` inserted textually right after the opening
     brace (so the rest, mistakes included, reaches the injector unchanged) and the id to match
@@ -226,7 +247,8 @@ def _matches(ev, text, cid):
 
 
 def send(text, timeout=DEFAULT_TIMEOUT, key=None):
-    """Publish one command and wait for the injector's answer.
+    """
+    Publish one command and wait for the injector's answer.
 
     :param text: the JSON command (an id is added, see :func:`with_id`).
     :param timeout: seconds to wait for the injector's subscription, and again for the answer.
@@ -320,7 +342,7 @@ def _run(args):
 
 
 def print_schedule(ev):
-    """The answer to ``list`` as a table: agent, channel, in force / scheduled, fault."""
+    """Print the answer to ``list`` as a table: agent, channel, in force / scheduled, fault."""
     print(f"fault injector schedule at scenario time t = {ev.get('t', 0.0):.3f} s")
     for agent, entry in sorted(ev['schedule'].items(), key=lambda kv: int(kv[0])):
         print(f"follower {agent} (fault set #{entry['seq']}):")

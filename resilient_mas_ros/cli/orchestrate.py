@@ -1,4 +1,19 @@
-"""Start a whole scenario as separate processes (scripts/run_scenario.sh is the front end).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Start a whole scenario as separate processes (scripts/run_scenario.sh is the front end).
 
 Every agent is started through its own per-agent script in scripts/ (exactly one process
 each), in one private ROS domain with loopback-only discovery. Waits for the run, stops the
@@ -25,12 +40,12 @@ import tempfile
 import time
 from typing import NamedTuple
 
+from .simulate import print_table
 from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
 from ..recording.analysis import load_run, plot, print_progress, print_report, report
-from .simulate import print_table
 
 
 def _scripts_dir():
@@ -50,7 +65,7 @@ SCRIPTS = _scripts_dir()
 
 
 def positive_float(text):
-    """argparse type: a finite number > 0 (``--rate abc``, ``--rate 0`` get a clear error)."""
+    """``argparse`` type: a finite number > 0 (``--rate abc``, ``--rate 0`` get a clear error)."""
     try:
         v = float(text)
     except ValueError:
@@ -61,8 +76,11 @@ def positive_float(text):
 
 
 class Outage(NamedTuple):
-    """``--outage follower_I@T:D``: follower ``agent`` down from run time ``at`` for
-    ``length`` seconds."""
+    """
+    ``--outage follower_I@T:D``.
+
+    Follower ``agent`` down from run time ``at`` for ``length`` seconds.
+    """
 
     agent: int
     at: float
@@ -159,7 +177,8 @@ def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
 
 
 def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random):
-    """The domain for this run: ``requested`` if free, else a free random one in 1..200.
+    """
+    Return the domain for this run: ``requested`` if free, else a free random one in 1..200.
 
     :raises RuntimeError: the requested domain is busy, or no free one was found.
     """
@@ -220,8 +239,12 @@ class Run:
         return a
 
     def run_command(self):
-        """The whole run's command line and this run's protocol, as a YAML-quoted parameter
-        value (ROS parses -p values as YAML: a bare '#' or ': ' would cut or reshape it)."""
+        """
+        Return the run's command line as a YAML-quoted parameter value.
+
+        Return the whole run's command line and this run's protocol, as a YAML-quoted parameter
+        value (ROS parses -p values as YAML: a bare '#' or ': ' would cut or reshape it).
+        """
         text = shlex.join(['scripts/run_scenario.sh'] + list(self.args.argv))
         text += f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
         return "'" + text.replace("'", "''") + "'"
@@ -319,7 +342,8 @@ class Run:
                       '-p', 'clients:=[' + ', '.join(f"'{c}'" for c in clients) + ']'])
 
     def wait(self, timeout):
-        """Wait for leader, followers and monitor; returns {name: exit code}.
+        """
+        Wait for leader, followers and monitor; returns {name: exit code}.
 
         The long-lived helpers (injector, recorder) must outlive the run: one that exits
         early is a failure of the run too (a recorder that died of a full disk, say), and its
@@ -345,7 +369,8 @@ class Run:
         return {n: self.procs[n][0].poll() for n in run_nodes}
 
     def stop(self):
-        """SIGINT everything still running (the recorder finalizes its file), then wait.
+        """
+        SIGINT everything still running (the recorder finalizes its file), then wait.
 
         Runs to the end even if another stop signal arrives meanwhile (they are held off), so
         no child is ever left behind.
@@ -379,7 +404,11 @@ class Run:
         return '\n'.join('    ' + ln for ln in lines[-n:])
 
     def cause(self, name):
-        """The most telling line of a failed process's log (an error line, else the last)."""
+        """
+        Return the most telling line of a failed process's log.
+
+        An error line, else the last.
+        """
         try:
             lines = [ln.strip() for ln in (self.out / 'logs' / f'{name}.log').read_text(
                 errors='replace').splitlines() if ln.strip()]

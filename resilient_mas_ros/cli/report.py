@@ -1,3 +1,17 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``resilient-mas report``: index statistics, faults and estimates of recordings (MCAP)."""
 import json
 import sys
@@ -17,7 +31,11 @@ def register(sub):
 
 
 def load_runs(files):
-    """The recordings as RunSeries; warns about incomplete ones, one-line errors for bad files."""
+    """
+    Return the recordings as RunSeries.
+
+    Warns about incomplete ones, one-line errors for bad files.
+    """
     runs = []
     for f in files:
         try:

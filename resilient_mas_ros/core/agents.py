@@ -1,4 +1,19 @@
-"""Leader and follower agents: plant + faults + protocol of one agent, no communication.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Leader and follower agents: plant + faults + protocol of one agent, no communication.
 
 The in-process simulator and the ROS nodes both drive these classes, so the two give the same
 numbers. One step k of follower i, at scenario time ``t_k = k dt``:
@@ -10,7 +25,7 @@ numbers. One step k of follower i, at scenario time ``t_k = k dt``:
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Mapping, Optional, Sequence, Tuple
+from typing import Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 
@@ -33,7 +48,7 @@ class LeaderAgent:
 
     @property
     def x(self) -> np.ndarray:
-        """Current leader state (n,)."""
+        """Return the current leader state (n,)."""
         return self._plant.x
 
     @property
@@ -67,7 +82,8 @@ class FollowerAgent:
         self.delta_s = np.zeros(p.n)
 
     def set_faults(self, sensor: Sequence[dict], actuator: Sequence[dict]) -> None:
-        """Hold exactly these fault specs (dicts as ``Fault.to_dict``) on the two channels.
+        """
+        Hold exactly these fault specs (dicts as ``Fault.to_dict``) on the two channels.
 
         Every spec goes through :func:`make_fault` once; both channels are validated before
         either changes (a bad set raises FaultSpecError and leaves the faults as they were).
@@ -87,7 +103,7 @@ class FollowerAgent:
         return self.xbar
 
     def shared(self) -> np.ndarray:
-        """The protocol's shared vector at the current step (n,)."""
+        """Return the protocol's shared vector at the current step (n,)."""
         return self.protocol.shared(self.xbar)
 
     def advance(self, k: int, neighbors: Mapping[int, np.ndarray],

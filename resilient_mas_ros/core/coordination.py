@@ -1,4 +1,19 @@
-"""Validation of the coordination messages (start, ready, lockstep progress), free of ROS.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Validation of the coordination messages (start, ready, lockstep progress), free of ROS.
 
 Anyone on the ROS domain can publish on the coordination topics, so every node checks what it
 reads the way the fault injector checks commands: a message that is malformed or implausible
@@ -24,7 +39,8 @@ MAX_START_AHEAD_NS = 120 * 10**9
 
 @dataclass(frozen=True)
 class Expected:
-    """What this reader's own configuration says a run looks like.
+    """
+    What this reader's own configuration says a run looks like.
 
     ``protocol`` None: any protocol (the monitor and injector follow the leader's).
     """
@@ -37,7 +53,7 @@ class Expected:
 
 
 def decode_object(text: str, what: str) -> dict:
-    """The JSON object in ``text``; :class:`CoordinationError` (one line) otherwise."""
+    """Return the JSON object in ``text``; :class:`CoordinationError` (one line) otherwise."""
     if not isinstance(text, str):
         raise CoordinationError(f'{what}: not text')
     if len(text) > MAX_MESSAGE_BYTES:
@@ -65,7 +81,8 @@ def _same(d, key, want, what):
 
 
 def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
-    """Check a ``/mas/start`` message against the reader's own run; returns the dict.
+    """
+    Check a ``/mas/start`` message against the reader's own run; returns the dict.
 
     :param now_ns: the reader's clock now (ROS time; sim time when used), integer ns.
     :raises CoordinationError: malformed or implausible, with the reason.
@@ -94,7 +111,8 @@ def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
 
 
 def validate_ready(text: str, agent: int, expected: Expected) -> dict:
-    """Check follower ``agent``'s ``ready`` announcement; returns the dict.
+    """
+    Check follower ``agent``'s ``ready`` announcement; returns the dict.
 
     A ready that names another agent or another step is rejected here; whether its protocol
     matches is for the reader to judge (a real mismatch is a configuration error, reported).
@@ -117,7 +135,8 @@ def validate_ready(text: str, agent: int, expected: Expected) -> dict:
 
 
 def validate_progress(step: Any, last: int, window: int, steps: int, who: str) -> int:
-    """Check a lockstep progress report: ``step`` done by ``who``; returns it.
+    """
+    Check a lockstep progress report: ``step`` done by ``who``; returns it.
 
     A client can neither go back nor be past the window the leader granted (it may not compute
     beyond it) nor past the run's last step; such a report is spoofed or stale.

@@ -1,4 +1,19 @@
-"""Offline gain design (paper sections 2-4; docs/method.md sections 2 and 6).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Offline gain design (paper sections 2-4; docs/method.md sections 2 and 6).
 
 All agents use identical gains:
 
@@ -18,10 +33,9 @@ import json
 import math
 import os
 from pathlib import Path
-import warnings
 import time
-
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Mapping, Optional, Tuple, TYPE_CHECKING, Union
+import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,7 +69,8 @@ def _rel_residual(R, *scale):
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
              R: np.ndarray) -> Tuple[np.ndarray, np.ndarray, float]:
-    """Solve the control ARE (12); return ``(K, P, relative_residual)``.
+    """
+    Solve the control ARE (12); return ``(K, P, relative_residual)``.
 
     ``K`` has shape (m, n), ``P`` shape (n, n).
     """
@@ -84,7 +99,8 @@ def observer_gain(A: np.ndarray, Q_o: np.ndarray,
 
 
 def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, tol: float = 1e-9) -> float:
-    """H-infinity norm of ``C (sI - A)^-1 B`` for Hurwitz ``A`` (Hamiltonian bisection).
+    """
+    H-infinity norm of ``C (sI - A)^-1 B`` for Hurwitz ``A`` (Hamiltonian bisection).
 
     The norm is < g iff ``[[A, B B^T / g^2], [-C^T C, -A^T]]`` has no imaginary-axis
     eigenvalue (Boyd, Balakrishnan & Kabamba 1989).
@@ -134,7 +150,8 @@ def closed_loop_f1(A: np.ndarray, F1: np.ndarray, F2: np.ndarray) -> np.ndarray:
 
 @dataclass
 class HinfCertificate:
-    """Evidence that ``Kbar = [F2; -F1]`` solves Lemma 1.
+    """
+    Evidence that ``Kbar = [F2; -F1]`` solves Lemma 1.
 
     Attributes
     ----------
@@ -156,6 +173,7 @@ class HinfCertificate:
         solution of the bounded-real Riccati equation, which is what bounds the L2 gain.
     reasons : list of str
         Why certification failed (empty when certified).
+
     """
 
     certified: bool
@@ -175,7 +193,8 @@ class HinfCertificate:
 
 def certify_sof(A: np.ndarray, F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray,
                 margin: float = 0.01) -> HinfCertificate:
-    """Certify the SOF gains ``(F1, F2)`` through Lemma 1; never raises for a bad gain.
+    """
+    Certify the SOF gains ``(F1, F2)`` through Lemma 1; never raises for a bad gain.
 
     With ``A_cl`` Hurwitz and ``gamma > ||G||_inf``, the stabilizing solution ``P`` of the
     closed-loop bounded-real Riccati equation
@@ -232,7 +251,8 @@ def _require_nonsingular(A):
 
 def pole_placement_start(A: np.ndarray, omega: float,
                          zeta: float) -> Tuple[np.ndarray, np.ndarray]:
-    """Certified-start SOF gains ``F2 = A + 2 zeta omega I``, ``F1 = omega^2 A^-1``.
+    """
+    Certified-start SOF gains ``F2 = A + 2 zeta omega I``, ``F1 = omega^2 A^-1``.
 
     Each direction of A_F1 then behaves as ``s^2 + 2 zeta omega s + omega^2``
     (docs/method.md section 2).
@@ -248,7 +268,8 @@ def lemma1_iteration(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, gamma: f
                      M0: np.ndarray,
                      max_iter: int = 200, tol: float = 1e-10,
                      deadline: Any = None) -> Tuple[np.ndarray, np.ndarray, int, bool]:
-    """The textbook Lemma 1 iteration (Gadewadikar, Lewis & Abu-Khalaf 2006).
+    """
+    Return the textbook Lemma 1 iteration (Gadewadikar, Lewis & Abu-Khalaf 2006).
 
     Repeats: solve the ARE of (21) for P given M; ``Kbar C = R^-1 (B^T P + M)`` projected on the
     output; ``M = R Kbar C - B^T P``. Returns ``(F1, F2, iterations, converged)``; the caller
@@ -293,7 +314,8 @@ def gamma_min(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, F1: np.ndarray,
               F2: np.ndarray, maxiter: int = 4000,
               progress: Optional[Callable[[int, float], None]] = None,
               deadline: Any = None) -> Tuple[np.ndarray, np.ndarray]:
-    """Minimize the certified L2 gain over ``Kbar`` from a stabilizing start (Nelder-Mead).
+    """
+    Minimize the certified L2 gain over ``Kbar`` from a stabilizing start (Nelder-Mead).
 
     Deterministic for a given start. ``progress(k, gamma)`` is called per iteration if given.
     ``deadline``: ``(monotonic time, budget s)``; past it a :class:`DesignError` is raised (never
@@ -331,7 +353,8 @@ def hinf_design(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, method: str =
                 progress: Optional[Callable[[int, float], None]] = None,
                 time_budget: Optional[float] = None
                 ) -> Tuple[np.ndarray, np.ndarray, HinfCertificate, dict]:
-    """Design and certify H-infinity SOF gains; raise :class:`DesignError` if uncertifiable.
+    """
+    Design and certify H-infinity SOF gains; raise :class:`DesignError` if uncertifiable.
 
     Returns ``(F1, F2, certificate, info)``. A solver failure (scipy's Riccati or Schur
     reordering) is a :class:`DesignError` too, and so is a search past ``time_budget`` seconds.
@@ -533,7 +556,8 @@ def default_cache_dir() -> Path:
 def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hinf: bool = False,
                    progress: Optional[Callable[[int, float], None]] = None,
                    cache_dir: Optional[PathLike] = None) -> Design:
-    """Design every gain for ``plant`` on ``graph``; deterministic.
+    """
+    Design every gain for ``plant`` on ``graph``; deterministic.
 
     The H-infinity part is attempted always; if it fails, ``hinf_error`` says why and
     ``need_hinf=True`` turns that into a :class:`DesignError`. Expensive H-infinity methods
@@ -589,7 +613,8 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
 
 
 def gains_file_path(settings: DesignSettings) -> Path:
-    """Where ``settings.gains_file`` lives; refuses a missing one outside the scenario's folder.
+    """
+    Where ``settings.gains_file`` lives; refuses a missing one outside the scenario's folder.
 
     A relative path is resolved against the scenario's folder (``settings.gains_dir``). An
     existing file is read wherever it is; a missing one is written only inside that folder, so
@@ -608,7 +633,7 @@ def gains_file_path(settings: DesignSettings) -> Path:
 
 
 def _verify_loaded(d, path, K, F_o, P_s, A, settings):
-    """A loaded design must match the cheap parts recomputed here and re-certify."""
+    """Check that a loaded design matches the cheap parts recomputed here and re-certify."""
     for name, ref in (('K', K), ('F_o', F_o), ('P_s', P_s)):
         got = getattr(d, name)
         if got is None or got.shape != ref.shape or \
@@ -625,8 +650,11 @@ def _verify_loaded(d, path, K, F_o, P_s, A, settings):
 def design_for(scenario: Scenario, protocol: Optional[str] = None,
                progress: Optional[Callable[[int, float], None]] = None,
                design_file: Optional[PathLike] = None) -> Design:
-    """The design a run of ``scenario`` needs (H-infinity gains required when the protocol
-    uses them, as its registry entry says).
+    """
+    Return the design a run of ``scenario`` needs.
+
+    Return the design a run of ``scenario`` needs (H-infinity gains required when the protocol uses
+    them, as its registry entry says).
 
     With ``design_file`` (the one design of a run, written by the process that started it) the
     design is loaded and checked (:func:`load_run_design`) instead of computed again.
@@ -639,7 +667,8 @@ def design_for(scenario: Scenario, protocol: Optional[str] = None,
 
 
 def load_run_design(path: PathLike, scenario: Scenario, protocol: Optional[str] = None) -> Design:
-    """Load the design handed to this process and check it belongs to ``scenario``.
+    """
+    Load the design handed to this process and check it belongs to ``scenario``.
 
     The checks: its fingerprint equals the one of the scenario's design settings (plant,
     coupling bound of the graph, every weight and option), the cheap gains (K, F_o, P_s) match
@@ -662,12 +691,13 @@ def load_run_design(path: PathLike, scenario: Scenario, protocol: Optional[str] 
 
 
 def _is_design_dict(obj):
-    """True for the JSON of a design this project wrote (the keys every design has)."""
+    """Return True for the JSON of a design this project wrote (the keys every design has)."""
     return isinstance(obj, dict) and {'K', 'c_min', 'fingerprint'} <= obj.keys()
 
 
 def save_design(design: Design, path: PathLike) -> None:
-    """Write a design as JSON, atomically, never replacing anything but an earlier design.
+    """
+    Write a design as JSON, atomically, never replacing anything but an earlier design.
 
     The folder must exist; see :mod:`resilient_mas_ros.core.safe_files` for the rules.
     :raises UnsafePathError: ``path`` is a device, FIFO, directory, symlink or foreign file.

@@ -1,4 +1,19 @@
-"""Sampled-data discretizations of a protocol ``z' = Az z + Bw w`` over one step ``dt``.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Sampled-data discretizations of a protocol ``z' = Az z + Bw w`` over one step ``dt``.
 
 Within a step the distributed system holds what it received at the step's start: the own
 measurement ``xbar[k]``, the neighbor sum ``nu[k]`` and the leader sample ``x_0[k]``
@@ -49,13 +64,15 @@ def check_scheme(scheme: str, key: str = 'simulation.discretization') -> str:
 
 def discretize(scheme: str, Az: np.ndarray, Bw: np.ndarray, Am: np.ndarray, A: np.ndarray,
                dt: float) -> Tuple[np.ndarray, np.ndarray]:
-    """``(Phi, Gamma)`` of ``z' = Az z + Bw w`` over ``dt`` under ``scheme``.
+    """
+    ``(Phi, Gamma)`` of ``z' = Az z + Bw w`` over ``dt`` under ``scheme``.
 
     Parameters
     ----------
     Az : (nz, nz)       Bw : (nz, 3 n)       continuous protocol matrices
     Am : (nz, nz)       internal model (used by ``innovation_hold``)
     A : (n, n)          plant matrix (used by ``predictor``)
+
     """
     check_scheme(scheme, 'discretization')
     Az, Bw, Am = (np.asarray(M, dtype=float) for M in (Az, Bw, Am))

@@ -1,4 +1,19 @@
-"""Signed fault commands and fault sets: HMAC-SHA256 over canonical JSON (no ROS here).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Signed fault commands and fault sets: HMAC-SHA256 over canonical JSON (no ROS here).
 
 With a shared key every fault command, and every fault set the injector publishes, carries::
 
@@ -47,7 +62,8 @@ class KeyFileError(ResilientMasError, ValueError):
 
 
 def canonical_json(obj: Any) -> str:
-    """The canonical JSON text of ``obj``: sorted keys, compact, UTF-8, finite numbers only.
+    """
+    Return the canonical JSON text of ``obj``: sorted keys, compact, UTF-8, finite numbers only.
 
     :raises ValueError: on NaN/Infinity or values JSON cannot hold.
     """
@@ -65,7 +81,8 @@ def _mac(key: bytes, obj: dict) -> str:
 
 def sign(obj: dict, key: bytes, ts: Optional[float] = None,
          nonce: Optional[str] = None) -> dict:
-    """A copy of the JSON object ``obj`` with an ``auth`` block (see the module doc).
+    """
+    Return a copy of the JSON object ``obj`` with an ``auth`` block (see the module doc).
 
     :param obj: a JSON-ready dict (its own ``auth``, if any, is replaced).
     :param key: the shared key (bytes).
@@ -82,7 +99,8 @@ def sign(obj: dict, key: bytes, ts: Optional[float] = None,
 
 
 def check_signature(obj: Any, key: bytes) -> Tuple[float, str]:
-    """Check the ``auth`` block of ``obj``; returns ``(ts, nonce)``.
+    """
+    Check the ``auth`` block of ``obj``; returns ``(ts, nonce)``.
 
     :raises AuthError: unsigned, malformed auth block, or a signature that does not match.
     """
@@ -114,7 +132,8 @@ def strip_auth(obj: dict) -> dict:
 
 
 class CommandVerifier:
-    """Verifies signed commands: signature, timestamp window and single use of nonces.
+    """
+    Verifies signed commands: signature, timestamp window and single use of nonces.
 
     :param key: shared key (bytes).
     :param window: seconds a timestamp may differ from ``clock()``.
@@ -130,7 +149,8 @@ class CommandVerifier:
         self._arrivals: Deque[Tuple[float, str]] = deque()   # ... (arrival, nonce), oldest first
 
     def verify(self, obj: dict) -> dict:
-        """Check one decoded command; returns it without its ``auth`` block.
+        """
+        Check one decoded command; returns it without its ``auth`` block.
 
         :raises AuthError: with the reason only (unsigned, bad signature, stale, replayed).
         """
@@ -158,7 +178,8 @@ class CommandVerifier:
 
 
 class FaultSetVerifier:
-    """The follower's check of fault sets: signed, for this agent, newer than the last.
+    """
+    The follower's check of fault sets: signed, for this agent, newer than the last.
 
     :param key: shared key (bytes).
     :param agent: this follower's id.
@@ -169,7 +190,8 @@ class FaultSetVerifier:
         self.last: Optional[Tuple[float, int]] = None     # (ts, seq) of the last accepted set
 
     def verify(self, obj: dict) -> dict:
-        """Check one decoded fault set; returns it without ``auth``.
+        """
+        Check one decoded fault set; returns it without ``auth``.
 
         :raises AuthError: unsigned, bad signature, another agent's set, or not newer.
         """
@@ -188,7 +210,8 @@ class FaultSetVerifier:
 
 
 def load_key(path: Union[str, 'os.PathLike[str]']) -> bytes:
-    """The key in file ``path`` (bytes of its stripped text).
+    """
+    Return the key in file ``path`` (bytes of its stripped text).
 
     :raises KeyFileError: missing/unreadable file, readable by group or others, or shorter
         than :data:`MIN_KEY_BYTES`.
@@ -217,7 +240,8 @@ def load_key(path: Union[str, 'os.PathLike[str]']) -> bytes:
 
 
 def generate_key_file(path: Union[str, 'os.PathLike[str]']) -> bytes:
-    """Write a new random key (64 hex digits) to ``path``, mode 0600; refuses to overwrite.
+    """
+    Write a new random key (64 hex digits) to ``path``, mode 0600; refuses to overwrite.
 
     :returns: the key (bytes).
     :raises KeyFileError: when the file exists or cannot be created.

@@ -1,4 +1,19 @@
-"""Live fault-injection commands and the injector's book of faults in force (no ROS here).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Live fault-injection commands and the injector's book of faults in force (no ROS here).
 
 The fault injector receives JSON commands (``std_msgs/String``, so they work from
 ``ros2 topic pub``), validates them with :func:`parse_command` and applies them to a
@@ -58,8 +73,7 @@ from itertools import accumulate
 import json
 import math
 import re
-
-from typing import Any, Dict, Iterable, List, Optional, TYPE_CHECKING, Tuple, Union
+from typing import Any, Dict, Iterable, List, Optional, Tuple, TYPE_CHECKING, Union
 
 from .errors import ResilientMasError
 from .fault_auth import AUTH_KEY, AuthError
@@ -94,7 +108,8 @@ class UnauthorizedCommand(CommandError):
 
 @dataclass(frozen=True)
 class SetCommand:
-    """A validated ``set`` command.
+    """
+    A validated ``set`` command.
 
     Attributes
     ----------
@@ -107,6 +122,7 @@ class SetCommand:
         resolved to an absolute scenario time in s).
     id : str or None
         The client's correlation id.
+
     """
 
     agent: int
@@ -115,7 +131,7 @@ class SetCommand:
     id: Optional[str] = None
 
     def to_dict(self) -> dict:
-        """The normalized command as a JSON-ready dict (what the events report)."""
+        """Return the normalized command as a JSON-ready dict (what the events report)."""
         d = {'command': 'set', 'agent': self.agent, 'channel': self.channel}
         d.update(copy.deepcopy(self.spec))
         if self.id is not None:
@@ -132,7 +148,8 @@ class SetCommand:
 
 @dataclass(frozen=True)
 class ClearCommand:
-    """A validated ``clear`` command.
+    """
+    A validated ``clear`` command.
 
     Attributes
     ----------
@@ -142,6 +159,7 @@ class ClearCommand:
         ``'sensor'``, ``'actuator'``, or None for both.
     id : str or None
         The client's correlation id.
+
     """
 
     agent: Union[int, str] = 'all'
@@ -149,7 +167,7 @@ class ClearCommand:
     id: Optional[str] = None
 
     def to_dict(self) -> dict:
-        """The normalized command as a JSON-ready dict (what the events report)."""
+        """Return the normalized command as a JSON-ready dict (what the events report)."""
         d = {'command': 'clear', 'agent': self.agent,
              'channel': 'all' if self.channel is None else self.channel}
         if self.id is not None:
@@ -170,7 +188,7 @@ class ListCommand:
     id: Optional[str] = None
 
     def to_dict(self) -> dict:
-        """The normalized command as a JSON-ready dict."""
+        """Return the normalized command as a JSON-ready dict."""
         d = {'command': 'list'}
         if self.id is not None:
             d['id'] = self.id
@@ -209,7 +227,8 @@ def _bounded_int(text):
 
 
 def decode_json(text: Union[str, bytes, bytearray]) -> Any:
-    """Parse command text strictly: no NaN/Infinity, no numbers beyond the float range.
+    """
+    Parse command text strictly: no NaN/Infinity, no numbers beyond the float range.
 
     Parameters
     ----------
@@ -225,6 +244,7 @@ def decode_json(text: Union[str, bytes, bytearray]) -> Any:
     ------
     CommandError
         With a reason naming what is wrong (empty, too long, syntax position, ...).
+
     """
     if isinstance(text, (bytes, bytearray, memoryview)):
         if len(text) > MAX_COMMAND_BYTES:
@@ -340,7 +360,8 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
                   verifier: Optional['CommandVerifier'] = None,
                   value_limit: Optional[float] = None
                   ) -> Union['SetCommand', 'ClearCommand', 'ListCommand']:
-    """Validate one fault command.
+    """
+    Validate one fault command.
 
     Parameters
     ----------
@@ -367,6 +388,7 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
     ------
     CommandError
         With a human-readable reason.
+
     """
     obj = decode_json(text)
     if not isinstance(obj, dict):
@@ -391,7 +413,7 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
 
 
 def command_id(text: Union[str, bytes]) -> Optional[str]:
-    """The ``id`` of a command text if it has a valid one, else None (never raises)."""
+    """Return the ``id`` of a command text if it has a valid one, else None (never raises)."""
     try:
         obj = decode_json(text)
         return _command_id(obj) if isinstance(obj, dict) else None
@@ -418,7 +440,8 @@ def _json_type(v):
 
 
 class FaultBook:
-    """The faults in force, per follower and channel, as JSON-ready spec dicts.
+    """
+    The faults in force, per follower and channel, as JSON-ready spec dicts.
 
     Parameters
     ----------
@@ -426,6 +449,7 @@ class FaultBook:
         N; agents are 1..N.
     scheduled : iterable of FaultEntry, optional
         The scenario's scheduled faults (``Scenario.faults``), in file order.
+
     """
 
     def __init__(self, num_followers: int, scheduled: Iterable[Any] = ()) -> None:
@@ -459,7 +483,7 @@ class FaultBook:
         self._faults[key] = replace_or_add(self._faults[key], spec, lambda s: s['components'])
 
     def _schedule(self, agent: int, channel: str, spec: dict, now: float) -> None:
-        """A live ``set``: the fault it replaces stays until the new onset, then ends."""
+        """Schedule a live ``set``: the fault it replaces stays until the new onset, then ends."""
         spec = copy.deepcopy(spec)
         comps, onset = set(spec['components']), spec['onset']
         kept = []
@@ -479,8 +503,10 @@ class FaultBook:
 
     def apply(self, command: Union['SetCommand', 'ClearCommand', 'ListCommand'],
               now: float = 0.0) -> List[int]:
-        """Apply a parsed command at scenario time ``now``; returns the sorted ids of the
-        agents whose set changed.
+        """
+        Apply a parsed command at scenario time ``now``.
+
+        Returns the sorted ids of the agents whose set changed.
 
         A ``set`` replaces the fault on the same components from its onset on (a future
         onset leaves the present fault in force until then); faults that are over by ``now``
@@ -506,7 +532,8 @@ class FaultBook:
         return agents
 
     def schedule(self, now: float) -> Dict[int, dict]:
-        """Per agent and channel, the faults in force at ``now`` and those scheduled later.
+        """
+        Per agent and channel, the faults in force at ``now`` and those scheduled later.
 
         Returns ``{agent: {'seq': int, 'in_force': {channel: [spec]},
         'scheduled': {channel: [spec]}}}`` (faults already over are left out).
@@ -527,7 +554,7 @@ class FaultBook:
         return copy.deepcopy(self._faults[(agent, channel)])
 
     def seq(self, agent: int) -> int:
-        """Number of changes of ``agent``'s fault set so far (0 = scheduled faults only)."""
+        """Return number of changes of ``agent``'s fault set so far (0 = scheduled faults only)."""
         return self._seq[agent]
 
     def fault_set(self, agent: int) -> dict:
@@ -539,7 +566,8 @@ class FaultBook:
 
 
 class RunClock:
-    """Scenario time as the injector sees it, from the start signal and the leader's stamps.
+    """
+    Scenario time as the injector sees it, from the start signal and the leader's stamps.
 
     ``now = (latest leader stamp - start_ns) / 1e9``, 0.0 before the run starts (no start
     signal, or no leader sample of this run yet). Stamps are integer nanoseconds. A start
@@ -552,12 +580,14 @@ class RunClock:
         self._stamp_ns: Optional[int] = None
 
     def on_start(self, text: str) -> None:
-        """Take a start signal (JSON object with integer ``start_ns`` and ``dt_ns``).
+        """
+        Take a start signal (JSON object with integer ``start_ns`` and ``dt_ns``).
 
         Raises
         ------
         ValueError
             When the text is not such a JSON object.
+
         """
         obj = json.loads(text)
         if not isinstance(obj, dict):

@@ -1,4 +1,19 @@
-"""Sensor and actuator fault profiles (paper eqs. 3, 4).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Sensor and actuator fault profiles (paper eqs. 3, 4).
 
 A channel signal ``y`` (the true state x_i for the sensor channel, the commanded input u_i for
 the actuator channel) reaches its destination as ``y + delta(t, y)``. Each :class:`Fault`
@@ -62,7 +77,8 @@ class FaultSpecError(ResilientMasError, ValueError):
 
 @dataclass
 class Fault:
-    """One fault on one channel of one agent.
+    """
+    One fault on one channel of one agent.
 
     Attributes
     ----------
@@ -73,6 +89,7 @@ class Fault:
         Profile parameters (vector-valued ones as float arrays of len(components)).
     onset : float
     duration : float or None
+
     """
 
     profile: str
@@ -98,7 +115,7 @@ class Fault:
 
     @property
     def time_only(self) -> bool:
-        """True when the contribution depends on t alone (not on the signal, no state)."""
+        """Return True when the contribution depends on t alone (not on the signal, no state)."""
         return self.profile in ('bias', 'step', 'ramp', 'sinusoid', 'samples')
 
     def dense(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -109,7 +126,7 @@ class Fault:
         return self._sel @ v
 
     def active(self, t: float) -> bool:
-        """True when ``t`` lies in ``[onset, onset + duration)``."""
+        """Return True when ``t`` lies in ``[onset, onset + duration)``."""
         return self.onset - 1e-12 <= t < self.end - 1e-12
 
     def value(self, t: float, y: np.ndarray) -> Any:
@@ -146,7 +163,8 @@ class Fault:
         raise AssertionError(prof)
 
     def dense_series(self, t: ArrayLike) -> np.ndarray:
-        """Contribution on the whole channel vector at every time of ``t`` (shape (T,)).
+        """
+        Contribution on the whole channel vector at every time of ``t`` (shape (T,)).
 
         Only for :attr:`time_only` faults; returns (T, dim), zero outside the active window,
         with the same float operations as :meth:`dense` at each time (``sin`` from numpy).
@@ -185,7 +203,7 @@ class Fault:
         return out
 
     def to_dict(self) -> dict:
-        """The specification as a plain dict (inverse of :func:`make_fault`)."""
+        """Return the specification as a plain dict (inverse of :func:`make_fault`)."""
         d = {'profile': self.profile, 'components': list(self.components),
              'onset': self.onset, 'duration': self.duration}
         for k, v in self.params.items():
@@ -216,7 +234,8 @@ def _num(name, v, where, limit=TIME_LIMIT):
 
 def make_fault(spec: Any, dim: int, where: str = '',
                value_limit: Optional[float] = None) -> Fault:
-    """Validate a fault dict and build a :class:`Fault`.
+    """
+    Validate a fault dict and build a :class:`Fault`.
 
     ``spec`` keys: ``profile``, ``components`` (list of 0-based ints, or 'all'; default all),
     ``onset`` (default 0), ``duration`` (default None) and the profile's parameters.
@@ -320,7 +339,8 @@ def _samples_param(k: str, v: Any, ncomp: int, where: str, limit: float) -> np.n
 
 
 def agent_noise_seed(seed: int, agent: int) -> int:
-    """The seed of agent ``agent``'s own noise stream, derived from the entry's ``seed``.
+    """
+    Return the seed of agent ``agent``'s own noise stream, derived from the entry's ``seed``.
 
     ``numpy.random.SeedSequence([seed, agent])``: distinct, independent streams per agent,
     identical in every process that reads the same scenario.
@@ -329,7 +349,8 @@ def agent_noise_seed(seed: int, agent: int) -> int:
 
 
 def resolve_components(v: Any, names: Sequence[str], none_is_all: bool = False) -> Any:
-    """Component names to 0-based indices: one name or index, a list of them, or ``'all'``.
+    """
+    Component names to 0-based indices: one name or index, a list of them, or ``'all'``.
 
     ``'all'`` (and None when ``none_is_all``) stays ``'all'``; indices pass through unchecked
     (their range is :func:`make_fault`'s to check). Raises FaultSpecError for anything else or
@@ -356,9 +377,13 @@ def resolve_components(v: Any, names: Sequence[str], none_is_all: bool = False) 
 def replace_or_add(faults: Sequence[Any], new: Any,
                    components: Callable[[Any], Iterable[int]] = lambda f: f.components
                    ) -> List[Any]:
-    """The rule of ``set``: ``faults`` without those on the same component set as ``new``, then
-    ``new``. ``components(f)`` gives a fault's components (Fault objects by default; pass
-    ``lambda s: s['components']`` for spec dicts)."""
+    """
+    Return the rule of ``set``.
+
+    ``faults`` without those on the same component set as ``new``, then ``new``. ``components(f)``
+    gives a fault's components (Fault objects by default; pass ``lambda s: s['components']`` for
+    spec dicts).
+    """
     comps = set(components(new))
     return [f for f in faults if set(components(f)) != comps] + [new]
 
@@ -369,7 +394,8 @@ def json_key(spec: Mapping[str, Any]) -> str:
 
 
 class FaultChannel:
-    """All faults of one channel of one agent; ``apply`` returns ``(y + delta, delta)``.
+    """
+    All faults of one channel of one agent; ``apply`` returns ``(y + delta, delta)``.
 
     ``set`` adds a fault or replaces the one on the same components; ``clear`` removes all.
     """
@@ -389,7 +415,8 @@ class FaultChannel:
         self.faults = []
 
     def replace_all(self, specs: Iterable[Mapping[str, Any]]) -> None:
-        """Make the channel hold exactly ``specs`` (validated dicts as ``Fault.to_dict``).
+        """
+        Make the channel hold exactly ``specs`` (validated dicts as ``Fault.to_dict``).
 
         A fault whose spec is unchanged keeps its object, so its state (the value a ``stuck``
         fault holds, a ``noise`` generator) survives an update of the set.
@@ -397,14 +424,17 @@ class FaultChannel:
         self.replace_faults([make_fault(spec, self.dim) for spec in specs])
 
     def replace_faults(self, faults: Iterable[Fault]) -> None:
-        """Make the channel hold exactly ``faults`` (built :class:`Fault` objects); an unchanged
-        fault keeps its old object and state, as in :meth:`replace_all`."""
+        """
+        Make the channel hold exactly ``faults`` (built :class:`Fault` objects).
+
+        An unchanged fault keeps its old object and state, as in :meth:`replace_all`.
+        """
         old = {json_key(f.to_dict()): f for f in self.faults}
         self.faults = [old.get(json_key(f.to_dict()), f) for f in faults]
 
     @property
     def time_only(self) -> bool:
-        """True when every fault of the channel depends on t alone."""
+        """Return True when every fault of the channel depends on t alone."""
         return all(f.time_only for f in self.faults)
 
     def signature(self) -> str:
@@ -412,7 +442,8 @@ class FaultChannel:
         return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
 
     def delta_series(self, t: ArrayLike) -> np.ndarray:
-        """``delta`` at every time of ``t`` (shape (T, dim)); only when :attr:`time_only`.
+        """
+        ``delta`` at every time of ``t`` (shape (T, dim)); only when :attr:`time_only`.
 
         Sums the faults in the order :meth:`apply` does, so each row equals apply's delta.
         """

@@ -1,4 +1,19 @@
-"""Directed communication graph with leader pinning (paper section 2, Assumption 1).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Directed communication graph with leader pinning (paper section 2, Assumption 1).
 
 Followers are numbered 1..N (agent ids); the leader is agent 0. ``adjacency[i-1][j-1] = a_ij``
 is the weight with which follower i receives from follower j. ``pinning[i-1] = g_i`` is the
@@ -19,12 +34,16 @@ from .errors import GraphError
 
 @dataclass(frozen=True)
 class Graph:
-    """Validated graph. Build with :func:`make_graph`.
+    """
+    Validated graph.
+
+    Build with :func:`make_graph`.
 
     Attributes
     ----------
     adjacency : ndarray, shape (N, N), a_ij >= 0, zero diagonal
     pinning : ndarray, shape (N,), g_i >= 0
+
     """
 
     adjacency: np.ndarray
@@ -46,7 +65,7 @@ class Graph:
         return np.diag(A.sum(axis=1)) - A
 
     def in_neighbors(self, agent_id: int) -> Dict[int, float]:
-        """Mapping ``j -> a_ij`` over the in-neighbors of follower ``agent_id``."""
+        """Return the mapping ``j -> a_ij`` over the in-neighbors of follower ``agent_id``."""
         row = self.adjacency[agent_id - 1]
         return {int(j) + 1: float(row[j]) for j in np.flatnonzero(row > 0)}
 
@@ -64,18 +83,20 @@ class Graph:
         return float(np.min(np.linalg.eigvals(self.laplacian() + np.diag(self.pinning)).real))
 
     def coupling_bound(self) -> float:
-        """The lower bound (14) on the coupling gain: 1 / (2 min Re lambda(L + G))."""
+        """Return the lower bound (14) on the coupling gain: 1 / (2 min Re lambda(L + G))."""
         return 1.0 / (2.0 * self.min_real_eig())
 
 
 def make_graph(adjacency: ArrayLike, pinning: ArrayLike) -> Graph:
-    """Validate and build a :class:`Graph`.
+    """
+    Validate and build a :class:`Graph`.
 
     Raises
     ------
     GraphError
         On wrong sizes, non-finite or negative weights, self loops, no pinned follower, or when
         the leader is not the root of a spanning tree (some follower cannot be reached).
+
     """
     try:
         A = np.array(adjacency, dtype=float)
@@ -165,7 +186,8 @@ def generate_graph(kind: str, followers: int, seed: int = 0, pinned: Any = (1,),
                    weights: Any = 1.0, pin_weight: float = 1.0, extra_edges: float = 0.0,
                    p: Optional[float] = None, bidirectional: bool = False,
                    columns: Optional[int] = None) -> Graph:
-    """Build a validated :class:`Graph` of a standard structure, reproducibly from ``seed``.
+    """
+    Build a validated :class:`Graph` of a standard structure, reproducibly from ``seed``.
 
     Parameters
     ----------
@@ -190,6 +212,7 @@ def generate_graph(kind: str, followers: int, seed: int = 0, pinned: Any = (1,),
     ------
     GraphError
         One line naming the setting; also when the result is not rooted at the leader.
+
     """
     if kind not in GENERATORS:
         raise GraphError(f'generate must be one of {list(GENERATORS)}, got {kind!r}')

@@ -1,4 +1,19 @@
-"""What the H-infinity certificate bounds, and measuring it (Theorems 2 and 4).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the H-infinity certificate bounds, and measuring it (Theorems 2 and 4).
 
 Per follower, the errors of the paper's eq. (29), ``e_i = xbar_i - xhat_i - delta_hat_i`` (the
 measurable error (22)) and ``delta_tilde_i = delta_s_i - delta_hat_i``, obey
@@ -22,7 +37,7 @@ gamma), its peak frequency and direction; :func:`worst_input` builds that input,
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg import orth, solve_continuous_are
@@ -84,7 +99,8 @@ def _sigma(Acl: np.ndarray, Cz: np.ndarray, Q: np.ndarray, w: float) -> Any:
 
 def channel_gain(A: np.ndarray, B: np.ndarray, F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray,
                  Rbar: np.ndarray, channel: str) -> Dict[str, Any]:
-    """H-infinity norm of a channel per unit of ``|d|``, with its peak frequency and direction.
+    """
+    H-infinity norm of a channel per unit of ``|d|``, with its peak frequency and direction.
 
     Returns a dict: ``norm`` (Hamiltonian bisection), ``peak_frequency`` (rad/s, from a grid
     refined by a bounded scalar search; the singular value there matches ``norm``),
@@ -128,7 +144,8 @@ def tukey_window(t: np.ndarray, length: float, rise: float) -> np.ndarray:
 
 def worst_input(gain: Dict[str, Any], B: np.ndarray, t: np.ndarray, length: float, rise: float,
                 amplitude: float = 0.2) -> Tuple[np.ndarray, np.ndarray]:
-    """Sampled fault signals realizing the channel's worst direction at its peak frequency.
+    """
+    Return sampled fault signals realizing the channel's worst direction at its peak frequency.
 
     ``d(t) = amplitude * window(t) * Re(v e^{j w t})`` in the peak direction ``v``; returns
     ``(delta_s, delta_a)`` sampled at ``t`` (shapes (T, n), (T, m)): ``delta_s`` is the
@@ -158,7 +175,8 @@ def empirical_ratio(t: np.ndarray, xbar: np.ndarray, xhat: np.ndarray, delta_hat
                     delta_s: np.ndarray, delta_a: np.ndarray, B: np.ndarray, Qt: np.ndarray,
                     gamma: Optional[float] = None,
                     P: Optional[np.ndarray] = None) -> Dict[str, Any]:
-    """Measured L2 ratio of a run's own signals; arrays (N, T, n) / (N, T, m), t (T,).
+    """
+    Measured L2 ratio of a run's own signals; arrays (N, T, n) / (N, T, m), t (T,).
 
     ``d`` on each interval [t_k, t_k+1] from the samples: ``(delta_s[k+1] - delta_s[k]) / dt``
     (the sensor fault linear between samples) and ``delta_a[k]`` (held, as the actuator
@@ -208,7 +226,10 @@ def run_signals(res: SimResult, B: np.ndarray) -> Tuple[np.ndarray, np.ndarray, 
 def certify(scenario: Scenario, design: Design, channel: Optional[str] = None,
             length: float = 60.0, rise: float = 10.0, tail: float = 30.0,
             progress: Any = None) -> Dict[str, Any]:
-    """Drive the sampled closed loop (the in-process simulator, every follower) with the
+    """
+    Measure the L2 ratio of the sampled closed loop for ``channel``.
+
+    Drive the sampled closed loop (the in-process simulator, every follower) with the
     worst-direction input of ``channel`` and measure the L2 ratio it achieves.
 
     The protocol is the scenario's (theorem2 or theorem4); the default channel is ``sensor``

@@ -1,4 +1,19 @@
-"""Performance index of the paper (section 5), its statistics and the ratio to the standard run.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Performance index of the paper (section 5), its statistics and the ratio to the standard run.
 
 The one home of: the index formula (:func:`performance_index` for a series,
 :func:`index_sample` for one step, as the live monitor scores it), the "last third" window
@@ -18,7 +33,8 @@ RATIO_KEY = 'index_mean_last_third'
 
 
 def performance_index(x: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> np.ndarray:
-    """``Index(t) = sum_i sum_{c in components} |x_i,c(t) - x_0,c(t)|`` on true states.
+    """
+    ``Index(t) = sum_i sum_{c in components} |x_i,c(t) - x_0,c(t)|`` on true states.
 
     Parameters
     ----------
@@ -31,13 +47,14 @@ def performance_index(x: np.ndarray, x0: np.ndarray, components: Sequence[int]) 
     Returns
     -------
     ndarray (T,)
+
     """
     comps = list(components)
     return np.abs(x[:, :, comps] - x0[None, :, comps]).sum(axis=(0, 2))
 
 
 def index_sample(xs: np.ndarray, x0: np.ndarray, components: Sequence[int]) -> float:
-    """The index at one step: ``xs`` (N, n) follower states, ``x0`` (n,) the leader's."""
+    """Return the index at one step: ``xs`` (N, n) follower states, ``x0`` (n,) the leader's."""
     return _index_of_errors(_errors_sample(xs, x0, components))
 
 
@@ -58,8 +75,12 @@ def last_third(t: ArrayLike) -> np.ndarray:
 
 def ratio_to_standard(proposed: Mapping[str, float], standard: Mapping[str, float],
                       key: str = RATIO_KEY) -> float:
-    """``proposed[key] / standard[key]`` of two statistics dicts (index mean over the last
-    third by default): below 1 means the proposed protocol tracks better."""
+    """
+    Return the ratio of two statistics dicts, proposed to standard.
+
+    ``proposed[key] / standard[key]`` of two statistics dicts (index mean over the last third by
+    default): below 1 means the proposed protocol tracks better.
+    """
     return proposed[key] / standard[key]
 
 
@@ -79,7 +100,8 @@ def index_statistics(t: ArrayLike, index: ArrayLike) -> Dict[str, Any]:
 
 def tracking_statistics(t: ArrayLike, x: np.ndarray, x0: np.ndarray,
                         components: Sequence[int]) -> List[dict]:
-    """Per-agent tracking error ``|x_i,c - x_0,c|`` over the last third and at the end.
+    """
+    Per-agent tracking error ``|x_i,c - x_0,c|`` over the last third and at the end.
 
     Returns a list (one dict per follower) with ``rms_last_third`` and ``final`` per component.
     """
@@ -97,8 +119,11 @@ def tracking_statistics(t: ArrayLike, x: np.ndarray, x0: np.ndarray,
 
 
 class RunningIndexStatistics:
-    """The statistics of :func:`index_statistics` and :func:`tracking_statistics`, one step at a
-    time in constant memory (a live monitor over a long run must not keep the series).
+    """
+    Running index and tracking statistics in constant memory.
+
+    The statistics of :func:`index_statistics` and :func:`tracking_statistics`, one step at a time
+    in constant memory (a live monitor over a long run must not keep the series).
 
     The last third is fixed in advance from the run's expected end ``t_end`` (a run that ends
     early, e.g. on a timeout, is scored over the samples it had in that window). Sums are

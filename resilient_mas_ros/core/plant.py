@@ -1,4 +1,19 @@
-"""Linear plant models and their exact zero-order-hold discretization.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Linear plant models and their exact zero-order-hold discretization.
 
 Every agent (leader and followers) has the dynamics ``x' = A x + B u`` with
 ``A`` of shape (n, n) and ``B`` of shape (n, m).
@@ -18,7 +33,8 @@ from .errors import ScenarioError
 
 @dataclass(frozen=True)
 class Plant:
-    """Continuous-time LTI plant.
+    """
+    Continuous-time LTI plant.
 
     Attributes
     ----------
@@ -26,6 +42,7 @@ class Plant:
     B : ndarray, shape (n, m)
     state_names : tuple of str, length n
     input_names : tuple of str, length m
+
     """
 
     A: np.ndarray
@@ -72,7 +89,8 @@ class Plant:
 
 def two_mass_spring(k1: float = 3.0, k2: float = 2.0, m1: float = 1.1,
                     m2: float = 0.9) -> Plant:
-    """Return the paper's two-mass-spring plant, state ``[y1, y1_dot, y2, y2_dot]``.
+    """
+    Return the paper's two-mass-spring plant, state ``[y1, y1_dot, y2, y2_dot]``.
 
     Spring k1 ties mass 1 to the wall, spring k2 ties the masses together; the input force acts
     on mass 1. Units: N/m and kg.
@@ -89,7 +107,8 @@ def two_mass_spring(k1: float = 3.0, k2: float = 2.0, m1: float = 1.1,
 
 
 def zoh_block(A: np.ndarray, B: np.ndarray, dt: float) -> Tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretization of ``x' = A x + B w`` over a step ``dt``.
+    """
+    Exact zero-order-hold discretization of ``x' = A x + B w`` over a step ``dt``.
 
     Returns ``(Phi, Gamma)`` with ``x[k+1] = Phi x[k] + Gamma w[k]``; shapes (n, n), (n, p).
     """
@@ -116,7 +135,8 @@ _ZOH_CACHE: dict = {}
 
 
 class DiscretePlant:
-    """A plant advanced by exact ZOH steps; holds only its own state.
+    """
+    A plant advanced by exact ZOH steps; holds only its own state.
 
     ``step(u)`` advances ``x`` by ``dt`` with ``u`` held constant over the step.
     """

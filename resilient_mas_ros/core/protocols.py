@@ -1,4 +1,19 @@
-"""Local leader-follower protocols of follower i (docs/method.md sections 3 and 4).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Local leader-follower protocols of follower i (docs/method.md sections 3 and 4).
 
 Every protocol is linear in its own states ``z`` and in the inputs it may use:
 
@@ -23,8 +38,7 @@ protocol is a new class here with the decorator (see the README's "Extending" se
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
-
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, TypeVar
+from typing import Any, Dict, List, Optional, Tuple, TYPE_CHECKING, TypeVar
 
 import numpy as np
 from scipy.linalg import block_diag
@@ -69,7 +83,11 @@ def unregister_protocol(name: str) -> None:
 
 
 def protocol_class(name: str) -> 'type[LinearProtocol]':
-    """The registered class of protocol ``name``; ValueError naming the choices otherwise."""
+    """
+    Return the registered class of protocol ``name``.
+
+    ValueError naming the choices otherwise.
+    """
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
@@ -113,7 +131,8 @@ SHARED_MEANING: Mapping = _Meanings()
 
 
 class LinearProtocol:
-    """Base of the five protocols; a subclass fills the continuous-time matrices.
+    """
+    Base of the five protocols; a subclass fills the continuous-time matrices.
 
     Parameters
     ----------
@@ -128,6 +147,7 @@ class LinearProtocol:
         Step in seconds.
     scheme : str
         Discretization, one of :data:`.discretization.SCHEMES`.
+
     """
 
     #: the protocol's name (scenario files, parameters, messages' frame_id)
@@ -170,7 +190,7 @@ class LinearProtocol:
 
     @classmethod
     def needs_hinf(cls) -> bool:
-        """True when the protocol uses the H-infinity gains (F1, F2 or P_F2)."""
+        """Return True when the protocol uses the H-infinity gains (F1, F2 or P_F2)."""
         return bool(set(cls.gains) & set(HINF_GAINS))
 
     @classmethod
@@ -193,9 +213,13 @@ class LinearProtocol:
         raise NotImplementedError
 
     def _internal_model(self, design: Design, plant: Plant) -> Optional[np.ndarray]:
-        """``Am``: the part of ``Az`` propagated exactly over a step, the innovations held
-        (docs/discretization.md). None (the default): all of ``Az`` is, i.e. the exact ZOH of
-        the protocol ODE with its inputs held."""
+        """
+        Return ``Am``, the part of ``Az`` propagated exactly over a step.
+
+        ``Am``: the part of ``Az`` propagated exactly over a step, the innovations held
+        (docs/discretization.md). None (the default): all of ``Az`` is, i.e. the exact ZOH of the
+        protocol ODE with its inputs held.
+        """
         return None
 
     # -- public API -------------------------------------------------------------------------
@@ -206,8 +230,12 @@ class LinearProtocol:
 
     @property
     def step_matrix(self) -> np.ndarray:
-        """``M`` with ``[z_next; u] = M [z; xbar; nu; x_0]`` (read-only view; the batched
-        simulator assembles the network from it)."""
+        """
+        Return the step matrix ``M`` of ``[z_next; u] = M [z; xbar; nu; x_0]``.
+
+        ``M`` with ``[z_next; u] = M [z; xbar; nu; x_0]`` (read-only view; the batched simulator
+        assembles the network from it).
+        """
         return _readonly(self._M)
 
     @property
@@ -217,11 +245,11 @@ class LinearProtocol:
 
     @property
     def needs_leader(self) -> bool:
-        """True iff the agent is pinned (g_i > 0)."""
+        """Return True iff the agent is pinned (g_i > 0)."""
         return self.pin > 0
 
     def shared(self, xbar: np.ndarray) -> np.ndarray:
-        """The vector ``s_i`` this agent publishes for its out-neighbors at the current step."""
+        """Return the vector ``s_i`` this agent publishes to its out-neighbors this step."""
         nz = self.nz
         v = self._v
         v[:nz] = self.z
@@ -230,7 +258,8 @@ class LinearProtocol:
 
     def step(self, xbar: np.ndarray, neighbors: Mapping[int, np.ndarray],
              leader: Optional[np.ndarray] = None) -> np.ndarray:
-        """Compute ``u_i[k]`` and advance the protocol states to step k+1.
+        """
+        Compute ``u_i[k]`` and advance the protocol states to step k+1.
 
         Parameters
         ----------
@@ -244,6 +273,7 @@ class LinearProtocol:
         Returns
         -------
         u : ndarray, shape (m,)
+
         """
         n, nz = self.n, self.nz
         v = self._v
@@ -269,7 +299,11 @@ class LinearProtocol:
         return out[nz:]
 
     def estimate(self) -> Dict[str, np.ndarray]:
-        """Current fault estimates, ``{label: ndarray (n,)}`` (empty for the standard one)."""
+        """
+        Return current fault estimates, ``{label: ndarray (n,)}``.
+
+        Empty for the standard one.
+        """
         return {label: self.z[s].copy() for label, s in self._est}
 
     @property
@@ -305,7 +339,8 @@ class Standard(LinearProtocol):
 
 @register_protocol
 class Theorem1(LinearProtocol):
-    """Eqs. (6)-(9), adaptive, sensor faults; z = [xhat, r, dhat_s]; shares r.
+    """
+    Eqs. (6)-(9), adaptive, sensor faults; z = [xhat, r, dhat_s]; shares r.
 
     ``xtilde = xbar - r``;
     ``xhat' = F (xtilde - xhat) + (A - BK) xhat - dhat_s``;
@@ -343,7 +378,8 @@ class Theorem1(LinearProtocol):
 
 @register_protocol
 class Theorem2(LinearProtocol):
-    """Eqs. (23)-(27), H-infinity, sensor faults; z = [xhat, delta_hat]; shares xhat.
+    """
+    Eqs. (23)-(27), H-infinity, sensor faults; z = [xhat, delta_hat]; shares xhat.
 
     ``ehat = sum_j a_ij (xhat_j - xhat) + g (x_0 - xhat)``; ``e = xbar - xhat - delta_hat``;
     ``u = c K ehat``; ``xhat' = A xhat + c B K ehat + (F1 + F2) e``; ``delta_hat' = -F1 e``.
@@ -380,7 +416,8 @@ class Theorem2(LinearProtocol):
 
 @register_protocol
 class Theorem3(Theorem2):
-    """Eqs. (31)-(36), adaptive, sensor + actuator faults; z = [xhat, delta_hat, dhat_a].
+    """
+    Eqs. (31)-(36), adaptive, sensor + actuator faults; z = [xhat, delta_hat, dhat_a].
 
     As Theorem 2 with ``xhat' += dhat_a`` and
     ``dhat_a' = P_F21 e - P_F23^T delta_hat - a_d dhat_a``.

@@ -1,4 +1,19 @@
-"""Resilience of the distributed layer, free of ROS: liveness of the inputs and recovery.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Resilience of the distributed layer, free of ROS: liveness of the inputs and recovery.
 
 A follower in a realtime run steps on its own clock with the latest sample of each input (its
 in-neighbors' shared vectors, the leader's state when pinned). The pieces here decide what it
@@ -38,7 +53,8 @@ RETURNED = 'returned'
 
 @dataclass(frozen=True)
 class LivenessEvent:
-    """An input went stale or came back.
+    """
+    An input went stale or came back.
 
     Attributes
     ----------
@@ -52,6 +68,7 @@ class LivenessEvent:
         Age of the source's latest sample then [ns] (``t_ns`` minus its stamp).
     last_stamp_ns : int or None
         Stamp of that sample; None when nothing was ever received.
+
     """
 
     source: str
@@ -71,7 +88,8 @@ class LivenessEvent:
 
 
 class LivenessTracker:
-    """Age of the latest sample of each input against the owner's clock.
+    """
+    Age of the latest sample of each input against the owner's clock.
 
     Parameters
     ----------
@@ -82,6 +100,7 @@ class LivenessTracker:
     since_ns : int
         Reference for a source never heard from (the run start): it is stale once
         ``now - since_ns > stale_after_ns``.
+
     """
 
     def __init__(self, sources: Iterable[str], stale_after_ns: int, since_ns: int) -> None:
@@ -112,7 +131,7 @@ class LivenessTracker:
 
     @property
     def stale(self) -> List[str]:
-        """Sources stale as of the last :meth:`update`, sorted."""
+        """Return the sources stale as of the last :meth:`update`, sorted."""
         return sorted(self._stale)
 
     def update(self, now_ns: int) -> List[LivenessEvent]:
@@ -131,7 +150,8 @@ class LivenessTracker:
 
 
 class LeaderModel:
-    """The leader as a pinned follower knows it: the last sample, propagated by the model.
+    """
+    The leader as a pinned follower knows it: the last sample, propagated by the model.
 
     The leader is the unforced ``x0' = A x0``; from a sample ``x0[k_s]`` its state at step
     ``k >= k_s`` is ``Phi^(k - k_s) x0[k_s]`` with ``Phi = e^(A dt)``, computed by the same
@@ -143,6 +163,7 @@ class LeaderModel:
     plant : Plant
     dt : float
         Step [s].
+
     """
 
     def __init__(self, plant: Plant, dt: float) -> None:
@@ -152,7 +173,7 @@ class LeaderModel:
         self.sample_k: Optional[int] = None   # step of the last real sample
 
     def observe(self, k: int, x0: np.ndarray) -> None:
-        """A real sample ``x0[k]`` (shape (n,)); one older than the last is ignored."""
+        """Take a real sample ``x0[k]`` (shape (n,)); one older than the last is ignored."""
         if self.sample_k is not None and k < self.sample_k:
             return
         self._plant.x = np.array(x0, dtype=float)
@@ -176,7 +197,8 @@ class LeaderModel:
 
 def advance_open_loop(plant: Plant, dt: float, x: np.ndarray, k_from: int, k_to: int,
                       actuator: FaultChannel) -> np.ndarray:
-    """The plant over a controller outage: ``u = 0``, plus the actuator fault in force.
+    """
+    Return the plant over a controller outage: ``u = 0``, plus the actuator fault in force.
 
     Parameters
     ----------
@@ -194,6 +216,7 @@ def advance_open_loop(plant: Plant, dt: float, x: np.ndarray, k_from: int, k_to:
     -------
     ndarray (n,)
         The state at step ``k_to``.
+
     """
     if k_to < k_from:
         raise ValueError(f'cannot advance backwards from step {k_from} to {k_to}')
@@ -206,8 +229,12 @@ def advance_open_loop(plant: Plant, dt: float, x: np.ndarray, k_from: int, k_to:
 
 
 def leader_state_at(scenario: Scenario, dt: float, k: int) -> np.ndarray:
-    """The leader's ``x0[k]`` (n,) from the scenario's ``x0[0]``: exactly the state an
-    uninterrupted leader holds at step ``k`` (the same steps in the same order)."""
+    """
+    Return the leader's ``x0[k]`` (n,) from the scenario's ``x0[0]``.
+
+    Exactly the state an uninterrupted leader holds at step ``k`` (the same steps in the same
+    order).
+    """
     from .agents import LeaderAgent
 
     if k < 0:

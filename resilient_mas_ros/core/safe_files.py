@@ -1,4 +1,19 @@
-"""Writing and reading the project's own JSON files without ever clobbering anything else.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Writing and reading the project's own JSON files without ever clobbering anything else.
 
 A scenario file is shared input: a path it names (``design.gains_file``) must never make the
 tools replace a device node, a FIFO, a directory, a symlink or a file the project did not write,
@@ -41,7 +56,8 @@ def _describe(mode):
 
 
 def read_json_file(path: PathLike, what: str = 'file') -> Any:
-    """Parse the JSON in the regular file ``path`` (symlinks to one are followed).
+    """
+    Parse the JSON in the regular file ``path`` (symlinks to one are followed).
 
     :raises UnsafePathError: ``path`` is not a regular file or is larger than MAX_JSON_BYTES.
     :raises OSError: it cannot be read.  :raises ValueError: it is not JSON.
@@ -61,7 +77,8 @@ def read_json_file(path: PathLike, what: str = 'file') -> Any:
 
 def check_writable_target(path: PathLike, is_ours: Callable[[Any], bool],
                           what: str = 'file') -> bool:
-    """Refuse ``path`` unless writing it would create a new file or replace one of ours.
+    """
+    Refuse ``path`` unless writing it would create a new file or replace one of ours.
 
     :param is_ours: callable taking the parsed JSON of the existing file; true if the project
         wrote it.
@@ -120,7 +137,7 @@ def write_json_file(path: PathLike, obj: Any, is_ours: Callable[[Any], bool],
 
 
 def is_within(path: PathLike, folder: PathLike) -> bool:
-    """True if ``path`` (resolved) lies inside ``folder`` (resolved)."""
+    """Return True if ``path`` (resolved) lies inside ``folder`` (resolved)."""
     try:
         Path(path).resolve().relative_to(Path(folder).resolve())
     except ValueError:

@@ -1,4 +1,19 @@
-"""Finite-run checks: a run whose numbers blow up is reported, never printed as an index.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Finite-run checks: a run whose numbers blow up is reported, never printed as an index.
 
 A diverging closed loop (a coupling gain or weights so large that the sampled loop is unstable
 at the run's step, or a fault value that overflows) ends in inf/NaN; printing its index and
@@ -36,7 +51,8 @@ def _first_bad(arr, step_axis):
 
 
 def check_finite_run(result: Any, dt: float) -> None:
-    """Raise :class:`RunDivergedError` if any state of ``result`` (a SimResult) diverged.
+    """
+    Raise :class:`RunDivergedError` if any state of ``result`` (a SimResult) diverged.
 
     :param dt: the run's step in seconds (for the time in the message).
     """

@@ -1,4 +1,19 @@
-"""Scenario files: one YAML schema for plant, graph, protocol, design, faults, run settings.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Scenario files: one YAML schema for plant, graph, protocol, design, faults, run settings.
 
 :func:`load_scenario` turns a file (or :func:`parse_scenario` a dict) into a validated
 :class:`Scenario`; any malformed or inconsistent entry raises one :class:`ScenarioError`
@@ -9,19 +24,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 import math
-from pathlib import Path
-
 import os
+from pathlib import Path
 from typing import Any, List, Optional, Union
 
 import numpy as np
 
 from .design import DesignSettings, HINF_METHODS
-from .discretization import DEFAULT_SCHEME, check_scheme
+from .discretization import check_scheme, DEFAULT_SCHEME
 from .errors import GraphError, ScenarioError
-from .faults import (CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, agent_noise_seed, make_fault,
-                     resolve_components)
-from .graph import GENERATORS, Graph, MAX_FOLLOWERS, generate_graph, make_graph
+from .faults import (
+    agent_noise_seed, CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
+)
+from .graph import generate_graph, GENERATORS, Graph, make_graph, MAX_FOLLOWERS
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
 from .yaml_loader import read_yaml_file
@@ -86,11 +101,12 @@ class Scenario:
 
     @property
     def num_steps(self) -> int:
-        """Number of fixed steps of size dt in the run."""
+        """Return the number of fixed steps of size dt in the run."""
         return int(round(self.duration / self.dt))
 
     def step_ns(self, mode: str, rate: Optional[float] = None) -> int:
-        """The step of a run in integer nanoseconds, the unit every process exchanges.
+        """
+        Return the step of a run in integer nanoseconds, the unit every process exchanges.
 
         ``lockstep``: ``simulation.dt``; ``realtime``: ``1 / rate`` (default
         ``simulation.realtime_rate``) [Hz].
@@ -108,7 +124,7 @@ class Scenario:
         return int(round(dt * 1e9))
 
     def run_steps(self, step_ns: int) -> int:
-        """Number of steps of a run with step ``step_ns`` [ns] (samples 0..steps)."""
+        """Return number of steps of a run with step ``step_ns`` [ns] (samples 0..steps)."""
         return int(round(self.duration * 1e9 / step_ns))
 
     def with_overrides(self, protocol: Optional[str] = None, duration: Optional[float] = None,
@@ -152,7 +168,7 @@ def _check_keys(d, key, allowed):
 
 
 def _short(v, limit=60):
-    """repr of ``v`` cut to ``limit`` characters (errors stay one short line)."""
+    """Return the repr of ``v`` cut to ``limit`` characters (errors stay one short line)."""
     r = repr(v)
     return r if len(r) <= limit else r[:limit] + '...'
 
@@ -519,8 +535,12 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
 
 
 def scenario_dirs() -> list:
-    """Where bare scenario names are looked up: the checkout's config/ (when running from a
-    source tree), then the installed package's share/resilient_mas_ros/config."""
+    """
+    Where bare scenario names are looked up.
+
+    The checkout's config/ (when running from a source tree), then the installed package's
+    share/resilient_mas_ros/config.
+    """
     dirs = []
     src = Path(__file__).resolve().parents[2]
     if (src / 'package.xml').is_file() and (src / 'config').is_dir():
@@ -536,9 +556,13 @@ def scenario_dirs() -> list:
 
 
 def resolve_scenario(path: PathLike) -> Path:
-    """A scenario file path, or a bare name (``paper_theorem4`` or ``paper_theorem4.yaml``)
-    looked up in :func:`scenario_dirs`; an unknown name is returned as it is (then loading it
-    fails with a message naming the places searched)."""
+    """
+    Return the scenario file for a path or a bare name.
+
+    Return a scenario file path, or a bare name (``paper_theorem4`` or ``paper_theorem4.yaml``)
+    looked up in :func:`scenario_dirs`; an unknown name is returned as it is (then loading it fails
+    with a message naming the places searched).
+    """
     p = Path(path)
     if p.is_file() or p.parent != Path('.'):
         return p
@@ -555,8 +579,12 @@ def known_scenarios() -> list:
 
 
 def load_scenario(path: PathLike) -> Scenario:
-    """Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`), given as a
-    path or a bare name (:func:`resolve_scenario`)."""
+    """
+    Read and validate a scenario YAML file, by path or bare name.
+
+    Read and validate a scenario YAML file (bounded: see :mod:`.yaml_loader`), given as a path or a
+    bare name (:func:`resolve_scenario`).
+    """
     given = Path(path)
     path = resolve_scenario(path)
     if given.parent == Path('.') and not path.exists():

@@ -1,4 +1,19 @@
-"""In-process network simulator: leader + N followers in one process.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+In-process network simulator: leader + N followers in one process.
 
 The exchange semantics are exactly those of the distributed system (lockstep mode): fixed
 step dt; at step k every follower measures, publishes its shared vector, then uses the step-k
@@ -7,8 +22,7 @@ shared vectors of its in-neighbors (held over the step) and the leader's x_0[k] 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-from typing import TYPE_CHECKING, Any, Callable, Dict, Optional, Tuple
+from typing import Any, Callable, Dict, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 from scipy import sparse
@@ -23,7 +37,10 @@ if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
 
 @dataclass
 class SimResult:
-    """Time series of one run. Shapes: T = steps + 1 samples, N followers, n states, m inputs.
+    """
+    Time series of one run.
+
+    Shapes: T = steps + 1 samples, N followers, n states, m inputs.
 
     Attributes
     ----------
@@ -33,6 +50,7 @@ class SimResult:
     estimates : dict label -> (N, T, n)
     index : (T,)
     protocol_state : (N, T, nz)   every protocol state (blocks ``protocol_blocks``, each n)
+
     """
 
     protocol: str
@@ -73,7 +91,8 @@ ENGINES = ('batched', 'agents')
 def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
              progress: Optional[Callable[[int, int], None]] = None, dt: Optional[float] = None,
              steps: Optional[int] = None, engine: str = 'batched') -> SimResult:
-    """Run the scenario in one process; returns a :class:`SimResult`.
+    """
+    Run the scenario in one process; returns a :class:`SimResult`.
 
     ``engine='agents'`` steps one :class:`FollowerAgent` object after the other, exactly as the
     ROS nodes do. ``engine='batched'`` (default, ~4x faster) assembles the same protocol
@@ -155,7 +174,8 @@ def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
 
 
 def _fault_groups(channels):
-    """Group channels whose faults depend on time alone and are identical.
+    """
+    Group channels whose faults depend on time alone and are identical.
 
     Returns ``[(channel, rows)]`` (one evaluation per group and step serves all its agents), or
     None when some channel depends on its signal or has state (then every agent is evaluated).
@@ -171,7 +191,8 @@ def _fault_groups(channels):
 
 
 def _corrupt(channels, groups, t, Y, D, out):
-    """Apply every agent's fault channel to the rows of ``Y``: ``D`` = faults, ``out = Y + D``.
+    """
+    Apply every agent's fault channel to the rows of ``Y``: ``D`` = faults, ``out = Y + D``.
 
     With ``groups`` (see :func:`_fault_groups`) one evaluation serves a whole group.
     """
@@ -185,7 +206,8 @@ def _corrupt(channels, groups, t, Y, D, out):
 
 
 def _network_matrix(protos, n, nz, m):
-    """One matrix for the whole network's protocol step, from each agent's own matrices.
+    """
+    One matrix for the whole network's protocol step, from each agent's own matrices.
 
     Maps ``[z_1; xbar_1; ...; z_N; xbar_N; x_0]`` to ``[z_1'; u_1; ...; z_N'; u_N]``: agent
     i's ``[z'; u] = M_i [z_i; xbar_i; nu_i; x_0]`` with ``nu_i = sum_j a_ij S_j [z_j; xbar_j]``
@@ -211,8 +233,12 @@ DENSE_MAX_STATES = 160
 
 
 def _operator(M):
-    """``M`` (dense or sparse) as CSR when it is large (the graph makes it mostly zeros), else
-    as a dense array."""
+    """
+    Return ``M`` as CSR when it is large, else as a dense array.
+
+    ``M`` (dense or sparse) as CSR when it is large (the graph makes it mostly zeros), else as a
+    dense array.
+    """
     if max(M.shape) > DENSE_MAX_STATES:
         return sparse.csr_matrix(M)
     return M.toarray() if sparse.issparse(M) else np.asarray(M)
@@ -301,7 +327,10 @@ def _series(channels, t, dim):
 
 
 def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
-    """Batched engine when every fault is a known function of time (no stuck, no loss of
+    """
+    Batched engine when every fault is a known function of time.
+
+    Batched engine when every fault is a known function of time (no stuck, no loss of
     effectiveness, no noise): the whole team is then one linear system driven by known inputs,
 
         [x[k+1]; z[k+1]; u[k]] = G [w[k]; x[k]; z[k]],   w[k] = [delta_s[k]; delta_a[k]; x_0[k]]
@@ -392,8 +421,12 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
 
 
 def _agent_major(a, N, block=512):
-    """(T, N * w) time-major rows -> a new (N, T, w) array, copied in blocks of time (several
-    times faster than one strided copy for large teams: the blocks stay in cache)."""
+    """
+    Return (T, N * w) time-major rows as a new (N, T, w) array.
+
+    (T, N * w) time-major rows -> a new (N, T, w) array, copied in blocks of time (several times
+    faster than one strided copy for large teams: the blocks stay in cache).
+    """
     T = a.shape[0]
     w = a.shape[1] // N
     out = np.empty((N, T, w))

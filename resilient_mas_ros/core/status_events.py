@@ -1,4 +1,19 @@
-"""Events from the /diagnostics convention: when a node's named status changes.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Events from the /diagnostics convention: when a node's named status changes.
 
 Every node republishes all its statuses every second (``nodes.diagnostics``); an *event* is a
 status whose level or message differs from the last one seen under its name, leaving out a
@@ -22,8 +37,11 @@ class StatusEvents:
         self.max_events = int(max_events)
 
     def feed(self, t_s: Optional[float], name: str, level: int, message: str) -> Optional[dict]:
-        """A status seen at run time ``t_s`` (None: before the start); returns the event it
-        makes (``{'t_s', 'name', 'level', 'message'}``) or None."""
+        """
+        Return a status seen at run time ``t_s`` (None: before the start).
+
+        Returns the event it makes (``{'t_s', 'name', 'level', 'message'}``) or None.
+        """
         level = int(level)
         old = self.last.get(name)
         self.last[name] = (level, message)

@@ -1,4 +1,19 @@
-"""A YAML reader for shared input files: bounded in size, nesting and alias expansion.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A YAML reader for shared input files: bounded in size, nesting and alias expansion.
 
 ``yaml.safe_load`` builds only plain data, but it still lets a 1 kB file expand into gigabytes
 through aliases (each alias is a reference to an earlier node, so nine aliases of nine aliases
@@ -63,7 +78,7 @@ class _BoundedLoader(yaml.SafeLoader):
 
 
 def _expanded_size(node, memo, source):
-    """Number of nodes of ``node`` with every alias expanded; raises past the budget."""
+    """Return number of nodes of ``node`` with every alias expanded; raises past the budget."""
     key = id(node)
     if key in memo:
         return memo[key]
@@ -82,7 +97,8 @@ def _expanded_size(node, memo, source):
 
 
 def load_yaml_text(text: str, source: str = '<string>') -> Any:
-    """Parse YAML ``text`` into plain data within the module's bounds.
+    """
+    Parse YAML ``text`` into plain data within the module's bounds.
 
     :raises YamlInputError: malformed YAML, too deep, too large once expanded; one line.
     """
@@ -108,7 +124,8 @@ def load_yaml_text(text: str, source: str = '<string>') -> Any:
 
 
 def read_yaml_file(path: PathLike, what: str = 'scenario file') -> Any:
-    """Read a UTF-8 YAML file of at most MAX_FILE_BYTES; see :func:`load_yaml_text`.
+    """
+    Read a UTF-8 YAML file of at most MAX_FILE_BYTES; see :func:`load_yaml_text`.
 
     :raises YamlInputError: unreadable, too large, not UTF-8, or not acceptable YAML.
     """

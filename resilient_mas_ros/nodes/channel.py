@@ -1,17 +1,38 @@
-"""A run node's side of the fault channel: its ``strict`` / ``fault_key`` parameters, its
-/diagnostics publisher and its intruder check (used by leader, followers, monitor, injector)."""
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A run node's side of the fault channel.
+
+Its ``strict`` / ``fault_key`` parameters, its /diagnostics publisher and its intruder check (used
+by leader, followers, monitor, injector).
+"""
 from rcl_interfaces.msg import ParameterDescriptor
 
-from ..core.fault_auth import load_key
 from .diagnostics import Diagnostics
 from .graph_watch import GraphWatch
 from .node_support import fail_run
+from ..core.fault_auth import load_key
 
 
 def declare_channel_parameters(node, key=True):
-    """Declare ``strict`` (stop on an intruder) and, with ``key``, ``fault_key`` (path of the
-    shared key of signed fault commands and fault sets, '' = none); returns them as a dict
-    with the loaded key (bytes or None) under ``key``.
+    """
+    Declare the channel parameters ``strict`` and, with ``key``, ``fault_key``.
+
+    Declare ``strict`` (stop on an intruder) and, with ``key``, ``fault_key`` (path of the shared
+    key of signed fault commands and fault sets, '' = none); returns them as a dict with the loaded
+    key (bytes or None) under ``key``.
 
     :raises KeyFileError: a key file that is missing, too short or readable by others.
     """
@@ -31,7 +52,11 @@ def declare_channel_parameters(node, key=True):
 
 
 def channel_checks(node, strict):
-    """The node's /diagnostics publisher and its intruder check; returns ``(diag, watch)``."""
+    """
+    Return the node's /diagnostics publisher and its intruder check.
+
+    Returns ``(diag, watch)``.
+    """
     diag = Diagnostics(node)
     watch = GraphWatch(node, diag, strict=strict, on_strict=lambda m: fail_run(node, m))
     return diag, watch

@@ -1,4 +1,19 @@
-"""Publishing a node's status on /diagnostics (diagnostic_msgs/DiagnosticArray), for any node.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Publishing a node's status on /diagnostics (diagnostic_msgs/DiagnosticArray), for any node.
 
 ::
 
@@ -14,16 +29,17 @@ The status name is ``<node fully qualified name>: <name>``; values are strings.
 """
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from .. import topics
-from .node_support import watchdog_timer
 from . import qos
+from .node_support import watchdog_timer
+from .. import topics
 
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
 
 
 class Diagnostics:
-    """The node's diagnostic statuses and their publisher.
+    """
+    The node's diagnostic statuses and their publisher.
 
     :param node: the rclpy node.
     :param period: seconds between republications of every status (steady clock).
@@ -37,7 +53,8 @@ class Diagnostics:
         self._timer = watchdog_timer(node, period, self.publish)
 
     def set(self, level, name, message, **values):
-        """Set the status ``name``; publishes at once when level, message or values changed.
+        """
+        Set the status ``name``; publishes at once when level, message or values changed.
 
         :param level: ``'ok'``, ``'warn'``, ``'error'`` or ``'stale'``.
         :param name: the check's name within the node.

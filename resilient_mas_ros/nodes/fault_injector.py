@@ -1,4 +1,19 @@
-"""Fault injector node: live JSON fault commands in, per-follower fault sets out.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Fault injector node: live JSON fault commands in, per-follower fault sets out.
 
 Subscribes to ``/fault_injector/command`` (std_msgs/String JSON, see
 :mod:`resilient_mas_ros.core.fault_commands` for the format) as its only subscriber, validates
@@ -48,15 +63,17 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from .. import topics
 from . import qos
-from ..core.errors import ScenarioError
-from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
-from ..core.fault_commands import (CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES,
-                                   RunClock, UnauthorizedCommand, command_id, parse_command)
-from ..core.scenario import load_scenario
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import lock_parameters, ns_from_stamp, resolve_scenario, run_node
+from .. import topics
+from ..core.errors import ScenarioError
+from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
+from ..core.fault_commands import (
+    command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
+    UnauthorizedCommand
+)
+from ..core.scenario import load_scenario
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
 ECHO_CHARS = 1000         # rejected command texts are echoed in events up to this many
@@ -67,7 +84,8 @@ class FaultInjector(Node):
     """Validates fault commands and publishes per-follower fault sets; see the module doc."""
 
     def __init__(self, **kwargs):
-        """Load the scenario, publish the scheduled fault sets, then listen for commands.
+        """
+        Load the scenario, publish the scheduled fault sets, then listen for commands.
 
         :param kwargs: passed to :class:`rclpy.node.Node` (e.g. ``context``).
         :raises ScenarioError: when the ``scenario`` parameter is empty, not a string or names
@@ -135,7 +153,8 @@ class FaultInjector(Node):
             f'listening on {topics.INJECTOR_COMMAND}')
 
     def _publish_fault_set(self, agent):
-        """Publish one follower's current fault set (latched).
+        """
+        Publish one follower's current fault set (latched).
 
         :param agent: follower id.
         """
@@ -145,7 +164,8 @@ class FaultInjector(Node):
         self._fault_pubs[agent].publish(String(data=json.dumps(fs)))
 
     def _on_start(self, msg):
-        """Take the start signal (scenario time origin).
+        """
+        Take the start signal (scenario time origin).
 
         :param msg: std_msgs/String start signal JSON.
         """
@@ -155,7 +175,8 @@ class FaultInjector(Node):
             self.get_logger().warning(f'ignoring malformed start signal: {exc}')
 
     def _on_leader(self, msg):
-        """Advance scenario time to the leader sample's stamp.
+        """
+        Advance scenario time to the leader sample's stamp.
 
         :param msg: sensor_msgs/JointState leader state; only its stamp is used.
         """
@@ -165,7 +186,11 @@ class FaultInjector(Node):
             self.get_logger().warning(f'ignoring leader state with a bad stamp: {exc}')
 
     def _on_lost(self, info):
-        """The middleware lost commands (a writer overwrote them before they arrived)."""
+        """
+        Report that the middleware lost commands.
+
+        A writer overwrote them before they arrived.
+        """
         n = int(info.total_count_change)
         if n <= 0:
             return
@@ -179,7 +204,8 @@ class FaultInjector(Node):
         self._publish_event(ev)
 
     def _on_command(self, raw):
-        """Validate and apply one command, publish the changed fault sets, report an event.
+        """
+        Validate and apply one command, publish the changed fault sets, report an event.
 
         :param raw: the serialized std_msgs/String (CDR bytes) of the command.
         """
@@ -226,7 +252,8 @@ class FaultInjector(Node):
             self.get_logger().info(f'accepted at t = {now:.3f} s: {cmd.summary()} (seq {seqs})')
 
     def _reject(self, reason, shown, now, cid, digest, size):
-        """Publish and log one rejection.
+        """
+        Publish and log one rejection.
 
         :param reason: why, for a human.
         :param shown: the command text to echo (truncated), or None to echo nothing.
@@ -247,8 +274,12 @@ class FaultInjector(Node):
                                   f'{logged!r} ({size} bytes, sha256 {digest[:12]})')
 
     def _publish_event(self, ev):
-        """Publish one event; every half history, wait (at most 2 s) until the readers have
-        acknowledged the events so far, so a burst never overwrites an unread answer."""
+        """
+        Publish one event, pacing bursts so that no unread answer is overwritten.
+
+        Publish one event; every half history, wait (at most 2 s) until the readers have
+        acknowledged the events so far, so a burst never overwrites an unread answer.
+        """
         try:
             msg = String(data=json.dumps(ev))
             self._events.publish(msg)
@@ -274,7 +305,11 @@ def _cdr_string_size(raw):
 
 
 def _cdr_prefix(raw, chars):
-    """The first ``chars`` characters of a serialized String's text (invalid UTF-8 replaced)."""
+    """
+    Return the first ``chars`` characters of a serialized String's text.
+
+    Invalid UTF-8 replaced.
+    """
     size = _cdr_string_size(raw)
     return bytes(memoryview(raw)[_CDR_HEADER:_CDR_HEADER + min(size, 4 * chars)]).decode(
         'utf-8', 'replace')[:chars]
@@ -291,8 +326,12 @@ def _digest(text):
 
 
 def _bound_heap():
-    """Large buffers straight from mmap (freed at once): glibc's adaptive threshold would
-    otherwise keep the heap grown by big hostile commands. Best effort (glibc only)."""
+    """
+    Large buffers straight from mmap (freed at once).
+
+    Glibc's adaptive threshold would otherwise keep the heap grown by big hostile commands. Best
+    effort (glibc only).
+    """
     try:
         libc = ctypes.CDLL('libc.so.6')
         libc.mallopt(-3, 128 * 1024)        # M_MMAP_THRESHOLD, fixed: no adaptation
@@ -301,7 +340,8 @@ def _bound_heap():
 
 
 def main(args=None):
-    """Entry point of the ``fault_injector`` console script.
+    """
+    Entry point of the ``fault_injector`` console script.
 
     :param args: command-line arguments for :func:`rclpy.init` (default ``sys.argv``).
     :returns: exit status: 0 on shutdown, 2 on a bad ``scenario`` parameter.

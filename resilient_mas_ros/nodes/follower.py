@@ -1,4 +1,19 @@
-"""Follower node: one agent's plant, faults and protocol; talks only to its graph neighbors.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Follower node: one agent's plant, faults and protocol; talks only to its graph neighbors.
 
 Subscribes to exactly: the ``shared`` topic of each in-neighbor (per the graph), the leader's
 state if pinned, its own ``faults`` topic from the injector, the start signal and lockstep
@@ -12,24 +27,26 @@ import time
 
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Int64, String
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Int64, String
 
-from .. import topics
-from . import qos
 from . import node_support as msgs
+from . import qos
+from .channel import channel_checks, declare_channel_parameters
+from .liveness import InputLiveness
+from .node_support import (
+    barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
+    lock_parameters, reject, rejudge_contradictions, run_node, RunError, start_subscription,
+    watchdog_timer
+)
+from .plant_store import PlantStore
+from .. import topics
 from ..core.agents import FollowerAgent
 from ..core.coordination import Expected, validate_ready
 from ..core.design import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
-from .channel import channel_checks, declare_channel_parameters
 from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
-from .liveness import InputLiveness
-from .plant_store import PlantStore
-from .node_support import (barrier_announcement, RunError, declare_run_parameters, fail_run,
-                           judge_contradiction, load_run_scenario, lock_parameters, reject,
-                           rejudge_contradictions, run_node, start_subscription, watchdog_timer)
 
 
 class FollowerNode(Node):
@@ -55,7 +72,7 @@ class FollowerNode(Node):
         self.maybe_ready()
 
     def _read_parameters(self):
-        """The run parameters every node has, and the follower's own."""
+        """Read the run parameters every node has, and the follower's own."""
         self.p = declare_run_parameters(self)
         self.declare_parameter('agent_id', 0)
         self.declare_parameter('use_injector', True)
@@ -171,8 +188,12 @@ class FollowerNode(Node):
             self.outputs += [self.pub_gt, self.pub_fault, self.pub_est]
 
     def _create_subscriptions(self):
-        """Exactly: in-neighbors' shared and ready, the leader if pinned, own faults, start and
-        (lockstep) the window."""
+        """
+        Subscribe to exactly what the follower needs.
+
+        Exactly: in-neighbors' shared and ready, the leader if pinned, own faults, start and
+        (lockstep) the window.
+        """
         q = qos.STATE_QOS
         self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
@@ -196,7 +217,8 @@ class FollowerNode(Node):
 
     # -- start-up -------------------------------------------------------------------------------
     def maybe_ready(self):
-        """Announce this follower (protocol, mode, step); ``ready`` once its faults are in.
+        """
+        Announce this follower (protocol, mode, step); ``ready`` once its faults are in.
 
         Announced at once, so neighbors can refuse a protocol mismatch early, and again with
         ``ready: true`` when the fault set arrived (when an injector is used).
@@ -289,7 +311,10 @@ class FollowerNode(Node):
             self.try_advance()
 
     def resume_running_run(self, d):
-        """A restart into a running realtime run: resume the plant, or False (a normal start).
+        """
+        Resume after a restart into a running realtime run.
+
+        Resume the plant, or False (a normal start).
 
         The plant continues from the last state this follower published (its plant store),
         advanced open-loop over the outage (u = 0 plus the actuator fault in force, which needs

@@ -1,4 +1,19 @@
-"""Intruder check: who publishes on the topics a node reads, from the live ROS graph.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Intruder check: who publishes on the topics a node reads, from the live ROS graph.
 
 Every ``period`` s (steady clock) the node's subscribed topics that have an expected publisher
 in the topics contract (:func:`resilient_mas_ros.topics.expected_publishers`) are looked up
@@ -9,8 +24,8 @@ per change; with ``strict`` the node stops with a clear error instead of followi
 Topics republished under a prefix (``resilient-mas replay --prefix``) are other topics and are
 not checked; a replay without a prefix into a live team is reported, as it should be.
 """
-from .. import topics
 from .node_support import watchdog_timer
+from .. import topics
 
 UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 UNKNOWN_GRACE = 3
@@ -18,7 +33,8 @@ UNKNOWN_GRACE = 3
 
 
 class GraphWatch:
-    """Checks the publishers of ``node``'s subscribed topics; see the module doc.
+    """
+    Checks the publishers of ``node``'s subscribed topics; see the module doc.
 
     :param node: the rclpy node (its subscriptions are read at every check).
     :param diagnostics: a :class:`~resilient_mas_ros.nodes.diagnostics.Diagnostics`.
@@ -46,7 +62,8 @@ class GraphWatch:
         return out
 
     def intruders(self):
-        """``{topic: [publisher node names]}`` for every watched topic with an intruder.
+        """
+        ``{topic: [publisher node names]}`` for every watched topic with an intruder.
 
         A publisher whose node is not known yet (``_NODE_NAME_UNKNOWN_``: its endpoint was
         discovered before its node's graph information, normal for a moment at start-up)

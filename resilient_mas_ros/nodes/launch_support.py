@@ -1,4 +1,19 @@
-"""Launch descriptions of the whole team and of each role, for the files in ``launch/``.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Launch descriptions of the whole team and of each role, for the files in ``launch/``.
 
 Needs ``launch`` and ``launch_ros`` (a sourced ROS 2; they are not on PyPI). What each launch
 starts comes from :mod:`resilient_mas_ros.launch_specs`, which does not need them. The team
@@ -50,7 +65,7 @@ HELPER_SIGTERM_TIMEOUT = '20'
 
 
 def launch_description(role):
-    """The LaunchDescription of ``role`` ('team' or one node's role)."""
+    """Return the LaunchDescription of ``role`` ('team' or one node's role)."""
     if role not in ROLES:
         raise ValueError(f'unknown role {role!r} (one of {", ".join(ROLES)})')
     args = ROLE_ARGUMENTS[role]

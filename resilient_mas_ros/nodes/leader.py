@@ -1,4 +1,19 @@
-"""Leader node: the command generator x_0' = A x_0, the start signal and the lockstep window.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Leader node: the command generator x_0' = A x_0, the start signal and the lockstep window.
 
 Waits until every follower of the scenario announced itself ready (or fails after
 ``start_timeout``), publishes the start signal (latched), then publishes x_0[k]. In lockstep it
@@ -14,17 +29,18 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from .. import start_barrier, topics
-from . import qos
 from . import node_support as msgs
+from . import qos
+from .channel import channel_checks, declare_channel_parameters
+from .node_support import (
+    compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
+    load_run_scenario, lock_parameters, only_publisher_is, reject, rejudge_contradictions,
+    run_node, RunError, watchdog_timer
+)
+from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
-from .channel import channel_checks, declare_channel_parameters
-from .node_support import (compatible_readers, decode_object, judge_contradiction,
-                           only_publisher_is, reject, rejudge_contradictions, RunError,
-                           declare_run_parameters, fail_run, load_run_scenario, lock_parameters,
-                           run_node, watchdog_timer)
 
 
 class LeaderNode(Node):
@@ -122,9 +138,12 @@ class LeaderNode(Node):
         self.maybe_begin()
 
     def resume(self, start_ns, d):
-        """A restart into a running realtime run (a follower announced its start): resume x0
-        at the current step, exactly the uninterrupted leader's (x0 is a known function of
-        time from the start), and latch the same start signal again."""
+        """
+        Resume after a restart into a running realtime run (a follower announced its start).
+
+        Resume x0 at the current step, exactly the uninterrupted leader's (x0 is a known function
+        of time from the start), and latch the same start signal again.
+        """
         now = self.get_clock().now().nanoseconds
         if start_ns + self.steps * self.step_ns <= now:
             return   # that run is over
@@ -141,7 +160,7 @@ class LeaderNode(Node):
         self.create_timer(self.step_ns * 1e-9, self.on_tick)
 
     def start_info(self):
-        """The start signal's content."""
+        """Return the start signal's content."""
         return {'start_ns': self.start_ns, 'dt_ns': self.step_ns, 'steps': self.steps,
                 'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
                 'num_followers': self.N, 'seed': self.scenario.seed,
@@ -155,7 +174,7 @@ class LeaderNode(Node):
             self.maybe_begin()
 
     def barrier(self):
-        """What keeps the run from starting (empty: nothing); see start_barrier."""
+        """Return what keeps the run from starting (empty: nothing); see start_barrier."""
         silent = [t for t, d in self.barrier_clients.items() if d is None]
         if silent:
             return [f'no announcement on {", ".join(silent)} yet']
@@ -167,8 +186,12 @@ class LeaderNode(Node):
                         compatible_readers(self, self.pub_state)]})
 
     def maybe_begin(self):
-        """Start once every follower is ready, every reader of a run stream is matched (the
-        start barrier) and the clock runs (on sim time: /clock seen)."""
+        """
+        Start once every follower is ready, every reader matched, the clock runs.
+
+        Start once every follower is ready, every reader of a run stream is matched (the start
+        barrier) and the clock runs (on sim time: /clock seen).
+        """
         if self.start_ns is not None or len(self.ready) < self.N:
             return
         why = self.barrier()

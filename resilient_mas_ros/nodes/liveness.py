@@ -1,4 +1,19 @@
-"""A realtime follower's inputs and what it does when one falls silent (the node side).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A realtime follower's inputs and what it does when one falls silent (the node side).
 
 The policy (numbers in :mod:`..core.resilience`): at each step ``k`` the follower judges every
 input by the age of its latest sample against the step's time ``start + k dt`` on its own clock
@@ -20,12 +35,13 @@ LEADER = 'leader'
 
 
 def neighbor_name(j):
-    """The liveness source name of in-neighbor ``j``."""
+    """Return the liveness source name of in-neighbor ``j``."""
     return f'follower {j}'
 
 
 class InputLiveness:
-    """Liveness of a follower's inputs and the inputs it steps with.
+    """
+    Liveness of a follower's inputs and the inputs it steps with.
 
     :param node: the follower node (for its logger).
     :param neighbors: in-neighbor ids.
@@ -54,7 +70,7 @@ class InputLiveness:
         self.model_steps = 0      # steps taken with the leader on model
 
     def start(self, start_ns):
-        """The run started at ``start_ns``: inputs are judged from now on."""
+        """Mark the run started at ``start_ns``: inputs are judged from now on."""
         self.start_ns = int(start_ns)
         sources = [neighbor_name(j) for j in self.neighbors] + ([LEADER] if self.pinned else [])
         self.tracker = LivenessTracker(sources, self.stale_after * self.step_ns, start_ns)
@@ -65,14 +81,15 @@ class InputLiveness:
             self.tracker.heard(neighbor_name(j), stamp_ns)
 
     def heard_leader(self, stamp_ns, x0):
-        """A leader sample ``x0`` stamped ``stamp_ns`` (= start + k dt)."""
+        """Take a leader sample ``x0`` stamped ``stamp_ns`` (= start + k dt)."""
         if self.tracker is None:
             return
         self.tracker.heard(LEADER, stamp_ns)
         self.model.observe((stamp_ns - self.start_ns) // self.step_ns, x0)
 
     def inputs(self, k, latest_nbr, latest_leader, own):
-        """``(neighbors, leader)`` to step ``k`` with, by the policy above.
+        """
+        ``(neighbors, leader)`` to step ``k`` with, by the policy above.
 
         :param latest_nbr: {j: latest shared vector} (missing: none received yet).
         :param latest_leader: latest leader state or None.
@@ -125,7 +142,7 @@ class InputLiveness:
                     last_event=last.describe(self.start_ns) if last else '')
 
     def as_arrays(self):
-        """The transitions for a trajectory file: {name: array}."""
+        """Return the transitions for a trajectory file: {name: array}."""
         import numpy as np
         ev = self.events
         return {'liveness_t_ns': np.array([e.t_ns for e in ev], dtype=np.int64),

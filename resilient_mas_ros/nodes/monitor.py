@@ -1,4 +1,19 @@
-"""Monitor node: the live performance index and a PoseArray of the team, for evaluation.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Monitor node: the live performance index and a PoseArray of the team, for evaluation.
 
 Subscribes to the leader state and every follower's ground truth (evaluation topics; the
 monitor is no protocol), publishes ``Index(t)`` per step and the mass positions as a
@@ -16,16 +31,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from .. import topics
-from . import qos
 from . import node_support as msgs
+from . import qos
+from .channel import channel_checks, declare_channel_parameters
+from .node_support import (
+    barrier_announcement, declare_run_parameters, load_run_scenario, lock_parameters, run_node,
+    RunError, start_subscription, watchdog_timer
+)
+from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
-from .channel import channel_checks, declare_channel_parameters
-from .node_support import (barrier_announcement, RunError, declare_run_parameters,
-                           load_run_scenario, lock_parameters, run_node, start_subscription,
-                           watchdog_timer)
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -87,7 +103,7 @@ class MonitorNode(Node):
         self.announce()
 
     def announce(self):
-        """The start barrier: every stream the index needs, matched (the leader waits)."""
+        """Announce the start barrier: every stream the index needs, matched (the leader waits)."""
         d = barrier_announcement(self, [s.topic_name for s in self.needed], self.needed, [])
         text = json.dumps(dict(d, client='monitor'), sort_keys=True)
         if text != self.announced:
@@ -126,9 +142,13 @@ class MonitorNode(Node):
         self.score()
 
     def skip_gap(self):
-        """Realtime: skip the steps some agent never published (it was down) once a later
-        step is complete; each agent publishes every step in order on a reliable stream, so a
-        complete later step proves the earlier one will never be. Kept as an outage."""
+        """
+        Realtime: skip the steps some agent never published.
+
+        Realtime: skip the steps some agent never published (it was down) once a later step is
+        complete; each agent publishes every step in order on a reliable stream, so a complete
+        later step proves the earlier one will never be. Kept as an outage.
+        """
         if self.mode != 'realtime' or self.done is not None:
             return
         if len(self.buf.get(self.k, {})) == self.N + 1:

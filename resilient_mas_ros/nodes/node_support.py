@@ -1,5 +1,22 @@
-"""What the nodes share (ROS side): message conversions, parameters, scenario loading, start
-signal, spinning and shutdown, message classes by type name.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the nodes share (ROS side).
+
+Message conversions, parameters, scenario loading, start signal, spinning and shutdown, message
+classes by type name.
 
 Message layout: state-like messages are ``sensor_msgs/JointState``: ``name`` = component names,
 ``position`` = values, ``header.stamp`` = run start + k dt (integer nanoseconds, so a reader
@@ -24,11 +41,11 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from .qos import LATCHED_QOS
 from .. import topics
-from ..recording import msgdef
 from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: F401
-from .qos import LATCHED_QOS
+from ..recording import msgdef
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
 CLEANUP_LIMIT = 10.0   # s the clean-up after a run may take before the process just exits
@@ -47,7 +64,7 @@ def ns_from_stamp(stamp):
 
 
 def joint_state(names, values, stamp_ns, frame_id=''):
-    """JointState with ``position = values`` (any float array of len(names))."""
+    """Return a JointState with ``position = values`` (any float array of len(names))."""
     msg = JointState()
     msg.header.stamp = stamp_from_ns(stamp_ns)
     msg.header.frame_id = frame_id
@@ -72,7 +89,7 @@ def fault_names(state_names, input_names):
 
 
 def message_class(type_name):
-    """The Python message class of ``pkg/msg/Type``."""
+    """Return the Python message class of ``pkg/msg/Type``."""
     pkg, name = msgdef.split_type_name(type_name)
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
@@ -83,7 +100,7 @@ class RunError(ResilientMasError, RuntimeError):
 
 
 def decode_object(node, msg, what):
-    """The JSON object in a std_msgs/String, or None (logged) when it is not one."""
+    """Return the JSON object in a std_msgs/String, or None (logged) when it is not one."""
     try:
         d = json.loads(msg.data)
     except ValueError as exc:
@@ -96,8 +113,12 @@ def decode_object(node, msg, what):
 
 
 def watchdog_timer(node, period, callback):
-    """A timer on the steady (wall) clock: timeouts count wall seconds even on sim time,
-    where a node-clock timer would never fire while /clock is silent."""
+    """
+    Return a timer on the steady (wall) clock.
+
+    Timeouts count wall seconds even on sim time, where a node-clock timer would never fire while
+    /clock is silent.
+    """
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
@@ -111,7 +132,8 @@ def fail_run(node, msg, status=3):
 
 
 def declare_run_parameters(node):
-    """Declare the parameters every run node has; returns them as a dict.
+    """
+    Declare the parameters every run node has; returns them as a dict.
 
     ``scenario`` (path or name), ``mode`` (lockstep|realtime), ``protocol`` ('' = scenario's),
     ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``realtime_rate`` [Hz] and
@@ -156,7 +178,7 @@ def _reject_runtime_changes(params):
 
 
 def load_run_scenario(p):
-    """The scenario with the node's overrides applied (identical in every process)."""
+    """Return the scenario with the node's overrides applied (identical in every process)."""
     sc = load_scenario(p['scenario'])
     return sc.with_overrides(protocol=p['protocol'] or None,
                              duration=p['duration'] if p['duration'] > 0 else None,
@@ -172,7 +194,8 @@ def publishers_of(node, topic):
 
 
 def only_publisher_is(node, topic, expected):
-    """True if the ROS graph shows exactly one publisher of ``topic``, the node ``expected``.
+    """
+    Return True if the ROS graph shows exactly one publisher of ``topic``, the node ``expected``.
 
     Decides whether a message that contradicts this node's configuration comes from the peer
     itself (a real misconfiguration: stop with an error) or from someone else (reject, report,
@@ -191,15 +214,22 @@ PEER_JUDGE_S = 5.0
 
 
 def _endpoints(node, topic):
-    """{endpoint gid: '/ns/name'} of the publishers of ``topic`` now (names may still be
-    unknown: they contain ``_UNKNOWN_``)."""
+    """
+    Return {endpoint gid: '/ns/name'} of the publishers of ``topic`` now.
+
+    {endpoint gid: '/ns/name'} of the publishers of ``topic`` now (names may still be unknown: they
+    contain ``_UNKNOWN_``).
+    """
     return {bytes(i.endpoint_gid): f'{i.node_namespace.rstrip("/")}/{i.node_name}'
             for i in node.get_publishers_info_by_topic(topic)}
 
 
 def _verdict(node, topic, expected, at_receipt):
-    """'peer', 'stranger' or None (not known yet) for a message that arrived while the
-    publishers ``at_receipt`` ({gid: name}) were on ``topic``.
+    """
+    Classify the sender of a message as 'peer', 'stranger' or None.
+
+    'peer', 'stranger' or None (not known yet) for a message that arrived while the publishers
+    ``at_receipt`` ({gid: name}) were on ``topic``.
 
     It is the peer's only if the peer was the sole publisher when it arrived: with several
     publishers nobody can tell who sent it, and a message that may be a stranger's never stops
@@ -219,7 +249,8 @@ def _verdict(node, topic, expected, at_receipt):
 
 
 def judge_contradiction(node, topic, expected, what, problem, fail):
-    """A message on ``topic`` contradicts this node's configuration: decide who sent it.
+    """
+    Judge a message on ``topic`` that contradicts this node's configuration: decide who sent it.
 
     If ``expected`` (``/ns/name``) was the only publisher of ``topic`` when it arrived, the
     peer itself says so: ``fail(problem)`` (a real misconfiguration). If anyone else published
@@ -259,7 +290,8 @@ def rejudge_contradictions(node):
 
 
 def reject(node, what, reason):
-    """Report a rejected coordination or data message, in the log and on /diagnostics.
+    """
+    Report a rejected coordination or data message, in the log and on /diagnostics.
 
     The same rejection (``what`` and ``reason``) is logged at most once every
     REJECT_LOG_EVERY seconds (a stream must not flood the log), with the count of the repeats
@@ -285,10 +317,12 @@ def reject(node, what, reason):
 
 
 def barrier_announcement(node, needs, subscriptions, publishers):
-    """The start-barrier part of a ready announcement (see :mod:`..start_barrier`):
-    ``needs`` (topics), ``reads`` {topic: publishers matched} of ``subscriptions`` and
-    ``outputs`` {topic: [subscriptions matched, discovered]} of ``publishers``, with absolute
-    names."""
+    """
+    Return the start-barrier part of a ready announcement (see :mod:`..start_barrier`).
+
+    ``needs`` (topics), ``reads`` {topic: publishers matched} of ``subscriptions`` and ``outputs``
+    {topic: [subscriptions matched, discovered]} of ``publishers``, with absolute names.
+    """
     return {'needs': list(needs),
             'reads': {s.topic_name: s.get_publisher_count() for s in subscriptions},
             'outputs': {p.topic_name: [p.get_subscription_count(), compatible_readers(node, p)]
@@ -307,7 +341,8 @@ def compatible_readers(node, pub):
 
 
 def start_subscription(node, callback, expected):
-    """Subscribe to the latched start signal; ``callback`` gets the validated dict.
+    """
+    Subscribe to the latched start signal; ``callback`` gets the validated dict.
 
     :param expected: :class:`..core.coordination.Expected`, this node's own view of the run.
         A start that does not match it, lies implausibly far in the future, or arrives while
@@ -332,7 +367,7 @@ def start_subscription(node, callback, expected):
 
 
 def make_executor():
-    """EventsExecutor where available (meets 1 kHz on 2 cores), else single-threaded."""
+    """Return an EventsExecutor where available (meets 1 kHz on 2 cores), else single-threaded."""
     try:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
@@ -341,7 +376,8 @@ def make_executor():
 
 
 def linger(node, timeout=3.0):
-    """Wait until every reliable subscriber acknowledged our last samples (or timeout).
+    """
+    Wait until every reliable subscriber acknowledged our last samples (or timeout).
 
     Without it a node that exits right after its last publish loses those samples.
     """
@@ -356,7 +392,8 @@ def linger(node, timeout=3.0):
 
 
 def run_node(factory, args=None):
-    """The one shutdown idiom: build, spin until done, clean up; exit status for main().
+    """
+    Return the one shutdown idiom: build, spin until done, clean up; exit status for main().
 
     ``factory()`` returns a node with a ``done`` attribute (None while running, else an exit
     status) and an optional ``finish()`` method called on the way out.
@@ -411,7 +448,7 @@ def run_node(factory, args=None):
 
 
 def exit_guard(status, name, limit=CLEANUP_LIMIT):
-    """A timer that ends the process with ``status`` if the clean-up takes over ``limit`` s."""
+    """Return a timer that ends the process with ``status`` if clean-up takes > ``limit`` s."""
     import threading
 
     def force():

@@ -1,4 +1,19 @@
-"""Recorder node: the topics of a run into one MCAP file that rosbag2 accepts.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Recorder node: the topics of a run into one MCAP file that rosbag2 accepts.
 
 Polls the ROS graph every ``poll_interval`` s and subscribes (``raw=True``, the exact wire
 bytes) to every topic that matches the selection, including topics that appear later. Each
@@ -29,7 +44,7 @@ Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; 
 
 Usage::
 
-    python -m resilient_mas_ros.nodes.recorder --ros-args -p output:=runs/a.mcap \\
+    python -m resilient_mas_ros.nodes.recorder --ros-args -p output:=runs/a.mcap \
         -p scenario:=config/paper_theorem3.yaml
 """
 import json
@@ -52,14 +67,14 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from std_msgs.msg import String
 
+from .node_support import message_class, resolve_scenario
+from .qos import LATCHED_QOS
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
 from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  ros_distro, SCENARIO_ATTACHMENT)
 from ..recording.queue_writer import QueueWriter
-from .node_support import message_class, resolve_scenario
-from .qos import LATCHED_QOS
 
 # After a stop request the recorder keeps taking messages until the middleware is empty
 # (nothing new for DRAIN_QUIET s), but at most DRAIN_MAX s, as publishers may still be sending.
@@ -81,7 +96,11 @@ def offered_qos(q):
 
 
 def subscription_qos(infos, depth):
-    """QoS that connects to every publisher in ``infos`` (rosbag2's adapt_request_to_offers)."""
+    """
+    Return a QoS that connects to every publisher in ``infos``.
+
+    Rosbag2's adapt_request_to_offers.
+    """
     rel = [i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos]
     dur = [i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos]
     return QoSProfile(
@@ -92,7 +111,8 @@ def subscription_qos(infos, depth):
 
 
 class TopicSelection:
-    """Which topics to record: exact names and/or a regex, minus an exclude regex.
+    """
+    Which topics to record: exact names and/or a regex, minus an exclude regex.
 
     :param names: absolute topic names (relative ones get a leading '/').
     :param regex: full-match include pattern ('' = none).
@@ -187,7 +207,7 @@ class RecorderNode(Node):
         return p
 
     def _run_description(self, p):
-        """The ``resilient_mas_ros`` metadata record and the attachments of the recording."""
+        """Return the ``resilient_mas_ros`` metadata record and the recording's attachments."""
         info = {'package': 'resilient_mas_ros', 'version': __version__,
                 'command_line': json.dumps(sys.argv), 'seed': p['seed'],
                 'run_command': p['run_command'],
@@ -288,7 +308,7 @@ class RecorderNode(Node):
                  f'{qos.durability.name.lower()})')
 
     def _callback(self, cid):
-        """The subscription callback of channel ``cid``: stamp and queue, nothing else."""
+        """Return the subscription callback of channel ``cid``: stamp and queue, nothing else."""
         put = self.writer.put
         now = self.get_clock().now
         if not self.source_timestamps:
@@ -307,8 +327,13 @@ class RecorderNode(Node):
         return on_message_info
 
     def make_executor(self):
-        """EventsExecutor (about 5x less CPU per message) unless source timestamps are wanted:
-        rclpy 9.1's EventsExecutor fails (SystemError) on callbacks that take a MessageInfo."""
+        """
+        Return an EventsExecutor unless source timestamps are wanted.
+
+        Return an EventsExecutor (about 5x less CPU per message) unless source timestamps are
+        wanted: rclpy 9.1's EventsExecutor fails (SystemError) on callbacks that take a
+        MessageInfo.
+        """
         if not self.source_timestamps:
             try:
                 from rclpy.experimental import EventsExecutor
@@ -341,8 +366,11 @@ class RecorderNode(Node):
 
 
 class _StopRequest:
-    """SIGINT/SIGTERM set a flag (the main loop then drains and finalizes); a second one
-    raises KeyboardInterrupt, which still finalizes the file but skips the drain."""
+    """
+    SIGINT/SIGTERM set a flag (the main loop then drains and finalizes).
+
+    A second one raises KeyboardInterrupt, which still finalizes the file but skips the drain.
+    """
 
     def __init__(self):
         self.requested = False
@@ -362,7 +390,8 @@ class _StopRequest:
 
 
 def main(args=None):
-    """Console script ``recorder``.
+    """
+    Console script ``recorder``.
 
     Unlike ``nodes.node_support.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
     shut the context down at once, losing what the middleware has received but not delivered.

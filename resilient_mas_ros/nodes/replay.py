@@ -1,4 +1,19 @@
-"""Replay node: republish a recording's topics with the original timing.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Replay node: republish a recording's topics with the original timing.
 
 Publishes the recorded CDR bytes as they are (``Publisher.publish(bytes)``), each message at
 its log-time delta from the start (divided by ``--rate``), optionally from ``--start-offset``
@@ -26,13 +41,13 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
-from ..core.errors import ResilientMasError
+from .node_support import linger, message_class
 from .. import topics
+from ..core.errors import ResilientMasError
 from ..recording import msgdef
 from ..recording.mcap_io import MESSAGE_ENCODING, RecordingError, RecordingReader
 from ..recording.playback import (add_replay_arguments, PlaybackError, remap, run_start_ns,
                                   select_topics, START_TOPIC, Timeline)
-from .node_support import linger, message_class
 
 CLOCK_TOPIC = '/clock'
 MIN_SLEEP = 0.0002   # s: shorter waits are busy enough to skip (sleep overhead is ~0.1 ms)
@@ -53,7 +68,8 @@ def publisher_qos(offered, depth):
 
 
 class ReplayNode(Node):
-    """One publisher per selected topic (and /clock); :meth:`play` does the timing.
+    """
+    One publisher per selected topic (and /clock); :meth:`play` does the timing.
 
     :param summary: the recording's RecordingSummary.
     :param selected: recorded topic names to play.
@@ -143,7 +159,8 @@ def _raise_interrupt(signum, frame):
 
 
 def run(args, prog='replay', ros_args=None):
-    """Replay ``args.file`` with the options of :func:`add_replay_arguments`; exit status.
+    """
+    Replay ``args.file`` with the options of :func:`add_replay_arguments`; exit status.
 
     Errors the user can fix print one line ``<prog>: error: ...`` and return 2.
     """

@@ -1,4 +1,19 @@
-"""Turn a recording of a run back into time series, an index report and the paper's figures.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Turn a recording of a run back into time series, an index report and the paper's figures.
 
 The run's own description comes from the file: the start signal on ``/mas/start`` (start
 stamp, step, protocol, state names, index components), the scenario attachment and the run
@@ -13,19 +28,20 @@ import sys
 import numpy as np
 import yaml
 
+from .mcap_io import (cdr_diagnostic_array, cdr_joint_state, cdr_string, DESIGN_ATTACHMENT,
+                      RecordingError, RecordingReader, SCENARIO_ATTACHMENT)
 from .. import topics
 from ..core.design import compute_design
 from ..core.metrics import (index_statistics, last_third, performance_index,
                             ratio_to_standard, tracking_statistics)
 from ..core.scenario import parse_scenario
 from ..core.status_events import StatusEvents
-from .mcap_io import (cdr_diagnostic_array, cdr_joint_state, cdr_string, DESIGN_ATTACHMENT,
-                      RecordingError, RecordingReader, SCENARIO_ATTACHMENT)
 
 
 @dataclass
 class RunSeries:
-    """Series of one recorded run, shaped like a SimResult: N followers, T steps, n states.
+    """
+    Series of one recorded run, shaped like a SimResult: N followers, T steps, n states.
 
     ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``shared`` the shared
     vectors (xhat for Theorems 2-4), ``delta_s`` (N, T, n) and ``delta_a`` (N, T, m) applied
@@ -72,14 +88,14 @@ PROGRESS_EVERY = 200_000   # messages between progress reports on long recording
 
 
 def _first_start(reader):
-    """The run's start signal: the first message on /mas/start (latched, recorded first)."""
+    """Return the run's start signal: the first message on /mas/start (latched, recorded first)."""
     for m in reader.messages({topics.START}):
         return json.loads(cdr_string(m.data))
     return None
 
 
 def print_progress(path, file=None):
-    """A ``progress`` callback for :func:`load_run` that prints one line per call."""
+    """Return a ``progress`` callback for :func:`load_run` that prints one line per call."""
     def show(done, total):
         of = f' of {total:,} ({100 * done / total:.0f} %)' if total else ''
         print(f'reading {path}: {done:,} messages{of}', file=file or sys.stderr, flush=True)
@@ -87,7 +103,8 @@ def print_progress(path, file=None):
 
 
 def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
-    """Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError).
+    """
+    Read one recording into a :class:`RunSeries` (raises RecordingError/FileNotFoundError).
 
     Reads the file once, message by message, into arrays allocated up front (their size is
     known from the start signal), so memory does not depend on how many messages there are.
@@ -210,7 +227,8 @@ def _rms(a):
 
 
 def estimate_errors(run):
-    """Fault estimates against the true applied faults, RMS over the last third per agent.
+    """
+    Fault estimates against the true applied faults, RMS over the last third per agent.
 
     delta_s_hat vs delta_s (Theorems 2-4); d_s_hat vs F_o delta_s (Theorem 1); d_a_hat vs
     B delta_a (Theorem 3). Gains come from the recorded design, else from the recorded scenario.
@@ -249,7 +267,8 @@ def estimate_errors(run):
 
 
 def hinf_empirical(run):
-    """For a Theorem 2/4 run: the L2 ratio of the run's own fault signals (see core.l2gain).
+    """
+    For a Theorem 2/4 run: the L2 ratio of the run's own fault signals (see core.l2gain).
 
     ``ratio`` = sqrt(int |w|^2 / int |d|^2) over the run, with w from the recorded errors
     e = xbar - xhat - delta_hat, delta_tilde = delta_s - delta_hat and d from the applied
@@ -291,8 +310,12 @@ def hinf_empirical(run):
 
 
 def fault_onsets(run):
-    """Every fault any follower was given during the run (scheduled or live), in order of
-    first appearance; ``in_force_at_end`` False for faults cleared or replaced later."""
+    """
+    Return every fault any follower was given during the run.
+
+    Every fault any follower was given during the run (scheduled or live), in order of first
+    appearance; ``in_force_at_end`` False for faults cleared or replaced later.
+    """
     out = []
     for agent, sets in sorted(run.fault_sets.items()):
         seen = {}
@@ -311,8 +334,11 @@ def fault_onsets(run):
 
 
 def gaps(run):
-    """Steps a follower has no sample of, between samples (an outage, a lost stretch): a list
-    of ``{'agent', 'from_s', 'to_s', 'steps'}`` (``to_s``: its first step back)."""
+    """
+    Return the steps a follower has no sample of, between samples (an outage, a lost stretch).
+
+    A list of ``{'agent', 'from_s', 'to_s', 'steps'}`` (``to_s``: its first step back).
+    """
     out = []
     for i in range(run.x.shape[0]):
         ok = np.all(np.isfinite(run.x[i]), axis=-1)
@@ -410,8 +436,12 @@ def print_report(reps, file=None):
 
 
 def plot(runs, out):
-    """Paper-style figure of the first non-standard run against the standard one, plus the
-    fault estimates against the true faults. Returns the PNG paths."""
+    """
+    Draw the paper-style figure: a run against the standard one, faults.
+
+    Paper-style figure of the first non-standard run against the standard one, plus the fault
+    estimates against the true faults. Returns the PNG paths.
+    """
     from ..plotting import plot_estimates, plot_run   # matplotlib: loaded only to plot
 
     out = Path(out)

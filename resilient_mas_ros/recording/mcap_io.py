@@ -1,4 +1,19 @@
-"""MCAP files of a run: the layout rosbag2 writes, a writer for it and a tolerant reader.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+MCAP files of a run: the layout rosbag2 writes, a writer for it and a tolerant reader.
 
 Layout (what :class:`RecordingWriter` produces; rosbag2's MCAP storage plugin reads it):
 
@@ -57,7 +72,8 @@ class RecordingError(ResilientMasError, ValueError):
 
 
 class OfferedQos(NamedTuple):
-    """One publisher's QoS, in rosbag2's terms (lower-case rmw policy names, durations in ns).
+    """
+    One publisher's QoS, in rosbag2's terms (lower-case rmw policy names, durations in ns).
 
     ``history`` is e.g. ``'keep_last'`` or ``'unknown'`` (what DDS discovery reports),
     ``reliability`` ``'reliable'`` | ``'best_effort'``, ``durability`` ``'volatile'`` |
@@ -76,7 +92,7 @@ class OfferedQos(NamedTuple):
     avoid_ros_namespace_conventions: bool = False
 
     def to_rosbag2(self):
-        """The dict rosbag2 (metadata version 9) writes for this profile."""
+        """Return the dict rosbag2 (metadata version 9) writes for this profile."""
         def t(ns):
             return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
         return {'history': self.history, 'depth': int(self.depth),
@@ -93,7 +109,7 @@ WHEEL_DISTRO = 'kilted'
 
 
 def ros_distro():
-    """The ROS 2 distribution the recording is made with (rosbag2's ``ros_distro``)."""
+    """Return the ROS 2 distribution the recording is made with (rosbag2's ``ros_distro``)."""
     return os.environ.get('ROS_DISTRO') or WHEEL_DISTRO
 
 
@@ -102,12 +118,14 @@ def _dump(obj):
 
 
 def qos_yaml(profiles):
-    """``offered_qos_profiles`` channel metadata: a YAML list, as rosbag2 serializes it.
+    """
+    ``offered_qos_profiles`` channel metadata: a YAML list, as rosbag2 serializes it.
 
     Parameters
     ----------
     profiles : sequence of OfferedQos
         One per publisher on the topic.
+
     """
     return _dump([p.to_rosbag2() for p in profiles]) if profiles else '[]'
 
@@ -142,7 +160,8 @@ class TopicInfo:
 
 
 def bag_metadata(topics, file_name, start_ns, end_ns, custom_data=None, ros_distro=''):
-    """rosbag2 ``BagMetadata`` (version 9) of a single-file MCAP bag, as a dict.
+    """
+    rosbag2 ``BagMetadata`` (version 9) of a single-file MCAP bag, as a dict.
 
     Parameters
     ----------
@@ -156,6 +175,7 @@ def bag_metadata(topics, file_name, start_ns, end_ns, custom_data=None, ros_dist
         rosbag2 ``custom_data``.
     ros_distro : str
         ``ROS_DISTRO`` of the recording.
+
     """
     topics = list(topics)
     count = sum(t.count for t in topics)
@@ -194,7 +214,8 @@ def metadata_file_yaml(metadata):
 
 
 def _end_chunk(writer):
-    """Write the open chunk (if it holds messages) and flush the stream to the OS.
+    """
+    Write the open chunk (if it holds messages) and flush the stream to the OS.
 
     The mcap writer keeps the open chunk in memory; a killed process loses it. Recent mcap
     (1.6 here) has the public ``Writer.flush()``; older releases only the private chunk
@@ -209,10 +230,14 @@ def _end_chunk(writer):
 
 
 def _drop_empty_index_groups(writer):
-    """mcap 1.6 writes a SummaryOffset for every index group, even an empty one (no
-    attachments, no chunks), which MCAP checkers report as an error ("SummaryOffset points
-    to a missing group"): leave those index types out before ``finish()``. Private names
-    (name-mangled), as in :func:`_end_chunk`, so that they appear in one place only."""
+    """
+    Leave empty index groups out before ``finish()``.
+
+    ``mcap`` 1.6 writes a SummaryOffset for every index group, even an empty one (no attachments,
+    no chunks), which MCAP checkers report as an error ("SummaryOffset points to a missing group"):
+    leave those index types out before ``finish()``. Private names (name-mangled), as in
+    :func:`_end_chunk`, so that they appear in one place only.
+    """
     try:
         from mcap.writer import IndexType
         types = writer._Writer__index_types                     # noqa: SLF001
@@ -228,7 +253,8 @@ def _drop_empty_index_groups(writer):
 
 
 class RecordingWriter:
-    """Writes one MCAP recording; a context manager that finalizes the file on exit.
+    """
+    Writes one MCAP recording; a context manager that finalizes the file on exit.
 
     Not thread-safe: :class:`.queue_writer.QueueWriter` serializes access from ROS callbacks.
 
@@ -242,6 +268,7 @@ class RecordingWriter:
         Chunk compression.
     profile, library : str
         Of the MCAP header (a repaired file keeps its original ones).
+
     """
 
     def __init__(self, path, chunk_size=1024 * 1024, compression='zstd', profile=PROFILE,
@@ -269,7 +296,8 @@ class RecordingWriter:
         self.close()
 
     def add_run_info(self, metadata, attachments=()):
-        """Write the run's self-description: one metadata record and attachments.
+        """
+        Write the run's self-description: one metadata record and attachments.
 
         Parameters
         ----------
@@ -277,6 +305,7 @@ class RecordingWriter:
             Stored as the :data:`RUN_METADATA` metadata record.
         attachments : iterable of (name, media_type, bytes)
             E.g. ``('scenario.yaml', 'application/yaml', text)``.
+
         """
         self._writer.add_metadata(RUN_METADATA, {k: str(v) for k, v in metadata.items()})
         for name, media_type, data in attachments:
@@ -285,7 +314,8 @@ class RecordingWriter:
         _end_chunk(self._writer)
 
     def add_topic(self, topic, type_name, definition, offered_qos=(), type_hash=''):
-        """Register a topic (its schema once per type); returns the channel id.
+        """
+        Register a topic (its schema once per type); returns the channel id.
 
         Parameters
         ----------
@@ -299,6 +329,7 @@ class RecordingWriter:
             The publishers' QoS.
         type_hash : str
             ``RIHS01_...`` type description hash, ``''`` if unknown.
+
         """
         if topic in self.topics:
             return self.topics[topic].channel_id
@@ -366,7 +397,8 @@ class RecordedMessage(NamedTuple):
 
 @dataclass
 class RecordingSummary:
-    """Everything in a recording except the message payloads.
+    """
+    Everything in a recording except the message payloads.
 
     ``complete`` is False when the file has no valid footer/summary (writer killed), then
     ``problem`` says where reading stopped; counts and times cover what could be read.
@@ -386,7 +418,7 @@ class RecordingSummary:
 
     @property
     def run_info(self):
-        """The :data:`RUN_METADATA` record (empty dict if absent)."""
+        """Return the :data:`RUN_METADATA` record (empty dict if absent)."""
         return self.metadata.get(RUN_METADATA, {})
 
 
@@ -401,7 +433,8 @@ except ImportError:   # pragma: no cover - mcap then fails earlier, on the write
 
 
 class RecordingReader:
-    """Reads a recording written by :class:`RecordingWriter` (or by rosbag2's MCAP plugin).
+    """
+    Reads a recording written by :class:`RecordingWriter` (or by rosbag2's MCAP plugin).
 
     Opening checks the file (missing: ``FileNotFoundError``; empty, a directory or not MCAP:
     :class:`RecordingError`) without reading it all. :meth:`summary` and :meth:`messages`
@@ -412,6 +445,7 @@ class RecordingReader:
     ----------
     path : str or Path
         The ``.mcap`` file.
+
     """
 
     def __init__(self, path):
@@ -457,7 +491,7 @@ class RecordingReader:
             self.problem = f'{self.path} has no footer (writer stopped early)'
 
     def summary(self):
-        """The :class:`RecordingSummary` (from the file's summary section when complete)."""
+        """Return the :class:`RecordingSummary` (from the file's summary section when complete)."""
         if self._summary is None:
             self._summary = self._indexed_summary() or self._scanned_summary()
         return self._summary
@@ -517,7 +551,8 @@ class RecordingReader:
         return out
 
     def messages(self, topics=None):
-        """Messages in file order (= receive order for our recorder), as RecordedMessage.
+        """
+        Messages in file order (= receive order for our recorder), as RecordedMessage.
 
         Parameters
         ----------
@@ -527,6 +562,7 @@ class RecordingReader:
         Notes
         -----
         Reads sequentially; a truncated file ends the iteration early and sets ``problem``.
+
         """
         schemas, by_id = {}, {}
         for rec in self._records():
@@ -544,8 +580,11 @@ class RecordingReader:
 
 
 def repair_recording(src, dst=None):
-    """Rewrite a recording whose writer was killed as a complete file (summary, indexes,
-    ``rosbag2`` metadata record, footer), so that every MCAP reader, rosbags too, opens it.
+    """
+    Rewrite a recording whose writer was killed as a complete file.
+
+    Rewrite a recording whose writer was killed as a complete file (summary, indexes, ``rosbag2``
+    metadata record, footer), so that every MCAP reader, rosbags too, opens it.
 
     Everything the stream holds up to its last complete record is kept as it is: header,
     schemas, channels (with their metadata), messages (times and sequence), metadata records
@@ -563,6 +602,7 @@ def repair_recording(src, dst=None):
     -------
     (RecordingSummary, RecordingSummary)
         Of ``src`` as read, and of the repaired file.
+
     """
     reader = RecordingReader(src)
     before = reader.summary()
@@ -631,12 +671,14 @@ def _topic_info(channel, schema):
 
 
 def cdr_string(data):
-    """The ``data`` field of a CDR-serialized ``std_msgs/String`` (plain or XCDR2, any endian).
+    """
+    Return the ``data`` field of a CDR-serialized ``std_msgs/String`` (plain or XCDR2, any endian).
 
     Raises
     ------
     ValueError
         If ``data`` is too short for its declared length.
+
     """
     if len(data) < 8:
         raise ValueError('CDR string message shorter than 8 bytes')
@@ -682,7 +724,7 @@ class _CdrReader:
         return self._take('B', 1, 1)[0]
 
     def header(self):
-        """A ``std_msgs/Header``: ``(stamp_ns, frame_id)``."""
+        """Return a ``std_msgs/Header``: ``(stamp_ns, frame_id)``."""
         sec, nanosec = self.i32(), self.u32()
         return sec * 1_000_000_000 + nanosec, self.string()
 
@@ -712,12 +754,14 @@ class _CdrReader:
 
 
 def cdr_joint_state(data):
-    """Decode a CDR-serialized ``sensor_msgs/JointState`` without ROS (exact float64 values).
+    """
+    Decode a CDR-serialized ``sensor_msgs/JointState`` without ROS (exact float64 values).
 
     Raises
     ------
     ValueError
         If ``data`` is truncated or malformed.
+
     """
     r = _CdrReader(data)
     stamp, frame_id = r.header()
@@ -736,13 +780,16 @@ class DiagnosticSample(NamedTuple):
 
 
 def cdr_diagnostic_array(data):
-    """Decode a CDR-serialized ``diagnostic_msgs/DiagnosticArray`` without ROS: a list of
-    :class:`DiagnosticSample`.
+    """
+    Decode a CDR-serialized ``diagnostic_msgs/DiagnosticArray`` without ROS.
+
+    A list of :class:`DiagnosticSample`.
 
     Raises
     ------
     ValueError
         If ``data`` is truncated or malformed.
+
     """
     r = _CdrReader(data)
     stamp, _ = r.header()

@@ -1,9 +1,24 @@
-"""Complete ``ros2msg`` message definitions, as rosbag2 stores them in MCAP schemas.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Complete ``ros2msg`` message definitions, as rosbag2 stores them in MCAP schemas.
 
 The text of a type is its ``.msg`` file, then every type it depends on (recursively, each once),
 each preceded by a line of 80 ``=`` and a line ``MSG: pkg/Type``. This follows rosbag2's
 ``LocalMessageDefinitionSource`` (rosbag2_cpp) to the byte: dependencies are found with the same
-field-type regex, visited in sorted order, depth first, and separated by ``"\\n"`` + delimiter,
+field-type regex, visited in sorted order, depth first, and separated by ``"\n"`` + delimiter,
 so a reader that handles rosbag2 bags (Foxglove, rosbags, mcap_ros2) handles ours.
 
 Definitions are looked up as ``<prefix>/share/<pkg>/msg/<Type>.msg`` for every prefix in
@@ -42,12 +57,14 @@ def search_prefixes():
 
 
 def split_type_name(type_name):
-    """``('pkg', 'Type')`` of ``pkg/msg/Type`` or ``pkg/Type``.
+    """
+    ``('pkg', 'Type')`` of ``pkg/msg/Type`` or ``pkg/Type``.
 
     Raises
     ------
     DefinitionNotFoundError
         If the name has another shape.
+
     """
     m = _TYPE_NAME.match(type_name)
     if not m:
@@ -67,7 +84,8 @@ def msg_file(type_name, prefixes=None):
 
 
 def dependencies(text, package):
-    """Non-primitive field types of a ``.msg`` text, as written, sorted (``pkg/Type`` form).
+    """
+    Non-primitive field types of a ``.msg`` text, as written, sorted (``pkg/Type`` form).
 
     Parameters
     ----------
@@ -75,6 +93,7 @@ def dependencies(text, package):
         The ``.msg`` file contents.
     package : str
         Package of the type, prefixed to unqualified field types (``Header`` in std_msgs).
+
     """
     deps = set()
     for m in _FIELD_TYPE.finditer(text):
@@ -91,7 +110,10 @@ def _load(type_name, prefixes):
 
 
 def full_text(type_name, prefixes=None):
-    """The complete ``ros2msg`` definition of ``type_name`` (e.g. ``sensor_msgs/msg/JointState``).
+    r"""
+    Return the complete ``ros2msg`` definition of ``type_name``.
+
+    E.g. ``sensor_msgs/msg/JointState``.
 
     Parameters
     ----------
@@ -103,13 +125,14 @@ def full_text(type_name, prefixes=None):
     Returns
     -------
     str
-        The root ``.msg`` text followed by each dependency as ``"\\n" + "=" * 80 + "\\n" +
-        "MSG: pkg/Type\\n" + text``.
+        The root ``.msg`` text followed by each dependency as ``"\n" + "=" * 80 + "\n" +
+        "MSG: pkg/Type\n" + text``.
 
     Raises
     ------
     DefinitionNotFoundError
         If the type or one of its dependencies has no ``.msg`` file.
+
     """
     prefixes = tuple(prefixes) if prefixes is not None else search_prefixes()
     seen = set()

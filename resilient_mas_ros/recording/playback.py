@@ -1,4 +1,19 @@
-"""Replay logic without ROS: topic selection, remapping, timing and the run's clock.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Replay logic without ROS: topic selection, remapping, timing and the run's clock.
 
 A recording is played in file order (the recorder's receive order). Message ``m`` is due at
 wall time ``w0 + (m.log_time - t0) / rate`` where ``t0`` = first log time of the recording +
@@ -10,9 +25,9 @@ start_ns``, clamped at 0) when the recording holds the run's start signal
 import json
 import re
 
+from .mcap_io import cdr_string
 from .. import topics
 from ..core.errors import ResilientMasError
-from .mcap_io import cdr_string
 
 START_TOPIC = topics.START
 
@@ -32,7 +47,8 @@ def compile_regex(pattern, what):
 
 
 def select_topics(topics, include='', exclude=''):
-    """Topics to play: those that fully match ``include`` ('' = all) and not ``exclude``.
+    """
+    Topics to play: those that fully match ``include`` ('' = all) and not ``exclude``.
 
     Parameters
     ----------
@@ -40,6 +56,7 @@ def select_topics(topics, include='', exclude=''):
         Recorded topic names.
     include, exclude : str
         Regular expressions, full match (as rosbag2's ``--regex`` / ``--exclude-regex``).
+
     """
     inc = compile_regex(include, '--topics')
     exc = compile_regex(exclude, '--exclude')
@@ -56,12 +73,14 @@ def remap(topic, prefix):
 
 
 def run_start_ns(messages):
-    """``start_ns`` of the run from recorded ``/mas/start`` messages, or None.
+    """
+    ``start_ns`` of the run from recorded ``/mas/start`` messages, or None.
 
     Parameters
     ----------
     messages : iterable of RecordedMessage
         E.g. ``reader.messages(topics={START_TOPIC})``; the first decodable one wins.
+
     """
     for msg in messages:
         if msg.topic != START_TOPIC:
@@ -74,7 +93,8 @@ def run_start_ns(messages):
 
 
 class Timeline:
-    """Maps recorded log times to wall times of one pass over the recording.
+    """
+    Maps recorded log times to wall times of one pass over the recording.
 
     Parameters
     ----------
@@ -86,6 +106,7 @@ class Timeline:
         Playback speed factor (> 0; 2 = twice as fast).
     run_start_ns : int or None
         The run's ``start_ns``: the clock then counts scenario time from it.
+
     """
 
     def __init__(self, first_ns, start_offset=0.0, rate=1.0, run_start_ns=None):
@@ -98,7 +119,7 @@ class Timeline:
         self.run_start_ns = run_start_ns
 
     def skip(self, log_time):
-        """True if a message is before the start offset."""
+        """Return True if a message is before the start offset."""
         return log_time < self.t0
 
     def due(self, log_time):
@@ -106,11 +127,15 @@ class Timeline:
         return (log_time - self.t0) * 1e-9 / self.rate
 
     def position(self, elapsed):
-        """Recorded time [ns] reached ``elapsed`` wall seconds into the pass."""
+        """Return the recorded time [ns] reached ``elapsed`` wall seconds into the pass."""
         return self.t0 + int(elapsed * self.rate * 1e9)
 
     def clock(self, elapsed):
-        """The replay's clock [ns]: scenario time if the run start is known, else recorded."""
+        """
+        Return the replay's clock [ns].
+
+        Scenario time if the run start is known, else recorded.
+        """
         pos = self.position(elapsed)
         if self.run_start_ns is None:
             return pos

@@ -1,4 +1,19 @@
-"""Keep file work off the ROS callback thread: callbacks append, a writer thread writes.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Keep file work off the ROS callback thread: callbacks append, a writer thread writes.
 
 A subscription callback does one ``deque.append`` (atomic under the GIL, no lock); the writer
 thread moves batches into the :class:`.mcap_io.RecordingWriter`, compresses and flushes a
@@ -11,7 +26,8 @@ import time
 
 
 class QueueWriter:
-    """Thread-safe front of a :class:`.mcap_io.RecordingWriter`.
+    """
+    Thread-safe front of a :class:`.mcap_io.RecordingWriter`.
 
     Parameters
     ----------
@@ -21,6 +37,7 @@ class QueueWriter:
         Seconds between chunk flushes (> 0).
     idle_sleep : float
         Seconds the writer thread sleeps when the queue is empty.
+
     """
 
     def __init__(self, writer, flush_interval=1.0, idle_sleep=0.005):
@@ -71,7 +88,7 @@ class QueueWriter:
 
     @property
     def error(self):
-        """The exception that stopped the writer thread, or None."""
+        """Return the exception that stopped the writer thread, or None."""
         return self._error
 
     def _drain(self, batch=None):
@@ -99,12 +116,14 @@ class QueueWriter:
             self._error = exc
 
     def close(self):
-        """Stop the thread, write what is queued, finalize the file; returns counts per topic.
+        """
+        Stop the thread, write what is queued, finalize the file; returns counts per topic.
 
         Raises
         ------
         Exception
             Whatever made the writer thread fail (disk full, ...), after closing the file.
+
         """
         self._stop.set()
         self._thread.join()

@@ -1,4 +1,19 @@
-"""The runs the golden test fixes, and their digests (shared by the test and regenerate.py).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The runs the golden test fixes, and their digests (shared by the test and regenerate.py).
 
 A digest of a run is the sha256 of the exact little-endian float64 bytes of its series plus a
 few samples for diagnosis (``repr`` floats round-trip exactly through JSON).
@@ -66,7 +81,8 @@ def in_process_keys():
 
 
 def lockstep_digest(trajectories):
-    """Digest of a lockstep run from the followers' trajectory files ``{agent: path}``.
+    """
+    Digest of a lockstep run from the followers' trajectory files ``{agent: path}``.
 
     The index is computed from the followers' own recorded true states and the leader's
     trajectory (the leader node runs the same core LeaderAgent).

@@ -1,5 +1,20 @@
 #!/usr/bin/env python3
-"""Regenerate test/golden/golden.json, the bit-exact reference of test/test_golden.py.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Regenerate test/golden/golden.json, the bit-exact reference of test/test_golden.py.
 
 Regeneration is legitimate ONLY for a deliberate numerical change (a different
 discretization, a changed equation, a changed scenario file), committed together with the

@@ -1,4 +1,19 @@
-"""A stranger on the ROS domain: publishes one crafted message on a coordination topic.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A stranger on the ROS domain: publishes one crafted message on a coordination topic.
 
 Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS]
 KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
@@ -12,10 +27,9 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from resilient_mas_ros.nodes import node_support, qos
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
-
-from resilient_mas_ros.nodes import node_support, qos
 
 
 def main():

@@ -1,4 +1,19 @@
-"""A userspace Ethernet link with random loss and a fixed delay between two interfaces.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A userspace Ethernet link with random loss and a fixed delay between two interfaces.
 
 Usage: lossy_link.py IF_A IF_B [--loss P] [--delay S] [--seed N]
 
@@ -33,7 +48,7 @@ def open_raw(ifname):
 
 
 def clear_udp_checksum(frame):
-    """The frame with its UDP/IPv4 checksum set to 0 (first fragment only), else as it is."""
+    """Return the frame with its UDP/IPv4 checksum zeroed (first fragment only), else as is."""
     if len(frame) < 34 or frame[12:14] != b'\x08\x00':
         return frame
     ihl = (frame[14] & 0x0F) * 4

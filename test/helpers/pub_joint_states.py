@@ -1,4 +1,19 @@
-"""Test publisher: sensor_msgs/JointState and std_msgs/String streams at given rates and counts.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
+Test publisher: sensor_msgs/JointState and std_msgs/String streams at given rates and counts.
 
 Each message carries its sequence number (JointState: ``position[0]`` and ``header.frame_id``;
 String: JSON ``{"seq": n}``) so a reader can check identity and order. Messages are published
@@ -10,7 +25,7 @@ stdout: ``{"sent": {topic: count}, "elapsed": seconds}``.
 
 Usage::
 
-    python test/helpers/pub_joint_states.py --js /js --js-rate 5000 --js-count 50000 \\
+    python test/helpers/pub_joint_states.py --js /js --js-rate 5000 --js-count 50000 \
         --str /events --str-rate 10 --str-count 20 --burst 50
 """
 import argparse
@@ -54,7 +69,7 @@ def parse_args(argv):
 
 
 def joint_state(seq, now_ns):
-    """JointState number ``seq``: ``frame_id = str(seq)``, ``position[0] = seq``."""
+    """Return JointState number ``seq``: ``frame_id = str(seq)``, ``position[0] = seq``."""
     msg = JointState()
     msg.header.stamp.sec = now_ns // 1_000_000_000
     msg.header.stamp.nanosec = now_ns % 1_000_000_000

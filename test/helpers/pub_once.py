@@ -1,4 +1,19 @@
-"""Stand-in for ``ros2 topic pub --once TOPIC std_msgs/msg/String "{data: '...'}"``.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Stand-in for ``ros2 topic pub --once TOPIC std_msgs/msg/String "{data: '...'}"``.
 
 Usage: pub_once.py TOPIC TEXT [TIMEOUT]. Waits for a subscriber (like ros2 topic pub does with
 --wait-matching-subscriptions), publishes once, waits for the acknowledgement, exits.
@@ -8,9 +23,8 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
-from std_msgs.msg import String
-
 from resilient_mas_ros.nodes import qos
+from std_msgs.msg import String
 
 
 def main():
