@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'test'))
 
-from continuous_reference import continuous_index, window_mean  # noqa: E402
+from continuous_reference import continuous_index, window_mean  # noqa: E402, I100
 from resilient_mas_ros.core import agents as agents_mod  # noqa: E402
 from resilient_mas_ros.core.design import compute_design  # noqa: E402
 from resilient_mas_ros.core.metrics import index_statistics  # noqa: E402

@@ -279,7 +279,7 @@ def sweep(scenario_path, sets=(), seeds=(1,), protocols=None, jobs=None, progres
     rows = []
     for (ci, combo, seed, p), res in zip(meta, results):
         row = {'combination': ci}
-        row.update({path: v for path, v in combo})
+        row.update(dict(combo))
         row.update({'seed': seed, 'protocol': p})
         row.update(res)
         rows.append(row)
@@ -400,7 +400,7 @@ def register_sweep(sub):
                    help='values of one scenario entry (dotted path or short name: '
                    + ', '.join(sorted(ALIASES)) + '); repeat for a grid')
     p.add_argument('--seeds', default='1', help="seeds, e.g. '1-20' or '1,4,9' (default 1)")
-    p.add_argument('--protocols', help='comma-separated protocols (default: the scenario\'s); '
+    p.add_argument('--protocols', help="comma-separated protocols (default: the scenario's); "
                    'include standard for the ratio')
     p.add_argument('--jobs', type=int, help='worker processes (default: all cores)')
     p.add_argument('--duration', type=float, help='override simulation.duration [s]')

@@ -73,7 +73,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     _stranger(ros_env, '/follower_1/shared', 'shared', json.dumps(
         {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
-        assert procs.alive(n), f'{n} died of a stranger\'s message:\n{procs.log(n)[-2000:]}'
+        assert procs.alive(n), f"{n} died of a stranger's message:\n{procs.log(n)[-2000:]}"
     wait_until(lambda: procs.log('follower_2').count('rejected start signal') >= 3, 90,
                'follower 2 to report the three bad start signals')
     log2 = procs.log('follower_2')

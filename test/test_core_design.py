@@ -83,8 +83,8 @@ def stable_riccati_by_hamiltonian(A, G, Q):
 def lyapunov_by_kronecker(Acl, Q):
     """P with P Acl + Acl^T P = -Q, solved as one linear system in vec(P)."""
     n = Acl.shape[0]
-    I = np.eye(n)
-    L = np.kron(I, Acl.T) + np.kron(Acl.T, I)
+    eye = np.eye(n)
+    L = np.kron(eye, Acl.T) + np.kron(Acl.T, eye)
     P = np.linalg.solve(L, -Q.reshape(-1, order='F')).reshape(n, n, order='F')
     return 0.5 * (P + P.T)
 
@@ -100,10 +100,10 @@ def augmented(A):
 def sweep_peak(Acl, Cz, wmax=50.0, num=20001):
     """max_w sigma_max(Cz (j w I - Acl)^-1) on a dense grid, refined around the best point."""
     n = Acl.shape[0]
-    I = np.eye(n)
+    eye = np.eye(n)
 
     def sig(w):
-        return np.linalg.norm(Cz @ np.linalg.solve(1j * w * I - Acl, I), 2)
+        return np.linalg.norm(Cz @ np.linalg.solve(1j * w * eye - Acl, eye), 2)
 
     ws = np.concatenate([[0.0], np.logspace(-3, np.log10(wmax), num)])
     vals = np.array([sig(w) for w in ws])

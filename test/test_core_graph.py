@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from resilient_mas_ros.core.errors import GraphError
-from resilient_mas_ros.core.graph import make_graph
+from resilient_mas_ros.core.graph import generate_graph, GENERATORS, make_graph, MAX_FOLLOWERS
 
 # Paper cycle: a_21 = a_32 = a_43 = a_14 = 1 (follower i receives from j), g_1 = 1.
 CYCLE = [[0, 0, 0, 1],
@@ -134,8 +134,6 @@ def test_graph_error_is_a_value_error():
 
 # --- generated graphs -----------------------------------------------------------------------
 
-from resilient_mas_ros.core.graph import generate_graph, GENERATORS, MAX_FOLLOWERS  # noqa: E402
-
 
 def _edges(kind, N, **kw):
     return int((generate_graph(kind, N, **kw).adjacency > 0).sum())
@@ -209,28 +207,28 @@ def test_weights_and_pin_weight_are_applied():
 
 # (settings, text the one-line error must contain)
 BAD_GENERATOR = [
-    (dict(kind='hypercube', followers=4), 'generate must be one of'),
-    (dict(kind='line', followers=0), 'followers must be an integer >= 1'),
-    (dict(kind='line', followers=2.5), 'followers must be an integer'),
-    (dict(kind='line', followers=True), 'followers must be an integer'),
-    (dict(kind='line', followers=MAX_FOLLOWERS + 1), f'at most {MAX_FOLLOWERS}'),
-    (dict(kind='line', followers=10 ** 12), f'at most {MAX_FOLLOWERS}'),
-    (dict(kind='line', followers=4, seed=-1), 'seed must be an integer >= 0'),
-    (dict(kind='line', followers=4, pinned=[5]), 'out of range 1..4'),
-    (dict(kind='line', followers=4, pinned=[]), 'pinned must be a non-empty list'),
-    (dict(kind='line', followers=4, pinned=[1, 1]), 'pinned lists a follower twice'),
-    (dict(kind='line', followers=4, weights=0), 'weights must be a finite number > 0'),
-    (dict(kind='line', followers=4, weights=[2, 1]), 'low <= high'),
-    (dict(kind='line', followers=4, weights=[1, 2, 3]), 'weights must be a number or'),
-    (dict(kind='line', followers=4, pin_weight=float('inf')), 'pin_weight must be'),
-    (dict(kind='line', followers=4, extra_edges=1.5), 'extra_edges must be a probability'),
-    (dict(kind='line', followers=4, p=0.5), 'p applies to erdos_renyi only'),
-    (dict(kind='line', followers=4, columns=2), 'columns applies to grid only'),
-    (dict(kind='line', followers=4, bidirectional='yes'), 'bidirectional must be true or'),
-    (dict(kind='erdos_renyi', followers=4), 'erdos_renyi needs p'),
-    (dict(kind='erdos_renyi', followers=4, p=0.5, extra_edges=0.1), 'takes p only'),
-    (dict(kind='erdos_renyi', followers=40, p=0.0), 'cannot be reached'),
-    (dict(kind='line', followers=4, pinned=[2]), 'followers 1 cannot be reached'),
+    ({'kind': 'hypercube', 'followers': 4}, 'generate must be one of'),
+    ({'kind': 'line', 'followers': 0}, 'followers must be an integer >= 1'),
+    ({'kind': 'line', 'followers': 2.5}, 'followers must be an integer'),
+    ({'kind': 'line', 'followers': True}, 'followers must be an integer'),
+    ({'kind': 'line', 'followers': MAX_FOLLOWERS + 1}, f'at most {MAX_FOLLOWERS}'),
+    ({'kind': 'line', 'followers': 10 ** 12}, f'at most {MAX_FOLLOWERS}'),
+    ({'kind': 'line', 'followers': 4, 'seed': -1}, 'seed must be an integer >= 0'),
+    ({'kind': 'line', 'followers': 4, 'pinned': [5]}, 'out of range 1..4'),
+    ({'kind': 'line', 'followers': 4, 'pinned': []}, 'pinned must be a non-empty list'),
+    ({'kind': 'line', 'followers': 4, 'pinned': [1, 1]}, 'pinned lists a follower twice'),
+    ({'kind': 'line', 'followers': 4, 'weights': 0}, 'weights must be a finite number > 0'),
+    ({'kind': 'line', 'followers': 4, 'weights': [2, 1]}, 'low <= high'),
+    ({'kind': 'line', 'followers': 4, 'weights': [1, 2, 3]}, 'weights must be a number or'),
+    ({'kind': 'line', 'followers': 4, 'pin_weight': float('inf')}, 'pin_weight must be'),
+    ({'kind': 'line', 'followers': 4, 'extra_edges': 1.5}, 'extra_edges must be a probability'),
+    ({'kind': 'line', 'followers': 4, 'p': 0.5}, 'p applies to erdos_renyi only'),
+    ({'kind': 'line', 'followers': 4, 'columns': 2}, 'columns applies to grid only'),
+    ({'kind': 'line', 'followers': 4, 'bidirectional': 'yes'}, 'bidirectional must be true or'),
+    ({'kind': 'erdos_renyi', 'followers': 4}, 'erdos_renyi needs p'),
+    ({'kind': 'erdos_renyi', 'followers': 4, 'p': 0.5, 'extra_edges': 0.1}, 'takes p only'),
+    ({'kind': 'erdos_renyi', 'followers': 40, 'p': 0.0}, 'cannot be reached'),
+    ({'kind': 'line', 'followers': 4, 'pinned': [2]}, 'followers 1 cannot be reached'),
 ]
 
 

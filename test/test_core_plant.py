@@ -134,15 +134,15 @@ def test_plant_accepts_a_1d_input_vector_and_freezes_its_matrices():
 
 
 @pytest.mark.parametrize('kwargs, key', [
-    (dict(A=[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], B=[[0.0], [1.0]]), 'plant.A'),
-    (dict(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [1.0], [2.0]]), 'plant.B'),
-    (dict(A=[[0.0, np.nan], [0.0, 0.0]], B=[[0.0], [1.0]]), 'plant'),
-    (dict(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [np.inf]]), 'plant'),
-    (dict(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [1.0]], state_names=('a',)),
+    ({'A': [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 'B': [[0.0], [1.0]]}, 'plant.A'),
+    ({'A': [[0.0, 1.0], [0.0, 0.0]], 'B': [[0.0], [1.0], [2.0]]}, 'plant.B'),
+    ({'A': [[0.0, np.nan], [0.0, 0.0]], 'B': [[0.0], [1.0]]}, 'plant'),
+    ({'A': [[0.0, 1.0], [0.0, 0.0]], 'B': [[0.0], [np.inf]]}, 'plant'),
+    ({'A': [[0.0, 1.0], [0.0, 0.0]], 'B': [[0.0], [1.0]], 'state_names': ('a',)},
      'plant.state_names'),
-    (dict(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [1.0]], state_names=('a', 'a')),
+    ({'A': [[0.0, 1.0], [0.0, 0.0]], 'B': [[0.0], [1.0]], 'state_names': ('a', 'a')},
      'plant.state_names'),
-    (dict(A=[[0.0, 1.0], [0.0, 0.0]], B=[[0.0], [1.0]], input_names=('f', 'g')),
+    ({'A': [[0.0, 1.0], [0.0, 0.0]], 'B': [[0.0], [1.0]], 'input_names': ('f', 'g')},
      'plant.input_names'),
 ])
 def test_plant_validation_names_the_offending_key(kwargs, key):

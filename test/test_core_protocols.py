@@ -140,9 +140,9 @@ def expected_internal_model(name, d, plant):
     innovation-side term (held, as the plant holds u).
     """
     A, n = plant.A, plant.n
-    Z, I = np.zeros((n, n)), np.eye(n)
-    blocks = {'standard': [], 'theorem1': [A, A, -d.a_s * I], 'theorem2': [A, Z],
-              'theorem4': [A, Z], 'theorem3': [A, Z, -d.a_d * I]}[name]
+    Z, eye = np.zeros((n, n)), np.eye(n)
+    blocks = {'standard': [], 'theorem1': [A, A, -d.a_s * eye], 'theorem2': [A, Z],
+              'theorem4': [A, Z], 'theorem3': [A, Z, -d.a_d * eye]}[name]
     nz = len(blocks) * n
     Am = np.zeros((nz, nz))
     for k, b in enumerate(blocks):
@@ -258,7 +258,7 @@ def test_predictor_scheme_extrapolates_the_samples_with_the_model(name, plant, d
 
 
 def test_unknown_scheme_is_refused(plant, design):
-    with pytest.raises(ScenarioError, match="discretization: must be one of"):
+    with pytest.raises(ScenarioError, match='discretization: must be one of'):
         Theorem2(design, plant, WEIGHTS, 0.6, 0.01, 'euler')
 
 

@@ -380,7 +380,7 @@ def test_numeric_core_does_not_import_rclpy():
             + ''.join(f'import resilient_mas_ros.core.{m}\n' for m in found)
             + "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
               "('rclpy', 'rosidl_runtime_py', 'std_msgs', 'sensor_msgs', 'rosbag2_py'))\n"
-              "assert not bad, bad\n"
+              'assert not bad, bad\n'
               "print('ok', len(sys.modules))\n")
     out = subprocess.run([sys.executable, '-c', code], cwd=str(ROOT), capture_output=True,
                          text=True, env={'PYTHONPATH': str(ROOT), 'PATH': '/usr/bin:/bin'},

@@ -105,7 +105,7 @@ MALFORMED = [
     (_set(id=''), 'id must be a non-empty string'),
     ('{"command": "clear", "agent": 9}', 'agent 9 out of range'),
     ('{"command": "clear", "agent": "everyone"}', "integer follower id 1..4 or 'all'"),
-    ('{"command": "clear", "channel": "both"}', "channel must be one of"),
+    ('{"command": "clear", "channel": "both"}', 'channel must be one of'),
     ('{"command": "clear", "profile": "bias"}', "unknown key(s) ['profile'] for clear"),
     ('[' * 100000, 'too long'),
     ('[' * 5000 + ']' * 5000, 'JSON nested 5000 deep, at most 16'),

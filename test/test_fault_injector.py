@@ -381,7 +381,7 @@ def test_inject_cli_without_injector(ros_env):
 @pytest.mark.ros
 @pytest.mark.timeout(30)
 @pytest.mark.parametrize('params,message', [
-    ([], "parameter is required"),
+    ([], 'parameter is required'),
     (['-p', 'scenario:=does/not/exist.yaml'], 'cannot read scenario file'),
     (['-p', 'scenario:=3'], 'must be a string path'),
 ])

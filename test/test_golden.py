@@ -27,7 +27,7 @@ import pytest
 from ros_procs import Procs, ROOT, start_team
 
 sys.path.insert(0, str(ROOT / 'test' / 'golden'))
-import golden_runs as g  # noqa: E402
+import golden_runs as g  # noqa: E402, I100
 
 GOLD = json.loads(g.GOLDEN.read_text())
 

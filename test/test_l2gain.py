@@ -129,7 +129,7 @@ def test_certify_text_and_refusals():
                          text=True, timeout=120)
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
-        "resilient-mas certify: error: protocol: certify needs an H-infinity protocol "
+        'resilient-mas certify: error: protocol: certify needs an H-infinity protocol '
         "('theorem2', 'theorem4'), the scenario runs 'theorem3'"]
     res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'certify',
                           str(CONFIG / 'paper_theorem4.yaml'), '--rise', '30', '--length', '40'],

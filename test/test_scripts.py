@@ -47,4 +47,4 @@ def test_run_scenario_validates_rate(value):
     res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli.orchestrate', SC,
                           '--rate', value], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert res.returncode == 2, res.stderr
-    assert "argument --rate: must be a" in res.stderr and repr(value) in res.stderr, res.stderr
+    assert 'argument --rate: must be a' in res.stderr and repr(value) in res.stderr, res.stderr

@@ -126,7 +126,7 @@ def test_cli_writes_tables_and_box_plots(tmp_path):
 @pytest.mark.parametrize('args, msg', [
     (['--set', 'faults.5.value=1'], '--set faults.5.value: faults has 2 entries (0..1), no '
                                     'entry 5'),
-    (['--set', 'faults.0.slop=1'], "--set (faults.0.slop=1): faults[0]: unknown key(s) "
+    (['--set', 'faults.0.slop=1'], '--set (faults.0.slop=1): faults[0]: unknown key(s) '
                                    "['slop']"),
     (['--set', 'desgn.c=1'], "--set desgn.c: unknown key 'desgn'"),
     (['--set', 'design.hinf.omga=1'], "design.hinf: unknown key(s) ['omga']"),

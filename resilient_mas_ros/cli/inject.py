@@ -209,7 +209,6 @@ def ros2_pub_line(text):
     The text goes in a YAML single-quoted scalar (``'`` doubled) inside a shell double-quoted
     word (``\``, ``"``, ``$`` and backquote escaped).
     """
-
     yaml_text = "{data: '" + text.replace("'", "''") + "'}"
     for ch in ('\\', '"', '$', '`'):
         yaml_text = yaml_text.replace(ch, '\\' + ch)

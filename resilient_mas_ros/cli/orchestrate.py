@@ -219,7 +219,7 @@ class Run:
         self.procs = {}
         self.timed_out = False
         self.outages = {o.agent: o for o in args.outage}
-        self.outage_phase = {i: 'armed' for i in self.outages}   # -> 'started' -> 'done'
+        self.outage_phase = dict.fromkeys(self.outages, 'armed')   # -> 'started' -> 'done'
         self.victims = {}                 # agent -> (process, log) an outage is to kill
         self.progress_pos = 0             # how far show_progress has read the monitor's log
         (out / 'logs').mkdir(parents=True, exist_ok=True)

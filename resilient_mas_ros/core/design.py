@@ -46,12 +46,12 @@ from .errors import DesignError, UnsafePathError
 from .protocols import protocol_class
 from .safe_files import is_within, read_json_file, write_json_file
 
-PathLike = Union[str, os.PathLike]
-
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
     from .graph import Graph
     from .plant import Plant
     from .scenario import Scenario
+
+PathLike = Union[str, os.PathLike]
 
 HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
 # Relative residual below which a Riccati / Lemma 1 equation counts as satisfied.

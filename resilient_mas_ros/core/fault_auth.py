@@ -157,7 +157,7 @@ class CommandVerifier:
         ts, nonce = check_signature(obj, self.key)
         now = self.clock()
         if abs(now - ts) > self.window:
-            raise AuthError(f'stale timestamp: signed {now - ts:+.1f} s from the injector\'s '
+            raise AuthError(f"stale timestamp: signed {now - ts:+.1f} s from the injector's "
                             f'clock, more than the {self.window:g} s allowed (clocks out of '
                             'sync, or a replay)')
         self._forget(now)
@@ -198,7 +198,7 @@ class FaultSetVerifier:
         ts, _ = check_signature(obj, self.key)
         if obj.get('agent') != self.agent:
             raise AuthError(f'fault set for agent {obj.get("agent")!r} on follower '
-                            f'{self.agent}\'s topic (a replay)')
+                            f"{self.agent}'s topic (a replay)")
         seq = obj.get('seq')
         if isinstance(seq, bool) or not isinstance(seq, int):
             raise AuthError('fault set without an integer seq')

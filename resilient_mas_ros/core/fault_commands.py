@@ -128,7 +128,7 @@ class SetCommand:
     agent: int
     channel: str
     spec: dict
-    id: Optional[str] = None
+    id: Optional[str] = None  # the command's JSON key 'id'  # noqa: A003
 
     def to_dict(self) -> dict:
         """Return the normalized command as a JSON-ready dict (what the events report)."""
@@ -164,7 +164,7 @@ class ClearCommand:
 
     agent: Union[int, str] = 'all'
     channel: Optional[str] = None
-    id: Optional[str] = None
+    id: Optional[str] = None  # the command's JSON key 'id'  # noqa: A003
 
     def to_dict(self) -> dict:
         """Return the normalized command as a JSON-ready dict (what the events report)."""
@@ -185,7 +185,7 @@ class ClearCommand:
 class ListCommand:
     """A validated ``list`` command (the injector answers with its schedule)."""
 
-    id: Optional[str] = None
+    id: Optional[str] = None  # the command's JSON key 'id'  # noqa: A003
 
     def to_dict(self) -> dict:
         """Return the normalized command as a JSON-ready dict."""
@@ -459,7 +459,7 @@ class FaultBook:
         self.num_followers = num_followers
         self._faults: Dict[Tuple[int, str], List[dict]] = {
             (a, ch): [] for a in self.agents for ch in CHANNELS}
-        self._seq = {a: 0 for a in self.agents}
+        self._seq = dict.fromkeys(self.agents, 0)
         for e in scheduled:
             if (e.agent, e.channel) not in self._faults:
                 raise ValueError(f'scheduled fault for agent {e.agent} channel {e.channel!r} '

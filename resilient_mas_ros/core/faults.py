@@ -406,7 +406,7 @@ class FaultChannel:
         self._zero = np.zeros(dim)
         self._zero.setflags(write=False)
 
-    def set(self, fault: Fault) -> None:
+    def set(self, fault: Fault) -> None:  # public API name  # noqa: A003
         """Add ``fault``, replacing any existing fault with the same component set."""
         self.faults = replace_or_add(self.faults, fault)
 

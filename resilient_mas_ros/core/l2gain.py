@@ -52,10 +52,10 @@ if TYPE_CHECKING:
 
 STATEMENT = (
     'gamma bounds, per follower and from zero initial error, the L2 gain from the disturbance '
-    'd_i = [d(delta_s_i)/dt + B delta_a_i; d(delta_s_i)/dt] of eq. (29) (the sensor fault\'s '
+    "d_i = [d(delta_s_i)/dt + B delta_a_i; d(delta_s_i)/dt] of eq. (29) (the sensor fault's "
     'derivative and the actuator fault) to the estimation errors of (29), '
     'e_i = xbar_i - xhat_i - delta_hat_i and delta_tilde_i = delta_s_i - delta_hat_i '
-    '(|w|^2 = x_T\' Qbar x_T + u_T\' Rbar u_T, x_T = [e_i; delta_tilde_i], u_T = -[F2; -F1] e_i); '
+    "(|w|^2 = x_T' Qbar x_T + u_T' Rbar u_T, x_T = [e_i; delta_tilde_i], u_T = -[F2; -F1] e_i); "
     'it bounds neither the gain from the fault itself nor the tracking error x_i - x_0.')
 
 CHANNELS = ('sensor', 'actuator', 'both')

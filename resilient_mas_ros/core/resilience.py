@@ -109,7 +109,7 @@ class LivenessTracker:
             raise ValueError(f'stale_after must be > 0 ns, got {stale_after_ns}')
         self.stale_after_ns = stale_after_ns
         self.since_ns = int(since_ns)
-        self.latest: dict = {s: None for s in sources}
+        self.latest: dict = dict.fromkeys(sources)
         self._stale: set = set()
 
     def heard(self, source: str, stamp_ns: int) -> None:

@@ -366,7 +366,7 @@ def _agents(v, key, N):
         v = [v]
     if not isinstance(v, list) or not v:
         raise ScenarioError(key, "must be 'all', an agent id, a list of agent ids or "
-                            "{random: COUNT, seed: S}")
+                            '{random: COUNT, seed: S}')
     for a in v:
         if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
             raise ScenarioError(key, f'agent id {a!r} out of range 1..{N}')

@@ -52,7 +52,7 @@ class Diagnostics:
         self._status = {}
         self._timer = watchdog_timer(node, period, self.publish)
 
-    def set(self, level, name, message, **values):
+    def set(self, level, name, message, **values):  # public API name  # noqa: A003
         """
         Set the status ``name``; publishes at once when level, message or values changed.
 

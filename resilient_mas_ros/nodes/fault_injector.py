@@ -105,7 +105,7 @@ class FaultInjector(Node):
             raise ScenarioError('scenario', 'parameter is required: pass --ros-args -p '
                                 'scenario:=<file.yaml or name in config/>')
         self.declare_parameter('auth_window', DEFAULT_WINDOW, ParameterDescriptor(
-            description='seconds a signed command\'s timestamp may differ from this clock',
+            description="seconds a signed command's timestamp may differ from this clock",
             read_only=True))
         ch = declare_channel_parameters(self)
         lock_parameters(self)

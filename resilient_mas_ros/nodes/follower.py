@@ -271,7 +271,7 @@ class FollowerNode(Node):
                     d = self.fault_sets.verify(d)
                 except AuthError as exc:
                     self.rejected_sets += 1
-                    self.get_logger().error(f'ignoring a fault set that is not the injector\'s: '
+                    self.get_logger().error(f"ignoring a fault set that is not the injector's: "
                                             f'{exc}')
                     self.diag.error('fault sets', f'ignored a forged or replayed fault set: '
                                     f'{exc}', rejected=self.rejected_sets)

@@ -155,7 +155,7 @@ class LeaderNode(Node):
         self.k = due
         self.pub_start.publish(String(data=json.dumps(self.start_info())))
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
-                                  'resumed from the run\'s start')
+                                  "resumed from the run's start")
         self.last_move = time.monotonic()
         self.create_timer(self.step_ns * 1e-9, self.on_tick)
 

@@ -96,7 +96,7 @@ class MonitorNode(Node):
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                  qos.DIAGNOSTICS_QOS)
         start_subscription(self, self.on_start, Expected(
-            dt_ns=self.step_ns, steps=self.steps, mode=p["mode"], num_followers=self.N))
+            dt_ns=self.step_ns, steps=self.steps, mode=p['mode'], num_followers=self.N))
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.diag, self.watch = channel_checks(self, ch['strict'])

@@ -33,7 +33,7 @@ from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 
 sys.path.insert(0, __file__.rsplit('/test/', 1)[0])
-from resilient_mas_ros import topics  # noqa: E402
+from resilient_mas_ros import topics  # noqa: E402, I100
 
 TOPIC = '/probe/state'
 
