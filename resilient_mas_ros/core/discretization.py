@@ -69,9 +69,18 @@ def discretize(scheme: str, Az: np.ndarray, Bw: np.ndarray, Am: np.ndarray, A: n
 
     Parameters
     ----------
-    Az : (nz, nz)       Bw : (nz, 3 n)       continuous protocol matrices
-    Am : (nz, nz)       internal model (used by ``innovation_hold``)
-    A : (n, n)          plant matrix (used by ``predictor``)
+    scheme : str
+        One of :data:`SCHEMES`.
+    Az : (nz, nz)
+        Continuous protocol matrix.
+    Bw : (nz, 3 n)
+        Continuous protocol input matrix.
+    Am : (nz, nz)
+        Internal model (used by ``innovation_hold``).
+    A : (n, n)
+        Plant matrix (used by ``predictor``).
+    dt : float
+        Step [s].
 
     """
     check_scheme(scheme, 'discretization')

@@ -197,16 +197,25 @@ def generate_graph(kind: str, followers: int, seed: int = 0, pinned: Any = (1,),
         follower i receives from one of 1..i-1 drawn uniformly. ``grid``: ``columns`` per row
         (default ceil(sqrt(N))), row-major; each cell receives from its left and upper neighbors.
         ``erdos_renyi``: every ordered pair (i, j) is an edge with probability ``p`` (required).
-    followers : int, 1..MAX_FOLLOWERS
+    followers : int
+        Number of followers, 1..MAX_FOLLOWERS.
     seed : int >= 0
         Seeds one ``numpy.random.default_rng`` drawing, in this order, the structure, the extra
         edges and the weights.
-    pinned : sequence of follower ids (1-based) receiving the leader.
+    pinned : sequence of int
+        Follower ids (1-based) receiving the leader.
     weights : number or [low, high]
         Edge weight a_ij, or uniform in [low, high] per edge.
-    pin_weight : number > 0, g_i of the pinned followers.
-    extra_edges : probability in [0, 1] of each further ordered pair becoming an edge.
-    bidirectional : every structural edge also in the reverse direction (not for erdos_renyi).
+    pin_weight : number > 0
+        g_i of the pinned followers.
+    extra_edges : float
+        Probability in [0, 1] of each further ordered pair becoming an edge.
+    p : float, optional
+        Edge probability of ``erdos_renyi`` (required there, refused by the others).
+    bidirectional : bool
+        Every structural edge also in the reverse direction (not for erdos_renyi).
+    columns : int, optional
+        Cells per row of ``grid`` (default ceil(sqrt(N))).
 
     Raises
     ------

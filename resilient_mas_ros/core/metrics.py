@@ -43,6 +43,7 @@ def performance_index(x: np.ndarray, x0: np.ndarray, components: Sequence[int]) 
     x0 : array (T, n)
         Leader states.
     components : sequence of int
+        The state components the index sums.
 
     Returns
     -------

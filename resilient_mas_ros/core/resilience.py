@@ -203,6 +203,7 @@ def advance_open_loop(plant: Plant, dt: float, x: np.ndarray, k_from: int, k_to:
     Parameters
     ----------
     plant : Plant
+        The follower's plant.
     dt : float
         Step [s] (scenario time of step k is ``k dt``, as :class:`FollowerAgent` computes it).
     x : array (n,)
