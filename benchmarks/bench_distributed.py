@@ -76,7 +76,7 @@ def run(mode, duration, rate=None, tmp=None):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__.strip())
     ap.add_argument('--lockstep-duration', type=float, default=5.0)
     ap.add_argument('--realtime-duration', type=float, default=10.0)
     args = ap.parse_args()

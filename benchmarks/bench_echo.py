@@ -96,7 +96,7 @@ def trial(domain, into, checkout):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     ap.add_argument('--trials', type=int, default=5)
     ap.add_argument('--into', type=int, default=150, help='steps into the run (100 Hz)')
     ap.add_argument('--domain', type=int, default=151)

@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap = argparse.ArgumentParser(description=' '.join(__doc__.strip().split('\n\n')[:2]))
     ap.add_argument('--trials', type=int, default=10)
     ap.add_argument('--domain', type=int, default=77)
     args = ap.parse_args()

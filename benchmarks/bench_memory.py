@@ -99,7 +99,7 @@ def peak_of(argv, env):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap = argparse.ArgumentParser(description=' '.join(__doc__.strip().split('\n\n')[:2]))
     ap.add_argument('--scenario', default='config/paper_theorem4.yaml')
     ap.add_argument('--duration', type=float, default=600.0, help='run length [s]')
     ap.add_argument('--every', type=float, default=5.0, help='sampling period [s]')

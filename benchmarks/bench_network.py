@@ -90,7 +90,7 @@ def latency(loss, delay, profile, domain, count=500, rate=100.0):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--scenario', default=str(ROOT / 'config' / 'paper_theorem4.yaml'))
     ap.add_argument('--duration', type=float, default=30.0)
     ap.add_argument('--loss', type=float, nargs='+', default=[0.0, 0.05, 0.2])

@@ -84,7 +84,7 @@ def one_rate(rate, duration, env, tmp, source_timestamps=False):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--rates', type=int, nargs='+', default=[1000, 2000, 5000, 10000, 15000])
     ap.add_argument('--duration', type=float, default=5.0, help='seconds per rate')
     ap.add_argument('--domain', type=int, default=187, help='ROS_DOMAIN_ID (150..200)')

@@ -39,7 +39,7 @@ DEFAULT = 'paper_theorem3,paper_theorem4,scale_16,scale_64,scale_100'
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__,
+    ap = argparse.ArgumentParser(description=__doc__.strip(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--repeat', type=int, default=3)
     ap.add_argument('--scenarios', default=DEFAULT, help=f'comma-separated (default {DEFAULT})')

@@ -100,7 +100,7 @@ def schemes_for(protocol):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='10 ms only (a few seconds)')
     args = ap.parse_args(argv)
     dts = (0.01,) if args.quick else (0.001, 0.01)

@@ -120,7 +120,7 @@ def check_outages(outages, sc, mode):
 
 def parse_args(argv):
     """Command line of scripts/run_scenario.sh."""
-    ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__)
+    ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__.strip())
     ap.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
     ap.add_argument('--protocol', choices=PROTOCOLS)

@@ -239,7 +239,7 @@ def run(args, prog='replay', ros_args=None):
 def main(argv=None):
     """Console script ``replay``."""
     argv = list(sys.argv if argv is None else argv)
-    parser = argparse.ArgumentParser(prog='replay', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='replay', description=__doc__.strip().splitlines()[0])
     add_replay_arguments(parser)
     args = parser.parse_args(remove_ros_args(argv)[1:])
     sys.exit(run(args, prog='replay', ros_args=argv))

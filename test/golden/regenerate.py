@@ -68,7 +68,7 @@ def lockstep_run():
 
 def main():
     """Recompute the golden digests and write golden.json."""
-    ap = argparse.ArgumentParser(description=__doc__,
+    ap = argparse.ArgumentParser(description=__doc__.strip(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--no-lockstep', action='store_true',
                     help='keep the stored lockstep digest instead of rerunning it')

@@ -71,7 +71,7 @@ def _stop(signum, frame):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('if_a')
     ap.add_argument('if_b')
     ap.add_argument('--loss', type=float, default=0.0)

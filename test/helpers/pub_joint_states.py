@@ -45,7 +45,7 @@ NAMES = ['j0', 'j1', 'j2']
 
 def parse_args(argv):
     """Command-line options (see the module docstring)."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument('--js', default='', help='JointState topic ("" = none)')
     ap.add_argument('--js-rate', type=float, default=100.0, help='JointState msgs/s')
     ap.add_argument('--js-count', type=int, default=100, help='JointState msgs in total')
