@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Run the ament linters (ament_flake8, ament_pep257, with their own configurations, as a ROS 2
 # build farm would) over the package, tests, launch files and benchmarks; prints their findings
-# and exits non-zero if there are any. scripts/ament_lint.sh [PATHS...]
+# and exits 1 if there are any, 3 if the linters cannot be installed (no network, no index).
+#   scripts/ament_lint.sh [PATHS...]
 # The linters go into .ament-lint/ (pip --target), not into .venv: their flake8 plugins would
-# change what the suite's own flake8 test reports. Not part of scripts/run_tests.sh yet.
+# change what the suite's own flake8 test reports. test/test_lint.py runs this script.
 
 # Copyright 2026 The resilient_mas_ros authors
 #
@@ -30,7 +31,12 @@ want="$(sha256sum "$ROOT/requirements-ament-lint.txt" | cut -d' ' -f1)"
 if [[ ! -f "$STAMP" || "$(cat "$STAMP")" != "$want" ]]; then
   echo "ament_lint: installing the ament linters into $LINT" >&2
   rm -rf "$LINT"
-  python3 -m pip install --quiet --no-deps --target "$LINT" -r "$ROOT/requirements-ament-lint.txt"
+  if ! python3 -m pip install --quiet --no-deps --target "$LINT" \
+      -r "$ROOT/requirements-ament-lint.txt"; then
+    rm -rf "$LINT"
+    echo "ament_lint: cannot install the linters of requirements-ament-lint.txt" >&2
+    exit 3
+  fi
   echo "$want" > "$STAMP"
 fi
 cd "$ROOT"
