@@ -48,6 +48,11 @@ class Peer:
         self.node.destroy_node()
         self.ctx.try_shutdown()
 
+    def spin_some(self):
+        """Deliver what has arrived (a ``spin`` callable for ros_procs.wait_until)."""
+        for _ in range(20):
+            self.ex.spin_once(timeout_sec=0.005)
+
     def spin_until(self, pred, timeout, what, procs=None, alive=()):
         deadline = time.monotonic() + timeout
         while not pred():

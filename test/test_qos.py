@@ -28,12 +28,10 @@ import sys
 
 from echo_probe import echo_qos, EchoProbe
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
 from resilient_mas_ros import topics
 from resilient_mas_ros.nodes import qos
+from ros_peer import Peer
 from ros_procs import Procs, ROOT, start_team, wait_until
 from std_msgs.msg import String
 
@@ -43,15 +41,8 @@ INTO_RUN = 150    # steps the run is under way when the echo subscribes (1.5 s a
 
 def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('echo_probe', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-
-    def spin():
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.005)
+    peer = Peer('echo_probe')
+    node, spin = peer.node, peer.spin_some
     try:
         start = {}
         node.create_subscription(String, topics.START, lambda m: start.update(json.loads(m.data)),
@@ -94,5 +85,4 @@ def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
         assert all(c == 0 for c in codes.values()), codes
     finally:
         procs.stop_all()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        peer.close()
