@@ -47,6 +47,7 @@ setup(
             'resilient-mas = resilient_mas_ros.cli:main',
             'leader = resilient_mas_ros.nodes.leader:main',
             'follower = resilient_mas_ros.nodes.follower:main',
+            'followers = resilient_mas_ros.nodes.followers:main',
             'fault_injector = resilient_mas_ros.nodes.fault_injector:main',
             'monitor = resilient_mas_ros.nodes.monitor:main',
             'recorder = resilient_mas_ros.nodes.recorder:main',

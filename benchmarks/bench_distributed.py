@@ -13,19 +13,29 @@
 # limitations under the License.
 
 """
-Benchmark the distributed system: lockstep steps/s and realtime period statistics.
+Benchmark the distributed system: lockstep steps/s, realtime period statistics, memory.
 
-Starts leader + 4 followers + fault injector as real processes (private ROS domain, loopback):
+Starts leader + followers + fault injector as real processes (private ROS domain, loopback):
 
-* lockstep: paper_theorem4 for ``--lockstep-duration`` s of scenario time at dt = 1 ms;
-  reports steps/s (from the start signal to the last follower's exit).
+* lockstep: paper_theorem4 (4 followers, one per process) for ``--lockstep-duration`` s of
+  scenario time at dt = 1 ms; steps/s from the start signal to the leader's end.
 * realtime: paper_theorem4 at 100 Hz and 1 kHz for ``--realtime-duration`` s each; from every
-  follower's tick log: mean tick period, p99 |period error|, and missed periods (ticks that had
-  to catch up more than one step because the timer fired late).
+  follower's tick log: mean tick period, p99 |period error|, missed periods (steps that had to
+  be caught up because the timer fired late), as a fraction of all steps.
+* ``--scale`` adds: realtime 100 Hz with scale_16 (16 followers, one per process); lockstep
+  with scale_64 (64 followers, 16 per process); realtime 100 Hz with scale_100 (100 followers,
+  10 per process, telemetry at ``--scale-telemetry-rate``), whose index over the last third
+  is compared with the in-process run at the same steps.
+* resident memory (VmRSS) of the follower processes, sampled during each run: per follower
+  node with one per process, and per process / per node with K per process.
 
-Usage: python benchmarks/bench_distributed.py [--lockstep-duration 5] [--realtime-duration 10]
+``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
+``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
+figures (``cases`` holds every case). Usage: python benchmarks/bench_distributed.py
+[--lockstep-duration 5] [--realtime-duration 10] [--scale] [--json]
 """
 import argparse
+import json
 import os
 from pathlib import Path
 import random
@@ -39,8 +49,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 from ros_procs import Procs, start_team  # noqa: E402
 
-SCENARIO = 'config/paper_theorem4.yaml'
-
 
 def env_for_run():
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 200)),
@@ -50,62 +58,212 @@ def env_for_run():
     return env
 
 
-def run(mode, duration, rate=None, tmp=None):
-    procs = Procs(env_for_run(), Path(tmp) / f'{mode}_{rate}' / 'logs')
-    files = {i: Path(tmp) / f'{mode}_{rate}_f{i}.npz' for i in range(1, 5)}
-    extra = {}
-    if rate is not None:
-        # the realtime rate is a scenario setting: pass a copy of the scenario with that rate
-        import yaml
-        raw = yaml.safe_load((ROOT / SCENARIO).read_text())
-        raw['simulation']['realtime_rate'] = float(rate)
-        sc_path = Path(tmp) / f'theorem4_{rate}hz.yaml'
-        sc_path.write_text(yaml.safe_dump(raw))
-        scenario = str(sc_path)
-    else:
-        scenario = SCENARIO
+def rss_mb(pid):
     try:
-        start_team(procs, scenario, mode, duration, extra=extra,
-                   follower_extra={i: {'trajectory_file': str(f)} for i, f in files.items()})
-        t0 = time.monotonic()
-        procs.wait(['leader'] + [f'follower_{i}' for i in files], timeout=60 + 60 * duration)
-        wall = time.monotonic() - t0
+        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if ln.startswith('VmRSS:'):
+                return int(ln.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def cpu_s(pid):
+    """User + system CPU seconds of a process so far (None once it is gone)."""
+    try:
+        f = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(f[11]) + int(f[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def scenario_at(tmp, scenario, rate):
+    """A copy of the scenario with another realtime rate (a scenario setting)."""
+    import yaml
+    raw = yaml.safe_load((ROOT / scenario).read_text())
+    raw['simulation']['realtime_rate'] = float(rate)
+    path = Path(tmp) / f'{Path(scenario).stem}_{rate}hz.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry_rate=None):
+    """One run; returns (trajectories by follower id, leader log, RSS samples, run dir)."""
+    rdir = Path(tmp) / name
+    rdir.mkdir()
+    procs = Procs(env_for_run(), rdir / 'logs')
+    sc_path = scenario_at(tmp, scenario, rate) if rate else str(ROOT / scenario)
+    from resilient_mas_ros.core.scenario import load_scenario
+    N = load_scenario(sc_path).num_followers
+    extra = {'start_timeout': 240.0, 'step_timeout': 120.0}
+    if telemetry_rate is not None:
+        extra['telemetry_rate'] = float(telemetry_rate)
+    if per_process == 1:
+        fx = {i: {'trajectory_file': str(rdir / f'follower_{i}.npz')} for i in range(1, N + 1)}
+        start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
+        fprocs = [f'follower_{i}' for i in range(1, N + 1)]
+    else:
+        start_team(procs, sc_path, mode, duration, extra=extra, per_process=per_process,
+                   trajectory_dir=rdir)
+        fprocs = [f'followers_{a}' for a in range(1, N + 1, per_process)]
+    rss, cpu = [], []
+    try:
+        deadline = time.monotonic() + 300 + 60 * duration
+        while time.monotonic() < deadline and procs.alive('leader'):
+            sample = [rss_mb(procs.p[n][0].pid) for n in fprocs]
+            if all(s is not None for s in sample):
+                rss.append(sample)
+            # CPU of every run process (leader, followers, injector) once the run started
+            if ': start' in procs.log('leader'):
+                c = [cpu_s(p.pid) for p, _ in procs.p.values()]
+                if all(x is not None for x in c):
+                    cpu.append((time.monotonic(), sum(c)))
+            time.sleep(0.25)
+        try:
+            codes = procs.wait(['leader'] + fprocs, timeout=120)
+        except AssertionError:
+            # a process that finished its run but hangs on the way out is reported, not
+            # hidden: its trajectory was written before it tried to exit
+            stuck = [n for n in ['leader'] + fprocs if procs.alive(n)]
+            print(f'bench_distributed: {name}: {stuck} did not exit 120 s after the run',
+                  file=sys.stderr, flush=True)
+            run.stuck = getattr(run, 'stuck', []) + [f'{name}: {n}' for n in stuck]
+            codes = {n: procs.p[n][0].poll() for n in ['leader'] + fprocs if not procs.alive(n)}
+        if any(codes.values()):
+            raise RuntimeError(f'{name}: exit codes {codes}; logs in {rdir / "logs"}')
+        log = procs.log('leader')
     finally:
         procs.stop_all()
-    return [np.load(f) for f in files.values()], wall
+    traj = {i: np.load(rdir / f'follower_{i}.npz') for i in range(1, N + 1)}
+    run.cpu = cpu
+    return traj, log, np.array(rss), N
+
+
+def cpu_per_step(elapsed, steps):
+    """CPU ms all run processes spent per step, over the sampled part of the run: a figure
+    that does not depend on how busy the machine was (unlike steps/s)."""
+    if len(run.cpu) < 2:
+        return {}
+    (t0, c0), (t1, c1) = run.cpu[0], run.cpu[-1]
+    done = steps * min(1.0, (t1 - t0) / elapsed)
+    return {'cpu_ms_per_step_all_processes': round(1e3 * (c1 - c0) / done, 3)} if done else {}
+
+
+def leader_elapsed(log):
+    """Seconds from the start signal to the end of the run, from the leader's log stamps."""
+    stamps = [float(ln.split('[')[2].split(']')[0]) for ln in log.splitlines()
+              if ': start' in ln or 'finished the run' in ln or 'run finished' in ln]
+    return stamps[-1] - stamps[0]
+
+
+def periods(traj, rate):
+    per, caught, steps = [], 0, 0
+    for d in traj.values():
+        t = d['tick_ns'].astype(float) * 1e-9
+        per.append(np.diff(t))
+        caught += int(np.sum(d['tick_steps'] - 1))
+        steps += len(d['x']) - 1
+    per = np.concatenate(per)
+    err = np.abs(per - 1.0 / rate)
+    return {'rate_hz': rate, 'ticks': int(sum(len(d['tick_ns']) for d in traj.values())),
+            'mean_period_ms': round(1e3 * per.mean(), 4),
+            'p99_period_error_ms': round(1e3 * np.percentile(err, 99), 4),
+            'missed_periods': caught, 'missed_fraction': round(caught / steps, 6)}
+
+
+def memory(rss, per_process):
+    peak = rss.max(axis=0) if len(rss) else np.array([np.nan])
+    return {'rss_mb_per_process_median': round(float(np.median(peak)), 1),
+            'rss_mb_per_follower_node': round(float(np.median(peak)) / per_process, 1)}
+
+
+def index_check(traj, scenario, rate):
+    """Index over the last third from the followers' trajectories vs the in-process run."""
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.metrics import index_statistics, performance_index
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+    sc = load_scenario(ROOT / scenario)
+    T = min(len(d['x']) for d in traj.values())
+    ref = simulate(sc, design_for(sc), dt=1.0 / rate, steps=T - 1)
+    x = np.array([traj[i]['x'][:T] for i in sorted(traj)])
+    idx = performance_index(x, ref.x0[:T], sc.index_components)
+    got = index_statistics(ref.t[:T], idx)['index_mean_last_third']
+    want = index_statistics(ref.t[:T], ref.index[:T])['index_mean_last_third']
+    return {'index_mean_last_third': round(got, 4), 'in_process': round(want, 4),
+            'relative_difference': round(abs(got - want) / want, 4)}
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.strip())
+    ap = argparse.ArgumentParser(description=__doc__.strip(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--lockstep-duration', type=float, default=5.0)
     ap.add_argument('--realtime-duration', type=float, default=10.0)
+    ap.add_argument('--scale', action='store_true', help='add the 16/64/100-follower cases')
+    ap.add_argument('--scale-telemetry-rate', type=float, default=10.0,
+                    help='telemetry rate [Hz] of the 100-follower realtime case (default 10)')
+    ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
+    out = {'load_average_start': [round(x, 2) for x in os.getloadavg()], 'cases': []}
     with tempfile.TemporaryDirectory() as tmp:
-        data, _ = run('lockstep', args.lockstep_duration, tmp=tmp)
-        steps = len(data[0]['x']) - 1
-        # time from the start signal (start_ns, wall clock) to the end: the leader log has it
-        log = (Path(tmp) / 'lockstep_None' / 'logs' / 'leader.log').read_text()
-        stamps = [float(ln.split('[')[2].split(']')[0]) for ln in log.splitlines()
-                  if 'start' in ln or 'finished the run' in ln]
-        elapsed = stamps[-1] - stamps[0]
-        print(f'lockstep, 4 followers, dt = 1 ms: {steps} steps in {elapsed:.2f} s = '
-              f'{steps / elapsed:.0f} steps/s ({steps / elapsed / 1000:.2f}x real time)')
-        print(f'\n{"rate":>6} {"ticks":>6} {"mean period ms":>15} {"p99 |err| ms":>13} '
-              f'{"missed periods":>15}')
+        traj, log, rss, N = run(tmp, 'lockstep4', 'config/paper_theorem4.yaml', 'lockstep',
+                                args.lockstep_duration)
+        steps = len(traj[1]['x']) - 1
+        el = leader_elapsed(log)
+        case = {'case': 'lockstep, 4 followers, 1 per process, 1 ms', 'steps': steps,
+                'elapsed_s': round(el, 3), 'steps_per_s': round(steps / el, 1),
+                **cpu_per_step(el, steps), **memory(rss, 1)}
+        out['cases'].append(case)
+        out['lockstep_steps_per_s'] = case['steps_per_s']
+        out['rss_mb_per_follower_node_1_per_process'] = case['rss_mb_per_follower_node']
+        print(json.dumps(case), flush=True)
         for rate in (100, 1000):
-            data, _ = run('realtime', args.realtime_duration, rate=rate, tmp=tmp)
-            periods, missed, ticks = [], 0, 0
-            for d in data:
-                t = d['tick_ns'].astype(float) * 1e-9
-                periods.append(np.diff(t))
-                missed += int(np.sum(d['tick_steps'] - 1))
-                ticks += len(t)
-            per = np.concatenate(periods)
-            err = np.abs(per - 1.0 / rate)
-            total = int(sum(len(d['x']) - 1 for d in data))
-            print(f'{rate:>5}Hz {ticks:>6} {1e3 * per.mean():>15.3f} '
-                  f'{1e3 * np.percentile(err, 99):>13.3f} '
-                  f'{missed:>7} ({100 * missed / total:.2f} %)')
+            traj, _, rss, _ = run(tmp, f'realtime4_{rate}', 'config/paper_theorem4.yaml',
+                                  'realtime', args.realtime_duration, rate=rate)
+            case = {'case': f'realtime {rate} Hz, 4 followers, 1 per process',
+                    **periods(traj, rate), **memory(rss, 1),
+                    **cpu_per_step(args.realtime_duration, rate * args.realtime_duration)}
+            out['cases'].append(case)
+            tag = '1khz' if rate == 1000 else '100hz'
+            out[f'realtime_{tag}_missed_fraction'] = case['missed_fraction']
+            out[f'realtime_{tag}_p99_period_error_ms'] = case['p99_period_error_ms']
+            print(json.dumps(case), flush=True)
+        if args.scale:
+            traj, _, rss, _ = run(tmp, 'realtime16', 'config/scale_16.yaml', 'realtime',
+                                  args.realtime_duration, rate=100)
+            case = {'case': 'realtime 100 Hz, 16 followers, 1 per process',
+                    **periods(traj, 100), **memory(rss, 1)}
+            out['cases'].append(case)
+            out['realtime_16_missed_fraction'] = case['missed_fraction']
+            print(json.dumps(case), flush=True)
+            traj, log, rss, _ = run(tmp, 'lockstep64', 'config/scale_64.yaml', 'lockstep',
+                                    args.lockstep_duration, per_process=16)
+            steps = len(traj[1]['x']) - 1
+            el = leader_elapsed(log)
+            case = {'case': 'lockstep, 64 followers, 16 per process (4 processes), 1 ms',
+                    'steps': steps, 'elapsed_s': round(el, 3),
+                    'steps_per_s': round(steps / el, 1), **cpu_per_step(el, steps),
+                    **memory(rss, 16)}
+            out['cases'].append(case)
+            out['lockstep_64_steps_per_s'] = case['steps_per_s']
+            out['rss_mb_per_follower_node_16_per_process'] = case['rss_mb_per_follower_node']
+            print(json.dumps(case), flush=True)
+            traj, _, rss, _ = run(tmp, 'realtime100', 'config/scale_100.yaml', 'realtime',
+                                  args.realtime_duration, per_process=10, rate=100,
+                                  telemetry_rate=args.scale_telemetry_rate)
+            case = {'case': f'realtime 100 Hz, 100 followers, 10 per process (10 processes), '
+                            f'telemetry {args.scale_telemetry_rate:g} Hz',
+                    **periods(traj, 100), **memory(rss, 10),
+                    **index_check(traj, 'config/scale_100.yaml', 100)}
+            out['cases'].append(case)
+            out['realtime_100_missed_fraction'] = case['missed_fraction']
+            out['realtime_100_index_relative_difference'] = case['relative_difference']
+            out['rss_mb_per_follower_node_10_per_process'] = case['rss_mb_per_follower_node']
+            print(json.dumps(case), flush=True)
+    out['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
+    out['stuck_on_exit'] = getattr(run, 'stuck', [])
+    if args.json:
+        print(json.dumps(out))
 
 
 if __name__ == '__main__':

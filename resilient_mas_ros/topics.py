@@ -67,7 +67,6 @@ MEASURED_STATE = 'measured_state'           # JointState xbar_i (corrupted measu
 SHARED = 'shared'                           # JointState s_i; header.frame_id = protocol name
 INPUT_COMMANDED = 'input/commanded'         # JointState u_i
 INPUT_APPLIED = 'input/applied'             # JointState ubar_i = u_i + delta_a
-PROGRESS = 'lockstep/progress'              # std_msgs/Int64: last step this follower finished
 READY = 'ready'                             # std_msgs/String JSON {agent, protocol}, latched
 FAULTS = 'faults'                           # std_msgs/String JSON fault set, from the injector
 EVAL_GROUND_TRUTH = 'eval/ground_truth'     # JointState x_i   (evaluation only)
@@ -88,7 +87,7 @@ STATE_DEPTH = 1000
 COMMAND_DEPTH = 100
 EVENTS_DEPTH = 1000
 
-_FOLLOWER_OWN = (MEASURED_STATE, SHARED, INPUT_COMMANDED, INPUT_APPLIED, PROGRESS, READY,
+_FOLLOWER_OWN = (MEASURED_STATE, SHARED, INPUT_COMMANDED, INPUT_APPLIED, READY,
                  EVAL_GROUND_TRUTH, EVAL_FAULT, EVAL_ESTIMATES)
 _FOLLOWER_TOPIC = re.compile(r'/follower_([1-9][0-9]*)/(.+)')
 

@@ -126,5 +126,6 @@ agent_run() {
   fi
   [[ "$scenario" != "-" ]] && ros+=(-p "scenario:=$scenario")
   ros+=("${params[@]}" "${extra[@]}")
-  exec python3 -m "$module" "${ros[@]}"
+  # AGENT_PRE: the module's own arguments before --ros-args (followers.sh: --ids)
+  exec python3 -m "$module" ${AGENT_PRE[@]+"${AGENT_PRE[@]}"} "${ros[@]}"
 }

@@ -90,9 +90,22 @@ class Procs:
             log.close()
 
 
+def followers_cmd(ids, params, trajectory_dir=None):
+    """argv of one process hosting the follower nodes ``ids`` (nodes/followers.py)."""
+    spec = ','.join(str(i) for i in ids)
+    argv = [PY, '-m', 'resilient_mas_ros.nodes.followers', '--ids', spec]
+    if trajectory_dir:
+        argv += ['--trajectory-dir', str(trajectory_dir)]
+    return argv + node_cmd('follower', params)[3:]
+
+
 def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
-               injector=True, monitor=False, leader=True, extra=None, follower_extra=None):
-    """Start injector, followers and leader (and monitor) of a scenario as real processes."""
+               injector=True, monitor=False, leader=True, extra=None, follower_extra=None,
+               per_process=1, trajectory_dir=None):
+    """Start injector, followers and leader (and monitor) of a scenario as real processes.
+
+    ``per_process`` K > 1: the followers run K to a process (named ``followers_<first>``),
+    each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given."""
     from resilient_mas_ros.core.scenario import load_scenario
 
     sc = load_scenario(ROOT / scenario)
@@ -104,7 +117,13 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
         procs.start('fault_injector', node_cmd('fault_injector', {'scenario': common['scenario']}))
     if monitor:
         procs.start('monitor', node_cmd('monitor', common))
-    ids = followers if followers is not None else sc.graph.agent_ids
+    ids = list(followers if followers is not None else sc.graph.agent_ids)
+    if per_process > 1:
+        params = dict(common, use_injector=injector)
+        for s in range(0, len(ids), per_process):
+            group = ids[s:s + per_process]
+            procs.start(f'followers_{group[0]}', followers_cmd(group, params, trajectory_dir))
+        ids = []
     for i in ids:
         params = dict(common, agent_id=i, use_injector=injector)
         params.update((follower_extra or {}).get(i, {}))

@@ -60,13 +60,20 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 
+    from resilient_mas_ros.core.metrics import index_statistics
+
     sc = load_scenario(ROOT / 'config/paper_theorem3.yaml').with_overrides(duration=2.0)
+    steps = np.arange(0, 2001, 10)      # default telemetry 100 Hz of the 1 kHz lockstep steps
     for prot, r in runs.items():
         assert r['complete'], r['problem']
-        assert r['steps_recorded'] == r['steps_expected'] == 2001, 'samples were lost'
-        ref = simulate(sc, design_for(sc), prot).statistics()
+        assert r['telemetry_every'] == 10 and r['telemetry_rate'] == pytest.approx(100.0)
+        assert r['steps_recorded'] == r['steps_expected'] == 201, 'samples were lost'
+        sim = simulate(sc, design_for(sc), prot)
+        ref = index_statistics(sim.t[steps], sim.index[steps])    # at the recorded steps
         for key in ('index_mean_last_third', 'index_final', 'index_max'):
             assert abs(r[key] - ref[key]) <= 1e-9, (prot, key, r[key], ref[key])
+        assert abs(r['index_mean_last_third']
+                   - sim.statistics()['index_mean_last_third']) > 0   # really a subsample
         assert r['seed'] == sc.seed and r['package_version']
         assert r['command_line'], 'the recording does not say how it was made'
     th3 = runs['theorem3']
@@ -81,14 +88,15 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
     assert (out / 'report.txt').is_file() and (out / 'report.json').is_file()
     assert (out / 'paper_theorem3_theorem3_lockstep.png').stat().st_size > 10_000
     assert abs(summary['index_mean_last_third'] - th3['index_mean_last_third']) <= 1e-9
+    assert 'telemetry at 100 Hz: every 10 step(s)' in (out / 'report.txt').read_text()
 
 
 def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
     """
     A recorded Theorem 4 run (lockstep, 2 s).
 
-    The report's empirical L2 ratio is the one computed from the in-process run (lockstep is
-    bit-identical), below the certified bound.
+    The report's empirical L2 ratio is the one computed from the in-process run at the
+    recorded (telemetry) steps (lockstep is bit-identical), below the certified bound.
     """
     import os
     from types import SimpleNamespace
@@ -117,14 +125,18 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
     sc = load_scenario(ROOT / 'config/paper_theorem4.yaml').with_overrides(duration=2.0)
     d = design_for(sc)
     r = simulate(sc, d)
-    xbar, xhat, dhat, ds, da = l2gain.run_signals(r, sc.plant.B)
-    # the recording has no applied-fault sample at the last step (no input is applied there)
+    # the recording holds the telemetry steps (default 100 Hz: every 10th of the 1 ms steps);
+    # the in-process signals are taken at the same steps
     rec = load_run(tmp_path / 'paper_theorem4_theorem4.mcap')
+    k = np.round(rec.t / 1e-3).astype(int)
+    assert rec.start['telemetry_every'] == 10 and list(k) == list(range(0, 2001, 10))
+    xbar, xhat, dhat, ds, da = (a[:, k] for a in l2gain.run_signals(r, sc.plant.B))
+    # the recording has no applied-fault sample at the last step (no input is applied there)
     assert np.isnan(rec.delta_a[:, -1]).all() and not np.isnan(rec.delta_a[:, :-1]).any()
     ds = np.where(np.isnan(rec.delta_s), np.nan, ds)
     da = np.where(np.isnan(rec.delta_a), np.nan, da)
     ref = hinf_empirical(SimpleNamespace(
-        protocol='theorem4', design=d.to_dict(), scenario_text=yaml.safe_dump(sc.raw), t=r.t,
+        protocol='theorem4', design=d.to_dict(), scenario_text=yaml.safe_dump(sc.raw), t=r.t[k],
         xbar=xbar, shared=xhat, estimates={'delta_s_hat': dhat}, delta_s=ds, delta_a=da))
     for key in ('ratio', 'energy_w', 'energy_d', 'bound_w'):
         assert h[key] == pytest.approx(ref[key], rel=1e-9), (key, h[key], ref[key])
@@ -149,8 +161,8 @@ def test_a_long_run_is_read_at_every_kth_step_with_bounded_memory(recorded_run, 
     The value budget per series.
 
     A recording read under a small budget holds exactly the full read's rows at every stride-th
-    step and the last (so memory is bounded by the budget, not the run length), says its stride,
-    and reports progress on the way.
+    recorded step and the last (so memory is bounded by the budget, not the run length), says
+    its stride, and reports progress on the way.
     """
     from resilient_mas_ros.recording import analysis
     from resilient_mas_ros.recording.analysis import load_run, report
@@ -159,12 +171,14 @@ def test_a_long_run_is_read_at_every_kth_step_with_bounded_memory(recorded_run, 
     path = out / 'paper_theorem3_theorem3.mcap'
     full = load_run(path)
     calls = []
-    budget = full.x.shape[0] * full.x.shape[2] * 300     # 300 steps of 2001
+    # 30 rows of the 201 recorded ones (telemetry at 100 Hz of the 2001 steps at 1 ms)
+    assert full.x.shape[1] == 201
+    budget = full.x.shape[0] * full.x.shape[2] * 30
     part = load_run(path, progress=lambda done, total: calls.append((done, total)),
                     max_values=budget)
     stride = part.stride
     assert stride == 7 and part.x.size <= budget + part.x.shape[0] * part.x.shape[2]
-    rows = list(range(0, 2001, stride)) + ([2000] if 2000 % stride else [])
+    rows = list(range(0, 201, stride)) + ([200] if 200 % stride else [])
     assert np.array_equal(part.t, full.t[rows])
     for name in ('x', 'xbar', 'shared', 'delta_s', 'delta_a'):
         assert np.array_equal(getattr(part, name), getattr(full, name)[:, rows],

@@ -59,7 +59,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                    or n == 'monitor', 60, f'{n} to come up')
     # followers 1..4, the monitor and the injector read /mas/start: wait until all six match
     start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
-             'num_followers': 4}
+             'num_followers': 4, 'telemetry_every': 10}
     _stranger(ros_env, '/mas/start', 'string', json.dumps(start), subscribers=6)   # no start_ns
     future = dict(start, start_ns=time.time_ns() + 3600 * 10**9)
     _stranger(ros_env, '/mas/start', 'string', json.dumps(future), subscribers=6)
@@ -101,9 +101,12 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',
                            '-p', "lockstep_clients:=['/monitor/progress']"])
-    # spoofed progress: "follower 3 is done" -- the leader must not believe it (sent as soon
-    # as the leader subscribes: before and around the start)
-    _stranger(ros_env, '/follower_3/lockstep/progress', 'int64', '1000')
+    # spoofed progress: a shared vector of follower 3 stamped an hour ahead says "follower 3
+    # is done" -- the leader must not believe it (sent once the leader and follower 4 read the
+    # topic: before or around the start)
+    _stranger(ros_env, '/follower_3/shared', 'shared', json.dumps(
+        {'frame_id': 'theorem4', 'values': [0.0, 0.0, 0.0, 0.0],
+         'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=2)
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=180)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])

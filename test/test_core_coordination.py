@@ -71,6 +71,20 @@ def test_malformed_or_implausible_start_is_rejected_with_the_reason(text, why):
         validate_start(text, EXP, NOW)
 
 
+def test_start_must_name_the_readers_telemetry_rate():
+    """A reader that publishes telemetry every 10th step refuses a start for another rate; a
+    start without the field means every step; a reader with no telemetry view takes any."""
+    ten = Expected(10**7, 3000, 'realtime', 4, 'theorem4', telemetry_every=10)
+    assert validate_start(_with(telemetry_every=10), ten, NOW)['telemetry_every'] == 10
+    with pytest.raises(CoordinationError, match='telemetry_every is 1, this node expects 10'):
+        validate_start(json.dumps(GOOD), ten, NOW)
+    with pytest.raises(CoordinationError, match="telemetry_every is '10'"):
+        validate_start(_with(telemetry_every='10'), ten, NOW)
+    one = Expected(10**7, 3000, 'realtime', 4, 'theorem4', telemetry_every=1)
+    assert validate_start(json.dumps(GOOD), one, NOW)
+    assert validate_start(_with(telemetry_every=5), EXP, NOW)
+
+
 def test_start_horizon_is_the_documented_one():
     ok = _with(start_ns=NOW + MAX_START_AHEAD_NS)
     assert validate_start(ok, EXP, NOW)

@@ -65,6 +65,33 @@ def test_lockstep_equals_in_process_simulator(procs, tmp_path, scenario):
         assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
 
 
+def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, tmp_path):
+    """scale_16 (a generated 4 x 4 grid, faults on a subset): 16 follower nodes, four to a
+    process, in lockstep reproduce the in-process run (<= 1e-9; bit-identical to the agents
+    engine)."""
+    duration = 0.5
+    start_team(procs, 'config/scale_16.yaml', 'lockstep', duration, per_process=4,
+               trajectory_dir=tmp_path)
+    groups = [f'followers_{i}' for i in (1, 5, 9, 13)]
+    codes = procs.wait(['leader'] + groups, timeout=240)
+    assert all(c == 0 for c in codes.values()), codes
+    for g in groups:
+        assert 'follower' in procs.log(g) and procs.log(g).count('finished 500 steps') == 4, \
+            procs.log(g)[-2000:]
+    ref = _sim('config/scale_16.yaml', duration)
+    exact = _sim('config/scale_16.yaml', duration, engine='agents')
+    assert np.any(ref.delta_s != 0) and np.any(ref.delta_s == 0)    # faults on a subset
+    for i in range(1, 17):
+        f = np.load(tmp_path / f'follower_{i}.npz')
+        assert bool(f['completed']) and int(f['agent_id']) == i
+        for key, r in (('x', ref.x), ('xbar', ref.xbar), ('delta_s', ref.delta_s)):
+            dev = np.abs(f[key] - r[i - 1]).max()
+            assert dev <= 1e-9, f'follower {i} {key} deviates by {dev}'
+        dev_u = np.abs(f['u'] - ref.u[i - 1, :-1]).max()
+        assert dev_u <= 1e-9, f'follower {i} u deviates by {dev_u}'
+        assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
+
+
 def test_lockstep_is_bit_reproducible(procs, tmp_path):
     """Two lockstep runs of the same scenario give identical bits."""
     runs = []
@@ -82,9 +109,12 @@ def test_lockstep_is_bit_reproducible(procs, tmp_path):
     assert np.array_equal(runs[0], runs[1])
 
 
-@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
-def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode):
-    """Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones."""
+@pytest.mark.parametrize('mode,per_process', [('realtime', 1), ('lockstep', 1),
+                                              ('lockstep', 2)],
+                         ids=['realtime', 'lockstep', 'lockstep-2-per-process'])
+def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode, per_process):
+    """Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones
+    (also when follower nodes share a process: each is still its own node)."""
     import rclpy
     from rclpy.context import Context
 
@@ -93,7 +123,8 @@ def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode):
 
     # long enough that every node is still up while the graph is read
     duration = 20.0 if mode == 'realtime' else 60.0
-    sc = start_team(procs, 'config/paper_theorem4.yaml', mode, duration, monitor=True)
+    sc = start_team(procs, 'config/paper_theorem4.yaml', mode, duration, monitor=True,
+                    per_process=per_process)
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('graph_inspector', context=ctx)

@@ -124,8 +124,10 @@ def test_colcon_build_installs_the_package(tmp_path):
         assert (share / 'config' / cfg).is_file(), cfg
     assert (share / 'config' / 'fastdds_network.xml').is_file()   # used by --network
     assert (share / 'scripts' / 'run_scenario.sh').is_file()
+    assert (share / 'scripts' / 'followers.sh').is_file()
+    assert (share / 'config' / 'scale_100.yaml').is_file()
     for role in ('team', 'leader', 'follower', 'fault_injector', 'monitor', 'recorder'):
         assert (share / 'launch' / f'{role}.launch.py').is_file(), role
-    for exe in ('leader', 'follower', 'fault_injector', 'monitor', 'recorder', 'replay',
-                'resilient-mas'):
+    for exe in ('leader', 'follower', 'followers', 'fault_injector', 'monitor', 'recorder',
+                'replay', 'resilient-mas'):
         assert (inst / 'lib' / 'resilient_mas_ros' / exe).is_file(), exe

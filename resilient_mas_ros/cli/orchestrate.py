@@ -16,9 +16,10 @@
 Start a whole scenario as separate processes (scripts/run_scenario.sh is the front end).
 
 Every agent is started through its own per-agent script in scripts/ (exactly one process
-each), in one private ROS domain with loopback-only discovery. Waits for the run, stops the
-long-lived nodes cleanly (SIGINT), prints the index summary; ``--json`` makes the last line one
-JSON object.
+each; with ``--followers-per-process K``, K follower nodes share a process through
+scripts/followers.sh), in one private ROS domain with loopback-only discovery. Waits for the
+run, stops the long-lived nodes cleanly (SIGINT), prints the index summary; ``--json`` makes
+the last line one JSON object.
 
 SIGINT, SIGTERM and SIGHUP all stop the run the same way (every child stopped, the recording
 finalized; exit status 128 + the signal), also when SIGINT was ignored at start (a job started
@@ -147,7 +148,28 @@ def parse_args(argv):
                      'DIR/fault.key, mode 0600)')
     key.add_argument('--open-channel', action='store_true',
                      help='no key: unsigned fault commands and fault sets (as before issue 9)')
-    return ap.parse_args(argv)
+    ap.add_argument('--followers-per-process', type=int, default=1, metavar='K',
+                    help='follower nodes per process (default 1: one process per follower)')
+    ap.add_argument('--telemetry-rate', type=float, metavar='HZ',
+                    help='rate of the telemetry topics, a divisor of the step rate (default '
+                    '100 Hz; 0: every step)')
+    args = ap.parse_args(argv)
+    if args.followers_per_process < 1:
+        ap.error('--followers-per-process must be >= 1')
+    return args
+
+
+def id_ranges(ids):
+    """[1, 2, 3, 5, 7, 8] -> '1-3,5,7-8' (the IDS argument of scripts/followers.sh)."""
+    out, ids = [], sorted(ids)
+    a = 0
+    while a < len(ids):
+        b = a
+        while b + 1 < len(ids) and ids[b + 1] == ids[b] + 1:
+            b += 1
+        out.append(str(ids[a]) if a == b else f'{ids[a]}-{ids[b]}')
+        a = b + 1
+    return ','.join(out)
 
 
 class Stopped(Exception):
@@ -236,6 +258,8 @@ class Run:
             a += ['--duration', str(self.args.duration)]
         if self.args.rate is not None:
             a += ['--rate', str(self.args.rate)]
+        if self.args.telemetry_rate is not None:
+            a += ['-p', f'telemetry_rate:={float(self.args.telemetry_rate)!r}']
         return a
 
     def run_command(self):
@@ -334,8 +358,19 @@ class Run:
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
-        for i in range(1, N + 1):   # the run's one design, handed to every follower
-            self.start(f'follower_{i}', self.follower_argv(i))
+        K = self.args.followers_per_process
+        # the run's one design, handed to every follower; a
+        # follower with an --outage runs alone: its process is the one killed and restarted
+        shared = [i for i in range(1, N + 1) if K > 1 and i not in self.outages]
+        for i in range(1, N + 1):
+            if i not in shared:
+                self.start(f'follower_{i}', self.follower_argv(i))
+        for s in range(0, len(shared), K):
+            group = shared[s:s + K]
+            spec = id_ranges(group)
+            self.start(f'followers_{spec}', [SCRIPTS / 'followers.sh', spec, self.args.scenario]
+                       + self.common() + ['--design-file', self.out / 'design.json']
+                       + self.keyed())
         clients = ['/monitor/ready'] + (['/recorder/ready'] if record else [])
         self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
                    + ['-p', "lockstep_clients:=['/monitor/progress']",
@@ -427,7 +462,8 @@ def run_one(args, sc, protocol, out, env):
     duration = args.duration or sc.duration
     timeout = args.timeout or (90 + 20 * duration)
     print(f'[run_scenario] {sc.name}: protocol {protocol}, mode {args.mode}, {duration:g} s, '
-          f'{sc.num_followers} followers, ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, logs in '
+          f'{sc.num_followers} followers ({args.followers_per_process} per process), '
+          f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, logs in '
           f'{out / "logs"}', file=sys.stderr, flush=True)
     t0 = time.monotonic()
     try:

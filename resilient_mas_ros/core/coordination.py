@@ -43,6 +43,8 @@ class Expected:
     What this reader's own configuration says a run looks like.
 
     ``protocol`` None: any protocol (the monitor and injector follow the leader's).
+    ``telemetry_every`` None: any telemetry rate (else steps between telemetry samples, see
+    :mod:`.telemetry`; a start signal without it means every step).
     """
 
     dt_ns: int
@@ -50,6 +52,7 @@ class Expected:
     mode: str
     num_followers: int
     protocol: Optional[str] = None
+    telemetry_every: Optional[int] = None
 
 
 def decode_object(text: str, what: str) -> dict:
@@ -100,6 +103,12 @@ def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
     _same(d, 'mode', expected.mode, what)
     if 'num_followers' in d:
         _same(d, 'num_followers', expected.num_followers, what)
+    if expected.telemetry_every is not None and \
+            d.get('telemetry_every', 1) != expected.telemetry_every:
+        raise CoordinationError(f'{what}: telemetry_every is '
+                                f'{d.get("telemetry_every", 1)!r:.40}, this node expects '
+                                f'{expected.telemetry_every} (start every agent with the same '
+                                'telemetry_rate)')
     if expected.protocol is not None:
         _same(d, 'protocol', expected.protocol, what)
     elif not isinstance(d['protocol'], str):

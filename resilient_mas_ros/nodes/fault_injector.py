@@ -65,7 +65,7 @@ from std_msgs.msg import String
 
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import lock_parameters, ns_from_stamp, resolve_scenario, run_node
+from .node_support import lock_parameters, resolve_scenario, run_node, stamp_ns_of_raw
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
@@ -140,8 +140,9 @@ class FaultInjector(Node):
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
         # only the newest leader stamp matters ("now"): a depth-1 reader costs least
+        # (raw: only its stamp is read, the values are never deserialized)
         self.create_subscription(JointState, topics.LEADER_STATE, self._on_leader,
-                                 qos.LATEST_QOS)
+                                 qos.LATEST_QOS, raw=True)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         # Raw bytes: the size is checked before anything is decoded.
         self.create_subscription(
@@ -178,10 +179,10 @@ class FaultInjector(Node):
         """
         Advance scenario time to the leader sample's stamp.
 
-        :param msg: sensor_msgs/JointState leader state; only its stamp is used.
+        :param msg: serialized sensor_msgs/JointState leader state; only its stamp is used.
         """
         try:
-            self.clock.on_leader_stamp(ns_from_stamp(msg.header.stamp))
+            self.clock.on_leader_stamp(stamp_ns_of_raw(msg))
         except Exception as exc:
             self.get_logger().warning(f'ignoring leader state with a bad stamp: {exc}')
 

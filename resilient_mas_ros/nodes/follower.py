@@ -36,8 +36,8 @@ from .channel import channel_checks, declare_channel_parameters
 from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
-    lock_parameters, reject, rejudge_contradictions, run_node, RunError, start_subscription,
-    watchdog_timer
+    lock_parameters, reject, rejudge_contradictions, run_node, run_telemetry_every, RunError,
+    start_subscription, watchdog_timer
 )
 from .plant_store import PlantStore
 from .. import topics
@@ -47,13 +47,26 @@ from ..core.design import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
 from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
+from ..core.telemetry import is_telemetry_step
 
 
 class FollowerNode(Node):
-    """Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`."""
+    """Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`.
 
-    def __init__(self):
-        super().__init__(topics.FOLLOWER_NODE)
+    Per step it publishes one control message, its shared vector (whose stamp also tells the
+    leader its lockstep progress); the telemetry topics follow at ``telemetry_rate``. Each
+    stream reuses one message object. ``agent_id`` and ``namespace`` may be given by a
+    process hosting several followers (``followers``); otherwise they come from the ROS
+    arguments as for any node.
+    """
+
+    def __init__(self, agent_id=None, namespace=None, context=None, overrides=()):
+        from rclpy.parameter import Parameter
+        params = [Parameter('agent_id', Parameter.Type.INTEGER, int(agent_id))] \
+            if agent_id is not None else []
+        params += [Parameter(k, value=v) for k, v in overrides]
+        super().__init__(topics.FOLLOWER_NODE, namespace=namespace, context=context,
+                         parameter_overrides=params)
         self.done = None
         self._read_parameters()
         self._build_agent(load_run_scenario(self.p))
@@ -68,7 +81,8 @@ class FollowerNode(Node):
         self.get_logger().info(
             f'follower {self.agent_id}: protocol {self.protocol}, mode {self.mode}, '
             f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.steps} steps of '
-            f'{self.step_ns / 1e6:g} ms, design {self.design_source}')
+            f'{self.step_ns / 1e6:g} ms, telemetry every {self.tel_every} step(s), design '
+            f'{self.design_source}')
         self.maybe_ready()
 
     def _read_parameters(self):
@@ -123,6 +137,7 @@ class FollowerNode(Node):
         self.scenario = sc
         self.step_ns = sc.step_ns(self.mode)
         self.steps = sc.run_steps(self.step_ns)
+        self.tel_every = run_telemetry_every(self.p, self.step_ns)
         # the run's one design when handed over (checked on load), else designed here
         design = design_for(sc, design_file=self.design_file or None)
         self.design_source = (f'{self.design_file} (fingerprint {design.fingerprint})'
@@ -139,7 +154,8 @@ class FollowerNode(Node):
         self.pinned = proto.needs_leader
         # what this follower's own configuration says the run is (coordination checks)
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
-                                     num_followers=sc.num_followers, protocol=self.protocol)
+                                     num_followers=sc.num_followers, protocol=self.protocol,
+                                     telemetry_every=self.tel_every)
         # realtime: the inputs' liveness and the policy for silent ones (nodes/liveness.py)
         # its verdicts are this node's 'liveness' status on /diagnostics (self.diag exists by
         # the time the run starts)
@@ -177,7 +193,16 @@ class FollowerNode(Node):
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
         self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
         self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
-        self.pub_prog = self.create_publisher(Int64, topics.PROGRESS, qos.LATCHED_QOS)
+        # one reusable message per stream: publishing allocates no message objects
+        self.msg_meas = msgs.JointStateBuffer(self.names)
+        self.msg_shared = msgs.JointStateBuffer(self.names, self.protocol)
+        self.msg_u = msgs.JointStateBuffer(self.inames)
+        self.msg_ubar = msgs.JointStateBuffer(self.inames)
+        self.msg_gt = msgs.JointStateBuffer(self.names)
+        self.msg_est = msgs.JointStateBuffer(self.est_names)
+        self.msg_fault = msgs.JointStateBuffer(self.fault_names)
+        self.est_buf = np.empty(len(self.est_names))
+        self.fault_buf = np.empty(len(self.fault_names))
         self.pub_ready = self.create_publisher(String, topics.READY, qos.LATCHED_QOS)
         if self.publish_eval:
             self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
@@ -230,8 +255,8 @@ class FollowerNode(Node):
         # (whose latched start signal died with it) resumes the run from it
         d = {'agent': self.agent_id, 'protocol': self.protocol,
              'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
-             'steps': self.steps, 'dt_ns': self.step_ns, 'ready': ready,
-             'start_ns': self.start_ns}
+             'steps': self.steps, 'dt_ns': self.step_ns, 'telemetry_every': self.tel_every,
+             'ready': ready, 'start_ns': self.start_ns}
         # the start barrier: what this follower needs and what of it is matched, both ways
         d.update(barrier_announcement(self, [s.topic_name for s in self.needed], self.needed,
                                       self.outputs))
@@ -422,35 +447,44 @@ class FollowerNode(Node):
         return self.start_ns + k * self.step_ns
 
     def measure_and_share(self):
-        """Measure at the current step k and publish everything known at step k."""
+        """Measure at the current step k; publish the shared vector (and the telemetry known
+        at step k when k is a telemetry step)."""
         k, a = self.k, self.agent
         xbar = a.measure(k)
         st = self.stamp(k)
         self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
-        self.pub_meas.publish(msgs.joint_state(self.names, xbar, st))
-        self.pub_shared.publish(msgs.joint_state(self.names, a.shared(), st, self.protocol))
+        self.pub_shared.publish(self.msg_shared.fill(a.shared(), st))
+        tel = is_telemetry_step(k, self.tel_every, self.steps)
+        if tel:
+            self.pub_meas.publish(self.msg_meas.fill(xbar, st))
         if self.trajectory_file:   # the whole run is kept only when asked for
             h = self.history
             h['x'].append(a.plant.x.copy())
             h['xbar'].append(xbar)
             h['delta_s'].append(a.delta_s)
             h['z'].append(a.protocol.z.copy())
-        if self.publish_eval:
-            self.pub_gt.publish(msgs.joint_state(self.names, a.plant.x, st))
+        if self.publish_eval and tel:
+            self.pub_gt.publish(self.msg_gt.fill(a.plant.x, st))
             if self.est_names:
-                est = np.concatenate([a.protocol.z[s] for _, s in a.protocol.estimate_layout])
-                self.pub_est.publish(msgs.joint_state(self.est_names, est, st))
+                n = len(self.names)
+                for j, (_, sl) in enumerate(a.protocol.estimate_layout):
+                    self.est_buf[j * n:(j + 1) * n] = a.protocol.z[sl]
+                self.pub_est.publish(self.msg_est.fill(self.est_buf, st))
 
     def compute(self, neighbors, leader):
-        """Advance from step k to k+1 with the given inputs; publish inputs and progress."""
+        """Advance from step k to k+1 with the given inputs; publish the step-k inputs at a
+        telemetry step. Progress needs no message: the step k+1 shared vector tells it."""
         k, a = self.k, self.agent
         u, ubar, delta_a = a.advance(k, neighbors, leader)
-        st = self.stamp(k)
-        self.pub_u.publish(msgs.joint_state(self.inames, u, st))
-        self.pub_ubar.publish(msgs.joint_state(self.inames, ubar, st))
-        if self.publish_eval:
-            self.pub_fault.publish(msgs.joint_state(
-                self.fault_names, np.concatenate([a.delta_s, delta_a]), st))
+        if k % self.tel_every == 0:
+            st = self.stamp(k)
+            self.pub_u.publish(self.msg_u.fill(u, st))
+            self.pub_ubar.publish(self.msg_ubar.fill(ubar, st))
+            if self.publish_eval:
+                n = len(self.names)
+                self.fault_buf[:n] = a.delta_s
+                self.fault_buf[n:] = delta_a
+                self.pub_fault.publish(self.msg_fault.fill(self.fault_buf, st))
         if self.trajectory_file:
             h = self.history
             h['u'].append(u)
@@ -459,7 +493,6 @@ class FollowerNode(Node):
             # the leader state stepped with (received, or the model's), NaN when not pinned
             h['leader'].append(np.full(len(self.names), np.nan) if leader is None else
                                np.array(leader, dtype=float))
-        self.pub_prog.publish(Int64(data=k))
         self.k = k + 1
         self.measure_and_share()
         if self.k >= self.steps:

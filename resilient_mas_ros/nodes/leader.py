@@ -18,7 +18,10 @@ Leader node: the command generator x_0' = A x_0, the start signal and the lockst
 Waits until every follower of the scenario announced itself ready (or fails after
 ``start_timeout``), publishes the start signal (latched), then publishes x_0[k]. In lockstep it
 never runs more than ``window`` steps ahead of the slowest follower (or extra client such as the
-monitor), and publishes the window so followers stay inside it too.
+monitor), and publishes the window so followers stay inside it too. A follower's progress is
+read off the stamp of its shared vector (step k shared = step k-1 finished; raw subscription,
+only the stamp is read); extra clients that publish nothing else (the monitor) send a
+progress topic.
 """
 import json
 import os
@@ -35,7 +38,7 @@ from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
     load_run_scenario, lock_parameters, only_publisher_is, reject, rejudge_contradictions,
-    run_node, RunError, watchdog_timer
+    run_node, run_telemetry_every, RunError, watchdog_timer
 )
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
@@ -67,6 +70,10 @@ class LeaderNode(Node):
         self.mode = p['mode']
         self.step_ns = sc.step_ns(self.mode)
         self.steps = sc.run_steps(self.step_ns)
+        self.tel_every = run_telemetry_every(p, self.step_ns)
+        # a client scoring telemetry steps only (the monitor) moves in strides of tel_every
+        self.window = max(self.window, self.tel_every)
+        self.sent_window = None
         self.agent = LeaderAgent(sc, dt=self.step_ns * 1e-9)
         self.names = list(sc.plant.state_names)
         self.N = sc.num_followers
@@ -79,7 +86,7 @@ class LeaderNode(Node):
         self.last_move = None
         self.granted = -1   # the highest lockstep window published so far
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
-                                     num_followers=self.N)
+                                     num_followers=self.N, telemetry_every=self.tel_every)
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
@@ -87,9 +94,9 @@ class LeaderNode(Node):
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
                                      lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
             if self.mode == 'lockstep':
-                self.create_subscription(Int64, topics.follower_topic(i, topics.PROGRESS),
-                                         lambda m, i=i: self.on_progress(f'follower {i}', m),
-                                         qos.LATCHED_QOS)
+                self.create_subscription(JointState, topics.follower_topic(i, topics.SHARED),
+                                         lambda m, i=i: self.on_shared(f'follower {i}', m),
+                                         qos.STATE_QOS, raw=True)
         if self.mode == 'lockstep':
             for t in extra:
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
@@ -115,11 +122,13 @@ class LeaderNode(Node):
         except CoordinationError as exc:
             reject(self, what, str(exc))
             return
-        if (d.get('mode'), d.get('dt_ns'), d.get('steps')) != \
-                (self.mode, self.step_ns, self.steps):
+        if (d.get('mode'), d.get('dt_ns'), d.get('steps'), d.get('telemetry_every', 1)) != \
+                (self.mode, self.step_ns, self.steps, self.tel_every):
             problem = (f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '
-                       f'{d.get("steps")} steps, the leader for {self.mode} / {self.step_ns} ns '
-                       f'/ {self.steps} steps: start all agents with the same scenario and mode')
+                       f'{d.get("steps")} steps / telemetry every {d.get("telemetry_every", 1)}, '
+                       f'the leader for {self.mode} / {self.step_ns} ns / {self.steps} steps / '
+                       f'telemetry every {self.tel_every}: start all agents with the same '
+                       'scenario, mode and telemetry_rate')
             # the follower itself says so: a real misconfiguration; else a stranger's message
             judge_contradiction(self, topics.follower_topic(i, topics.READY),
                                 f'{topics.follower_ns(i)}/follower', what, problem, self.fail)
@@ -164,6 +173,8 @@ class LeaderNode(Node):
         return {'start_ns': self.start_ns, 'dt_ns': self.step_ns, 'steps': self.steps,
                 'mode': self.mode, 'protocol': self.protocol, 'scenario': self.scenario.name,
                 'num_followers': self.N, 'seed': self.scenario.seed,
+                'telemetry_every': self.tel_every,
+                'telemetry_rate': 1e9 / (self.step_ns * self.tel_every),
                 'state_names': self.names, 'index_components': list(
                     self.scenario.index_components)}
 
@@ -231,9 +242,15 @@ class LeaderNode(Node):
 
     def advance_lockstep(self):
         """Publish x_0[k] for every k inside the window."""
-        lim = min(self.allowed(), self.steps)
-        self.granted = max(self.granted, self.allowed())
-        self.pub_window.publish(Int64(data=self.allowed()))
+        allowed = self.allowed()
+        lim = min(allowed, self.steps)
+        # a new window every half window of progress (and once it covers the run): nobody
+        # waits for it, and the window costs one message per window/2 steps, not per step
+        sent, half = self.sent_window, max(1, self.window // 2)
+        if sent is None or sent < self.steps and allowed >= min(sent + half, self.steps):
+            self.sent_window = allowed
+            self.granted = max(self.granted, allowed)
+            self.pub_window.publish(Int64(data=allowed))
         while self.k <= lim and not self.published_last:
             self.publish_state()
             if self.k == self.steps:
@@ -245,12 +262,31 @@ class LeaderNode(Node):
             self.get_logger().info('leader: every client finished the run')
             self.done = 0
 
+    def on_shared(self, who, data):
+        """A follower's step-k shared vector (serialized; only its stamp is read): it finished
+        step k - 1. A real follower shares nothing before the start signal, which the leader
+        sends only after it fixed start_ns: anything earlier is not from a real client."""
+        if self.start_ns is None:
+            reject(self, f'lockstep progress of {who}', 'a shared vector before the start '
+                   'signal: not from a real client')
+            return
+        try:
+            k = (msgs.stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
+        except ValueError as exc:
+            reject(self, f'shared vector of {who}', str(exc))
+            return
+        self.note_progress(who, k - 1)
+
     def on_progress(self, who, msg):
-        step = int(msg.data)
+        self.note_progress(who, int(msg.data))
+
+    def note_progress(self, who, step):
+        """Client ``who`` finished lockstep step ``step`` (validated: never past the window
+        granted to it, which a real client cannot be)."""
         if step <= self.progress[who]:
             return   # old news (a repeated sample): harmless
-        try:   # a real client cannot be past the window granted to it
-            validate_progress(step, self.progress[who], self.granted, self.steps, who)
+        try:
+            step = validate_progress(step, self.progress[who], self.granted, self.steps, who)
         except CoordinationError as exc:
             reject(self, f'lockstep progress of {who}', str(exc))
             return

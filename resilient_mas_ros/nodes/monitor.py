@@ -36,12 +36,13 @@ from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     barrier_announcement, declare_run_parameters, load_run_scenario, lock_parameters, run_node,
-    RunError, start_subscription, watchdog_timer
+    run_telemetry_every, RunError, start_subscription, watchdog_timer
 )
 from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
+from ..core.telemetry import is_telemetry_step, telemetry_steps
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -67,6 +68,8 @@ class MonitorNode(Node):
         self.scenario = sc
         self.step_ns = sc.step_ns(p['mode'])
         self.steps = sc.run_steps(self.step_ns)
+        # the followers' ground truth comes at the telemetry steps only: score those
+        self.tel_every = run_telemetry_every(p, self.step_ns)
         self.N = sc.num_followers
         self.comps = list(sc.index_components)
         self.start_ns = None
@@ -77,14 +80,16 @@ class MonitorNode(Node):
         # constant memory however long the run: statistics accumulate step by step
         self.stats = RunningIndexStatistics(self.steps * self.step_ns * 1e-9, self.N, self.comps)
         self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.step_ns))))
-        self.progress_every = max(1, self.steps // 10)    # a log line at every tenth
+        self.last_pose = None
+        self.last_tenth = 0                # a progress log line at every tenth of the run
         q = qos.STATE_QOS
         self.pub_idx = self.create_publisher(JointState, topics.MONITOR_INDEX, q)
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
         self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, qos.LATCHED_QOS)
         self.pub_ready = self.create_publisher(String, topics.MONITOR_READY, qos.LATCHED_QOS)
+        # the leader state comes every step; raw, so off-telemetry steps cost no deserialization
         self.needed = [self.create_subscription(JointState, topics.LEADER_STATE,
-                                                lambda m: self.on_state(0, m), q)]
+                                                self.on_leader_raw, q, raw=True)]
         for i in sc.graph.agent_ids:
             self.needed.append(self.create_subscription(
                 JointState, topics.follower_topic(i, topics.EVAL_GROUND_TRUTH),
@@ -96,7 +101,8 @@ class MonitorNode(Node):
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                  qos.DIAGNOSTICS_QOS)
         start_subscription(self, self.on_start, Expected(
-            dt_ns=self.step_ns, steps=self.steps, mode=p['mode'], num_followers=self.N))
+            dt_ns=self.step_ns, steps=self.steps, mode=p['mode'], num_followers=self.N,
+            telemetry_every=self.tel_every))
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.diag, self.watch = channel_checks(self, ch['strict'])
@@ -130,12 +136,23 @@ class MonitorNode(Node):
                 self.get_logger().info(f'status {ev["level"]} {when}: {st.name}: '
                                        f'{st.message}')
 
+    def on_leader_raw(self, data):
+        if self.start_ns is not None:
+            try:
+                k = (msgs.stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
+            except ValueError:
+                return
+            if k < self.k or not is_telemetry_step(k, self.tel_every, self.steps):
+                return
+        from rclpy.serialization import deserialize_message
+        self.on_state(0, deserialize_message(data, JointState))
+
     def on_state(self, who, msg):
         if self.start_ns is None:
             self.pending.append((who, msg))
             return
         k = (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
-        if k < self.k:
+        if k < self.k or not is_telemetry_step(k, self.tel_every, self.steps):
             return
         self.buf.setdefault(k, {})[who] = msgs.values(msg)
         self.last_data = time.monotonic()
@@ -157,8 +174,9 @@ class MonitorNode(Node):
         if not later:
             return
         k_to = min(later)
-        missing = sorted({w for k in range(self.k, k_to) for w in range(self.N + 1)
-                          if w not in self.buf.get(k, {})})
+        # self.k and k_to are telemetry steps; nothing is published between them
+        missing = sorted({w for k in range(self.k, k_to, self.tel_every)
+                          for w in range(self.N + 1) if w not in self.buf.get(k, {})})
         names = ['leader' if w == 0 else f'follower {w}' for w in missing]
         self.gaps.append({'from_s': self.k * self.step_ns * 1e-9,
                           'to_s': k_to * self.step_ns * 1e-9, 'missing': names})
@@ -178,10 +196,13 @@ class MonitorNode(Node):
             index = self.stats.add(self.k * self.step_ns * 1e-9, xs, x0)
             st = self.start_ns + self.k * self.step_ns
             self.pub_idx.publish(msgs.joint_state(['index'], [index], st))
-            if self.k % self.pose_every == 0:
+            if self.last_pose is None or self.k - self.last_pose >= self.pose_every:
+                self.last_pose = self.k
                 self.publish_poses(x0, xs, st)
             self.pub_prog.publish(Int64(data=self.k))
-            if self.k % self.progress_every == 0 and 0 < self.k < self.steps:
+            tenth = self.k * 10 // self.steps
+            if tenth > self.last_tenth and self.k < self.steps:
+                self.last_tenth = tenth
                 self.get_logger().info(
                     f'progress: step {self.k} of {self.steps} (t = '
                     f'{self.k * self.step_ns * 1e-9:.1f} s of '
@@ -189,7 +210,7 @@ class MonitorNode(Node):
             if self.k >= self.steps:
                 self.report()
                 self.done = 0
-            self.k += 1
+            self.k = min(self.k + self.tel_every, self.steps)
 
     def publish_poses(self, x0, xs, st):
         pa = PoseArray()
@@ -207,7 +228,9 @@ class MonitorNode(Node):
     def summary(self):
         out = {'protocol': self.protocol, 'mode': self.mode, 'scenario': self.scenario.name,
                'seed': self.scenario.seed, 'steps_scored': self.stats.count,
-               'steps_expected': self.steps + 1, 'outages': self.gaps,
+               'steps_expected': len(telemetry_steps(self.steps, self.tel_every)),
+               'telemetry_every': self.tel_every,
+               'telemetry_rate': 1e9 / (self.step_ns * self.tel_every), 'outages': self.gaps,
                'status_events': self.status_events.events,
                'status_events_not_kept': self.status_events.dropped}
         if self.stats.count:

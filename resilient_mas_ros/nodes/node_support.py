@@ -45,6 +45,7 @@ from .qos import LATCHED_QOS
 from .. import topics
 from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: F401
+from ..core.telemetry import DEFAULT_RATE as DEFAULT_TELEMETRY_RATE, telemetry_every
 from ..recording import msgdef
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
@@ -76,6 +77,46 @@ def joint_state(names, values, stamp_ns, frame_id=''):
 def values(msg):
     """``position`` of a JointState as a float ndarray."""
     return np.asarray(msg.position, dtype=float)
+
+
+class JointStateBuffer:
+    """One JointState message reused for every publish of a stream (no per-step allocation).
+
+    ``fill(values, stamp_ns)`` writes the values into the message's own float64 buffer (a
+    numpy view of its ``array('d')``) and sets the stamp; the names never change.
+    """
+
+    def __init__(self, names, frame_id=''):
+        import array
+        self.msg = JointState()
+        self.msg.header.frame_id = frame_id
+        self.msg.name = list(names)
+        self.msg.position = array.array('d', bytes(8 * len(names)))
+        self._view = np.frombuffer(self.msg.position, dtype=float)
+        self._stamp = self.msg.header.stamp
+
+    def fill(self, values, stamp_ns):
+        """Set position and stamp; returns the message, ready to publish."""
+        self._view[:] = values
+        ns = int(stamp_ns)
+        self._stamp.sec = ns // 1_000_000_000
+        self._stamp.nanosec = ns % 1_000_000_000
+        return self.msg
+
+
+def stamp_ns_of_raw(data):
+    """Header stamp (integer ns) of a serialized stamped message (CDR bytes from a ``raw=True``
+    subscription), without deserializing the rest: a reader that needs only the step (the
+    leader counting progress, the injector's clock) skips the names and values.
+
+    Layout: 4-byte encapsulation header (byte 1: 0 big-, 1 little-endian), then the Header's
+    ``stamp.sec`` (int32) and ``stamp.nanosec`` (uint32). Raises ValueError when too short.
+    """
+    import struct
+    if len(data) < 12:
+        raise ValueError(f'a stamped message has at least 12 bytes, got {len(data)}')
+    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 def estimate_names(labels, state_names):
@@ -137,7 +178,8 @@ def declare_run_parameters(node):
 
     ``scenario`` (path or name), ``mode`` (lockstep|realtime), ``protocol`` ('' = scenario's),
     ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``realtime_rate`` [Hz] and
-    ``dt`` [s] (<= 0: scenario's), ``start_timeout`` [s],
+    ``dt`` [s] (<= 0: scenario's), ``telemetry_rate`` [Hz] (see core.telemetry),
+    ``start_timeout`` [s],
     ``step_timeout`` [s] (lockstep: longest wait for a peer's step data).
     """
     ro = ParameterDescriptor(read_only=True)
@@ -148,6 +190,8 @@ def declare_run_parameters(node):
              ('seed', -1, 'initial-state seed override (-1: the scenario file)'),
              ('realtime_rate', 0.0, 'realtime step rate override [Hz] (<= 0: the scenario)'),
              ('dt', 0.0, 'lockstep step override [s] (<= 0: the scenario file)'),
+             ('telemetry_rate', DEFAULT_TELEMETRY_RATE,
+              'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)'),
              ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
              ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing')]
     for name, default, desc in specs:
@@ -162,6 +206,14 @@ def declare_run_parameters(node):
         if not p[k] > 0:
             raise RunError(f'parameter "{k}" must be > 0, got {p[k]}')
     return p
+
+
+def run_telemetry_every(p, step_ns):
+    """Steps between telemetry samples from the node's ``telemetry_rate`` (RunError if bad)."""
+    try:
+        return telemetry_every(step_ns, float(p['telemetry_rate']))
+    except ValueError as exc:
+        raise RunError(f'parameter {exc}') from None
 
 
 def lock_parameters(node):
@@ -375,13 +427,16 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def linger(node, timeout=3.0):
+def linger(node, timeout=3.0, deadline=None):
     """
     Wait until every reliable subscriber acknowledged our last samples (or timeout).
 
-    Without it a node that exits right after its last publish loses those samples.
+    Without it a node that exits right after its last publish loses those samples. Nodes
+    sharing a process share one ``deadline`` (time.monotonic() value), so K nodes do not take
+    K timeouts.
     """
-    deadline = time.monotonic() + timeout
+    if deadline is None:
+        deadline = time.monotonic() + timeout
     for pub in list(node.publishers):
         try:   # in slices: a run that was stopped (SIGINT/SIGTERM) does not wait
             while not _STOP['requested'] and time.monotonic() < deadline:
@@ -395,19 +450,27 @@ def run_node(factory, args=None):
     """
     Return the one shutdown idiom: build, spin until done, clean up; exit status for main().
 
-    ``factory()`` returns a node with a ``done`` attribute (None while running, else an exit
-    status) and an optional ``finish()`` method called on the way out.
+    ``factory()`` returns a node, or a list of nodes sharing this process and its executor
+    (each with a ``done`` attribute: None while running, else an exit status, and an optional
+    ``finish()`` called on the way out). The process runs until every node is done, or one
+    failed (its status is the process's).
     """
     rclpy.init(args=args)
-    node = None
+    nodes = []
     status = 0
+
+    def failed():
+        return next((n.done for n in nodes if n.done), 0)
+
     try:
-        node = factory()
+        made = factory()
+        nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         ex = make_executor()
-        ex.add_node(node)
-        while rclpy.ok() and node.done is None:
+        for node in nodes:
+            ex.add_node(node)
+        while rclpy.ok() and not failed() and any(n.done is None for n in nodes):
             ex.spin_once(timeout_sec=0.1)
-        status = node.done or 0
+        status = failed()
         if status:
             # stay reachable a moment: peers still discovering us get our latched
             # announcements (e.g. the protocol that made us refuse) before we vanish
@@ -415,13 +478,13 @@ def run_node(factory, args=None):
             while rclpy.ok() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.1)
     except (ResilientMasError, ParameterException) as exc:
-        name = node.get_name() if node is not None else os.path.basename(sys.argv[0])
+        name = nodes[0].get_name() if nodes else os.path.basename(sys.argv[0])
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         # SIGINT/SIGTERM is the normal way to stop a node (ros2 launch, run_scenario.sh):
         # a clean shutdown, exit 0, unless the run had already failed
-        status = 0 if node is None or node.done is None else node.done
+        status = failed()
         _STOP['requested'] = True
     except Exception:   # noqa: BLE001 - a signal during start-up shuts the context down
         if rclpy.ok():
@@ -431,15 +494,16 @@ def run_node(factory, args=None):
         # the run is over (or stopped): a signal now (ros2 launch stops every node once the
         # run ends) must not cut the orderly exit short; it takes at most a few seconds
         ignore_stop_signals()
-        if node is not None:
+        for node in nodes:
             fin = getattr(node, 'finish', None)
             if fin is not None:
                 fin()
         # the work is done; the middleware's teardown must not keep the process (seen once on
         # a loaded machine: a node hung in it for minutes after its run had finished)
-        guard = exit_guard(status, node.get_name() if node is not None else 'node')
-        if node is not None:
-            linger(node)
+        guard = exit_guard(status, nodes[0].get_name() if nodes else 'node')
+        until = time.monotonic() + 3.0
+        for node in nodes:
+            linger(node, deadline=until)
             node.destroy_node()
         rclpy.try_shutdown()
         ignore_stop_signals()   # try_shutdown puts back the handlers from before init

@@ -18,7 +18,9 @@ Turn a recording of a run back into time series, an index report and the paper's
 The run's own description comes from the file: the start signal on ``/mas/start`` (start
 stamp, step, protocol, state names, index components), the scenario attachment and the run
 metadata. Samples are aligned by step ``k = (stamp - start_ns) / dt_ns``; a truncated file
-gives the steps it holds (``complete`` False), never an exception from deep inside.
+gives the steps it holds (``complete`` False), never an exception from deep inside. A run made
+with a reduced ``telemetry_rate`` (the start signal says it) gives series on its telemetry
+steps only (every ``telemetry_every``-th step and the last), so ``t`` holds those times.
 """
 from dataclasses import dataclass, field
 import json
@@ -46,9 +48,9 @@ class RunSeries:
     ``x`` (N, T, n) ground truth, ``x0`` (T, n), ``xbar`` measurements, ``shared`` the shared
     vectors (xhat for Theorems 2-4), ``delta_s`` (N, T, n) and ``delta_a`` (N, T, m) applied
     faults, ``estimates`` label -> (N, T, n); NaN where a sample is missing. ``index`` (T,)
-    on the steps where all agents are present. ``t`` holds the times of the steps kept
-    (every step, unless the run was longer than MAX_SERIES_VALUES allows: then every
-    ``stride``-th).
+    on the steps where all agents are present. ``t`` holds the times of the steps kept: the
+    telemetry steps (every step at the full telemetry rate), unless the run was longer than
+    MAX_SERIES_VALUES allows: then every ``stride``-th of them, and the last.
     """
 
     path: str
@@ -75,7 +77,7 @@ class RunSeries:
     fault_sets: dict = field(default_factory=dict)     # agent -> list of (log_time, set)
     events: list = field(default_factory=list)
     shared: np.ndarray = None
-    stride: int = 1        # series hold every stride-th step (and the last): see load_run
+    stride: int = 1        # series hold every stride-th telemetry step (and the last): load_run
     status_events: list = field(default_factory=list)   # /diagnostics changes (status_events)
 
 
@@ -108,9 +110,10 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
 
     Reads the file once, message by message, into arrays allocated up front (their size is
     known from the start signal), so memory does not depend on how many messages there are.
-    A run with more than ``max_values`` values per series is read at every ``stride``-th step
-    and the last one. ``progress(done, total)`` is called every PROGRESS_EVERY messages
-    (``total`` from the file's index, None for a file without one).
+    The rows are the telemetry steps of the run (see core.telemetry); a run with more than
+    ``max_values`` values per series is read at every ``stride``-th of them and the last one.
+    ``progress(done, total)`` is called every PROGRESS_EVERY messages (``total`` from the
+    file's index, None for a file without one).
     """
     reader = RecordingReader(path)
     summ = reader.summary()
@@ -122,8 +125,13 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
     names = tuple(start['state_names'])
     n = len(names)
     start_ns, dt_ns, steps = int(start['start_ns']), int(start['dt_ns']), int(start['steps'])
-    stride = max(1, -(-(steps + 1) * N * n // max_values))
-    kept = np.arange(0, steps + 1, stride)
+    # the telemetry steps (every telemetry_every-th and the last: core.telemetry), of which a
+    # long run keeps every stride-th
+    every = int(start.get('telemetry_every', 1))
+    recorded = steps // every + 1 + (steps % every > 0)     # len(telemetry_steps(...))
+    stride = max(1, -(-recorded * N * n // max_values))
+    step_stride = every * stride
+    kept = np.arange(0, steps + 1, step_stride)
     if kept[-1] != steps:
         kept = np.append(kept, steps)
     T = len(kept)
@@ -134,8 +142,8 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
         if d % dt_ns:
             return None
         k = d // dt_ns
-        if 0 <= k <= steps and k % stride == 0:
-            return k // stride
+        if 0 <= k <= steps and k % step_stride == 0:
+            return k // step_stride
         return T - 1 if k == steps else None
 
     x0 = np.full((T, n), np.nan)
@@ -364,6 +372,9 @@ def report(run):
            'complete': run.complete, 'problem': run.problem,
            'steps_recorded': int(ok.sum()), 'steps_expected': len(run.t),
            'every_kth_step': run.stride,
+           'telemetry_every': int(run.start.get('telemetry_every', 1)),
+           'telemetry_rate': run.start.get('telemetry_rate',
+                                           1e9 / int(run.start.get('dt_ns', 1))),
            'package_version': run.run_info.get('version'),
            'command_line': run.run_info.get('run_command') or run.run_info.get('command_line'),
            'recorder_command_line': run.run_info.get('command_line'),
@@ -389,10 +400,13 @@ def print_report(reps, file=None):
               f'seed {r["seed"]}, package {r["package_version"]}', file=f)
         if not r['complete']:
             print(f'   warning: {r["problem"] or "incomplete recording"}', file=f)
-        print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]}', file=f)
+        print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]} (telemetry at '
+              f'{r["telemetry_rate"]:g} Hz: every {r["telemetry_every"]} step(s) and the '
+              'last)', file=f)
         if r.get('every_kth_step', 1) > 1:
-            print(f'   (a long run: read at every {r["every_kth_step"]}th step and the last, '
-                  'so that memory stays bounded; the statistics are over those steps)', file=f)
+            print(f'   (a long run: read at every {r["every_kth_step"]}th recorded step and the '
+                  'last, so that memory stays bounded; the statistics are over those steps)',
+                  file=f)
         if 'index_mean_last_third' in r:
             print(f'   index: mean over last third {r["index_mean_last_third"]:.4f}, final '
                   f'{r["index_final"]:.4f}, max {r["index_max"]:.4f}', file=f)
@@ -435,6 +449,10 @@ def print_report(reps, file=None):
                       file=f)
 
 
+def _rate(run):
+    return run.start.get('telemetry_rate', 1e9 / int(run.start.get('dt_ns', 1)))
+
+
 def plot(runs, out):
     """
     Draw the paper-style figure: a run against the standard one, faults.
@@ -450,7 +468,8 @@ def plot(runs, out):
     paths = [plot_run(main, main.state_names, main.index_components,
                       out / f'{main.scenario_name}_{main.protocol}_{main.mode}.png',
                       standard=std if std is not main else None,
-                      title=f'{main.scenario_name}: {main.protocol} ({main.mode}, recorded)')]
+                      title=f'{main.scenario_name}: {main.protocol} ({main.mode}, recorded; '
+                            f'telemetry {_rate(main):g} Hz)')]
     for r in runs:
         if r.estimates:
             paths.append(plot_estimates(r, out / f'{r.scenario_name}_{r.protocol}_estimates.png'))

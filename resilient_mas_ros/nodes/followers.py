@@ -1,0 +1,67 @@
+"""Several follower nodes in one process (the ROS 2 composition idea, in Python).
+
+``python -m resilient_mas_ros.nodes.followers --ids 1-16 [--trajectory-dir DIR] --ros-args
+-p scenario:=... -p mode:=...``: one :class:`~.follower.FollowerNode` per id, each its own rclpy
+node in its own namespace ``/follower_<id>`` with the same topics as when it runs alone, all
+spun by one executor. The nodes exchange data only through their topics (a node never reads
+another's memory); the run parameters on the command line apply to every node, ``agent_id``,
+the namespace and (with ``--trajectory-dir``) ``trajectory_file`` are set per node.
+"""
+import argparse
+from pathlib import Path
+import sys
+
+from .. import topics
+from .node_support import run_node
+
+
+def parse_ids(text):
+    """``'1-4,7,9-10'`` -> [1, 2, 3, 4, 7, 9, 10] (ValueError with a reason when malformed)."""
+    out = []
+    for part in str(text).split(','):
+        part = part.strip()
+        lo, sep, hi = part.partition('-')
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ValueError(f'follower ids must look like 1-16 or 1,3,5-7, got {text!r}')
+        a, b = int(lo), int(hi) if sep else int(lo)
+        if a < 1 or b < a:
+            raise ValueError(f'bad follower id range {part!r} in {text!r}')
+        out.extend(range(a, b + 1))
+    if len(set(out)) != len(out):
+        raise ValueError(f'follower ids listed twice in {text!r}')
+    return out
+
+
+def main(args=None):
+    """Console script ``followers``."""
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if args is None else args)
+    ap = argparse.ArgumentParser(prog='followers', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--ids', required=True, help='follower ids, e.g. 1-16 or 1,3,5-7')
+    ap.add_argument('--trajectory-dir', default='',
+                    help='write follower_<id>.npz of every node into this folder')
+    opts = ap.parse_args(remove_ros_args(argv)[1:])
+    try:
+        ids = parse_ids(opts.ids)
+    except ValueError as exc:
+        print(f'[followers] error: {exc}', file=sys.stderr)
+        sys.exit(2)
+
+    def make():
+        from .follower import FollowerNode
+        nodes = []
+        for i in ids:
+            over = []
+            if opts.trajectory_dir:
+                over.append(('trajectory_file',
+                             str(Path(opts.trajectory_dir) / f'follower_{i}.npz')))
+            nodes.append(FollowerNode(agent_id=i, namespace=topics.follower_ns(i),
+                                      overrides=over))
+        return nodes
+
+    sys.exit(run_node(make, argv))
+
+
+if __name__ == '__main__':
+    main()
