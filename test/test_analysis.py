@@ -27,7 +27,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 
 @pytest.fixture(scope='module')
 def recorded_run(tmp_path_factory):
-    """Return the demo script in lockstep (records by default): theorem3, 2 s, and standard."""
+    """
+    Return the demo script's run in lockstep (records by default): theorem3, 2 s, and standard.
+
+    The followers run two to a process (--followers-per-process 2: scripts/followers.sh).
+    """
     import os
 
     from conftest import _next_domain
@@ -36,9 +40,11 @@ def recorded_run(tmp_path_factory):
     res = subprocess.run(
         ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
          '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
-         '--domain', str(_next_domain()), '--out', str(out)],
+         '--followers-per-process', '2', '--domain', str(_next_domain()), '--out', str(out)],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    logs = sorted(p.name for p in (out / 'logs').glob('follower*.log'))
+    assert logs == ['followers_1-2.log', 'followers_3-4.log'], logs
     return out, json.loads(res.stdout.strip().splitlines()[-1])
 
 
