@@ -84,7 +84,7 @@ class LeaderNode(Node):
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
         self.last_move = None
-        self.granted = -1   # the highest lockstep window published so far
+        self.granted = -1   # the highest lockstep window granted so far (leader states sent)
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
                                      num_followers=self.N, telemetry_every=self.tel_every)
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
@@ -244,12 +244,15 @@ class LeaderNode(Node):
         """Publish x_0[k] for every k inside the window."""
         allowed = self.allowed()
         lim = min(allowed, self.steps)
+        # what a real client can have done: the leader states go out up to ``allowed`` (a
+        # client scoring them, the monitor, can be there), followers stay inside the window
+        # published, which is never ahead of it
+        self.granted = max(self.granted, allowed)
         # a new window every half window of progress (and once it covers the run): nobody
         # waits for it, and the window costs one message per window/2 steps, not per step
         sent, half = self.sent_window, max(1, self.window // 2)
         if sent is None or sent < self.steps and allowed >= min(sent + half, self.steps):
             self.sent_window = allowed
-            self.granted = max(self.granted, allowed)
             self.pub_window.publish(Int64(data=allowed))
         while self.k <= lim and not self.published_last:
             self.publish_state()
