@@ -84,8 +84,8 @@ def test_leader_waits_for_a_late_monitor_which_scores_every_step(ros_env, tmp_pa
 
     Lockstep, the leader told to wait for the monitor (clients), the monitor started only after the
     leader said every follower is ready and the start waits for the barrier: the run had not
-    started then, and the monitor scores every step from step 0 (volatile streams: without the
-    barrier the first steps would have gone out before it matched).
+    started then, and the monitor scores every (telemetry) step from step 0 (volatile streams:
+    without the barrier the first steps would have gone out before it matched).
     """
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -105,6 +105,8 @@ def test_leader_waits_for_a_late_monitor_which_scores_every_step(ros_env, tmp_pa
         line = [ln for ln in procs.log('monitor').splitlines()
                 if ln.startswith('MONITOR_SUMMARY')][-1]
         s = json.loads(line.split(' ', 1)[1])
-        assert s['steps_scored'] == s['steps_expected'] == 501, s
+        # every telemetry step (default 100 Hz: every 10th of the 500 1 ms steps, 0..500)
+        assert s['telemetry_every'] == 10, s
+        assert s['steps_scored'] == s['steps_expected'] == 51, s
     finally:
         procs.stop_all()
