@@ -78,7 +78,7 @@ def cpu_s(pid):
 
 
 def scenario_at(tmp, scenario, rate):
-    """A copy of the scenario with another realtime rate (a scenario setting)."""
+    """Write a copy of the scenario with another realtime rate (a scenario setting)."""
     import yaml
     raw = yaml.safe_load((ROOT / scenario).read_text())
     raw['simulation']['realtime_rate'] = float(rate)
@@ -140,8 +140,11 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
 
 
 def cpu_per_step(elapsed, steps):
-    """CPU ms all run processes spent per step, over the sampled part of the run: a figure
-    that does not depend on how busy the machine was (unlike steps/s)."""
+    """
+    Return the CPU ms all run processes spent per step, over the sampled part of the run.
+
+    A figure that does not depend on how busy the machine was (unlike steps/s).
+    """
     if len(run.cpu) < 2:
         return {}
     (t0, c0), (t1, c1) = run.cpu[0], run.cpu[-1]

@@ -1,4 +1,19 @@
-"""Benchmark: the cost of one publish of a follower's 4-component JointState from rclpy.
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Benchmark: the cost of one publish of a follower's 4-component JointState from rclpy.
 
 Times ``publisher.publish(msg)`` (the call the nodes make every step) on the nodes' state QoS,
 three ways: a fresh message built per call (``msgs.joint_state``, what the nodes did before),
@@ -20,7 +35,7 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SUB = '''
+SUB = """
 import rclpy, sys
 from sensor_msgs.msg import JointState
 from resilient_mas_ros import topics
@@ -38,7 +53,7 @@ try:
         ex.spin_once(timeout_sec=0.1)
 except BaseException:   # terminated by the benchmark: just end
     pass
-'''
+"""
 
 
 def measure(pub, count):
@@ -61,7 +76,7 @@ def measure(pub, count):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__,
+    ap = argparse.ArgumentParser(description=__doc__.strip(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--count', type=int, default=20000)
     ap.add_argument('--json', action='store_true')

@@ -91,7 +91,7 @@ class Procs:
 
 
 def followers_cmd(ids, params, trajectory_dir=None):
-    """argv of one process hosting the follower nodes ``ids`` (nodes/followers.py)."""
+    """Return the argv of one process hosting the follower nodes ``ids`` (nodes/followers.py)."""
     spec = ','.join(str(i) for i in ids)
     argv = [PY, '-m', 'resilient_mas_ros.nodes.followers', '--ids', spec]
     if trajectory_dir:
@@ -102,10 +102,12 @@ def followers_cmd(ids, params, trajectory_dir=None):
 def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
                injector=True, monitor=False, leader=True, extra=None, follower_extra=None,
                per_process=1, trajectory_dir=None):
-    """Start injector, followers and leader (and monitor) of a scenario as real processes.
+    """
+    Start injector, followers and leader (and monitor) of a scenario as real processes.
 
     ``per_process`` K > 1: the followers run K to a process (named ``followers_<first>``),
-    each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given."""
+    each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given.
+    """
     from resilient_mas_ros.core.scenario import load_scenario
 
     sc = load_scenario(ROOT / scenario)

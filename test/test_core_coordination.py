@@ -72,8 +72,11 @@ def test_malformed_or_implausible_start_is_rejected_with_the_reason(text, why):
 
 
 def test_start_must_name_the_readers_telemetry_rate():
-    """A reader that publishes telemetry every 10th step refuses a start for another rate; a
-    start without the field means every step; a reader with no telemetry view takes any."""
+    """
+    A reader that publishes telemetry every 10th step refuses a start for another rate.
+
+    A start without the field means every step; a reader with no telemetry view takes any.
+    """
     ten = Expected(10**7, 3000, 'realtime', 4, 'theorem4', telemetry_every=10)
     assert validate_start(_with(telemetry_every=10), ten, NOW)['telemetry_every'] == 10
     with pytest.raises(CoordinationError, match='telemetry_every is 1, this node expects 10'):

@@ -66,9 +66,12 @@ def test_lockstep_equals_in_process_simulator(procs, tmp_path, scenario):
 
 
 def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, tmp_path):
-    """scale_16 (a generated 4 x 4 grid, faults on a subset): 16 follower nodes, four to a
-    process, in lockstep reproduce the in-process run (<= 1e-9; bit-identical to the agents
-    engine)."""
+    """
+    16 follower nodes, four to a process, in lockstep reproduce the in-process run.
+
+    scale_16 (a generated 4 x 4 grid, faults on a subset), <= 1e-9; bit-identical to the
+    agents engine.
+    """
     duration = 0.5
     start_team(procs, 'config/scale_16.yaml', 'lockstep', duration, per_process=4,
                trajectory_dir=tmp_path)
@@ -113,8 +116,11 @@ def test_lockstep_is_bit_reproducible(procs, tmp_path):
                                               ('lockstep', 2)],
                          ids=['realtime', 'lockstep', 'lockstep-2-per-process'])
 def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode, per_process):
-    """Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones
-    (also when follower nodes share a process: each is still its own node)."""
+    """
+    Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones.
+
+    Also when follower nodes share a process: each is still its own node.
+    """
     import rclpy
     from rclpy.context import Context
 

@@ -1,10 +1,23 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Message helpers: the reused JointState buffer and the stamp read off serialized bytes."""
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import JointState
-
 from resilient_mas_ros.nodes import node_support as msgs
+from sensor_msgs.msg import JointState
 
 STAMPS = [0, 1, 999_999_999, 1_000_000_000, 1_797_399_167_013_017_945, 2 ** 31 * 10 ** 9 - 1]
 

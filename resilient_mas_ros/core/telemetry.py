@@ -1,4 +1,19 @@
-"""Which steps of a run carry telemetry (measured state, inputs, evaluation topics).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Which steps of a run carry telemetry (measured state, inputs, evaluation topics).
 
 The control path (each follower's shared vector, the leader state) runs every step; telemetry
 runs at ``telemetry_rate``, a divisor of the step rate: every ``every``-th step, plus the
@@ -13,7 +28,8 @@ DEFAULT_RATE = 100.0    # Hz
 
 
 def telemetry_every(step_ns: int, rate_hz: float) -> int:
-    """Steps between telemetry samples for a step of ``step_ns`` and a rate in Hz.
+    """
+    Return the steps between telemetry samples for a step of ``step_ns`` and a rate in Hz.
 
     ``rate_hz <= 0`` or at least the step rate: every step (1). Otherwise the step rate must
     be a whole multiple of ``rate_hz``; raises ValueError (one line) when it is not.
@@ -33,7 +49,7 @@ def telemetry_every(step_ns: int, rate_hz: float) -> int:
 
 
 def is_telemetry_step(k: int, every: int, K: int) -> bool:
-    """True for the steps that publish state telemetry: k % every == 0, and the last, K."""
+    """Tell whether step k publishes state telemetry: k % every == 0, and the last, K."""
     return k % every == 0 or k == K
 
 

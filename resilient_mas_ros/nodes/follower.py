@@ -51,7 +51,8 @@ from ..core.telemetry import is_telemetry_step
 
 
 class FollowerNode(Node):
-    """Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`.
+    """
+    Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`.
 
     Per step it publishes one control message, its shared vector (whose stamp also tells the
     leader its lockstep progress); the telemetry topics follow at ``telemetry_rate``. Each
@@ -447,8 +448,11 @@ class FollowerNode(Node):
         return self.start_ns + k * self.step_ns
 
     def measure_and_share(self):
-        """Measure at the current step k; publish the shared vector (and the telemetry known
-        at step k when k is a telemetry step)."""
+        """
+        Measure at the current step k; publish the shared vector.
+
+        At a telemetry step, also the telemetry known at step k.
+        """
         k, a = self.k, self.agent
         xbar = a.measure(k)
         st = self.stamp(k)
@@ -472,8 +476,12 @@ class FollowerNode(Node):
                 self.pub_est.publish(self.msg_est.fill(self.est_buf, st))
 
     def compute(self, neighbors, leader):
-        """Advance from step k to k+1 with the given inputs; publish the step-k inputs at a
-        telemetry step. Progress needs no message: the step k+1 shared vector tells it."""
+        """
+        Advance from step k to k+1 with the given inputs.
+
+        The step-k inputs are published at a telemetry step. Progress needs no message: the
+        step k+1 shared vector tells it.
+        """
         k, a = self.k, self.agent
         u, ubar, delta_a = a.advance(k, neighbors, leader)
         if k % self.tel_every == 0:

@@ -1,4 +1,19 @@
-"""Several follower nodes in one process (the ROS 2 composition idea, in Python).
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Several follower nodes in one process (the ROS 2 composition idea, in Python).
 
 ``python -m resilient_mas_ros.nodes.followers --ids 1-16 [--trajectory-dir DIR] --ros-args
 -p scenario:=... -p mode:=...``: one :class:`~.follower.FollowerNode` per id, each its own rclpy
@@ -11,8 +26,8 @@ import argparse
 from pathlib import Path
 import sys
 
-from .. import topics
 from .node_support import run_node
+from .. import topics
 
 
 def parse_ids(text):
@@ -37,7 +52,7 @@ def main(args=None):
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if args is None else args)
-    ap = argparse.ArgumentParser(prog='followers', description=__doc__.split('\n\n')[0])
+    ap = argparse.ArgumentParser(prog='followers', description=__doc__.strip().split('\n\n')[0])
     ap.add_argument('--ids', required=True, help='follower ids, e.g. 1-16 or 1,3,5-7')
     ap.add_argument('--trajectory-dir', default='',
                     help='write follower_<id>.npz of every node into this folder')

@@ -266,9 +266,13 @@ class LeaderNode(Node):
             self.done = 0
 
     def on_shared(self, who, data):
-        """A follower's step-k shared vector (serialized; only its stamp is read): it finished
-        step k - 1. A real follower shares nothing before the start signal, which the leader
-        sends only after it fixed start_ns: anything earlier is not from a real client."""
+        """
+        Take a follower's step-k shared vector (serialized) as "it finished step k - 1".
+
+        Only its stamp is read. A real follower shares nothing before the start signal, which
+        the leader sends only after it fixed start_ns: anything earlier is not from a real
+        client.
+        """
         if self.start_ns is None:
             reject(self, f'lockstep progress of {who}', 'a shared vector before the start '
                    'signal: not from a real client')
@@ -284,8 +288,11 @@ class LeaderNode(Node):
         self.note_progress(who, int(msg.data))
 
     def note_progress(self, who, step):
-        """Client ``who`` finished lockstep step ``step`` (validated: never past the window
-        granted to it, which a real client cannot be)."""
+        """
+        Note that client ``who`` finished lockstep step ``step``.
+
+        Validated: never past the window granted to it, which a real client cannot be.
+        """
         if step <= self.progress[who]:
             return   # old news (a repeated sample): harmless
         try:

@@ -80,7 +80,8 @@ def values(msg):
 
 
 class JointStateBuffer:
-    """One JointState message reused for every publish of a stream (no per-step allocation).
+    """
+    One JointState message reused for every publish of a stream (no per-step allocation).
 
     ``fill(values, stamp_ns)`` writes the values into the message's own float64 buffer (a
     numpy view of its ``array('d')``) and sets the stamp; the names never change.
@@ -105,9 +106,12 @@ class JointStateBuffer:
 
 
 def stamp_ns_of_raw(data):
-    """Header stamp (integer ns) of a serialized stamped message (CDR bytes from a ``raw=True``
-    subscription), without deserializing the rest: a reader that needs only the step (the
-    leader counting progress, the injector's clock) skips the names and values.
+    """
+    Return the header stamp (integer ns) of a serialized stamped message.
+
+    The CDR bytes from a ``raw=True`` subscription are not deserialized: a reader that needs
+    only the step (the leader counting progress, the injector's clock) skips the names and
+    values.
 
     Layout: 4-byte encapsulation header (byte 1: 0 big-, 1 little-endian), then the Header's
     ``stamp.sec`` (int32) and ``stamp.nanosec`` (uint32). Raises ValueError when too short.
@@ -209,7 +213,7 @@ def declare_run_parameters(node):
 
 
 def run_telemetry_every(p, step_ns):
-    """Steps between telemetry samples from the node's ``telemetry_rate`` (RunError if bad)."""
+    """Return the steps between telemetry samples from ``telemetry_rate`` (RunError if bad)."""
     try:
         return telemetry_every(step_ns, float(p['telemetry_rate']))
     except ValueError as exc:
