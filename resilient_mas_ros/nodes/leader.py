@@ -90,13 +90,14 @@ class LeaderNode(Node):
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
+        self.progress_subs = []   # lockstep: the followers' shared vectors (their progress)
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
                                      lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
             if self.mode == 'lockstep':
-                self.create_subscription(JointState, topics.follower_topic(i, topics.SHARED),
-                                         lambda m, i=i: self.on_shared(f'follower {i}', m),
-                                         qos.STATE_QOS, raw=True)
+                self.progress_subs.append(self.create_subscription(
+                    JointState, topics.follower_topic(i, topics.SHARED),
+                    lambda m, i=i: self.on_shared(f'follower {i}', m), qos.STATE_QOS, raw=True))
         if self.mode == 'lockstep':
             for t in extra:
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
@@ -191,6 +192,12 @@ class LeaderNode(Node):
             return [f'no announcement on {", ".join(silent)} yet']
         parts = {f'follower {i}': d for i, d in self.ready.items()}
         parts.update(self.barrier_clients)
+        if self.progress_subs:
+            # the leader reads every shared vector too: counted as a reader, it cannot stand in
+            # for a follower whose subscription the writer has not matched yet
+            parts['leader'] = {'needs': [s.topic_name for s in self.progress_subs],
+                               'reads': {s.topic_name: s.get_publisher_count()
+                                         for s in self.progress_subs}}
         t = self.pub_state.topic_name
         return start_barrier.missing(
             parts, {t: [self.pub_state.get_subscription_count(),
