@@ -117,7 +117,7 @@ def test_fifty_one_shot_publishers_all_answered_beside_the_recorder(procs, peer,
     procs.signal('recorder')
     assert procs.wait(['recorder'], 30)['recorder'] == 0
     from resilient_mas_ros.recording.mcap_io import RecordingReader
-    from resilient_mas_ros.recording.mcap_io import cdr_string
+    from resilient_mas_ros.recording.cdr import cdr_string
 
     reader = RecordingReader(mcap)
     recorded = reader.summary().topics

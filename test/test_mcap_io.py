@@ -26,8 +26,9 @@ import numpy as np
 import pytest
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording import msgdef
-from resilient_mas_ros.recording.mcap_io import (bag_metadata, cdr_string, metadata_file_yaml,
-                                                 OfferedQos, parse_qos_yaml, qos_yaml,
+from resilient_mas_ros.recording.cdr import cdr_string
+from resilient_mas_ros.recording.mcap_io import (bag_metadata, metadata_file_yaml, OfferedQos,
+                                                 parse_qos_yaml, qos_yaml,
                                                  RecordingError, RecordingReader,
                                                  RecordingWriter, ROSBAG2_METADATA,
                                                  ROSBAG2_METADATA_KEY, RUN_METADATA)
@@ -290,7 +291,7 @@ def test_cdr_joint_state_decodes_what_rclpy_serializes(n_names, n_pos):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from resilient_mas_ros.recording.mcap_io import cdr_joint_state
+    from resilient_mas_ros.recording.cdr import cdr_joint_state
 
     rng = np.random.default_rng(n_names * 10 + n_pos)
     msg = JointState()

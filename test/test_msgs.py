@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from resilient_mas_ros.nodes import node_support as msgs
+from resilient_mas_ros.recording import cdr
 from sensor_msgs.msg import JointState
 
 STAMPS = [0, 1, 999_999_999, 1_000_000_000, 1_797_399_167_013_017_945, 2 ** 31 * 10 ** 9 - 1]
@@ -27,6 +28,7 @@ def test_stamp_read_off_the_serialized_bytes(ns):
     data = serialize_message(msgs.joint_state(['y1', 'y2'], [0.5, -1.0], ns, 'theorem4'))
     assert msgs.stamp_ns_of_raw(data) == ns == msgs.ns_from_stamp(
         deserialize_message(data, JointState).header.stamp)
+    assert cdr.cdr_joint_state(data).stamp_ns == ns      # the full decoder agrees
 
 
 def test_stamp_of_a_too_short_buffer_is_a_clear_error():

@@ -47,6 +47,7 @@ from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: F401
 from ..core.telemetry import DEFAULT_RATE as DEFAULT_TELEMETRY_RATE, telemetry_every
 from ..recording import msgdef
+from ..recording.cdr import stamp_ns as stamp_ns_of_raw  # noqa: F401
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
 CLEANUP_LIMIT = 10.0   # s the clean-up after a run may take before the process just exits
@@ -103,24 +104,6 @@ class JointStateBuffer:
         self._stamp.sec = ns // 1_000_000_000
         self._stamp.nanosec = ns % 1_000_000_000
         return self.msg
-
-
-def stamp_ns_of_raw(data):
-    """
-    Return the header stamp (integer ns) of a serialized stamped message.
-
-    The CDR bytes from a ``raw=True`` subscription are not deserialized: a reader that needs
-    only the step (the leader counting progress, the injector's clock) skips the names and
-    values.
-
-    Layout: 4-byte encapsulation header (byte 1: 0 big-, 1 little-endian), then the Header's
-    ``stamp.sec`` (int32) and ``stamp.nanosec`` (uint32). Raises ValueError when too short.
-    """
-    import struct
-    if len(data) < 12:
-        raise ValueError(f'a stamped message has at least 12 bytes, got {len(data)}')
-    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def estimate_names(labels, state_names):

@@ -30,8 +30,8 @@ import sys
 import numpy as np
 import yaml
 
-from .mcap_io import (cdr_diagnostic_array, cdr_joint_state, cdr_string, DESIGN_ATTACHMENT,
-                      RecordingError, RecordingReader, SCENARIO_ATTACHMENT)
+from .cdr import cdr_diagnostic_array, cdr_joint_state, cdr_string
+from .mcap_io import DESIGN_ATTACHMENT, RecordingError, RecordingReader, SCENARIO_ATTACHMENT
 from .. import topics
 from ..core.design import compute_design
 from ..core.metrics import (index_statistics, last_third, performance_index,

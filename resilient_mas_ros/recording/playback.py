@@ -25,7 +25,7 @@ start_ns``, clamped at 0) when the recording holds the run's start signal
 import json
 import re
 
-from .mcap_io import cdr_string
+from .cdr import cdr_string
 from .. import topics
 from ..core.errors import ResilientMasError
 

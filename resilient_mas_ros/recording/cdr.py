@@ -1,0 +1,183 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Plain CDR (XCDR1) decoding without ROS: the one home of the wire layout this package reads.
+
+The recorder stores, and raw subscriptions deliver, the exact serialized bytes: a 4-byte
+encapsulation header (byte 1: 0 big-, 1 little-endian), then the message's fields with
+alignment relative to the payload start. A stamped message begins with its ``std_msgs/Header``:
+``stamp.sec`` (int32), ``stamp.nanosec`` (uint32), ``frame_id`` (string).
+"""
+
+from dataclasses import dataclass
+import struct
+from typing import NamedTuple
+
+import numpy as np
+
+
+def stamp_ns(data):
+    """
+    Return the header stamp (integer ns) of a serialized stamped message.
+
+    The hot path of a reader that needs only the step (the leader counting progress, the
+    injector's clock, the monitor): one unpack, the names and values are skipped.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is shorter than the encapsulation header and the stamp (12 bytes).
+
+    """
+    if len(data) < 12:
+        raise ValueError(f'a stamped message has at least 12 bytes, got {len(data)}')
+    sec, nsec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def cdr_string(data):
+    """
+    Return the ``data`` field of a CDR-serialized ``std_msgs/String`` (plain or XCDR2, any endian).
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is too short for its declared length.
+
+    """
+    if len(data) < 8:
+        raise ValueError('CDR string message shorter than 8 bytes')
+    little = bool(data[1] & 1)
+    (n,) = struct.unpack('<I' if little else '>I', data[4:8])
+    if n == 0 or 8 + n > len(data):
+        raise ValueError('CDR string length out of range')
+    return data[8:8 + n - 1].decode('utf-8')
+
+
+@dataclass(frozen=True)
+class JointStateSample:
+    """The fields of a ``sensor_msgs/JointState`` the analysis reads."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple
+    position: np.ndarray
+
+
+class CdrReader:
+    """Plain CDR (XCDR1) reading with alignment relative to the payload start."""
+
+    def __init__(self, data):
+        if len(data) < 4:
+            raise ValueError('CDR message shorter than its 4-byte encapsulation header')
+        self.data = bytes(data)
+        self.end = '<' if self.data[1] & 1 else '>'
+        self.pos = 4
+
+    def _align(self, n):
+        self.pos += (-(self.pos - 4)) % n
+
+    def _take(self, fmt, size, align):
+        self._align(align)
+        if self.pos + size > len(self.data):
+            raise ValueError('CDR message truncated')
+        v = struct.unpack_from(self.end + fmt, self.data, self.pos)
+        self.pos += size
+        return v
+
+    def u8(self):
+        return self._take('B', 1, 1)[0]
+
+    def header(self):
+        """Return a ``std_msgs/Header``: ``(stamp_ns, frame_id)``."""
+        sec, nanosec = self.i32(), self.u32()
+        return sec * 1_000_000_000 + nanosec, self.string()
+
+    def u32(self):
+        return self._take('I', 4, 4)[0]
+
+    def i32(self):
+        return self._take('i', 4, 4)[0]
+
+    def string(self):
+        n = self.u32()
+        if n == 0 or self.pos + n > len(self.data):
+            raise ValueError('CDR string length out of range')
+        s = self.data[self.pos:self.pos + n - 1].decode('utf-8')
+        self.pos += n
+        return s
+
+    def doubles(self):
+        n = self.u32()
+        if n:
+            self._align(8)
+        if self.pos + 8 * n > len(self.data):
+            raise ValueError('CDR double sequence truncated')
+        a = np.frombuffer(self.data, dtype=self.end + 'f8', count=n, offset=self.pos)
+        self.pos += 8 * n
+        return a.astype(float)
+
+
+def cdr_joint_state(data):
+    """
+    Decode a CDR-serialized ``sensor_msgs/JointState`` without ROS (exact float64 values).
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is truncated or malformed.
+
+    """
+    r = CdrReader(data)
+    stamp, frame_id = r.header()
+    names = tuple(r.string() for _ in range(r.u32()))
+    return JointStateSample(stamp, frame_id, names, r.doubles())
+
+
+class DiagnosticSample(NamedTuple):
+    """One ``diagnostic_msgs/DiagnosticStatus`` of a recorded ``DiagnosticArray``."""
+
+    stamp_ns: int        # the array's header stamp
+    level: int           # 0 OK, 1 WARN, 2 ERROR, 3 STALE
+    name: str
+    message: str
+    values: dict
+
+
+def cdr_diagnostic_array(data):
+    """
+    Decode a CDR-serialized ``diagnostic_msgs/DiagnosticArray`` without ROS.
+
+    A list of :class:`DiagnosticSample`.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` is truncated or malformed.
+
+    """
+    r = CdrReader(data)
+    stamp, _ = r.header()
+    out = []
+    for _ in range(r.u32()):
+        level = r.u8()
+        name, message = r.string(), r.string()
+        r.string()                               # hardware_id
+        values = {}
+        for _ in range(r.u32()):
+            k = r.string()
+            values[k] = r.string()
+        out.append(DiagnosticSample(stamp, level, name, message, values))
+    return out
