@@ -33,6 +33,7 @@ ROLES = ('team', 'leader', 'follower', 'fault_injector', 'monitor', 'recorder')
 # executable -> module of its main() (the console scripts of setup.py)
 MODULES = {'leader': 'resilient_mas_ros.nodes.leader',
            'follower': 'resilient_mas_ros.nodes.follower',
+           'followers': 'resilient_mas_ros.nodes.followers',
            'fault_injector': 'resilient_mas_ros.nodes.fault_injector',
            'monitor': 'resilient_mas_ros.nodes.monitor',
            'recorder': 'resilient_mas_ros.nodes.recorder'}
@@ -57,7 +58,8 @@ def run_parameters(scenario_file, args):
     if args.get('protocol'):
         p['protocol'] = str(args['protocol'])
     for key, param, conv in (('duration', 'duration', float), ('seed', 'seed', int),
-                             ('rate', 'realtime_rate', float)):
+                             ('rate', 'realtime_rate', float),
+                             ('telemetry_rate', 'telemetry_rate', float)):
         value = args.get(key)
         if value not in (None, ''):
             p[param] = conv(value)
@@ -68,11 +70,13 @@ def specs(role, args):
     """
     Process specs of ``role`` (one of :data:`ROLES`) for launch arguments ``args``.
 
-    ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate; team and
-    recorder also record / output; follower agent_id; leader wait_for (e.g. 'monitor,recorder':
+    ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate,
+    telemetry_rate; team and recorder also record / output; team followers_per_process (K > 1:
+    the followers K to a process, executable ``followers`` with ``--ids``); follower agent_id; leader wait_for (e.g. 'monitor,recorder':
     the clients on other hosts whose start-barrier announcement it waits for); fault_key (a
     key file: injector and followers) and strict (true: stop on an intruder). Returns a list
-    of dicts with ``executable``, ``namespace`` ('' = root) and ``parameters``.
+    of dicts with ``executable``, ``namespace`` ('' = root), ``parameters`` and ``arguments``
+    (command-line arguments before ``--ros-args``).
     """
     if role not in ROLES:
         raise ValueError(f'unknown role {role!r} (one of {", ".join(ROLES)})')
@@ -81,8 +85,9 @@ def specs(role, args):
     run = run_parameters(sc_file, args)
     out = []
 
-    def add(exe, params, ns=''):
-        out.append({'executable': exe, 'namespace': ns, 'parameters': params})
+    def add(exe, params, ns='', arguments=()):
+        out.append({'executable': exe, 'namespace': ns, 'parameters': params,
+                    'arguments': list(arguments)})
 
     if role in ('team', 'fault_injector'):
         add('fault_injector', {'scenario': sc_file})
@@ -94,8 +99,13 @@ def specs(role, args):
     if role in ('team', 'monitor'):
         add('monitor', dict(run))
     if role == 'team':
-        for i in sc.graph.agent_ids:
-            add('follower', dict(run, agent_id=i), topics.follower_ns(i))
+        per_process = _count(args.get('followers_per_process'), 'followers_per_process')
+        if per_process == 1:
+            for i in sc.graph.agent_ids:
+                add('follower', dict(run, agent_id=i), topics.follower_ns(i))
+        else:   # the nodes set their own namespaces and agent ids (nodes/followers.py)
+            for ids in follower_groups(sc.graph.agent_ids, per_process):
+                add('followers', dict(run), arguments=['--ids', ids])
     elif role == 'follower':
         i = int(args.get('agent_id') or 0)
         if i not in sc.graph.agent_ids:
@@ -121,6 +131,18 @@ def specs(role, args):
     return out
 
 
+def _count(value, name):
+    if value in (None, ''):
+        return 1
+    try:
+        n = int(str(value).strip())
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f'{name} must be a whole number >= 1, got {value!r}')
+    return n
+
+
 def _channel(out, args):
     """
     Return the fault channel's launch arguments.
@@ -131,10 +153,52 @@ def _channel(out, args):
     key = str(args.get('fault_key') or '')
     strict = _truthy(args.get('strict', False))
     for x in out:
-        if key and x['executable'] in ('fault_injector', 'follower'):
+        if key and x['executable'] in ('fault_injector', 'follower', 'followers'):
             x['parameters']['fault_key'] = str(Path(key).resolve())
         if strict and x['executable'] != 'recorder':
             x['parameters']['strict'] = True
+
+
+def parse_ids(text):
+    """``'1-4,7,9-10'`` -> [1, 2, 3, 4, 7, 9, 10] (ValueError with a reason when malformed)."""
+    out = []
+    for part in str(text).split(','):
+        part = part.strip()
+        lo, sep, hi = part.partition('-')
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ValueError(f'follower ids must look like 1-16 or 1,3,5-7, got {text!r}')
+        a, b = int(lo), int(hi) if sep else int(lo)
+        if a < 1 or b < a:
+            raise ValueError(f'bad follower id range {part!r} in {text!r}')
+        out.extend(range(a, b + 1))
+    if len(set(out)) != len(out):
+        raise ValueError(f'follower ids listed twice in {text!r}')
+    return out
+
+
+def id_ranges(ids):
+    """[1, 2, 3, 5, 7, 8] -> '1-3,5,7-8' (the IDS argument of scripts/followers.sh)."""
+    out, ids = [], sorted(ids)
+    a = 0
+    while a < len(ids):
+        b = a
+        while b + 1 < len(ids) and ids[b + 1] == ids[b] + 1:
+            b += 1
+        out.append(str(ids[a]) if a == b else f'{ids[a]}-{ids[b]}')
+        a = b + 1
+    return ','.join(out)
+
+
+def follower_groups(ids, per_process):
+    """
+    Split follower ids into processes of at most ``per_process`` nodes, in id order.
+
+    The IDS argument of each (``scripts/followers.sh IDS``), e.g. ``['1-4', '5-8']``.
+    """
+    if int(per_process) < 1:
+        raise ValueError(f'followers_per_process must be >= 1, got {per_process!r}')
+    ids, k = sorted(ids), int(per_process)
+    return [id_ranges(ids[s:s + k]) for s in range(0, len(ids), k)]
 
 
 def spec_argv(spec, python=None):
@@ -143,7 +207,8 @@ def spec_argv(spec, python=None):
 
     ``python -m module --ros-args``.
     """
-    argv = [python or sys.executable, '-m', MODULES[spec['executable']], '--ros-args']
+    argv = [python or sys.executable, '-m', MODULES[spec['executable']],
+            *spec.get('arguments', ()), '--ros-args']
     if spec['namespace']:
         argv += ['-r', f'__ns:={spec["namespace"]}']
     for k, v in spec['parameters'].items():

@@ -20,11 +20,13 @@ Launch files: what they start (checked always, without launch), the same process
 import and the package is installed in an ament prefix (skipped with the reason otherwise: neither
 is on PyPI).
 """
+import json
 import signal
 
 import pytest
 
-from resilient_mas_ros.launch_specs import ROLES, spec_argv, specs
+from resilient_mas_ros.launch_specs import (follower_groups, id_ranges, parse_ids, ROLES,
+                                            spec_argv, specs)
 from ros_procs import Procs, ROOT
 
 SC_FILE = str((ROOT / 'config' / 'paper_theorem4.yaml').resolve())
@@ -71,6 +73,44 @@ def test_team_specs_follow_the_scenario():
     assert plain[-1]['parameters']['clients'] == ['/monitor/ready']
     assert plain[-1]['parameters']['protocol'] == 'standard'
     assert plain[-1]['parameters']['seed'] == 3
+
+
+def test_team_specs_with_followers_sharing_processes():
+    s = specs('team', {'scenario': 'paper_theorem4', 'followers_per_process': '3',
+                       'telemetry_rate': '50', 'fault_key': 'k.key'})
+    groups = [x for x in s if x['executable'] == 'followers']
+    assert [g['arguments'] for g in groups] == [['--ids', '1-3'], ['--ids', '4']]
+    assert all(g['namespace'] == '' and 'agent_id' not in g['parameters'] for g in groups)
+    assert all(g['parameters']['fault_key'].endswith('/k.key') for g in groups)
+    assert 'follower' not in [x['executable'] for x in s]
+    assert {x['parameters']['telemetry_rate'] for x in s
+            if x['executable'] in ('leader', 'followers', 'monitor')} == {50.0}
+    argv = spec_argv(groups[0], python='py')
+    assert argv[:5] == ['py', '-m', 'resilient_mas_ros.nodes.followers', '--ids', '1-3']
+    assert argv[5] == '--ros-args'
+    one = specs('team', {'followers_per_process': '1'})
+    assert [x['executable'] for x in one].count('follower') == 4
+    for bad in ('0', '-2', 'two', '1.5'):
+        with pytest.raises(ValueError, match='followers_per_process must be'):
+            specs('team', {'followers_per_process': bad})
+
+
+@pytest.mark.parametrize('ids, text', [([1], '1'), ([1, 2, 3, 5, 7, 8], '1-3,5,7-8'),
+                                       ([4, 2, 3], '2-4'), (list(range(1, 101)), '1-100')])
+def test_follower_id_ranges_round_trip(ids, text):
+    assert id_ranges(ids) == text
+    assert parse_ids(text) == sorted(ids)
+
+
+def test_follower_groups_and_bad_ids():
+    assert follower_groups(range(1, 11), 4) == ['1-4', '5-8', '9-10']
+    assert follower_groups([1, 3, 4, 6], 2) == ['1,3', '4,6']
+    assert follower_groups([], 3) == []
+    with pytest.raises(ValueError, match='>= 1'):
+        follower_groups([1], 0)
+    for bad in ('', '1-', 'a', '3-1', '0', '1,1', '1-3,2'):
+        with pytest.raises(ValueError):
+            parse_ids(bad)
 
 
 def test_role_specs_and_bad_arguments():
@@ -122,14 +162,22 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
         names = []
-        for x in specs('team', {'scenario': 'paper_theorem4', 'duration': '0.3'}):
-            name = x['executable'] + x['namespace'].replace('/', '_')
+        for x in specs('team', {'scenario': 'paper_theorem4', 'duration': '0.3',
+                                'followers_per_process': '2', 'telemetry_rate': '50'}):
+            name = '_'.join([x['executable'] + x['namespace'].replace('/', '_')]
+                            + x['arguments'][1:])
             names.append(name)
             procs.start(name, spec_argv(x))
+        assert 'followers_1-2' in names and 'followers_3-4' in names, names
         run = [n for n in names if n != 'fault_injector']
         codes = procs.wait(run, timeout=150)
         assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
-        assert 'MONITOR_SUMMARY' in procs.log('monitor')
+        line = [ln for ln in procs.log('monitor').splitlines() if 'MONITOR_SUMMARY' in ln]
+        assert line, procs.log('monitor')[-2000:]
+        summary = json.loads(line[-1].split('MONITOR_SUMMARY ', 1)[1])
+        # 0.3 s at 1 ms, telemetry every 20th step and the last: 16 scored samples
+        assert summary['telemetry_rate'] == 50.0
+        assert summary['steps_scored'] == summary['steps_expected'] == 16
         procs.signal('fault_injector', signal.SIGINT)
         assert procs.wait(['fault_injector'], timeout=20) == {'fault_injector': 0}
     finally:

@@ -46,6 +46,7 @@ from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
+from ..launch_specs import follower_groups
 from ..recording.analysis import load_run, plot, print_progress, print_report, report
 
 
@@ -157,19 +158,6 @@ def parse_args(argv):
     if args.followers_per_process < 1:
         ap.error('--followers-per-process must be >= 1')
     return args
-
-
-def id_ranges(ids):
-    """[1, 2, 3, 5, 7, 8] -> '1-3,5,7-8' (the IDS argument of scripts/followers.sh)."""
-    out, ids = [], sorted(ids)
-    a = 0
-    while a < len(ids):
-        b = a
-        while b + 1 < len(ids) and ids[b + 1] == ids[b] + 1:
-            b += 1
-        out.append(str(ids[a]) if a == b else f'{ids[a]}-{ids[b]}')
-        a = b + 1
-    return ','.join(out)
 
 
 class Stopped(Exception):
@@ -365,9 +353,7 @@ class Run:
         for i in range(1, N + 1):
             if i not in shared:
                 self.start(f'follower_{i}', self.follower_argv(i))
-        for s in range(0, len(shared), K):
-            group = shared[s:s + K]
-            spec = id_ranges(group)
+        for spec in follower_groups(shared, K):
             self.start(f'followers_{spec}', [SCRIPTS / 'followers.sh', spec, self.args.scenario]
                        + self.common() + ['--design-file', self.out / 'design.json']
                        + self.keyed())

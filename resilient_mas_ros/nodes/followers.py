@@ -28,23 +28,7 @@ import sys
 
 from .node_support import run_node
 from .. import topics
-
-
-def parse_ids(text):
-    """``'1-4,7,9-10'`` -> [1, 2, 3, 4, 7, 9, 10] (ValueError with a reason when malformed)."""
-    out = []
-    for part in str(text).split(','):
-        part = part.strip()
-        lo, sep, hi = part.partition('-')
-        if not lo.isdigit() or (sep and not hi.isdigit()):
-            raise ValueError(f'follower ids must look like 1-16 or 1,3,5-7, got {text!r}')
-        a, b = int(lo), int(hi) if sep else int(lo)
-        if a < 1 or b < a:
-            raise ValueError(f'bad follower id range {part!r} in {text!r}')
-        out.extend(range(a, b + 1))
-    if len(set(out)) != len(out):
-        raise ValueError(f'follower ids listed twice in {text!r}')
-    return out
+from ..launch_specs import parse_ids
 
 
 def main(args=None):

@@ -37,13 +37,17 @@ RUN_ARGUMENTS = {   # name -> (default, description)
     'duration': ('', "run length [s] ('' = the scenario's)"),
     'seed': ('', "initial-state seed ('' = the scenario's)"),
     'rate': ('', "realtime step rate [Hz] ('' = the scenario's)"),
+    'telemetry_rate': ('', "rate of the telemetry topics [Hz], a divisor of the step rate "
+                           "('' = 100 Hz; 0 = every step)"),
 }
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
 FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")
 STRICT = ('false', 'true: a node stops with an error when a stranger publishes on its topics')
 ROLE_ARGUMENTS = {
     'team': {**RUN_ARGUMENTS, 'record': ('false', 'also start the MCAP recorder'),
-             'output': OUTPUT, 'fault_key': FAULT_KEY, 'strict': STRICT},
+             'output': OUTPUT, 'fault_key': FAULT_KEY, 'strict': STRICT,
+             'followers_per_process': ('1', 'follower nodes per process (K > 1: the '
+                                            'followers executable, K nodes each)')},
     'leader': {**RUN_ARGUMENTS, 'wait_for': ('', 'clients to wait for before the start, '
                                                  'comma-separated: monitor,recorder'),
                'strict': STRICT},
@@ -56,7 +60,7 @@ ROLE_ARGUMENTS = {
                  'mode': RUN_ARGUMENTS['mode'], 'protocol': RUN_ARGUMENTS['protocol'],
                  'seed': RUN_ARGUMENTS['seed']},
 }
-RUN_NODES = ('leader', 'follower', 'monitor')
+RUN_NODES = ('leader', 'follower', 'followers', 'monitor')
 # launch sends SIGINT to the long-lived helpers when the run is over and escalates to SIGTERM
 # after sigterm_timeout (5 s by default); the recorder finalizes its file then, which a loaded
 # machine once took longer than 5 s for (the injector too): give them longer before the
@@ -82,7 +86,7 @@ def _nodes(context, role, names):
             'sigterm_timeout': HELPER_SIGTERM_TIMEOUT}
         node = Node(package=PACKAGE, executable=spec['executable'],
                     namespace=spec['namespace'] or None, parameters=[spec['parameters']],
-                    output='screen', **extra)
+                    arguments=spec['arguments'], output='screen', **extra)
         actions.append(node)
         if role == 'team' and spec['executable'] in RUN_NODES:
             actions.append(RegisterEventHandler(OnProcessExit(
@@ -91,7 +95,7 @@ def _nodes(context, role, names):
 
 
 def _on_run_node_exit(spec):
-    who = spec['executable'] + (f' {spec["namespace"]}' if spec['namespace'] else '')
+    who = ' '.join([spec['executable'], spec['namespace'], *spec['arguments']]).replace('  ', ' ')
 
     def on_exit(event, context):
         if event.returncode != 0:
