@@ -72,8 +72,9 @@ def specs(role, args):
 
     ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate,
     telemetry_rate; team and recorder also record / output; team followers_per_process (K > 1:
-    the followers K to a process, executable ``followers`` with ``--ids``); follower agent_id; leader wait_for (e.g. 'monitor,recorder':
-    the clients on other hosts whose start-barrier announcement it waits for); fault_key (a
+    the followers K to a process, executable ``followers`` with ``--ids``); follower
+    agent_id; leader wait_for (e.g. 'monitor,recorder': the clients on other hosts whose
+    start-barrier announcement it waits for); fault_key (a
     key file: injector and followers) and strict (true: stop on an intruder). Returns a list
     of dicts with ``executable``, ``namespace`` ('' = root), ``parameters`` and ``arguments``
     (command-line arguments before ``--ros-args``).

@@ -37,7 +37,7 @@ RUN_ARGUMENTS = {   # name -> (default, description)
     'duration': ('', "run length [s] ('' = the scenario's)"),
     'seed': ('', "initial-state seed ('' = the scenario's)"),
     'rate': ('', "realtime step rate [Hz] ('' = the scenario's)"),
-    'telemetry_rate': ('', "rate of the telemetry topics [Hz], a divisor of the step rate "
+    'telemetry_rate': ('', 'rate of the telemetry topics [Hz], a divisor of the step rate '
                            "('' = 100 Hz; 0 = every step)"),
 }
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
