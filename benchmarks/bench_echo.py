@@ -42,13 +42,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'test'))
 
 from echo_probe import EchoProbe  # noqa: E402
+from ros_peer import Peer  # noqa: E402
 from ros_procs import Procs, start_team, wait_until  # noqa: E402
 
 
 def trial(domain, into, checkout):
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
     from resilient_mas_ros import topics
@@ -64,35 +62,26 @@ def trial(domain, into, checkout):
         procs = Procs(env, Path(tmp) / 'logs')
         if checkout:
             procs.cwd = Path(checkout).resolve()
-        ctx = Context()
-        rclpy.init(context=ctx)
-        node = rclpy.create_node('echo_bench', context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-
-        def spin():
-            for _ in range(20):
-                ex.spin_once(timeout_sec=0.005)
+        peer = Peer('echo_bench')
         try:
             start = {}
-            node.create_subscription(String, topics.START,
-                                     lambda m: start.update(json.loads(m.data)),
-                                     qos.LATCHED_QOS)
+            peer.node.create_subscription(String, topics.START,
+                                          lambda m: start.update(json.loads(m.data)),
+                                          qos.LATCHED_QOS)
             start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 10.0, monitor=True)
-            wait_until(lambda: start, 120, 'the start signal', spin)
+            wait_until(lambda: start, 120, 'the start signal', peer.spin_some)
             streams = topics.run_streams([1]) + [topics.MONITOR_INDEX]
-            probe = EchoProbe(node, streams, start['start_ns'], start['dt_ns'])
+            probe = EchoProbe(peer.node, streams, start['start_ns'], start['dt_ns'])
             wait_until(lambda: all(probe.latest.get(t, -1) >= into for t in streams), 60,
-                       f'step {into} on every stream', spin)
+                       f'step {into} on every stream', peer.spin_some)
             probe.attach()
             wait_until(lambda: all(len(probe.steps.get(t, ())) >= 50 for t in streams), 60,
-                       '50 echoed samples on every stream', spin)
+                       '50 echoed samples on every stream', peer.spin_some)
             return {'age_ms': {t: a / 1e6 for t, a in probe.first_age_ns.items()},
                     'lost': dict(probe.lost), 'history_first': len(probe.stale_first())}
         finally:
             procs.stop_all()
-            node.destroy_node()
-            rclpy.try_shutdown(context=ctx)
+            peer.close()
 
 
 def main():
