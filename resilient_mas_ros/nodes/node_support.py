@@ -50,6 +50,10 @@ from ..recording import msgdef
 from ..recording.cdr import stamp_ns as stamp_ns_of_raw  # noqa: F401
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
+# s a finished node waits at most for its reliable subscribers to acknowledge its last samples
+# (it leaves as soon as they have): a recorder starved by a loaded machine (up to 18 s seen on
+# 2 cores) lost the last samples of a run when this was 3 s
+LINGER_MAX = 10.0
 CLEANUP_LIMIT = 10.0   # s the clean-up after a run may take before the process just exits
 
 
@@ -414,23 +418,34 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
-def linger(node, timeout=3.0, deadline=None):
+def linger(node, timeout=LINGER_MAX, deadline=None):
     """
     Wait until every reliable subscriber acknowledged our last samples (or timeout).
 
     Without it a node that exits right after its last publish loses those samples. Nodes
     sharing a process share one ``deadline`` (time.monotonic() value), so K nodes do not take
-    K timeouts.
+    K timeouts. Returns the topics whose samples were not all acknowledged in time (a warning
+    names them: a subscriber, a recorder say, may miss their last samples).
     """
     if deadline is None:
         deadline = time.monotonic() + timeout
+    unacked = []
     for pub in list(node.publishers):
         try:   # in slices: a run that was stopped (SIGINT/SIGTERM) does not wait
+            acked = False
             while not _STOP['requested'] and time.monotonic() < deadline:
                 if pub.wait_for_all_acked(Duration(nanoseconds=100_000_000)):
+                    acked = True
                     break
+            if not acked and not _STOP['requested'] and pub.get_subscription_count():
+                unacked.append(pub.topic_name)
         except Exception:   # noqa: BLE001 - best effort on the way out
             pass
+    if unacked:
+        print(f'[{node.get_name()}] warning: the last samples of {", ".join(unacked)} were '
+              f'not acknowledged by every subscriber in {timeout:g} s: a subscriber (a recorder, '
+              'say) may miss them', file=sys.stderr, flush=True)
+    return unacked
 
 
 def run_node(factory, args=None):
@@ -487,8 +502,9 @@ def run_node(factory, args=None):
                 fin()
         # the work is done; the middleware's teardown must not keep the process (seen once on
         # a loaded machine: a node hung in it for minutes after its run had finished)
-        guard = exit_guard(status, nodes[0].get_name() if nodes else 'node')
-        until = time.monotonic() + 3.0
+        guard = exit_guard(status, nodes[0].get_name() if nodes else 'node',
+                           limit=LINGER_MAX + CLEANUP_LIMIT)
+        until = time.monotonic() + LINGER_MAX
         for node in nodes:
             linger(node, deadline=until)
             node.destroy_node()
