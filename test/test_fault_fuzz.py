@@ -101,30 +101,16 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
         peer.listen_events()
         pub = peer.command_publisher()
         sent = []
-        repeats = [0]      # events delivered again (see ask)
 
         def ask(text, timeout=20.0):
-            """
-            Send one command; return its answer, the first event with its text's sha256.
-
-            Events before it may only be exact repeats of earlier ones: the middleware delivers
-            a transient-local history again when it re-matches a reader (after a liveliness
-            lapse on a starved machine). Anything else is an answer out of order.
-            """
             n = len(peer.events)
-            want = _sha(text.split('\x00', 1)[0])      # a ROS string ends at its first NUL
             pub.publish(String(data=text))
-            peer.spin_until(lambda: any(e.get('sha256') == want for e in peer.events[n:]),
-                            timeout, f'the answer to command #{len(sent)} ({text[:80]!r})',
-                            procs, ['fault_injector'])
-            new = peer.events[n:]
-            i = next(j for j, e in enumerate(new) if e.get('sha256') == want)
-            earlier = {json.dumps(e, sort_keys=True) for e in peer.events[:n]}
-            stray = [e for e in new[:i] if json.dumps(e, sort_keys=True) not in earlier]
-            assert not stray, ('answers out of order: events before this answer', stray,
-                               text[:80])
-            repeats[0] += i
-            ev = new[i]
+            peer.spin_until(lambda: len(peer.events) > n, timeout,
+                            f'the answer to command #{len(sent)} ({text[:80]!r})', procs,
+                            ['fault_injector'])
+            ev = peer.events[n]
+            wire = text.split('\x00', 1)[0]      # a ROS string ends at its first NUL
+            assert ev['sha256'] == _sha(wire), ('answers out of order', ev, text[:80])
             assert ev['event'] in ('accepted', 'rejected'), ev
             assert isinstance(ev['reason'], str) and ev['reason'], ev
             return ev
@@ -156,8 +142,7 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
         hostile()
         rejected = [e for e in sent if e['event'] == 'rejected']
         print(f'{len(sent)} hostile commands: {len(rejected)} rejected, '
-              f'{len(sent) - len(rejected)} accepted (valid by chance); '
-              f'{repeats[0]} earlier events delivered again')
+              f'{len(sent) - len(rejected)} accepted (valid by chance)')
         assert len(sent) >= EXAMPLES
         assert len(rejected) >= len(sent) // 2, 'the generator is not hostile enough'
         assert proc.poll() is None, procs.log('fault_injector')[-2000:]
