@@ -460,6 +460,7 @@ def run_node(factory, args=None):
     rclpy.init(args=args)
     nodes = []
     status = 0
+    ex = None
 
     def failed():
         return next((n.done for n in nodes if n.done), 0)
@@ -500,6 +501,15 @@ def run_node(factory, args=None):
             fin = getattr(node, 'finish', None)
             if fin is not None:
                 fin()
+        # unhook the executor from every entity before the nodes go: an EventsExecutor keeps
+        # the middleware's new-message callbacks registered (and the handles in use) until it
+        # is shut down, so without this they were torn down only when it was garbage collected,
+        # after the context was gone (a follower died of SIGSEGV on its way out once)
+        if ex is not None:
+            try:
+                ex.shutdown(timeout_sec=1.0)
+            except Exception:   # noqa: BLE001 - best effort on the way out
+                pass
         # the work is done; the middleware's teardown must not keep the process (seen once on
         # a loaded machine: a node hung in it for minutes after its run had finished)
         guard = exit_guard(status, nodes[0].get_name() if nodes else 'node',

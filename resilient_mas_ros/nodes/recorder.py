@@ -400,6 +400,7 @@ def main(args=None):
     stop = _StopRequest()
     node = None
     status = 0
+    executor = None
     try:
         node = RecorderNode()
         executor = node.make_executor()
@@ -415,6 +416,11 @@ def main(args=None):
         status = 0
     finally:
         stop.ignore()
+        if executor is not None:   # unhook it from the subscriptions first (node_support.run_node)
+            try:
+                executor.shutdown(timeout_sec=1.0)
+            except Exception:   # noqa: BLE001 - best effort on the way out
+                pass
         if node is not None:
             try:
                 node.finish()
