@@ -101,12 +101,12 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',
                            '-p', "lockstep_clients:=['/monitor/progress']"])
-    # spoofed progress: a shared vector of follower 3 stamped an hour ahead says "follower 3
-    # is done" -- the leader must not believe it (sent once the leader and follower 4 read the
-    # topic: before or around the start)
-    _stranger(ros_env, '/follower_3/shared', 'shared', json.dumps(
-        {'frame_id': 'theorem4', 'values': [0.0, 0.0, 0.0, 0.0],
-         'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=2)
+    # spoofed progress: a measured state of follower 3 stamped an hour ahead says "follower 3
+    # is done" -- the leader must not believe it (sent once the leader, its only reader here,
+    # reads the topic: before or around the start)
+    _stranger(ros_env, '/follower_3/measured_state', 'shared', json.dumps(
+        {'frame_id': '', 'values': [0.0, 0.0, 0.0, 0.0],
+         'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=1)
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=180)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])

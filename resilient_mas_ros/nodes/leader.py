@@ -19,9 +19,14 @@ Waits until every follower of the scenario announced itself ready (or fails afte
 ``start_timeout``), publishes the start signal (latched), then publishes x_0[k]. In lockstep it
 never runs more than ``window`` steps ahead of the slowest follower (or extra client such as the
 monitor), and publishes the window so followers stay inside it too. A follower's progress is
-read off the stamp of its shared vector (step k shared = step k-1 finished; raw subscription,
-only the stamp is read); extra clients that publish nothing else (the monitor) send a
-progress topic.
+read off the stamp of its measured-state telemetry (published with the step-k shared vector,
+after step k-1 finished, at every telemetry step: every ``telemetry_every``-th and the last;
+raw subscription, only the stamp is read). So the leader takes one progress message per
+follower per telemetry step instead of one per step: each delivery costs the leader a
+wake-up, and at 1 ms steps with 100 Hz telemetry that is a tenth of them (see the README's
+Benchmarks). The window is at least ``telemetry_every`` steps, so a follower always reaches
+its next telemetry step inside it. Extra clients that publish nothing else (the monitor) send
+a progress topic.
 """
 import json
 import os
@@ -90,14 +95,17 @@ class LeaderNode(Node):
         self.pub_state = self.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
-        self.progress_subs = []   # lockstep: the followers' shared vectors (their progress)
+        # one reused message for x_0[k]: publishing allocates no message objects
+        self.msg_state = msgs.JointStateBuffer(self.names)
+        self.progress_subs = []   # lockstep: the followers' measured states (their progress)
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
                                      lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
             if self.mode == 'lockstep':
                 self.progress_subs.append(self.create_subscription(
-                    JointState, topics.follower_topic(i, topics.SHARED),
-                    lambda m, i=i: self.on_shared(f'follower {i}', m), qos.STATE_QOS, raw=True))
+                    JointState, topics.follower_topic(i, topics.MEASURED_STATE),
+                    lambda m, i=i: self.on_measured(f'follower {i}', m), qos.STATE_QOS,
+                    raw=True))
         if self.mode == 'lockstep':
             for t in extra:
                 self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
@@ -193,8 +201,8 @@ class LeaderNode(Node):
         parts = {f'follower {i}': d for i, d in self.ready.items()}
         parts.update(self.barrier_clients)
         if self.progress_subs:
-            # the leader reads every shared vector too: counted as a reader, it cannot stand in
-            # for a follower whose subscription the writer has not matched yet
+            # the leader reads every measured state too: counted as a reader, it cannot stand
+            # in for another reader (the monitor's) that the writer has not matched yet
             parts['leader'] = {'needs': [s.topic_name for s in self.progress_subs],
                                'reads': {s.topic_name: s.get_publisher_count()
                                          for s in self.progress_subs}}
@@ -242,7 +250,7 @@ class LeaderNode(Node):
 
     def publish_state(self):
         st = self.start_ns + self.k * self.step_ns
-        self.pub_state.publish(msgs.joint_state(self.names, self.agent.x, st))
+        self.pub_state.publish(self.msg_state.fill(self.agent.x, st))
 
     def allowed(self):
         return min(self.progress.values()) + self.window
@@ -272,22 +280,22 @@ class LeaderNode(Node):
             self.get_logger().info('leader: every client finished the run')
             self.done = 0
 
-    def on_shared(self, who, data):
+    def on_measured(self, who, data):
         """
-        Take a follower's step-k shared vector (serialized) as "it finished step k - 1".
+        Take a follower's step-k measured state (serialized) as "it finished step k - 1".
 
-        Only its stamp is read. A real follower shares nothing before the start signal, which
+        Only its stamp is read. A real follower measures nothing before the start signal, which
         the leader sends only after it fixed start_ns: anything earlier is not from a real
         client.
         """
         if self.start_ns is None:
-            reject(self, f'lockstep progress of {who}', 'a shared vector before the start '
+            reject(self, f'lockstep progress of {who}', 'a measured state before the start '
                    'signal: not from a real client')
             return
         try:
             k = (msgs.stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
         except ValueError as exc:
-            reject(self, f'shared vector of {who}', str(exc))
+            reject(self, f'measured state of {who}', str(exc))
             return
         self.note_progress(who, k - 1)
 
