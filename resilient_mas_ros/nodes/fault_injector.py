@@ -139,10 +139,12 @@ class FaultInjector(Node):
         for a in self.book.agents:
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
-        # only the newest leader stamp matters ("now"): a depth-1 reader costs least
-        # (raw: only its stamp is read, the values are never deserialized)
-        self.create_subscription(JointState, topics.LEADER_STATE, self._on_leader,
-                                 qos.LATEST_QOS, raw=True)
+        # only the newest leader stamp matters ("now"), and only when a command is handled: a
+        # depth-1 reader that no executor serves (see ``subscriptions``); the newest sample is
+        # taken when needed (``_now``), so the leader's every step wakes nobody here (raw:
+        # only its stamp is read, the values are never deserialized)
+        self._clock_sub = self.create_subscription(JointState, topics.LEADER_STATE,
+                                                   self._on_leader, qos.LATEST_QOS, raw=True)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         # Raw bytes: the size is checked before anything is decoded.
         self.create_subscription(
@@ -152,6 +154,34 @@ class FaultInjector(Node):
             f'scenario {self.scenario.name!r}: published the scheduled fault sets of '
             f'{self.book.num_followers} followers ({len(self.scenario.faults)} faults in all); '
             f'listening on {topics.INJECTOR_COMMAND}')
+
+    @property
+    def subscriptions(self):
+        """
+        Return the subscriptions an executor serves: all but the leader-state clock reader.
+
+        That one is read on demand (``_now``), as ``rclpy.wait_for_message`` reads its own; it
+        is still a subscription of this node on the ROS graph, and destroyed with the node.
+        """
+        clock = self.__dict__.get('_clock_sub')
+        return (s for s in super().subscriptions if s is not clock)
+
+    @property
+    def unserved_subscriptions(self):
+        """Return the subscriptions read on demand (the intruder check watches them too)."""
+        clock = self.__dict__.get('_clock_sub')
+        return [] if clock is None else [clock]
+
+    def _now(self):
+        """Return scenario time (s) from the newest leader sample received so far."""
+        try:
+            taken = self._clock_sub.handle.take_message(JointState, True)
+        except Exception as exc:   # noqa: BLE001 - the clock must never fail a command
+            self.get_logger().warning(f'could not read the leader state: {exc!r}')
+            taken = None
+        if taken is not None:
+            self._on_leader(taken[0])
+        return self.clock.now()
 
     def _publish_fault_set(self, agent):
         """
@@ -177,7 +207,7 @@ class FaultInjector(Node):
 
     def _on_leader(self, msg):
         """
-        Advance scenario time to the leader sample's stamp.
+        Advance scenario time to the leader sample's stamp (the newest, taken by ``_now``).
 
         :param msg: serialized sensor_msgs/JointState leader state; only its stamp is used.
         """
@@ -197,7 +227,7 @@ class FaultInjector(Node):
             return
         self.dropped += n
         ev = {'event': 'overloaded', 'reason': f'overloaded: {n} dropped', 'dropped': n,
-              'total_dropped': self.dropped, 't': self.clock.now()}
+              'total_dropped': self.dropped, 't': self._now()}
         self.get_logger().error(f'{n} commands lost before they reached the injector (a '
                                 f'burst from a writer that keeps fewer; {self.dropped} in all)')
         self.diag.error('commands', f'overloaded: {self.dropped} commands dropped in all',
@@ -213,7 +243,7 @@ class FaultInjector(Node):
         now = 0.0
         text = None
         try:
-            now = self.clock.now()
+            now = self._now()
             size = _cdr_string_size(raw)
             if size > MAX_COMMAND_BYTES:
                 self._reject(f'command too long ({size} bytes, at most {MAX_COMMAND_BYTES}); '

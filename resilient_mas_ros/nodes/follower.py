@@ -54,9 +54,10 @@ class FollowerNode(Node):
     """
     Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`.
 
-    Per step it publishes one control message, its shared vector (whose stamp also tells the
-    leader its lockstep progress); the telemetry topics follow at ``telemetry_rate``. Each
-    stream reuses one message object. ``agent_id`` and ``namespace`` may be given by a
+    Per step it publishes one control message, its shared vector; the telemetry topics follow
+    at ``telemetry_rate`` (the measured state's stamp also tells the leader its lockstep
+    progress), each sample only when a subscription is matched (:func:`.node_support.is_read`).
+    Each stream reuses one message object. ``agent_id`` and ``namespace`` may be given by a
     process hosting several followers (``followers``); otherwise they come from the ROS
     arguments as for any node.
     """
@@ -459,7 +460,7 @@ class FollowerNode(Node):
         self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
         self.pub_shared.publish(self.msg_shared.fill(a.shared(), st))
         tel = is_telemetry_step(k, self.tel_every, self.steps)
-        if tel:
+        if tel and msgs.is_read(self.pub_meas):
             self.pub_meas.publish(self.msg_meas.fill(xbar, st))
         if self.trajectory_file:   # the whole run is kept only when asked for
             h = self.history
@@ -468,8 +469,9 @@ class FollowerNode(Node):
             h['delta_s'].append(a.delta_s)
             h['z'].append(a.protocol.z.copy())
         if self.publish_eval and tel:
-            self.pub_gt.publish(self.msg_gt.fill(a.plant.x, st))
-            if self.est_names:
+            if msgs.is_read(self.pub_gt):
+                self.pub_gt.publish(self.msg_gt.fill(a.plant.x, st))
+            if self.est_names and msgs.is_read(self.pub_est):
                 n = len(self.names)
                 for j, (_, sl) in enumerate(a.protocol.estimate_layout):
                     self.est_buf[j * n:(j + 1) * n] = a.protocol.z[sl]
@@ -486,9 +488,11 @@ class FollowerNode(Node):
         u, ubar, delta_a = a.advance(k, neighbors, leader)
         if k % self.tel_every == 0:
             st = self.stamp(k)
-            self.pub_u.publish(self.msg_u.fill(u, st))
-            self.pub_ubar.publish(self.msg_ubar.fill(ubar, st))
-            if self.publish_eval:
+            if msgs.is_read(self.pub_u):
+                self.pub_u.publish(self.msg_u.fill(u, st))
+            if msgs.is_read(self.pub_ubar):
+                self.pub_ubar.publish(self.msg_ubar.fill(ubar, st))
+            if self.publish_eval and msgs.is_read(self.pub_fault):
                 n = len(self.names)
                 self.fault_buf[:n] = a.delta_s
                 self.fault_buf[n:] = delta_a

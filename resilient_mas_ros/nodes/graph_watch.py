@@ -55,7 +55,8 @@ class GraphWatch:
     def watched(self):
         """``{topic: expected node names}`` of the node's subscriptions that have a contract."""
         out = {}
-        for sub in self.node.subscriptions:
+        # with the ones read on demand, which no executor serves (the injector's clock)
+        for sub in [*self.node.subscriptions, *getattr(self.node, 'unserved_subscriptions', ())]:
             exp = topics.expected_publishers(sub.topic_name)
             if exp is not None:
                 out[sub.topic_name] = exp

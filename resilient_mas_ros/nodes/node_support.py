@@ -110,6 +110,18 @@ class JointStateBuffer:
         return self.msg
 
 
+def is_read(pub):
+    """
+    Tell whether a telemetry sample on ``pub`` can reach anyone: a subscription is matched.
+
+    State streams are volatile (``qos.STATE_QOS``): a sample published while no subscription
+    is matched is delivered to nobody, not even to one that matches later, so skipping it
+    changes nothing a reader can see and saves its conversion and write (telemetry is mostly
+    unread outside recorded or monitored runs).
+    """
+    return pub.get_subscription_count() > 0
+
+
 def estimate_names(labels, state_names):
     """Component names of the estimates message: ``'<label>/<state>'``."""
     return [f'{lb}/{s}' for lb in labels for s in state_names]
