@@ -113,12 +113,16 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
             sample = [rss_mb(procs.p[n][0].pid) for n in fprocs]
             if all(s is not None for s in sample):
                 rss.append(sample)
-            # CPU of every run process (leader, followers, injector) once the run started
-            if ': start' in procs.log('leader'):
+            # CPU of every run process (leader, followers, injector) from the start to the end
+            # of the run (the leader's "finished"), without the exit work after it (trajectory
+            # files, lingering for acknowledgements), which a short run would count per step
+            lead = procs.log('leader')
+            if ': start' in lead and 'finished the run' not in lead and \
+                    'run finished' not in lead:
                 c = [cpu_s(p.pid) for p, _ in procs.p.values()]
                 if all(x is not None for x in c):
                     cpu.append((time.monotonic(), sum(c)))
-            time.sleep(0.25)
+            time.sleep(0.1)
         try:
             codes = procs.wait(['leader'] + fprocs, timeout=120)
         except AssertionError:
