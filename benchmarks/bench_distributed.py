@@ -50,6 +50,9 @@ sys.path.insert(0, str(ROOT / 'test'))
 from ros_procs import Procs, start_team  # noqa: E402
 
 
+REALTIME_START_DELAY = 1.0   # s, the leader's start_delay default: realtime steps begin then
+
+
 def env_for_run():
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
@@ -107,6 +110,7 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
                    trajectory_dir=rdir)
         fprocs = [f'followers_{a}' for a in range(1, N + 1, per_process)]
     rss, cpu = [], []
+    started = None   # when the leader said start; realtime steps begin start_delay (1 s) later
     try:
         deadline = time.monotonic() + 300 + 60 * duration
         while time.monotonic() < deadline and procs.alive('leader'):
@@ -117,11 +121,14 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
             # of the run (the leader's "finished"), without the exit work after it (trajectory
             # files, lingering for acknowledgements), which a short run would count per step
             lead = procs.log('leader')
-            if ': start' in lead and 'finished the run' not in lead and \
-                    'run finished' not in lead:
-                c = [cpu_s(p.pid) for p, _ in procs.p.values()]
-                if all(x is not None for x in c):
-                    cpu.append((time.monotonic(), sum(c)))
+            if started is None and ': start' in lead:
+                started = time.monotonic()
+            stepping = started is not None and (
+                mode == 'lockstep' or time.monotonic() - started >= REALTIME_START_DELAY)
+            if stepping and 'finished the run' not in lead and 'run finished' not in lead:
+                c = {n: cpu_s(p.pid) for n, (p, _) in procs.p.items()}
+                if all(x is not None for x in c.values()):
+                    cpu.append((time.monotonic(), c))
             time.sleep(0.1)
         try:
             codes = procs.wait(['leader'] + fprocs, timeout=120)
@@ -147,13 +154,20 @@ def cpu_per_step(elapsed, steps):
     """
     Return the CPU ms all run processes spent per step, over the sampled part of the run.
 
-    A figure that does not depend on how busy the machine was (unlike steps/s).
+    With the same per process (us; CPU time has 10 ms ticks, so a short run's per-process
+    figures are rough). Less dependent on how busy the machine is than steps/s, not
+    independent of it (a loaded machine costs more per context switch).
     """
     if len(run.cpu) < 2:
         return {}
     (t0, c0), (t1, c1) = run.cpu[0], run.cpu[-1]
     done = steps * min(1.0, (t1 - t0) / elapsed)
-    return {'cpu_ms_per_step_all_processes': round(1e3 * (c1 - c0) / done, 3)} if done else {}
+    if not done:
+        return {}
+    per = {n: round(1e6 * (c1[n] - c0[n]) / done, 1) for n in sorted(c0)}
+    return {'cpu_ms_per_step_all_processes': round(1e3 * sum(c1[n] - c0[n] for n in c0) / done,
+                                                   3),
+            'cpu_us_per_step_by_process': per}
 
 
 def leader_elapsed(log):
