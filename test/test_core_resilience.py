@@ -26,8 +26,9 @@ from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
-from resilient_mas_ros.core.resilience import (advance_open_loop, leader_state_at, LeaderModel,
-                                               LivenessTracker, RETURNED, STALE)
+from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE_WARN,
+                                               FaultEstimateCheck, leader_state_at, LeaderModel,
+                                               LivenessTracker, RETURNED, STALE, takeover_wait)
 from resilient_mas_ros.core.scenario import load_scenario
 from scipy.linalg import expm
 
@@ -169,3 +170,63 @@ def test_restarted_leader_state_is_the_uninterrupted_one():
                                rtol=0, atol=1e-10)
     with pytest.raises(ValueError):
         leader_state_at(sc, dt, -1)
+
+
+def test_takeover_waits_for_discovery_then_for_the_old_process_to_fall_silent():
+    s, quiet, watch = 10**9, 100 * MS, 3000 * MS
+
+    def wait(now, heard=None, others=0, matched=0):
+        return takeover_wait(s + now, s, heard, others, matched, quiet, watch)
+
+    assert 'listening on its shared topic for 3 s first' in wait(2999 * MS)
+    assert wait(3000 * MS) is None                      # nobody else there: take over
+    assert '1 other publisher(s) of its shared topic, 0 matched' in wait(5000 * MS, others=1)
+    # the old process publishes: its last sample is at most quiet old
+    why = wait(5000 * MS, heard=s + 4900 * MS, others=1, matched=1)
+    assert 'still publishes its shared vector (last sample 0.10 s old)' in why
+    # silent for longer than quiet: gone, even while the graph still lists its publisher (a
+    # process killed with SIGKILL stays there for the DDS lease)
+    assert wait(5000 * MS + 1, heard=s + 4900 * MS, others=1, matched=1) is None
+    assert wait(5000 * MS, heard=s + 100 * MS, others=1, matched=1) is None
+
+
+def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_percent():
+    chk = FaultEstimateCheck(2.0)
+    small, big = np.array([1.0, 1.0, 0.0, 0.0]), np.array([2.0, 0.1, 0.0, 0.0])
+    assert chk.update({}) is None
+    assert chk.update({'delta_s_hat': small, 'd_a_hat': small}) is None and not chk.large
+    change = chk.update({'delta_s_hat': small, 'd_a_hat': big})
+    assert change == (True, 'd_a_hat', pytest.approx(np.sqrt(4.01))) and chk.large
+    assert chk.update({'d_a_hat': big}) is None            # no change, no event
+    assert chk.update({'d_a_hat': np.array([1.9, 0, 0, 0])}) is None    # hysteresis: still large
+    cleared = chk.update({'d_a_hat': np.array([1.79, 0, 0, 0])})
+    assert cleared == (False, 'd_a_hat', pytest.approx(1.79))
+    assert not chk.large and chk.update({'x': np.array([np.nan] * 4)}) is None
+    for bad in (0.0, -1.0, float('inf'), float('nan')):
+        with pytest.raises(ValueError, match='fault_estimate_warn must be a finite number > 0'):
+            FaultEstimateCheck(bad)
+    with pytest.raises(ValueError, match='clear must be in'):
+        FaultEstimateCheck(1.0, clear=1.5)
+
+
+def test_default_fault_estimate_warn_is_above_fault_free_runs_and_below_the_ramp():
+    """
+    FAULT_ESTIMATE_WARN: never crossed without faults, crossed by Theorem 4's sensor ramp.
+
+    In-process at the realtime step (10 ms), 30 s: no_faults with every estimating protocol and
+    four initial-state seeds (the start-up transient is the largest estimate there); then the
+    paper's Theorem 4 run, whose ramp (slope 0.2) is estimated and grows past it.
+    """
+    from resilient_mas_ros.core.simulator import simulate
+
+    def largest(sc):
+        r = simulate(sc, design_for(sc), dt=0.01)
+        return max(float(np.linalg.norm(e, axis=-1).max()) for e in r.estimates.values())
+
+    base = load_scenario(CONFIG / 'no_faults.yaml')
+    free = max(largest(base.with_overrides(protocol=p, seed=seed))
+               for p in ('theorem1', 'theorem2', 'theorem3', 'theorem4') for seed in range(1, 5))
+    ramp = largest(load_scenario(CONFIG / 'paper_theorem4.yaml'))
+    print(f'largest fault estimate: {free:.3f} fault-free, {ramp:.3f} under the ramp; '
+          f'threshold {FAULT_ESTIMATE_WARN}')
+    assert free < FAULT_ESTIMATE_WARN < ramp

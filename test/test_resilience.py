@@ -233,19 +233,18 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     # the monitor scored the run around the outage and names it with its times
     line = [ln for ln in procs.log('monitor').splitlines() if ln.startswith('MONITOR_SUMMARY')]
     summary = json.loads(line[-1].split(' ', 1)[1])
-    # the store is written just before the step's samples are published: a kill at that
-    # moment leaves the last saved step undelivered (seen once under load), so the outage
-    # starts there or at the step after it
+    # the store is written just after the step's samples are published: the outage starts at
+    # the step after the saved one, or (killed between the publish and the save) one later
     got = [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
            for o in summary['outages']]
     assert len(got) == 1 and got[0][0] == ['follower 3'] and got[0][2] == k0 and \
-        got[0][1] in (k_saved, k_saved + 1), (summary['outages'], k_saved, k0)
+        got[0][1] in (k_saved + 1, k_saved + 2), (summary['outages'], k_saved, k0)
     assert summary['steps_scored'] == K + 1 - (k0 - got[0][1])
     init = np.asarray(sc.followers_x0[2])
     assert np.abs(f3['x'][0] - init).max() > 0.1, 'the plant went back to its initial state'
     got = index_last_third(fs)
     undisturbed = _in_process_outage(sc, K, None, None)
-    policy = _in_process_outage(sc, K, k_saved, k0)
+    policy = _in_process_outage(sc, K, k_saved, k0, victim=3)
     print(f'outage {(k0 - k_saved) * DT * 1e-9:.2f} s from step {k_saved}: index over the last '
           f'third {got:.3f} distributed; in-process {policy:.3f} with this outage, '
           f'{undisturbed:.3f} undisturbed')
@@ -253,13 +252,13 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     assert got <= 1.5 * undisturbed, (got, undisturbed)
 
 
-def _in_process_outage(sc, K, k_kill, k_back):
+def _in_process_outage(sc, K, k_kill, k_back, victim=None):
     """
-    Return the in-process index of the outage run of follower 3.
+    Return the in-process index of the outage run of follower ``victim``.
 
-    Index over the last third of the team stepped in-process at the realtime step, with follower 3
+    Index over the last third of the team stepped in-process at the realtime step, with the victim
     down over [k_kill, k_back) and resumed as the node does (plant advanced open-loop, protocol
-    state of step k_kill); its out-neighbor drops its term meanwhile.
+    state of step k_kill); its out-neighbors drop its term meanwhile.
     """
     from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
     from resilient_mas_ros.core.design import design_for
@@ -273,24 +272,24 @@ def _in_process_outage(sc, K, k_kill, k_back):
         for f in fs.values():
             f.measure(k)
         if k == k_back:
-            new = FollowerAgent(sc, d, 3, dt=dt)
+            new = FollowerAgent(sc, d, victim, dt=dt)
             new.plant.x = advance_open_loop(sc.plant, dt, saved[0], k_kill, k_back,
                                             new.actuator)
             new.protocol.z = saved[1]
             new.measure(k)
-            fs[3] = new
+            fs[victim] = new
         idx.append(sum(np.abs(f.plant.x[comps] - leader.x[comps]).sum() for f in fs.values()))
         if k == K:
             break
         if k == k_kill:
-            saved = (fs[3].plant.x.copy(), fs[3].protocol.z.copy())
+            saved = (fs[victim].plant.x.copy(), fs[victim].protocol.z.copy())
         down = k_kill is not None and k_kill <= k < k_back
         s = {i: f.shared() for i, f in fs.items()}
         for i, f in fs.items():
-            if down and i == 3:
+            if down and i == victim:
                 continue
             p = f.protocol
-            f.advance(k, {j: s[i] if down and j == 3 else s[j] for j in p.neighbor_ids},
+            f.advance(k, {j: s[i] if down and j == victim else s[j] for j in p.neighbor_ids},
                       leader.x if p.needs_leader else None)
         leader.advance()
     return float(np.mean(idx[2 * K // 3:]))
@@ -334,21 +333,35 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
 
 def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     """
-    ``run_scenario.sh --outage follower_2@8:4`` in realtime.
+    ``run_scenario.sh --outage follower_2@10:5 --followers-per-process 2`` in realtime.
 
-    Follower 2's process is SIGKILLed once it has reached t = 8 s and its new process (started by
-    the script) rejoins at t = 12 s or later; the run completes (exit 0), the console says so, the
-    monitor names the outage and the report from the recording lists follower 2's gap -- and no
-    other.
+    Follower 2 keeps a process of its own (the others share two: followers 1 and 3, follower 4);
+    the script SIGKILLs it at t = 10 s on the run's clock and its new process (started by the
+    script) rejoins at t = 15 s or later, once the old one is silent: the run completes (exit 0),
+    the console says so, the monitor names the outage and the report from the recording lists
+    follower 2's gap -- and no other. The recorded ground truth continues across the gap from the
+    last state follower 2 published, advanced open-loop (exactly, not the initial state); the
+    outage policy costs at most 10 % of the undisturbed index over the last third (in-process, for
+    this very outage) and the run's own index stays within 1.5 x. Every follower's 'fault
+    estimate' status turns WARN when the Theorem 4 ramp's estimate grows past fault_estimate_warn.
     """
+    from resilient_mas_ros.core.agents import FollowerAgent
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.resilience import advance_open_loop, FAULT_ESTIMATE_WARN
+    from resilient_mas_ros.recording.analysis import load_run
+
     out = tmp_path / 'run'
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), SCENARIO,
-                          '--mode', 'realtime', '--duration', '30', '--outage', 'follower_2@8:4',
-                          '--out', str(out), '--json'],
+                          '--mode', 'realtime', '--duration', '30', '--outage', 'follower_2@10:5',
+                          '--followers-per-process', '2', '--out', str(out), '--json'],
                          cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=280)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
-    assert re.search(r'outage: follower 2 killed \(SIGKILL\) at t = \d+\.\d+ s', res.stderr), \
-        res.stderr[-2000:]
+    logs = sorted(p.name for p in (out / 'logs').glob('follower*.log'))
+    assert logs == ['follower_2.log', 'follower_2.restarted.log', 'followers_1,3.log',
+                    'followers_4.log'], logs
+    m = re.search(r'outage: follower 2 killed \(SIGKILL\) at t = (\d+\.\d+) s \(run clock',
+                  res.stderr)
+    assert m and float(m.group(1)) >= 10.0, res.stderr[-2000:]
     # progress on the console, every tenth of the run (from the monitor)
     assert re.search(r'\[run_scenario\] theorem4: step 300 of 3000 \(t = 3\.0 s of 30 s\), index ',
                      res.stderr), res.stderr[-2000:]
@@ -358,8 +371,37 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     rep = json.loads((out / 'report.json').read_text())['runs'][0]
     gaps = rep['gaps']
     assert [g['agent'] for g in gaps] == [2], gaps
-    assert 8.0 <= gaps[0]['from_s'] < gaps[0]['to_s'] and 12.0 <= gaps[0]['to_s'] < 30.0, gaps
+    assert gaps[0]['from_s'] < gaps[0]['to_s'] and 15.0 <= gaps[0]['to_s'] < 30.0, gaps
     assert 'gap: follower 2 has no samples from t = ' in (out / 'report.txt').read_text()
+    # the new process resumed from the last state the old one published, at its comeback
+    restarted = (out / 'logs' / 'follower_2.restarted.log').read_text(errors='replace')
+    m = re.search(r'restarted into the running run at step (\d+): plant resumed from its state at '
+                  r'step (\d+)', restarted)
+    assert m, restarted[-2000:]
+    k_back, k_saved = int(m.group(1)), int(m.group(2))
+    assert k_back >= 1500 and k_saved < k_back, (k_back, k_saved)
+    assert round(gaps[0]['to_s'] / 0.01) == k_back, (gaps, k_back)
+    # the recorded ground truth of follower 2 (every step at 100 Hz): continuous across the gap
+    sc, _ = _protocol(2)
+    run = load_run(out / 'paper_theorem4_theorem4.mcap')
+    x2 = run.x[1]
+    assert np.isfinite(x2[k_saved]).all() and np.isfinite(x2[k_back]).all()
+    missing = np.flatnonzero(~np.isfinite(x2).all(axis=1))
+    assert missing.size and missing.min() in (k_saved + 1, k_saved + 2) and \
+        missing.max() == k_back - 1, (missing.min(), missing.max(), k_saved, k_back)
+    agent = FollowerAgent(sc, design_for(sc), 2, dt=DT * 1e-9)
+    np.testing.assert_array_equal(x2[k_back], advance_open_loop(
+        sc.plant, DT * 1e-9, x2[k_saved], k_saved, k_back, agent.actuator))
+    init = np.asarray(sc.followers_x0[1])
+    assert np.abs(x2[k_back] - init).max() > 0.1, 'the plant went back to its initial state'
+    undisturbed = _in_process_outage(sc, 3000, None, None)
+    policy = _in_process_outage(sc, 3000, k_saved, k_back, victim=2)
+    got = obj['index_mean_last_third']
+    print(f'outage {(k_back - k_saved) * DT * 1e-9:.2f} s from step {k_saved}: index over the '
+          f'last third {got:.3f} distributed; in-process {policy:.3f} with this outage, '
+          f'{undisturbed:.3f} undisturbed')
+    assert abs(policy - undisturbed) <= 0.10 * undisturbed, (policy, undisturbed)
+    assert got <= 1.5 * undisturbed, (got, undisturbed)
     # follower 3 reads follower 2: its liveness WARN on /diagnostics during the gap, with the
     # run time, and its recovery after, are in the monitor's summary (live) and in the report
     # (from the recording). (Under load a late neighbor is also stale for a moment at other
@@ -371,4 +413,22 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
                 <= g['to_s'] and 'stale: follower 2 (term dropped)' in e['message']]
         assert warn, (g, events)
         assert any(e['level'] == 'OK' and e['t_s'] >= g['to_s'] for e in mine), (g, mine)
+        # the ramp's estimate: every follower warns once it is large (the estimates, recorded,
+        # say when it crossed)
+        for i in range(1, 5):
+            large = [e for e in events if e['name'] == f'/follower_{i}/follower: fault estimate'
+                     and e['level'] == 'WARN' and 'large fault estimate' in e['message']]
+            assert large, (i, events)
     assert 'status WARN at t = ' in (out / 'report.txt').read_text()
+    # the WARN came at the first step whose recorded estimate is above the threshold
+    first = [e for e in rep['status_events']
+             if e['name'] == '/follower_1/follower: fault estimate' and e['level'] == 'WARN'][0]
+    m = re.search(r'^large fault estimate: \|(\w+)\| = ([0-9.]+) at t = ([0-9.]+) s',
+                  first['message'])
+    assert m, first
+    k_big = round(float(m.group(3)) / 0.01)
+    norm = np.linalg.norm(run.estimates[m.group(1)][0], axis=1)
+    assert norm[k_big] > FAULT_ESTIMATE_WARN and m.group(2) == f'{norm[k_big]:.3f}', \
+        (first, norm[k_big])
+    before = norm[:k_big][np.isfinite(norm[:k_big])]
+    assert before.size > k_big // 2 and (before <= FAULT_ESTIMATE_WARN).all(), first

@@ -232,6 +232,7 @@ class Run:
         self.outage_phase = dict.fromkeys(self.outages, 'armed')   # -> 'started' -> 'done'
         self.victims = {}                 # agent -> (process, log) an outage is to kill
         self.progress_pos = 0             # how far show_progress has read the monitor's log
+        self.start_ns = None              # the run's start, from the leader's log
         (out / 'logs').mkdir(parents=True, exist_ok=True)
 
     def keyed(self):
@@ -280,7 +281,8 @@ class Run:
     # the replacement starts this long before the kill (or at the start), so that its start-up
     # (up to 20 s seen on a loaded 2-core machine) does not lengthen the outage: it waits for
     # its resume_at, publishing nothing but its ready announcement (the intruder checks report
-    # the two processes of one follower meanwhile)
+    # the two processes of one follower meanwhile), and takes over only once the process it
+    # replaces has stopped publishing (nodes/takeover.py)
     OUTAGE_LEAD_S = 10.0
 
     def show_progress(self):
@@ -301,39 +303,66 @@ class Run:
                 print(f'[run_scenario] {self.protocol}: {ln[i + 10:]}', file=sys.stderr,
                       flush=True)
 
+    START_RE = re.compile(r'\): start \(start_ns=(\d+)\)')
+
+    def run_start_ns(self):
+        """
+        Return the run's start (ns, the leader's latched start signal), None before it.
+
+        Read from the leader's log line, so the outage schedule keeps the run's own clock
+        ``t = (now - start_ns) / 1e9`` whatever any follower's progress says (a starved victim
+        is still killed at its time).
+        """
+        if self.start_ns is None:
+            try:
+                text = (self.out / 'logs' / 'leader.log').read_text(errors='replace')
+            except OSError:
+                return None
+            m = self.START_RE.search(text)
+            if m:
+                self.start_ns = int(m.group(1))
+        return self.start_ns
+
+    def saved_step(self, i):
+        """The step of follower ``i``'s plant store (what it last published), or None."""
+        try:
+            return int(json.loads(self.plant_file(i).read_text())['k'])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+
     def outage_tick(self):
-        """Carry out the --outage schedule at the steps the followers say they are at."""
-        step_s = self.sc.step_ns('realtime', self.args.rate) * 1e-9
+        """Carry out the --outage schedule on the run's clock (since the latched start)."""
+        if not self.outages or self.run_start_ns() is None:
+            return
+        t = (time.time_ns() - self.start_ns) * 1e-9
         for i, o in self.outages.items():
             phase = self.outage_phase[i]
-            if phase == 'done':
-                continue
-            try:
-                t = json.loads(self.plant_file(i).read_text())['k'] * step_s
-            except (OSError, ValueError, KeyError, TypeError):
-                continue      # not started yet
             name = f'follower_{i}'
             if phase == 'armed' and t >= o.at - self.OUTAGE_LEAD_S:
                 self.victims[i] = self.procs[name]
                 self.start(name, self.follower_argv(i)
                            + ['-p', f'resume_at:={o.at + o.length}'],
                            log_name=f'{name}.restarted')
-                self.outage_phase[i] = 'started'
-            elif phase == 'started' and t >= o.at:
+                self.outage_phase[i] = phase = 'started'
+            if phase == 'started' and t >= o.at:
                 victim, log = self.victims.pop(i)
                 _killpg(victim, signal.SIGKILL)
                 victim.wait()
                 log.close()
                 self.outage_phase[i] = 'done'
-                print(f'[run_scenario] outage: follower {i} killed (SIGKILL) at t = {t:.2f} s; '
-                      f'its new process rejoins at t = {o.at + o.length:g} s (log '
+                k = self.saved_step(i)
+                step_s = self.sc.step_ns('realtime', self.args.rate) * 1e-9
+                last = 'none' if k is None else f'step {k}, t = {k * step_s:.2f} s'
+                print(f'[run_scenario] outage: follower {i} killed (SIGKILL) at t = {t:.2f} s '
+                      f'(run clock; its last published state: {last}); its new process '
+                      f'rejoins at t = {o.at + o.length:g} s (log '
                       f'{self.out / "logs" / (name + ".restarted.log")})', file=sys.stderr,
                       flush=True)
 
     def launch(self, record):
         sc_path = self.args.scenario
         N = self.sc.num_followers
-        for i in self.outages:   # a file of an earlier run in this folder would trigger at once
+        for i in self.outages:   # no state of an earlier run in this folder (kept per run start)
             self.plant_file(i).unlink(missing_ok=True)
         self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed())
         if record:

@@ -26,7 +26,10 @@ does when an input falls silent, and how an agent that was killed resumes:
 * :func:`advance_open_loop`: the plant of a follower whose controller was down, advanced over
   the outage with ``u = 0`` plus the actuator fault in force (the robot does not stop);
 * :func:`leader_state_at`: the leader's ``x0[k]`` at any step from the latched start (its
-  trajectory is a known function of time), identical to an uninterrupted leader.
+  trajectory is a known function of time), identical to an uninterrupted leader;
+* :func:`takeover_wait`: whether a restarted follower may take over its plant yet (never while
+  the process it replaces still publishes);
+* :class:`FaultEstimateCheck`: the ``large fault estimate`` verdict of a follower's status.
 
 Stamps are integer nanoseconds ``start + k dt`` (the senders' clocks; hosts of a realtime run
 need synchronized clocks anyway, since the start is an absolute time).
@@ -49,6 +52,15 @@ if TYPE_CHECKING:   # annotations only
 STALE_AFTER_STEPS = 10
 STALE = 'stale'
 RETURNED = 'returned'
+#: how long a restarted follower listens on its own shared topic before it may take over its
+#: plant [s] (a process it replaces, still running, must have been discovered: about 1-3 s on
+#: loopback; absence cannot be waited for as an event, so this is an observation window)
+TAKEOVER_WATCH_S = 3.0
+#: default ``fault_estimate_warn``: a fault estimate whose norm exceeds it is a WARN (units of
+#: the plant's state; see the README, "Liveness and status", for how it was chosen)
+FAULT_ESTIMATE_WARN = 3.0
+#: the WARN clears once every estimate's norm is below this fraction of the threshold
+FAULT_ESTIMATE_CLEAR = 0.9
 
 
 @dataclass(frozen=True)
@@ -246,5 +258,102 @@ def leader_state_at(scenario: Scenario, dt: float, k: int) -> np.ndarray:
     return agent.x.copy()
 
 
+def takeover_wait(now_ns: int, watching_since_ns: int, last_heard_ns: Optional[int],
+                  others: int, matched: int, quiet_ns: int,
+                  watch_ns: int = int(TAKEOVER_WATCH_S * 1e9)) -> Optional[str]:
+    """
+    Return why a restarted follower must not take over its plant yet, or None (it may).
+
+    A restarted follower resumes its plant from the last state its earlier process published;
+    while that process still publishes, its plant file still moves and two controllers would
+    drive one robot. The new process therefore listens on its own shared topic (publishing
+    nothing there itself) and takes over only when it has listened for ``watch_ns`` (discovery),
+    has matched every other publisher of the topic that the graph shows (``others``, of which
+    its listener matched ``matched``), and has heard none of them for more than ``quiet_ns``
+    (``stale_after`` steps: the liveness rule of a neighbor). A process killed with SIGKILL stays
+    in the graph for the DDS lease (about 20 s with Fast DDS's defaults), so a silent publisher
+    in the graph does not block; a live, publishing one does.
+
+    Parameters
+    ----------
+    now_ns : int
+        The follower's clock.
+    watching_since_ns : int
+        When it started listening.
+    last_heard_ns : int or None
+        Stamp of the newest shared vector heard from another process (None: none).
+    others, matched : int
+        Other publishers of the topic in the graph; those the listener matched.
+    quiet_ns : int
+        Silence that makes the other process gone (> 0).
+    watch_ns : int
+        The observation window.
+
+    """
+    listened = int(now_ns) - int(watching_since_ns)
+    if listened < watch_ns:
+        return (f'listening on its shared topic for {watch_ns * 1e-9:g} s first '
+                f'({listened * 1e-9:.1f} s so far)')
+    if matched < others:
+        return (f'{others} other publisher(s) of its shared topic, {matched} matched so far '
+                '(discovery)')
+    if last_heard_ns is not None and int(now_ns) - int(last_heard_ns) <= quiet_ns:
+        return (f'another process still publishes its shared vector (last sample '
+                f'{(int(now_ns) - int(last_heard_ns)) * 1e-9:.2f} s old): the process it '
+                'replaces is still running')
+    return None
+
+
+class FaultEstimateCheck:
+    """
+    The ``large fault estimate`` verdict of a follower that estimates faults.
+
+    WARN once the Euclidean norm of any of its fault estimates (``delta_s_hat``, ``d_a_hat``,
+    ...: each an n-vector) exceeds ``threshold``; OK again once every norm is below
+    ``clear * threshold`` (hysteresis: an estimate hovering at the threshold does not turn into
+    a stream of events).
+
+    Parameters
+    ----------
+    threshold : float
+        ``fault_estimate_warn`` (> 0, finite).
+    clear : float
+        Fraction of ``threshold`` below which the WARN clears (0 < clear <= 1).
+
+    """
+
+    def __init__(self, threshold: float = FAULT_ESTIMATE_WARN,
+                 clear: float = FAULT_ESTIMATE_CLEAR) -> None:
+        threshold = float(threshold)
+        if not (np.isfinite(threshold) and threshold > 0):
+            raise ValueError(f'fault_estimate_warn must be a finite number > 0, got {threshold}')
+        if not 0 < clear <= 1:
+            raise ValueError(f'clear must be in (0, 1], got {clear}')
+        self.threshold = threshold
+        self.clear = float(clear) * threshold
+        self.large = False
+
+    def update(self, estimates: dict) -> Optional[tuple]:
+        """
+        Judge ``{label: estimate (n,)}``; return ``(large, label, norm)`` on a change, else None.
+
+        ``label`` and ``norm`` are those of the largest estimate.
+        """
+        if not estimates:
+            return None
+        norms = {lb: float(np.linalg.norm(v)) for lb, v in estimates.items()}
+        label = max(norms, key=norms.get)
+        top = norms[label]
+        if not self.large and top > self.threshold:
+            self.large = True
+            return True, label, top
+        if self.large and top < self.clear:
+            self.large = False
+            return False, label, top
+        return None
+
+
 __all__ = ['LivenessTracker', 'LivenessEvent', 'LeaderModel', 'advance_open_loop',
-           'leader_state_at', 'STALE_AFTER_STEPS', 'STALE', 'RETURNED']
+           'leader_state_at', 'takeover_wait', 'FaultEstimateCheck', 'STALE_AFTER_STEPS',
+           'STALE', 'RETURNED', 'TAKEOVER_WATCH_S', 'FAULT_ESTIMATE_WARN',
+           'FAULT_ESTIMATE_CLEAR']

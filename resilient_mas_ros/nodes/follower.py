@@ -40,13 +40,16 @@ from .node_support import (
     start_subscription, watchdog_timer
 )
 from .plant_store import PlantStore
+from .takeover import TakeoverWatch
 from .. import topics
 from ..core.agents import FollowerAgent
 from ..core.coordination import Expected, validate_ready
 from ..core.design import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
-from ..core.resilience import advance_open_loop, STALE_AFTER_STEPS
+from ..core.resilience import (
+    advance_open_loop, FAULT_ESTIMATE_WARN, FaultEstimateCheck, STALE_AFTER_STEPS
+)
 from ..core.telemetry import is_telemetry_step
 
 
@@ -96,6 +99,7 @@ class FollowerNode(Node):
         self.declare_parameter('trajectory_file', '')
         self.declare_parameter('design_file', '')
         self.declare_parameter('stale_after', STALE_AFTER_STEPS)
+        self.declare_parameter('fault_estimate_warn', FAULT_ESTIMATE_WARN)
         self.declare_parameter('plant_state_file', '')
         self.declare_parameter('resume_at', -1.0)
         self.agent_id = int(self.get_parameter('agent_id').value)
@@ -114,10 +118,16 @@ class FollowerNode(Node):
         # a scheduled restart: resume no earlier than this scenario time (s; < 0: at once)
         self.resume_at = float(self.get_parameter('resume_at').value)
         self.resume_timer = None
+        self.takeover = None        # a restart: who else publishes its shared vector (takeover)
+        self.takeover_held = None   # since when the takeover waits for the process it replaces
+        self.takeover_why = None    # what it waits for (logged when it changes)
 
     def _start_channel_checks(self):
         """/diagnostics, the intruder check, and the status of the fault-set check."""
         self.diag, self.watch = channel_checks(self, self.channel['strict'])
+        if self.fault_check is not None:
+            self.diag.ok(self.FAULT_STATUS, f'fault estimates below fault_estimate_warn = '
+                         f'{self.fault_check.threshold:g}')
         if not self.use_injector:
             return
         if self.fault_sets is None:
@@ -154,6 +164,13 @@ class FollowerNode(Node):
         self.fault_names = msgs.fault_names(self.names, self.inames)
         self.neighbors = proto.neighbor_ids
         self.pinned = proto.needs_leader
+        # the 'fault estimate' status: WARN while an estimate is large (protocols that have one)
+        try:
+            self.fault_check = FaultEstimateCheck(
+                float(self.get_parameter('fault_estimate_warn').value)) \
+                if proto.estimate_layout else None
+        except ValueError as exc:
+            raise RunError(f'parameter {exc}') from None
         # what this follower's own configuration says the run is (coordination checks)
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
                                      num_followers=sc.num_followers, protocol=self.protocol,
@@ -351,28 +368,42 @@ class FollowerNode(Node):
         still close after seconds, while from zero the protocol must learn it again; measured
         in-process on paper_theorem4 (5 s outage at t = 10 s, index over [20, 30] s): +16.5 %
         from zero, -0.3 % from the last estimates.
+
+        It never takes over while the process it replaces still publishes its shared vector
+        (:mod:`.takeover`): it waits, and fails after ``start_timeout`` s of that.
         """
         start = int(d['start_ns'])
         saved = self.plant_store.load(start)
         now = self.get_clock().now().nanoseconds
         due = min((now - start) // self.step_ns, self.steps - 1)
-        if self.resume_at < 0:
-            if saved is None or due <= saved[0]:
+        if self.takeover is None:
+            if self.resume_at < 0 and (saved is None or due <= saved[0]):
                 return False     # a first start (perhaps late): the normal path
-            wait = False
-        else:   # a scheduled comeback: at resume_at, from the last state of the dead process
-            wait = due < round(self.resume_at * 1e9 / self.step_ns) or saved is None or \
-                saved[0] >= due
-        if wait or self.use_injector and self.faults_seq is None:
-            # not yet (the scheduled moment, the fault set, or the process it replaces still
-            # publishing)
-            self.deferred_start = d
+            # a comeback (scheduled, or a state of this run is saved): from now on, listen to
+            # who else publishes this follower's shared vector
+            self.takeover = TakeoverWatch(self, self.pub_shared.topic_name,
+                                          self.live.stale_after * self.step_ns)
+        blocker = None
+        if self.resume_at < 0 or due >= round(self.resume_at * 1e9 / self.step_ns):
+            # not before the scheduled moment; then not while the process it replaces publishes
+            blocker = self.takeover.blocker()
+            if blocker is None and (saved is None or saved[0] >= due):
+                blocker = (f'its plant store {self.plant_store.path} holds no state of this run '
+                           'before the current step')
+            if blocker is not None:
+                self._report_takeover_wait(blocker)
+        else:
+            blocker = 'before its resume_at'
+        if blocker is not None or self.use_injector and self.faults_seq is None:
+            self.deferred_start = d     # not yet; tried again every step
             if self.resume_timer is None:
                 self.resume_timer = self.create_timer(self.step_ns * 1e-9, self._retry_start)
             return True
         if self.resume_timer is not None:
             self.destroy_timer(self.resume_timer)
             self.resume_timer = None
+        heard = self.takeover.last_heard_ns
+        self.takeover.close()            # before this process publishes there itself
         k_saved, x, z = saved
         self.agent.plant.x = advance_open_loop(self.scenario.plant, self.step_ns * 1e-9,
                                                np.array(x), k_saved, due, self.agent.actuator)
@@ -380,10 +411,13 @@ class FollowerNode(Node):
             self.agent.protocol.z = np.array(z)
         self.start_ns = start
         self.k = self.k_first = due
+        last = 'none heard by this process' if heard is None else \
+            f'step {(heard - start) // self.step_ns}'
         self.get_logger().warning(
             f'follower {self.agent_id}: restarted into the running run at step {due}: plant '
             f'resumed from its state at step {k_saved}, advanced open-loop over '
-            f'{(due - k_saved) * self.step_ns * 1e-9:.2f} s; protocol state from that step')
+            f'{(due - k_saved) * self.step_ns * 1e-9:.2f} s; protocol state from that step '
+            f'(last shared vector heard from the process it replaces: {last})')
         if self.live is not None:
             self.live.start(start)
         pending, self.pending = self.pending, []
@@ -393,6 +427,23 @@ class FollowerNode(Node):
         self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
         self.maybe_ready()
         return True
+
+    def _report_takeover_wait(self, why):
+        """Log what holds the takeover (when that changes); fail after start_timeout s of it."""
+        now = time.monotonic()
+        kind = why.split(' (')[0]
+        if self.takeover_held is None:
+            self.takeover_held = now
+        if kind != self.takeover_why:
+            self.takeover_why = kind
+            self.get_logger().warning(
+                f'follower {self.agent_id}: not taking over its plant yet: {why} (waiting up to '
+                f'{self.p["start_timeout"]:g} s from its comeback)')
+        if now - self.takeover_held > self.p['start_timeout']:
+            self.fail(f'follower {self.agent_id}: did not take over its plant within '
+                      f'{self.p["start_timeout"]:g} s of its comeback: {why}; is another '
+                      f'follower {self.agent_id} still running on ROS_DOMAIN_ID '
+                      f'{os.environ.get("ROS_DOMAIN_ID", "0")}? Stop it first')
 
     def _retry_start(self):
         if self.deferred_start is not None and self.start_ns is None:
@@ -457,7 +508,6 @@ class FollowerNode(Node):
         k, a = self.k, self.agent
         xbar = a.measure(k)
         st = self.stamp(k)
-        self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
         self.pub_shared.publish(self.msg_shared.fill(a.shared(), st))
         tel = is_telemetry_step(k, self.tel_every, self.steps)
         if tel and msgs.is_read(self.pub_meas):
@@ -476,6 +526,31 @@ class FollowerNode(Node):
                 for j, (_, sl) in enumerate(a.protocol.estimate_layout):
                     self.est_buf[j * n:(j + 1) * n] = a.protocol.z[sl]
                 self.pub_est.publish(self.msg_est.fill(self.est_buf, st))
+        if tel and self.fault_check is not None:
+            change = self.fault_check.update({lb: a.protocol.z[sl]
+                                              for lb, sl in a.protocol.estimate_layout})
+            if change is not None:
+                self.report_fault_estimate(k, *change)
+        # after the step's samples went out: the store only ever holds a published state
+        self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
+
+    FAULT_STATUS = 'fault estimate'
+
+    def report_fault_estimate(self, k, large, label, norm):
+        """The 'fault estimate' status on /diagnostics (and the log) after a change."""
+        chk, t = self.fault_check, k * self.step_ns * 1e-9
+        if large:
+            msg = (f'large fault estimate: |{label}| = {norm:.3f} at t = {t:.2f} s, above '
+                   f'fault_estimate_warn = {chk.threshold:g}')
+            self.get_logger().warning(f'follower {self.agent_id}: {msg}')
+            self.diag.warn(self.FAULT_STATUS, msg, estimate=label, norm=f'{norm:.6g}', step=k,
+                           fault_estimate_warn=f'{chk.threshold:g}')
+        else:
+            msg = (f'fault estimates small again: largest |{label}| = {norm:.3f} at t = '
+                   f'{t:.2f} s, below {chk.clear:g}')
+            self.get_logger().info(f'follower {self.agent_id}: {msg}')
+            self.diag.ok(self.FAULT_STATUS, msg, estimate=label, norm=f'{norm:.6g}', step=k,
+                         fault_estimate_warn=f'{chk.threshold:g}')
 
     def compute(self, neighbors, leader):
         """

@@ -241,7 +241,9 @@ class LeaderNode(Node):
         delay = 0 if self.mode == 'lockstep' else int(self.start_delay * 1e9)
         self.start_ns = now + delay
         self.pub_start.publish(String(data=json.dumps(self.start_info())))
-        self.get_logger().info(f'all {self.N} followers ready (protocol {self.protocol}): start')
+        # the run's clock is t = (now - start_ns) / 1e9 (run_scenario.sh reads it here)
+        self.get_logger().info(f'all {self.N} followers ready (protocol {self.protocol}): start '
+                               f'(start_ns={self.start_ns})')
         self.last_move = time.monotonic()
         if self.mode == 'lockstep':
             self.advance_lockstep()

@@ -20,11 +20,14 @@ controller crash resets neither.
 
 On a real team the plant is physical: a controller that dies leaves the robot where it is,
 still moving. Here the plant's simulation lives in the follower process, so the follower writes
-the state it publishes at each realtime step to a small file (JSON, floats written exactly,
-replaced atomically), with the protocol state of that step (for Theorems 2-4 exactly the
-x_hat it shared and the estimates it published); a restarted follower of the same run reads
-it, advances the plant open-loop over the outage (:func:`..core.resilience.advance_open_loop`)
-and restarts its protocol from those last published estimates.
+the state of each realtime step to a small file (JSON, floats written exactly, replaced
+atomically) right after it published that step's samples, with the protocol state of that step
+(for Theorems 2-4 exactly the x_hat it shared and the estimates it published): the file only
+ever holds a published state (the last one, or, killed between the two, the one before). A
+restarted follower of the same run reads it once the process it replaces has stopped publishing
+(:mod:`.takeover`), advances the plant open-loop over the outage
+(:func:`..core.resilience.advance_open_loop`) and restarts its protocol from those last
+published estimates.
 """
 import json
 import os
