@@ -19,16 +19,22 @@ from pathlib import Path
 import sys
 
 import pytest
+from resilient_mas_ros.domain_lease import lease_domain, MAX_DOMAIN
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 
-# Domain ids 1..230 (233+ kill the process); spread by pid so parallel runs rarely collide.
-_domains = itertools.count((os.getpid() * 7) % 100)
+# Domain ids 1..232 (233+ kill the process), each held by a lease (an flock'ed file per domain,
+# resilient_mas_ros/domain_lease.py) while a test uses it, so that suites running at the same
+# time in several checkouts never share one. Each process walks the range from a point spread
+# by its pid, so a domain just released is not the next one it takes.
+_domains = itertools.count((os.getpid() * 7) % MAX_DOMAIN)
 
 
-def _next_domain():
-    return 1 + (next(_domains) % 230)
+def lease_test_domain():
+    """Return a :class:`DomainLease` of a domain no other process on the machine holds."""
+    first = next(_domains)
+    return lease_domain(1 + (first + j) % MAX_DOMAIN for j in range(MAX_DOMAIN))
 
 
 @pytest.fixture
@@ -38,7 +44,8 @@ def ros_env():
 
     Also applied to this process, so an in-test rclpy Context uses the same domain.
     """
-    dom = _next_domain()
+    lease = lease_test_domain()
+    dom = lease.domain
     env = dict(os.environ)
     env.update({
         'ROS_DOMAIN_ID': str(dom),
@@ -57,3 +64,4 @@ def ros_env():
             os.environ.pop(k, None)
         else:
             os.environ[k] = v
+    lease.release()

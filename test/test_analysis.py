@@ -34,14 +34,15 @@ def recorded_run(tmp_path_factory):
     """
     import os
 
-    from conftest import _next_domain
+    from conftest import lease_test_domain
     out = tmp_path_factory.mktemp('run')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    res = subprocess.run(
-        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
-         '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
-         '--followers-per-process', '2', '--domain', str(_next_domain()), '--out', str(out)],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=360)
+    with lease_test_domain() as lease:   # no other process takes it meanwhile
+        res = subprocess.run(
+            ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
+             '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
+             '--followers-per-process', '2', '--domain', str(lease.domain), '--out', str(out)],
+            cwd=ROOT, env=env, capture_output=True, text=True, timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     logs = sorted(p.name for p in (out / 'logs').glob('follower*.log'))
     assert logs == ['followers_1-2.log', 'followers_3-4.log'], logs
@@ -109,7 +110,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
 
     import yaml
 
-    from conftest import _next_domain
+    from conftest import lease_test_domain
     from resilient_mas_ros.core import l2gain
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.scenario import load_scenario
@@ -117,11 +118,12 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
     from resilient_mas_ros.recording.analysis import hinf_empirical, load_run
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    res = subprocess.run(
-        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
-         '--mode', 'lockstep', '--duration', '2', '--json', '--domain', str(_next_domain()),
-         '--out', str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
-        timeout=360)
+    with lease_test_domain() as lease:   # no other process takes it meanwhile
+        res = subprocess.run(
+            ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
+             '--mode', 'lockstep', '--duration', '2', '--json', '--domain', str(lease.domain),
+             '--out', str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
+            timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     rep = _cli('report', tmp_path / 'paper_theorem4_theorem4.mcap', '--json')
     assert rep.returncode == 0, rep.stderr

@@ -150,17 +150,36 @@ def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
     assert not (tmp_path / 'logs').exists(), 'the run started anyway'
 
 
-def test_random_domain_moves_past_busy_ones():
+def test_random_domain_moves_past_busy_and_leased_ones(tmp_path, capsys):
+    """A random pick skips domains with nodes on them and domains another process leased."""
+    from resilient_mas_ros.domain_lease import try_lease
+
     busy = {5: ['/other_run/leader'], 9: ['/x']}
-    picks = iter([5, 9, 5, 17])
+    picks = iter([5, 9, 5, 12, 17])
 
     class Rng:
         @staticmethod
         def randint(a, b):
             return next(picks)
-    assert choose_domain(None, probe=lambda d: busy.get(d, []), rng=Rng) == 17
+    other = subprocess.Popen([sys.executable, '-c', 'import sys, time; '
+                              'from resilient_mas_ros.domain_lease import try_lease; '
+                              f'lease = try_lease(12, {str(tmp_path)!r}); print(lease.domain, '
+                              'flush=True); sys.stdin.read()'], stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == '12'   # another process holds domain 12
+        dom, lease = choose_domain(None, probe=lambda d: busy.get(d, []), rng=Rng,
+                                   lease=lambda d: try_lease(d, tmp_path))
+    finally:
+        other.communicate('')
+    assert dom == 17 and lease.held and lease.domain == 17
+    assert 'domain 12 is held by another run or test suite' in capsys.readouterr().err
+    # the busy ones were released again, the chosen one is held until the run ends
+    assert try_lease(5, tmp_path) is not None and try_lease(17, tmp_path) is None
+    lease.release()
     with pytest.raises(RuntimeError, match='domain 5 is in use'):
         choose_domain(5, probe=lambda d: busy.get(d, []))
+    assert choose_domain(7, probe=lambda d: busy.get(d, [])) == (7, None)
 
 
 def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):

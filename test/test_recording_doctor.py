@@ -33,15 +33,16 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 
 
 def test_run_scenario_recording_is_doctor_clean(tmp_path):
-    from conftest import _next_domain
+    from conftest import lease_test_domain
     out = tmp_path / 'run'
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     # a bare scenario name, from another directory: names work for run_scenario.sh too
-    res = subprocess.run(
-        ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'paper_theorem4', '--mode',
-         'realtime', '--duration', '2', '--json', '--domain', str(_next_domain()),
-         '--out', str(out)],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=360)
+    with lease_test_domain() as lease:   # no other process takes it meanwhile
+        res = subprocess.run(
+            ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'paper_theorem4', '--mode',
+             'realtime', '--duration', '2', '--json', '--domain', str(lease.domain),
+             '--out', str(out)],
+            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     mcap = out / 'paper_theorem4_theorem4.mcap'
     assert json.loads(res.stdout.strip().splitlines()[-1])['runs'][0]['mcap'] == str(mcap)

@@ -180,7 +180,8 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     very outage the distributed run had: exact, free of the realtime noise of a loaded machine,
     which moves two undisturbed realtime runs by 15 % and more), and the distributed run itself
     stays bounded: at most 1.5 x the undisturbed one (3.27 and 4.28 seen under different loads,
-    against 3.318).
+    against 3.318). A third process of follower 3, started while the new one runs, refuses to take
+    over (exit 3, saying why) and the run goes on.
     """
     from ros_procs import node_cmd
     from resilient_mas_ros.core.agents import FollowerAgent
@@ -216,9 +217,24 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     procs.signal('follower_3', signal.SIGKILL)
     procs.wait(['follower_3'], timeout=10)
     saved = json.loads(store.read_text())      # what it last published, as it died
+    # a third process of follower 3, started (by mistake) while the new one runs: it must not
+    # take over the plant while another process publishes follower 3's shared vector
+    wait_until(lambda: 'restarted into the running run' in procs.log('follower_3b'), 60,
+               'the new process of follower 3 to take over')
+    third = {k: v for k, v in params.items() if k != 'trajectory_file'}
+    third.update(resume_at=1.0, takeover_timeout=4.0)
+    procs.start('follower_3c', node_cmd('follower', third, ns='/follower_3'))
+    refused = 'did not take over its plant within 4 s of its comeback: another process still ' \
+        'publishes its shared vector'
+    wait_until(lambda: refused in procs.log('follower_3c'), 60,
+               'the third process of follower 3 to refuse the takeover')
+    assert procs.alive('follower_3b') and json.loads(store.read_text())['k'] < K
     names = ['follower_1', 'follower_2', 'follower_4', 'follower_3b', 'leader', 'monitor']
     codes = procs.wait(names, timeout=duration + 60)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('follower_3b')[-2000:])
+    assert procs.wait(['follower_3c'], timeout=60) == {'follower_3c': 3}
+    assert 'not taking over its plant yet: another process still publishes' in \
+        procs.log('follower_3c')
     fs = {i: np.load(p) for i, p in traj.items()}
     f3 = fs[3]
     k0, k_saved = int(f3['k_first']), saved['k']

@@ -46,6 +46,7 @@ from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
+from ..domain_lease import try_lease
 from ..launch_specs import follower_groups
 from ..recording.analysis import load_run, plot, print_progress, print_report, report
 
@@ -186,9 +187,15 @@ def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
     return other_nodes(domain, window)
 
 
-def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random):
+def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random,
+                  lease=try_lease):
     """
-    Return the domain for this run: ``requested`` if free, else a free random one in 1..200.
+    Return ``(domain, lease)`` for this run: ``requested`` if free, else a free random one.
+
+    A random domain (1..200) is one that no other process on this machine has leased
+    (:mod:`..domain_lease`: other runs of this script, test suites) and on which no node is
+    seen; its lease is returned, to be held for the whole run. A requested domain is only
+    probed (lease None): the caller chose it and keeps it free.
 
     :raises RuntimeError: the requested domain is busy, or no free one was found.
     """
@@ -198,16 +205,22 @@ def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random
             raise RuntimeError(f'ROS domain {requested} is in use by {len(busy)} other node(s) '
                                f'({", ".join(busy[:5])}); another run there would mix its data '
                                'with this one: choose another --domain or stop them')
-        return requested
+        return requested, None
     tried = []
     for _ in range(attempts):
         dom = rng.randint(1, 200)
         if dom in tried:
             continue
         tried.append(dom)
+        held = lease(dom)
+        if held is None:
+            print(f'[run_scenario] ROS domain {dom} is held by another run or test suite on '
+                  'this machine; trying another', file=sys.stderr, flush=True)
+            continue
         busy = probe(dom)
         if not busy:
-            return dom
+            return dom, held
+        held.release()
         print(f'[run_scenario] ROS domain {dom} is in use ({", ".join(busy[:3])}); trying '
               'another', file=sys.stderr, flush=True)
     raise RuntimeError(f'no free ROS domain found (tried {tried}); give one with --domain')
@@ -324,7 +337,7 @@ class Run:
         return self.start_ns
 
     def saved_step(self, i):
-        """The step of follower ``i``'s plant store (what it last published), or None."""
+        """Return the step of follower ``i``'s plant store (what it last published), or None."""
         try:
             return int(json.loads(self.plant_file(i).read_text())['k'])
         except (OSError, ValueError, KeyError, TypeError):
@@ -560,10 +573,18 @@ def _main(args):
         return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # probe like the run
     try:
-        dom = choose_domain(args.domain)
+        dom, lease = choose_domain(args.domain)
     except RuntimeError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2
+    try:
+        return _run_on_domain(args, sc, out, env, dom)
+    finally:
+        if lease is not None:
+            lease.release()
+
+
+def _run_on_domain(args, sc, out, env, dom):
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     try:   # the run's one design: handed to every follower, stored in every recording

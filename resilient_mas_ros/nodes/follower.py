@@ -102,6 +102,7 @@ class FollowerNode(Node):
         self.declare_parameter('fault_estimate_warn', FAULT_ESTIMATE_WARN)
         self.declare_parameter('plant_state_file', '')
         self.declare_parameter('resume_at', -1.0)
+        self.declare_parameter('takeover_timeout', 60.0)
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)
@@ -117,6 +118,11 @@ class FollowerNode(Node):
                                       if self.mode == 'realtime' else '')
         # a scheduled restart: resume no earlier than this scenario time (s; < 0: at once)
         self.resume_at = float(self.get_parameter('resume_at').value)
+        # a comeback that cannot take over (the process it replaces still publishes) fails then
+        self.takeover_timeout = float(self.get_parameter('takeover_timeout').value)
+        if not self.takeover_timeout > 0:
+            raise RunError(f'parameter "takeover_timeout" must be > 0, got '
+                           f'{self.takeover_timeout}')
         self.resume_timer = None
         self.takeover = None        # a restart: who else publishes its shared vector (takeover)
         self.takeover_held = None   # since when the takeover waits for the process it replaces
@@ -370,7 +376,7 @@ class FollowerNode(Node):
         from zero, -0.3 % from the last estimates.
 
         It never takes over while the process it replaces still publishes its shared vector
-        (:mod:`.takeover`): it waits, and fails after ``start_timeout`` s of that.
+        (:mod:`.takeover`): it waits, and fails after ``takeover_timeout`` s of that.
         """
         start = int(d['start_ns'])
         saved = self.plant_store.load(start)
@@ -384,7 +390,8 @@ class FollowerNode(Node):
             self.takeover = TakeoverWatch(self, self.pub_shared.topic_name,
                                           self.live.stale_after * self.step_ns)
         blocker = None
-        if self.resume_at < 0 or due >= round(self.resume_at * 1e9 / self.step_ns):
+        if self.resume_at < 0 or due >= min(round(self.resume_at * 1e9 / self.step_ns),
+                                            self.steps - 1):
             # not before the scheduled moment; then not while the process it replaces publishes
             blocker = self.takeover.blocker()
             if blocker is None and (saved is None or saved[0] >= due):
@@ -429,7 +436,7 @@ class FollowerNode(Node):
         return True
 
     def _report_takeover_wait(self, why):
-        """Log what holds the takeover (when that changes); fail after start_timeout s of it."""
+        """Log what holds the takeover (when that changes); fail after takeover_timeout s."""
         now = time.monotonic()
         kind = why.split(' (')[0]
         if self.takeover_held is None:
@@ -438,10 +445,10 @@ class FollowerNode(Node):
             self.takeover_why = kind
             self.get_logger().warning(
                 f'follower {self.agent_id}: not taking over its plant yet: {why} (waiting up to '
-                f'{self.p["start_timeout"]:g} s from its comeback)')
-        if now - self.takeover_held > self.p['start_timeout']:
+                f'{self.takeover_timeout:g} s from its comeback)')
+        if now - self.takeover_held > self.takeover_timeout:
             self.fail(f'follower {self.agent_id}: did not take over its plant within '
-                      f'{self.p["start_timeout"]:g} s of its comeback: {why}; is another '
+                      f'{self.takeover_timeout:g} s of its comeback: {why}; is another '
                       f'follower {self.agent_id} still running on ROS_DOMAIN_ID '
                       f'{os.environ.get("ROS_DOMAIN_ID", "0")}? Stop it first')
 
@@ -537,7 +544,7 @@ class FollowerNode(Node):
     FAULT_STATUS = 'fault estimate'
 
     def report_fault_estimate(self, k, large, label, norm):
-        """The 'fault estimate' status on /diagnostics (and the log) after a change."""
+        """Set the 'fault estimate' status on /diagnostics (and log it) after a change."""
         chk, t = self.fault_check, k * self.step_ns * 1e-9
         if large:
             msg = (f'large fault estimate: |{label}| = {norm:.3f} at t = {t:.2f} s, above '
@@ -629,7 +636,10 @@ class FollowerNode(Node):
         if self.start_ns is None:
             self.maybe_ready()
         if self.start_ns is None:
-            if now - self.t_created > self.p['start_timeout']:
+            # a comeback that has the start and its fault set waits on its own clock (resume_at,
+            # then takeover_timeout), not on the start timeout
+            comeback = self.deferred_start is not None and self.faults_seq is not None
+            if not comeback and now - self.t_created > self.p['start_timeout']:
                 what = 'its fault set from the fault_injector' if self.faults_seq is None \
                     else 'the start signal from the leader'
                 self.fail(f'follower {self.agent_id}: {what} did not arrive within '
