@@ -429,6 +429,9 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
                 <= g['to_s'] and 'stale: follower 2 (term dropped)' in e['message']]
         assert warn, (g, events)
         assert any(e['level'] == 'OK' and e['t_s'] >= g['to_s'] for e in mine), (g, mine)
+        # the new process listens on follower 2's own shared topic before it takes over: that is
+        # for follower 2's readers to judge (they report two publishers meanwhile), not for it
+        assert not [e for e in events if e['name'] == '/follower_2/follower: intruders'], events
         # the ramp's estimate: every follower warns once it is large (the estimates, recorded,
         # say when it crossed)
         for i in range(1, 5):

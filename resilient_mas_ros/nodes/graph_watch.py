@@ -55,10 +55,13 @@ class GraphWatch:
     def watched(self):
         """``{topic: expected node names}`` of the node's subscriptions that have a contract."""
         out = {}
+        me = self.node.get_fully_qualified_name()
         # with the ones read on demand, which no executor serves (the injector's clock)
         for sub in [*self.node.subscriptions, *getattr(self.node, 'unserved_subscriptions', ())]:
             exp = topics.expected_publishers(sub.topic_name)
-            if exp is not None:
+            # a node's own topic (a restarted follower listens on its shared vector until it
+            # takes over) is for its readers to check, not for itself
+            if exp is not None and me not in exp:
                 out[sub.topic_name] = exp
         return out
 
