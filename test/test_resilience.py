@@ -180,8 +180,8 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     very outage the distributed run had: exact, free of the realtime noise of a loaded machine,
     which moves two undisturbed realtime runs by 15 % and more), and the distributed run itself
     stays bounded: at most 1.5 x the undisturbed one (3.27 to 4.28 seen under different loads,
-    against 3.430 in-process). A third process of follower 3, started while the new one runs, refuses to take
-    over (exit 3, saying why) and the run goes on.
+    against 3.430 in-process). A third process of follower 3, started while the new one runs,
+    refuses to take over (exit 3, saying why) and the run goes on.
     """
     from ros_procs import node_cmd
     from resilient_mas_ros.core.agents import FollowerAgent

@@ -341,9 +341,7 @@ class FaultEstimateCheck:
         """
         if not estimates:
             return None
-        norms = {lb: float(np.linalg.norm(v)) for lb, v in estimates.items()}
-        label = max(norms, key=norms.get)
-        top = norms[label]
+        top, label = max((float(np.linalg.norm(v)), lb) for lb, v in estimates.items())
         if not self.large and top > self.threshold:
             self.large = True
             return True, label, top
