@@ -110,7 +110,14 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
                             ['fault_injector'])
             ev = peer.events[n]
             wire = text.split('\x00', 1)[0]      # a ROS string ends at its first NUL
-            assert ev['sha256'] == _sha(wire), ('answers out of order', ev, text[:80])
+            if ev['sha256'] != _sha(wire):   # seen once (the 5th 10 MB command got the 4th's
+                # answer): say whether the injector answered twice or the answer came twice
+                answered = [ln for ln in procs.log('fault_injector').splitlines()
+                            if f"sha256 {ev['sha256'][:12]}" in ln]
+                raise AssertionError(('answers out of order', ev, text[:80],
+                                      f'{sum(e["sha256"] == ev["sha256"] for e in peer.events)} '
+                                      'events with that sha received; the injector logged:',
+                                      answered, f'events lost: {peer.events_lost[0]}'))
             assert ev['event'] in ('accepted', 'rejected'), ev
             assert isinstance(ev['reason'], str) and ev['reason'], ev
             return ev
