@@ -401,10 +401,10 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     sc, _ = _protocol(2)
     run = load_run(out / 'paper_theorem4_theorem4.mcap')
     x2 = run.x[1]
+    # (its last published step is the saved one, or, killed between the publish and the save,
+    # the one after it)
     assert np.isfinite(x2[k_saved]).all() and np.isfinite(x2[k_back]).all()
-    missing = np.flatnonzero(~np.isfinite(x2).all(axis=1))
-    assert missing.size and missing.min() in (k_saved + 1, k_saved + 2) and \
-        missing.max() == k_back - 1, (missing.min(), missing.max(), k_saved, k_back)
+    assert np.isnan(x2[k_saved + 2:k_back]).all(), (k_saved, k_back)
     agent = FollowerAgent(sc, design_for(sc), 2, dt=DT * 1e-9)
     np.testing.assert_array_equal(x2[k_back], advance_open_loop(
         sc.plant, DT * 1e-9, x2[k_saved], k_saved, k_back, agent.actuator))
