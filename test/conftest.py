@@ -53,6 +53,7 @@ def ros_env():
         'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',
         'AMENT_PREFIX_PATH': env.get('AMENT_PREFIX_PATH') or sys.prefix,
         'PYTHONUNBUFFERED': '1',
+        'PYTHONFAULTHANDLER': '1',   # a node that crashes (SIGSEGV...) logs its Python stack
     })
     old = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                           'RMW_IMPLEMENTATION', 'AMENT_PREFIX_PATH')}

@@ -89,7 +89,10 @@ def test_lockstep_bit_identical(ros_env, tmp_path, handed_design):
         codes = procs.wait(['leader'] + [f'follower_{i}' for i in traj], timeout=180)
     finally:
         procs.stop_all()
-    assert all(c == 0 for c in codes.values()), codes
+    # (a follower died of SIGSEGV here once, in a full suite on a loaded machine: its log says
+    # where, with the faulthandler stack)
+    assert all(c == 0 for c in codes.values()), (codes, {n: procs.log(n)[-3000:] for n, c in
+                                                         codes.items() if c != 0})
     if handed_design:
         assert 'design.json (fingerprint' in procs.log('follower_1'), procs.log('follower_1')
     _compare('lockstep', g.lockstep_digest(traj), GOLD['lockstep'])
