@@ -18,7 +18,8 @@ Follower node: one agent's plant, faults and protocol; talks only to its graph n
 Subscribes to exactly: the ``shared`` topic of each in-neighbor (per the graph), the leader's
 state if pinned, its own ``faults`` topic from the injector, the start signal and lockstep
 window (coordination), the in-neighbors' ``ready`` announcements (protocol check) and /clock
-when ``use_sim_time`` is set. Never to ground truth.
+when ``use_sim_time`` is set; a restarted follower, until it takes over its plant, also listens
+on its own ``shared`` topic (:mod:`.takeover`). Never to ground truth.
 """
 import json
 import os
