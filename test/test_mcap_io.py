@@ -307,3 +307,37 @@ def test_cdr_joint_state_decodes_what_rclpy_serializes(n_names, n_pos):
     with pytest.raises(ValueError):
         data = serialize_message(msg)
         cdr_joint_state(data[:len(data) // 2] if n_pos else b'\x00\x01')
+
+
+@pytest.mark.parametrize('frame_id,names', [('theorem4', ['y1', 'y1_dot', 'y2', 'y2_dot']),
+                                            ('', ['a']), ('xyz', []),
+                                            ('ab', ['q' * 7, 'rrr', 's']), ('', ['y1', 'y1_dot'])])
+def test_joint_state_layout_reads_what_rclpy_serializes_and_nothing_else(frame_id, names):
+    """
+    The hot-path reader of a fixed-layout stream agrees with the full decoder on every sample.
+
+    Stamps and values as rclpy serializes them (its alignment padding is not zeroed, so each
+    sample is a fresh serialization); another frame_id, other names, a truncated or big-endian
+    sample give None (the caller then decodes in full).
+    """
+    from rclpy.serialization import serialize_message
+
+    from resilient_mas_ros.nodes.node_support import JointStateBuffer
+    from resilient_mas_ros.recording.cdr import cdr_joint_state, JointStateLayout
+
+    rng = np.random.default_rng(len(names))
+    buf = JointStateBuffer(names, frame_id)
+    layout = JointStateLayout(frame_id, names)
+    for _ in range(50):
+        stamp = int(rng.integers(0, 2**31 * 10**9))
+        values = rng.standard_normal(len(names))
+        data = serialize_message(buf.fill(values, stamp))
+        full = cdr_joint_state(data)
+        want = (full.stamp_ns, tuple(full.position))
+        assert layout.read(data) == (stamp, tuple(values)) == want
+    assert JointStateLayout(frame_id + 'x', names).read(data) is None
+    assert JointStateLayout(frame_id, names + ['z']).read(data) is None
+    assert layout.read(data[:12]) is None
+    if names:
+        assert layout.read(data[:layout._values_at + 4]) is None
+    assert layout.read(data[:1] + b'\x00' + data[2:]) is None      # big-endian header

@@ -22,6 +22,7 @@ when ``use_sim_time`` is set; a restarted follower, until it takes over its plan
 on its own ``shared`` topic (:mod:`.takeover`). Never to ground truth.
 """
 import json
+import math
 import os
 import sys
 import time
@@ -38,7 +39,7 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, reject, rejudge_contradictions, run_node, run_telemetry_every, RunError,
-    start_subscription, watchdog_timer
+    start_subscription, step_timer, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -52,6 +53,7 @@ from ..core.resilience import (
     advance_open_loop, FAULT_ESTIMATE_WARN, FaultEstimateCheck, STALE_AFTER_STEPS
 )
 from ..core.telemetry import is_telemetry_step
+from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
 class FollowerNode(Node):
@@ -222,6 +224,9 @@ class FollowerNode(Node):
         # one reusable message per stream: publishing allocates no message objects
         self.msg_meas = msgs.JointStateBuffer(self.names)
         self.msg_shared = msgs.JointStateBuffer(self.names, self.protocol)
+        # what an in-neighbor's shared vector looks like on the wire (same plant, protocol)
+        self.shared_layout = JointStateLayout(self.protocol, self.names)
+        self.leader_layout = JointStateLayout('', self.names)   # as the leader publishes x_0
         self.msg_u = msgs.JointStateBuffer(self.inames)
         self.msg_ubar = msgs.JointStateBuffer(self.inames)
         self.msg_gt = msgs.JointStateBuffer(self.names)
@@ -248,15 +253,17 @@ class FollowerNode(Node):
         q = qos.STATE_QOS
         self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
+            # raw: the fixed layout is checked and the stamp and values unpacked in place
+            # (recording.cdr.JointStateLayout), not every field converted to Python objects
             self.needed.append(self.create_subscription(
                 JointState, topics.follower_topic(j, topics.SHARED),
-                lambda m, j=j: self.on_shared(j, m), q))
+                lambda m, j=j: self.on_shared(j, m), q, raw=True))
             self.create_subscription(String, topics.follower_topic(j, topics.READY),
                                      lambda m, j=j: self.on_neighbor_ready(j, m),
                                      qos.LATCHED_QOS)
         if self.pinned:
             self.needed.append(self.create_subscription(JointState, topics.LEADER_STATE,
-                                                        self.on_leader, q))
+                                                        self.on_leader, q, raw=True))
         if self.use_injector:
             # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
             self.create_subscription(String, topics.FAULTS, self.on_faults,
@@ -357,7 +364,7 @@ class FollowerNode(Node):
         self.measure_and_share()
         self.maybe_ready()
         if self.mode == 'realtime':
-            self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
+            self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
         else:
             self.try_advance()
 
@@ -432,7 +439,7 @@ class FollowerNode(Node):
         for cb, msg in pending:
             cb(msg)
         self.measure_and_share()
-        self.timer = self.create_timer(self.step_ns * 1e-9, self.on_tick)
+        self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
         self.maybe_ready()
         return True
 
@@ -459,44 +466,67 @@ class FollowerNode(Node):
             self.on_start(d)
 
     # -- data in ----------------------------------------------------------------------------------
-    def step_of(self, msg):
-        """Step index k of a state message (stamps are start + k dt exactly)."""
-        return (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
+    def on_shared(self, j, data):
+        """
+        Take in-neighbor j's shared vector (serialized: a raw subscription).
 
-    def on_shared(self, j, msg):
-        if msg.header.frame_id != self.protocol:
-            problem = (f'follower {j} shares a {msg.header.frame_id!r:.40} vector but follower '
-                       f'{self.agent_id} runs {self.protocol}: protocols must match')
-            judge_contradiction(self, topics.follower_topic(j, topics.SHARED),
-                                f'{topics.follower_ns(j)}/follower',
-                                f'shared vector of follower {j}', problem, self.fail)
-            return
-        if len(msg.position) != self.scenario.plant.n or \
-                not np.all(np.isfinite(msg.position)):
-            reject(self, f'shared vector of follower {j}',
-                   f'{len(msg.position)} values (want {self.scenario.plant.n} finite ones)')
-            return
+        A sample with this run's layout (frame_id = the protocol, the state names) is read in
+        place; anything else is decoded in full and judged: another protocol is a
+        contradiction, a wrong count or a non-finite value a rejection.
+        """
+        fast = self.shared_layout.read(data)
+        if fast is not None and all(map(math.isfinite, fast[1])):
+            stamp, v = fast[0], np.array(fast[1])
+        else:
+            what = f'shared vector of follower {j}'
+            try:
+                m = cdr_joint_state(data)
+            except ValueError as exc:
+                reject(self, what, f'not a JointState: {exc}')
+                return
+            if m.frame_id != self.protocol:
+                problem = (f'follower {j} shares a {m.frame_id!r:.40} vector but follower '
+                           f'{self.agent_id} runs {self.protocol}: protocols must match')
+                judge_contradiction(self, topics.follower_topic(j, topics.SHARED),
+                                    f'{topics.follower_ns(j)}/follower', what, problem,
+                                    self.fail)
+                return
+            if len(m.position) != self.scenario.plant.n or \
+                    not np.all(np.isfinite(m.position)):
+                reject(self, what, f'{len(m.position)} values (want {self.scenario.plant.n} '
+                       'finite ones)')
+                return
+            stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
-            self.pending.append((lambda m, j=j: self.on_shared(j, m), msg))
+            self.pending.append((lambda m, j=j: self.on_shared(j, m), data))
             return
-        v = msgs.values(msg)
         self.latest_nbr[j] = v
         if self.live is not None:
-            self.live.heard_neighbor(j, msgs.ns_from_stamp(msg.header.stamp))
+            self.live.heard_neighbor(j, stamp)
         if self.mode == 'lockstep':
-            self.nbr_buf[j][self.step_of(msg)] = v
+            self.nbr_buf[j][(stamp - self.start_ns) // self.step_ns] = v
             self.try_advance()
 
-    def on_leader(self, msg):
+    def on_leader(self, data):
+        """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
+        fast = self.leader_layout.read(data)
+        if fast is not None:
+            stamp, v = fast[0], np.array(fast[1])
+        else:
+            try:
+                m = cdr_joint_state(data)
+            except ValueError as exc:
+                reject(self, 'leader state', f'not a JointState: {exc}')
+                return
+            stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
-            self.pending.append((self.on_leader, msg))
+            self.pending.append((self.on_leader, data))
             return
-        v = msgs.values(msg)
         self.latest_leader = v
         if self.live is not None:
-            self.live.heard_leader(msgs.ns_from_stamp(msg.header.stamp), v)
+            self.live.heard_leader(stamp, v)
         if self.mode == 'lockstep':
-            self.leader_buf[self.step_of(msg)] = v
+            self.leader_buf[(stamp - self.start_ns) // self.step_ns] = v
             self.try_advance()
 
     def on_window(self, msg):

@@ -43,7 +43,7 @@ from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
     load_run_scenario, lock_parameters, only_publisher_is, reject, rejudge_contradictions,
-    run_node, run_telemetry_every, RunError, watchdog_timer
+    run_node, run_telemetry_every, RunError, step_timer, watchdog_timer
 )
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
@@ -175,7 +175,7 @@ class LeaderNode(Node):
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
                                   "resumed from the run's start")
         self.last_move = time.monotonic()
-        self.create_timer(self.step_ns * 1e-9, self.on_tick)
+        step_timer(self, self.step_ns * 1e-9, self.on_tick)
 
     def start_info(self):
         """Return the start signal's content."""
@@ -248,7 +248,7 @@ class LeaderNode(Node):
         if self.mode == 'lockstep':
             self.advance_lockstep()
         else:
-            self.create_timer(self.step_ns * 1e-9, self.on_tick)
+            step_timer(self, self.step_ns * 1e-9, self.on_tick)
 
     def publish_state(self):
         st = self.start_ns + self.k * self.step_ns

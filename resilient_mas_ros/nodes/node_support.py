@@ -166,6 +166,22 @@ def watchdog_timer(node, period, callback):
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+def step_timer(node, period, callback):
+    """
+    Return a node-clock timer calling ``callback()`` every ``period`` s (a run's step).
+
+    rclpy's EventsExecutor looks up the callback's signature at every call (to hand a TimerInfo
+    to a callback that takes one): about 8.6 us for a bound method, 1.5 us for a function that
+    carries its signature. At 1 kHz in every run process that is worth the wrapper.
+    """
+    import inspect
+
+    def tick():
+        callback()
+    tick.__signature__ = inspect.Signature()
+    return node.create_timer(period, tick)
+
+
 def fail_run(node, msg, status=3):
     """Stop a run node with an error: log it, print it on stderr, set ``node.done``."""
     if node.done is None:

@@ -146,6 +146,61 @@ def cdr_joint_state(data):
     return JointStateSample(stamp, frame_id, names, r.doubles())
 
 
+class JointStateLayout:
+    """
+    The fixed part of one stream's serialized ``sensor_msgs/JointState``, for a reader's hot path.
+
+    A stream whose ``frame_id`` and names never change (a follower's shared vector) differs from
+    sample to sample only in its stamp and values. :meth:`read` checks the fixed bytes with one
+    comparison and unpacks the stamp and the values at their known offsets, instead of
+    decoding every field. Little-endian plain CDR, as the nodes publish; anything else (another
+    frame_id or names, big-endian, truncated) gives None, and the caller decodes the sample in
+    full with :func:`cdr_joint_state` to judge it.
+    """
+
+    def __init__(self, frame_id, names):
+        pos = 12                  # after the encapsulation header and the stamp
+        pieces = []               # (offset, bytes): the fixed fields, without alignment padding
+
+        def put(raw, alignment):
+            nonlocal pos
+            pos += (-(pos - 4)) % alignment   # alignment counts from the payload start
+            if pieces and pieces[-1][0] + len(pieces[-1][1]) == pos:
+                pieces[-1] = (pieces[-1][0], pieces[-1][1] + raw)
+            else:
+                pieces.append((pos, raw))
+            pos += len(raw)
+
+        def string(text):
+            raw = text.encode('utf-8')
+            put(struct.pack('<I', len(raw) + 1) + raw + b'\0', 4)
+
+        string(frame_id)
+        put(struct.pack('<I', len(names)), 4)
+        for name in names:
+            string(name)
+        put(struct.pack('<I', len(names)), 4)     # as many positions as names
+        # padding bytes are not compared: the serializer leaves whatever was in its buffer
+        self._pieces = [(a, a + len(b), b) for a, b in pieces]
+        self._values_at = pos + (-(pos - 4)) % 8 if names else pos
+        self._fmt = struct.Struct(f'<{len(names)}d')
+        self._stamp = struct.Struct('<iI')
+
+    def read(self, data):
+        """Return ``(stamp_ns, position tuple)`` of a sample laid out as expected, else None."""
+        if data[1:2] != b'\x01':
+            return None
+        for a, b, raw in self._pieces:
+            if data[a:b] != raw:
+                return None
+        try:
+            values = self._fmt.unpack_from(data, self._values_at)
+        except struct.error:   # truncated
+            return None
+        sec, nanosec = self._stamp.unpack_from(data, 4)
+        return sec * 1_000_000_000 + nanosec, values
+
+
 class DiagnosticSample(NamedTuple):
     """One ``diagnostic_msgs/DiagnosticStatus`` of a recorded ``DiagnosticArray``."""
 
