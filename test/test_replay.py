@@ -246,7 +246,12 @@ def test_loop_until_interrupted(probe, ros_env, tmp_path):
     try:
         spin_until(spin, lambda: len(got) >= 12, 30, 'three passes of a 5-message recording')
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
+        try:
+            out, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:   # where it hangs: faulthandler's stacks on SIGABRT
+            proc.send_signal(signal.SIGABRT)
+            out, err = proc.communicate(timeout=10)
+            raise AssertionError(f'the replay did not exit within 20 s of SIGINT:\n{err[-4000:]}')
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -41,7 +41,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
-from .node_support import linger, message_class
+from .node_support import exit_guard, linger, LINGER_MAX, message_class
 from .. import topics
 from ..core.errors import ResilientMasError
 from ..recording import msgdef
@@ -215,6 +215,7 @@ def run(args, prog='replay', ros_args=None):
     signal.signal(signal.SIGTERM, _raise_interrupt)
     node = None
     status = 0
+    stopped = False
     counts = Counter()
     try:
         node = ReplayNode(summary, selected, args, warn)
@@ -223,16 +224,23 @@ def run(args, prog='replay', ros_args=None):
     except ReplayError as exc:
         status = error(exc)
     except KeyboardInterrupt:   # SIGINT/SIGTERM: the normal end of a --loop replay
-        status = 0
+        status, stopped = 0, True
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):   # on the way out: nothing cuts it short
+            signal.signal(sig, signal.SIG_IGN)
+        if status != 2:   # said before the teardown, which the guard below may cut short
+            print(f'{prog}: published {sum(counts.values())} messages on {len(counts)} topics'
+                  + (f' (clock: {"scenario" if start is not None else "recorded"} time)'
+                     if args.clock > 0 else ''), flush=True)
         if node is not None:
-            linger(node)
+            # a replay the user stopped waits only a moment for the last acknowledgements
+            linger(node, timeout=1.0 if stopped else LINGER_MAX)
+            # the middleware's teardown must not keep the process (node_support.run_node)
+            guard = exit_guard(status, prog)
             node.destroy_node()
         rclpy.try_shutdown()
-    if status != 2:
-        print(f'{prog}: published {sum(counts.values())} messages on {len(counts)} topics'
-              + (f' (clock: {"scenario" if start is not None else "recorded"} time)'
-                 if args.clock > 0 else ''), flush=True)
+        if node is not None:
+            guard.cancel()
     return status
 
 
