@@ -42,8 +42,8 @@ from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
-    load_run_scenario, lock_parameters, only_publisher_is, reject, rejudge_contradictions,
-    run_node, run_telemetry_every, RunError, step_timer, watchdog_timer
+    load_run_scenario, lock_parameters, only_publisher_is, PEER_JUDGE_S, publishers_of, reject,
+    rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, watchdog_timer
 )
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
@@ -117,6 +117,7 @@ class LeaderNode(Node):
         self.diag, self.watch = channel_checks(self, ch['strict'])
         self.t_created = time.monotonic()
         self.protocol = None
+        self.resume_pending = {}   # follower -> (announcement of a running run, judge until)
         self.waiting_clock = False
         self.waiting_barrier = False
         self.published_last = False
@@ -147,13 +148,38 @@ class LeaderNode(Node):
             return
         start = d.get('start_ns')
         if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
-                not isinstance(start, bool) and 0 < start <= self.get_clock().now().nanoseconds \
-                and only_publisher_is(self, topics.follower_topic(i, topics.READY),
-                                      f'{topics.follower_ns(i)}/follower'):
-            self.resume(start, d)   # a run is going on (the follower itself says so)
-            return
+                not isinstance(start, bool) and 0 < start <= self.get_clock().now().nanoseconds:
+            topic = topics.follower_topic(i, topics.READY)
+            if only_publisher_is(self, topic, f'{topics.follower_ns(i)}/follower'):
+                self.resume(start, d)   # a run is going on (the follower itself says so)
+                return
+            if any('_UNKNOWN_' in n for n in publishers_of(self, topic)):
+                # the graph does not know the sender's name yet (it comes a moment after the
+                # data): judged again from check_timeouts, and meanwhile not taken for a
+                # follower ready for a new run (a restarted leader once started one)
+                self.ready.pop(i, None)
+                self.resume_pending[i] = (d, time.monotonic() + PEER_JUDGE_S)
+                return
+        self.resume_pending.pop(i, None)
         self.ready[i] = d
         self.maybe_begin()
+
+    def rejudge_resumes(self):
+        """Judge again the running-run announcements whose sender was not known yet."""
+        for i, (d, deadline) in list(self.resume_pending.items()):
+            if self.start_ns is not None:
+                self.resume_pending.clear()
+                return
+            topic = topics.follower_topic(i, topics.READY)
+            if only_publisher_is(self, topic, f'{topics.follower_ns(i)}/follower'):
+                del self.resume_pending[i]
+                self.resume(d['start_ns'], d)
+            elif time.monotonic() > deadline or not any(
+                    '_UNKNOWN_' in n for n in publishers_of(self, topic)):
+                del self.resume_pending[i]
+                reject(self, f'ready announcement of follower {i}',
+                       f'it announces a running run but comes from {publishers_of(self, topic)}, '
+                       f'not from {topics.follower_ns(i)}/follower alone')
 
     def resume(self, start_ns, d):
         """
@@ -340,6 +366,7 @@ class LeaderNode(Node):
         rejudge_contradictions(self)
         if self.done is not None:
             return
+        self.rejudge_resumes()
         now = time.monotonic()
         self.maybe_begin()
         if self.start_ns is None:

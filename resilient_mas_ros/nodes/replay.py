@@ -212,7 +212,10 @@ def run(args, prog='replay', ros_args=None):
                      f'--exclude {args.exclude!r} (recorded: {", ".join(playable)})')
 
     rclpy.init(args=ros_args or [prog], signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    # both stop a replay, whatever the disposition it inherited: a shell that starts it in the
+    # background without job control hands it SIGINT ignored, and Python then keeps it ignored
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _raise_interrupt)
     node = None
     status = 0
     stopped = False
