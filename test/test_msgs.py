@@ -44,7 +44,15 @@ def test_reused_message_serializes_like_a_fresh_one():
         x = rng.normal(size=4)
         m = buf.fill(x, ns)
         assert m is buf.msg                       # one object for the whole stream
-        assert serialize_message(m) == serialize_message(msgs.joint_state(names, x, ns,
-                                                                          'theorem3'))
+        got, want = serialize_message(m), serialize_message(msgs.joint_state(names, x, ns,
+                                                                             'theorem3'))
+        # the same layout and every field equal; not the same bytes: the serializer does not
+        # zero the alignment padding (it holds whatever its buffer held)
+        assert len(got) == len(want)
+        a, b = deserialize_message(got, JointState), deserialize_message(want, JointState)
+        assert (a.header.stamp.sec, a.header.stamp.nanosec, a.header.frame_id, list(a.name)) \
+            == (b.header.stamp.sec, b.header.stamp.nanosec, b.header.frame_id, list(b.name))
+        assert np.array_equal(a.position, b.position) and np.array_equal(a.position, x)
+        assert list(a.velocity) == list(b.velocity) == [] and list(a.effort) == list(b.effort)
     with pytest.raises(ValueError):
         buf.fill(np.zeros(3), 0)                  # a wrong length never publishes garbage
