@@ -298,10 +298,17 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
              for i in traj}
     _injector(procs, keyfile)
     start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', duration, injector=False,
-               follower_extra=extra, extra={'step_timeout': 60.0})
+               follower_extra=extra, extra={'step_timeout': 60.0}, leader=False)
     # follower 1's genuine, signed set, replayed on follower 2's topic
     peer.spin_until(lambda: got_f1, DISCOVERY, "follower 1's signed fault set")
     pubs[2].publish(String(data=got_f1[-1]))
+    # follower 2 has taken in the three forged sets before the leader starts the run: a 1 s
+    # lockstep run can be over before a stranger's publisher is even discovered
+    peer.spin_until(lambda: procs.log('follower_2').count(
+        "ignoring a fault set that is not the injector's") >= 3, DISCOVERY,
+        'follower 2 to ignore the three forged fault sets', procs, ['follower_2'])
+    start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', duration, injector=False,
+               followers=[], extra={'step_timeout': 60.0})
     names = ['leader'] + [f'follower_{i}' for i in traj]
     # spin meanwhile: the diagnostics are volatile and arrive while the run goes on
     peer.spin_until(lambda: not any(procs.alive(n) for n in names), 200,
