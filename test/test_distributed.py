@@ -41,6 +41,17 @@ def procs(ros_env, tmp_path):
     p.stop_all()
 
 
+def _assert_matches_in_process(f, i, ref, exact):
+    """Follower i's trajectory file ``f``: <= 1e-9 from ``ref``, bit-identical to ``exact``."""
+    for key, r in (('x', ref.x), ('xbar', ref.xbar), ('delta_s', ref.delta_s)):
+        dev = np.abs(f[key] - r[i - 1]).max()
+        assert dev <= 1e-9, f'follower {i} {key} deviates by {dev}'
+    dev_u = np.abs(f['u'] - ref.u[i - 1, :-1]).max()
+    assert dev_u <= 1e-9, f'follower {i} u deviates by {dev_u}'
+    # the agent-by-agent engine does the very same float operations: bit-identical
+    assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
+
+
 @pytest.mark.parametrize('scenario', ['config/paper_theorem3.yaml', 'config/paper_theorem1.yaml'])
 def test_lockstep_equals_in_process_simulator(procs, tmp_path, scenario):
     """Leader + 4 followers + injector in lockstep reproduce the in-process run (<= 1e-9)."""
@@ -56,13 +67,7 @@ def test_lockstep_equals_in_process_simulator(procs, tmp_path, scenario):
         f = np.load(path)
         assert bool(f['completed'])
         assert f['x'].shape == ref.x[i - 1].shape
-        for key, r in (('x', ref.x), ('xbar', ref.xbar), ('delta_s', ref.delta_s)):
-            dev = np.abs(f[key] - r[i - 1]).max()
-            assert dev <= 1e-9, f'follower {i} {key} deviates by {dev}'
-        dev_u = np.abs(f['u'] - ref.u[i - 1, :-1]).max()
-        assert dev_u <= 1e-9, f'follower {i} u deviates by {dev_u}'
-        # the agent-by-agent engine does the very same float operations: bit-identical
-        assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
+        _assert_matches_in_process(f, i, ref, exact)
 
 
 def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, tmp_path):
@@ -87,12 +92,7 @@ def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, 
     for i in range(1, 17):
         f = np.load(tmp_path / f'follower_{i}.npz')
         assert bool(f['completed']) and int(f['agent_id']) == i
-        for key, r in (('x', ref.x), ('xbar', ref.xbar), ('delta_s', ref.delta_s)):
-            dev = np.abs(f[key] - r[i - 1]).max()
-            assert dev <= 1e-9, f'follower {i} {key} deviates by {dev}'
-        dev_u = np.abs(f['u'] - ref.u[i - 1, :-1]).max()
-        assert dev_u <= 1e-9, f'follower {i} u deviates by {dev_u}'
-        assert np.array_equal(f['x'], exact.x[i - 1]), f'follower {i} not bit-identical'
+        _assert_matches_in_process(f, i, ref, exact)
 
 
 def test_lockstep_is_bit_reproducible(procs, tmp_path):
