@@ -100,7 +100,11 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',
-                           '-p', "lockstep_clients:=['/monitor/progress']"])
+                           '-p', "lockstep_clients:=['/monitor/progress']",
+                           # the monitor's start barrier: without it the leader could start
+                           # before the monitor matched its state topic and the monitor would
+                           # never score step 0 (fresh-clone CI of stop 15)
+                           '-p', "clients:=['/monitor/ready']"])
     # spoofed progress: a measured state of follower 3 stamped an hour ahead says "follower 3
     # is done" -- the leader must not believe it (sent once the leader, its only reader here,
     # reads the topic: before or around the start)
