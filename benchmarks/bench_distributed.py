@@ -38,7 +38,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import sys
 import tempfile
 import time
@@ -47,14 +46,19 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
+from resilient_mas_ros.domain_lease import lease_random_domain  # noqa: E402
 from ros_procs import Procs, start_team  # noqa: E402
 
 
 REALTIME_START_DELAY = 1.0   # s, the leader's start_delay default: realtime steps begin then
 
 
+LEASES = []   # the domains of this benchmark's runs, held until it exits (domain_lease)
+
+
 def env_for_run():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(1, 200)),
+    LEASES.append(lease_random_domain())
+    env = dict(os.environ, ROS_DOMAIN_ID=str(LEASES[-1].domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')

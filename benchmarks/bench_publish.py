@@ -27,7 +27,6 @@ import argparse
 import json
 import os
 from pathlib import Path
-import random
 import subprocess
 import sys
 import time
@@ -81,7 +80,9 @@ def main():
     ap.add_argument('--count', type=int, default=20000)
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args()
-    os.environ['ROS_DOMAIN_ID'] = str(random.randint(1, 200))
+    from resilient_mas_ros.domain_lease import lease_random_domain
+    lease = lease_random_domain()   # held until the benchmark exits: no other run there
+    os.environ['ROS_DOMAIN_ID'] = str(lease.domain)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     from sensor_msgs.msg import JointState

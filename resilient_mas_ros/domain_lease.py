@@ -59,18 +59,37 @@ class DomainLease:
         return f'DomainLease({self.domain}, {"held" if self.held else "released"})'
 
 
+def _lock_dir(lock_dir):
+    """Return the lock folder, created shared (mode 1777, as /tmp: every user leases there)."""
+    d = Path(lock_dir) if lock_dir is not None else LOCK_DIR
+    if not d.is_dir():
+        try:
+            d.mkdir(parents=True)
+            os.chmod(d, 0o1777)
+        except FileExistsError:
+            pass          # another process made it a moment ago
+    return d
+
+
 def try_lease(domain, lock_dir=None):
-    """Return a :class:`DomainLease` of ``domain``, or None when another process holds it."""
+    """
+    Return a :class:`DomainLease` of ``domain``, or None when another process holds it.
+
+    :raises RuntimeError: the lock file cannot be made or opened (the message says where).
+    """
     domain = int(domain)
     if not 0 <= domain <= MAX_DOMAIN:
         raise ValueError(f'ROS domain must be 0..{MAX_DOMAIN}, got {domain}')
-    d = Path(lock_dir) if lock_dir is not None else LOCK_DIR
-    d.mkdir(parents=True, exist_ok=True)
-    path = d / f'domain_{domain}.lock'
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_CREAT | os.O_CLOEXEC, 0o666)
-    except PermissionError:   # another user's file in a sticky /tmp: read it as it is
-        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        path = _lock_dir(lock_dir) / f'domain_{domain}.lock'
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except PermissionError:   # another user's file in the shared folder: read it as it is
+            fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError as exc:
+        where = Path(lock_dir) if lock_dir is not None else LOCK_DIR
+        raise RuntimeError(f'cannot lease ROS domain {domain}: {exc.strerror} ({where}: '
+                           'the lock folder of the domain leases)') from exc
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as exc:
@@ -95,3 +114,11 @@ def lease_domain(candidates, lock_dir=None):
     where = Path(lock_dir) if lock_dir is not None else LOCK_DIR
     raise RuntimeError(f'all {len(candidates)} candidate ROS domains are held by other '
                        f'processes on this machine (locks in {where})')
+
+
+def lease_random_domain(low=1, high=200, rng=None):
+    """Return a lease of a domain in ``low..high`` that no other process holds, tried at random."""
+    import random
+    candidates = list(range(int(low), int(high) + 1))
+    (rng or random).shuffle(candidates)
+    return lease_domain(candidates)

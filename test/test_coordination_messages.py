@@ -124,3 +124,53 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     f = np.load(traj)
     assert bool(f['completed'])
     assert np.array_equal(f['x'], ref.x[1]), 'the stranger changed the run'
+
+
+def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(ros_env,
+                                                                                  monkeypatch):
+    """
+    The leader's verdict on a "the run is going on" announcement, by who the graph says sent it.
+
+    In-process (the leader node, its decision called directly): which publisher the graph shows
+    at the moment a message arrives cannot be arranged between real processes (a name the graph
+    does not know yet lasts milliseconds), so the graph's answer is what this test sets.
+    """
+    import rclpy
+    from std_msgs.msg import String
+
+    from resilient_mas_ros.nodes import leader as leader_mod
+
+    rclpy.init(args=['--ros-args', '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=realtime'])
+    node = None
+    try:
+        node = leader_mod.LeaderNode()
+        base = {'agent': 3, 'protocol': 'theorem4', 'mode': 'realtime', 'dt_ns': node.step_ns,
+                'steps': node.steps, 'telemetry_every': node.tel_every, 'ready': True}
+        graph = {'pubs': ['/follower_3/follower']}
+        monkeypatch.setattr(leader_mod, 'publishers_of', lambda n, topic: graph['pubs'])
+
+        def say(d):
+            node.on_ready(3, String(data=json.dumps(d)))
+        say(base)
+        assert node.ready[3] == base
+        running = dict(base, start_ns=time.time_ns() - 10**9)
+        # the sender's name is not known yet: judged later, meanwhile not ready for a new run
+        graph['pubs'] = ['/follower_3/follower', '/_NODE_NAME_UNKNOWN_']
+        say(running)
+        assert 3 not in node.ready and 3 in node.resume_pending
+        # then the graph names a stranger: rejected, and the follower's own ready holds again
+        graph['pubs'] = ['/follower_3/follower', '/intruder']
+        node.rejudge_resumes()
+        assert node.ready[3] == base and not node.resume_pending and node.start_ns is None
+        # a named stranger's is rejected at once, the same way
+        say(running)
+        assert node.ready[3] == base and not node.resume_pending and node.start_ns is None
+        # two processes of follower 3 itself (a killed one stays listed for the DDS lease):
+        # the run is going on, and the leader resumes it
+        graph['pubs'] = ['/follower_3/follower', '/follower_3/follower']
+        say(running)
+        assert node.start_ns == running['start_ns'] and node.k > 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

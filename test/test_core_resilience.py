@@ -201,7 +201,13 @@ def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_perc
     assert chk.update({'d_a_hat': np.array([1.9, 0, 0, 0])}) is None    # hysteresis: still large
     cleared = chk.update({'d_a_hat': np.array([1.79, 0, 0, 0])})
     assert cleared == (False, 'd_a_hat', pytest.approx(1.79))
-    assert not chk.large and chk.update({'x': np.array([np.nan] * 4)}) is None
+    # a non-finite estimate (a diverged one) counts as infinitely large, whatever the order of
+    # the estimates, and keeps the WARN
+    nan = np.array([np.nan] * 4)
+    assert not chk.large and chk.update({'x': nan}) == (True, 'x', float('inf'))
+    assert chk.update({'x': nan, 'y': small}) is None and chk.large
+    for est in ({'a': nan, 'b': big}, {'b': big, 'a': nan}, {'a': nan, 'b': small}):
+        assert FaultEstimateCheck(2.0).update(est) == (True, 'a', float('inf')), est
     for bad in (0.0, -1.0, float('inf'), float('nan')):
         with pytest.raises(ValueError, match='fault_estimate_warn must be a finite number > 0'):
             FaultEstimateCheck(bad)

@@ -86,3 +86,16 @@ def test_the_suite_holds_the_domain_of_a_process_test(ros_env):
     other, said = _holder(dom, LOCK_DIR)
     other.communicate('')
     assert said == 'none', f'another process could take domain {dom} of the running test'
+
+
+def test_the_lock_folder_is_shared_and_an_unusable_one_is_one_clear_error(tmp_path):
+    shared = tmp_path / 'new' / 'leases'
+    with try_lease(3, shared) as lease:
+        assert lease.held
+    # every user leases there (mode 1777, as /tmp), whoever made it first
+    assert shared.stat().st_mode & 0o7777 == 0o1777
+    blocked = tmp_path / 'a_file'
+    blocked.write_text('not a folder\n')
+    with pytest.raises(RuntimeError, match=r'cannot lease ROS domain 3: .*a_file: the lock '
+                                           'folder of the domain leases'):
+        try_lease(3, blocked)

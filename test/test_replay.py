@@ -19,6 +19,7 @@ Round trip through the recorder, options seen by a live subscriber (selection, o
 scenario /clock, loop), and bad input files.
 """
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -256,7 +257,9 @@ def test_loop_until_interrupted(probe, ros_env, tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0 and 'Traceback' not in err, err
-    assert 'published' in out
+    # what it published before the signal, not 0 (the count survives the interruption)
+    m = re.search(r'published (\d+) messages on 1 topics', out)
+    assert m and int(m.group(1)) >= 12, out
     assert got[:12] == (payloads['/loop/js'] * 3)[:12]
 
 

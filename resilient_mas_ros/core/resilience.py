@@ -56,6 +56,10 @@ RETURNED = 'returned'
 #: plant [s] (a process it replaces, still running, must have been discovered: about 1-3 s on
 #: loopback; absence cannot be waited for as an event, so this is an observation window)
 TAKEOVER_WATCH_S = 3.0
+#: least silence [s] of the process a restarted follower replaces before it takes over: the
+#: neighbor liveness rule (``stale_after`` steps, 0.1 s at 100 Hz) alone would let a merely
+#: starved original (a scheduling gap of a loaded machine) be taken for gone
+TAKEOVER_QUIET_S = 1.0
 #: default ``fault_estimate_warn``: a fault estimate whose norm exceeds it is a WARN (units of
 #: the plant's state; see the README, "Liveness and status", for how it was chosen)
 FAULT_ESTIMATE_WARN = 3.0
@@ -270,7 +274,8 @@ def takeover_wait(now_ns: int, watching_since_ns: int, last_heard_ns: Optional[i
     nothing there itself) and takes over only when it has listened for ``watch_ns`` (discovery),
     has matched every other publisher of the topic that the graph shows (``others``, of which
     its listener matched ``matched``), and has heard none of them for more than ``quiet_ns``
-    (``stale_after`` steps: the liveness rule of a neighbor). A process killed with SIGKILL stays
+    (``stale_after`` steps, the liveness rule of a neighbor, but at least
+    :data:`TAKEOVER_QUIET_S`: a starved original is not gone). A process killed with SIGKILL stays
     in the graph for the DDS lease (about 20 s with Fast DDS's defaults), so a silent publisher
     in the graph does not block; a live, publishing one does.
 
@@ -281,11 +286,14 @@ def takeover_wait(now_ns: int, watching_since_ns: int, last_heard_ns: Optional[i
     watching_since_ns : int
         When it started listening.
     last_heard_ns : int or None
-        Stamp of the newest shared vector heard from another process (None: none).
+        When (the follower's clock) it last received a shared vector from another process
+        (None: never). A receipt time, not the sample's stamp: a starved original publishes
+        late steps with old stamps and is still running.
     others, matched : int
         Other publishers of the topic in the graph; those the listener matched.
     quiet_ns : int
-        Silence that makes the other process gone (> 0).
+        Silence that makes the other process gone (> 0; the caller applies the floor
+        :data:`TAKEOVER_QUIET_S`).
     watch_ns : int
         The observation window.
 
@@ -337,11 +345,17 @@ class FaultEstimateCheck:
         """
         Judge ``{label: estimate (n,)}``; return ``(large, label, norm)`` on a change, else None.
 
-        ``label`` and ``norm`` are those of the largest estimate.
+        ``label`` and ``norm`` are those of the largest estimate. A non-finite estimate (NaN,
+        inf) counts as infinitely large: it is the largest whatever the order, it warns, and
+        it never clears the WARN.
         """
         if not estimates:
             return None
-        top, label = max((float(np.linalg.norm(v)), lb) for lb, v in estimates.items())
+
+        def norm(v):
+            x = float(np.linalg.norm(v))
+            return x if np.isfinite(x) else float('inf')
+        top, label = max((norm(v), lb) for lb, v in estimates.items())
         if not self.large and top > self.threshold:
             self.large = True
             return True, label, top
@@ -353,5 +367,5 @@ class FaultEstimateCheck:
 
 __all__ = ['LivenessTracker', 'LivenessEvent', 'LeaderModel', 'advance_open_loop',
            'leader_state_at', 'takeover_wait', 'FaultEstimateCheck', 'STALE_AFTER_STEPS',
-           'STALE', 'RETURNED', 'TAKEOVER_WATCH_S', 'FAULT_ESTIMATE_WARN',
+           'STALE', 'RETURNED', 'TAKEOVER_WATCH_S', 'TAKEOVER_QUIET_S', 'FAULT_ESTIMATE_WARN',
            'FAULT_ESTIMATE_CLEAR']

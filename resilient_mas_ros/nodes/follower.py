@@ -352,6 +352,8 @@ class FollowerNode(Node):
     def on_start(self, d):
         if self.start_ns is not None:   # validated (start_subscription); the first one holds
             return
+        if self.done is not None:       # it failed (a takeover timed out, say) and lingers
+            return
         if self.mode == 'realtime' and self.plant_store.path is not None and \
                 self.resume_running_run(d):
             return
@@ -417,7 +419,7 @@ class FollowerNode(Node):
         if self.resume_timer is not None:
             self.destroy_timer(self.resume_timer)
             self.resume_timer = None
-        heard = self.takeover.last_heard_ns
+        heard = self.takeover.last_stamp_ns
         self.takeover.close()            # before this process publishes there itself
         k_saved, x, z = saved
         self.agent.plant.x = advance_open_loop(self.scenario.plant, self.step_ns * 1e-9,
@@ -461,6 +463,10 @@ class FollowerNode(Node):
                       f'{os.environ.get("ROS_DOMAIN_ID", "0")}? Stop it first')
 
     def _retry_start(self):
+        if self.done is not None:    # a failed follower lingers, and must not start any more
+            self.destroy_timer(self.resume_timer)
+            self.resume_timer = None
+            return
         if self.deferred_start is not None and self.start_ns is None:
             d, self.deferred_start = self.deferred_start, None
             self.on_start(d)

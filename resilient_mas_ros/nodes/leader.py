@@ -42,7 +42,7 @@ from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
-    load_run_scenario, lock_parameters, only_publisher_is, PEER_JUDGE_S, publishers_of, reject,
+    load_run_scenario, lock_parameters, PEER_JUDGE_S, publishers_of, reject,
     rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, watchdog_timer
 )
 from .. import start_barrier, topics
@@ -117,7 +117,8 @@ class LeaderNode(Node):
         self.diag, self.watch = channel_checks(self, ch['strict'])
         self.t_created = time.monotonic()
         self.protocol = None
-        self.resume_pending = {}   # follower -> (announcement of a running run, judge until)
+        # follower -> (announcement of a running run, judge until, its ready entry before)
+        self.resume_pending = {}
         self.waiting_clock = False
         self.waiting_barrier = False
         self.published_last = False
@@ -150,36 +151,50 @@ class LeaderNode(Node):
         if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
                 not isinstance(start, bool) and 0 < start <= self.get_clock().now().nanoseconds:
             topic = topics.follower_topic(i, topics.READY)
-            if only_publisher_is(self, topic, f'{topics.follower_ns(i)}/follower'):
-                self.resume(start, d)   # a run is going on (the follower itself says so)
+            own, pubs = f'{topics.follower_ns(i)}/follower', publishers_of(self, topic)
+            if pubs and set(pubs) == {own}:
+                # a run is going on (the follower itself says so; two processes of it are
+                # listed while a killed one's DDS lease runs)
+                self.resume(start, d)
                 return
-            if any('_UNKNOWN_' in n for n in publishers_of(self, topic)):
+            # never taken for a follower ready for a new run (a restarted leader once started
+            # one), and a stranger's must not undo what the follower itself announced before
+            held = self.resume_pending.pop(i, None)
+            prev = held[2] if held is not None else self.ready.pop(i, None)
+            if any('_UNKNOWN_' in n for n in pubs):
                 # the graph does not know the sender's name yet (it comes a moment after the
-                # data): judged again from check_timeouts, and meanwhile not taken for a
-                # follower ready for a new run (a restarted leader once started one)
-                self.ready.pop(i, None)
-                self.resume_pending[i] = (d, time.monotonic() + PEER_JUDGE_S)
+                # data): judged again from check_timeouts
+                self.resume_pending[i] = (d, time.monotonic() + PEER_JUDGE_S, prev)
                 return
+            self.reject_resume(i, prev, pubs)
+            return
         self.resume_pending.pop(i, None)
         self.ready[i] = d
         self.maybe_begin()
 
+    def reject_resume(self, i, prev, pubs):
+        """Reject follower ``i``'s running-run announcement from ``pubs``; restore ``prev``."""
+        if prev is not None:
+            self.ready[i] = prev
+        reject(self, f'ready announcement of follower {i}',
+               f'it announces a running run but comes from {pubs}, not from '
+               f'{topics.follower_ns(i)}/follower alone')
+        self.maybe_begin()
+
     def rejudge_resumes(self):
         """Judge again the running-run announcements whose sender was not known yet."""
-        for i, (d, deadline) in list(self.resume_pending.items()):
+        for i, (d, deadline, prev) in list(self.resume_pending.items()):
             if self.start_ns is not None:
                 self.resume_pending.clear()
                 return
             topic = topics.follower_topic(i, topics.READY)
-            if only_publisher_is(self, topic, f'{topics.follower_ns(i)}/follower'):
+            own, pubs = f'{topics.follower_ns(i)}/follower', publishers_of(self, topic)
+            if pubs and set(pubs) == {own}:
                 del self.resume_pending[i]
                 self.resume(d['start_ns'], d)
-            elif time.monotonic() > deadline or not any(
-                    '_UNKNOWN_' in n for n in publishers_of(self, topic)):
+            elif time.monotonic() > deadline or not any('_UNKNOWN_' in n for n in pubs):
                 del self.resume_pending[i]
-                reject(self, f'ready announcement of follower {i}',
-                       f'it announces a running run but comes from {publishers_of(self, topic)}, '
-                       f'not from {topics.follower_ns(i)}/follower alone')
+                self.reject_resume(i, prev, pubs)
 
     def resume(self, start_ns, d):
         """

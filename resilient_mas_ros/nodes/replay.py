@@ -80,6 +80,7 @@ class ReplayNode(Node):
     def __init__(self, summary, selected, args, warn):
         super().__init__('replay')
         self.pubs = {}
+        self.counts = Counter()   # messages published per topic (see play)
         for topic in selected:
             info = summary.topics[topic]
             try:
@@ -137,8 +138,13 @@ class ReplayNode(Node):
                 time.sleep(target - elapsed)
 
     def play(self, reader, timeline, loop):
-        """Publish the recording (again and again if ``loop``); returns counts per topic."""
-        counts = Counter()
+        """
+        Publish the recording (again and again if ``loop``); returns counts per topic.
+
+        The counts are also ``self.counts`` as they grow: a replay stopped by a signal says
+        what it published.
+        """
+        counts = self.counts
         topics = set(self.pubs)
         while True:
             w0 = time.monotonic()
@@ -228,6 +234,8 @@ def run(args, prog='replay', ros_args=None):
         status = error(exc)
     except KeyboardInterrupt:   # SIGINT/SIGTERM: the normal end of a --loop replay
         status, stopped = 0, True
+        if node is not None:
+            counts = node.counts
     finally:
         for sig in (signal.SIGINT, signal.SIGTERM):   # on the way out: nothing cuts it short
             signal.signal(sig, signal.SIG_IGN)
