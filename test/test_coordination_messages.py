@@ -72,6 +72,11 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     # one shared vector of another protocol on follower 1's topic (follower 2 reads it)
     _stranger(ros_env, '/follower_1/shared', 'shared', json.dumps(
         {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
+    # a leader state of the wrong size, and one that is not finite (read by the pinned follower
+    # 1, the monitor and the injector's clock)
+    for values in ([1.0, 2.0, 3.0], [0.0, float('nan'), 0.0, 0.0]):
+        _stranger(ros_env, '/leader/state', 'shared', json.dumps(
+            {'frame_id': '', 'values': values, 'stamp_ns': 1}), 'STATE_QOS', subscribers=3)
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
         assert procs.alive(n), f"{n} died of a stranger's message:\n{procs.log(n)[-2000:]}"
     wait_until(lambda: procs.log('follower_2').count('rejected start signal') >= 3, 90,
@@ -79,6 +84,9 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     log2 = procs.log('follower_2')
     assert 'no start_ns' in log2 and 'in the future' in log2 and 'not JSON' in log2, log2[-3000:]
     assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
+    wait_until(lambda: 'rejected leader state: 3 values (want 4 finite ones)'
+               in procs.log('follower_1'), 30,
+               'follower 1 (pinned) to reject the leader state of 3 values')
     # judged when the graph knows who published (up to PEER_JUDGE_S after receipt)
     wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
                'follower 2 to reject the shared vector of another protocol')

@@ -497,10 +497,7 @@ class FollowerNode(Node):
                                     f'{topics.follower_ns(j)}/follower', what, problem,
                                     self.fail)
                 return
-            if len(m.position) != self.scenario.plant.n or \
-                    not np.all(np.isfinite(m.position)):
-                reject(self, what, f'{len(m.position)} values (want {self.scenario.plant.n} '
-                       'finite ones)')
+            if self._bad_values(what, m):
                 return
             stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
@@ -513,16 +510,26 @@ class FollowerNode(Node):
             self.nbr_buf[j][(stamp - self.start_ns) // self.step_ns] = v
             self.try_advance()
 
+    def _bad_values(self, what, m):
+        """Reject (and return True) a decoded state that is not n finite values."""
+        n = self.scenario.plant.n
+        if len(m.position) == n and np.all(np.isfinite(m.position)):
+            return False
+        reject(self, what, f'{len(m.position)} values (want {n} finite ones)')
+        return True
+
     def on_leader(self, data):
         """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
         fast = self.leader_layout.read(data)
-        if fast is not None:
+        if fast is not None and all(map(math.isfinite, fast[1])):
             stamp, v = fast[0], np.array(fast[1])
         else:
             try:
                 m = cdr_joint_state(data)
             except ValueError as exc:
                 reject(self, 'leader state', f'not a JointState: {exc}')
+                return
+            if self._bad_values('leader state', m):
                 return
             stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
