@@ -134,8 +134,8 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     assert np.array_equal(f['x'], ref.x[1]), 'the stranger changed the run'
 
 
-def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(ros_env,
-                                                                                  monkeypatch):
+def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(
+        ros_env, monkeypatch):
     """
     The leader's verdict on a "the run is going on" announcement, by who the graph says sent it.
 

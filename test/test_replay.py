@@ -18,6 +18,7 @@ Replay as a real process.
 Round trip through the recorder, options seen by a live subscriber (selection, offset, prefix,
 scenario /clock, loop), and bad input files.
 """
+from collections import Counter
 import json
 import re
 import signal
@@ -169,7 +170,7 @@ def test_play_paces_messages_by_the_timeline():
 
     fake = SimpleNamespace(pubs={'/a': Pub('/a'), '/b': Pub('/b')},
                            clock_pub=SimpleNamespace(publish=lambda m: None),
-                           clock_period=0.05)
+                           clock_period=0.05, counts=Counter())
     fake._publish_clock = lambda ns: ticks.append((now[0], ns))
     fake._wait_until = lambda *a: rp.ReplayNode._wait_until(fake, *a)
     reader = SimpleNamespace(messages=lambda topics: iter(msgs))
