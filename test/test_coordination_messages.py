@@ -72,11 +72,6 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     # one shared vector of another protocol on follower 1's topic (follower 2 reads it)
     _stranger(ros_env, '/follower_1/shared', 'shared', json.dumps(
         {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
-    # a leader state of the wrong size, and one that is not finite (read by the pinned follower
-    # 1, the monitor and the injector's clock)
-    for values in ([1.0, 2.0, 3.0], [0.0, float('nan'), 0.0, 0.0]):
-        _stranger(ros_env, '/leader/state', 'shared', json.dumps(
-            {'frame_id': '', 'values': values, 'stamp_ns': 1}), 'STATE_QOS', subscribers=3)
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
         assert procs.alive(n), f"{n} died of a stranger's message:\n{procs.log(n)[-2000:]}"
     wait_until(lambda: procs.log('follower_2').count('rejected start signal') >= 3, 90,
@@ -84,9 +79,6 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     log2 = procs.log('follower_2')
     assert 'no start_ns' in log2 and 'in the future' in log2 and 'not JSON' in log2, log2[-3000:]
     assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
-    wait_until(lambda: 'rejected leader state: 3 values (want 4 finite ones)'
-               in procs.log('follower_1'), 30,
-               'follower 1 (pinned) to reject the leader state of 3 values')
     # judged when the graph knows who published (up to PEER_JUDGE_S after receipt)
     wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
                'follower 2 to reject the shared vector of another protocol')
@@ -178,6 +170,43 @@ def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready
         graph['pubs'] = ['/follower_3/follower', '/follower_3/follower']
         say(running)
         assert node.start_ns == running['start_ns'] and node.k > 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
+    """
+    A pinned follower takes a /leader/state sample only if it is n finite values.
+
+    In-process (the follower node, its leader callback called with the serialized sample):
+    what it does with the bytes, before and after the start, is the point here.
+    """
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from resilient_mas_ros.nodes import follower as follower_mod
+    from resilient_mas_ros.nodes import node_support
+
+    rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_1', '-p', f'scenario:={ROOT / SCEN}',
+                     '-p', 'mode:=lockstep', '-p', 'agent_id:=1', '-p', 'use_injector:=false'])
+    node = None
+    try:
+        node = follower_mod.FollowerNode()
+        assert node.pinned
+
+        def sample(values, stamp_ns):
+            return serialize_message(node_support.joint_state(
+                [f'c{i}' for i in range(len(values))], values, stamp_ns))
+        for values in ([1.0, 2.0, 3.0], [0.0, float('nan'), 0.0, 0.0]):
+            before = node.__dict__.get('_rejected_total', 0)
+            node.on_leader(sample(values, 1))
+            # rejected at once (not kept for the start), and counted on /diagnostics
+            assert node.__dict__.get('_rejected_total', 0) == before + 1, values
+            assert not node.pending
+        node.on_leader(sample([0.0, 0.0, 0.0, 0.0], 1))
+        assert len(node.pending) == 1          # a well-formed one waits for the start
     finally:
         if node is not None:
             node.destroy_node()

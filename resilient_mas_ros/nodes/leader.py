@@ -248,9 +248,26 @@ class LeaderNode(Node):
                                'reads': {s.topic_name: s.get_publisher_count()
                                          for s in self.progress_subs}}
         t = self.pub_state.topic_name
-        return start_barrier.missing(
+        why = start_barrier.missing(
             parts, {t: [self.pub_state.get_subscription_count(),
                         compatible_readers(self, self.pub_state)]})
+        # the readers of x_0 by name as well: counts alone can be made up by a reader that
+        # announces nothing (the injector's clock) while a pinned follower's reader, which
+        # already matched this writer from its side, is not discovered here yet -- the run then
+        # started without it, and a volatile reader matched later never gets x_0[0]
+        listed = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                  for i in self.get_subscriptions_info_by_topic(t)}
+        for name, d in sorted(parts.items()):
+            needs = d.get('needs') if isinstance(d, dict) else None
+            if not isinstance(needs, list) or t not in needs:
+                continue
+            if name.startswith('follower '):
+                node = f'{topics.follower_ns(int(name.split()[1]))}/follower'
+            else:
+                node = f'/{d.get("client")}'
+            if node not in listed:
+                why.append(f'{t} has not discovered the reader of {name} ({node}) yet')
+        return why
 
     def maybe_begin(self):
         """

@@ -282,8 +282,13 @@ class MonitorNode(Node):
             self.announce()
         if self.done is None and self.start_ns is not None and \
                 time.monotonic() - self.last_data > self.p['step_timeout']:
+            have = self.buf.get(self.k, {})
+            missing = ['leader' if w == 0 else f'follower {w}' for w in range(self.N + 1)
+                       if w not in have]
+            later = sorted(k for k in self.buf if k > self.k)
             msg = (f'monitor: no state data for {self.p["step_timeout"]:g} s at step {self.k} of '
-                   f'{self.steps}; writing a partial summary')
+                   f'{self.steps} (missing: {", ".join(missing) or "nothing"}; later steps held: '
+                   f'{later[:5]}{" ..." if len(later) > 5 else ""}); writing a partial summary')
             self.get_logger().error(msg)
             print(f'[monitor] error: {msg}', file=sys.stderr, flush=True)
             self.report()

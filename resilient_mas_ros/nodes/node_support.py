@@ -564,7 +564,24 @@ def exit_guard(status, name, limit=CLEANUP_LIMIT):
     t = threading.Timer(limit, force)
     t.daemon = True
     t.start()
-    return t
+    # and a watchdog that needs no interpreter lock: a teardown call that holds it (seen once:
+    # a leader hung for minutes, its timer above never ran) ends with the stacks of every
+    # thread and status 1 instead of hanging
+    import faulthandler
+    faulthandler.dump_traceback_later(limit + 5.0, exit=True)
+    return _Guard(t)
+
+
+class _Guard:
+    """The two watchdogs of :func:`exit_guard`; ``cancel()`` stops both."""
+
+    def __init__(self, timer):
+        self.timer = timer
+
+    def cancel(self):
+        import faulthandler
+        self.timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
 
 
 _STOP = {'requested': False}
