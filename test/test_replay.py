@@ -258,9 +258,10 @@ def test_loop_until_interrupted(probe, ros_env, tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0 and 'Traceback' not in err, err
-    # what it published before the signal, not 0 (the count survives the interruption)
+    # what it published before the signal, not 0 (the count survives the interruption; the
+    # signal can land between the 12th publish and its count: at least 11)
     m = re.search(r'published (\d+) messages on 1 topics', out)
-    assert m and int(m.group(1)) >= 12, out
+    assert m and int(m.group(1)) >= 11, out
     assert got[:12] == (payloads['/loop/js'] * 3)[:12]
 
 
