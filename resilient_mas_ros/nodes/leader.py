@@ -43,7 +43,8 @@ from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
     load_run_scenario, lock_parameters, PEER_JUDGE_S, publishers_of, reject,
-    rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, watchdog_timer
+    rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, subscribers_of,
+    watchdog_timer
 )
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
@@ -150,11 +151,9 @@ class LeaderNode(Node):
         start = d.get('start_ns')
         if self.mode == 'realtime' and self.start_ns is None and isinstance(start, int) and \
                 not isinstance(start, bool) and 0 < start <= self.get_clock().now().nanoseconds:
-            topic = topics.follower_topic(i, topics.READY)
-            own, pubs = f'{topics.follower_ns(i)}/follower', publishers_of(self, topic)
-            if pubs and set(pubs) == {own}:
-                # a run is going on (the follower itself says so; two processes of it are
-                # listed while a killed one's DDS lease runs)
+            own, pubs = self.ready_senders(i)
+            if own:
+                # a run is going on (the follower itself says so)
                 self.resume(start, d)
                 return
             # never taken for a follower ready for a new run (a restarted leader once started
@@ -172,6 +171,16 @@ class LeaderNode(Node):
         self.ready[i] = d
         self.maybe_begin()
 
+    def ready_senders(self, i):
+        """
+        Return (only follower ``i`` itself, the publishers) of its ready topic, from the graph.
+
+        Only follower ``i`` itself: every publisher is its node (two processes of it are listed
+        while a killed one's DDS lease runs).
+        """
+        pubs = publishers_of(self, topics.follower_topic(i, topics.READY))
+        return bool(pubs) and set(pubs) == {f'{topics.follower_ns(i)}/follower'}, pubs
+
     def reject_resume(self, i, prev, pubs):
         """Reject follower ``i``'s running-run announcement from ``pubs``; restore ``prev``."""
         if prev is not None:
@@ -187,9 +196,8 @@ class LeaderNode(Node):
             if self.start_ns is not None:
                 self.resume_pending.clear()
                 return
-            topic = topics.follower_topic(i, topics.READY)
-            own, pubs = f'{topics.follower_ns(i)}/follower', publishers_of(self, topic)
-            if pubs and set(pubs) == {own}:
+            own, pubs = self.ready_senders(i)
+            if own:
                 del self.resume_pending[i]
                 self.resume(d['start_ns'], d)
             elif time.monotonic() > deadline or not any('_UNKNOWN_' in n for n in pubs):
@@ -255,8 +263,7 @@ class LeaderNode(Node):
         # announces nothing (the injector's clock) while a pinned follower's reader, which
         # already matched this writer from its side, is not discovered here yet -- the run then
         # started without it, and a volatile reader matched later never gets x_0[0]
-        listed = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                  for i in self.get_subscriptions_info_by_topic(t)}
+        listed = set(subscribers_of(self, t))
         for name, d in sorted(parts.items()):
             needs = d.get('needs') if isinstance(d, dict) else None
             if not isinstance(needs, list) or t not in needs:

@@ -258,10 +258,19 @@ def load_run_scenario(p):
                              realtime_rate=p['realtime_rate'] if p['realtime_rate'] > 0 else None)
 
 
+def _node_name(info):
+    """``'/ns/name'`` of the node of an endpoint (``TopicEndpointInfo``)."""
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+
+
 def publishers_of(node, topic):
     """``['/ns/name', ...]`` of the nodes publishing ``topic`` now (from the ROS graph)."""
-    return sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                  for i in node.get_publishers_info_by_topic(topic))
+    return sorted(_node_name(i) for i in node.get_publishers_info_by_topic(topic))
+
+
+def subscribers_of(node, topic):
+    """``['/ns/name', ...]`` of the nodes subscribed to ``topic`` now (from the ROS graph)."""
+    return sorted(_node_name(i) for i in node.get_subscriptions_info_by_topic(topic))
 
 
 def only_publisher_is(node, topic, expected):
@@ -291,8 +300,7 @@ def _endpoints(node, topic):
     {endpoint gid: '/ns/name'} of the publishers of ``topic`` now (names may still be unknown: they
     contain ``_UNKNOWN_``).
     """
-    return {bytes(i.endpoint_gid): f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-            for i in node.get_publishers_info_by_topic(topic)}
+    return {bytes(i.endpoint_gid): _node_name(i) for i in node.get_publishers_info_by_topic(topic)}
 
 
 def _verdict(node, topic, expected, at_receipt):
