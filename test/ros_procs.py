@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Start real node processes for integration tests, and wait on real events with timeouts."""
+import ctypes
 import os
 from pathlib import Path
 import signal
@@ -22,6 +23,18 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
+_LIBC = ctypes.CDLL(None, use_errno=True)   # loaded here: a forked child must not import
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent():
+    """
+    In the child, before it runs: SIGTERM it when the process that started it dies.
+
+    A test (or benchmark) process that is killed then leaves no node running on its domain,
+    where it would meet the next run that leases the domain. (Linux; elsewhere nothing.)
+    """
+    _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def node_cmd(module, params, ns=None):
@@ -51,7 +64,8 @@ class Procs:
     def start(self, name, argv):
         log = open(self.logdir / f'{name}.log', 'w')
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                cwd=self.cwd, start_new_session=True)
+                                cwd=self.cwd, start_new_session=True,
+                                preexec_fn=_die_with_parent if sys.platform == 'linux' else None)
         self.p[name] = (proc, log)
         return proc
 
