@@ -207,7 +207,7 @@ class FollowerNode(Node):
         self.deferred_start = None   # a running run joined before the fault set arrived
         self.k_first = 0             # first step of this process (> 0 after a restart)
         self.nbr_ready = {}
-        self.pending = []        # state messages that arrived before the start signal
+        self.pending = []        # (sender, callback, message) that came before the start
         self.announced_ready = None   # what the last announcement said
         self.waiting_since = None
         self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a',
@@ -360,9 +360,7 @@ class FollowerNode(Node):
         self.start_ns = int(d['start_ns'])
         if self.live is not None:
             self.live.start(self.start_ns)
-        pending, self.pending = self.pending, []
-        for cb, msg in pending:
-            cb(msg)
+        self._replay_pending()
         self.measure_and_share()
         self.maybe_ready()
         if self.mode == 'realtime':
@@ -437,9 +435,7 @@ class FollowerNode(Node):
             f'(last shared vector heard from the process it replaces: {last})')
         if self.live is not None:
             self.live.start(start)
-        pending, self.pending = self.pending, []
-        for cb, msg in pending:
-            cb(msg)
+        self._replay_pending()
         self.measure_and_share()
         self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
         self.maybe_ready()
@@ -501,7 +497,7 @@ class FollowerNode(Node):
                 return
             stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
-            self.pending.append((lambda m, j=j: self.on_shared(j, m), data))
+            self._defer(j, lambda m, j=j: self.on_shared(j, m), data)
             return
         self.latest_nbr[j] = v
         if self.live is not None:
@@ -509,6 +505,24 @@ class FollowerNode(Node):
         if self.mode == 'lockstep':
             self.nbr_buf[j][(stamp - self.start_ns) // self.step_ns] = v
             self.try_advance()
+
+    def _defer(self, sender, callback, data):
+        """
+        Keep a state message that came before this follower's start, for ``_replay_pending``.
+
+        Lockstep keeps every one (each is a step's data). Realtime uses only a sender's newest
+        sample, so it keeps only that: a restarted follower waiting to take over its plant
+        (up to ``takeover_timeout``) holds one message per sender, not every one of the wait.
+        """
+        if self.mode == 'realtime':
+            self.pending = [p for p in self.pending if p[0] != sender]
+        self.pending.append((sender, callback, data))
+
+    def _replay_pending(self):
+        """Hand the messages kept before the start to their callbacks, in arrival order."""
+        pending, self.pending = self.pending, []
+        for _, callback, data in pending:
+            callback(data)
 
     def _bad_values(self, what, m):
         """Reject (and return True) a decoded state that is not n finite values."""
@@ -533,7 +547,7 @@ class FollowerNode(Node):
                 return
             stamp, v = m.stamp_ns, m.position
         if self.start_ns is None:
-            self.pending.append((self.on_leader, data))
+            self._defer('leader', self.on_leader, data)
             return
         self.latest_leader = v
         if self.live is not None:
