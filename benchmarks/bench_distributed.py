@@ -31,8 +31,11 @@ Starts leader + followers + fault injector as real processes (private ROS domain
 
 ``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
-figures (``cases`` holds every case). Usage: python benchmarks/bench_distributed.py
-[--lockstep-duration 5] [--realtime-duration 10] [--scale] [--json]
+figures (``cases`` holds every case). ``--cases`` picks cases by name; ``--rt-priority N``
+runs the team under the real-time scheduler (SCHED_FIFO, as ``chrt -f N`` would);
+``--group-by-graph`` puts K followers per process in depth-first graph order. Usage:
+python benchmarks/bench_distributed.py [--lockstep-duration 5] [--realtime-duration 10]
+[--scale] [--cases NAMES] [--rt-priority N] [--group-by-graph] [--json]
 """
 import argparse
 import json
@@ -96,6 +99,7 @@ def scenario_at(tmp, scenario, rate):
 
 def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry_rate=None):
     """One run; returns (trajectories by follower id, leader log, RSS samples, run dir)."""
+    graph_order = getattr(run, 'graph_order', False)
     rdir = Path(tmp) / name
     rdir.mkdir()
     procs = Procs(env_for_run(), rdir / 'logs')
@@ -110,9 +114,11 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
         start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
         fprocs = [f'follower_{i}' for i in range(1, N + 1)]
     else:
+        order = graph_ordered(load_scenario(sc_path).graph) if graph_order else \
+            list(range(1, N + 1))
         start_team(procs, sc_path, mode, duration, extra=extra, per_process=per_process,
-                   trajectory_dir=rdir)
-        fprocs = [f'followers_{a}' for a in range(1, N + 1, per_process)]
+                   trajectory_dir=rdir, followers=order)
+        fprocs = [f'followers_{order[s]}' for s in range(0, N, per_process)]
     rss, cpu = [], []
     started = None   # when the leader said start; realtime steps begin start_delay (1 s) later
     try:
@@ -152,6 +158,26 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
     traj = {i: np.load(rdir / f'follower_{i}.npz') for i in range(1, N + 1)}
     run.cpu = cpu
     return traj, log, np.array(rss), N
+
+
+def graph_ordered(graph):
+    """
+    Follower ids in depth-first order from the pinned followers along the out-edges.
+
+    K consecutive ids of it are mostly a subtree: more of the graph's edges join two nodes
+    of one process (``--group-by-graph``) than with K consecutive ids.
+    """
+    seen, order = set(), []
+    stack = [i for i in reversed(graph.agent_ids) if graph.pin(i) <= 0] + \
+        [i for i in reversed(graph.agent_ids) if graph.pin(i) > 0]   # pinned ones first
+    while stack:
+        i = stack.pop()
+        if i in seen:
+            continue
+        seen.add(i)
+        order.append(i)
+        stack.extend(sorted(graph.out_neighbors(i), reverse=True))
+    return order
 
 
 def cpu_per_step(elapsed, steps):
@@ -219,72 +245,109 @@ def index_check(traj, scenario, rate):
             'relative_difference': round(abs(got - want) / want, 4)}
 
 
+CASES_4 = ('lockstep4', 'realtime4_100', 'realtime4_1000')
+CASES_SCALE = ('realtime16', 'lockstep64', 'realtime100')
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.strip(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--lockstep-duration', type=float, default=5.0)
     ap.add_argument('--realtime-duration', type=float, default=10.0)
     ap.add_argument('--scale', action='store_true', help='add the 16/64/100-follower cases')
+    ap.add_argument('--cases', default='',
+                    help='run only these cases (comma-separated, of '
+                         f'{", ".join(CASES_4 + CASES_SCALE)})')
     ap.add_argument('--scale-telemetry-rate', type=float, default=10.0,
                     help='telemetry rate [Hz] of the 100-follower realtime case (default 10)')
+    ap.add_argument('--telemetry-rate-16', type=float, default=None,
+                    help='telemetry rate [Hz] of the 16-follower realtime case (default: '
+                         'every step)')
+    ap.add_argument('--group-by-graph', action='store_true',
+                    help='K followers per process in depth-first graph order (default: id '
+                         'order)')
+    ap.add_argument('--rt-priority', type=int, default=0,
+                    help='run the team under the real-time scheduler (SCHED_FIFO) at this '
+                         'priority, 1-99 (the processes inherit it; needs root or '
+                         'CAP_SYS_NICE); 0: the normal scheduler (default)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
-    out = {'load_average_start': [round(x, 2) for x in os.getloadavg()], 'cases': []}
-    with tempfile.TemporaryDirectory() as tmp:
-        traj, log, rss, N = run(tmp, 'lockstep4', 'config/paper_theorem4.yaml', 'lockstep',
-                                args.lockstep_duration)
+    cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
+        list(CASES_4 + (CASES_SCALE if args.scale else ()))
+    unknown = [c for c in cases if c not in CASES_4 + CASES_SCALE]
+    if unknown:
+        ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
+    if not 0 <= args.rt_priority <= 99:
+        ap.error('--rt-priority must be 0 (off) or 1-99')
+    if args.rt_priority:
+        try:   # before any process starts: each inherits the policy, with its DDS threads
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
+        except PermissionError:
+            ap.error('--rt-priority needs root or CAP_SYS_NICE')
+    run.graph_order = args.group_by_graph
+    out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
+           'scheduler': f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'SCHED_OTHER',
+           'grouping': 'graph order' if args.group_by_graph else 'id order', 'cases': []}
+
+    def report(case, **figures):
+        out['cases'].append(case)
+        for key, field in figures.items():
+            out[key] = case[field]
+        print(json.dumps(case), flush=True)
+
+    def lockstep(tmp, name, scenario, label, per_process):
+        traj, log, rss, _ = run(tmp, name, scenario, 'lockstep', args.lockstep_duration,
+                                per_process=per_process)
         steps = len(traj[1]['x']) - 1
         el = leader_elapsed(log)
-        case = {'case': 'lockstep, 4 followers, 1 per process, 1 ms', 'steps': steps,
-                'elapsed_s': round(el, 3), 'steps_per_s': round(steps / el, 1),
-                **cpu_per_step(el, steps), **memory(rss, 1)}
-        out['cases'].append(case)
-        out['lockstep_steps_per_s'] = case['steps_per_s']
-        out['rss_mb_per_follower_node_1_per_process'] = case['rss_mb_per_follower_node']
-        print(json.dumps(case), flush=True)
+        return {'case': label, 'steps': steps, 'elapsed_s': round(el, 3),
+                'steps_per_s': round(steps / el, 1), **cpu_per_step(el, steps),
+                **memory(rss, per_process)}
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if 'lockstep4' in cases:
+            report(lockstep(tmp, 'lockstep4', 'config/paper_theorem4.yaml',
+                            'lockstep, 4 followers, 1 per process, 1 ms', 1),
+                   lockstep_steps_per_s='steps_per_s',
+                   rss_mb_per_follower_node_1_per_process='rss_mb_per_follower_node')
         for rate in (100, 1000):
+            if f'realtime4_{rate}' not in cases:
+                continue
             traj, _, rss, _ = run(tmp, f'realtime4_{rate}', 'config/paper_theorem4.yaml',
                                   'realtime', args.realtime_duration, rate=rate)
-            case = {'case': f'realtime {rate} Hz, 4 followers, 1 per process',
-                    **periods(traj, rate), **memory(rss, 1),
-                    **cpu_per_step(args.realtime_duration, rate * args.realtime_duration)}
-            out['cases'].append(case)
             tag = '1khz' if rate == 1000 else '100hz'
-            out[f'realtime_{tag}_missed_fraction'] = case['missed_fraction']
-            out[f'realtime_{tag}_p99_period_error_ms'] = case['p99_period_error_ms']
-            print(json.dumps(case), flush=True)
-        if args.scale:
+            report({'case': f'realtime {rate} Hz, 4 followers, 1 per process',
+                    **periods(traj, rate), **memory(rss, 1),
+                    **cpu_per_step(args.realtime_duration, rate * args.realtime_duration)},
+                   **{f'realtime_{tag}_missed_fraction': 'missed_fraction',
+                      f'realtime_{tag}_p99_period_error_ms': 'p99_period_error_ms'})
+        if 'realtime16' in cases:
             traj, _, rss, _ = run(tmp, 'realtime16', 'config/scale_16.yaml', 'realtime',
-                                  args.realtime_duration, rate=100)
-            case = {'case': 'realtime 100 Hz, 16 followers, 1 per process',
-                    **periods(traj, 100), **memory(rss, 1)}
-            out['cases'].append(case)
-            out['realtime_16_missed_fraction'] = case['missed_fraction']
-            print(json.dumps(case), flush=True)
-            traj, log, rss, _ = run(tmp, 'lockstep64', 'config/scale_64.yaml', 'lockstep',
-                                    args.lockstep_duration, per_process=16)
-            steps = len(traj[1]['x']) - 1
-            el = leader_elapsed(log)
-            case = {'case': 'lockstep, 64 followers, 16 per process (4 processes), 1 ms',
-                    'steps': steps, 'elapsed_s': round(el, 3),
-                    'steps_per_s': round(steps / el, 1), **cpu_per_step(el, steps),
-                    **memory(rss, 16)}
-            out['cases'].append(case)
-            out['lockstep_64_steps_per_s'] = case['steps_per_s']
-            out['rss_mb_per_follower_node_16_per_process'] = case['rss_mb_per_follower_node']
-            print(json.dumps(case), flush=True)
+                                  args.realtime_duration, rate=100,
+                                  telemetry_rate=args.telemetry_rate_16)
+            tel = 'every step' if args.telemetry_rate_16 is None else \
+                f'{args.telemetry_rate_16:g} Hz'
+            report({'case': f'realtime 100 Hz, 16 followers, 1 per process, telemetry {tel}',
+                    **periods(traj, 100), **memory(rss, 1),
+                    **cpu_per_step(args.realtime_duration, 100 * args.realtime_duration)},
+                   realtime_16_missed_fraction='missed_fraction')
+        if 'lockstep64' in cases:
+            report(lockstep(tmp, 'lockstep64', 'config/scale_64.yaml',
+                            'lockstep, 64 followers, 16 per process (4 processes), 1 ms', 16),
+                   lockstep_64_steps_per_s='steps_per_s',
+                   rss_mb_per_follower_node_16_per_process='rss_mb_per_follower_node')
+        if 'realtime100' in cases:
             traj, _, rss, _ = run(tmp, 'realtime100', 'config/scale_100.yaml', 'realtime',
                                   args.realtime_duration, per_process=10, rate=100,
                                   telemetry_rate=args.scale_telemetry_rate)
-            case = {'case': f'realtime 100 Hz, 100 followers, 10 per process (10 processes), '
+            report({'case': f'realtime 100 Hz, 100 followers, 10 per process (10 processes), '
                             f'telemetry {args.scale_telemetry_rate:g} Hz',
                     **periods(traj, 100), **memory(rss, 10),
-                    **index_check(traj, 'config/scale_100.yaml', 100)}
-            out['cases'].append(case)
-            out['realtime_100_missed_fraction'] = case['missed_fraction']
-            out['realtime_100_index_relative_difference'] = case['relative_difference']
-            out['rss_mb_per_follower_node_10_per_process'] = case['rss_mb_per_follower_node']
-            print(json.dumps(case), flush=True)
+                    **cpu_per_step(args.realtime_duration, 100 * args.realtime_duration),
+                    **index_check(traj, 'config/scale_100.yaml', 100)},
+                   realtime_100_missed_fraction='missed_fraction',
+                   realtime_100_index_relative_difference='relative_difference',
+                   rss_mb_per_follower_node_10_per_process='rss_mb_per_follower_node')
     out['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
     out['stuck_on_exit'] = getattr(run, 'stuck', [])
     if args.json:

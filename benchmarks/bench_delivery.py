@@ -1,0 +1,213 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Benchmark: the CPU that one delivered state message costs, all threads of all processes.
+
+The floor under every distributed figure: a follower step is one timer tick, one publish of
+its shared vector and one delivery per in-neighbor. Each case runs a publisher node whose
+step timer (``node_support.step_timer``, an EventsExecutor as in the nodes) publishes the
+nodes' 4-value JointState (reused message, state QoS) ``--rate`` times per second for
+``--duration`` s, and counts the CPU time (user + system, every thread, ``/proc/PID/stat``)
+of every process of the case over that window:
+
+* ``timer_only``: the tick alone (no publish);
+* ``unmatched``: tick + publish, nobody subscribed;
+* ``other_process``: tick + publish + delivery to a raw subscription (as the followers read)
+  in a second process;
+* ``same_process``: the subscribing node in the publisher's process and executor (what K
+  followers per process give for an edge between two of them).
+
+Per case: CPU per tick [us] and the messages received (none may be lost). The difference of
+two cases is the cost of what one adds (a delivery: ``other_process - unmatched``).
+``--json`` prints one object as the last line.
+
+Usage: python benchmarks/bench_delivery.py [--rate 1000] [--duration 5] [--json]
+"""
+import argparse
+import json
+import os
+from pathlib import Path
+import queue
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import sys, time
+import rclpy
+from sensor_msgs.msg import JointState
+from resilient_mas_ros.nodes import node_support as ns, qos
+role, rate, count = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+rclpy.init()
+ex = ns.make_executor()
+got = [0]
+def on_msg(data):
+    got[0] += 1
+if role in ('sub', 'pub_and_sub'):
+    s = rclpy.create_node('bench_delivery_sub')
+    s.create_subscription(JointState, '/bench/delivery', on_msg, qos.STATE_QOS, raw=True)
+    ex.add_node(s)
+if role == 'sub':
+    print('ready', flush=True)
+    try:   # until every message came, or SIGTERM (rclpy then shuts the context down)
+        while rclpy.ok() and got[0] < count:
+            ex.spin_once(timeout_sec=0.1)
+    except Exception:   # noqa: BLE001 - the shutdown by the signal
+        pass
+    print(f'got {got[0]}', flush=True)
+    sys.exit(0)
+p = rclpy.create_node('bench_delivery_pub')
+pub = p.create_publisher(JointState, '/bench/delivery', qos.STATE_QOS)
+ex.add_node(p)
+want = 0 if role in ('timer_only', 'unmatched') else 1
+deadline = time.monotonic() + 30
+while pub.get_subscription_count() < want:
+    ex.spin_once(timeout_sec=0.05)
+    if time.monotonic() > deadline:
+        print('error: the subscriber was not matched within 30 s', flush=True)
+        sys.exit(1)
+buf = ns.JointStateBuffer(['y1', 'y1_dot', 'y2', 'y2_dot'])
+x = [0.1, 0.2, 0.3, 0.4]
+sent = [0]
+publish = role != 'timer_only'
+def tick():
+    if sent[0] >= count:
+        return
+    sent[0] += 1
+    if publish:
+        pub.publish(buf.fill(x, sent[0]))
+print('start', flush=True)
+t0 = time.monotonic()
+timer = ns.step_timer(p, 1.0 / rate, tick)
+while sent[0] < count or (role == 'pub_and_sub' and got[0] < count):
+    ex.spin_once(timeout_sec=0.1)
+    if time.monotonic() - t0 > 10 + 3 * count / rate:
+        break
+print(f'end {sent[0]} {time.monotonic() - t0:.3f} {got[0]}', flush=True)
+ns.linger(p)
+"""
+
+
+def cpu_s(pid):
+    """User + system CPU seconds of every thread of ``pid`` so far."""
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def child(role, rate, count, env):
+    proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count)],
+                            stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT,
+                            start_new_session=True)
+    proc.lines = queue.Queue()
+
+    def pump():
+        for line in proc.stdout:
+            proc.lines.put(line)
+        proc.lines.put('')
+    threading.Thread(target=pump, daemon=True).start()
+    return proc
+
+
+def expect(proc, word, what, timeout=60):
+    """Return the first stdout line of ``proc`` that starts with ``word`` (bounded wait)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            line = proc.lines.get(timeout=max(deadline - time.monotonic(), 0.001))
+        except queue.Empty:
+            break
+        if not line:
+            raise SystemExit(f'bench_delivery: {what} ended before saying {word!r}')
+        if line.startswith('error'):
+            raise SystemExit(f'bench_delivery: {what}: {line.strip()}')
+        if line.startswith(word):
+            return line.split()
+    raise SystemExit(f'bench_delivery: {what} did not say {word!r} within {timeout} s')
+
+
+def run_case(role, rate, count, env):
+    procs = []
+    try:
+        if role == 'other_process':
+            sub = child('sub', rate, count, env)
+            procs.append(sub)
+            expect(sub, 'ready', 'the subscriber process')
+        pub = child({'other_process': 'pub', 'same_process': 'pub_and_sub'}.get(role, role),
+                    rate, count, env)
+        procs.insert(0, pub)
+        expect(pub, 'start', 'the publisher process')
+        c0 = [cpu_s(p.pid) for p in procs]
+        t0 = time.monotonic()
+        end = expect(pub, 'end', 'the publisher process', timeout=30 + 3 * count / rate)
+        c1 = [cpu_s(p.pid) for p in procs]
+        wall = time.monotonic() - t0
+        sent, received = int(end[1]), int(end[3])
+        if role == 'other_process':
+            try:   # it ends by itself once every message came; else it is asked to
+                procs[1].wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                procs[1].terminate()
+            received = int(expect(procs[1], 'got', 'the subscriber process')[1])
+        cpu = sum(b - a for a, b in zip(c0, c1))
+        return {'case': role, 'ticks': sent, 'received': received, 'wall_s': round(wall, 2),
+                'cpu_s': round(cpu, 3), 'cpu_per_tick_us': round(1e6 * cpu / max(sent, 1), 1),
+                'processes': len(procs)}
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.strip(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--rate', type=float, default=1000.0, help='ticks per second (default 1000)')
+    ap.add_argument('--duration', type=float, default=5.0, help='seconds per case (default 5)')
+    ap.add_argument('--json', action='store_true')
+    args = ap.parse_args()
+    if args.rate <= 0 or args.duration <= 0:
+        ap.error('--rate and --duration must be positive')
+    from resilient_mas_ros.domain_lease import lease_random_domain
+    lease = lease_random_domain()   # held until the benchmark exits: no other run there
+    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    count = int(args.rate * args.duration)
+    out = {'rate_hz': args.rate, 'duration_s': args.duration,
+           'load_average_start': [round(x, 2) for x in os.getloadavg()], 'cases': []}
+    for role in ('timer_only', 'unmatched', 'other_process', 'same_process'):
+        case = run_case(role, args.rate, count, env)
+        out['cases'].append(case)
+        print(json.dumps(case), flush=True)
+    by = {c['case']: c['cpu_per_tick_us'] for c in out['cases']}
+    out['delivery_other_process_us'] = round(by['other_process'] - by['unmatched'], 1)
+    out['delivery_same_process_us'] = round(by['same_process'] - by['unmatched'], 1)
+    out['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
+    print(f"one delivery costs {out['delivery_other_process_us']} us of CPU to another process, "
+          f"{out['delivery_same_process_us']} us within one (tick + publish: "
+          f"{by['unmatched']} us)", flush=True)
+    if args.json:
+        print(json.dumps(out))
+
+
+if __name__ == '__main__':
+    main()
