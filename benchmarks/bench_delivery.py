@@ -29,13 +29,16 @@ of every process of the case over that window:
 * ``same_process``: the subscribing node in the publisher's process and executor (what K
   followers per process give for an edge between two of them).
 
-Per case: CPU per tick [us] and the messages received (none may be lost). The difference of
-two cases is the cost of what one adds (a delivery: ``other_process - unmatched``).
-``--json`` prints one object as the last line.
+``timer_only`` and ``unmatched`` also run the second process, its node subscribed to another
+topic (idle), so that ``other_process - unmatched`` is one delivery to another process; one
+within a process is ``same_process`` minus the publisher process of ``unmatched``. Per case:
+CPU per tick [us], in all and per process, and the messages received: a lost one fails the
+benchmark (exit 1, no delivery figure). ``--json`` prints one object as the last line.
 
 Usage: python benchmarks/bench_delivery.py [--rate 1000] [--duration 5] [--json]
 """
 import argparse
+import functools
 import json
 import os
 from pathlib import Path
@@ -46,13 +49,17 @@ import threading
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+from ros_procs import die_with_parent  # noqa: E402  (children end with the benchmark)
+
+TOPIC = '/bench/delivery'
 
 CHILD = r"""
 import sys, time
 import rclpy
 from sensor_msgs.msg import JointState
 from resilient_mas_ros.nodes import node_support as ns, qos
-role, rate, count = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+role, rate, count, topic = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 rclpy.init()
 ex = ns.make_executor()
 got = [0]
@@ -60,7 +67,7 @@ def on_msg(data):
     got[0] += 1
 if role in ('sub', 'pub_and_sub'):
     s = rclpy.create_node('bench_delivery_sub')
-    s.create_subscription(JointState, '/bench/delivery', on_msg, qos.STATE_QOS, raw=True)
+    s.create_subscription(JointState, topic, on_msg, qos.STATE_QOS, raw=True)
     ex.add_node(s)
 if role == 'sub':
     print('ready', flush=True)
@@ -110,10 +117,11 @@ def cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def child(role, rate, count, env):
-    proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count)],
+def child(role, rate, count, env, topic=TOPIC):
+    proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count), topic],
                             stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT,
-                            start_new_session=True)
+                            start_new_session=True,
+                            preexec_fn=functools.partial(die_with_parent, os.getpid()))
     proc.lines = queue.Queue()
 
     def pump():
@@ -142,10 +150,19 @@ def expect(proc, word, what, timeout=60):
 
 
 def run_case(role, rate, count, env):
+    """
+    One case; CPU per tick of each process (the publisher's first).
+
+    Every case but ``same_process`` has a second process with a subscribing node: on the
+    publisher's topic in ``other_process``, on another one (never matched, idle) in
+    ``timer_only`` and ``unmatched``, so that ``other_process - unmatched`` is the delivery
+    alone, not also a second process's idle threads.
+    """
     procs = []
     try:
-        if role == 'other_process':
-            sub = child('sub', rate, count, env)
+        if role != 'same_process':
+            sub = child('sub', rate, count, env,
+                        topic=TOPIC if role == 'other_process' else '/bench/idle')
             procs.append(sub)
             expect(sub, 'ready', 'the subscriber process')
         pub = child({'other_process': 'pub', 'same_process': 'pub_and_sub'}.get(role, role),
@@ -158,16 +175,21 @@ def run_case(role, rate, count, env):
         c1 = [cpu_s(p.pid) for p in procs]
         wall = time.monotonic() - t0
         sent, received = int(end[1]), int(end[3])
-        if role == 'other_process':
+        if len(procs) > 1:
             try:   # it ends by itself once every message came; else it is asked to
-                procs[1].wait(timeout=5)
+                procs[1].wait(timeout=5 if role == 'other_process' else 0.01)
             except subprocess.TimeoutExpired:
                 procs[1].terminate()
-            received = int(expect(procs[1], 'got', 'the subscriber process')[1])
+            got = int(expect(procs[1], 'got', 'the subscriber process')[1])
+            received = got if role == 'other_process' else received
+        per = [round(1e6 * (b - a) / max(sent, 1), 1) for a, b in zip(c0, c1)]
         cpu = sum(b - a for a, b in zip(c0, c1))
-        return {'case': role, 'ticks': sent, 'received': received, 'wall_s': round(wall, 2),
+        case = {'case': role, 'ticks': sent, 'received': received, 'wall_s': round(wall, 2),
                 'cpu_s': round(cpu, 3), 'cpu_per_tick_us': round(1e6 * cpu / max(sent, 1), 1),
-                'processes': len(procs)}
+                'cpu_per_tick_us_by_process': per}
+        if role in ('other_process', 'same_process'):
+            case['lost'] = sent - received
+        return case
     finally:
         for p in procs:
             if p.poll() is None:
@@ -198,15 +220,25 @@ def main():
         case = run_case(role, args.rate, count, env)
         out['cases'].append(case)
         print(json.dumps(case), flush=True)
-    by = {c['case']: c['cpu_per_tick_us'] for c in out['cases']}
-    out['delivery_other_process_us'] = round(by['other_process'] - by['unmatched'], 1)
-    out['delivery_same_process_us'] = round(by['same_process'] - by['unmatched'], 1)
+    by = {c['case']: c for c in out['cases']}
+    lost = {c['case']: c['lost'] for c in out['cases'] if c.get('lost')}
     out['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
-    print(f"one delivery costs {out['delivery_other_process_us']} us of CPU to another process, "
-          f"{out['delivery_same_process_us']} us within one (tick + publish: "
-          f"{by['unmatched']} us)", flush=True)
+    if lost:   # a delivery figure over messages that never came would be too small
+        out['error'] = f'messages lost: {lost}; no delivery figure'
+        print(f'bench_delivery: {out["error"]}', file=sys.stderr, flush=True)
+    else:
+        tick = by['unmatched']['cpu_per_tick_us_by_process'][0]
+        out['tick_and_publish_us'] = tick
+        out['delivery_other_process_us'] = round(
+            by['other_process']['cpu_per_tick_us'] - by['unmatched']['cpu_per_tick_us'], 1)
+        out['delivery_same_process_us'] = round(by['same_process']['cpu_per_tick_us'] - tick, 1)
+        print(f"one delivery costs {out['delivery_other_process_us']} us of CPU to another "
+              f"process, {out['delivery_same_process_us']} us within one (the tick and publish "
+              f"before it: {tick} us)", flush=True)
     if args.json:
         print(json.dumps(out))
+    if lost:
+        sys.exit(1)
 
 
 if __name__ == '__main__':

@@ -256,7 +256,8 @@ def main():
     ap.add_argument('--realtime-duration', type=float, default=10.0)
     ap.add_argument('--scale', action='store_true', help='add the 16/64/100-follower cases')
     ap.add_argument('--cases', default='',
-                    help='run only these cases (comma-separated, of '
+                    help='run only these cases, instead of the default ones and --scale '
+                         '(comma-separated, of '
                          f'{", ".join(CASES_4 + CASES_SCALE)})')
     ap.add_argument('--scale-telemetry-rate', type=float, default=10.0,
                     help='telemetry rate [Hz] of the 100-follower realtime case (default 10)')
@@ -325,9 +326,9 @@ def main():
             traj, _, rss, _ = run(tmp, 'realtime16', 'config/scale_16.yaml', 'realtime',
                                   args.realtime_duration, rate=100,
                                   telemetry_rate=args.telemetry_rate_16)
-            tel = 'every step' if args.telemetry_rate_16 is None else \
-                f'{args.telemetry_rate_16:g} Hz'
-            report({'case': f'realtime 100 Hz, 16 followers, 1 per process, telemetry {tel}',
+            tel = '' if args.telemetry_rate_16 is None else \
+                f', telemetry {args.telemetry_rate_16:g} Hz'
+            report({'case': f'realtime 100 Hz, 16 followers, 1 per process{tel}',
                     **periods(traj, 100), **memory(rss, 1),
                     **cpu_per_step(args.realtime_duration, 100 * args.realtime_duration)},
                    realtime_16_missed_fraction='missed_fraction')

@@ -14,6 +14,7 @@
 
 """Start real node processes for integration tests, and wait on real events with timeouts."""
 import ctypes
+import functools
 import os
 from pathlib import Path
 import signal
@@ -27,14 +28,18 @@ _LIBC = ctypes.CDLL(None, use_errno=True)   # loaded here: a forked child must n
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent():
+def die_with_parent(parent=None):
     """
     In the child, before it runs: SIGTERM it when the process that started it dies.
 
     A test (or benchmark) process that is killed then leaves no node running on its domain,
-    where it would meet the next run that leases the domain. (Linux; elsewhere nothing.)
+    where it would meet the next run that leases the domain (Linux). ``parent``: the pid of
+    the starting process; one that died before this call is noticed too. Pass it with
+    ``functools.partial(die_with_parent, os.getpid())``, made in the parent.
     """
     _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if parent is not None and os.getppid() != parent:
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def node_cmd(module, params, ns=None):
@@ -65,7 +70,8 @@ class Procs:
         log = open(self.logdir / f'{name}.log', 'w')
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                 cwd=self.cwd, start_new_session=True,
-                                preexec_fn=_die_with_parent if sys.platform == 'linux' else None)
+                                preexec_fn=functools.partial(die_with_parent, os.getpid())
+                                if sys.platform == 'linux' else None)
         self.p[name] = (proc, log)
         return proc
 

@@ -213,41 +213,54 @@ def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
         rclpy.try_shutdown()
 
 
-@pytest.mark.parametrize('mode, kept', [('realtime', 1), ('lockstep', 50)])
-def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
-        ros_env, mode, kept):
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(ros_env, mode):
     """
-    What a follower keeps of the state messages that come before its start.
+    What a follower keeps of the state messages that come before its start, and hands on.
 
-    In-process (the follower's callbacks called with serialized samples): a restarted follower
-    waits up to ``takeover_timeout`` before it takes over its plant, and in realtime it needs
-    only each sender's newest sample, so it keeps one per sender, not all of the wait. In
-    lockstep every one is a step's data and is kept.
+    In-process (follower 1, pinned, in-neighbor 4; its callbacks called with serialized
+    samples, the leader's and follower 4's interleaved): a restarted follower waits up to
+    ``takeover_timeout`` before it takes over its plant, and in realtime it needs only each
+    sender's newest sample, so it keeps one per sender, not all of the wait; at the start they
+    reach the same state a started follower would have. In lockstep every one is a step's data
+    and is kept.
     """
     import rclpy
     from rclpy.serialization import serialize_message
 
     from resilient_mas_ros.nodes import follower as follower_mod
     from resilient_mas_ros.nodes import node_support
-    from resilient_mas_ros.recording.cdr import cdr_joint_state
 
-    rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_2', '-p', f'scenario:={ROOT / SCEN}',
-                     '-p', f'mode:={mode}', '-p', 'agent_id:=2', '-p', 'use_injector:=false'])
+    rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_1', '-p', f'scenario:={ROOT / SCEN}',
+                     '-p', f'mode:={mode}', '-p', 'agent_id:=1', '-p', 'use_injector:=false'])
     node = None
     try:
         node = follower_mod.FollowerNode()
-        (j,) = node.neighbors
+        assert node.pinned and list(node.neighbors) == [4]
+        step = node.step_ns
         for k in range(50):
-            node.on_shared(j, serialize_message(node_support.joint_state(
-                node.names, [float(k)] * 4, 10**6 * k, frame_id=node.protocol)))
-        assert len(node.pending) == kept
-        assert node.pending[-1][0] == j
-        seen = []
-        node.pending = [(s, lambda m: seen.append(m), d) for s, _, d in node.pending]
+            node.on_shared(4, serialize_message(node_support.joint_state(
+                node.names, [float(k)] * 4, k * step, frame_id=node.protocol)))
+            node.on_leader(serialize_message(node_support.joint_state(
+                node.names, [-float(k)] * 4, k * step)))
+        kept = [sender for sender, _, _ in node.pending]
+        if mode == 'realtime':
+            assert kept == [4, 'leader'], kept       # the newest of each, in arrival order
+        else:
+            assert kept == [4, 'leader'] * 50, kept
+        node.start_ns = 0
+        if node.live is not None:
+            node.live.start(0)
         node._replay_pending()
-        assert len(seen) == kept and not node.pending
-        assert list(cdr_joint_state(seen[-1]).position) == [49.0] * 4   # the newest is kept
-        assert list(cdr_joint_state(seen[0]).position) == [float(50 - kept)] * 4
+        assert not node.pending
+        if mode == 'realtime':
+            assert list(node.latest_nbr[4]) == [49.0] * 4
+            assert list(node.latest_leader) == [-49.0] * 4
+            assert node.live.tracker.latest == {'follower 4': 49 * step, 'leader': 49 * step}
+        else:   # every step's data is there for the lockstep steps
+            assert sorted(node.nbr_buf[4]) == list(range(50))
+            assert sorted(node.leader_buf) == list(range(50))
+            assert list(node.nbr_buf[4][7]) == [7.0] * 4
     finally:
         if node is not None:
             node.destroy_node()
