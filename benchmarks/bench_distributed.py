@@ -33,9 +33,10 @@ Starts leader + followers + fault injector as real processes (private ROS domain
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
 figures (``cases`` holds every case). ``--cases`` picks cases by name; ``--rt-priority N``
 runs the team under the real-time scheduler (SCHED_FIFO, as ``chrt -f N`` would);
-``--group-by-graph`` puts K followers per process in depth-first graph order. Usage:
+K followers per process are grouped as ``run_scenario.sh`` groups them (depth-first graph
+order), or in id order with ``--group-by-id``. Usage:
 python benchmarks/bench_distributed.py [--lockstep-duration 5] [--realtime-duration 10]
-[--scale] [--cases NAMES] [--rt-priority N] [--group-by-graph] [--json]
+[--scale] [--cases NAMES] [--rt-priority N] [--group-by-id] [--json]
 """
 import argparse
 import json
@@ -99,7 +100,7 @@ def scenario_at(tmp, scenario, rate):
 
 def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry_rate=None):
     """One run; returns (trajectories by follower id, leader log, RSS samples, run dir)."""
-    graph_order = getattr(run, 'graph_order', False)
+    graph_order = getattr(run, 'graph_order', True)
     rdir = Path(tmp) / name
     rdir.mkdir()
     procs = Procs(env_for_run(), rdir / 'logs')
@@ -114,7 +115,8 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
         start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
         fprocs = [f'follower_{i}' for i in range(1, N + 1)]
     else:
-        order = graph_ordered(load_scenario(sc_path).graph) if graph_order else \
+        # as run_scenario.sh groups them (launch_specs.follower_groups), or in id order
+        order = list(load_scenario(sc_path).graph.depth_first_order()) if graph_order else \
             list(range(1, N + 1))
         start_team(procs, sc_path, mode, duration, extra=extra, per_process=per_process,
                    trajectory_dir=rdir, followers=order)
@@ -158,26 +160,6 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
     traj = {i: np.load(rdir / f'follower_{i}.npz') for i in range(1, N + 1)}
     run.cpu = cpu
     return traj, log, np.array(rss), N
-
-
-def graph_ordered(graph):
-    """
-    Follower ids in depth-first order from the pinned followers along the out-edges.
-
-    K consecutive ids of it are mostly a subtree: more of the graph's edges join two nodes
-    of one process (``--group-by-graph``) than with K consecutive ids.
-    """
-    seen, order = set(), []
-    stack = [i for i in reversed(graph.agent_ids) if graph.pin(i) <= 0] + \
-        [i for i in reversed(graph.agent_ids) if graph.pin(i) > 0]   # pinned ones first
-    while stack:
-        i = stack.pop()
-        if i in seen:
-            continue
-        seen.add(i)
-        order.append(i)
-        stack.extend(sorted(graph.out_neighbors(i), reverse=True))
-    return order
 
 
 def cpu_per_step(elapsed, steps):
@@ -264,9 +246,9 @@ def main():
     ap.add_argument('--telemetry-rate-16', type=float, default=None,
                     help='telemetry rate [Hz] of the 16-follower realtime case (default: '
                          'every step)')
-    ap.add_argument('--group-by-graph', action='store_true',
-                    help='K followers per process in depth-first graph order (default: id '
-                         'order)')
+    ap.add_argument('--group-by-id', action='store_true',
+                    help='K followers per process in id order (default: in depth-first graph '
+                         'order, as run_scenario.sh --followers-per-process K)')
     ap.add_argument('--rt-priority', type=int, default=0,
                     help='run the team under the real-time scheduler (SCHED_FIFO) at this '
                          'priority, 1-99 (the processes inherit it; needs root or '
@@ -285,10 +267,10 @@ def main():
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
         except PermissionError:
             ap.error('--rt-priority needs root or CAP_SYS_NICE')
-    run.graph_order = args.group_by_graph
+    run.graph_order = not args.group_by_id
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
            'scheduler': f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'SCHED_OTHER',
-           'grouping': 'graph order' if args.group_by_graph else 'id order', 'cases': []}
+           'grouping': 'id order' if args.group_by_id else 'graph order', 'cases': []}
 
     def report(case, **figures):
         out['cases'].append(case)
