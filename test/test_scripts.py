@@ -48,3 +48,45 @@ def test_run_scenario_validates_rate(value):
                           '--rate', value], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert res.returncode == 2, res.stderr
     assert 'argument --rate: must be a' in res.stderr and repr(value) in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize('value', ['-1', '100', 'high'])
+def test_run_scenario_validates_rt_priority(value):
+    """--rt-priority is 0 (off) or a SCHED_FIFO priority 1..99: else an error naming it."""
+    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli.orchestrate', SC,
+                          '--rt-priority', value], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert '--rt-priority' in res.stderr.strip().splitlines()[-1], res.stderr
+
+
+def test_the_realtime_scheduler_refused_is_one_error_line(monkeypatch):
+    """Without the privilege (simulated: the call raises as the kernel would), one clear line."""
+    import os
+
+    from resilient_mas_ros.cli import orchestrate
+
+    def refuse(pid, policy, param):
+        raise PermissionError(1, 'Operation not permitted')
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    assert 'needs root or CAP_SYS_NICE' in orchestrate.use_realtime_scheduler(20)
+
+
+def test_an_agent_started_under_rt_priority_runs_under_sched_fifo():
+    """What run_scenario --rt-priority does before it starts the agents: they inherit it."""
+    code = ('import os, subprocess, sys\n'
+            'from resilient_mas_ros.cli.orchestrate import use_realtime_scheduler\n'
+            'problem = use_realtime_scheduler(1)\n'
+            'if problem:\n'
+            '    print("refused", problem); sys.exit(0)\n'
+            'agent = "import os; print(os.sched_getscheduler(0), os.sched_getparam(0)'
+            '.sched_priority)"\n'
+            'print(subprocess.run([sys.executable, "-c", agent], capture_output=True, text=True)'
+            '.stdout.strip())\n')
+    res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr
+    if res.stdout.startswith('refused'):
+        pytest.skip(f'not allowed here: {res.stdout.strip()}')
+    import os
+    assert res.stdout.split() == [str(os.SCHED_FIFO), '1'], res.stdout
