@@ -155,30 +155,10 @@ def parse_args(argv):
     ap.add_argument('--telemetry-rate', type=float, metavar='HZ',
                     help='rate of the telemetry topics, a divisor of the step rate (default '
                     '100 Hz; 0: every step)')
-    ap.add_argument('--rt-priority', type=int, default=0, metavar='N',
-                    help='run every agent under the real-time scheduler (SCHED_FIFO) at '
-                    'priority N, 1-99 (needs root or CAP_SYS_NICE; default 0: the normal '
-                    'scheduler)')
     args = ap.parse_args(argv)
     if args.followers_per_process < 1:
         ap.error('--followers-per-process must be >= 1')
-    if not 0 <= args.rt_priority <= 99:
-        ap.error(f'--rt-priority must be 0 (off) or 1..99, got {args.rt_priority}')
     return args
-
-
-def use_realtime_scheduler(priority):
-    """
-    Put this process under SCHED_FIFO at ``priority``: every agent it starts inherits it.
-
-    Returns None, or the reason it is not allowed (one line).
-    """
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except PermissionError:
-        return (f'--rt-priority {priority}: SCHED_FIFO needs root or CAP_SYS_NICE (or an '
-                'RLIMIT_RTPRIO of at least the priority)')
-    return None
 
 
 class Stopped(Exception):
@@ -585,13 +565,6 @@ def _main(args):
     if problem:
         print(f'run_scenario: error: {problem}', file=sys.stderr)
         return 2
-    if args.rt_priority:
-        problem = use_realtime_scheduler(args.rt_priority)
-        if problem:
-            print(f'run_scenario: error: {problem}', file=sys.stderr)
-            return 2
-        print(f'run_scenario: every agent runs under SCHED_FIFO, priority {args.rt_priority}',
-              file=sys.stderr)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f'rmas_{sc.name}_'))
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
