@@ -31,12 +31,11 @@ Starts leader + followers + fault injector as real processes (private ROS domain
 
 ``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
-figures (``cases`` holds every case). ``--cases`` picks cases by name; ``--rt-priority N``
-runs the team under the real-time scheduler (SCHED_FIFO, as ``chrt -f N`` would);
-K followers per process are grouped as ``run_scenario.sh`` groups them (depth-first graph
-order), or in id order with ``--group-by-id``. Usage:
+figures (``cases`` holds every case). ``--cases`` picks cases by name. K followers per
+process are grouped as ``run_scenario.sh`` groups them (depth-first graph order), or in id
+order with ``--group-by-id``. Usage:
 python benchmarks/bench_distributed.py [--lockstep-duration 5] [--realtime-duration 10]
-[--scale] [--cases NAMES] [--rt-priority N] [--group-by-id] [--json]
+[--scale] [--cases NAMES] [--group-by-id] [--json]
 """
 import argparse
 import json
@@ -249,10 +248,6 @@ def main():
     ap.add_argument('--group-by-id', action='store_true',
                     help='K followers per process in id order (default: in depth-first graph '
                          'order, as run_scenario.sh --followers-per-process K)')
-    ap.add_argument('--rt-priority', type=int, default=0,
-                    help='run the team under the real-time scheduler (SCHED_FIFO) at this '
-                         'priority, 1-99 (the processes inherit it; needs root or '
-                         'CAP_SYS_NICE); 0: the normal scheduler (default)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
@@ -260,16 +255,8 @@ def main():
     unknown = [c for c in cases if c not in CASES_4 + CASES_SCALE]
     if unknown:
         ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
-    if not 0 <= args.rt_priority <= 99:
-        ap.error('--rt-priority must be 0 (off) or 1-99')
-    if args.rt_priority:
-        try:   # before any process starts: each inherits the policy, with its DDS threads
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.rt_priority))
-        except PermissionError:
-            ap.error('--rt-priority needs root or CAP_SYS_NICE')
     run.graph_order = not args.group_by_id
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
-           'scheduler': f'SCHED_FIFO {args.rt_priority}' if args.rt_priority else 'SCHED_OTHER',
            'grouping': 'id order' if args.group_by_id else 'graph order', 'cases': []}
 
     def report(case, **figures):
