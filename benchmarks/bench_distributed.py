@@ -32,10 +32,11 @@ Starts leader + followers + fault injector as real processes (private ROS domain
 ``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
 figures (``cases`` holds every case). ``--cases`` picks cases by name. K followers per
-process are grouped as ``run_scenario.sh`` groups them (depth-first graph order), or in id
-order with ``--group-by-id``. Usage:
-python benchmarks/bench_distributed.py [--lockstep-duration 5] [--realtime-duration 10]
-[--scale] [--cases NAMES] [--group-by-id] [--json]
+process are grouped in id order, as ``run_scenario.sh`` groups them, or with
+``--group-by-graph`` in depth-first graph order (an experiment: more edges inside one
+process; no gain measured, see the README). Usage: python benchmarks/bench_distributed.py
+[--lockstep-duration 5] [--realtime-duration 10] [--scale] [--cases NAMES]
+[--group-by-graph] [--json]
 """
 import argparse
 import json
@@ -99,7 +100,7 @@ def scenario_at(tmp, scenario, rate):
 
 def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry_rate=None):
     """One run; returns (trajectories by follower id, leader log, RSS samples, run dir)."""
-    graph_order = getattr(run, 'graph_order', True)
+    graph_order = getattr(run, 'graph_order', False)
     rdir = Path(tmp) / name
     rdir.mkdir()
     procs = Procs(env_for_run(), rdir / 'logs')
@@ -114,8 +115,7 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
         start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
         fprocs = [f'follower_{i}' for i in range(1, N + 1)]
     else:
-        # as run_scenario.sh groups them (launch_specs.follower_groups), or in id order
-        order = list(load_scenario(sc_path).graph.depth_first_order()) if graph_order else \
+        order = graph_ordered(load_scenario(sc_path).graph) if graph_order else \
             list(range(1, N + 1))
         start_team(procs, sc_path, mode, duration, extra=extra, per_process=per_process,
                    trajectory_dir=rdir, followers=order)
@@ -159,6 +159,26 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
     traj = {i: np.load(rdir / f'follower_{i}.npz') for i in range(1, N + 1)}
     run.cpu = cpu
     return traj, log, np.array(rss), N
+
+
+def graph_ordered(graph):
+    """
+    Follower ids in depth-first order from the pinned followers along the out-edges.
+
+    K consecutive ids of it are mostly a subtree: more of the graph's edges join two nodes
+    of one process (``--group-by-graph``) than with K consecutive ids.
+    """
+    seen, order = set(), []
+    stack = [i for i in reversed(graph.agent_ids) if graph.pin(i) <= 0] + \
+        [i for i in reversed(graph.agent_ids) if graph.pin(i) > 0]   # pinned ones first
+    while stack:
+        i = stack.pop()
+        if i in seen:
+            continue
+        seen.add(i)
+        order.append(i)
+        stack.extend(sorted(graph.out_neighbors(i), reverse=True))
+    return order
 
 
 def cpu_per_step(elapsed, steps):
@@ -245,9 +265,9 @@ def main():
     ap.add_argument('--telemetry-rate-16', type=float, default=None,
                     help='telemetry rate [Hz] of the 16-follower realtime case (default: '
                          'every step)')
-    ap.add_argument('--group-by-id', action='store_true',
-                    help='K followers per process in id order (default: in depth-first graph '
-                         'order, as run_scenario.sh --followers-per-process K)')
+    ap.add_argument('--group-by-graph', action='store_true',
+                    help='K followers per process in depth-first graph order (default: id '
+                         'order)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
@@ -255,9 +275,9 @@ def main():
     unknown = [c for c in cases if c not in CASES_4 + CASES_SCALE]
     if unknown:
         ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
-    run.graph_order = not args.group_by_id
+    run.graph_order = args.group_by_graph
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
-           'grouping': 'id order' if args.group_by_id else 'graph order', 'cases': []}
+           'grouping': 'graph order' if args.group_by_graph else 'id order', 'cases': []}
 
     def report(case, **figures):
         out['cases'].append(case)

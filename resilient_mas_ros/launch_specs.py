@@ -105,7 +105,7 @@ def specs(role, args):
             for i in sc.graph.agent_ids:
                 add('follower', dict(run, agent_id=i), topics.follower_ns(i))
         else:   # the nodes set their own namespaces and agent ids (nodes/followers.py)
-            for ids in follower_groups(sc.graph.agent_ids, per_process, sc.graph):
+            for ids in follower_groups(sc.graph.agent_ids, per_process):
                 add('followers', dict(run), arguments=['--ids', ids])
     elif role == 'follower':
         i = int(args.get('agent_id') or 0)
@@ -190,20 +190,15 @@ def id_ranges(ids):
     return ','.join(out)
 
 
-def follower_groups(ids, per_process, graph=None):
+def follower_groups(ids, per_process):
     """
-    Split follower ids into processes of at most ``per_process`` nodes.
+    Split follower ids into processes of at most ``per_process`` nodes, in id order.
 
-    The IDS argument of each (``scripts/followers.sh IDS``), e.g. ``['1-4', '5-8']``. In id
-    order, or with ``graph`` (a :class:`~.core.graph.Graph`) in its depth-first order, which
-    keeps more edges inside one process, where a delivery costs less CPU than between two
-    (``benchmarks/bench_delivery.py``).
+    The IDS argument of each (``scripts/followers.sh IDS``), e.g. ``['1-4', '5-8']``.
     """
     if int(per_process) < 1:
         raise ValueError(f'followers_per_process must be >= 1, got {per_process!r}')
-    k, wanted = int(per_process), set(ids)
-    ids = sorted(wanted) if graph is None else \
-        [i for i in graph.depth_first_order() if i in wanted]
+    ids, k = sorted(ids), int(per_process)
     return [id_ranges(ids[s:s + k]) for s in range(0, len(ids), k)]
 
 

@@ -238,35 +238,3 @@ def test_bad_generator_settings_give_one_clear_line(kw, text):
     with pytest.raises(GraphError, match=re.escape(text)) as exc:
         generate_graph(kw.pop('kind'), kw.pop('followers'), **kw)
     assert '\n' not in str(exc.value) and len(str(exc.value)) < 300
-
-
-def test_depth_first_order_of_the_paper_cycle_and_of_a_star(cycle):
-    assert cycle.depth_first_order() == (1, 2, 3, 4)
-    # a star from follower 1, pinned 1 and 2: 1 first, then its out-neighbors in id order
-    star = generate_graph('star', 6, pinned=[1, 2])
-    assert star.depth_first_order() == (1, 2, 3, 4, 5, 6)
-    # a line pinned at its end only: the one search from 1 reaches every follower
-    assert generate_graph('line', 5).depth_first_order() == (1, 2, 3, 4, 5)
-
-
-@pytest.mark.parametrize('kind,kw,N,edges', SIZES,
-                         ids=[f'{k}-{N}-{"-".join(kw)}' for k, kw, N, _ in SIZES])
-def test_depth_first_order_is_a_preorder_of_every_follower(kind, kw, N, edges):
-    g = generate_graph(kind, N, **kw)
-    order = g.depth_first_order()
-    assert sorted(order) == list(g.agent_ids)
-    assert g.pin(order[0]) > 0
-    pos = {i: n for n, i in enumerate(order)}
-    # every follower after the first search's root is reached from one placed before it
-    # (its in-neighbor on the search), or starts a search as a pinned follower
-    for i in order[1:]:
-        assert g.pin(i) > 0 or any(pos[j] < pos[i] for j in g.in_neighbors(i)), i
-
-
-def test_depth_first_order_keeps_more_edges_inside_groups_of_a_tree():
-    g = generate_graph('random_tree', 64, seed=2, pinned=[1, 2])
-
-    def inside(order, k=16):
-        where = {i: n // k for n, i in enumerate(order)}
-        return sum(where[i] == where[j] for i in g.agent_ids for j in g.in_neighbors(i))
-    assert inside(g.depth_first_order()) > inside(g.agent_ids)

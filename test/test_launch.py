@@ -106,15 +106,6 @@ def test_follower_groups_and_bad_ids():
     assert follower_groups(range(1, 11), 4) == ['1-4', '5-8', '9-10']
     assert follower_groups([1, 3, 4, 6], 2) == ['1,3', '4,6']
     assert follower_groups([], 3) == []
-    # with a graph: in its depth-first order (a star from 1: 1's out-neighbors in id order;
-    # a tree: its subtrees stay together)
-    from resilient_mas_ros.core.graph import make_graph
-    tree = make_graph([[0, 0, 0, 0, 0], [1, 0, 0, 0, 0], [1, 0, 0, 0, 0], [0, 1, 0, 0, 0],
-                       [0, 0, 1, 0, 0]], [1, 0, 0, 0, 0])   # 1 -> 2 -> 4, 1 -> 3 -> 5
-    assert follower_groups(range(1, 6), 2, tree) == ['1-2', '3-4', '5']
-    assert tree.depth_first_order() == (1, 2, 4, 3, 5)
-    assert follower_groups(range(1, 6), 3, tree) == ['1-2,4', '3,5']
-    assert follower_groups([1, 3, 4], 2, tree) == ['1,4', '3']   # only the ids given
     with pytest.raises(ValueError, match='>= 1'):
         follower_groups([1], 0)
     for bad in ('', '1-', 'a', '3-1', '0', '1,1', '1-3,2'):

@@ -395,7 +395,7 @@ class Run:
         for i in range(1, N + 1):
             if i not in shared:
                 self.start(f'follower_{i}', self.follower_argv(i))
-        for spec in follower_groups(shared, K, self.sc.graph):
+        for spec in follower_groups(shared, K):
             self.start(f'followers_{spec}', [SCRIPTS / 'followers.sh', spec, self.args.scenario]
                        + self.common() + ['--design-file', self.out / 'design.json']
                        + self.keyed())

@@ -78,27 +78,6 @@ class Graph:
         """g_i of follower ``agent_id``."""
         return float(self.pinning[agent_id - 1])
 
-    def depth_first_order(self) -> Tuple[int, ...]:
-        """
-        Follower ids in depth-first preorder along the edges, from the pinned followers.
-
-        Pinned followers start a search each (in id order); out-neighbors are visited in id
-        order; a follower reached by no search so far starts one of its own. K consecutive
-        ids of this order are mostly a subtree, so a process hosting them has more of the
-        graph's edges inside it than one hosting K consecutive ids.
-        """
-        seen, order = set(), []
-        stack = [i for i in reversed(self.agent_ids) if self.pin(i) <= 0] + \
-            [i for i in reversed(self.agent_ids) if self.pin(i) > 0]   # pinned ones first
-        while stack:
-            i = stack.pop()
-            if i in seen:
-                continue
-            seen.add(i)
-            order.append(i)
-            stack.extend(sorted(self.out_neighbors(i), reverse=True))
-        return tuple(order)
-
     def min_real_eig(self) -> float:
         """min_i Re lambda_i(L + G)."""
         return float(np.min(np.linalg.eigvals(self.laplacian() + np.diag(self.pinning)).real))
