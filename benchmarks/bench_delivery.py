@@ -232,9 +232,9 @@ def main():
         out['delivery_other_process_us'] = round(
             by['other_process']['cpu_per_tick_us'] - by['unmatched']['cpu_per_tick_us'], 1)
         out['delivery_same_process_us'] = round(by['same_process']['cpu_per_tick_us'] - tick, 1)
-        print(f"one delivery costs {out['delivery_other_process_us']} us of CPU to another "
-              f"process, {out['delivery_same_process_us']} us within one (the tick and publish "
-              f"before it: {tick} us)", flush=True)
+        other, same = out['delivery_other_process_us'], out['delivery_same_process_us']
+        print(f'one delivery costs {other} us of CPU to another process, {same} us within one '
+              f'(the tick and publish before it: {tick} us)', flush=True)
     if args.json:
         print(json.dumps(out))
     if lost:
