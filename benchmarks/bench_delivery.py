@@ -35,7 +35,8 @@ within a process is ``same_process`` minus the publisher process of ``unmatched`
 CPU per tick [us], in all and per process, and the messages received: a lost one fails the
 benchmark (exit 1, no delivery figure). ``--json`` prints one object as the last line.
 
-Usage: python benchmarks/bench_delivery.py [--rate 1000] [--duration 5] [--json]
+Usage: python benchmarks/bench_delivery.py [--rate 1000] [--duration 5]
+[--executor events|single] [--json]
 """
 import argparse
 import functools
@@ -53,6 +54,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 from ros_procs import die_with_parent  # noqa: E402  (children end with the benchmark)
 
 TOPIC = '/bench/delivery'
+EXECUTOR = ['events']   # --executor
 
 CHILD = r"""
 import sys, time
@@ -61,7 +63,11 @@ from sensor_msgs.msg import JointState
 from resilient_mas_ros.nodes import node_support as ns, qos
 role, rate, count, topic = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 rclpy.init()
-ex = ns.make_executor()
+if sys.argv[5] == 'single':
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor()
+else:
+    ex = ns.make_executor()   # the nodes' executor
 got = [0]
 def on_msg(data):
     got[0] += 1
@@ -118,7 +124,8 @@ def cpu_s(pid):
 
 
 def child(role, rate, count, env, topic=TOPIC):
-    proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count), topic],
+    proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count), topic,
+                             EXECUTOR[0]],
                             stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT,
                             start_new_session=True,
                             preexec_fn=functools.partial(die_with_parent, os.getpid()))
@@ -205,16 +212,19 @@ def main():
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--rate', type=float, default=1000.0, help='ticks per second (default 1000)')
     ap.add_argument('--duration', type=float, default=5.0, help='seconds per case (default 5)')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+                    help="the nodes' EventsExecutor (default) or rclpy's SingleThreadedExecutor")
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args()
     if args.rate <= 0 or args.duration <= 0:
         ap.error('--rate and --duration must be positive')
+    EXECUTOR[0] = args.executor
     from resilient_mas_ros.domain_lease import lease_random_domain
     lease = lease_random_domain()   # held until the benchmark exits: no other run there
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     count = int(args.rate * args.duration)
-    out = {'rate_hz': args.rate, 'duration_s': args.duration,
+    out = {'rate_hz': args.rate, 'duration_s': args.duration, 'executor': args.executor,
            'load_average_start': [round(x, 2) for x in os.getloadavg()], 'cases': []}
     for role in ('timer_only', 'unmatched', 'other_process', 'same_process'):
         case = run_case(role, args.rate, count, env)

@@ -446,7 +446,13 @@ def start_subscription(node, callback, expected):
 
 
 def make_executor():
-    """Return an EventsExecutor where available (meets 1 kHz on 2 cores), else single-threaded."""
+    """
+    Return an EventsExecutor where available, else a SingleThreadedExecutor.
+
+    Measured with ``benchmarks/bench_delivery.py`` (1 kHz, 2 cores): a timer tick costs
+    78-114 us of CPU and a delivery from another process 152-158 us with the EventsExecutor,
+    266-294 us and 298-338 us with the SingleThreadedExecutor (``--executor single``).
+    """
     try:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
