@@ -51,6 +51,9 @@ from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
 
+TIMER_GRACE_S = 0.5
+"""How long after it is due the realtime step timer may stay silent before it is replaced."""
+
 
 class LeaderNode(Node):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
@@ -86,6 +89,9 @@ class LeaderNode(Node):
         self.ready = {}
         self.start_ns = None
         self.k = 0
+        self.tick_timer = None   # realtime: the step timer, once the run started
+        self.tick_timer_since = None
+        self.ticked = False
         # progress: client -> last finished step (-1 = none yet)
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
@@ -224,7 +230,23 @@ class LeaderNode(Node):
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
                                   "resumed from the run's start")
         self.last_move = time.monotonic()
-        step_timer(self, self.step_ns * 1e-9, self.on_tick)
+        self._start_step_timer()
+
+    def _start_step_timer(self):
+        """
+        (Re)create the realtime step timer; ``check_timeouts`` makes sure it fires.
+
+        Seen once in a quiet fresh-clone run of the suite (the leader-loss test): after a
+        realtime start no /leader/state sample reached any reader, as if the step timer,
+        created in a callback, never fired. A timer that has not fired :data:`TIMER_GRACE_S`
+        after it was due is replaced, with a warning (which says, next time, whether that
+        was it).
+        """
+        if self.tick_timer is not None:
+            self.destroy_timer(self.tick_timer)
+        self.tick_timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
+        self.tick_timer_since = self.get_clock().now().nanoseconds
+        self.ticked = False
 
     def start_info(self):
         """Return the start signal's content."""
@@ -313,7 +335,7 @@ class LeaderNode(Node):
         if self.mode == 'lockstep':
             self.advance_lockstep()
         else:
-            step_timer(self, self.step_ns * 1e-9, self.on_tick)
+            self._start_step_timer()
 
     def publish_state(self):
         st = self.start_ns + self.k * self.step_ns
@@ -388,6 +410,7 @@ class LeaderNode(Node):
             self.advance_lockstep()
 
     def on_tick(self):
+        self.ticked = True
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns) // self.step_ns, self.steps)
         while self.k <= due:
@@ -422,6 +445,13 @@ class LeaderNode(Node):
                               + '; '.join(why[:4]) + (f' (and {len(why) - 4} more)'
                                                       if len(why) > 4 else ''))
             return
+        if self.tick_timer is not None and not self.ticked:
+            late = self.get_clock().now().nanoseconds - max(self.start_ns, self.tick_timer_since)
+            if late > TIMER_GRACE_S * 1e9:
+                self.get_logger().warning(
+                    f'leader: its step timer has not fired {late * 1e-9:.2f} s after it was '
+                    'due; starting it again')
+                self._start_step_timer()
         if self.mode == 'lockstep' and now - self.last_move > self.p['step_timeout']:
             low = min(self.progress.values())
             slow = [w for w, v in self.progress.items() if v == low]
