@@ -51,7 +51,7 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
-from ros_procs import die_with_parent  # noqa: E402  (children end with the benchmark)
+from ros_procs import cpu_seconds, die_with_parent  # noqa: E402
 
 TOPIC = '/bench/delivery'
 EXECUTOR = ['events']   # --executor
@@ -116,13 +116,6 @@ ns.linger(p)
 """
 
 
-def cpu_s(pid):
-    """User + system CPU seconds of every thread of ``pid`` so far."""
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def child(role, rate, count, env, topic=TOPIC):
     proc = subprocess.Popen([sys.executable, '-c', CHILD, role, str(rate), str(count), topic,
                              EXECUTOR[0]],
@@ -176,10 +169,10 @@ def run_case(role, rate, count, env):
                     rate, count, env)
         procs.insert(0, pub)
         expect(pub, 'start', 'the publisher process')
-        c0 = [cpu_s(p.pid) for p in procs]
+        c0 = [cpu_seconds(p.pid) for p in procs]
         t0 = time.monotonic()
         end = expect(pub, 'end', 'the publisher process', timeout=30 + 3 * count / rate)
-        c1 = [cpu_s(p.pid) for p in procs]
+        c1 = [cpu_seconds(p.pid) for p in procs]
         wall = time.monotonic() - t0
         sent, received = int(end[1]), int(end[3])
         if len(procs) > 1:

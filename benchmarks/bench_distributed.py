@@ -51,7 +51,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
 from resilient_mas_ros.domain_lease import lease_random_domain  # noqa: E402
-from ros_procs import Procs, start_team  # noqa: E402
+from ros_procs import cpu_seconds, Procs, start_team  # noqa: E402
 
 
 REALTIME_START_DELAY = 1.0   # s, the leader's start_delay default: realtime steps begin then
@@ -82,8 +82,7 @@ def rss_mb(pid):
 def cpu_s(pid):
     """User + system CPU seconds of a process so far (None once it is gone)."""
     try:
-        f = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-        return (int(f[11]) + int(f[12])) / os.sysconf('SC_CLK_TCK')
+        return cpu_seconds(pid)
     except (OSError, IndexError, ValueError):
         return None
 

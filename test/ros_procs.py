@@ -42,6 +42,12 @@ def die_with_parent(parent=None):
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+def cpu_seconds(pid):
+    """User + system CPU seconds of every thread of process ``pid`` so far (/proc, Linux)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def node_cmd(module, params, ns=None):
     """Return the argv of ``python -m module --ros-args [-r __ns:=ns] -p k:=v ...``."""
     argv = [PY, '-m', f'resilient_mas_ros.nodes.{module}', '--ros-args']
