@@ -150,7 +150,9 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
     t_stale, _, age, last = ev[-1]
     assert STALE_AFTER * DT < age <= (STALE_AFTER + 1) * DT, ev[-1]
     k_stale = (t_stale - start) // DT
-    assert 100 < k_stale < K - 200, k_stale
+    # a small k_stale: the leader stopped early; its log says why (its step timer replaced, or
+    # the stall dump: every thread's stack)
+    assert 100 < k_stale < K - 200, (k_stale, procs.log('leader')[-4000:])
     assert int(f1['leader_model_steps']) >= K - k_stale
     sc, _ = _protocol(1)
     for k in range(k_stale, K, 37):

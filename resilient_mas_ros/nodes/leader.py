@@ -51,10 +51,6 @@ from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
 
-TIMER_GRACE_S = 0.5
-"""How long after it is due the realtime step timer may stay silent before it is replaced."""
-
-
 class LeaderNode(Node):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
 
@@ -90,8 +86,6 @@ class LeaderNode(Node):
         self.start_ns = None
         self.k = 0
         self.tick_timer = None   # realtime: the step timer, once the run started
-        self.tick_timer_since = None
-        self.ticked = False
         # progress: client -> last finished step (-1 = none yet)
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
@@ -233,20 +227,10 @@ class LeaderNode(Node):
         self._start_step_timer()
 
     def _start_step_timer(self):
-        """
-        (Re)create the realtime step timer; ``check_timeouts`` makes sure it fires.
-
-        Seen once in a quiet fresh-clone run of the suite (the leader-loss test): after a
-        realtime start no /leader/state sample reached any reader, as if the step timer,
-        created in a callback, never fired. A timer that has not fired :data:`TIMER_GRACE_S`
-        after it was due is replaced, with a warning (which says, next time, whether that
-        was it).
-        """
+        """Create the realtime step timer (``check_timeouts`` replaces it if it goes silent)."""
         if self.tick_timer is not None:
-            self.destroy_timer(self.tick_timer)
+            self.tick_timer.destroy()
         self.tick_timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
-        self.tick_timer_since = self.get_clock().now().nanoseconds
-        self.ticked = False
 
     def start_info(self):
         """Return the start signal's content."""
@@ -410,7 +394,6 @@ class LeaderNode(Node):
             self.advance_lockstep()
 
     def on_tick(self):
-        self.ticked = True
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns) // self.step_ns, self.steps)
         while self.k <= due:
@@ -445,13 +428,8 @@ class LeaderNode(Node):
                               + '; '.join(why[:4]) + (f' (and {len(why) - 4} more)'
                                                       if len(why) > 4 else ''))
             return
-        if self.tick_timer is not None and not self.ticked:
-            late = self.get_clock().now().nanoseconds - max(self.start_ns, self.tick_timer_since)
-            if late > TIMER_GRACE_S * 1e9:
-                self.get_logger().warning(
-                    f'leader: its step timer has not fired {late * 1e-9:.2f} s after it was '
-                    'due; starting it again')
-                self._start_step_timer()
+        if self.tick_timer is not None:
+            self.tick_timer.check()
         if self.mode == 'lockstep' and now - self.last_move > self.p['step_timeout']:
             low = min(self.progress.values())
             slow = [w for w, v in self.progress.items() if v == low]

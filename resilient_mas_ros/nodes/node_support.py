@@ -166,20 +166,70 @@ def watchdog_timer(node, period, callback):
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
-def step_timer(node, period, callback):
+STALL_S = 0.5
+"""How long (node clock) a step timer may stay silent before :meth:`StepTimer.check` replaces it."""
+
+
+class StepTimer:
     """
-    Return a node-clock timer calling ``callback()`` every ``period`` s (a run's step).
+    The node-clock timer of a run's steps (``callback()`` every ``period`` s), replaced if silent.
+
+    Twice in about ten fresh-clone runs of the suite on a quiet machine (the leader-loss test,
+    16 Dec 2026) the leader's x_0 stopped within a second of the start and nothing came until
+    it was killed 3 s later: no reader got /leader/state, the leader logged nothing. Whether
+    its step timer stopped firing (rclpy's EventsExecutor) or its thread was held is not known.
+    The node's watchdog calls :meth:`check` (every 0.5 s): a timer that has not fired for
+    :data:`STALL_S` of node time while the clock ran is replaced, and the steps that are due
+    are taken at once (``callback`` catches up on the clock), with a warning. A held thread
+    is what :func:`run_node`'s stall dump shows.
 
     rclpy's EventsExecutor looks up the callback's signature at every call (to hand a TimerInfo
     to a callback that takes one): about 8.6 us for a bound method, 1.5 us for a function that
     carries its signature. At 1 kHz in every run process that is worth the wrapper.
     """
-    import inspect
 
-    def tick():
-        callback()
-    tick.__signature__ = inspect.Signature()
-    return node.create_timer(period, tick)
+    def __init__(self, node, period, callback):
+        import inspect
+
+        self.node, self.period, self.callback = node, period, callback
+        self.fired = 0          # ticks so far (the tick only counts: it runs at every step)
+        self.replaced = 0
+        self._seen = None       # (ticks, node-clock ns) at the last check that saw a tick
+
+        def tick():
+            self.fired += 1
+            callback()
+        tick.__signature__ = inspect.Signature()
+        self._tick = tick
+        self.timer = node.create_timer(period, tick)
+
+    def check(self):
+        """Replace the timer if it has been silent for :data:`STALL_S` s; True if it was."""
+        now = self.node.get_clock().now().nanoseconds
+        if self._seen is None or self._seen[0] != self.fired or now < self._seen[1]:
+            self._seen = (self.fired, now)
+            return False
+        silent = (now - self._seen[1]) * 1e-9
+        if silent < max(STALL_S, 2 * self.period):
+            return False
+        self.replaced += 1
+        self.node.get_logger().warning(
+            f'its step timer has not fired for {silent:.2f} s ({self.fired} ticks so far): '
+            f'replaced (replacement {self.replaced}), and the steps due are taken now')
+        self.node.destroy_timer(self.timer)
+        self.timer = self.node.create_timer(self.period, self._tick)
+        self._seen = (self.fired, now)
+        self.callback()
+        return True
+
+    def destroy(self):
+        """Stop and remove the timer."""
+        self.node.destroy_timer(self.timer)
+
+
+def step_timer(node, period, callback):
+    """Return a :class:`StepTimer` calling ``callback()`` every ``period`` s of node time."""
+    return StepTimer(node, period, callback)
 
 
 def fail_run(node, msg, status=3):
@@ -490,6 +540,41 @@ def linger(node, timeout=LINGER_MAX, deadline=None):
     return unacked
 
 
+STALL_DUMP_S = 2.0
+"""A node's thread away from its executor this long (s) prints every thread's stack."""
+
+
+class StallDump:
+    """
+    While a node spins: print every thread's stack if it is held :data:`STALL_DUMP_S` s.
+
+    faulthandler's watchdog thread needs no interpreter lock, so it prints the stacks (on
+    stderr, after a line ``Timeout (0:00:02)!``) also when a thread holds that lock in a call
+    that does not return. Re-armed at most every 0.5 s from the spin loop (a thread start each
+    time). ``kill -USR1 <pid>`` prints them on demand.
+    """
+
+    def __init__(self):
+        import faulthandler
+
+        self._fh = faulthandler
+        self._armed = -1.0
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
+        self.arm()
+
+    def arm(self):
+        now = time.monotonic()
+        if now - self._armed > 0.5:
+            self._fh.dump_traceback_later(STALL_DUMP_S)
+            self._armed = now
+
+    @staticmethod
+    def cancel():
+        """Disarm (the teardown has its own watchdog, :func:`exit_guard`)."""
+        import faulthandler
+        faulthandler.cancel_dump_traceback_later()
+
+
 def run_node(factory, args=None):
     """
     Return the one shutdown idiom: build, spin until done, clean up; exit status for main().
@@ -513,8 +598,11 @@ def run_node(factory, args=None):
         ex = make_executor()
         for node in nodes:
             ex.add_node(node)
+        stall = StallDump()
         while rclpy.ok() and not failed() and any(n.done is None for n in nodes):
             ex.spin_once(timeout_sec=0.1)
+            stall.arm()
+        stall.cancel()
         status = failed()
         if status:
             # stay reachable a moment: peers still discovering us get our latched
@@ -536,6 +624,7 @@ def run_node(factory, args=None):
             raise
         status = 0   # whatever the constructor was doing failed because we were stopped
     finally:
+        StallDump.cancel()
         # the run is over (or stopped): a signal now (ros2 launch stops every node once the
         # run ends) must not cut the orderly exit short; it takes at most a few seconds
         ignore_stop_signals()
