@@ -106,7 +106,7 @@ def test_a_step_timer_on_a_clock_that_stands_still_is_not_replaced(ros_env):
         rclpy.try_shutdown()
 
 
-HELD = r'''
+HELD = r"""
 import sys, time
 from resilient_mas_ros.nodes.node_support import StallDump
 dump = StallDump()
@@ -119,7 +119,7 @@ else:
         dump.arm()
     StallDump.cancel()
 print('done', flush=True)
-'''
+"""
 
 
 @pytest.mark.parametrize('how', ['held', 'spinning'])

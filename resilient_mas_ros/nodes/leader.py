@@ -51,6 +51,7 @@ from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
 
+
 class LeaderNode(Node):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
 

@@ -167,7 +167,7 @@ def watchdog_timer(node, period, callback):
 
 
 STALL_S = 0.5
-"""How long (node clock) a step timer may stay silent before :meth:`StepTimer.check` replaces it."""
+"""How long (s of node time) a step timer may be silent before :meth:`StepTimer.check` acts."""
 
 
 class StepTimer:
