@@ -46,7 +46,7 @@ def _spin_checking(ex, st, seconds):
 
 @pytest.fixture
 def spun_node(ros_env):
-    """Return ``make(name, **kwargs)``: a node on the default context, added to the nodes' executor."""
+    """Return ``make(name, **kwargs)``: a node on the default context, in its own executor."""
     import rclpy
 
     from resilient_mas_ros.nodes import node_support as ns
