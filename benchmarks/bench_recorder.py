@@ -37,17 +37,13 @@ import tempfile
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / 'test'))
 
 from resilient_mas_ros.recording.mcap_io import RecordingReader  # noqa: E402
+from ros_procs import cpu_seconds  # noqa: E402
 
 PUBLISHER = ROOT / 'test' / 'helpers' / 'pub_joint_states.py'
 TOPIC = '/bench/joint_states'
-
-
-def cpu_seconds(pid):
-    """Return ``utime + stime`` of a process [s] from /proc (Linux)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def one_rate(rate, duration, env, tmp, source_timestamps=False):
