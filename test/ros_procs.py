@@ -165,6 +165,28 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
     return sc
 
 
+def wait_for_start(procs, timeout, name='leader'):
+    """
+    Wait until the leader logs the run's start; return its ``start_ns``.
+
+    Its start line (``run_scenario.sh``'s pattern), not merely "start": the leader's line
+    "the start waits for the start barrier" says it too, seconds before a start held by
+    discovery. A test that waited for "start" and then killed an agent "3 s into the run"
+    killed it before the run or 50 ms into it, three times in about fifteen suite runs.
+    """
+    from resilient_mas_ros.cli.orchestrate import Run
+
+    found = []
+
+    def started():
+        m = Run.START_RE.search(procs.log(name))
+        if m:
+            found.append(int(m.group(1)))
+        return bool(found)
+    wait_until(started, timeout, f'{name} to start the run')
+    return found[0]
+
+
 def wait_until(pred, timeout, what, spin=None, poll=0.05):
     """Poll ``pred()`` (spinning ``spin()`` between polls) until true; assert with ``what``."""
     deadline = time.monotonic() + timeout

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_procs import Procs, ROOT, start_team, wait_until
+from ros_procs import Procs, ROOT, start_team, wait_for_start, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
@@ -191,7 +191,7 @@ def test_dead_follower_mid_run_gives_clear_timeout(procs):
     """Killing a follower mid-lockstep makes its out-neighbor fail, naming it."""
     start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 30.0,
                extra={'step_timeout': 4.0})
-    wait_until(lambda: 'start' in procs.log('leader'), 40, 'the leader to start the run')
+    wait_for_start(procs, 40)
     time.sleep(1.0)
     procs.signal('follower_3', signal.SIGKILL)
     codes = procs.wait(['follower_4', 'leader'], timeout=40)

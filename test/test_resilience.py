@@ -27,7 +27,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_procs import Procs, ROOT, start_team, wait_until
+from ros_procs import Procs, ROOT, start_team, wait_for_start, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 SCENARIO = 'config/paper_theorem4.yaml'
@@ -72,11 +72,13 @@ def _events(f, source):
 
 def _run_and_kill(procs, tmp_path, victim, watched, duration=8.0, kill_after=3.0,
                   monitor=False):
+    """Start a realtime team and SIGKILL ``victim`` ``kill_after`` s into the run."""
     traj = {i: tmp_path / f'f{i}.npz' for i in watched}
     start_team(procs, SCENARIO, 'realtime', duration, monitor=monitor,
                follower_extra={i: {'trajectory_file': str(p)} for i, p in traj.items()})
-    wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
-    time.sleep(1.0 + kill_after)   # start_delay 1 s, then into the run
+    start_ns = wait_for_start(procs, 60)
+    # the run's clock is the wall clock from start_ns (the leader's start_delay comes first)
+    time.sleep(max(0.0, (start_ns - time.time_ns()) * 1e-9 + kill_after))
     procs.signal(victim, signal.SIGKILL)
     codes = procs.wait([f'follower_{i}' for i in watched], timeout=duration + 60)
     assert all(c == 0 for c in codes.values()), (codes, {i: procs.log(f'follower_{i}')[-1500:]
@@ -150,9 +152,7 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
     t_stale, _, age, last = ev[-1]
     assert STALE_AFTER * DT < age <= (STALE_AFTER + 1) * DT, ev[-1]
     k_stale = (t_stale - start) // DT
-    # a small k_stale: the leader stopped early; its log says why (its step timer replaced, or
-    # the stall dump: every thread's stack)
-    assert 100 < k_stale < K - 200, (k_stale, procs.log('leader')[-4000:])
+    assert 100 < k_stale < K - 200, (k_stale, procs.log('leader')[-3000:])
     assert int(f1['leader_model_steps']) >= K - k_stale
     sc, _ = _protocol(1)
     for k in range(k_stale, K, 37):
@@ -204,7 +204,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     extra = {i: {'trajectory_file': str(p)} for i, p in traj.items()}
     extra[3]['plant_state_file'] = str(store)
     start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra, monitor=True)
-    wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
+    wait_for_start(procs, 60)
     params = {'scenario': str(ROOT / SCENARIO), 'mode': 'realtime', 'duration': duration,
               'agent_id': 3, 'use_injector': True, 'trajectory_file': str(traj[3]),
               'plant_state_file': str(store), 'resume_at': 15.0}
@@ -328,7 +328,7 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
     traj = tmp_path / 'f1.npz'
     start_team(procs, SCENARIO, 'realtime', duration,
                follower_extra={1: {'trajectory_file': str(traj)}})
-    wait_until(lambda: 'start' in procs.log('leader'), 60, 'the leader to start the run')
+    wait_for_start(procs, 60)
     time.sleep(1.0 + 4.0)
     procs.signal('leader', signal.SIGKILL)
     procs.wait(['leader'], timeout=10)

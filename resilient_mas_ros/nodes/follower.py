@@ -704,8 +704,6 @@ class FollowerNode(Node):
                           f'{self.p["start_timeout"]:g} s (is it running, in ROS_DOMAIN_ID '
                           f'{os.environ.get("ROS_DOMAIN_ID", "0")} as this node?)')
             return
-        if self.timer is not None:
-            self.timer.check()
         if self.waiting_since is not None and now - self.waiting_since > self.p['step_timeout']:
             k = self.k
             missing = [f'follower {j}' for j in self.neighbors if k not in self.nbr_buf[j]]

@@ -86,7 +86,6 @@ class LeaderNode(Node):
         self.ready = {}
         self.start_ns = None
         self.k = 0
-        self.tick_timer = None   # realtime: the step timer, once the run started
         # progress: client -> last finished step (-1 = none yet)
         self.progress = {f'follower {i}': -1 for i in sc.graph.agent_ids}
         self.progress.update({t: -1 for t in extra})
@@ -225,13 +224,7 @@ class LeaderNode(Node):
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
                                   "resumed from the run's start")
         self.last_move = time.monotonic()
-        self._start_step_timer()
-
-    def _start_step_timer(self):
-        """Create the realtime step timer (``check_timeouts`` replaces it if it goes silent)."""
-        if self.tick_timer is not None:
-            self.tick_timer.destroy()
-        self.tick_timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
+        step_timer(self, self.step_ns * 1e-9, self.on_tick)
 
     def start_info(self):
         """Return the start signal's content."""
@@ -320,7 +313,7 @@ class LeaderNode(Node):
         if self.mode == 'lockstep':
             self.advance_lockstep()
         else:
-            self._start_step_timer()
+            step_timer(self, self.step_ns * 1e-9, self.on_tick)
 
     def publish_state(self):
         st = self.start_ns + self.k * self.step_ns
@@ -429,8 +422,6 @@ class LeaderNode(Node):
                               + '; '.join(why[:4]) + (f' (and {len(why) - 4} more)'
                                                       if len(why) > 4 else ''))
             return
-        if self.tick_timer is not None:
-            self.tick_timer.check()
         if self.mode == 'lockstep' and now - self.last_move > self.p['step_timeout']:
             low = min(self.progress.values())
             slow = [w for w, v in self.progress.items() if v == low]

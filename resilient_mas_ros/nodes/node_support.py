@@ -166,70 +166,20 @@ def watchdog_timer(node, period, callback):
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
-STALL_S = 0.5
-"""How long (s of node time) a step timer may be silent before :meth:`StepTimer.check` acts."""
-
-
-class StepTimer:
+def step_timer(node, period, callback):
     """
-    The node-clock timer of a run's steps (``callback()`` every ``period`` s), replaced if silent.
-
-    Twice in about ten fresh-clone runs of the suite on a quiet machine (the leader-loss test,
-    16 Dec 2026) the leader's x_0 stopped within a second of the start and nothing came until
-    it was killed 3 s later: no reader got /leader/state, the leader logged nothing. Whether
-    its step timer stopped firing (rclpy's EventsExecutor) or its thread was held is not known.
-    The node's watchdog calls :meth:`check` (every 0.5 s): a timer that has not fired for
-    :data:`STALL_S` of node time while the clock ran is replaced, and the steps that are due
-    are taken at once (``callback`` catches up on the clock), with a warning. A held thread
-    is what :func:`run_node`'s stall dump shows.
+    Return a node-clock timer calling ``callback()`` every ``period`` s (a run's step).
 
     rclpy's EventsExecutor looks up the callback's signature at every call (to hand a TimerInfo
     to a callback that takes one): about 8.6 us for a bound method, 1.5 us for a function that
     carries its signature. At 1 kHz in every run process that is worth the wrapper.
     """
+    import inspect
 
-    def __init__(self, node, period, callback):
-        import inspect
-
-        self.node, self.period, self.callback = node, period, callback
-        self.fired = 0          # ticks so far (the tick only counts: it runs at every step)
-        self.replaced = 0
-        self._seen = None       # (ticks, node-clock ns) at the last check that saw a tick
-
-        def tick():
-            self.fired += 1
-            callback()
-        tick.__signature__ = inspect.Signature()
-        self._tick = tick
-        self.timer = node.create_timer(period, tick)
-
-    def check(self):
-        """Replace the timer if it has been silent for :data:`STALL_S` s; True if it was."""
-        now = self.node.get_clock().now().nanoseconds
-        if self._seen is None or self._seen[0] != self.fired or now < self._seen[1]:
-            self._seen = (self.fired, now)
-            return False
-        silent = (now - self._seen[1]) * 1e-9
-        if silent < max(STALL_S, 2 * self.period):
-            return False
-        self.replaced += 1
-        self.node.get_logger().warning(
-            f'its step timer has not fired for {silent:.2f} s ({self.fired} ticks so far): '
-            f'replaced (replacement {self.replaced}), and the steps due are taken now')
-        self.node.destroy_timer(self.timer)
-        self.timer = self.node.create_timer(self.period, self._tick)
-        self._seen = (self.fired, now)
-        self.callback()
-        return True
-
-    def destroy(self):
-        """Stop and remove the timer."""
-        self.node.destroy_timer(self.timer)
-
-
-def step_timer(node, period, callback):
-    """Return a :class:`StepTimer` calling ``callback()`` every ``period`` s of node time."""
-    return StepTimer(node, period, callback)
+    def tick():
+        callback()
+    tick.__signature__ = inspect.Signature()
+    return node.create_timer(period, tick)
 
 
 def fail_run(node, msg, status=3):

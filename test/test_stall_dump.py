@@ -1,0 +1,79 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A node's thread that is held away from its executor prints every thread's stack.
+
+Real processes: faulthandler prints from its own thread, so the process must be one of its own.
+"""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ros_procs import ROOT
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
+
+
+HELD = r"""
+import sys, time
+from resilient_mas_ros.nodes.node_support import StallDump
+dump = StallDump()
+print('armed', flush=True)
+if sys.argv[1] == 'held':
+    time.sleep(3.5)          # the spin loop does not come back: held
+else:
+    for _ in range(35):      # the spin loop comes back every 0.1 s
+        time.sleep(0.1)
+        dump.arm()
+    StallDump.cancel()
+print('done', flush=True)
+"""
+
+
+@pytest.mark.parametrize('how', ['held', 'spinning'])
+def test_a_held_node_thread_prints_every_stack(how):
+    proc = subprocess.run([sys.executable, '-c', HELD, how], cwd=ROOT, capture_output=True,
+                          text=True, timeout=30)
+    assert proc.returncode == 0 and proc.stdout.split() == ['armed', 'done'], proc
+    if how == 'held':
+        assert 'Timeout (0:00:02)!' in proc.stderr, proc.stderr
+        assert 'line 7 in <module>' in proc.stderr, proc.stderr    # where it is held
+    else:
+        assert proc.stderr == '', proc.stderr
+
+
+def test_sigusr1_prints_every_stack_on_demand(tmp_path):
+    code = ('import time\nfrom resilient_mas_ros.nodes.node_support import StallDump\n'
+            'StallDump()\nStallDump.cancel()\nprint("ready", flush=True)\ntime.sleep(20)\n')
+    errf = tmp_path / 'stderr'
+    with open(errf, 'w') as err:
+        proc = subprocess.Popen([sys.executable, '-c', code], cwd=ROOT, stdout=subprocess.PIPE,
+                                stderr=err, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'ready'
+        os.kill(proc.pid, signal.SIGUSR1)
+        deadline = time.monotonic() + 10
+        while 'line 6 in <module>' not in errf.read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert 'line 6 in <module>' in errf.read_text(), \
+            f'no stack on stderr within 10 s of SIGUSR1: {errf.read_text()!r}'
+        assert proc.poll() is None, 'SIGUSR1 ended the process'
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
