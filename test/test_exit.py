@@ -91,18 +91,48 @@ def test_signal_as_the_run_ends_still_exits_0(ros_env, tmp_path):
         procs.stop_all()
 
 
-def test_exit_guard_ends_a_hung_clean_up_with_the_status():
+HUNG = r"""
+import ctypes, sys, time
+from resilient_mas_ros.nodes import exit_watch
+if sys.argv[2] == 'python-timer':
+    exit_watch._libc = lambda: None     # as where libc has no POSIX timers
+exit_watch.exit_guard(3, 'hung', 0.3)
+if sys.argv[1] == 'held':
+    ctypes.PyDLL(None).sleep(20)        # a C call that holds the interpreter lock
+else:
+    time.sleep(20)
+"""
+
+
+@pytest.mark.parametrize('how,timers', [('held', 'libc'), ('sleeping', 'libc'),
+                                        ('sleeping', 'python-timer')])
+def test_exit_guard_ends_a_hung_clean_up_with_the_status(how, timers):
     """
     A hanging middleware teardown does not keep the process from exiting.
 
     If the middleware's teardown hangs after a run, the process still exits, with the run's status,
-    and says why.
+    says why and prints where it was held; also when the hung call holds the interpreter lock, as
+    Fast DDS's livelock does (exit_watch).
     """
     import subprocess
     import sys
-    code = ('import time\nfrom resilient_mas_ros.nodes.node_support import exit_guard\n'
-            'exit_guard(3, "hung", 0.2)\ntime.sleep(60)\n')
+    res = subprocess.run([sys.executable, '-c', HUNG, how, timers], capture_output=True,
+                         text=True, timeout=30)
+    assert res.returncode == 3, res
+    out = res.stdout + res.stderr
+    assert "[hung] warning: the middleware's teardown did not finish in 0.3 s" in out, res
+    assert 'exiting with status 3 anyway' in out, res
+    if timers == 'libc':
+        assert 'Timeout (0:00:00.400000)!' in res.stderr, res.stderr
+        assert f'line {8 if how == "held" else 10} in <module>' in res.stderr, res.stderr
+
+
+def test_a_cancelled_exit_guard_leaves_the_process_alone():
+    import subprocess
+    import sys
+    code = ('import time\nfrom resilient_mas_ros.nodes.exit_watch import exit_guard\n'
+            'g = exit_guard(3, "hung", 0.2)\ng.rearm(0.3)\ng.cancel()\ntime.sleep(1.0)\n'
+            'print("still here", flush=True)\n')
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=30)
-    assert res.returncode == 3, res.stderr
-    assert '[hung] warning: shutting down the middleware took over 0.2 s' in res.stderr
+    assert (res.returncode, res.stdout, res.stderr) == (0, 'still here\n', ''), res

@@ -41,6 +41,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from .exit_watch import exit_guard
 from .qos import LATCHED_QOS
 from .. import topics
 from ..core.errors import ResilientMasError
@@ -54,7 +55,9 @@ FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear 
 # (it leaves as soon as they have): a recorder starved by a loaded machine (up to 18 s seen on
 # 2 cores) lost the last samples of a run when this was 3 s
 LINGER_MAX = 10.0
-CLEANUP_LIMIT = 10.0   # s the clean-up after a run may take before the process just exits
+# s the middleware's teardown after a run may take before the process just exits with the run's
+# status (it takes well under a second unless Fast DDS livelocks: exit_watch)
+CLEANUP_LIMIT = 5.0
 
 
 # -- messages ---------------------------------------------------------------------------------
@@ -591,50 +594,20 @@ def run_node(factory, args=None):
                 ex.shutdown(timeout_sec=1.0)
             except Exception:   # noqa: BLE001 - best effort on the way out
                 pass
-        # the work is done; the middleware's teardown must not keep the process (seen once on
-        # a loaded machine: a node hung in it for minutes after its run had finished)
+        # the work is done; the middleware's teardown must not keep the process (Fast DDS can
+        # livelock when the last node goes, holding the interpreter lock: exit_watch)
         guard = exit_guard(status, nodes[0].get_name() if nodes else 'node',
-                           limit=LINGER_MAX + CLEANUP_LIMIT)
+                           LINGER_MAX + CLEANUP_LIMIT)
         until = time.monotonic() + LINGER_MAX
         for node in nodes:
             linger(node, deadline=until)
+        guard.rearm(CLEANUP_LIMIT)   # every sample is acknowledged (or said not to be)
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
         ignore_stop_signals()   # try_shutdown puts back the handlers from before init
         guard.cancel()
     return status
-
-
-def exit_guard(status, name, limit=CLEANUP_LIMIT):
-    """Return a timer that ends the process with ``status`` if clean-up takes > ``limit`` s."""
-    import threading
-
-    def force():
-        print(f'[{name}] warning: shutting down the middleware took over {limit:g} s; '
-              f'exiting with status {status} anyway', file=sys.stderr, flush=True)
-        sys.stdout.flush()
-        os._exit(status)
-    t = threading.Timer(limit, force)
-    t.daemon = True
-    t.start()
-    # and a watchdog that needs no interpreter lock: a teardown call that holds it (seen once:
-    # a leader hung for minutes, its timer above never ran) ends with the stacks of every
-    # thread and status 1 instead of hanging
-    import faulthandler
-    faulthandler.dump_traceback_later(limit + 5.0, exit=True)
-    return _Guard(t)
-
-
-class _Guard:
-    """The two watchdogs of :func:`exit_guard`; ``cancel()`` stops both."""
-
-    def __init__(self, timer):
-        self.timer = timer
-
-    def cancel(self):
-        import faulthandler
-        self.timer.cancel()
-        faulthandler.cancel_dump_traceback_later()
 
 
 _STOP = {'requested': False}
