@@ -67,7 +67,8 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from std_msgs.msg import String
 
-from .node_support import message_class, resolve_scenario
+from .exit_watch import exit_guard
+from .node_support import CLEANUP_LIMIT, message_class, resolve_scenario
 from .qos import LATCHED_QOS
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
@@ -428,8 +429,12 @@ def main(args=None):
                 print(f'[recorder] error: writing {node.output} failed: {exc}',
                       file=sys.stderr, flush=True)
                 status = 1
+        # the recording is closed; the middleware's teardown must not keep the process
+        guard = exit_guard(status, 'recorder', CLEANUP_LIMIT)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        guard.cancel()
     return status
 
 
