@@ -18,6 +18,7 @@ A node's thread that is held away from its executor prints every thread's stack.
 Real processes: faulthandler prints from its own thread, so the process must be one of its own.
 """
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -68,10 +69,12 @@ def test_sigusr1_prints_every_stack_on_demand(tmp_path):
     try:
         assert proc.stdout.readline().strip() == 'ready'
         os.kill(proc.pid, signal.SIGUSR1)
+        # the stack of the moment the signal came: on a loaded machine that can still be the
+        # print of line 5 (the parent read its output before the child left that line)
         deadline = time.monotonic() + 10
-        while 'line 6 in <module>' not in errf.read_text() and time.monotonic() < deadline:
+        while 'in <module>' not in errf.read_text() and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert 'line 6 in <module>' in errf.read_text(), \
+        assert re.search(r'File "<string>", line [56] in <module>', errf.read_text()), \
             f'no stack on stderr within 10 s of SIGUSR1: {errf.read_text()!r}'
         assert proc.poll() is None, 'SIGUSR1 ended the process'
     finally:
