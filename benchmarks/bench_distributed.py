@@ -109,6 +109,8 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
     extra = {'start_timeout': 240.0, 'step_timeout': 120.0}
     if telemetry_rate is not None:
         extra['telemetry_rate'] = float(telemetry_rate)
+    if mode == 'realtime' and getattr(run, 'sched_priority', 0):
+        extra['sched_priority'] = int(run.sched_priority)
     if per_process == 1:
         fx = {i: {'trajectory_file': str(rdir / f'follower_{i}.npz')} for i in range(1, N + 1)}
         start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
@@ -267,6 +269,9 @@ def main():
     ap.add_argument('--group-by-graph', action='store_true',
                     help='K followers per process in depth-first graph order (default: id '
                          'order)')
+    ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
+                    help='realtime cases: SCHED_FIFO priority P of the leader\'s and followers\' '
+                         'executor threads (default 0: the normal scheduler; needs root)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
@@ -275,8 +280,10 @@ def main():
     if unknown:
         ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
     run.graph_order = args.group_by_graph
+    run.sched_priority = args.sched_priority
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
-           'grouping': 'graph order' if args.group_by_graph else 'id order', 'cases': []}
+           'grouping': 'graph order' if args.group_by_graph else 'id order',
+           'sched_priority': args.sched_priority, 'cases': []}
 
     def report(case, **figures):
         out['cases'].append(case)

@@ -155,7 +155,13 @@ def parse_args(argv):
     ap.add_argument('--telemetry-rate', type=float, metavar='HZ',
                     help='rate of the telemetry topics, a divisor of the step rate (default '
                     '100 Hz; 0: every step)')
+    ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
+                    help='realtime: SCHED_FIFO priority P (1-99) of the leader\'s and '
+                    'followers\' executor threads (default 0: the normal scheduler; needs root '
+                    'or ulimit -r P)')
     args = ap.parse_args(argv)
+    if not 0 <= args.sched_priority <= 99:
+        ap.error('--sched-priority must be 0 (the normal scheduler) or 1-99')
     if args.followers_per_process < 1:
         ap.error('--followers-per-process must be >= 1')
     return args
@@ -262,6 +268,8 @@ class Run:
             a += ['--rate', str(self.args.rate)]
         if self.args.telemetry_rate is not None:
             a += ['-p', f'telemetry_rate:={float(self.args.telemetry_rate)!r}']
+        if self.args.sched_priority:
+            a += ['-p', f'sched_priority:={int(self.args.sched_priority)}']
         return a
 
     def run_command(self):

@@ -215,7 +215,9 @@ def declare_run_parameters(node):
              ('telemetry_rate', DEFAULT_TELEMETRY_RATE,
               'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)'),
              ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
-             ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing')]
+             ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing'),
+             ('sched_priority', 0, 'realtime: SCHED_FIFO priority 1-99 of the executor threads '
+              'while the run goes on (0: the normal scheduler); needs root or ulimit -r')]
     for name, default, desc in specs:
         node.declare_parameter(name, default, ParameterDescriptor(
             description=desc, read_only=ro.read_only))
@@ -227,7 +229,38 @@ def declare_run_parameters(node):
     for k in ('start_timeout', 'step_timeout'):
         if not p[k] > 0:
             raise RunError(f'parameter "{k}" must be > 0, got {p[k]}')
+    if not 0 <= p['sched_priority'] <= 99:
+        raise RunError('parameter "sched_priority" must be 0 (the normal scheduler) or a '
+                       f'SCHED_FIFO priority 1-99, got {p["sched_priority"]}')
     return p
+
+
+class FifoScheduling:
+    """
+    The calling thread, and the threads it starts from now on, on ``SCHED_FIFO`` ``priority``.
+
+    For a realtime run's executor: its timer thread and the thread that runs the callbacks then
+    preempt everything of normal priority, as a control loop on a robot does (ros2_control runs
+    its loop so). Fast DDS's threads, started before, keep the normal scheduler, so that nothing
+    that may spin (the middleware; see exit_watch) runs above them. ``leave()`` puts the
+    calling thread back on the normal scheduler (before the teardown).
+    """
+
+    def __init__(self, priority, name):
+        self.priority = int(priority)
+        if not self.priority:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+        except (PermissionError, AttributeError, OSError) as exc:
+            raise RunError(f'{name}: sched_priority {self.priority} (SCHED_FIFO) refused: {exc}; '
+                           'it needs root, CAP_SYS_NICE or an rtprio limit (ulimit -r '
+                           f'{self.priority}); 0 runs on the normal scheduler') from None
+
+    def leave(self):
+        if self.priority:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            self.priority = 0
 
 
 def run_telemetry_every(p, step_ns):
@@ -540,7 +573,7 @@ def run_node(factory, args=None):
     rclpy.init(args=args)
     nodes = []
     status = 0
-    ex = None
+    ex = fifo = None
 
     def failed():
         return next((n.done for n in nodes if n.done), 0)
@@ -548,6 +581,11 @@ def run_node(factory, args=None):
     try:
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
+        # before the executor: its timer thread inherits the scheduling (realtime runs only)
+        fifo = FifoScheduling(max((n.p.get('sched_priority', 0) for n in nodes
+                                   if getattr(n, 'mode', None) == 'realtime'
+                                   and isinstance(getattr(n, 'p', None), dict)), default=0),
+                              nodes[0].get_name())
         ex = make_executor()
         for node in nodes:
             ex.add_node(node)
@@ -556,6 +594,7 @@ def run_node(factory, args=None):
             ex.spin_once(timeout_sec=0.1)
             stall.arm()
         stall.cancel()
+        fifo.leave()
         status = failed()
         if status:
             # stay reachable a moment: peers still discovering us get our latched
@@ -578,6 +617,8 @@ def run_node(factory, args=None):
         status = 0   # whatever the constructor was doing failed because we were stopped
     finally:
         StallDump.cancel()
+        if fifo is not None:
+            fifo.leave()
         # the run is over (or stopped): a signal now (ros2 launch stops every node once the
         # run ends) must not cut the orderly exit short; it takes at most a few seconds
         ignore_stop_signals()
