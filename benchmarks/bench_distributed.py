@@ -270,7 +270,7 @@ def main():
                     help='K followers per process in depth-first graph order (default: id '
                          'order)')
     ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
-                    help='realtime cases: SCHED_FIFO priority P of the leader\'s and followers\' '
+                    help="realtime cases: SCHED_FIFO priority P of the leader's and followers' "
                          'executor threads (default 0: the normal scheduler; needs root)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()

@@ -156,8 +156,8 @@ def parse_args(argv):
                     help='rate of the telemetry topics, a divisor of the step rate (default '
                     '100 Hz; 0: every step)')
     ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
-                    help='realtime: SCHED_FIFO priority P (1-99) of the leader\'s and '
-                    'followers\' executor threads (default 0: the normal scheduler; needs root '
+                    help="realtime: SCHED_FIFO priority P (1-99) of the leader's and "
+                    "followers' executor threads (default 0: the normal scheduler; needs root "
                     'or ulimit -r P)')
     args = ap.parse_args(argv)
     if not 0 <= args.sched_priority <= 99:
