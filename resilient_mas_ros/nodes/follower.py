@@ -38,8 +38,8 @@ from .channel import channel_checks, declare_channel_parameters
 from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
-    lock_parameters, reject, rejudge_contradictions, run_node, run_telemetry_every, RunError,
-    start_subscription, step_timer, watchdog_timer
+    lock_parameters, PolledInputs, reject, rejudge_contradictions, run_node, run_telemetry_every,
+    RunError, start_subscription, step_timer, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -79,6 +79,7 @@ class FollowerNode(Node):
         self._read_parameters()
         self._build_agent(load_run_scenario(self.p))
         self._reset_run_state()
+        self.polled = PolledInputs()   # realtime: the state inputs, taken at each step
         self._create_publishers()
         self._create_subscriptions()
         lock_parameters(self)
@@ -158,6 +159,7 @@ class FollowerNode(Node):
         self.scenario = sc
         self.step_ns = sc.step_ns(self.mode)
         self.steps = sc.run_steps(self.step_ns)
+        self.phase_ns = self.step_ns * self.agent_id // (sc.num_followers + 1)
         self.tel_every = run_telemetry_every(self.p, self.step_ns)
         # the run's one design when handed over (checked on load), else designed here
         design = design_for(sc, design_file=self.design_file or None)
@@ -250,20 +252,15 @@ class FollowerNode(Node):
         Exactly: in-neighbors' shared and ready, the leader if pinned, own faults, start and
         (lockstep) the window.
         """
-        q = qos.STATE_QOS
         self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
-            # raw: the fixed layout is checked and the stamp and values unpacked in place
-            # (recording.cdr.JointStateLayout), not every field converted to Python objects
-            self.needed.append(self.create_subscription(
-                JointState, topics.follower_topic(j, topics.SHARED),
-                lambda m, j=j: self.on_shared(j, m), q, raw=True))
+            self.needed.append(self._input(topics.follower_topic(j, topics.SHARED),
+                                           lambda m, j=j: self.on_shared(j, m)))
             self.create_subscription(String, topics.follower_topic(j, topics.READY),
                                      lambda m, j=j: self.on_neighbor_ready(j, m),
                                      qos.LATCHED_QOS)
         if self.pinned:
-            self.needed.append(self.create_subscription(JointState, topics.LEADER_STATE,
-                                                        self.on_leader, q, raw=True))
+            self.needed.append(self._input(topics.LEADER_STATE, self.on_leader))
         if self.use_injector:
             # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
             self.create_subscription(String, topics.FAULTS, self.on_faults,
@@ -298,6 +295,25 @@ class FollowerNode(Node):
             return
         self.announced_ready = text
         self.pub_ready.publish(String(data=text))
+
+    def _input(self, topic, callback):
+        """
+        Subscribe to a state input (raw: the fixed layout is read in place, recording.cdr).
+
+        Lockstep: each sample is a step's data and drives the run, so the executor hands it
+        over as it comes. Realtime: the step uses each input's newest sample, so the samples
+        are taken at the step (:class:`.node_support.PolledInputs`).
+        """
+        sub = self.create_subscription(JointState, topic, callback, qos.STATE_QOS, raw=True)
+        if self.mode == 'realtime':
+            self.polled.add(sub, callback)
+        return sub
+
+    @property
+    def subscriptions(self):
+        """What an executor serves: every subscription but the polled inputs (realtime)."""
+        polled = self.__dict__.get('polled')
+        return super().subscriptions if polled is None else polled.served(super().subscriptions)
 
     def on_neighbor_ready(self, j, msg):
         what = f'ready announcement of follower {j}'
@@ -364,7 +380,7 @@ class FollowerNode(Node):
         self.measure_and_share()
         self.maybe_ready()
         if self.mode == 'realtime':
-            self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
+            self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
         else:
             self.try_advance()
 
@@ -437,7 +453,7 @@ class FollowerNode(Node):
             self.live.start(start)
         self._replay_pending()
         self.measure_and_share()
-        self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick)
+        self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
         self.maybe_ready()
         return True
 
@@ -669,10 +685,21 @@ class FollowerNode(Node):
         if self.waiting_since is None:
             self.waiting_since = time.monotonic()
 
+    def next_step_ns(self):
+        """
+        Realtime: the ROS time at which step k is computed, ``start + k dt + phase``.
+
+        Step k is due from ``start + k dt`` on (``on_tick``); follower i takes it
+        ``i dt / (N + 1)`` later (the leader at 0), so the team's processes do not all wake at
+        the same instant and queue for the cores: one slot of the period each.
+        """
+        return self.start_ns + self.k * self.step_ns + self.phase_ns
+
     def on_tick(self):
         """Realtime: do every step that is due on the node clock, with the latest data."""
         if self.done is not None:
             return
+        self.polled.take()
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns) // self.step_ns + 1, self.steps)
         if due > self.k and self.trajectory_file:

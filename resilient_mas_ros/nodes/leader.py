@@ -224,7 +224,7 @@ class LeaderNode(Node):
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
                                   "resumed from the run's start")
         self.last_move = time.monotonic()
-        step_timer(self, self.step_ns * 1e-9, self.on_tick)
+        step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
 
     def start_info(self):
         """Return the start signal's content."""
@@ -313,7 +313,7 @@ class LeaderNode(Node):
         if self.mode == 'lockstep':
             self.advance_lockstep()
         else:
-            step_timer(self, self.step_ns * 1e-9, self.on_tick)
+            step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
 
     def publish_state(self):
         st = self.start_ns + self.k * self.step_ns
@@ -386,6 +386,10 @@ class LeaderNode(Node):
         self.last_move = time.monotonic()
         if self.start_ns is not None:
             self.advance_lockstep()
+
+    def next_step_ns(self):
+        """Realtime: the ROS time at which x_0[k] is due (``on_tick`` then publishes it)."""
+        return self.start_ns + self.k * self.step_ns
 
     def on_tick(self):
         now = self.get_clock().now().nanoseconds

@@ -169,20 +169,100 @@ def watchdog_timer(node, period, callback):
     return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
-def step_timer(node, period, callback):
+def step_timer(node, period, callback, next_ns=None):
     """
-    Return a node-clock timer calling ``callback()`` every ``period`` s (a run's step).
+    Call ``callback()`` once per step of a run (``period`` s); returns the timer or deadline.
 
-    rclpy's EventsExecutor looks up the callback's signature at every call (to hand a TimerInfo
-    to a callback that takes one): about 8.6 us for a bound method, 1.5 us for a function that
-    carries its signature. At 1 kHz in every run process that is worth the wrapper.
+    A node that :func:`run_node` spins on the system clock (not sim time) and that says when its
+    next step is due (``next_ns()``: ROS time in ns) gets a :class:`StepDeadline`: the spin loop
+    itself waits until then and calls it, one wake-up of one thread per step. Otherwise a
+    node-clock timer: rclpy's EventsExecutor wakes its timer thread, which wakes the executor's
+    thread (``benchmarks/bench_delivery.py``: 78-114 us of CPU per tick at 1 kHz).
+
+    rclpy's EventsExecutor looks up a timer callback's signature at every call (to hand a
+    TimerInfo to a callback that takes one): about 8.6 us for a bound method, 1.5 us for a
+    function that carries its signature. At 1 kHz in every run process that is worth the
+    wrapper.
     """
     import inspect
+
+    deadlines = node.__dict__.get('_step_deadlines')
+    if next_ns is not None and deadlines is not None and \
+            not node.get_clock().ros_time_is_active:
+        deadline = StepDeadline(callback, next_ns)
+        deadlines.append(deadline)
+        return deadline
 
     def tick():
         callback()
     tick.__signature__ = inspect.Signature()
     return node.create_timer(period, tick)
+
+
+class StepDeadline:
+    """A step that :func:`run_node`'s loop calls when ROS time reaches ``next_ns()``."""
+
+    __slots__ = ('callback', 'next_ns')
+
+    def __init__(self, callback, next_ns):
+        self.callback = callback
+        self.next_ns = next_ns
+
+
+def fire_due_steps(nodes, longest):
+    """
+    Call the :class:`StepDeadline` of every running node that is due; return the s to the next.
+
+    ROS time here is the system clock (``time.time_ns()``, as rcl reads it; never sim time: see
+    :func:`step_timer`). The wait returned is at most ``longest`` and never negative.
+    """
+    wait_ns = int(longest * 1e9)
+    for node in nodes:
+        if node.done is not None:
+            continue
+        for deadline in node._step_deadlines:
+            gap = deadline.next_ns() - time.time_ns()
+            if gap <= 0:
+                deadline.callback()
+                if node.done is not None:
+                    break
+                gap = deadline.next_ns() - time.time_ns()
+            wait_ns = min(wait_ns, max(gap, 0))
+    return wait_ns * 1e-9
+
+
+class PolledInputs:
+    """
+    Subscriptions that no executor serves: their samples are taken when the node asks.
+
+    For a realtime follower's inputs (the in-neighbors' shared vectors, the leader's state):
+    the step uses only the newest sample of each, so each is taken at the step, in the thread
+    that steps, instead of waking that thread once per arriving sample (a delivery from another
+    process cost 104-124 us of the receiver's CPU through the EventsExecutor,
+    ``benchmarks/bench_delivery.py``). The subscriptions are the node's own (the ROS graph shows
+    them as any other); the node hides them from its executor by leaving them out of its
+    ``subscriptions`` (see :meth:`served`).
+    """
+
+    def __init__(self):
+        self._subs = {}
+
+    def add(self, sub, callback):
+        """Poll ``sub`` from now on; ``take()`` hands its samples to ``callback(msg)``."""
+        self._subs[sub] = callback
+        return sub
+
+    def served(self, subscriptions):
+        """The ``subscriptions`` an executor should serve: all but the polled ones."""
+        return (s for s in subscriptions if s not in self._subs)
+
+    def take(self):
+        """Hand every waiting sample to its callback, oldest first per subscription."""
+        for sub, callback in self._subs.items():
+            handle, mtype, raw = sub.handle, sub.msg_type, sub.raw
+            with handle:
+                while (got := handle.take_message(mtype, raw)) is not None:
+                    callback(got[0])
 
 
 def fail_run(node, msg, status=3):
@@ -588,10 +668,11 @@ def run_node(factory, args=None):
                               nodes[0].get_name())
         ex = make_executor()
         for node in nodes:
+            node._step_deadlines = []   # the steps this loop fires (step_timer)
             ex.add_node(node)
         stall = StallDump()
         while rclpy.ok() and not failed() and any(n.done is None for n in nodes):
-            ex.spin_once(timeout_sec=0.1)
+            ex.spin_once(timeout_sec=fire_due_steps(nodes, 0.1))
             stall.arm()
         stall.cancel()
         fifo.leave()
