@@ -93,7 +93,8 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
     try:
         node, pub_node = Polling(), Node('publisher')
         got = []
-        sub = node.polled.add(node.create_subscription(Int64, 'polled', got.append, 10), got.append)
+        sub = node.polled.add(node.create_subscription(Int64, 'polled', got.append, 10),
+                              got.append)
         served = []
         node.create_subscription(Int64, 'served', served.append, 10)
         pub = pub_node.create_publisher(Int64, 'polled', 10)
