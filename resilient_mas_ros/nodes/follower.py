@@ -311,7 +311,7 @@ class FollowerNode(Node):
 
     @property
     def subscriptions(self):
-        """What an executor serves: every subscription but the polled inputs (realtime)."""
+        """Return what an executor serves: every subscription but the polled inputs."""
         polled = self.__dict__.get('polled')
         return super().subscriptions if polled is None else polled.served(super().subscriptions)
 

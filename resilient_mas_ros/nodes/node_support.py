@@ -253,7 +253,7 @@ class PolledInputs:
         return sub
 
     def served(self, subscriptions):
-        """The ``subscriptions`` an executor should serve: all but the polled ones."""
+        """Return the ``subscriptions`` an executor should serve: all but the polled ones."""
         return (s for s in subscriptions if s not in self._subs)
 
     def take(self):
