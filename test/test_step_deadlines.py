@@ -134,23 +134,32 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
 
 @pytest.mark.ros
 @pytest.mark.timeout(180)
-def test_realtime_follower_ticks_come_at_their_slots(ros_env, tmp_path):
+@pytest.mark.parametrize('per_process', [1, 2])
+def test_realtime_follower_ticks_come_at_their_slots(ros_env, tmp_path, per_process):
+    """One follower per process: slot i; two (1-2, 3-4): the slot of the first, 1 and 3."""
     procs = Procs(ros_env, tmp_path / 'logs')
-    ids = (1, 3)
+    ids = (1, 2, 3) if per_process > 1 else (1, 3)
     try:
-        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 3.0,
-                   follower_extra={i: {'trajectory_file': str(tmp_path / f'f{i}.npz')}
-                                   for i in ids})
-        codes = procs.wait(['leader'] + [f'follower_{i}' for i in range(1, 5)], timeout=120)
+        if per_process > 1:
+            start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 3.0,
+                       per_process=per_process, trajectory_dir=tmp_path)
+            names = ['followers_1', 'followers_3']
+        else:
+            start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 3.0,
+                       follower_extra={i: {'trajectory_file': str(tmp_path / f'follower_{i}.npz')}
+                                       for i in ids})
+            names = [f'follower_{i}' for i in range(1, 5)]
+        codes = procs.wait(['leader'] + names, timeout=120)
     finally:
         procs.stop_all()
     assert set(codes.values()) == {0}, codes
     for i in ids:
-        d = np.load(tmp_path / f'f{i}.npz')
+        d = np.load(tmp_path / f'follower_{i}.npz')
         tick_ns, steps = d['tick_ns'].astype(np.int64), d['tick_steps'].astype(np.int64)
         start, dt = int(d['start_ns']), int(d['dt_ns'])
         K = len(d['x']) - 1
-        phase = dt * i // 5   # follower i of N = 4: i dt / (N + 1)
+        slot = i if per_process == 1 else 1 + (i - 1) // 2 * 2
+        phase = dt * slot // 5   # N = 4: slot dt / (N + 1)
         first = np.concatenate([[0], np.cumsum(steps)[:-1]])   # the first step of each tick
         early = tick_ns < start + first * dt + phase
         assert not early.any(), (f'follower {i}: {int(early.sum())} of {len(tick_ns)} ticks '

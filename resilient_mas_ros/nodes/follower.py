@@ -68,7 +68,7 @@ class FollowerNode(Node):
     arguments as for any node.
     """
 
-    def __init__(self, agent_id=None, namespace=None, context=None, overrides=()):
+    def __init__(self, agent_id=None, namespace=None, context=None, overrides=(), slot=None):
         from rclpy.parameter import Parameter
         params = [Parameter('agent_id', Parameter.Type.INTEGER, int(agent_id))] \
             if agent_id is not None else []
@@ -76,6 +76,7 @@ class FollowerNode(Node):
         super().__init__(topics.FOLLOWER_NODE, namespace=namespace, context=context,
                          parameter_overrides=params)
         self.done = None
+        self.slot = slot   # realtime: the slot of the period it steps in (default: agent_id)
         self._read_parameters()
         self._build_agent(load_run_scenario(self.p))
         self._reset_run_state()
@@ -159,7 +160,8 @@ class FollowerNode(Node):
         self.scenario = sc
         self.step_ns = sc.step_ns(self.mode)
         self.steps = sc.run_steps(self.step_ns)
-        self.phase_ns = self.step_ns * self.agent_id // (sc.num_followers + 1)
+        slot = self.agent_id if self.slot is None else int(self.slot)
+        self.phase_ns = self.step_ns * slot // (sc.num_followers + 1)
         self.tel_every = run_telemetry_every(self.p, self.step_ns)
         # the run's one design when handed over (checked on load), else designed here
         design = design_for(sc, design_file=self.design_file or None)
@@ -691,7 +693,8 @@ class FollowerNode(Node):
 
         Step k is due from ``start + k dt`` on (``on_tick``); follower i takes it
         ``i dt / (N + 1)`` later (the leader at 0), so the team's processes do not all wake at
-        the same instant and queue for the cores: one slot of the period each.
+        the same instant and queue for the cores: one slot of the period each. Followers that
+        share a process share the slot of its first (``slot``): one wake-up steps them all.
         """
         return self.start_ns + self.k * self.step_ns + self.phase_ns
 

@@ -20,7 +20,8 @@ Several follower nodes in one process (the ROS 2 composition idea, in Python).
 node in its own namespace ``/follower_<id>`` with the same topics as when it runs alone, all
 spun by one executor. The nodes exchange data only through their topics (a node never reads
 another's memory); the run parameters on the command line apply to every node, ``agent_id``,
-the namespace and (with ``--trajectory-dir``) ``trajectory_file`` are set per node.
+the namespace and (with ``--trajectory-dir``) ``trajectory_file`` are set per node. In a
+realtime run they all step in the slot of the lowest id (one wake-up of the process per step).
 """
 import argparse
 from pathlib import Path
@@ -56,7 +57,7 @@ def main(args=None):
                 over.append(('trajectory_file',
                              str(Path(opts.trajectory_dir) / f'follower_{i}.npz')))
             nodes.append(FollowerNode(agent_id=i, namespace=topics.follower_ns(i),
-                                      overrides=over))
+                                      overrides=over, slot=min(ids)))
         return nodes
 
     sys.exit(run_node(make, argv))
