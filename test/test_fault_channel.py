@@ -335,20 +335,22 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
 # -- intruders -----------------------------------------------------------------------------------
 
 @pytest.mark.timeout(180)
-def test_second_publisher_on_shared_is_reported(procs, peer):
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_second_publisher_on_shared_is_reported(procs, peer, mode):
     """
     A stranger on /follower_2/shared is reported by its reader.
 
     A stranger publishing on /follower_2/shared is reported by follower 3 (which reads it) on
     /diagnostics with its node name and in the log; the latency is printed (the benchmark
-    benchmarks/bench_intruder.py measures it).
+    benchmarks/bench_intruder.py measures it). In realtime follower 3 takes that input at its
+    steps, with no executor serving it (node_support.PolledInputs): it is watched all the same.
     """
     from sensor_msgs.msg import JointState
 
     from resilient_mas_ros import topics
     from resilient_mas_ros.nodes import qos
 
-    common = {'scenario': SCENARIO, 'mode': 'lockstep', 'duration': 60.0, 'use_injector': False}
+    common = {'scenario': SCENARIO, 'mode': mode, 'duration': 60.0, 'use_injector': False}
     for i in (2, 3):
         procs.start(f'follower_{i}', node_cmd('follower', dict(common, agent_id=i),
                                               ns=f'/follower_{i}'))

@@ -75,23 +75,13 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
     from rclpy.node import Node
     from std_msgs.msg import Int64
 
-    from resilient_mas_ros.nodes.node_support import make_executor, PolledInputs
+    from resilient_mas_ros.nodes.node_support import make_executor, PollingNode
 
     for k, v in ros_env.items():
         monkeypatch.setenv(k, v)
-
-    class Polling(Node):
-        def __init__(self):
-            super().__init__('polling')
-            self.polled = PolledInputs()
-
-        @property
-        def subscriptions(self):
-            return self.polled.served(super().subscriptions)
-
     rclpy.init()
     try:
-        node, pub_node = Polling(), Node('publisher')
+        node, pub_node = PollingNode('polling'), Node('publisher')
         got = []
         sub = node.polled.add(node.create_subscription(Int64, 'polled', got.append, 10),
                               got.append)
@@ -108,6 +98,7 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
             ex.spin_once(timeout_sec=0.05)
         assert pub.get_subscription_count() == 1, 'the polled subscription did not match in 20 s'
         assert sub in list(node._subscriptions) and sub not in list(node.subscriptions)
+        assert node.unserved_subscriptions == [sub]   # what the intruder check adds
         for i in range(3):
             pub.publish(Int64(data=i))
             pub2.publish(Int64(data=i))

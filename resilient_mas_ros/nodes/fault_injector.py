@@ -58,14 +58,15 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import lock_parameters, resolve_scenario, run_node, stamp_ns_of_raw
+from .node_support import (
+    lock_parameters, PollingNode, resolve_scenario, run_node, stamp_ns_of_raw
+)
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
@@ -80,7 +81,7 @@ ECHO_CHARS = 1000         # rejected command texts are echoed in events up to th
 _CDR_HEADER = 8           # encapsulation (4 bytes) + string length (uint32)
 
 
-class FaultInjector(Node):
+class FaultInjector(PollingNode):
     """Validates fault commands and publishes per-follower fault sets; see the module doc."""
 
     def __init__(self, **kwargs):
@@ -140,11 +141,12 @@ class FaultInjector(Node):
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
         # only the newest leader stamp matters ("now"), and only when a command is handled: a
-        # depth-1 reader that no executor serves (see ``subscriptions``); the newest sample is
-        # taken when needed (``_now``), so the leader's every step wakes nobody here (raw:
+        # depth-1 reader that no executor serves (node_support.PolledInputs); the newest sample
+        # is taken when needed (``_now``), so the leader's every step wakes nobody here (raw:
         # only its stamp is read, the values are never deserialized)
-        self._clock_sub = self.create_subscription(JointState, topics.LEADER_STATE,
-                                                   self._on_leader, qos.LATEST_QOS, raw=True)
+        self.polled.add(self.create_subscription(JointState, topics.LEADER_STATE,
+                                                 self._on_leader, qos.LATEST_QOS, raw=True),
+                        self._on_leader)
         # Created last: a client that sees this subscription knows the scheduled sets are out.
         # Raw bytes: the size is checked before anything is decoded.
         self.create_subscription(
@@ -155,32 +157,12 @@ class FaultInjector(Node):
             f'{self.book.num_followers} followers ({len(self.scenario.faults)} faults in all); '
             f'listening on {topics.INJECTOR_COMMAND}')
 
-    @property
-    def subscriptions(self):
-        """
-        Return the subscriptions an executor serves: all but the leader-state clock reader.
-
-        That one is read on demand (``_now``), as ``rclpy.wait_for_message`` reads its own; it
-        is still a subscription of this node on the ROS graph, and destroyed with the node.
-        """
-        clock = self.__dict__.get('_clock_sub')
-        return (s for s in super().subscriptions if s is not clock)
-
-    @property
-    def unserved_subscriptions(self):
-        """Return the subscriptions read on demand (the intruder check watches them too)."""
-        clock = self.__dict__.get('_clock_sub')
-        return [] if clock is None else [clock]
-
     def _now(self):
         """Return scenario time (s) from the newest leader sample received so far."""
         try:
-            taken = self._clock_sub.handle.take_message(JointState, True)
+            self.polled.take()
         except Exception as exc:   # noqa: BLE001 - the clock must never fail a command
             self.get_logger().warning(f'could not read the leader state: {exc!r}')
-            taken = None
-        if taken is not None:
-            self._on_leader(taken[0])
         return self.clock.now()
 
     def _publish_fault_set(self, agent):

@@ -28,7 +28,6 @@ import sys
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
@@ -38,7 +37,7 @@ from .channel import channel_checks, declare_channel_parameters
 from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
-    lock_parameters, PolledInputs, reject, rejudge_contradictions, run_node, run_telemetry_every,
+    lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
     RunError, start_subscription, step_timer, watchdog_timer
 )
 from .plant_store import PlantStore
@@ -56,7 +55,7 @@ from ..core.telemetry import is_telemetry_step
 from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
-class FollowerNode(Node):
+class FollowerNode(PollingNode):
     """
     Thin plumbing around :class:`~resilient_mas_ros.core.agents.FollowerAgent`.
 
@@ -80,7 +79,6 @@ class FollowerNode(Node):
         self._read_parameters()
         self._build_agent(load_run_scenario(self.p))
         self._reset_run_state()
-        self.polled = PolledInputs()   # realtime: the state inputs, taken at each step
         self._create_publishers()
         self._create_subscriptions()
         lock_parameters(self)
@@ -310,12 +308,6 @@ class FollowerNode(Node):
         if self.mode == 'realtime':
             self.polled.add(sub, callback)
         return sub
-
-    @property
-    def subscriptions(self):
-        """Return what an executor serves: every subscription but the polled inputs."""
-        polled = self.__dict__.get('polled')
-        return super().subscriptions if polled is None else polled.served(super().subscriptions)
 
     def on_neighbor_ready(self, j, msg):
         what = f'ready announcement of follower {j}'

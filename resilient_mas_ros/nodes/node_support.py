@@ -38,6 +38,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -235,13 +236,14 @@ class PolledInputs:
     """
     Subscriptions that no executor serves: their samples are taken when the node asks.
 
-    For a realtime follower's inputs (the in-neighbors' shared vectors, the leader's state):
-    the step uses only the newest sample of each, so each is taken at the step, in the thread
-    that steps, instead of waking that thread once per arriving sample (a delivery from another
-    process cost 104-124 us of the receiver's CPU through the EventsExecutor,
-    ``benchmarks/bench_delivery.py``). The subscriptions are the node's own (the ROS graph shows
-    them as any other); the node hides them from its executor by leaving them out of its
-    ``subscriptions`` (see :meth:`served`).
+    For inputs of which only the newest samples matter when the node acts on them: a realtime
+    follower's state inputs (the in-neighbors' shared vectors, the leader's state), taken at
+    each step in the thread that steps instead of waking that thread once per arriving sample
+    (a delivery from another process cost 104-124 us of the receiver's CPU through the
+    EventsExecutor, ``benchmarks/bench_delivery.py``), and the injector's clock (the newest
+    leader stamp, read when a command comes). The subscriptions are the node's own: the ROS
+    graph shows them as any other, the node's intruder check watches them, and they are
+    destroyed with the node. :class:`PollingNode` leaves them out of what its executor serves.
     """
 
     def __init__(self):
@@ -251,6 +253,11 @@ class PolledInputs:
         """Poll ``sub`` from now on; ``take()`` hands its samples to ``callback(msg)``."""
         self._subs[sub] = callback
         return sub
+
+    @property
+    def subscriptions(self):
+        """Return the polled subscriptions."""
+        return list(self._subs)
 
     def served(self, subscriptions):
         """Return the ``subscriptions`` an executor should serve: all but the polled ones."""
@@ -263,6 +270,24 @@ class PolledInputs:
             with handle:
                 while (got := handle.take_message(mtype, raw)) is not None:
                     callback(got[0])
+
+
+class PollingNode(Node):
+    """A node with :class:`PolledInputs` (``self.polled``), which its executor does not serve."""
+
+    def __init__(self, *args, **kwargs):
+        self.polled = PolledInputs()
+        super().__init__(*args, **kwargs)
+
+    @property
+    def subscriptions(self):
+        """Return the subscriptions an executor serves: all but the polled ones."""
+        return self.polled.served(super().subscriptions)
+
+    @property
+    def unserved_subscriptions(self):
+        """Return the polled subscriptions (the intruder check watches them too: graph_watch)."""
+        return self.polled.subscriptions
 
 
 def fail_run(node, msg, status=3):
