@@ -155,7 +155,7 @@ def test_realtime_follower_ticks_come_at_their_slots(ros_env, tmp_path, per_proc
         early = tick_ns < start + first * dt + phase
         assert not early.any(), (f'follower {i}: {int(early.sum())} of {len(tick_ns)} ticks '
                                  f'came before their slot (phase {phase} ns)')
-        due = np.minimum((tick_ns - start) // dt + 1, K)
+        due = np.minimum((tick_ns - start - phase) // dt + 1, K)   # a period late: 2 steps
         assert np.array_equal(np.cumsum(steps), due), f'follower {i}: a tick did other steps ' \
             'than were due'
         assert int(steps.sum()) == K

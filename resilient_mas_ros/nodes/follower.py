@@ -38,7 +38,7 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, start_subscription, step_timer, watchdog_timer
+    RunError, start_subscription, StepDeadline, step_timer, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -374,7 +374,7 @@ class FollowerNode(PollingNode):
         self.measure_and_share()
         self.maybe_ready()
         if self.mode == 'realtime':
-            self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
+            self._start_ticking()
         else:
             self.try_advance()
 
@@ -447,7 +447,7 @@ class FollowerNode(PollingNode):
             self.live.start(start)
         self._replay_pending()
         self.measure_and_share()
-        self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
+        self._start_ticking()
         self.maybe_ready()
         return True
 
@@ -679,14 +679,21 @@ class FollowerNode(PollingNode):
         if self.waiting_since is None:
             self.waiting_since = time.monotonic()
 
+    def _start_ticking(self):
+        """Realtime: step from now on, in this follower's slot (or on a timer: no slot)."""
+        self.timer = step_timer(self, self.step_ns * 1e-9, self.on_tick, self.next_step_ns)
+        if not isinstance(self.timer, StepDeadline):
+            self.phase_ns = 0   # a timer (sim time) ticks at a phase of its own
+
     def next_step_ns(self):
         """
         Realtime: the ROS time at which step k is computed, ``start + k dt + phase``.
 
-        Step k is due from ``start + k dt`` on (``on_tick``); follower i takes it
-        ``i dt / (N + 1)`` later (the leader at 0), so the team's processes do not all wake at
-        the same instant and queue for the cores: one slot of the period each. Followers that
-        share a process share the slot of its first (``slot``): one wake-up steps them all.
+        Follower i steps ``i dt / (N + 1)`` after the leader (its slot; the leader's is 0), so
+        the team's processes do not all wake at the same instant and queue for the cores: one
+        slot of the period each. Followers that share a process share the slot of its first
+        (``slot``): one wake-up steps them all. A tick more than a period after its slot does
+        the steps it missed (``on_tick``).
         """
         return self.start_ns + self.k * self.step_ns + self.phase_ns
 
@@ -696,7 +703,7 @@ class FollowerNode(PollingNode):
             return
         self.polled.take()
         now = self.get_clock().now().nanoseconds
-        due = min((now - self.start_ns) // self.step_ns + 1, self.steps)
+        due = min((now - self.start_ns - self.phase_ns) // self.step_ns + 1, self.steps)
         if due > self.k and self.trajectory_file:
             self.ticks.append((now, due - self.k))
         while self.k < due and self.done is None:
