@@ -18,18 +18,28 @@ Intruder check: who publishes on the topics a node reads, from the live ROS grap
 Every ``period`` s (steady clock) the node's subscribed topics that have an expected publisher
 in the topics contract (:func:`resilient_mas_ros.topics.expected_publishers`) are looked up
 with ``get_publishers_info_by_topic``; a publisher from another node, or more publishers than
-expected (a stranger that took a team member's name), is an intruder. It is reported on
+expected (a stranger that took a team member's name), is an intruder. A topic whose publisher
+count has not changed since its last lookup, with nothing to judge there (no intruder, no
+nameless publisher), is looked up again only after :data:`FULL_LOOKUP_EVERY` s: counting
+costs ~4 us, a lookup ~35 us and much more on a loaded machine (with 100 follower nodes on two
+cores the checks at every period took 6-7 % of the CPU, ``benchmarks/bench_distributed.py``).
+A newcomer changes the count and is looked up at the next check; only a swap within one
+period (a publisher leaves as another comes) waits for the next full lookup. It is reported on
 /diagnostics (ERROR, with the topic, the publisher count and node names) and in the log, once
 per change; with ``strict`` the node stops with a clear error instead of following the topic.
 Topics republished under a prefix (``resilient-mas replay --prefix``) are other topics and are
 not checked; a replay without a prefix into a live team is reported, as it should be.
 """
+import time
+
 from .node_support import watchdog_timer
 from .. import topics
 
 UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 UNKNOWN_GRACE = 3
 """Checks in a row a publisher may stay nameless before it counts (3 x 0.5 s)."""
+FULL_LOOKUP_EVERY = 2.0
+"""Seconds at most between two lookups of a topic whose publisher count did not change."""
 
 
 class GraphWatch:
@@ -49,6 +59,7 @@ class GraphWatch:
         self.node, self.diag, self.strict, self.on_strict = node, diagnostics, strict, on_strict
         self.reported = {}        # topic -> sorted unexpected publisher names (last reported)
         self._unknown = {}        # topic -> checks in a row with a nameless publisher
+        self._looked = {}         # topic -> (publishers found, time.monotonic()) of its lookup
         self._timer = watchdog_timer(node, period, self.check)
         self.diag.ok(self.NAME, 'no unexpected publishers')
 
@@ -75,8 +86,15 @@ class GraphWatch:
         DDS writer, outside ROS, never gets a name).
         """
         found = {}
+        now = time.monotonic()
         for topic, expected in self.watched().items():
+            last = self._looked.get(topic)
+            if last is not None and topic not in self.reported and not self._unknown.get(topic) \
+                    and now - last[1] < FULL_LOOKUP_EVERY \
+                    and self.node.count_publishers(topic) == last[0]:
+                continue   # the publishers judged fine at the last lookup, by their count
             infos = self.node.get_publishers_info_by_topic(topic)
+            self._looked[topic] = (len(infos), now)
             names = sorted(_fqn(i.node_namespace, i.node_name) for i in infos)
             unknown = sum(UNKNOWN_NAME in n for n in names)
             self._unknown[topic] = self._unknown.get(topic, 0) + 1 if unknown else 0
