@@ -236,3 +236,49 @@ def test_default_fault_estimate_warn_is_above_fault_free_runs_and_below_the_ramp
     print(f'largest fault estimate: {free:.3f} fault-free, {ramp:.3f} under the ramp; '
           f'threshold {FAULT_ESTIMATE_WARN}')
     assert free < FAULT_ESTIMATE_WARN < ramp
+
+
+def test_liveness_log_holds_flaps_of_one_input_and_counts_them(monkeypatch):
+    """
+    An input that flaps (an overloaded team) gets one log line per LOG_EVERY s, not one per flap.
+
+    Every transition is still kept (``events``: the trajectory file); the line after a held
+    stretch counts what was held, and ``log_held`` writes the rest at the end.
+    """
+    from types import SimpleNamespace
+
+    from resilient_mas_ros.nodes import liveness
+
+    lines = []
+    log = SimpleNamespace(info=lambda m: lines.append(('info', m)),
+                          warning=lambda m: lines.append(('warning', m)))
+    node = SimpleNamespace(get_logger=lambda: log)
+    clock = [50.0]
+    monkeypatch.setattr(liveness.time, 'monotonic', lambda: clock[0])
+    step = 10_000_000
+    live = liveness.InputLiveness(node, [2], False, None, step, stale_after=1)
+    live.start(0)
+    own = np.zeros(2)
+
+    def run(k):   # heard every third step: stale at the second step after, back at the third
+        if k % 3 == 0:
+            live.heard_neighbor(2, k * step)
+        live.inputs(k, {2: own}, None, own)
+    for k in range(3, 30):
+        run(k)
+    kinds = [e.kind for e in live.events]
+    assert len(kinds) >= 10 and kinds[:2] == ['stale', 'returned'], kinds
+    assert len(lines) == 1 and lines[0][0] == 'warning' and 'follower 2 stale' in lines[0][1]
+    held = len(kinds) - 1
+    clock[0] += liveness.LOG_EVERY
+    run(30)   # back: logged, with what was held since the first line
+    assert kinds[-1] == 'stale' and live.events[-1].kind == 'returned'
+    assert len(lines) == 2 and lines[1][0] == 'info' and 'follower 2 returned' in lines[1][1]
+    assert f'({held} earlier changes of follower 2 not logged)' in lines[1][1], lines[1]
+    run(31)
+    run(32)   # stale again, held
+    live.log_held()
+    assert lines[2] == ('info', 'liveness: 1 more changes of follower 2 not logged (see the '
+                                'trajectory file); it ended stale'), lines[2:]
+    live.log_held()
+    assert len(lines) == 3, 'what was held is written once'

@@ -38,7 +38,7 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, start_subscription, StepDeadline, step_timer, watchdog_timer
+    RunError, start_subscription, step_timer, StepDeadline, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -753,6 +753,8 @@ class FollowerNode(PollingNode):
 
     def finish(self):
         """Write the trajectory file (if asked), whatever the outcome."""
+        if self.live is not None and self.live.tracker is not None:
+            self.live.log_held()
         if not self.trajectory_file:
             return
         h = self.history

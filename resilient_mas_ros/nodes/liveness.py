@@ -26,12 +26,20 @@ verdict under load). An input older than ``stale_after`` steps is *stale*:
 * a stale leader (pinned followers) is propagated with the model ``x0' = A x0`` from its last
   sample (exact ZOH), until the next sample.
 
-Each transition is logged, kept for the trajectory file, and shown as this node's ``liveness``
-status on /diagnostics: OK, or WARN naming the stale inputs and the leader on model.
+Each transition is kept for the trajectory file, shown as this node's ``liveness`` status on
+/diagnostics (OK, or WARN naming the stale inputs and the leader on model) and logged: one line
+per input at most every :data:`LOG_EVERY` s; the changes in between are counted in its next line
+(an rclpy log call costs ~1-2 ms of CPU on a loaded machine, so an overloaded team whose
+inputs flap must not log every flap), and :meth:`InputLiveness.log_held` writes what is still
+held at the end of the run.
 """
+import time
+
 from ..core.resilience import LeaderModel, LivenessTracker, STALE, STALE_AFTER_STEPS
 
 LEADER = 'leader'
+LOG_EVERY = 1.0
+"""Seconds (steady clock) at least between two liveness log lines about the same input."""
 
 
 def neighbor_name(j):
@@ -68,6 +76,7 @@ class InputLiveness:
         self.start_ns = None
         self.events = []          # every transition, in order (LivenessEvent)
         self.model_steps = 0      # steps taken with the leader on model
+        self._logged = {}         # source -> (time.monotonic() of its last line, events held)
 
     def start(self, start_ns):
         """Mark the run started at ``start_ns``: inputs are judged from now on."""
@@ -109,19 +118,40 @@ class InputLiveness:
                 leader = own if latest_leader is None else latest_leader
         for ev in events:
             self.events.append(ev)
-            line = ev.describe(self.start_ns)
-            if ev.source == LEADER and ev.kind == STALE:
-                line += ': leader on model' if self.model.k is not None else \
-                    ': no leader sample yet, its term stays out'
-            elif ev.kind == STALE:
-                line += ': its term is dropped from the coupling'
-            if ev.kind == STALE:   # one severity per call site (rclpy)
-                self.node.get_logger().warning(f'liveness: {line}')
-            else:
-                self.node.get_logger().info(f'liveness: {line}')
+            self._log(ev)
         if events:
             self._report(k)
         return nbrs, leader
+
+    def _log(self, ev):
+        """Log transition ``ev``, or hold it if its input had a line less than LOG_EVERY ago."""
+        now = time.monotonic()
+        last, held = self._logged.get(ev.source, (None, 0))
+        if last is not None and now - last < LOG_EVERY:
+            self._logged[ev.source] = (last, held + 1)
+            return
+        line = ev.describe(self.start_ns)
+        if ev.source == LEADER and ev.kind == STALE:
+            line += ': leader on model' if self.model.k is not None else \
+                ': no leader sample yet, its term stays out'
+        elif ev.kind == STALE:
+            line += ': its term is dropped from the coupling'
+        if held:
+            line += f' ({held} earlier changes of {ev.source} not logged)'
+        self._logged[ev.source] = (now, 0)
+        if ev.kind == STALE:   # one severity per call site (rclpy)
+            self.node.get_logger().warning(f'liveness: {line}')
+        else:
+            self.node.get_logger().info(f'liveness: {line}')
+
+    def log_held(self):
+        """Log, per input, the changes held since its last line, and how it ended (run end)."""
+        for source, (_, held) in sorted(self._logged.items()):
+            if held:
+                state = 'stale' if self.tracker.is_stale(source) else 'fresh'
+                self.node.get_logger().info(f'liveness: {held} more changes of {source} not '
+                                            f'logged (see the trajectory file); it ended {state}')
+                self._logged[source] = (None, 0)
 
     def _report(self, k=0):
         if self.status is None:
