@@ -18,13 +18,14 @@ Measure how fast an intruder is reported.
 A stranger process-like participant publishes on /follower_2/shared; the time until follower 3
 (which reads it) reports it on /diagnostics.
 
-    python benchmarks/bench_intruder.py [--trials 10] [--domain 77]
+    python benchmarks/bench_intruder.py [--trials 10] [--domain 77] [--json]
 
 Each trial creates the stranger on a fresh rclpy Context (a new DDS participant, as a new
 process would be), waits for the ERROR status of follower 3's intruder check, removes the
 stranger and waits for the OK status again. Prints every latency and the median and maximum.
 """
 import argparse
+import json
 import os
 from pathlib import Path
 import statistics
@@ -40,6 +41,8 @@ def main():
     ap = argparse.ArgumentParser(description=' '.join(__doc__.strip().split('\n\n')[:2]))
     ap.add_argument('--trials', type=int, default=10)
     ap.add_argument('--domain', type=int, default=77)
+    ap.add_argument('--json', action='store_true', help='print the results as one JSON object '
+                    'on the last line')
     args = ap.parse_args()
     os.environ.update(ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     import rclpy
@@ -89,6 +92,9 @@ def main():
         peer.close()
     print(f'intruder reported after median {statistics.median(lat):.3f} s, max {max(lat):.3f} s '
           f'({len(lat)} trials)')
+    if args.json:
+        print(json.dumps({'trials': len(lat), 'median_s': round(statistics.median(lat), 4),
+                          'max_s': round(max(lat), 4), 'latencies_s': [round(x, 4) for x in lat]}))
 
 
 if __name__ == '__main__':
