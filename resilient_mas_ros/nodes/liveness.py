@@ -33,8 +33,7 @@ per input at most every :data:`LOG_EVERY` s; the changes in between are counted 
 inputs flap must not log every flap), and :meth:`InputLiveness.log_held` writes what is still
 held at the end of the run.
 """
-import time
-
+from .node_support import LogThrottle
 from ..core.resilience import LeaderModel, LivenessTracker, STALE, STALE_AFTER_STEPS
 
 LEADER = 'leader'
@@ -76,7 +75,7 @@ class InputLiveness:
         self.start_ns = None
         self.events = []          # every transition, in order (LivenessEvent)
         self.model_steps = 0      # steps taken with the leader on model
-        self._logged = {}         # source -> (time.monotonic() of its last line, events held)
+        self._logged = LogThrottle(LOG_EVERY)   # one line per input per LOG_EVERY s
 
     def start(self, start_ns):
         """Mark the run started at ``start_ns``: inputs are judged from now on."""
@@ -125,10 +124,8 @@ class InputLiveness:
 
     def _log(self, ev):
         """Log transition ``ev``, or hold it if its input had a line less than LOG_EVERY ago."""
-        now = time.monotonic()
-        last, held = self._logged.get(ev.source, (None, 0))
-        if last is not None and now - last < LOG_EVERY:
-            self._logged[ev.source] = (last, held + 1)
+        held = self._logged.admit(ev.source)
+        if held is None:
             return
         line = ev.describe(self.start_ns)
         if ev.source == LEADER and ev.kind == STALE:
@@ -138,7 +135,6 @@ class InputLiveness:
             line += ': its term is dropped from the coupling'
         if held:
             line += f' ({held} earlier changes of {ev.source} not logged)'
-        self._logged[ev.source] = (now, 0)
         if ev.kind == STALE:   # one severity per call site (rclpy)
             self.node.get_logger().warning(f'liveness: {line}')
         else:
@@ -146,12 +142,10 @@ class InputLiveness:
 
     def log_held(self):
         """Log, per input, the changes held since its last line, and how it ended (run end)."""
-        for source, (_, held) in sorted(self._logged.items()):
-            if held:
-                state = 'stale' if self.tracker.is_stale(source) else 'fresh'
-                self.node.get_logger().info(f'liveness: {held} more changes of {source} not '
-                                            f'logged (see the trajectory file); it ended {state}')
-                self._logged[source] = (None, 0)
+        for source, held in sorted(self._logged.take_held().items()):
+            state = 'stale' if self.tracker.is_stale(source) else 'fresh'
+            self.node.get_logger().info(f'liveness: {held} more changes of {source} not '
+                                        f'logged (see the trajectory file); it ended {state}')
 
     def _report(self, k=0):
         if self.status is None:

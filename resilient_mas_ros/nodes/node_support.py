@@ -368,6 +368,13 @@ class FifoScheduling:
             self.priority = 0
 
 
+def _realtime_priority(nodes):
+    """Return the highest ``sched_priority`` of the realtime run nodes in ``nodes`` (0: none)."""
+    realtime = [n.p for n in nodes if getattr(n, 'mode', None) == 'realtime'
+                and isinstance(getattr(n, 'p', None), dict)]
+    return max((p.get('sched_priority', 0) for p in realtime), default=0)
+
+
 def run_telemetry_every(p, step_ns):
     """Return the steps between telemetry samples from ``telemetry_rate`` (RunError if bad)."""
     try:
@@ -509,6 +516,37 @@ def rejudge_contradictions(node):
             _reject_stranger(node, expected, what, problem, at_receipt)
 
 
+class LogThrottle:
+    """
+    At most one log line per key every ``every`` s (steady clock); the lines held are counted.
+
+    For streams of the same news (rejected messages, an input that flaps): the log must not
+    flood, nor cost a loaded node its CPU (an rclpy log call is 1-2 ms there), and the count
+    says what was not written.
+    """
+
+    def __init__(self, every):
+        self.every = float(every)
+        self._book = {}   # key -> (time.monotonic() of its last line or None, lines held since)
+
+    def admit(self, key):
+        """Return None to hold this line (it is counted), else the count held since the last."""
+        now = time.monotonic()
+        last, held = self._book.get(key, (None, 0))
+        if last is not None and now - last < self.every:
+            self._book[key] = (last, held + 1)
+            return None
+        self._book[key] = (now, 0)
+        return held
+
+    def take_held(self):
+        """Return ``{key: lines held}`` of the keys holding any, and count them as written."""
+        out = {k: n for k, (_, n) in self._book.items() if n}
+        for k in out:
+            self._book[k] = (None, 0)
+        return out
+
+
 def reject(node, what, reason):
     """
     Report a rejected coordination or data message, in the log and on /diagnostics.
@@ -519,17 +557,13 @@ def reject(node, what, reason):
     node) also shows the status ``rejected messages`` at WARN with the latest rejection and
     the total count, updated as often as the log.
     """
-    book = node.__dict__.setdefault('_rejections', {})
-    key = (what, reason)
-    last, skipped = book.get(key, (None, 0))
-    now = time.monotonic()
+    book = node.__dict__.setdefault('_rejections', LogThrottle(REJECT_LOG_EVERY))
     node.__dict__['_rejected_total'] = node.__dict__.get('_rejected_total', 0) + 1
-    if last is not None and now - last < REJECT_LOG_EVERY:
-        book[key] = (last, skipped + 1)
+    skipped = book.admit((what, reason))
+    if skipped is None:
         return
     more = f' ({skipped} more since the last report)' if skipped else ''
     node.get_logger().error(f'rejected {what}: {reason}{more}')
-    book[key] = (now, 0)
     diag = node.__dict__.get('diag')
     if diag is not None:
         diag.warn('rejected messages', f'rejected {what}: {reason}'[:400], what=what,
@@ -687,10 +721,7 @@ def run_node(factory, args=None):
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         # before the executor: its timer thread inherits the scheduling (realtime runs only)
-        fifo = FifoScheduling(max((n.p.get('sched_priority', 0) for n in nodes
-                                   if getattr(n, 'mode', None) == 'realtime'
-                                   and isinstance(getattr(n, 'p', None), dict)), default=0),
-                              nodes[0].get_name())
+        fifo = FifoScheduling(_realtime_priority(nodes), nodes[0].get_name())
         ex = make_executor()
         for node in nodes:
             node._step_deadlines = []   # the steps this loop fires (step_timer)
