@@ -202,6 +202,7 @@ class FollowerNode(PollingNode):
         self.leader_buf = {}
         self.latest_nbr = {}
         self.latest_leader = None
+        self.own_shared = None   # the shared vector published last (measure_and_share)
         self.window = -1
         self.k = 0
         self.start_ns = None
@@ -583,7 +584,8 @@ class FollowerNode(PollingNode):
         k, a = self.k, self.agent
         xbar = a.measure(k)
         st = self.stamp(k)
-        self.pub_shared.publish(self.msg_shared.fill(a.shared(), st))
+        self.own_shared = a.shared()
+        self.pub_shared.publish(self.msg_shared.fill(self.own_shared, st))
         tel = is_telemetry_step(k, self.tel_every, self.steps)
         if tel and msgs.is_read(self.pub_meas):
             self.pub_meas.publish(self.msg_meas.fill(xbar, st))
@@ -710,7 +712,7 @@ class FollowerNode(PollingNode):
             # a neighbor not heard yet, or stale, stands in our own shared vector, so that its
             # coupling term is zero (no information, no correction); a stale leader is on model
             nbrs, leader = self.live.inputs(self.k, self.latest_nbr, self.latest_leader,
-                                            self.agent.shared())
+                                            self.own_shared)
             self.compute(nbrs, leader)
 
     def check_timeouts(self):
