@@ -28,6 +28,8 @@ Starts leader + followers + fault injector as real processes (private ROS domain
   is compared with the in-process run at the same steps.
 * resident memory (VmRSS) of the follower processes, sampled during each run: per follower
   node with one per process, and per process / per node with K per process.
+* the host's costs, measured first (``host``: a timed wake-up, a pipe round trip between two
+  processes, a Python loop; :func:`host_costs`): the team's figures follow them.
 
 ``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
@@ -182,6 +184,53 @@ def graph_ordered(graph):
     return order
 
 
+def host_costs(reps=2000):
+    """
+    Return what this host charges for what a team's step is made of, to compare days and hosts.
+
+    The team's figures follow these more than our code (the same code measured 1.2 and 1.9 ms
+    of CPU per lockstep step on two days; the in-process simulator's speed did not change):
+
+    * ``timed_wake_cpu_us``: CPU of this thread per ``time.sleep(100 us)``, the wake-up a
+      realtime node pays every step (a hardware host: a few us; a virtual one: more);
+    * ``pipe_round_trip_us`` / ``pipe_round_trip_cpu_us``: wall time, and this side's CPU, of a
+      one-byte ping-pong with another process over pipes (two cross-process wake-ups, as a
+      delivery and its answer);
+    * ``python_loop_ns``: ns per iteration of a small pure-Python loop (the interpreter).
+    """
+    t0 = time.thread_time()
+    for _ in range(reps):
+        time.sleep(1e-4)
+    wake = (time.thread_time() - t0) / reps * 1e6
+    r1, w1 = os.pipe()
+    r2, w2 = os.pipe()
+    pid = os.fork()
+    if pid == 0:   # the echo side: nothing but reads and writes, then out
+        try:
+            for _ in range(reps):
+                os.read(r1, 1)
+                os.write(w2, b'x')
+        finally:
+            os._exit(0)
+    w0, c0 = time.perf_counter(), time.thread_time()
+    for _ in range(reps):
+        os.write(w1, b'x')
+        os.read(r2, 1)
+    trip, trip_cpu = time.perf_counter() - w0, time.thread_time() - c0
+    os.waitpid(pid, 0)
+    for fd in (r1, w1, r2, w2):
+        os.close(fd)
+    n, acc = 200_000, 0
+    t0 = time.perf_counter()
+    for i in range(n):
+        acc += i & 7
+    loop = time.perf_counter() - t0
+    return {'timed_wake_cpu_us': round(wake, 1),
+            'pipe_round_trip_us': round(trip / reps * 1e6, 1),
+            'pipe_round_trip_cpu_us': round(trip_cpu / reps * 1e6, 1),
+            'python_loop_ns': round(loop / n * 1e9, 1)}
+
+
 def cpu_per_step(elapsed, steps):
     """
     Return the CPU ms all run processes spent per step, over the sampled part of the run.
@@ -283,7 +332,8 @@ def main():
     run.sched_priority = args.sched_priority
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
            'grouping': 'graph order' if args.group_by_graph else 'id order',
-           'sched_priority': args.sched_priority, 'cases': []}
+           'sched_priority': args.sched_priority, 'host': host_costs(), 'cases': []}
+    print(json.dumps({'host': out['host']}), flush=True)
 
     def report(case, **figures):
         out['cases'].append(case)
