@@ -189,7 +189,7 @@ def host_costs(reps=2000):
     Return what this host charges for what a team's step is made of, to compare days and hosts.
 
     The team's figures follow these more than our code (the same code measured 1.2 and 1.9 ms
-    of CPU per lockstep step on two days; the in-process simulator's speed did not change):
+    of CPU per lockstep step two hours apart; the in-process simulator's speed did not change):
 
     * ``timed_wake_cpu_us``: CPU of this thread per ``time.sleep(100 us)``, the wake-up a
       realtime node pays every step (a hardware host: a few us; a virtual one: more);
@@ -207,19 +207,24 @@ def host_costs(reps=2000):
     pid = os.fork()
     if pid == 0:   # the echo side: nothing but reads and writes, then out
         try:
+            os.close(w1)   # so that a parent gone is an end of file here, not a hang
+            os.close(r2)
             for _ in range(reps):
-                os.read(r1, 1)
+                if not os.read(r1, 1):
+                    break
                 os.write(w2, b'x')
         finally:
             os._exit(0)
+    os.close(r1)
+    os.close(w2)
     w0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(reps):
         os.write(w1, b'x')
         os.read(r2, 1)
     trip, trip_cpu = time.perf_counter() - w0, time.thread_time() - c0
     os.waitpid(pid, 0)
-    for fd in (r1, w1, r2, w2):
-        os.close(fd)
+    os.close(w1)
+    os.close(r2)
     n, acc = 200_000, 0
     t0 = time.perf_counter()
     for i in range(n):
