@@ -24,12 +24,13 @@ Starts leader + followers + fault injector as real processes (private ROS domain
   be caught up because the timer fired late), as a fraction of all steps.
 * ``--scale`` adds: realtime 100 Hz with scale_16 (16 followers, one per process); lockstep
   with scale_64 (64 followers, 16 per process); realtime 100 Hz with scale_100 (100 followers,
-  10 per process, telemetry at ``--scale-telemetry-rate``), whose index over the last third
-  is compared with the in-process run at the same steps.
+  ``--per-process-100`` per process, 10 by default; telemetry at ``--scale-telemetry-rate``),
+  whose index over the last third is compared with the in-process run at the same steps.
 * resident memory (VmRSS) of the follower processes, sampled during each run: per follower
   node with one per process, and per process / per node with K per process.
 * the host's costs, measured first (``host``: a timed wake-up, a pipe round trip between two
-  processes, a Python loop; :func:`host_costs`): the team's figures follow them.
+  processes, a Python loop warm and right after a sleep; :func:`host_costs`): the team's
+  figures follow them.
 
 ``--json`` prints, as the last line, one object with ``lockstep_steps_per_s``,
 ``realtime_1khz_missed_fraction``, ``realtime_1khz_p99_period_error_ms`` and the other
@@ -38,7 +39,7 @@ process are grouped in id order, as ``run_scenario.sh`` groups them, or with
 ``--group-by-graph`` in depth-first graph order (an experiment: more edges inside one
 process; no gain measured, see the README). Usage: python benchmarks/bench_distributed.py
 [--lockstep-duration 5] [--realtime-duration 10] [--scale] [--cases NAMES]
-[--group-by-graph] [--json]
+[--group-by-graph] [--per-process-100 K] [--sched-priority P] [--json]
 """
 import argparse
 import json
@@ -196,7 +197,10 @@ def host_costs(reps=2000):
     * ``pipe_round_trip_us`` / ``pipe_round_trip_cpu_us``: wall time, and this side's CPU, of a
       one-byte ping-pong with another process over pipes (two cross-process wake-ups, as a
       delivery and its answer);
-    * ``python_loop_ns``: ns per iteration of a small pure-Python loop (the interpreter).
+    * ``loop_warm_us`` / ``loop_after_sleep_us``: CPU of one 300-iteration pure-Python loop
+      run back to back, and right after a 10 ms sleep (as a 100 Hz node steps). On a host where
+      a sleeping core comes back cold the second is several times the first (measured here: 6
+      against 38-46 us), and every node's step pays it.
     """
     t0 = time.thread_time()
     for _ in range(reps):
@@ -225,15 +229,26 @@ def host_costs(reps=2000):
     os.waitpid(pid, 0)
     os.close(w1)
     os.close(r2)
-    n, acc = 200_000, 0
-    t0 = time.perf_counter()
-    for i in range(n):
-        acc += i & 7
-    loop = time.perf_counter() - t0
+    warm = _loop_cpu(reps, 0.0)
+    cold = _loop_cpu(reps // 10, 0.01)
     return {'timed_wake_cpu_us': round(wake, 1),
             'pipe_round_trip_us': round(trip / reps * 1e6, 1),
             'pipe_round_trip_cpu_us': round(trip_cpu / reps * 1e6, 1),
-            'python_loop_ns': round(loop / n * 1e9, 1)}
+            'loop_warm_us': round(warm, 1), 'loop_after_sleep_us': round(cold, 1)}
+
+
+def _loop_cpu(reps, sleep_s):
+    """Return the median CPU us of a 300-iteration Python loop, with ``sleep_s`` before each."""
+    cpu = []
+    for _ in range(reps):
+        if sleep_s:
+            time.sleep(sleep_s)
+        t0 = time.thread_time()
+        acc = 0
+        for i in range(300):
+            acc += i
+        cpu.append(time.thread_time() - t0)
+    return float(np.median(cpu)) * 1e6
 
 
 def cpu_per_step(elapsed, steps):
@@ -320,6 +335,9 @@ def main():
     ap.add_argument('--telemetry-rate-16', type=float, default=None,
                     help='telemetry rate [Hz] of the 16-follower realtime case (default: '
                          'every step)')
+    ap.add_argument('--per-process-100', type=int, default=10, metavar='K',
+                    help='followers per process in the 100-follower case (10 to 100: the '
+                    'target allows at most 10 processes)')
     ap.add_argument('--group-by-graph', action='store_true',
                     help='K followers per process in depth-first graph order (default: id '
                          'order)')
@@ -331,6 +349,9 @@ def main():
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
         list(CASES_4 + (CASES_SCALE if args.scale else ()))
     unknown = [c for c in cases if c not in CASES_4 + CASES_SCALE]
+    if not 10 <= args.per_process_100 <= 100:
+        ap.error(f'--per-process-100 {args.per_process_100}: give 10 to 100 (at most 10 '
+                 'processes)')
     if unknown:
         ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
     run.graph_order = args.group_by_graph
@@ -388,17 +409,19 @@ def main():
                    lockstep_64_steps_per_s='steps_per_s',
                    rss_mb_per_follower_node_16_per_process='rss_mb_per_follower_node')
         if 'realtime100' in cases:
+            k = args.per_process_100
             traj, _, rss, _ = run(tmp, 'realtime100', 'config/scale_100.yaml', 'realtime',
-                                  args.realtime_duration, per_process=10, rate=100,
+                                  args.realtime_duration, per_process=k, rate=100,
                                   telemetry_rate=args.scale_telemetry_rate)
-            report({'case': f'realtime 100 Hz, 100 followers, 10 per process (10 processes), '
+            report({'case': f'realtime 100 Hz, 100 followers, {k} per process '
+                            f'({-(-100 // k)} processes), '
                             f'telemetry {args.scale_telemetry_rate:g} Hz',
-                    **periods(traj, 100), **memory(rss, 10),
+                    **periods(traj, 100), **memory(rss, k),
                     **cpu_per_step(args.realtime_duration, 100 * args.realtime_duration),
                     **index_check(traj, 'config/scale_100.yaml', 100)},
                    realtime_100_missed_fraction='missed_fraction',
                    realtime_100_index_relative_difference='relative_difference',
-                   rss_mb_per_follower_node_10_per_process='rss_mb_per_follower_node')
+                   rss_mb_per_follower_node_100_followers='rss_mb_per_follower_node')
     out['load_average_end'] = [round(x, 2) for x in os.getloadavg()]
     out['stuck_on_exit'] = getattr(run, 'stuck', [])
     if args.json:
