@@ -39,7 +39,8 @@ process are grouped in id order, as ``run_scenario.sh`` groups them, or with
 ``--group-by-graph`` in depth-first graph order (an experiment: more edges inside one
 process; no gain measured, see the README). Usage: python benchmarks/bench_distributed.py
 [--lockstep-duration 5] [--realtime-duration 10] [--scale] [--cases NAMES]
-[--group-by-graph] [--per-process-100 K] [--sched-priority P] [--json]
+[--group-by-graph] [--per-process-100 K] [--sched-priority P] [--cpu-dma-latency US]
+[--json]
 """
 import argparse
 import json
@@ -114,6 +115,8 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
         extra['telemetry_rate'] = float(telemetry_rate)
     if mode == 'realtime' and getattr(run, 'sched_priority', 0):
         extra['sched_priority'] = int(run.sched_priority)
+    if getattr(run, 'cpu_dma_latency', -1) >= 0:
+        extra['cpu_dma_latency'] = int(run.cpu_dma_latency)
     if per_process == 1:
         fx = {i: {'trajectory_file': str(rdir / f'follower_{i}.npz')} for i in range(1, N + 1)}
         start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
@@ -344,6 +347,9 @@ def main():
     ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
                     help="realtime cases: SCHED_FIFO priority P of the leader's and followers' "
                          'executor threads (default 0: the normal scheduler; needs root)')
+    ap.add_argument('--cpu-dma-latency', type=int, default=-1, metavar='US',
+                    help="the run nodes' cpu_dma_latency: 0 keeps idle CPUs polling while a "
+                    'run goes on (default -1: the kernel chooses; needs root)')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
@@ -356,9 +362,11 @@ def main():
         ap.error(f'--cases: unknown {unknown}; choose from {", ".join(CASES_4 + CASES_SCALE)}')
     run.graph_order = args.group_by_graph
     run.sched_priority = args.sched_priority
+    run.cpu_dma_latency = args.cpu_dma_latency
     out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
            'grouping': 'graph order' if args.group_by_graph else 'id order',
-           'sched_priority': args.sched_priority, 'host': host_costs(), 'cases': []}
+           'sched_priority': args.sched_priority, 'cpu_dma_latency': args.cpu_dma_latency,
+           'host': host_costs(), 'cases': []}
     print(json.dumps({'host': out['host']}), flush=True)
 
     def report(case, **figures):

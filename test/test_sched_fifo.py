@@ -13,16 +13,22 @@
 # limitations under the License.
 
 """
-``sched_priority``: a realtime run's executor threads on SCHED_FIFO, the middleware's not.
+The realtime knobs of a run node, read back from the kernel while real processes run.
 
-Real processes: the scheduling policy of each thread is read from the kernel while they run.
+``sched_priority``: a realtime run's executor threads on SCHED_FIFO, the middleware's not (the
+scheduling policy of each thread). ``cpu_dma_latency``: the node holds the kernel's CPU
+wake-up latency request (``/dev/cpu_dma_latency``, the value the kernel applies) while it
+runs, and the request ends with the process.
 """
 import os
+import struct
 import time
 
 import pytest
 
-from ros_procs import Procs, start_team
+from ros_procs import Procs, start_team, wait_until
+
+LATENCY = '/dev/cpu_dma_latency'
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
@@ -102,3 +108,66 @@ def test_a_priority_out_of_range_is_refused_at_start(ros_env, tmp_path):
     assert codes['follower_1'] == 2, codes
     assert 'parameter "sched_priority" must be 0 (the normal scheduler) or a SCHED_FIFO ' \
         'priority 1-99, got 100' in procs.log('follower_1'), procs.log('follower_1')
+
+
+def _latency_limit():
+    """The kernel's CPU wake-up latency limit now (us): reading opens no constraint."""
+    with open(LATENCY, 'rb') as f:
+        return struct.unpack('i', f.read(4))[0]
+
+
+def _holds(pid, path):
+    """Tell whether process ``pid`` has ``path`` open."""
+    for fd in os.listdir(f'/proc/{pid}/fd'):
+        try:
+            if os.readlink(f'/proc/{pid}/fd/{fd}') == path:
+                return True
+        except FileNotFoundError:
+            pass   # closed meanwhile
+    return False
+
+
+@pytest.mark.skipif(not os.access(LATENCY, os.W_OK),
+                    reason=f'{LATENCY} is root-only (the request needs root)')
+def test_cpu_dma_latency_is_held_while_the_node_runs_and_ends_with_it(ros_env, tmp_path):
+    before = _latency_limit()
+    assert before > 0, f'another process already holds {LATENCY} at {before} us'
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        # a follower alone waits for its start: it runs, holding the request, until stopped
+        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', followers=[1],
+                   injector=False, leader=False, extra={'cpu_dma_latency': 0})
+        pid = procs.p['follower_1'][0].pid
+        wait_until(lambda: not procs.alive('follower_1') or _holds(pid, LATENCY), 60,
+                   f'follower_1 to open {LATENCY}')
+        assert procs.alive('follower_1'), procs.log('follower_1')
+        assert _latency_limit() == 0
+    finally:
+        procs.stop_all()
+    wait_until(lambda: _latency_limit() == before, 10,
+               f'the latency limit to go back to {before} us after follower_1 ended')
+
+
+def test_a_refused_latency_request_is_a_clear_error(monkeypatch):
+    from resilient_mas_ros.nodes import node_support
+
+    def refuse(*_):
+        raise PermissionError(13, 'Permission denied')
+    monkeypatch.setattr(node_support.os, 'open', refuse)
+    with pytest.raises(node_support.RunError, match=r'leader: cpu_dma_latency 0 refused: .*'
+                                                    r'root-only.*-1 leaves'):
+        node_support.CpuLatencyRequest(0, 'leader')
+    node_support.CpuLatencyRequest(-1, 'leader').release()   # -1: nothing asked, nothing open
+
+
+def test_a_negative_latency_is_refused_at_start(ros_env, tmp_path):
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', followers=[1],
+                   injector=False, leader=False, extra={'cpu_dma_latency': -5})
+        codes = procs.wait(['follower_1'], timeout=60)
+    finally:
+        procs.stop_all()
+    assert codes['follower_1'] == 2, codes
+    assert 'parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a latency >= 0 us, ' \
+        'got -5' in procs.log('follower_1'), procs.log('follower_1')

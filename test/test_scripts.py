@@ -48,3 +48,19 @@ def test_run_scenario_validates_rate(value):
                           '--rate', value], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert res.returncode == 2, res.stderr
     assert 'argument --rate: must be a' in res.stderr and repr(value) in res.stderr, res.stderr
+
+
+def test_run_scenario_validates_and_passes_cpu_dma_latency(tmp_path):
+    """--cpu-dma-latency: -1 or more (argparse error 2 else); a value reaches every agent."""
+    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli.orchestrate', SC,
+                          '--cpu-dma-latency', '-5'], cwd=ROOT, capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2, res.stderr
+    assert '--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us' in res.stderr, \
+        res.stderr
+    from resilient_mas_ros.cli.orchestrate import parse_args, Run
+
+    def common(*argv):
+        return Run(parse_args([SC, *argv]), None, 'theorem4', tmp_path, {}).common()
+    assert ['-p', 'cpu_dma_latency:=0'] == common('--cpu-dma-latency', '0')[-2:]
+    assert not any('cpu_dma_latency' in a for a in common())   # default: nothing asked

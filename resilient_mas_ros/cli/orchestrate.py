@@ -159,7 +159,13 @@ def parse_args(argv):
                     help="realtime: SCHED_FIFO priority P (1-99) of the leader's and "
                     "followers' executor threads (default 0: the normal scheduler; needs root "
                     'or ulimit -r P)')
+    ap.add_argument('--cpu-dma-latency', type=int, default=-1, metavar='US',
+                    help='hold the CPUs\' wake-up latency at US microseconds while the run '
+                    'goes on (/dev/cpu_dma_latency, as cyclictest does; 0: idle CPUs poll '
+                    'instead of sleeping; default -1: the kernel chooses; needs root)')
     args = ap.parse_args(argv)
+    if args.cpu_dma_latency < -1:
+        ap.error('--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us')
     if not 0 <= args.sched_priority <= 99:
         ap.error('--sched-priority must be 0 (the normal scheduler) or 1-99')
     if args.followers_per_process < 1:
@@ -270,6 +276,8 @@ class Run:
             a += ['-p', f'telemetry_rate:={float(self.args.telemetry_rate)!r}']
         if self.args.sched_priority:
             a += ['-p', f'sched_priority:={int(self.args.sched_priority)}']
+        if self.args.cpu_dma_latency >= 0:
+            a += ['-p', f'cpu_dma_latency:={int(self.args.cpu_dma_latency)}']
         return a
 
     def run_command(self):

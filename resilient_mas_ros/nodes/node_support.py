@@ -27,6 +27,7 @@ import importlib
 import json
 import os
 import signal
+import struct
 import sys
 import time
 
@@ -322,7 +323,10 @@ def declare_run_parameters(node):
              ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
              ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing'),
              ('sched_priority', 0, 'realtime: SCHED_FIFO priority 1-99 of the executor threads '
-              'while the run goes on (0: the normal scheduler); needs root or ulimit -r')]
+              'while the run goes on (0: the normal scheduler); needs root or ulimit -r'),
+             ('cpu_dma_latency', -1, 'us: while the node runs, no CPU idles in a state slower '
+              'to leave than this (/dev/cpu_dma_latency, as cyclictest holds it; 0: the CPUs '
+              'poll instead of sleeping); -1: the kernel chooses; needs root')]
     for name, default, desc in specs:
         node.declare_parameter(name, default, ParameterDescriptor(
             description=desc, read_only=ro.read_only))
@@ -337,6 +341,9 @@ def declare_run_parameters(node):
     if not 0 <= p['sched_priority'] <= 99:
         raise RunError('parameter "sched_priority" must be 0 (the normal scheduler) or a '
                        f'SCHED_FIFO priority 1-99, got {p["sched_priority"]}')
+    if p['cpu_dma_latency'] < -1:
+        raise RunError('parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a '
+                       f'latency >= 0 us, got {p["cpu_dma_latency"]}')
     return p
 
 
@@ -366,6 +373,47 @@ class FifoScheduling:
         if self.priority:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             self.priority = 0
+
+
+class CpuLatencyRequest:
+    """
+    Hold the kernel's CPU wake-up latency limit at ``us`` while the node runs (``us`` < 0: not).
+
+    The PM QoS request of realtime Linux (``/dev/cpu_dma_latency``, held open as cyclictest
+    does): no CPU enters an idle state that takes longer than ``us`` to leave; 0 keeps an idle
+    CPU polling instead of halting. The request lasts while the file is
+    open, for the whole machine; the kernel drops it when the process ends, whatever the end.
+    On a virtual machine a halted CPU comes back cold: measured here, a step's work right after
+    a 10 ms sleep cost 34-49 us against 6 us back to back, and 8-16 us with this request
+    (README, benchmarks). The cost: idle CPUs spin.
+    """
+
+    PATH = '/dev/cpu_dma_latency'
+
+    def __init__(self, us, name):
+        self.us = int(us)
+        self._fd = None
+        if self.us < 0:
+            return
+        try:
+            self._fd = os.open(self.PATH, os.O_WRONLY)
+            os.write(self._fd, struct.pack('i', self.us))
+        except OSError as exc:
+            self.release()
+            raise RunError(f'{name}: cpu_dma_latency {self.us} refused: {exc} ({self.PATH} '
+                           'is root-only); -1 leaves the idle states to the kernel') from None
+
+    def release(self):
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def _cpu_latency(nodes):
+    """Return the strictest ``cpu_dma_latency`` asked by the run nodes in ``nodes`` (-1: none)."""
+    asked = [n.p['cpu_dma_latency'] for n in nodes if isinstance(getattr(n, 'p', None), dict)
+             and n.p.get('cpu_dma_latency', -1) >= 0]
+    return min(asked, default=-1)
 
 
 def _realtime_priority(nodes):
@@ -712,7 +760,7 @@ def run_node(factory, args=None):
     rclpy.init(args=args)
     nodes = []
     status = 0
-    ex = fifo = None
+    ex = fifo = latency = None
 
     def failed():
         return next((n.done for n in nodes if n.done), 0)
@@ -722,6 +770,7 @@ def run_node(factory, args=None):
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         # before the executor: its timer thread inherits the scheduling (realtime runs only)
         fifo = FifoScheduling(_realtime_priority(nodes), nodes[0].get_name())
+        latency = CpuLatencyRequest(_cpu_latency(nodes), nodes[0].get_name())
         ex = make_executor()
         for node in nodes:
             node._step_deadlines = []   # the steps this loop fires (step_timer)
@@ -756,6 +805,8 @@ def run_node(factory, args=None):
         StallDump.cancel()
         if fifo is not None:
             fifo.leave()
+        if latency is not None:
+            latency.release()
         # the run is over (or stopped): a signal now (ros2 launch stops every node once the
         # run ends) must not cut the orderly exit short; it takes at most a few seconds
         ignore_stop_signals()
