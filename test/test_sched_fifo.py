@@ -85,29 +85,41 @@ def test_realtime_run_executor_threads_on_fifo_middleware_threads_not(ros_env, t
         procs.stop_all()
 
 
-def test_a_refused_priority_is_a_clear_error(monkeypatch):
+@pytest.mark.parametrize('call,make,message', [
+    ('sched_setscheduler', lambda ns: ns.FifoScheduling(50, 'follower_2'),
+     r'follower_2: sched_priority 50 \(SCHED_FIFO\) refused: .*ulimit -r 50'),
+    ('open', lambda ns: ns.CpuLatencyRequest(0, 'leader'),
+     r'leader: cpu_dma_latency 0 refused: .*root-only.*-1 leaves'),
+])
+def test_a_refused_knob_is_a_clear_error(monkeypatch, call, make, message):
     from resilient_mas_ros.nodes import node_support
 
     def refuse(*_):
         raise PermissionError(1, 'Operation not permitted')
-    monkeypatch.setattr(node_support.os, 'sched_setscheduler', refuse)
-    with pytest.raises(node_support.RunError, match=r'follower_2: sched_priority 50 \(SCHED_FIFO'
-                                                    r'\) refused: .*ulimit -r 50'):
-        node_support.FifoScheduling(50, 'follower_2')
-    assert node_support.FifoScheduling(0, 'follower_2').priority == 0   # 0: nothing asked
+    monkeypatch.setattr(node_support.os, call, refuse)
+    with pytest.raises(node_support.RunError, match=message):
+        make(node_support)
+    # nothing asked: nothing done
+    assert node_support.FifoScheduling(0, 'follower_2').priority == 0
+    assert node_support.CpuLatencyRequest(-1, 'leader')._fd is None
 
 
-def test_a_priority_out_of_range_is_refused_at_start(ros_env, tmp_path):
+@pytest.mark.parametrize('param,value,message', [
+    ('sched_priority', 100, 'parameter "sched_priority" must be 0 (the normal scheduler) or a '
+                            'SCHED_FIFO priority 1-99, got 100'),
+    ('cpu_dma_latency', -5, 'parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a '
+                            'latency >= 0 us, got -5'),
+])
+def test_a_knob_out_of_range_is_refused_at_start(ros_env, tmp_path, param, value, message):
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
         start_team(procs, 'config/paper_theorem4.yaml', 'realtime', followers=[1],
-                   injector=False, leader=False, extra={'sched_priority': 100})
+                   injector=False, leader=False, extra={param: value})
         codes = procs.wait(['follower_1'], timeout=60)
     finally:
         procs.stop_all()
     assert codes['follower_1'] == 2, codes
-    assert 'parameter "sched_priority" must be 0 (the normal scheduler) or a SCHED_FIFO ' \
-        'priority 1-99, got 100' in procs.log('follower_1'), procs.log('follower_1')
+    assert message in procs.log('follower_1'), procs.log('follower_1')
 
 
 def _latency_limit():
@@ -146,28 +158,3 @@ def test_cpu_dma_latency_is_held_while_the_node_runs_and_ends_with_it(ros_env, t
         procs.stop_all()
     wait_until(lambda: _latency_limit() == before, 10,
                f'the latency limit to go back to {before} us after follower_1 ended')
-
-
-def test_a_refused_latency_request_is_a_clear_error(monkeypatch):
-    from resilient_mas_ros.nodes import node_support
-
-    def refuse(*_):
-        raise PermissionError(13, 'Permission denied')
-    monkeypatch.setattr(node_support.os, 'open', refuse)
-    with pytest.raises(node_support.RunError, match=r'leader: cpu_dma_latency 0 refused: .*'
-                                                    r'root-only.*-1 leaves'):
-        node_support.CpuLatencyRequest(0, 'leader')
-    node_support.CpuLatencyRequest(-1, 'leader').release()   # -1: nothing asked, nothing open
-
-
-def test_a_negative_latency_is_refused_at_start(ros_env, tmp_path):
-    procs = Procs(ros_env, tmp_path / 'logs')
-    try:
-        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', followers=[1],
-                   injector=False, leader=False, extra={'cpu_dma_latency': -5})
-        codes = procs.wait(['follower_1'], timeout=60)
-    finally:
-        procs.stop_all()
-    assert codes['follower_1'] == 2, codes
-    assert 'parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a latency >= 0 us, ' \
-        'got -5' in procs.log('follower_1'), procs.log('follower_1')
