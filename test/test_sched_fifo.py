@@ -123,7 +123,7 @@ def test_a_knob_out_of_range_is_refused_at_start(ros_env, tmp_path, param, value
 
 
 def _latency_limit():
-    """The kernel's CPU wake-up latency limit now (us): reading opens no constraint."""
+    """Return the kernel's CPU wake-up latency limit now (us); reading it adds no constraint."""
     with open(LATENCY, 'rb') as f:
         return struct.unpack('i', f.read(4))[0]
 

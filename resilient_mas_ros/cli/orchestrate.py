@@ -160,7 +160,7 @@ def parse_args(argv):
                     "followers' executor threads (default 0: the normal scheduler; needs root "
                     'or ulimit -r P)')
     ap.add_argument('--cpu-dma-latency', type=int, default=-1, metavar='US',
-                    help='hold the CPUs\' wake-up latency at US microseconds while the run '
+                    help="hold the CPUs' wake-up latency at US microseconds while the run "
                     'goes on (/dev/cpu_dma_latency, as cyclictest does; 0: idle CPUs poll '
                     'instead of sleeping; default -1: the kernel chooses; needs root)')
     args = ap.parse_args(argv)
