@@ -381,11 +381,11 @@ class CpuLatencyRequest:
 
     The PM QoS request of realtime Linux (``/dev/cpu_dma_latency``, held open as cyclictest
     does): no CPU enters an idle state that takes longer than ``us`` to leave; 0 keeps an idle
-    CPU polling instead of halting. The request lasts while the file is
-    open, for the whole machine; the kernel drops it when the process ends, whatever the end.
-    On a virtual machine a halted CPU comes back cold: measured here, a step's work right after
-    a 10 ms sleep cost 34-49 us against 6 us back to back, and 8-16 us with this request
-    (README, benchmarks). The cost: idle CPUs spin.
+    CPU polling instead of halting. It holds for the whole machine while the file is open, and
+    the kernel drops it when the process ends, however it ends. On a virtual machine a halted
+    CPU comes back cold: measured here, a small piece of work right after a 10 ms sleep cost
+    34-49 us against 6 us back to back, and 8-16 us with this request (README, Benchmarks).
+    The cost: idle CPUs spin.
     """
 
     PATH = '/dev/cpu_dma_latency'
