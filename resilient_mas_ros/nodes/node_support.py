@@ -409,18 +409,21 @@ class CpuLatencyRequest:
             self._fd = None
 
 
+def _run_params(nodes, mode=None):
+    """Return the run parameters (``declare_run_parameters``) of the run nodes in ``nodes``."""
+    return [n.p for n in nodes if isinstance(getattr(n, 'p', None), dict)
+            and (mode is None or getattr(n, 'mode', None) == mode)]
+
+
 def _cpu_latency(nodes):
     """Return the strictest ``cpu_dma_latency`` asked by the run nodes in ``nodes`` (-1: none)."""
-    asked = [n.p['cpu_dma_latency'] for n in nodes if isinstance(getattr(n, 'p', None), dict)
-             and n.p.get('cpu_dma_latency', -1) >= 0]
-    return min(asked, default=-1)
+    return min((p['cpu_dma_latency'] for p in _run_params(nodes)
+                if p.get('cpu_dma_latency', -1) >= 0), default=-1)
 
 
 def _realtime_priority(nodes):
     """Return the highest ``sched_priority`` of the realtime run nodes in ``nodes`` (0: none)."""
-    realtime = [n.p for n in nodes if getattr(n, 'mode', None) == 'realtime'
-                and isinstance(getattr(n, 'p', None), dict)]
-    return max((p.get('sched_priority', 0) for p in realtime), default=0)
+    return max((p.get('sched_priority', 0) for p in _run_params(nodes, 'realtime')), default=0)
 
 
 def run_telemetry_every(p, step_ns):
