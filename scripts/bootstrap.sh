@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Idempotent bootstrap: creates .venv with the ROS 2 "kilted" PyPI wheels, the numeric and file
-# dependencies, and this package (editable). Safe to run again: a stamp file records what was
-# installed, and nothing is reinstalled while requirements.txt and setup.py are unchanged.
+# dependencies, and this package (editable). Every package comes at the exact version and hash of
+# the lock, requirements.txt (compiled from requirements.in by scripts/lock_requirements.sh).
+# Safe to run again: a stamp file records what was installed, and nothing is reinstalled while
+# requirements.txt and setup.py are unchanged.
 
 # Copyright 2026 The resilient_mas_ros authors
 #
@@ -34,8 +36,7 @@ echo "bootstrap: creating/updating virtualenv in $VENV (this takes a few minutes
 if [[ ! -x "$VENV/bin/python" ]]; then
   "$PY" -m venv "$VENV" || { echo "bootstrap: python3 -m venv failed (apt-get install python3-venv?)" >&2; exit 1; }
 fi
-"$VENV/bin/python" -m pip install --quiet --upgrade pip
-"$VENV/bin/python" -m pip install --quiet -r "$ROOT/requirements.txt"
+"$VENV/bin/python" -m pip install --quiet --require-hashes -r "$ROOT/requirements.txt"
 "$VENV/bin/python" -m pip install --quiet --no-deps -e "$ROOT"
 echo "$want" > "$STAMP"
 echo "bootstrap: done" >&2

@@ -101,14 +101,8 @@ def run_cli(args, env, timeout=60):
 
 def assert_doctor_clean(path):
     """``pymcap-cli doctor`` (the MCAP checker from PyPI) finds 0 errors and 0 warnings."""
-    import os
-    import shutil
-
-    import pytest
-    exe = os.path.join(os.path.dirname(sys.executable), 'pymcap-cli')
-    exe = exe if os.path.exists(exe) else shutil.which('pymcap-cli')
-    if exe is None:
-        pytest.skip('pymcap-cli is not installed (requirements.txt; scripts/bootstrap.sh)')
+    import tools
+    exe = tools.executable('pymcap-cli')
     res = subprocess.run([exe, 'doctor', '--format', 'jsonl', str(path)], capture_output=True,
                          text=True, timeout=300)
     lines = [json.loads(ln) for ln in res.stdout.splitlines() if ln.startswith('{')]

@@ -95,23 +95,6 @@ def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, 
         _assert_matches_in_process(f, i, ref, exact)
 
 
-def test_lockstep_is_bit_reproducible(procs, tmp_path):
-    """Two lockstep runs of the same scenario give identical bits."""
-    runs = []
-    for r in range(2):
-        out = tmp_path / f'run{r}.npz'
-        start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', 0.5, followers=[1, 2, 3, 4],
-                   follower_extra={3: {'trajectory_file': str(out)}})
-        codes = procs.wait(['leader', 'follower_3'], timeout=90)
-        procs.stop_all()
-        procs.p.clear()
-        assert all(c == 0 for c in codes.values()), codes
-        d = np.load(out)
-        assert bool(d['completed']) and d['x'].shape == (501, 4), d['x'].shape
-        runs.append(d['x'])
-    assert np.array_equal(runs[0], runs[1])
-
-
 @pytest.mark.parametrize('mode,per_process', [('realtime', 1), ('lockstep', 1),
                                               ('lockstep', 2)],
                          ids=['realtime', 'lockstep', 'lockstep-2-per-process'])

@@ -143,8 +143,10 @@ def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
                             '--domain', str(dom), '--out', str(tmp_path)],
                            cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=120)
     finally:
-        squatter.terminate()
-        squatter.wait(timeout=10)
+        # (the squatter's exit is not under test: a loaded machine can keep an rclpy process in
+        # its middleware teardown for many seconds after SIGTERM)
+        squatter.kill()
+        squatter.wait(timeout=30)
     assert r.returncode == 2, r.stderr[-2000:]
     assert f'ROS domain {dom} is in use' in r.stderr and '/squatter' in r.stderr, r.stderr
     assert not (tmp_path / 'logs').exists(), 'the run started anyway'

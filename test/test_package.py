@@ -22,6 +22,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from ros_procs import ROOT
+import tools
 
 
 def test_package_xml_is_format_3_with_real_dependencies():
@@ -100,9 +101,7 @@ def test_license_is_the_apache_2_text():
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_colcon_build_installs_the_package(tmp_path):
-    colcon = shutil.which('colcon') or os.path.join(os.path.dirname(sys.executable), 'colcon')
-    if not os.path.exists(colcon):
-        pytest.skip('colcon is not installed (scripts/bootstrap.sh installs it)')
+    colcon = tools.executable('colcon')
     ws = tmp_path / 'ws'
     (ws / 'src').mkdir(parents=True)
     # a clean copy of the sources, as a workspace would have them

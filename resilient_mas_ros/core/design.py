@@ -40,7 +40,6 @@ import warnings
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
-from scipy.optimize import minimize
 
 from .errors import DesignError, UnsafePathError
 from .protocols import protocol_class
@@ -339,6 +338,8 @@ def gamma_min(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, F1: np.ndarray,
         count[0] += 1
         if progress is not None:
             progress(count[0], gain(v))
+
+    from scipy.optimize import minimize    # here: a node's start does not pay for scipy.optimize
 
     v0 = np.vstack([F2, -F1]).ravel()
     res = minimize(gain, v0, method='Nelder-Mead', callback=cb,

@@ -107,10 +107,11 @@ class LeaderNode(Node):
                     JointState, topics.follower_topic(i, topics.MEASURED_STATE),
                     lambda m, i=i: self.on_measured(f'follower {i}', m), qos.STATE_QOS,
                     raw=True))
+        self.client_progress_subs = []   # lockstep: the extra clients' progress (the monitor's)
         if self.mode == 'lockstep':
             for t in extra:
-                self.create_subscription(Int64, t, lambda m, t=t: self.on_progress(t, m),
-                                         qos.LATCHED_QOS)
+                self.client_progress_subs.append(self.create_subscription(
+                    Int64, t, lambda m, t=t: self.on_progress(t, m), qos.LATCHED_QOS))
         for t in self.barrier_clients:
             self.create_subscription(String, t, lambda m, t=t: self.on_client(t, m),
                                      qos.LATCHED_QOS)
@@ -274,6 +275,10 @@ class LeaderNode(Node):
                 node = f'/{d.get("client")}'
             if node not in listed:
                 why.append(f'{t} has not discovered the reader of {name} ({node}) yet')
+        # the window waits for these readers: started before they match, a run whose client's
+        # progress never arrives stalls at the first window (seen across network namespaces)
+        why += [f'the leader has not matched the publisher of {s.topic_name} yet'
+                for s in self.client_progress_subs if s.get_publisher_count() < 1]
         return why
 
     def maybe_begin(self):

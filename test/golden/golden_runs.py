@@ -13,13 +13,24 @@
 # limitations under the License.
 
 """
-The runs the golden test fixes, and their digests (shared by the test and regenerate.py).
+The runs the golden test fixes, their digests, and the tolerance they are compared with.
 
-A digest of a run is the sha256 of the exact little-endian float64 bytes of its series plus a
-few samples for diagnosis (``repr`` floats round-trip exactly through JSON).
+A digest holds what a comparison on another machine needs: the index series every
+``INDEX_EVERY`` steps, and for every other series (states, inputs, estimates) thirteen evenly
+spaced time samples plus the sum of |v| and of v² over all of it (so a change between the
+samples shows too). ``repr`` floats round-trip exactly through JSON.
+
+Bits are compared only where they mean something: on one machine, in one run (the lockstep run
+against the in-process agents engine, a run against its rerun). Against the stored file the
+series are compared with ``RTOL``, relative to each series' largest magnitude: the last digits
+of a float64 series depend on which BLAS kernel and SIMD level run (the CPU picks them), a
+deliberate numerical change does not hide in them.
 """
 import hashlib
+import json
+import os
 from pathlib import Path
+import platform as _platform
 
 import numpy as np
 
@@ -33,8 +44,28 @@ AGENTS_DURATION = 2.0
 #: the lockstep run: real processes, every follower writes its trajectory
 LOCKSTEP_SCENARIO = 'paper_theorem4'
 LOCKSTEP_DURATION = 1.0
-#: one diagnostic sample every this many steps
-SAMPLE_EVERY = 1000
+#: one stored index sample every this many steps
+INDEX_EVERY = 100
+#: time samples stored of every other series (evenly spaced, first and last included)
+SERIES_SAMPLES = 13
+#: The comparison tolerance against the stored file, relative to each series' largest
+#: magnitude. Measured spread over the kernels this machine kind can run
+#: (OPENBLAS_CORETYPE = Prescott, Nehalem, Haswell, Zen; NPY_DISABLE_CPU_FEATURES = X86_V3;
+#: AVX-512 hosts): at most 6e-14 (golden.json's ``spread`` records the figure of the last
+#: regeneration). 1e-10 is over a thousand times that, and a million times below the smallest
+#: deliberate change tried (a changed discretization moves the series by 1e-4 and more).
+RTOL = 1e-10
+#: The kernels a portability test runs the comparison under: (label, environment). A kernel
+#: the CPU cannot run (OpenBLAS dies with SIGILL) is reported as not loadable.
+KERNELS = (
+    ('default', {}),
+    ('openblas-Prescott', {'OPENBLAS_CORETYPE': 'Prescott'}),
+    ('openblas-Nehalem', {'OPENBLAS_CORETYPE': 'Nehalem'}),
+    ('openblas-Haswell', {'OPENBLAS_CORETYPE': 'Haswell'}),
+    ('openblas-Zen', {'OPENBLAS_CORETYPE': 'Zen'}),
+    ('openblas-SkylakeX', {'OPENBLAS_CORETYPE': 'SkylakeX'}),
+    ('numpy-no-X86_V3', {'NPY_DISABLE_CPU_FEATURES': 'X86_V3'}),
+)
 
 
 def sha(a):
@@ -42,14 +73,72 @@ def sha(a):
     return hashlib.sha256(np.ascontiguousarray(a, dtype='<f8').tobytes()).hexdigest()
 
 
-def digest(index, others=None):
-    """Digest of one run: the index series (and optionally the other series, by name)."""
+def _time_samples(n):
+    return np.unique(np.linspace(0, n - 1, SERIES_SAMPLES).round().astype(int))
+
+
+def digest(index, others, time_axis):
+    """
+    Digest of one run.
+
+    ``index``: (T,); ``others``: name -> array whose axis ``time_axis[name]`` (default 0) is
+    time. The sha256 of every series is kept for information (same platform, same bits).
+    """
     index = np.asarray(index, dtype=float)
-    d = {'samples': int(index.size), 'sha256_index': sha(index),
-         'every': SAMPLE_EVERY, 'index': [float(v) for v in index[::SAMPLE_EVERY]]}
-    if others:
-        d['sha256_series'] = {k: sha(v) for k, v in sorted(others.items())}
+    d = {'samples': int(index.size), 'index_every': INDEX_EVERY,
+         'index': [float(v) for v in index[::INDEX_EVERY]],
+         'index_last': float(index[-1]),
+         'sha256_index': sha(index), 'series': {}}
+    for name, v in sorted(others.items()):
+        v = np.asarray(v, dtype=float)
+        ax = time_axis.get(name, 0)
+        picks = _time_samples(v.shape[ax])
+        d['series'][name] = {
+            'shape': list(v.shape), 'time_axis': ax, 'at': [int(k) for k in picks],
+            'values': [float(x) for x in np.take(v, picks, axis=ax).ravel()],
+            'abs_sum': float(np.abs(v).sum()), 'sq_sum': float(np.square(v).sum()),
+            'sha256': sha(v)}
     return d
+
+
+def _rel(got, want):
+    """Return max |got - want| relative to max |want| (absolute where ``want`` is all zero)."""
+    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+    if got.shape != want.shape:
+        return float('inf')
+    scale = float(np.abs(want).max()) if want.size else 0.0
+    err = float(np.abs(got - want).max()) if want.size else 0.0
+    return err / scale if scale > 0 else err
+
+
+def compare(got, want, rtol=RTOL):
+    """
+    Compare two digests: ``(worst relative deviation, [what differs beyond rtol])``.
+
+    Every stored item is checked (index samples, series samples and sums); the messages name
+    the item, its deviation and its first differing sample.
+    """
+    bad, worst = [], 0.0
+    if got['samples'] != want['samples']:
+        return float('inf'), [f'{got["samples"]} samples, golden {want["samples"]}']
+    items = [('index', got['index'] + [got['index_last']], want['index'] + [want['index_last']])]
+    for name, w in want['series'].items():
+        g = got['series'].get(name)
+        if g is None or g['shape'] != w['shape']:
+            bad.append(f'series {name}: shape {g and g["shape"]}, golden {w["shape"]}')
+            worst = float('inf')
+            continue
+        items += [(f'{name} samples', g['values'], w['values']),
+                  (f'{name} sum |v|', [g['abs_sum']], [w['abs_sum']]),
+                  (f'{name} sum v^2', [g['sq_sum']], [w['sq_sum']])]
+    for what, g, w in items:
+        r = _rel(g, w)
+        worst = max(worst, r)
+        if not r <= rtol:
+            k = int(np.flatnonzero(np.asarray(g) != np.asarray(w))[0]) if len(g) == len(w) else 0
+            bad.append(f'{what}: deviates by {r:.3g} (relative; tolerance {rtol:g}); '
+                       f'first differing stored value #{k}: {g[k]!r} vs golden {w[k]!r}')
+    return worst, bad
 
 
 def _result_series(res):
@@ -58,8 +147,8 @@ def _result_series(res):
     return out
 
 
-def in_process(scenario, protocol, engine='batched', duration=None):
-    """Digest of one in-process run of a paper scenario under ``protocol`` (1 ms step)."""
+def in_process_result(scenario, protocol, engine='batched', duration=None):
+    """Return the SimResult of one in-process run of a paper scenario under ``protocol``."""
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
@@ -67,8 +156,15 @@ def in_process(scenario, protocol, engine='batched', duration=None):
     sc = load_scenario(ROOT / 'config' / f'{scenario}.yaml').with_overrides(
         protocol=protocol, duration=duration)
     assert sc.dt == 1e-3, sc.dt
-    res = simulate(sc, design_for(sc), engine=engine)
-    return digest(res.index, _result_series(res))
+    return simulate(sc, design_for(sc), engine=engine)
+
+
+def in_process(scenario, protocol, engine='batched', duration=None):
+    """Digest of one in-process run of a paper scenario under ``protocol`` (1 ms step)."""
+    res = in_process_result(scenario, protocol, engine, duration)
+    series = _result_series(res)
+    # x0 is (T, n); the per-follower series are (N, T, ...)
+    return digest(res.index, series, {k: (0 if k == 'x0' else 1) for k in series})
 
 
 def in_process_keys():
@@ -105,4 +201,45 @@ def lockstep_digest(trajectories):
     index = performance_index(x, np.array(x0), sc.index_components)
     others = {f'follower{i}_{k}': files[i][k]
               for i in files for k in ('x', 'xbar', 'delta_s', 'u', 'ubar', 'delta_a', 'z')}
-    return digest(index, others)
+    return digest(index, others, {})
+
+
+def load():
+    """Return the stored golden file."""
+    return json.loads(GOLDEN.read_text())
+
+
+def platform_record():
+    """Return what the last digits depend on: CPU, kernels, library versions, OS kernel."""
+    import scipy
+
+    cpu, flags = _platform.processor() or '', []
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            key, _, val = line.partition(':')
+            if key.strip() == 'model name' and not cpu:
+                cpu = val.strip()
+            if key.strip() == 'flags':
+                flags = sorted(f for f in val.split()
+                               if f.startswith(('avx', 'sse', 'fma')) or f in ('f16c',))
+                break
+    except OSError:
+        pass
+    try:
+        from threadpoolctl import threadpool_info
+        blas = [{k: i.get(k) for k in ('internal_api', 'version', 'architecture')}
+                for i in threadpool_info() if i.get('user_api') == 'blas']
+    except ImportError:
+        blas = []
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as feats
+        from numpy._core._multiarray_umath import __cpu_dispatch__ as dispatch
+        simd = [d for d in dispatch if feats.get(d)]
+    except ImportError:
+        simd = []
+    return {'cpu': cpu, 'cpu_flags': flags, 'machine': _platform.machine(),
+            'os_kernel': _platform.release(), 'python': _platform.python_version(),
+            'numpy': np.__version__, 'scipy': scipy.__version__, 'blas': blas,
+            'numpy_simd_dispatch': simd,
+            'env': {k: os.environ[k] for k in ('OPENBLAS_CORETYPE', 'NPY_DISABLE_CPU_FEATURES')
+                    if k in os.environ}}

@@ -14,24 +14,29 @@
 # limitations under the License.
 
 """
-Regenerate test/golden/golden.json, the bit-exact reference of test/test_golden.py.
+Regenerate test/golden/golden.json, the reference of test/test_golden.py.
 
 Regeneration is legitimate ONLY for a deliberate numerical change (a different
 discretization, a changed equation, a changed scenario file), committed together with the
 change and the reason in the commit message. Never regenerate to make a restructuring pass:
-a restructuring must reproduce the golden series bit for bit.
+a restructuring must reproduce the golden series (within the tolerance of golden_runs.RTOL).
 
 Usage (from the repository root, after ``source scripts/env.sh``):
     python test/golden/regenerate.py              # in-process runs and the lockstep run
     python test/golden/regenerate.py --no-lockstep   # keep the stored lockstep digest
 The lockstep run starts real processes (leader, four followers, injector) in a private ROS
-domain with loopback-only discovery, as the integration tests do.
+domain with loopback-only discovery, as the integration tests do. Then the comparison runs
+again under every kernel of golden_runs.KERNELS (compare.py, one subprocess each), and the
+largest deviation is recorded as ``spread``; a spread above 1 % of the tolerance refuses to
+write (the tolerance would then be too tight for the machines the tests run on).
 """
 import argparse
 import json
 import os
 from pathlib import Path
 import random
+import signal
+import subprocess
 import sys
 import tempfile
 
@@ -66,6 +71,34 @@ def lockstep_run():
         return g.lockstep_digest(traj)
 
 
+def _differs(new, old):
+    """Whether ``new`` differs from ``old`` beyond the tolerance (also an old-format digest)."""
+    if not old:
+        return True
+    if 'index_every' not in old:     # the bit-exact format: index samples every 1000 steps
+        step = old['every'] // new['index_every']
+        return g._rel(new['index'][::step], old['index']) > g.RTOL
+    return bool(g.compare(new, old)[1])
+
+
+def measure_spread():
+    """``{kernel: worst relative deviation}`` of compare.py under every kernel of KERNELS."""
+    spread = {}
+    for label, extra in g.KERNELS:
+        print(f'regenerate: spread under {label}', file=sys.stderr, flush=True)
+        res = subprocess.run([sys.executable, str(HERE / 'compare.py'), '--rtol', '0'],
+                             env=dict(os.environ, **extra), capture_output=True, text=True)
+        if res.returncode == -signal.SIGILL:
+            spread[label] = 'not loadable on this CPU (SIGILL)'
+            continue
+        if res.returncode not in (0, 1):
+            sys.exit(f'regenerate: compare.py under {label} failed ({res.returncode}): '
+                     f'{res.stderr[-2000:]}')
+        runs = json.loads(res.stdout)['runs']
+        spread[label] = max(r['worst'] for r in runs.values())
+    return spread
+
+
 def main():
     """Recompute the golden digests and write golden.json."""
     ap = argparse.ArgumentParser(description=__doc__.strip(),
@@ -74,7 +107,8 @@ def main():
                     help='keep the stored lockstep digest instead of rerunning it')
     args = ap.parse_args()
     old = json.loads(g.GOLDEN.read_text()) if g.GOLDEN.is_file() else {}
-    out = {'in_process': {}, 'lockstep': old.get('lockstep')}
+    out = {'platform': g.platform_record(), 'rtol': g.RTOL, 'spread': None,
+           'in_process': {}, 'lockstep': old.get('lockstep')}
     for key, sc, prot, engine, duration in g.in_process_keys():
         print(f'regenerate: {key}', file=sys.stderr, flush=True)
         out['in_process'][key] = g.in_process(sc, prot, engine, duration)
@@ -82,9 +116,15 @@ def main():
         print('regenerate: lockstep run (real processes)', file=sys.stderr, flush=True)
         out['lockstep'] = lockstep_run()
     g.GOLDEN.write_text(json.dumps(out, indent=1) + '\n')
-    changed = [k for k in out['in_process'] if old.get('in_process', {}).get(k) !=
-               out['in_process'][k]]
-    if old.get('lockstep') != out['lockstep']:
+    out['spread'] = spread = measure_spread()
+    worst = max((v for v in spread.values() if isinstance(v, float)), default=0.0)
+    if worst > g.RTOL / 100:
+        sys.exit(f'regenerate: the spread over kernels, {worst:.3g}, is above 1 % of the '
+                 f'tolerance {g.RTOL:g}: {spread}')
+    g.GOLDEN.write_text(json.dumps(out, indent=1) + '\n')
+    changed = [k for k in out['in_process']
+               if _differs(out['in_process'][k], old.get('in_process', {}).get(k))]
+    if _differs(out['lockstep'], old.get('lockstep')):
         changed.append('lockstep')
     print(f'regenerate: wrote {g.GOLDEN}; changed: {changed or "nothing"}', file=sys.stderr)
 
