@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run the whole test suite: bootstraps .venv first if needed (idempotent), then pytest on
-# parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 3: the process tests mostly
+# parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 4: the process tests mostly
 # wait on discovery and clocks), with the 25 slowest tests listed at the end.
 # Extra arguments go to pytest (e.g. scripts/run_tests.sh -k design -x; the fast tier without
 # ROS processes: scripts/run_tests.sh -m "not ros").
@@ -26,7 +26,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 set +e
-python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-3}" "$@"
+python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-4}" "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

@@ -94,10 +94,12 @@ def test_golden_holds_under_every_kernel(label, extra):
     The comparison passes under each BLAS kernel and SIMD level this CPU can run.
 
     A subprocess per kernel (OPENBLAS_CORETYPE, NPY_DISABLE_CPU_FEATURES), so a check that
-    holds only for the kernels of the machine that made the file fails on every machine.
+    holds only for the kernels of the machine that made the file fails on every machine; each
+    compares every protocol and both engines (golden_runs.KERNEL_KEYS).
     """
     env = dict(os.environ, **extra)
-    res = subprocess.run([sys.executable, str(ROOT / 'test' / 'golden' / 'compare.py')],
+    res = subprocess.run([sys.executable, str(ROOT / 'test' / 'golden' / 'compare.py'),
+                          '--keys', *g.KERNEL_KEYS],
                          env=env, capture_output=True, text=True, timeout=300)
     if res.returncode == -signal.SIGILL:
         pytest.skip(f'{label}: this CPU cannot run that kernel (SIGILL)')
@@ -107,7 +109,7 @@ def test_golden_holds_under_every_kernel(label, extra):
         assert out['platform']['blas'], out['platform']
     bad = {k: r['bad'] for k, r in out['runs'].items() if r['bad']}
     assert res.returncode == 0 and not bad, (label, out['platform'], bad)
-    assert sorted(out['runs']) == sorted(GOLD['in_process'])
+    assert sorted(out['runs']) == sorted(g.KERNEL_KEYS)
 
 
 @pytest.mark.ros

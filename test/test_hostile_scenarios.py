@@ -89,8 +89,10 @@ CASES = [
     ('dt of 1e-300', _with(_set(('simulation', 'dt'), 1e-300)).encode(), 'simulation.dt'),
     ('100 years', _with(_set(('simulation', 'duration'), 3.2e9)).encode(),
      'simulation.duration'),
+    # (the rows are counted before anything else of the matrix is read: one column each keeps
+    # the file small, so the test times the check, not the YAML parser)
     ('510-follower graph (above the 500 limit)', _with_flow(_set(
-        ('graph', 'adjacency'), np.zeros((510, 510), int).tolist())).encode(), 'at most 500'),
+        ('graph', 'adjacency'), np.zeros((510, 1), int).tolist())).encode(), 'at most 500'),
     ('2 MB file', b'# ' + b'x' * 2_000_000 + b'\n', 'larger than'),
     ('maxiter 1e9', _with(_set(('design', 'hinf'),
                                {'method': 'gamma_min', 'maxiter': 10 ** 9})).encode(),

@@ -89,8 +89,6 @@ def print_table(rows, file=sys.stdout):
 
 def cmd_simulate(args):
     """Run the in-process simulator; print a table (or JSON); optionally write files."""
-    from ..plotting import plot_run   # matplotlib: loaded only when a run is simulated
-
     sc = load_scenario(args.scenario).with_overrides(
         protocol=args.protocol, duration=args.duration, seed=args.seed, dt=args.dt)
     protocols = [sc.protocol]
@@ -110,6 +108,8 @@ def cmd_simulate(args):
         out = Path(args.out)
         for res in results.values():
             _write_series(res, sc, out)
+        from ..plotting import plot_run   # matplotlib: loaded only when a figure is written
+
         png = plot_run(results[sc.protocol], sc.plant.state_names, sc.index_components,
                        out / f'{sc.name}_{sc.protocol}.png', standard=results.get('standard')
                        if sc.protocol != 'standard' else None,

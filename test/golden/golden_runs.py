@@ -68,6 +68,13 @@ KERNELS = (
 )
 
 
+#: The runs the portability test compares under each kernel: every protocol on the Theorem 4
+#: scenario and the agents engine (all the code paths; the default kernel runs every key, and
+#: regenerate.py measures the spread over every key under every kernel).
+KERNEL_KEYS = tuple([f'paper_theorem4/{p}/batched' for p in PROTOCOL_NAMES] +
+                    [f'paper_theorem4/theorem4/agents_{AGENTS_DURATION:g}s'])
+
+
 def sha(a):
     """sha256 of the exact bytes of ``a`` as contiguous little-endian float64."""
     return hashlib.sha256(np.ascontiguousarray(a, dtype='<f8').tobytes()).hexdigest()
