@@ -43,7 +43,15 @@ cd "$ROOT"
 if [[ $# -eq 0 ]]; then
   set -- resilient_mas_ros test launch benchmarks setup.py
 fi
+# the two linters side by side (each reads the whole tree); their reports one after the other
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_flake8.main "$@" \
+  > "$out/flake8" 2>&1 &
+flake8_pid=$!
 rc=0
-PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_flake8.main "$@" || rc=1
-PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_pep257.main "$@" || rc=1
+PYTHONPATH="$LINT${PYTHONPATH:+:$PYTHONPATH}" python3 -m ament_pep257.main "$@" \
+  > "$out/pep257" 2>&1 || rc=1
+wait "$flake8_pid" || rc=1
+cat "$out/flake8" "$out/pep257"
 exit $rc

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run the whole test suite: bootstraps .venv first if needed (idempotent), then pytest on
-# parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 4: the process tests mostly
-# wait on discovery and clocks), with the 25 slowest tests listed at the end.
+# parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 4, since the process tests
+# mostly wait on discovery and clocks; one per core for -m "not ros", which is CPU-bound), with
+# the 25 slowest tests listed at the end.
 # Extra arguments go to pytest (e.g. scripts/run_tests.sh -k design -x; the fast tier without
 # ROS processes: scripts/run_tests.sh -m "not ros").
 
@@ -26,7 +27,13 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 set +e
-python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-4}" "$@"
+workers=4
+prev=''
+for arg in "$@"; do
+  if [[ "$prev" == -m && "$arg" == "not ros" ]]; then workers="$(nproc)"; fi
+  prev="$arg"
+done
+python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-$workers}" "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

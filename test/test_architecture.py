@@ -23,10 +23,6 @@ functions), so a lazy import cannot hide an arrow. The layers (arrows point one 
 with the named exceptions below: a CLI verb that itself starts a node may import it lazily.
 """
 import ast
-import subprocess
-import sys
-
-import pytest
 
 from ros_procs import ROOT
 
@@ -197,17 +193,20 @@ def test_rclpy_only_in_nodes():
     assert not bad, '\n'.join(bad)
 
 
-@pytest.mark.parametrize('module', ROS_FREE)
-def test_module_imports_without_rclpy(module):
+def test_every_ros_free_module_imports_without_rclpy():
     """
-    Import each ROS-free module in a fresh interpreter: no rclpy.
+    Import each ROS-free module in a fresh process: no rclpy.
 
-    ``python -c "import X, sys; assert 'rclpy' not in sys.modules"`` for every module of core,
-    topics, recording and the CLI (a verb that starts a node imports it when it runs).
+    Every module of core, topics, recording and the CLI (a verb that starts a node imports it
+    when it runs), each in a child forked from an interpreter that loaded only numpy, scipy,
+    yaml and tqdm (test/forked.py), then ``'rclpy' not in sys.modules``.
     """
-    code = f"import {module}, sys; assert 'rclpy' not in sys.modules, 'rclpy was imported'"
-    res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True)
-    assert res.returncode == 0, f'{module}: {res.stderr[-1500:]}'
+    from forked import run_jobs
+
+    codes, err = run_jobs([{'import': m} for m in ROS_FREE])
+    bad = {m: ('imports rclpy' if c == 3 else f'exit {c}') for m, c in zip(ROS_FREE, codes) if c}
+    assert len(codes) == len(ROS_FREE) > 30, codes
+    assert not bad, f'{bad}\n{err[-3000:]}'
 
 
 #: exceptions that are no errors (control flow), and why

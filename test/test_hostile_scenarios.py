@@ -27,7 +27,6 @@ import sys
 
 from hypothesis import event, given, HealthCheck, settings, strategies as st
 import numpy as np
-import pytest
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from resilient_mas_ros.core.sanity import check_finite_run
@@ -106,21 +105,41 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize('case,content,mention', CASES, ids=[c[0] for c in CASES])
-def test_hostile_scenario_gets_one_clear_line(tmp_path, case, content, mention):
-    scen = tmp_path / 'hostile.yaml'
-    scen.write_bytes(content)
-    before = sorted(tmp_path.rglob('*'))
-    # The timeout only guards against a hang; measured, each case answers in about a second.
-    r = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'simulate', str(scen),
-                        '--duration', '0.01'], capture_output=True, text=True, timeout=60,
-                       cwd=tmp_path)
-    lines = r.stderr.strip().splitlines()
-    assert r.returncode == 2, (r.returncode, r.stdout[-500:], r.stderr[-2000:])
-    assert len(lines) == 1, r.stderr
-    assert mention in lines[0], lines[0]
-    assert 'Traceback' not in r.stderr
-    assert sorted(tmp_path.rglob('*')) == before
+def test_every_hostile_scenario_gets_one_clear_line(tmp_path):
+    """
+    ``resilient-mas simulate`` on each hostile file: exit 2, one stderr line naming the fault.
+
+    No traceback, nothing written. Each case runs the real CLI in a process of its own, forked
+    from one interpreter that loaded the CLI's modules once (test/forked.py); the first case
+    also runs as a fresh ``python -m resilient_mas_ros.cli``, which must answer the same.
+    """
+    from forked import run_jobs, THIRD_PARTY
+
+    jobs, dirs = [], []
+    for i, (case, content, _) in enumerate(CASES):
+        d = tmp_path / f'case{i}'
+        d.mkdir()
+        (d / 'hostile.yaml').write_bytes(content)
+        dirs.append((d, sorted(d.rglob('*'))))
+        jobs.append({'cli': ['simulate', str(d / 'hostile.yaml'), '--duration', '0.01'],
+                     'cwd': str(d), 'stdout': str(tmp_path / f'out{i}'),
+                     'stderr': str(tmp_path / f'err{i}')})
+    # The timeout only guards against a hang; measured, each case answers well within a second.
+    codes, _ = run_jobs(jobs, preload=THIRD_PARTY + ['resilient_mas_ros.cli.simulate'])
+    bad = []
+    for i, ((case, _, mention), code, (d, before)) in enumerate(zip(CASES, codes, dirs)):
+        err = (tmp_path / f'err{i}').read_text(errors='replace')
+        lines = err.strip().splitlines()
+        if code != 2 or len(lines) != 1 or mention not in lines[0] or 'Traceback' in err:
+            bad.append(f'{case}: exit {code}, stderr {err[-1500:]!r}')
+        elif sorted(d.rglob('*')) != before:
+            bad.append(f'{case}: wrote {sorted(set(d.rglob("*")) - set(before))}')
+    assert len(codes) == len(CASES) and not bad, '\n'.join(bad)
+    d = dirs[0][0]
+    r = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *jobs[0]['cli'][:1],
+                        str(d / 'hostile.yaml'), *jobs[0]['cli'][2:]], capture_output=True,
+                       text=True, timeout=60, cwd=d)
+    assert (r.returncode, r.stderr) == (codes[0], (tmp_path / 'err0').read_text()), r.stderr
 
 
 # -- property-based: mutated paper scenarios ------------------------------------------------
