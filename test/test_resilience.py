@@ -424,16 +424,18 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     # (the distributed run's own index depends on how loaded the machine is: a realtime team
     # that misses periods tracks worse; it is a benchmark figure, not a test)
     assert np.isfinite(got), got
-    # follower 3 reads follower 2: its liveness WARN on /diagnostics during the gap, with the
-    # run time, and its recovery after, are in the monitor's summary (live) and in the report
-    # (from the recording). (Under load a late neighbor is also stale for a moment at other
-    # times: those events are there too, and not asserted on.)
+    # follower 3 reads follower 2: its liveness status on /diagnostics is WARN during the gap,
+    # with the run time, and it recovers after; both are in the monitor's summary (live) and in
+    # the report (from the recording). (Under load a late neighbor is also stale for a moment at
+    # other times, and such a WARN can begin before the gap and last through it: the status in
+    # force during the gap is what is asserted, not when it began.)
     g = gaps[0]
+    mid = (g['from_s'] + g['to_s']) / 2
     for events in (obj['runs'][0]['status_events'], rep['status_events']):
         mine = [e for e in events if e['name'] == '/follower_3/follower: liveness']
-        warn = [e for e in mine if e['level'] == 'WARN' and g['from_s'] - 0.5 <= e['t_s']
-                <= g['to_s'] and 'stale: follower 2 (term dropped)' in e['message']]
-        assert warn, (g, events)
+        in_force = [e for e in mine if e['t_s'] is not None and e['t_s'] <= mid]
+        assert in_force and in_force[-1]['level'] == 'WARN' and \
+            'stale: follower 2 (term dropped)' in in_force[-1]['message'], (g, mine)
         assert any(e['level'] == 'OK' and e['t_s'] >= g['to_s'] for e in mine), (g, mine)
         # the new process listens on follower 2's own shared topic before it takes over: that is
         # for follower 2's readers to judge (they report two publishers meanwhile), not for it
