@@ -15,8 +15,8 @@
 """Report and plots from a real recorded run; bad recordings get clear errors or warnings."""
 import json
 import subprocess
-import sys
 
+from forked import cli
 import numpy as np
 import pytest
 
@@ -50,8 +50,7 @@ def recorded_run(tmp_path_factory):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *map(str, args)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return cli(*args)
 
 
 def test_report_from_recording_equals_in_process_run(recorded_run):

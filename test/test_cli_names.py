@@ -14,15 +14,13 @@
 
 """Bare scenario names work on the command line as they do for the nodes."""
 import json
-import subprocess
-import sys
 
+from forked import cli
 from ros_procs import ROOT
 
 
 def _cli(args, cwd):
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    return cli(*args, cwd=cwd)
 
 
 def test_design_bare_name_json(tmp_path):

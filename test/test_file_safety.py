@@ -24,9 +24,8 @@ import json
 import os
 from pathlib import Path
 import stat
-import subprocess
-import sys
 
+from forked import cli
 import numpy as np
 import pytest
 from resilient_mas_ros.core import design as design_mod
@@ -146,8 +145,7 @@ def _scenario(folder, gains_file):
 
 
 def _design_cli(scenario, cwd):
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'design', str(scenario)],
-                          cwd=cwd, capture_output=True, text=True, timeout=60)
+    return cli('design', scenario, cwd=cwd, timeout=60)
 
 
 # (case, how to make the target inside the 'elsewhere' folder or None, gains_file value)
@@ -199,8 +197,6 @@ def test_relative_gains_file_lives_beside_the_scenario(tmp_path):
 def test_write_gains_flag_obeys_the_same_rules(tmp_path):
     fifo = tmp_path / 'out.json'
     os.mkfifo(fifo)
-    r = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'design',
-                        str(ROOT / 'config' / 'paper_theorem4.yaml'), '--write-gains', str(fifo)],
-                       capture_output=True, text=True, timeout=60)
+    r = cli('design', ROOT / 'config' / 'paper_theorem4.yaml', '--write-gains', fifo, timeout=60)
     assert r.returncode == 2 and 'FIFO' in r.stderr, r.stderr
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)

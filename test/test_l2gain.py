@@ -18,10 +18,9 @@ What the H-infinity certificate bounds (core.l2gain), measured.
 ``certify``, the empirical ratio of a run's own faults, and the statement in the ``design`` output.
 """
 import json
-import subprocess
-import sys
 from types import SimpleNamespace
 
+from forked import cli
 import numpy as np
 import pytest
 from resilient_mas_ros.core import l2gain
@@ -105,10 +104,9 @@ def test_storage_matrix_gives_the_dissipation_inequality(th4):
 ])
 def test_certify_measured_ratio_below_gamma_and_at_the_channel_norm(scenario, channel):
     """The CLI drives every follower of the sampled loop with the worst-direction input."""
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'certify',
-                          str(CONFIG / f'{scenario}.yaml'), '--dt', '0.01', '--length', '40',
-                          '--rise', '5', '--json'] + (['--channel', channel] if channel else []),
-                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    res = cli('certify', CONFIG / f'{scenario}.yaml', '--dt', '0.01', '--length', '40',
+              '--rise', '5', '--json', *(['--channel', channel] if channel else []),
+              timeout=300)
     assert res.returncode == 0, res.stderr
     r = json.loads(res.stdout)
     msg = (f'{scenario} {r["channel"]}: measured {r["measured_ratio"]:.4f}, channel norm '
@@ -124,16 +122,12 @@ def test_certify_measured_ratio_below_gamma_and_at_the_channel_norm(scenario, ch
 
 
 def test_certify_text_and_refusals():
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'certify',
-                          str(CONFIG / 'paper_theorem3.yaml')], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120)
+    res = cli('certify', CONFIG / 'paper_theorem3.yaml')
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
         'resilient-mas certify: error: protocol: certify needs an H-infinity protocol '
         "('theorem2', 'theorem4'), the scenario runs 'theorem3'"]
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'certify',
-                          str(CONFIG / 'paper_theorem4.yaml'), '--rise', '30', '--length', '40'],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    res = cli('certify', CONFIG / 'paper_theorem4.yaml', '--rise', '30', '--length', '40')
     assert res.returncode == 2 and 'need 0 < 2 rise <= length' in res.stderr, res.stderr
 
 
@@ -176,15 +170,11 @@ def test_empirical_ratio_of_the_paper_run_respects_the_certified_bound(th4):
 
 
 def test_design_output_states_what_gamma_bounds():
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'design',
-                          str(CONFIG / 'paper_theorem4.yaml')], cwd=ROOT, capture_output=True,
-                         text=True, timeout=120)
+    res = cli('design', CONFIG / 'paper_theorem4.yaml')
     assert res.returncode == 0, res.stderr
     assert 'What gamma bounds: ' + l2gain.STATEMENT in res.stdout
     assert 'sensor (d = [I; I] d(delta_s)/dt) 9.8290' in res.stdout, res.stdout
-    res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'design',
-                          str(CONFIG / 'paper_theorem4.yaml'), '--json'], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    res = cli('design', CONFIG / 'paper_theorem4.yaml', '--json')
     s = json.loads(res.stdout)
     assert s['hinf_statement'] == l2gain.STATEMENT
     assert s['hinf_channel_norms']['both'] == pytest.approx(10.248, abs=1e-3)

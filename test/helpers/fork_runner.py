@@ -27,10 +27,16 @@ working directory and stdout/stderr files; an uncaught exception prints its trac
 stdin: JSON ``{"preload": [module], "jobs": [job]}``, a job being ``{"import": module}`` (exit
 0, or 3 if rclpy ended up in ``sys.modules``) or ``{"cli": [arg], "cwd": dir, "stdout": file,
 "stderr": file}``. stdout: the JSON list of the jobs' exit statuses.
+
+``--serve MODULE...``: preload the modules, then read one JSON job per line and answer each with
+one line ``{"code": status}``, until stdin closes; a job's ``timeout`` (s, default 120) kills
+its child (status -9, ``"timeout": true``).
 """
 import json
 import os
+import signal
 import sys
+import time
 import traceback
 
 
@@ -62,27 +68,47 @@ def _child(job):
         sys.stderr.flush()
 
 
-def main():
-    """Read the jobs, run each in a forked child, print their exit statuses."""
-    spec = json.load(sys.stdin)
-    for mod in spec.get('preload', []):
+def _preload(modules):
+    for mod in modules:
         __import__(mod)
     if 'rclpy' in sys.modules:
-        sys.exit(f'fork_runner: preloading {spec["preload"]} imported rclpy')
+        sys.exit(f'fork_runner: preloading {modules} imported rclpy')
     sys.stdout.flush()
     sys.stderr.flush()
-    codes = []
-    for job in spec['jobs']:
-        pid = os.fork()
-        if pid == 0:
-            code = 1
-            try:
-                code = _child(job)
-            finally:
-                os._exit(code)
-        _, status = os.waitpid(pid, 0)
-        codes.append(os.waitstatus_to_exitcode(status))
-    print(json.dumps(codes))
+
+
+def _run(job):
+    """Run ``job`` in a forked child; return ``(exit status, timed out)``."""
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            code = _child(job)
+        finally:
+            os._exit(code)
+    deadline = time.monotonic() + float(job.get('timeout', 120))
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status), False
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return -signal.SIGKILL, True
+        time.sleep(0.005)
+
+
+def main():
+    """Read the jobs, run each in a forked child, print their exit statuses."""
+    if sys.argv[1:2] == ['--serve']:
+        _preload(sys.argv[2:])
+        for line in sys.stdin:
+            code, late = _run(json.loads(line))
+            print(json.dumps({'code': code, 'timeout': late}), flush=True)
+        return
+    spec = json.load(sys.stdin)
+    _preload(spec.get('preload', []))
+    print(json.dumps([_run(job)[0] for job in spec['jobs']]))
 
 
 if __name__ == '__main__':
