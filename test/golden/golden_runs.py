@@ -49,11 +49,12 @@ INDEX_EVERY = 100
 #: time samples stored of every other series (evenly spaced, first and last included)
 SERIES_SAMPLES = 13
 #: The comparison tolerance against the stored file, relative to each series' largest
-#: magnitude. Measured spread over the kernels this machine kind can run
-#: (OPENBLAS_CORETYPE = Prescott, Nehalem, Haswell, Zen; NPY_DISABLE_CPU_FEATURES = X86_V3;
-#: AVX-512 hosts): at most 6e-14 (golden.json's ``spread`` records the figure of the last
-#: regeneration). 1e-10 is over a thousand times that, and a million times below the smallest
-#: deliberate change tried (a changed discretization moves the series by 1e-4 and more).
+#: magnitude. Measured spread over the kernels an AMD AVX2 host can run (OPENBLAS_CORETYPE =
+#: Prescott, Nehalem, Haswell, Zen; NPY_DISABLE_CPU_FEATURES = X86_V3): at most 6.4e-14, and the
+#: file made on an Intel AVX-512 host agreed with that host to 4.4e-14 (golden.json's ``spread``
+#: records the figure of the last regeneration). 1e-10 is over a thousand times that, and ten
+#: million times below a deliberate change tried (Theorem 1 stepped by the exact zero-order hold
+#: instead of the innovation hold moves its index by 2.6e-3).
 RTOL = 1e-10
 #: The kernels a portability test runs the comparison under: (label, environment). A kernel
 #: the CPU cannot run (OpenBLAS dies with SIGILL) is reported as not loadable.
