@@ -52,8 +52,13 @@ def _stranger(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
 def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_env, tmp_path):
     duration = 3.0   # long enough that the stranger still finds the leader running
     traj = tmp_path / 'f2.npz'
+    # the followers wait for the real leader through the whole stranger phase: each stranger is
+    # a process that waits for its readers, over a minute in all beside two CPU burners, longer
+    # than the default start_timeout (60 s)
+    wait = {'start_timeout': 300.0}
     start_team(procs, SCEN, 'lockstep', duration, leader=False, monitor=True,
-               follower_extra={2: {'trajectory_file': str(traj)}})
+               follower_extra={i: dict(wait, **({'trajectory_file': str(traj)} if i == 2 else {}))
+                               for i in range(1, 5)})
     for n in ('follower_1', 'follower_2', 'monitor'):
         wait_until(lambda n=n: 'fault set' in procs.log(n) or 'listening' in procs.log(n)
                    or n == 'monitor', 60, f'{n} to come up')
