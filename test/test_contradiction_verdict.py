@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Who sent a message that contradicts a node's configuration (issue 13).
+Who sent a message that contradicts a node's configuration.
 
 The verdict of node_support.judge_contradiction on a stand-in for the ROS graph. The peer itself
 stops the run (a real misconfiguration); anything that may be a stranger's is rejected, never a

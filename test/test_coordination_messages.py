@@ -15,7 +15,7 @@
 """
 Malformed and spoofed coordination messages.
 
-Every node survives, reports, and the run is unchanged (issue 13). Real processes: a lockstep team,
+Every node survives, reports, and the run is unchanged. Real processes: a lockstep team,
 and a stranger process that publishes one crafted message on a coordination topic at a time, then
 leaves.
 """

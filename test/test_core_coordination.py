@@ -15,7 +15,7 @@
 """
 Coordination messages are validated against the reader's own run.
 
-The monitor's running statistics equal the batch ones (issue 13).
+The monitor's running statistics equal the batch ones.
 """
 import json
 

@@ -432,7 +432,7 @@ def test_scale_configs_are_theorem4_with_faults_on_a_subset(N):
                                            'line', 'star')
 
 
-# --- noise streams (issue 12) ------------------------------------------------------------------
+# --- noise streams ------------------------------------------------------------------------------
 
 def _noise_scenario(shared=None, agents='all'):
     raw = yaml.safe_load((CONFIG / 'no_faults.yaml').read_text())

@@ -330,7 +330,7 @@ def test_future_onset_keeps_the_present_fault_until_then():
     """
     A set with a future onset replaces the fault on the same components at its onset only.
 
-    The scenario's ramp stays until then (issue 9, item 6).
+    The scenario's ramp stays until then.
     """
     sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
     book = FaultBook.from_scenario(sc)

@@ -105,7 +105,7 @@ def test_golden_holds_under_every_kernel(label, extra):
         pytest.skip(f'{label}: this CPU cannot run that kernel (SIGILL)')
     assert res.returncode in (0, 1), (res.returncode, res.stderr[-3000:])
     out = json.loads(res.stdout)
-    if 'OPENBLAS_CORETYPE' in extra:   # the kernel asked for is the one that ran
+    if 'OPENBLAS_CORETYPE' in extra:   # the platform line names the BLAS kernel that ran
         assert out['platform']['blas'], out['platform']
     bad = {k: r['bad'] for k, r in out['runs'].items() if r['bad']}
     assert res.returncode == 0 and not bad, (label, out['platform'], bad)

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Hostile and careless scenario files get one clear line, never a hang or a traceback (issue 13).
+Hostile and careless scenario files get one clear line, never a hang or a traceback.
 
 Two tiers: a table of the cases found by hand (each through the real command line, in its own
 process: exit status 2, exactly one line on stderr, nothing written), and a property-based test
@@ -135,10 +135,8 @@ def test_every_hostile_scenario_gets_one_clear_line(tmp_path):
         elif sorted(d.rglob('*')) != before:
             bad.append(f'{case}: wrote {sorted(set(d.rglob("*")) - set(before))}')
     assert len(codes) == len(CASES) and not bad, '\n'.join(bad)
-    d = dirs[0][0]
-    r = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *jobs[0]['cli'][:1],
-                        str(d / 'hostile.yaml'), *jobs[0]['cli'][2:]], capture_output=True,
-                       text=True, timeout=60, cwd=d)
+    r = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *jobs[0]['cli']],
+                       capture_output=True, text=True, timeout=60, cwd=dirs[0][0])
     assert (r.returncode, r.stderr) == (codes[0], (tmp_path / 'err0').read_text()), r.stderr
 
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-run_scenario.sh under stop signals, a busy ROS domain and a dying recorder (issue 13).
+run_scenario.sh under stop signals, a busy ROS domain and a dying recorder.
 
 Real processes throughout: the whole team is started by the script, the signal is sent to it
 while the run is under way, and afterwards no process of the run may be left and the recording

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Silent inputs in realtime (issue 8): real processes, a neighbor or the leader killed mid-run.
+Silent inputs in realtime: real processes, a neighbor or the leader killed mid-run.
 
 Nothing here asserts a wall-clock time: the liveness verdicts are judged at the steps' own
 times (start + k dt), so the checks are on stamps, steps and the recorded states and inputs.

@@ -149,7 +149,7 @@ def parse_args(argv):
                      help='shared key of signed fault commands (default: a fresh one per run, '
                      'DIR/fault.key, mode 0600)')
     key.add_argument('--open-channel', action='store_true',
-                     help='no key: unsigned fault commands and fault sets (as before issue 9)')
+                     help='no key: unsigned fault commands and fault sets (an open channel)')
     ap.add_argument('--followers-per-process', type=int, default=1, metavar='K',
                     help='follower nodes per process (default 1: one process per follower)')
     ap.add_argument('--telemetry-rate', type=float, metavar='HZ',
