@@ -42,11 +42,13 @@ def procs(ros_env, tmp_path):
     p.stop_all()
 
 
-def _stranger(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
+def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
     r = subprocess.run([sys.executable, str(HOSTILE), topic, kind, payload, qos,
                         str(subscribers)], env=env, capture_output=True, text=True, timeout=60,
                        cwd=ROOT)
-    assert r.returncode == 0, f'the stranger could not publish on {topic}: {r.stderr[-1500:]}'
+    dead = [n for n in procs.p if not procs.alive(n)]   # who left, and why
+    assert r.returncode == 0, f'the stranger could not publish on {topic}: {r.stderr[-1500:]}' + \
+        ''.join(f'\n{n} is not running; its log ends:\n{procs.log(n)[-1500:]}' for n in dead)
 
 
 def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_env, tmp_path):
@@ -65,17 +67,18 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     # followers 1..4, the monitor and the injector read /mas/start: wait until all six match
     start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
              'num_followers': 4, 'telemetry_every': 10}
-    _stranger(ros_env, '/mas/start', 'string', json.dumps(start), subscribers=6)   # no start_ns
+    # no start_ns
+    _stranger(procs, ros_env, '/mas/start', 'string', json.dumps(start), subscribers=6)
     future = dict(start, start_ns=time.time_ns() + 3600 * 10**9)
-    _stranger(ros_env, '/mas/start', 'string', json.dumps(future), subscribers=6)
-    _stranger(ros_env, '/mas/start', 'string', 'not json at all', subscribers=6)
+    _stranger(procs, ros_env, '/mas/start', 'string', json.dumps(future), subscribers=6)
+    _stranger(procs, ros_env, '/mas/start', 'string', 'not json at all', subscribers=6)
     # a fake ready of follower 1 saying another protocol, read by follower 2 (and the leader,
     # not yet started)
-    _stranger(ros_env, '/follower_1/ready', 'string', json.dumps(
+    _stranger(procs, ros_env, '/follower_1/ready', 'string', json.dumps(
         {'agent': 1, 'protocol': 'theorem3', 'shared': 'xhat', 'mode': 'lockstep',
          'dt_ns': 10**6, 'steps': 3000, 'ready': True}))
     # one shared vector of another protocol on follower 1's topic (follower 2 reads it)
-    _stranger(ros_env, '/follower_1/shared', 'shared', json.dumps(
+    _stranger(procs, ros_env, '/follower_1/shared', 'shared', json.dumps(
         {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
         assert procs.alive(n), f"{n} died of a stranger's message:\n{procs.log(n)[-2000:]}"
@@ -113,7 +116,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     # spoofed progress: a measured state of follower 3 stamped an hour ahead says "follower 3
     # is done" -- the leader must not believe it (sent once the leader, its only reader here,
     # reads the topic: before or around the start)
-    _stranger(ros_env, '/follower_3/measured_state', 'shared', json.dumps(
+    _stranger(procs, ros_env, '/follower_3/measured_state', 'shared', json.dumps(
         {'frame_id': '', 'values': [0.0, 0.0, 0.0, 0.0],
          'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=1)
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],

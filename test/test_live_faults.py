@@ -134,7 +134,11 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         wait_until(lambda: start, 40, 'the start signal', spin)
         wait_until(lambda: leader_t[0] > 1.0 and cmd_pub.get_subscription_count() > 0, 20,
                    'the run to pass t = 1 s with the injector listening', spin)
-        onset = round(leader_t[0] + 1.5, 3)
+        # 2 s ahead of the run's time now, by the wall clock (the newest leader sample this
+        # process has read lags behind under load: an onset set from it alone was once already
+        # past for the injector, and rejected)
+        now = max(leader_t[0], (time.time_ns() - start['start_ns']) * 1e-9)
+        onset = round(now + 2.0, 3)
         slope, offset, duration = 0.5, 0.1, 2.0
         good = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'ramp',
                 'slope': slope, 'offset': offset, 'components': ['y1'], 'onset': onset,
@@ -146,7 +150,8 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
                    f'{len(MALFORMED) + 1} injector events (got {len(events)})', spin)
         rejected = [e for e in events if e['event'] == 'rejected']
         accepted = [e for e in events if e['event'] == 'accepted']
-        assert len(rejected) == len(MALFORMED), [e['command'] for e in accepted]
+        assert len(rejected) == len(MALFORMED), \
+            [e['reason'] for e in rejected][len(MALFORMED) - 1:]   # the last, extra ones
         assert all(e['reason'] for e in rejected)
         assert len(accepted) == 1
         codes = procs.wait(['leader'] + [f'follower_{i}' for i in range(1, 5)], timeout=60)

@@ -124,6 +124,7 @@ def test_stop_signal_stops_every_child_and_finalizes_the_recording(
     assert f'stopped by {signal.Signals(sig).name}' in run.err, run.err[-2000:]
     left = _processes_of_domain(run.domain)
     assert not left, f'processes of the run left behind: {left}'
+    assert 'did not stop within' not in run.err, run.err[-2000:]   # nobody had to be killed
     from rosbags.highlevel import AnyReader
     with AnyReader([mcap]) as reader:
         n = sum(1 for _ in reader.messages())

@@ -47,7 +47,9 @@ def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
         start = {}
         node.create_subscription(String, topics.START, lambda m: start.update(json.loads(m.data)),
                                  qos.LATCHED_QOS)
-        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 10.0, monitor=True)
+        # 20 s: the echo subscribes 1.5 s in, matching takes seconds under load and 50 samples of
+        # the 10 Hz telemetry streams take 5 s more; a 10 s run ended first beside CPU burners
+        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 20.0, monitor=True)
         wait_until(lambda: start, 90, 'the start signal', spin)
         streams = topics.run_streams([1]) + [topics.MONITOR_INDEX]
         probe = EchoProbe(node, streams, start['start_ns'], start['dt_ns'])

@@ -173,7 +173,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     """
     Follower 3 SIGKILLed and restarted: it resumes its plant and protocol.
 
-    Follower 3 SIGKILLed at t = 10 s of a 30 s realtime run and back at t = 15 s (its new process
+    Follower 3 SIGKILLed at t = 10 s of a 45 s realtime run and back at t = 15 s (its new process
     is started beforehand with resume_at:=15, so the machine's process start-up time, many seconds
     under load, does not lengthen the outage; nobody else restarts): the run completes; its plant
     continues from the last state it published, advanced open-loop over the outage (exactly), not
@@ -191,9 +191,12 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop
 
-    duration, K = 30.0, 3000
+    # 45 s: after the takeover at 15 s, a third process must still start, see the new one publish
+    # and give up (takeover_timeout) before the run ends; beside two CPU burners its start-up
+    # alone took over 10 s, so a 30 s run ended first
+    duration, K = 45.0, 4500
     sc, _ = _protocol(3)
-    comps, lo = list(sc.index_components), 2000
+    comps, lo = list(sc.index_components), 3000
     x0 = leader_trajectory(sc, K)[lo:][:, comps]
 
     def index_last_third(fs):

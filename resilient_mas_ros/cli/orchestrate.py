@@ -186,6 +186,9 @@ def _on_signal(signum, frame):
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# s a child may take to stop after SIGINT before it is killed: the recorder writes what it has
+# queued and finalizes its file (beside CPU burners a lagging recorder outlasted 15 s)
+STOP_GRACE = {'recorder': 60.0, None: 15.0}
 
 # How long the domain is watched for other nodes before a run (discovery takes up to ~3 s on
 # loopback; absence cannot be waited for as an event, so this is a fixed observation window).
@@ -462,11 +465,15 @@ class Run:
                 if p.poll() is None:
                     _killpg(p, signal.SIGINT)
             for name, (p, log) in self.procs.items():
+                grace = STOP_GRACE.get(name, STOP_GRACE[None])
                 try:
-                    p.wait(timeout=15)
+                    p.wait(timeout=grace)
                 except subprocess.TimeoutExpired:
                     _killpg(p, signal.SIGKILL)
                     p.wait()
+                    print(f'[run_scenario] {name} did not stop within {grace} s of SIGINT: killed'
+                          + (f'; {self.mcap} may be unfinished (resilient-mas repair)'
+                             if name == 'recorder' else ''), file=sys.stderr, flush=True)
                 log.close()
         finally:
             for sig, h in old.items():

@@ -25,6 +25,8 @@ import time
 
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from resilient_mas_ros.nodes.exit_watch import exit_guard
+from resilient_mas_ros.nodes.node_support import CLEANUP_LIMIT
 
 
 def main():
@@ -43,15 +45,21 @@ def main():
     deadline = time.monotonic() + timeout
     while not got and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
+    # what it saw is printed before the middleware's teardown, which is bounded (as in the nodes):
+    # beside CPU burners this helper once outlived its caller's 60 s timeout having printed
+    # nothing (its output came only after the teardown then), so nobody could tell where it hung
+    if got:
+        msg = got[0]
+        for field in msg.get_fields_and_field_types():
+            print(f'{field}: {getattr(msg, field)}')
+        print('---', flush=True)
+    else:
+        print(f'no message on {topic} within {timeout} s', file=sys.stderr, flush=True)
+    status = 0 if got else 1
+    guard = exit_guard(status, 'echo_once', CLEANUP_LIMIT)
     rclpy.try_shutdown()
-    if not got:
-        print(f'no message on {topic} within {timeout} s', file=sys.stderr)
-        return 1
-    msg = got[0]
-    for field in msg.get_fields_and_field_types():
-        print(f'{field}: {getattr(msg, field)}')
-    print('---')
-    return 0
+    guard.cancel()
+    return status
 
 
 if __name__ == '__main__':

@@ -24,6 +24,8 @@ import time
 import rclpy
 from rclpy.duration import Duration
 from resilient_mas_ros.nodes import qos
+from resilient_mas_ros.nodes.exit_watch import exit_guard
+from resilient_mas_ros.nodes.node_support import CLEANUP_LIMIT
 from std_msgs.msg import String
 
 
@@ -37,14 +39,17 @@ def main():
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
     if pub.get_subscription_count() == 0:
-        print(f'no subscriber on {topic} within {timeout} s', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    pub.publish(String(data=text))
-    pub.wait_for_all_acked(Duration(seconds=5))
-    print(f'publishing #1: std_msgs.msg.String(data={text!r})')
+        print(f'no subscriber on {topic} within {timeout} s', file=sys.stderr, flush=True)
+        status = 1
+    else:
+        pub.publish(String(data=text))
+        pub.wait_for_all_acked(Duration(seconds=5))
+        print(f'publishing #1: std_msgs.msg.String(data={text!r})', flush=True)
+        status = 0
+    guard = exit_guard(status, 'pub_once', CLEANUP_LIMIT)   # a bounded teardown, as in echo_once
     rclpy.try_shutdown()
-    return 0
+    guard.cancel()
+    return status
 
 
 if __name__ == '__main__':
