@@ -37,7 +37,7 @@ Starts leader + followers + fault injector as real processes (private ROS domain
 figures (``cases`` holds every case). ``--cases`` picks cases by name. K followers per
 process are grouped in id order, as ``run_scenario.sh`` groups them, or with
 ``--group-by-graph`` in depth-first graph order (an experiment: more edges inside one
-process; no gain measured, see the README). Usage: python benchmarks/bench_distributed.py
+process; no gain measured, see docs/benchmarks.md). Usage: python benchmarks/bench_distributed.py
 [--lockstep-duration 5] [--realtime-duration 10] [--scale] [--cases NAMES]
 [--group-by-graph] [--per-process-100 K] [--sched-priority P] [--cpu-dma-latency US]
 [--json]

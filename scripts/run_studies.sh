@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerate the figures of the README section "Where the proposed protocols lose":
+# Regenerate the figures of docs/results.md, "Where the proposed protocols lose":
 # five modest sweeps (30 s runs at 1 ms, the ramp 120 s at 10 ms; seeds 1-4) into docs/studies/<study>/.
 #   scripts/run_studies.sh [--jobs N] [--seeds S] [--out DIR]   (defaults: 2, 1-4, docs/studies)
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The README's "Extending" section, followed literally.
+The "Extending" page of the docs (docs/extending.md), followed literally.
 
 Its protocol block, run as written, adds a sixth protocol that the whole in-process stack then uses
 (registered at test time).
@@ -34,10 +34,10 @@ import yaml
 NAME = 'integral_standard'
 
 
-def readme_protocol_block():
-    """Return the python block under "### A new protocol" of README.md."""
-    text = (ROOT / 'README.md').read_text()
-    section = text.split('### A new protocol', 1)[1].split('\n### ', 1)[0]
+def docs_protocol_block():
+    """Return the python block under "## A new protocol" of docs/extending.md."""
+    text = (ROOT / 'docs' / 'extending.md').read_text()
+    section = text.split('## A new protocol', 1)[1].split('\n## ', 1)[0]
     blocks = re.findall(r'```python\n(.*?)```', section, re.S)
     assert len(blocks) == 1, 'the section should hold exactly one python block'
     return blocks[0]
@@ -45,10 +45,10 @@ def readme_protocol_block():
 
 @pytest.fixture
 def toy():
-    """Register the README's protocol by running its block; unregister afterwards."""
+    """Register the docs' protocol by running its block; unregister afterwards."""
     assert NAME not in protocols.PROTOCOLS
     namespace = {}
-    exec(compile(readme_protocol_block(), 'README.md', 'exec'), namespace)
+    exec(compile(docs_protocol_block(), 'docs/extending.md', 'exec'), namespace)
     yield namespace['IntegralStandard']
     protocols.unregister_protocol(NAME)
     assert NAME not in protocols.PROTOCOLS

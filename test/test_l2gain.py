@@ -68,7 +68,7 @@ def test_channel_norms_from_the_matrices(th4):
         assert r['norm'] <= gamma * (1 + 1e-9)
     assert g['both']['norm'] >= max(g['sensor']['norm'], g['actuator']['norm'])
     print({ch: (round(r['norm'], 4), round(r['peak_frequency'], 4)) for ch, r in g.items()})
-    # the numbers of the README (paper example, default gains)
+    # the numbers of docs/results.md (paper example, default gains)
     assert g['sensor']['norm'] == pytest.approx(9.829, abs=1e-3)
     assert g['both']['norm'] == pytest.approx(10.248, abs=1e-3)
     assert g['actuator']['norm'] == pytest.approx(1.3367, abs=1e-3)

@@ -223,7 +223,9 @@ def topics_measured(i):
 @pytest.fixture
 def running_team(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
-    start_team(procs, 'config/no_faults.yaml', 'realtime', 60.0)
+    # stopped when the test is done: the run only has to outlast it (beside CPU burners the
+    # five helper processes, each started afresh, took longer than a 60 s run)
+    start_team(procs, 'config/no_faults.yaml', 'realtime', 600.0)
     yield procs
     procs.stop_all()
 

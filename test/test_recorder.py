@@ -155,9 +155,9 @@ def test_no_loss_at_5000_per_second(ros_env, tmp_path):
     The publisher's history and the recorder's subscription (depth 10,000 each) can hold the
     whole stream, so any loss is the recorder's own, however the machine's load delays it.
     How fast it records without loss when the stream outgrows the queues is a figure of
-    benchmarks/bench_recorder.py (README), not asserted here: a starved recorder's DDS queue
-    (KEEP_LAST, parameter ``depth``) then overflows, which no test on a shared machine can
-    rule out.
+    benchmarks/bench_recorder.py (docs/benchmarks.md), not asserted here: a starved recorder's
+    DDS queue (KEEP_LAST, parameter ``depth``) then overflows, which no test on a shared machine
+    can rule out.
     """
     out = tmp_path / 'load.mcap'
     procs = Procs(ros_env, tmp_path / 'logs')

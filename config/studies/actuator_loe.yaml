@@ -1,4 +1,4 @@
-# Study (README "Where the proposed protocols lose"): actuator loss of effectiveness,
+# Study (docs/results.md, "Where the proposed protocols lose"): actuator loss of effectiveness,
 # u_bar = effectiveness * u on every follower, no sensor fault. Swept with
 #   resilient-mas sweep config/studies/actuator_loe.yaml --set faults.0.effectiveness=...
 name: actuator_loe

@@ -1,4 +1,4 @@
-# Study (README "Where the proposed protocols lose"): a constant sensor bias on every state
+# Study (docs/results.md, "Where the proposed protocols lose"): a constant sensor bias on every state
 # component of every follower (inside Theorem 3's assumptions). Swept with
 #   resilient-mas sweep config/studies/sensor_bias.yaml --set faults.0.value=...
 name: sensor_bias

@@ -1,4 +1,4 @@
-# Study (README "Where the proposed protocols lose"): Gaussian measurement noise on every
+# Study (docs/results.md, "Where the proposed protocols lose"): Gaussian measurement noise on every
 # state component of every follower, each follower its own stream. Swept with
 #   resilient-mas sweep config/studies/sensor_noise.yaml --set faults.0.std=...
 name: sensor_noise

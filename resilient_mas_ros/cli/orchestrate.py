@@ -121,8 +121,8 @@ def check_outages(outages, sc, mode):
     return None
 
 
-def parse_args(argv):
-    """Command line of scripts/run_scenario.sh."""
+def build_parser():
+    """Return the argparse parser of scripts/run_scenario.sh (also read by the docs)."""
     ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__.strip())
     ap.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
@@ -163,6 +163,12 @@ def parse_args(argv):
                     help="hold the CPUs' wake-up latency at US microseconds while the run "
                     'goes on (/dev/cpu_dma_latency, as cyclictest does; 0: idle CPUs poll '
                     'instead of sleeping; default -1: the kernel chooses; needs root)')
+    return ap
+
+
+def parse_args(argv):
+    """Command line of scripts/run_scenario.sh: parsed and checked."""
+    ap = build_parser()
     args = ap.parse_args(argv)
     if args.cpu_dma_latency < -1:
         ap.error('--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us')

@@ -504,7 +504,7 @@ class Design:
 
 @dataclass(frozen=True)
 class DesignSettings:
-    """Design weights and options; see config/*.yaml for their meaning and defaults."""
+    """Design weights and options; see ``config/*.yaml`` for their meaning and defaults."""
 
     Q: np.ndarray
     R: np.ndarray

@@ -33,7 +33,7 @@ The registry: every protocol class states its ``name``, what its shared vector m
 (``shared_meaning``: neighbors refuse a mismatch), the design gains it needs (``gains``) and the
 fault estimates it publishes (``estimates``), and is registered with :func:`register_protocol`.
 :data:`PROTOCOLS` and :data:`SHARED_MEANING` are live views of that one registry; adding a
-protocol is a new class here with the decorator (see the README's "Extending" section).
+protocol is a new class here with the decorator (see docs/extending.md).
 """
 from __future__ import annotations
 

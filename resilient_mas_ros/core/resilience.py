@@ -61,7 +61,7 @@ TAKEOVER_WATCH_S = 3.0
 #: starved original (a scheduling gap of a loaded machine) be taken for gone
 TAKEOVER_QUIET_S = 1.0
 #: default ``fault_estimate_warn``: a fault estimate whose norm exceeds it is a WARN (units of
-#: the plant's state; see the README, "Liveness and status", for how it was chosen)
+#: the plant's state; see docs/architecture.md for how it was chosen)
 FAULT_ESTIMATE_WARN = 3.0
 #: the WARN clears once every estimate's norm is below this fraction of the threshold
 FAULT_ESTIMATE_CLEAR = 0.9

@@ -23,7 +23,7 @@ past, so the wait does not sleep but spins on that mutex. A discovery thread ins
 (a peer removing its writers, as every peer does at the end of a run) needs the same mutex to
 leave it, and on a busy machine it may not get it for minutes. The spinning call holds Python's
 interpreter lock, so no Python thread can end the process (the native stacks seen are in the
-README, "A middleware teardown that hangs").
+docs/architecture.md, "A middleware teardown that hangs").
 
 So the watchdog here needs no interpreter lock: libc's POSIX timers (``timer_create`` with
 ``SIGEV_THREAD``) call a C function in a thread of their own. On expiry they print a warning

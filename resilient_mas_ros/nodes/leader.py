@@ -23,8 +23,8 @@ read off the stamp of its measured-state telemetry (published with the step-k sh
 after step k-1 finished, at every telemetry step: every ``telemetry_every``-th and the last;
 raw subscription, only the stamp is read). So the leader takes one progress message per
 follower per telemetry step instead of one per step: each delivery costs the leader a
-wake-up, and at 1 ms steps with 100 Hz telemetry that is a tenth of them (see the README's
-Benchmarks). The window is at least ``telemetry_every`` steps, so a follower always reaches
+wake-up, and at 1 ms steps with 100 Hz telemetry that is a tenth of them (see
+docs/benchmarks.md). The window is at least ``telemetry_every`` steps, so a follower always reaches
 its next telemetry step inside it. Extra clients that publish nothing else (the monitor) send
 a progress topic.
 """

@@ -384,7 +384,7 @@ class CpuLatencyRequest:
     CPU polling instead of halting. It holds for the whole machine while the file is open, and
     the kernel drops it when the process ends, however it ends. On a virtual machine a halted
     CPU comes back cold: measured here, a small piece of work right after a 10 ms sleep cost
-    34-49 us against 6 us back to back, and 8-16 us with this request (README, Benchmarks).
+    34-49 us against 6 us back to back, and 8-16 us with this request (docs/benchmarks.md).
     The cost: idle CPUs spin.
     """
 
