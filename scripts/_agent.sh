@@ -58,9 +58,13 @@ agent_number() {
   printf '%s' "$v"
 }
 agent_help() {
-  # the calling script's leading comment, then the common options documented above
-  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"
-  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "${BASH_SOURCE[0]}"
+  # the calling script's leading comment, then the common options documented above (from
+  # "Common options:" on: the lines before it are about this file, not the script)
+  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); gsub(/see _agent\.sh/, "the common options below"); print; next}
+       NR > 1 {exit}' "$0"
+  echo
+  awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); if (/^Common options:/) on = 1; if (on) print; next}
+       NR > 1 {exit}' "${BASH_SOURCE[0]}"
   exit 0
 }
 # --help anywhere before "--" (this file is sourced with the script's own arguments)

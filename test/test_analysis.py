@@ -46,6 +46,11 @@ def recorded_run(tmp_path_factory):
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     logs = sorted(p.name for p in (out / 'logs').glob('follower*.log'))
     assert logs == ['followers_1-2.log', 'followers_3-4.log'], logs
+    # the standard run's logs beside the first run's, not over them
+    std = sorted(p.name for p in (out / 'logs' / 'standard').glob('follower*.log'))
+    assert std == logs, std
+    assert 'follower 1: protocol theorem3' in (out / 'logs' / logs[0]).read_text()
+    assert 'follower 1: protocol standard' in (out / 'logs' / 'standard' / logs[0]).read_text()
     return out, json.loads(res.stdout.strip().splitlines()[-1])
 
 

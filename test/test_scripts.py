@@ -64,3 +64,17 @@ def test_run_scenario_validates_and_passes_cpu_dma_latency(tmp_path):
         return Run(parse_args([SC, *argv]), None, 'theorem4', tmp_path, {}).common()
     assert ['-p', 'cpu_dma_latency:=0'] == common('--cpu-dma-latency', '0')[-2:]
     assert not any('cpu_dma_latency' in a for a in common())   # default: nothing asked
+
+
+@pytest.mark.parametrize('script', ['leader.sh', 'follower.sh', 'followers.sh',
+                                    'fault_injector.sh', 'monitor.sh', 'recorder.sh'])
+def test_agent_script_help_is_about_the_script(script):
+    """``--help`` starts with what the script starts, then the common options; exit 0."""
+    path = ROOT / 'scripts' / script
+    first = next(ln for ln in path.read_text().splitlines()[1:] if ln.startswith('#'))
+    res = subprocess.run(['bash', str(path), '--help'], cwd=ROOT, capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[0] == first[2:], res.stdout[:300]
+    assert 'Common options:' in res.stdout and '--domain ID' in res.stdout, res.stdout
+    assert '_agent.sh' not in res.stdout and 'source me' not in res.stdout, res.stdout

@@ -267,7 +267,9 @@ class Run:
         self.victims = {}                 # agent -> (process, log) an outage is to kill
         self.progress_pos = 0             # how far show_progress has read the monitor's log
         self.start_ns = None              # the run's start, from the leader's log
-        (out / 'logs').mkdir(parents=True, exist_ok=True)
+        # DIR/logs for the run asked for; the --compare-standard run's own DIR/logs/standard
+        self.logs = out / 'logs' if protocol == args.protocol else out / 'logs' / protocol
+        self.logs.mkdir(parents=True, exist_ok=True)
 
     def keyed(self):
         """``--fault-key FILE`` for the injector and the followers (nothing when open)."""
@@ -301,7 +303,7 @@ class Run:
         return "'" + text.replace("'", "''") + "'"
 
     def start(self, name, argv, log_name=None):
-        log = open(self.out / 'logs' / f'{log_name or name}.log', 'w')
+        log = open(self.logs / f'{log_name or name}.log', 'w')
         self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
                                              stdout=log, stderr=subprocess.STDOUT,
                                              start_new_session=True), log)
@@ -328,7 +330,7 @@ class Run:
         if 'monitor' not in self.procs:
             return
         try:
-            with open(self.out / 'logs' / 'monitor.log', errors='replace') as f:
+            with open(self.logs / 'monitor.log', errors='replace') as f:
                 f.seek(self.progress_pos)
                 text = f.read()
         except OSError:
@@ -353,7 +355,7 @@ class Run:
         """
         if self.start_ns is None:
             try:
-                text = (self.out / 'logs' / 'leader.log').read_text(errors='replace')
+                text = (self.logs / 'leader.log').read_text(errors='replace')
             except OSError:
                 return None
             m = self.START_RE.search(text)
@@ -394,7 +396,7 @@ class Run:
                 print(f'[run_scenario] outage: follower {i} killed (SIGKILL) at t = {t:.2f} s '
                       f'(run clock; its last published state: {last}); its new process '
                       f'rejoins at t = {o.at + o.length:g} s (log '
-                      f'{self.out / "logs" / (name + ".restarted.log")})', file=sys.stderr,
+                      f'{self.logs / (name + ".restarted.log")})', file=sys.stderr,
                       flush=True)
 
     def launch(self, record):
@@ -487,7 +489,7 @@ class Run:
 
     def tail(self, name, n=6):
         try:
-            text = (self.out / 'logs' / f'{name}.log').read_text(errors='replace')
+            text = (self.logs / f'{name}.log').read_text(errors='replace')
         except OSError as exc:
             return f'    (its log cannot be read: {exc})'
         lines = [ln for ln in text.splitlines() if ln.strip()]
@@ -502,7 +504,7 @@ class Run:
         An error line, else the last.
         """
         try:
-            lines = [ln.strip() for ln in (self.out / 'logs' / f'{name}.log').read_text(
+            lines = [ln.strip() for ln in (self.logs / f'{name}.log').read_text(
                 errors='replace').splitlines() if ln.strip()]
         except OSError:
             return ''
@@ -521,7 +523,7 @@ def run_one(args, sc, protocol, out, env):
     print(f'[run_scenario] {sc.name}: protocol {protocol}, mode {args.mode}, {duration:g} s, '
           f'{sc.num_followers} followers ({args.followers_per_process} per process), '
           f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}, logs in '
-          f'{out / "logs"}', file=sys.stderr, flush=True)
+          f'{run.logs}', file=sys.stderr, flush=True)
     t0 = time.monotonic()
     try:
         run.launch(record)
