@@ -182,6 +182,16 @@ def test_onset_now_and_future_accepted_past_rejected():
         parse_command(_set(onset=-1.0), PLANT, N, -5.0)
 
 
+def test_onset_in_is_relative_to_the_injectors_now():
+    assert parse_command(_set(onset_in=5), PLANT, N, NOW).spec['onset'] == NOW + 5.0
+    assert parse_command(_set(onset_in=0.0), PLANT, N, NOW).spec['onset'] == NOW
+    for bad in (-1.0, True, 'soon', None):
+        with pytest.raises(CommandError, match='onset_in must be a number of seconds >= 0'):
+            parse_command(_set(onset_in=bad), PLANT, N, NOW)
+    with pytest.raises(CommandError, match='not both'):
+        parse_command(_set(onset=NOW + 1, onset_in=1), PLANT, N, NOW)
+
+
 def test_clear_forms():
     assert parse_command('{"command": "clear"}', PLANT, N, NOW) == ClearCommand('all', None)
     c = parse_command('{"command": "clear", "agent": 3, "channel": "actuator", "id": "x"}',

@@ -63,6 +63,31 @@ def test_cli_builds_set_json():
     assert json.loads(args.build(args)) == {'command': 'clear', 'agent': 3, 'channel': 'sensor'}
 
 
+def test_cli_in_gives_the_onset_from_the_injectors_now(capsys):
+    args = _inject_args('set', '--agent', '1', '--channel', 'sensor', '--profile', 'ramp',
+                        '--param', 'slope=0.2', '--in', '5')
+    assert json.loads(args.build(args))['onset_in'] == 5.0
+    with pytest.raises(SystemExit):   # one or the other
+        _inject_args('set', '--agent', '1', '--channel', 'sensor', '--profile', 'ramp',
+                     '--onset', '3', '--in', '5')
+    assert 'not allowed with argument' in capsys.readouterr().err
+
+
+def test_cli_run_dir_takes_the_runs_domain_and_key(tmp_path, monkeypatch):
+    from resilient_mas_ros.cli.inject import use_run_dir
+    from resilient_mas_ros.cli.orchestrate import write_run_file
+    monkeypatch.setenv('ROS_DOMAIN_ID', '3')   # both restored afterwards
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    write_run_file(tmp_path, 117, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+                   str(tmp_path / 'fault.key'))
+    args = _inject_args('list', '--run-dir', str(tmp_path))
+    assert use_run_dir(args) is None
+    assert os.environ['ROS_DOMAIN_ID'] == '117' and args.fault_key == str(tmp_path / 'fault.key')
+    args = _inject_args('list', '--run-dir', str(tmp_path), '--fault-key', 'mine.key')
+    assert use_run_dir(args) is None and args.fault_key == 'mine.key'   # --fault-key wins
+    assert 'does not exist' in use_run_dir(_inject_args('list', '--run-dir', str(tmp_path / 'x')))
+
+
 def test_cli_print_only_line_round_trips(capsys):
     args = _inject_args('set', '--agent', '2', '--channel', 'sensor', '--profile', 'bias',
                         '--value', '0.5', '--components', 'y1', '--param', "note=it's $HOME `x`",

@@ -19,6 +19,7 @@ Real processes throughout: the whole team is started by the script, the signal i
 while the run is under way, and afterwards no process of the run may be left and the recording
 must be readable by rosbags (an independent reader).
 """
+import json
 import os
 from pathlib import Path
 import re
@@ -34,6 +35,11 @@ from ros_procs import ROOT
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
 
+def _no_domain(env):
+    """``env`` without ROS_DOMAIN_ID: run_scenario.sh then picks (and leases) a free domain."""
+    return {k: v for k, v in env.items() if k != 'ROS_DOMAIN_ID'}
+
+
 class Orchestrator:
     """run_scenario.sh started without --domain (it picks a free one and says which)."""
 
@@ -44,8 +50,9 @@ class Orchestrator:
                                'config/paper_theorem4.yaml', '--mode', 'lockstep',
                                '--duration', '20', '--out', str(out / 'run')]
         with open(self.err_path, 'w') as err:
-            self.proc = subprocess.Popen(argv, cwd=ROOT, env=ros_env, stdout=subprocess.DEVNULL,
-                                         stderr=err, start_new_session=True)
+            self.proc = subprocess.Popen(argv, cwd=ROOT, env=_no_domain(ros_env),
+                                         stdout=subprocess.DEVNULL, stderr=err,
+                                         start_new_session=True)
 
     @property
     def err(self):
@@ -224,7 +231,8 @@ def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                           'config/paper_theorem4.yaml', '--mode', 'lockstep', '--duration', '3',
                           '--out', str(full_disk / 'run')],
-                         cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=240)
+                         cwd=ROOT, env=_no_domain(ros_env), capture_output=True, text=True,
+                         timeout=240)
     assert res.returncode == 1, (res.returncode, res.stderr[-3000:])
     first = next(ln for ln in res.stderr.splitlines() if 'error' in ln)
     assert 'recorder died' in first and 'No space left on device' in first, res.stderr[-3000:]
@@ -232,3 +240,54 @@ def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
     assert 'Traceback' not in res.stderr
     m = re.search(r'ROS_DOMAIN_ID (\d+)', res.stderr)
     assert m and not _processes_of_domain(int(m.group(1)))
+
+
+def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_env, tmp_path):
+    """
+    The README's flow: ``export ROS_DOMAIN_ID``, run, then ``inject --run-dir DIR``.
+
+    run_scenario.sh takes the exported domain (not a random one) and says so with the key line;
+    ``resilient-mas inject --run-dir DIR`` from a shell with another domain reaches the run
+    (domain and key from DIR/run.json): ``list`` is answered, a ``set --in 2`` accepted.
+    """
+    dom = ros_env['ROS_DOMAIN_ID']
+    out = tmp_path / 'run'
+    err_path = tmp_path / 'console.err'
+    with open(err_path, 'w') as err:
+        proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                                 'config/paper_theorem4.yaml', '--mode', 'realtime',
+                                 '--duration', '300', '--no-record', '--out', str(out)],
+                                cwd=ROOT, env=ros_env, stdout=subprocess.DEVNULL, stderr=err,
+                                start_new_session=True)
+    try:
+        _wait_for(lambda: ': start' in _read(out / 'logs' / 'leader.log') or
+                  proc.poll() is not None, 120, 'the start of the run')
+        text = err_path.read_text()
+        assert proc.poll() is None, text[-3000:]
+        assert f'ROS domain {dom} from the exported ROS_DOMAIN_ID' in text, text[-2000:]
+        assert f'ROS_DOMAIN_ID {dom}; fault commands: resilient-mas inject --run-dir {out}' \
+            in text, text[-2000:]
+        other = dict(ros_env, ROS_DOMAIN_ID=str((int(dom) + 100) % 200 + 1))
+        inject = [sys.executable, '-m', 'resilient_mas_ros.cli', 'inject']
+        res = subprocess.run(inject + ['list', '--run-dir', str(out), '--json'], cwd=tmp_path,
+                             env=other, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stdout + res.stderr
+        assert 'schedule' in json.loads(res.stdout.strip().splitlines()[-1]), res.stdout
+        res = subprocess.run(inject + ['set', '--agent', '2', '--channel', 'sensor', '--profile',
+                                       'bias', '--value', '0.1', '--in', '2', '--run-dir',
+                                       str(out)], cwd=tmp_path, env=other, capture_output=True,
+                             text=True, timeout=120)
+        assert res.returncode == 0, res.stdout + res.stderr
+        assert json.loads(res.stdout.strip().splitlines()[-1])['event'] == 'accepted'
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+        proc.wait(timeout=120)
+    assert proc.returncode == 130, err_path.read_text()[-2000:]
+
+
+def _read(path):
+    try:
+        return path.read_text(errors='replace')
+    except OSError:
+        return ''

@@ -18,7 +18,7 @@ r"""
 ::
 
     resilient-mas inject set --agent 2 --channel sensor --profile bias --value 0.5 \
-        --components y1 [--onset T] [--duration D] [--param key=value ...]
+        --components y1 [--onset T | --in S] [--duration D] [--param key=value ...]
     resilient-mas inject clear [--agent 2|all] [--channel sensor|actuator]
     resilient-mas inject raw '{"command": "clear", "agent": 2}'
     resilient-mas inject list [--json]
@@ -41,6 +41,7 @@ when the text is a JSON object without one).
 import argparse
 import json
 import os
+from pathlib import Path
 import sys
 import time
 import uuid
@@ -65,6 +66,9 @@ def register(subparsers):
                         default=os.environ.get('RESILIENT_MAS_FAULT_KEY') or None,
                         help='sign the command with this shared key file (mode 0600; default '
                         '$RESILIENT_MAS_FAULT_KEY)')
+    common.add_argument('--run-dir', metavar='DIR',
+                        help="a run of run_scenario.sh (its --out): use its ROS domain, discovery "
+                        'range and fault key (DIR/run.json); --fault-key still wins')
 
     p = subparsers.add_parser('inject', help='send a live fault command to the fault injector',
                               description=__doc__.split('::')[0].strip(),
@@ -85,7 +89,10 @@ def register(subparsers):
     s.add_argument('--components', nargs='+', metavar='C',
                    help="component names or 0-based indices (also comma separated), or 'all' "
                    '(default all)')
-    s.add_argument('--onset', type=float, metavar='T', help='scenario time (s); default now')
+    when = s.add_mutually_exclusive_group()
+    when.add_argument('--onset', type=float, metavar='T', help='scenario time (s); default now')
+    when.add_argument('--in', dest='onset_in', type=float, metavar='S',
+                      help="S seconds from the injector's now (never late, however loaded)")
     s.add_argument('--duration', type=float, metavar='D', help='seconds; default forever')
     s.add_argument('--param', action='append', default=[], metavar='KEY=VALUE',
                    help='another profile parameter, VALUE as JSON when it parses (numbers, '
@@ -179,6 +186,8 @@ def _build_set(args):
         cmd['components'] = _components_arg(args.components)
     if args.onset is not None:
         cmd['onset'] = args.onset
+    if args.onset_in is not None:
+        cmd['onset_in'] = args.onset_in
     if args.duration is not None:
         cmd['duration'] = args.duration
     for kv in args.param:
@@ -320,6 +329,11 @@ def _run(args):
         print(ros2_pub_line(text))
         return EXIT_ACCEPTED
     key = None
+    if args.run_dir:
+        problem = use_run_dir(args)
+        if problem:
+            print(f'resilient-mas inject: error: {problem}', file=sys.stderr)
+            return EXIT_NO_INJECTOR
     if args.fault_key:
         from ..core.fault_auth import KeyFileError, load_key
         try:
@@ -338,6 +352,30 @@ def _run(args):
     status = ev.get('event')
     print(f"{status}: {ev.get('reason', '')}", file=sys.stderr)
     return EXIT_ACCEPTED if status == 'accepted' else EXIT_REJECTED
+
+
+def use_run_dir(args):
+    """
+    Take the ROS domain, discovery range and key of the run in ``args.run_dir``.
+
+    Reads ``DIR/run.json`` (written by run_scenario.sh); sets the environment this process's
+    ROS context is made from, and ``args.fault_key`` unless given. Returns a problem or None.
+    """
+    path = Path(args.run_dir) / 'run.json'
+    try:
+        info = json.loads(path.read_text())
+        domain = int(info['ros_domain_id'])
+    except FileNotFoundError:
+        return (f'{path} does not exist: --run-dir takes the --out directory of a '
+                'run_scenario.sh run')
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return f'{path} is not a run file of run_scenario.sh: {exc}'
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    if info.get('ros_automatic_discovery_range'):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = info['ros_automatic_discovery_range']
+    if not args.fault_key and info.get('fault_key'):
+        args.fault_key = info['fault_key']
+    return None
 
 
 def print_schedule(ev):

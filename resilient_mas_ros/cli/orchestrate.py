@@ -599,8 +599,20 @@ def _main(args):
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f'rmas_{sc.name}_'))
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
+    source = '--domain'
+    exported = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if args.domain is None and exported:   # the user's domain: honoured like --domain
+        source = 'the exported ROS_DOMAIN_ID'
+        try:
+            args.domain = int(exported)
+        except ValueError:
+            print(f'run_scenario: error: {source} must be an integer 0..232, got {exported!r}',
+                  file=sys.stderr)
+            return 2
+        print(f'[run_scenario] ROS domain {args.domain} from {source} (unset it for a free '
+              'random one)', file=sys.stderr, flush=True)
     if args.domain is not None and not 0 <= args.domain <= 232:
-        print(f'run_scenario: error: --domain must be 0..232, got {args.domain}', file=sys.stderr)
+        print(f'run_scenario: error: {source} must be 0..232, got {args.domain}', file=sys.stderr)
         return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # probe like the run
     try:
@@ -613,6 +625,17 @@ def _main(args):
     finally:
         if lease is not None:
             lease.release()
+
+
+RUN_FILE = 'run.json'   # in the run directory: what `resilient-mas inject --run-dir` reads
+
+
+def write_run_file(out, domain, env, key_file):
+    """Write ``out/run.json``: the run's ROS domain, discovery range and fault key path."""
+    info = {'ros_domain_id': int(domain),
+            'ros_automatic_discovery_range': env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', ''),
+            'fault_key': key_file}
+    (out / RUN_FILE).write_text(json.dumps(info, indent=1) + '\n')
 
 
 def _run_on_domain(args, sc, out, env, dom):
@@ -639,8 +662,10 @@ def _run_on_domain(args, sc, out, env, dom):
             key_path.unlink()
         generate_key_file(key_path)
         args.key_file = str(key_path.resolve())
-        print(f'[run_scenario] fault commands must be signed: resilient-mas inject --fault-key '
-              f'{key_path} ...', file=sys.stderr, flush=True)
+    write_run_file(out, dom, env, args.key_file)
+    how = f'--run-dir {out}' if args.key_file else f'--run-dir {out} (open channel: unsigned)'
+    print(f'[run_scenario] ROS_DOMAIN_ID {dom}; fault commands: resilient-mas inject {how} ... '
+          f'(the domain and key are in {out / RUN_FILE})', file=sys.stderr, flush=True)
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')

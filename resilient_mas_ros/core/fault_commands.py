@@ -29,8 +29,9 @@ Commands
 ``components`` takes 0-based indices, component names (``plant.state_names`` for the sensor
 channel, ``plant.input_names`` for the actuator channel), a mix, one index/name, or ``"all"``
 (the default). ``onset`` (scenario seconds) defaults to *now*; an onset in the past is
-rejected. ``duration`` (s) is optional (forever). The other keys are the profile's
-parameters, see :data:`resilient_mas_ros.core.faults.PROFILES`.
+rejected. ``onset_in`` instead gives it in seconds from the injector's now (a command that
+travels a while is then never late). ``duration`` (s) is optional (forever). The other keys
+are the profile's parameters, see :data:`resilient_mas_ros.core.faults.PROFILES`.
 
 ``clear`` removes faults::
 
@@ -324,6 +325,14 @@ def _parse_set(obj, plant, num_followers, now, value_limit=None):
             spec['components'] = resolve_components(spec['components'], names)
         except FaultSpecError as exc:
             raise CommandError(str(exc)) from None
+    if 'onset_in' in spec:   # relative to the injector's now: never in the past when it arrives
+        delay = spec.pop('onset_in')
+        if isinstance(delay, bool) or not isinstance(delay, (int, float)) or not delay >= 0:
+            raise CommandError(f'onset_in must be a number of seconds >= 0, got {delay!r}')
+        if 'onset' in spec:
+            raise CommandError('give onset (scenario time) or onset_in (seconds from now), '
+                               'not both')
+        spec['onset'] = float(now) + float(delay)
     if 'onset' in spec:
         onset = spec['onset']
         if isinstance(onset, bool) or not isinstance(onset, (int, float)):
