@@ -26,6 +26,9 @@ from ros_procs import Procs, ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
+# the live-fault run: 15 s at 100 Hz, so that a fault 2 s long set 2 s ahead fits in it even when
+# the test gets to its command late (beside CPU burners an 8 s run ended inside the window)
+RUN_S, SAMPLES = 15.0, 1501
 MALFORMED = [
     'not json', '[]', '42', '{}', '{"command": "explode"}',
     '{"command": "set"}',
@@ -112,7 +115,7 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         ready2 = {}
         node.create_subscription(String, topics.follower_topic(2, topics.READY),
                                  lambda m: ready2.update(json.loads(m.data)), qos.LATCHED_QOS)
-        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0, leader=False)
+        start_team(procs, 'config/no_faults.yaml', 'realtime', RUN_S, leader=False)
 
         def spin():
             # drain: the streams arrive at 3 x 100 Hz, one callback per spin_once
@@ -129,7 +132,7 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
             return all(out.get(topics.follower_topic(2, t), [0])[0] >= 1
                        for t in (topics.MEASURED_STATE, topics.EVAL_GROUND_TRUTH))
         wait_until(matched, 60, "follower 2's writers to match this test's readers", spin)
-        start_team(procs, 'config/no_faults.yaml', 'realtime', 8.0, followers=[],
+        start_team(procs, 'config/no_faults.yaml', 'realtime', RUN_S, followers=[],
                    injector=False)
         wait_until(lambda: start, 40, 'the start signal', spin)
         wait_until(lambda: leader_t[0] > 1.0 and cmd_pub.get_subscription_count() > 0, 20,
@@ -137,9 +140,10 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
         # 2 s ahead of the run's time now, by the wall clock (the newest leader sample this
         # process has read lags behind under load: an onset set from it alone was once already
         # past for the injector, and rejected)
+        slope, offset, duration = 0.5, 0.1, 2.0
         now = max(leader_t[0], (time.time_ns() - start['start_ns']) * 1e-9)
         onset = round(now + 2.0, 3)
-        slope, offset, duration = 0.5, 0.1, 2.0
+        assert onset + duration < RUN_S, f'the command was ready only at t = {now:.2f} s'
         good = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'ramp',
                 'slope': slope, 'offset': offset, 'components': ['y1'], 'onset': onset,
                 'duration': duration}
@@ -154,14 +158,18 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
             [e['reason'] for e in rejected][len(MALFORMED) - 1:]   # the last, extra ones
         assert all(e['reason'] for e in rejected)
         assert len(accepted) == 1
-        codes = procs.wait(['leader'] + [f'follower_{i}' for i in range(1, 5)], timeout=60)
+        team = ['leader'] + [f'follower_{i}' for i in range(1, 5)]
+        # spinning meanwhile: this reader's queues (STATE_QOS depth) hold less than the run
+        wait_until(lambda: not any(procs.alive(n) for n in team), RUN_S + 60,
+                   'the run to end', spin)
+        codes = procs.wait(team, timeout=10)
         assert all(c == 0 for c in codes.values()), codes
         assert procs.alive('fault_injector'), 'the fault injector died'
-        wait_until(lambda: len(set(meas) & set(truth)) >= 801, 20,
-                   'all 801 samples of follower 2 to arrive', spin)
+        wait_until(lambda: len(set(meas) & set(truth)) >= SAMPLES, 20,
+                   f'all {SAMPLES} samples of follower 2 to arrive', spin)
         dt = start['dt_ns'] * 1e-9
         common = sorted(set(meas) & set(truth))
-        assert len(common) == 801, f'got {len(common)} of 801 samples'
+        assert len(common) == SAMPLES, f'got {len(common)} of {SAMPLES} samples'
         in_window = 0
         for ns in common:
             t = (ns - start['start_ns']) // start['dt_ns'] * dt
