@@ -21,8 +21,7 @@ import sys
 import pytest
 from resilient_mas_ros.domain_lease import lease_domain, MAX_DOMAIN
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # the helpers beside this file
 
 # Domain ids 1..232 (233+ kill the process), each held by a lease (an flock'ed file per domain,
 # resilient_mas_ros/domain_lease.py) while a test uses it, so that suites running at the same
@@ -66,3 +65,12 @@ def ros_env():
         else:
             os.environ[k] = v
     lease.release()
+
+
+@pytest.fixture
+def procs(ros_env, tmp_path):
+    """Named child processes on the test's domain (:class:`ros_procs.Procs`), stopped after."""
+    from ros_procs import Procs
+    p = Procs(ros_env, tmp_path / 'logs')
+    yield p
+    p.stop_all()

@@ -30,8 +30,8 @@ import shutil
 import signal
 import subprocess
 import sys
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 LINK = ROOT / 'test' / 'helpers' / 'lossy_link.py'
 PREFIX = 'rmas8'
 

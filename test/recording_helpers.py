@@ -14,7 +14,6 @@
 
 """Helpers of the recorder/replay tests: commands, waits with messages, reading files back."""
 import json
-from pathlib import Path
 import subprocess
 import sys
 import time
@@ -22,8 +21,8 @@ import time
 from resilient_mas_ros.recording.mcap_io import RecordingReader
 from ros_procs import node_cmd
 from rosbags.typesys import get_typestore, Stores
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PUBLISHER = ROOT / 'test' / 'helpers' / 'pub_joint_states.py'
 STORE = get_typestore(Stores.ROS2_KILTED)
 

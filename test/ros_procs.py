@@ -21,8 +21,8 @@ import signal
 import subprocess
 import sys
 import time
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 _LIBC = ctypes.CDLL(None, use_errno=True)   # loaded here: a forked child must not import
 PR_SET_PDEATHSIG = 1

@@ -28,18 +28,11 @@ import numpy as np
 import pytest
 
 from ros_peer import diag_level, Peer
-from ros_procs import Procs, ROOT, start_team, wait_until
+from ros_procs import ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 HOSTILE = ROOT / 'test' / 'helpers' / 'hostile_pub.py'
 SCEN = 'config/paper_theorem4.yaml'
-
-
-@pytest.fixture
-def procs(ros_env, tmp_path):
-    p = Procs(ros_env, tmp_path / 'logs')
-    yield p
-    p.stop_all()
 
 
 def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):

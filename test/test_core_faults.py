@@ -23,8 +23,8 @@ from resilient_mas_ros.core.agents import FollowerAgent
 from resilient_mas_ros.core.design import compute_design
 from resilient_mas_ros.core.faults import FaultChannel, FaultSpecError, make_fault
 from resilient_mas_ros.core.scenario import load_scenario
+from paths import CONFIG
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
 Y = np.array([0.3, -1.2, 2.5, 0.7])
 
 

@@ -18,7 +18,6 @@ Liveness, the leader model, open-loop advance, restarts (core.resilience).
 Liveness tracking, the leader model, open-loop advance over an outage, the restarted leader
 (core.resilience; no ROS).
 """
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,8 +30,8 @@ from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE
                                                LivenessTracker, RETURNED, STALE, takeover_wait)
 from resilient_mas_ros.core.scenario import load_scenario
 from scipy.linalg import expm
+from paths import CONFIG
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
 MS = 10**6
 
 

@@ -26,8 +26,8 @@ from resilient_mas_ros.core.errors import ScenarioError
 from resilient_mas_ros.core.protocols import PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 import yaml
+from paths import CONFIG
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
 CONFIG_FILES = sorted(CONFIG.glob('*.yaml'))
 DELETE = object()
 

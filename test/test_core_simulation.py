@@ -20,7 +20,6 @@ The independent reference is the exact continuous-time closed loop of
 test/continuous_reference.py.
 """
 import math
-from pathlib import Path
 import subprocess
 import sys
 
@@ -35,9 +34,7 @@ from resilient_mas_ros.core.protocols import make_protocol, PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'config'
+from paths import CONFIG, ROOT
 
 
 # --- shared runs ------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pytest
 
-from ros_procs import Procs, ROOT, start_team, wait_for_start, wait_until
+from ros_procs import ROOT, start_team, wait_for_start, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
@@ -32,13 +32,6 @@ def _sim(scenario, duration, protocol=None, dt=None, engine='batched'):
 
     sc = load_scenario(ROOT / scenario).with_overrides(duration=duration, protocol=protocol)
     return simulate(sc, design_for(sc), dt=dt, engine=engine)
-
-
-@pytest.fixture
-def procs(ros_env, tmp_path):
-    p = Procs(ros_env, tmp_path / 'logs')
-    yield p
-    p.stop_all()
 
 
 def _assert_matches_in_process(f, i, ref, exact):

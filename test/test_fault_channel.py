@@ -28,7 +28,7 @@ import time
 import numpy as np
 import pytest
 from ros_peer import diag_level as _lvl, Peer
-from ros_procs import node_cmd, Procs, ROOT, start_team, wait_until
+from ros_procs import node_cmd, ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros]
 
@@ -38,13 +38,6 @@ DISCOVERY = 20.0
 
 def _sha(text):
     return hashlib.sha256(text.encode()).hexdigest()
-
-
-@pytest.fixture
-def procs(ros_env, tmp_path):
-    p = Procs(ros_env, tmp_path / 'logs')
-    yield p
-    p.stop_all()
 
 
 @pytest.fixture

@@ -14,7 +14,6 @@
 
 """Fault-injection commands and the injector's fault book (plain pytest, no ROS)."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +23,8 @@ from resilient_mas_ros.core.fault_commands import (
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.scenario import FaultEntry, load_scenario
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PLANT = two_mass_spring()      # states y1, y1_dot, y2, y2_dot; one input
 N = 4
 NOW = 5.0

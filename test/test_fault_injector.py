@@ -15,7 +15,6 @@
 """Fault injector: the real node process, driven from a private rclpy Context, and its CLI."""
 import json
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
@@ -26,8 +25,8 @@ from resilient_mas_ros.cli import build_parser
 from resilient_mas_ros.cli.inject import ros2_pub_line, with_id
 from test_fault_commands import MALFORMED
 import yaml
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = 'config/paper_theorem4.yaml'
 N = 4
 START_NS = 1_700_000_000 * 10**9

@@ -36,8 +36,7 @@ from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.safe_files import read_json_file
 from resilient_mas_ros.core.scenario import load_scenario
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
 
 
 @pytest.fixture(scope='module')

@@ -21,7 +21,6 @@ over mutated paper scenarios (in-process, so that hundreds of cases stay cheap):
 is either a valid scenario whose short run is finite, or one of the project's errors in one line.
 """
 import copy
-from pathlib import Path
 import subprocess
 import sys
 
@@ -34,8 +33,8 @@ from resilient_mas_ros.core.scenario import parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 from resilient_mas_ros.core.yaml_loader import load_yaml_text
 import yaml
+from paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / 'config' / 'paper_theorem4.yaml'
 BASE = yaml.safe_load(PAPER.read_text())
 PROJECT_ERRORS = (ScenarioError, DesignError, GraphError, UnsafePathError)

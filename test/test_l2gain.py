@@ -27,11 +27,9 @@ from resilient_mas_ros.core import l2gain
 from resilient_mas_ros.core.design import closed_loop_f1, compute_design
 from resilient_mas_ros.core.scenario import load_scenario
 from resilient_mas_ros.core.simulator import simulate
-from ros_procs import ROOT
 from scipy.integrate import solve_ivp
 import yaml
-
-CONFIG = ROOT / 'config'
+from paths import CONFIG
 
 
 @pytest.fixture(scope='module')

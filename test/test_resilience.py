@@ -27,19 +27,12 @@ import time
 import numpy as np
 import pytest
 
-from ros_procs import Procs, ROOT, start_team, wait_for_start, wait_until
+from ros_procs import ROOT, start_team, wait_for_start, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 SCENARIO = 'config/paper_theorem4.yaml'
 DT = 10_000_000            # realtime step of the scenario (100 Hz), ns
 STALE_AFTER = 10           # steps (the default)
-
-
-@pytest.fixture
-def procs(ros_env, tmp_path):
-    p = Procs(ros_env, tmp_path / 'logs')
-    yield p
-    p.stop_all()
 
 
 def _protocol(agent_id):
