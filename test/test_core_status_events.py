@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """core.status_events: which /diagnostics statuses are events."""
-from resilient_mas_ros.core.status_events import StatusEvents
+from resilient_mas_ros.core.status_events import StatusEvents, summarize
 
 
 def test_changes_are_events_repeats_and_first_oks_are_not():
@@ -34,3 +34,43 @@ def test_the_list_is_bounded_and_counts_the_rest():
     for k in range(10):
         ev.feed(float(k), 'x', k % 2 + 1, f'm{k}')
     assert len(ev.events) == 3 and ev.dropped == 7
+
+
+def test_summary_per_status_counts_time_not_ok_and_the_longest_stretch():
+    ev = StatusEvents()
+    for t, name, level in [(None, 'inj: channel', 1), (1.0, 'f2: liveness', 1),
+                           (1.5, 'f2: liveness', 0), (4.0, 'f2: liveness', 2),
+                           (6.5, 'f2: liveness', 0), (9.0, 'f3: liveness', 1)]:
+        ev.feed(t, name, level, f'{name} {level} {t}')
+    got = {s['name']: s for s in summarize(ev.events, end_s=10.0)}
+    assert list(got) == ['inj: channel', 'f2: liveness', 'f3: liveness']
+    f2 = got['f2: liveness']
+    assert (f2['changes'], f2['not_ok'], f2['not_ok_s'], f2['longest_s'], f2['longest_from_s']) \
+        == (4, 2, 3.0, 2.5, 4.0)
+    assert f2['last']['t_s'] == 6.5 and f2['last']['level'] == 'OK'
+    f3 = got['f3: liveness']          # never came back: counted to the end of the run
+    assert (f3['not_ok_s'], f3['longest_s'], f3['longest_from_s']) == (1.0, 1.0, 9.0)
+    inj = got['inj: channel']         # before the start: a change, no time
+    assert (inj['changes'], inj['not_ok'], inj['not_ok_s'], inj['longest_from_s']) == \
+        (1, 1, 0.0, None)
+    assert summarize(ev.events)[2]['not_ok_s'] == 0.0   # no end given: open stretches not timed
+
+
+def test_the_report_prints_a_flapping_status_as_one_line():
+    """More than STATUS_LINES changes: one summary line; fewer: one line per change."""
+    import io
+    from resilient_mas_ros.recording.report_text import _print_status, STATUS_LINES
+    ev = StatusEvents()
+    for k in range(2 * STATUS_LINES):
+        stale = k % 2 == 0
+        ev.feed(float(k), 'f2: liveness', 1 if stale else 0, 'stale' if stale else 'live')
+    ev.feed(3.0, 'f4: fault estimate', 1, 'large fault estimate')
+    out = io.StringIO()
+    _print_status({'status_events': ev.events,
+                   'status_summary': summarize(ev.events, end_s=20.0)}, out)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 2, lines
+    assert lines[0] == ('   status f2: liveness: 6 changes, 3 of them to WARN/ERROR, 3.00 s not '
+                        'OK in all, longest 1.00 s from t = 0.00 s; last OK: live (each change '
+                        'in report.json)'), lines[0]
+    assert lines[1] == '   status WARN at t = 3.00 s: f4: fault estimate: large fault estimate'

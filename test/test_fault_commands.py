@@ -345,6 +345,9 @@ def test_future_onset_keeps_the_present_fault_until_then():
     book = FaultBook.from_scenario(sc)
     cmd = parse_command(_set(agent=1, components=['y1'], value=0.5, onset=12.0), PLANT, N, NOW)
     assert book.apply(cmd, now=NOW) == [1]
+    # said in words, for the injector's event
+    assert book.last_replaced == ["ramp on components [0] from t = 0 s, forever "
+                                  "(ends at t = 12 s)"], book.last_replaced
     ramp, bias = book.faults(1, 'sensor')
     assert ramp['profile'] == 'ramp' and ramp['onset'] == 0.0 and ramp['duration'] == 12.0
     assert bias['profile'] == 'bias' and bias['onset'] == 12.0

@@ -48,7 +48,8 @@ from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
 from ..domain_lease import try_lease
 from ..launch_specs import follower_groups
-from ..recording.analysis import load_run, plot, print_progress, print_report, report
+from ..recording.analysis import load_run, plot, print_progress, report
+from ..recording.report_text import print_report
 
 
 def _scripts_dir():

@@ -17,7 +17,8 @@ import json
 import sys
 
 from ..core.metrics import ratio_to_standard
-from ..recording.analysis import load_run, print_progress, print_report, report
+from ..recording.analysis import load_run, print_progress, report
+from ..recording.report_text import print_report
 from ..recording.mcap_io import RecordingError
 
 

@@ -448,6 +448,11 @@ def _json_type(v):
     return 'number'
 
 
+def _fault_words(f: dict) -> str:
+    until = 'forever' if f.get('duration') is None else f"for {f['duration']:g} s"
+    return f"{f['profile']} on components {f['components']} from t = {f['onset']:g} s, {until}"
+
+
 class FaultBook:
     """
     The faults in force, per follower and channel, as JSON-ready spec dicts.
@@ -469,6 +474,7 @@ class FaultBook:
         self._faults: Dict[Tuple[int, str], List[dict]] = {
             (a, ch): [] for a in self.agents for ch in CHANNELS}
         self._seq = dict.fromkeys(self.agents, 0)
+        self.last_replaced: List[str] = []   # what the last ``set`` replaced, said in words
         for e in scheduled:
             if (e.agent, e.channel) not in self._faults:
                 raise ValueError(f'scheduled fault for agent {e.agent} channel {e.channel!r} '
@@ -495,20 +501,24 @@ class FaultBook:
         """Schedule a live ``set``: the fault it replaces stays until the new onset, then ends."""
         spec = copy.deepcopy(spec)
         comps, onset = set(spec['components']), spec['onset']
-        kept = []
+        kept, said = [], []
         for f in self._faults[(agent, channel)]:
             if _end(f) <= now + ONSET_TOLERANCE:
                 continue                  # over: forget it
             if set(f['components']) == comps:
                 if f['onset'] >= onset - ONSET_TOLERANCE:
+                    said.append(f'{_fault_words(f)} (dropped)')
                     continue              # not begun before the new one: replaced
                 if _end(f) > onset:
                     if onset <= now + ONSET_TOLERANCE:
+                        said.append(f'{_fault_words(f)} (ended now)')
                         continue          # the new one starts now: replaced
+                    said.append(f'{_fault_words(f)} (ends at t = {onset:g} s)')
                     f = dict(f, duration=onset - f['onset'])   # ends at the new onset
             kept.append(f)
         kept.append(spec)
         self._faults[(agent, channel)] = kept
+        self.last_replaced = said
 
     def apply(self, command: Union['SetCommand', 'ClearCommand', 'ListCommand'],
               now: float = 0.0) -> List[int]:

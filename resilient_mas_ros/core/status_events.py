@@ -54,3 +54,43 @@ class StatusEvents:
         else:
             self.dropped += 1
         return ev
+
+
+def summarize(events: List[dict], end_s: Optional[float] = None) -> List[dict]:
+    """
+    Return one summary per status name of ``events`` (as :class:`StatusEvents` makes them).
+
+    Each: ``{'name', 'changes', 'not_ok', 'not_ok_s', 'longest_s', 'longest_from_s', 'last'}``:
+    how many events, how many of them left OK (WARN, ERROR or STALE), the run time spent not OK
+    (from such an event to the next OK; to ``end_s`` if it never came back, when given) and the
+    longest such stretch with its start, and the last event. Events before the start
+    (``t_s`` None) count as changes only. In the order the names first appear.
+    """
+    out: Dict[str, dict] = {}
+    since: Dict[str, float] = {}
+
+    def close(s, name, t):
+        dt = t - since.pop(name)
+        s['not_ok_s'] += dt
+        if dt > s['longest_s']:
+            s['longest_s'], s['longest_from_s'] = dt, t - dt
+
+    for e in events:
+        name, t = e['name'], e['t_s']
+        s = out.setdefault(name, {'name': name, 'changes': 0, 'not_ok': 0, 'not_ok_s': 0.0,
+                                  'longest_s': 0.0, 'longest_from_s': None, 'last': None})
+        s['changes'] += 1
+        s['last'] = e
+        if e['level'] != 'OK':
+            s['not_ok'] += 1
+        if t is None:
+            continue
+        if e['level'] == 'OK':
+            if name in since:
+                close(s, name, t)
+        elif name not in since:
+            since[name] = t
+    if end_s is not None:
+        for name in list(since):
+            close(out[name], name, max(end_s, since[name]))
+    return list(out.values())

@@ -72,6 +72,7 @@ from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
 from ..core.fault_commands import (
     command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
+    SetCommand,
     UnauthorizedCommand
 )
 from ..core.scenario import load_scenario
@@ -255,14 +256,17 @@ class FaultInjector(PollingNode):
             extra = {}
             if isinstance(cmd, ListCommand):
                 extra['schedule'] = {str(a): v for a, v in self.book.schedule(now).items()}
-            ev = {'event': 'accepted', 'reason': cmd.summary(), 'command': cmd.to_dict(),
+            reason = cmd.summary()
+            if isinstance(cmd, SetCommand) and self.book.last_replaced:
+                reason += '; replaces ' + '; '.join(self.book.last_replaced)
+            ev = {'event': 'accepted', 'reason': reason, 'command': cmd.to_dict(),
                   't': now, 'sha256': _digest(text)}
             if cmd.id is not None:
                 ev['id'] = cmd.id
             ev.update(extra)
             self._publish_event(ev)
             seqs = {a: self.book.seq(a) for a in agents}
-            self.get_logger().info(f'accepted at t = {now:.3f} s: {cmd.summary()} (seq {seqs})')
+            self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
 
     def _reject(self, reason, shown, now, cid, digest, size):
         """

@@ -34,10 +34,9 @@ from .cdr import cdr_diagnostic_array, cdr_joint_state, cdr_string
 from .mcap_io import DESIGN_ATTACHMENT, RecordingError, RecordingReader, SCENARIO_ATTACHMENT
 from .. import topics
 from ..core.design import compute_design
-from ..core.metrics import (index_statistics, last_third, performance_index,
-                            ratio_to_standard, tracking_statistics)
+from ..core.metrics import index_statistics, last_third, performance_index, tracking_statistics
 from ..core.scenario import parse_scenario
-from ..core.status_events import StatusEvents
+from ..core.status_events import StatusEvents, summarize as summarize_status
 
 
 @dataclass
@@ -76,6 +75,7 @@ class RunSeries:
     design: dict = None
     fault_sets: dict = field(default_factory=dict)     # agent -> list of (log_time, set)
     events: list = field(default_factory=list)
+    event_log_times: list = field(default_factory=list)   # log time of each of ``events``
     shared: np.ndarray = None
     stride: int = 1        # series hold every stride-th telemetry step (and the last): load_run
     status_events: list = field(default_factory=list)   # /diagnostics changes (status_events)
@@ -159,7 +159,7 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
     fault_topics = {topics.follower_topic(i, topics.FAULTS): i for i in range(1, N + 1)}
     fault = est = None                   # (N, T, width) arrays, made at their first sample
     fault_names = est_names = None
-    fault_sets, events = {}, []
+    fault_sets, events, event_log_times = {}, [], []
     status = StatusEvents()
     read = set(want) | set(fault_topics) | {topics.INJECTOR_EVENTS, topics.DIAGNOSTICS}
     total = sum(info.count for t, info in summ.topics.items() if t in read) or None
@@ -172,6 +172,7 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
             continue
         if m.topic == topics.INJECTOR_EVENTS:
             events.append(json.loads(cdr_string(m.data)))
+            event_log_times.append(m.log_time)
             continue
         if m.topic == topics.DIAGNOSTICS:
             for st in cdr_diagnostic_array(m.data):
@@ -222,7 +223,8 @@ def load_run(path, progress=None, max_values=MAX_SERIES_VALUES):
         complete=bool(reader.complete) and not reader.problem, problem=reader.problem,
         run_info=summ.run_info, scenario_text=scen,
         design=json.loads(design) if design else None, fault_sets=fault_sets, events=events,
-        shared=series['shared'], stride=stride, status_events=status.events)
+        event_log_times=event_log_times, shared=series['shared'], stride=stride,
+        status_events=status.events)
 
 
 def _valid(series):
@@ -325,18 +327,32 @@ def fault_onsets(run):
     appearance; ``in_force_at_end`` False for faults cleared or replaced later.
     """
     out = []
+    # a fault set changes with an accepted command, whose event says the scenario time: the
+    # nearest in log time (within a second) dates a change
+    accepted = [(lt, e['t']) for lt, e in zip(run.event_log_times, run.events)
+                if e.get('event') == 'accepted' and isinstance(e.get('t'), (int, float))]
+
+    def scenario_time(log_time):
+        near = min(accepted, key=lambda a: abs(a[0] - log_time), default=None)
+        return None if near is None or abs(near[0] - log_time) > 10**9 else float(near[1])
+
     for agent, sets in sorted(run.fault_sets.items()):
-        seen = {}
-        for _, fs in sets:
-            for ch in ('sensor', 'actuator'):
-                for f in fs.get('faults', {}).get(ch, []):
-                    seen.setdefault((ch, json.dumps(f, sort_keys=True)), f)
-        final = {(ch, json.dumps(f, sort_keys=True)) for ch in ('sensor', 'actuator')
-                 for f in sets[-1][1].get('faults', {}).get(ch, [])}
+        seen, gone = {}, {}
+        for log_time, fs in sets:
+            now = {(ch, json.dumps(f, sort_keys=True)): f for ch in ('sensor', 'actuator')
+                   for f in fs.get('faults', {}).get(ch, [])}
+            for key, f in now.items():
+                seen.setdefault(key, f)
+                gone.pop(key, None)
+            for key in seen:
+                if key not in now:
+                    gone.setdefault(key, log_time)   # the first set without it
         for (ch, key), f in seen.items():
+            until = gone.get((ch, key))
             out.append({'agent': agent, 'channel': ch, 'profile': f.get('profile'),
                         'components': f.get('components'), 'onset': f.get('onset'),
-                        'duration': f.get('duration'), 'in_force_at_end': (ch, key) in final,
+                        'duration': f.get('duration'), 'in_force_at_end': until is None,
+                        'removed_at_s': None if until is None else scenario_time(until),
                         'spec': f})
     return out
 
@@ -385,68 +401,13 @@ def report(run):
                                               run.index_components)
     rep['gaps'] = gaps(run)
     rep['status_events'] = run.status_events
+    rep['status_summary'] = summarize_status(run.status_events,
+                                             float(run.t[-1]) if len(run.t) else None)
     rep['fault_onsets'] = fault_onsets(run)
     rep['live_commands'] = [e for e in run.events if e.get('event') == 'accepted']
     rep['estimates'] = estimate_errors(run)
     rep['hinf_empirical'] = hinf_empirical(run)
     return rep
-
-
-def print_report(reps, file=None):
-    """Human-readable report of one or more runs."""
-    f = file or sys.stdout
-    for r in reps:
-        print(f'== {r["file"]}: {r["scenario"]}, protocol {r["protocol"]}, mode {r["mode"]}, '
-              f'seed {r["seed"]}, package {r["package_version"]}', file=f)
-        if not r['complete']:
-            print(f'   warning: {r["problem"] or "incomplete recording"}', file=f)
-        print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]} (telemetry at '
-              f'{r["telemetry_rate"]:g} Hz: every {r["telemetry_every"]} step(s) and the '
-              'last)', file=f)
-        if r.get('every_kth_step', 1) > 1:
-            print(f'   (a long run: read at every {r["every_kth_step"]}th recorded step and the '
-                  'last, so that memory stays bounded; the statistics are over those steps)',
-                  file=f)
-        if 'index_mean_last_third' in r:
-            print(f'   index: mean over last third {r["index_mean_last_third"]:.4f}, final '
-                  f'{r["index_final"]:.4f}, max {r["index_max"]:.4f}', file=f)
-            for tr in r['tracking']:
-                print(f'   follower {tr["agent"]}: |error| rms over last third '
-                      + ', '.join(f'{v:.4f}' for v in tr['rms_last_third']), file=f)
-        for e in r.get('status_events', []):
-            when = 'before the start' if e['t_s'] is None else f'at t = {e["t_s"]:.2f} s'
-            print(f'   status {e["level"]} {when}: {e["name"]}: {e["message"]}', file=f)
-        for g in r.get('gaps', []):
-            print(f'   gap: follower {g["agent"]} has no samples from t = {g["from_s"]:.2f} s '
-                  f'to {g["to_s"]:.2f} s ({g["steps"]} steps: an outage, or lost samples)',
-                  file=f)
-        for fo in r['fault_onsets']:
-            dur = 'forever' if fo['duration'] is None else f'{fo["duration"]:g} s'
-            gone = '' if fo['in_force_at_end'] else ' (cleared or replaced before the end)'
-            print(f'   fault: follower {fo["agent"]} {fo["channel"]} {fo["profile"]} on '
-                  f'{fo["components"]} from t = {fo["onset"]:g} s, {dur}{gone}', file=f)
-        for e in r['estimates']:
-            rms = e['rms_error_last_third']
-            print(f'   estimate follower {e["agent"]}: {e["estimate"]} vs {e["truth"]}: rms '
-                  f'error {rms if rms is None else round(rms, 4)} (truth rms '
-                  f'{e["rms_truth_last_third"] and round(e["rms_truth_last_third"], 4)})',
-                  file=f)
-        h = r.get('hinf_empirical')
-        if h and 'ratio' in h:
-            print(f'   H-infinity, this run\'s own faults: ||w|| / ||d|| = {h["ratio"]:.4f} '
-                  f'(certified gamma {h["gamma"]:.4f}); ||w|| = {h["measured_w"]:.4f} <= bound '
-                  f'{h["bound_w"]:.4f} = sqrt(gamma^2 ||d||^2 + x_T(0)\' P x_T(0)), the run '
-                  'starting from a nonzero error', file=f)
-            print(f'   (what gamma bounds: {h["statement"]})', file=f)
-        elif h:
-            print(f'   H-infinity check unavailable: {h["unavailable"]}', file=f)
-    if len(reps) > 1:
-        base = [r for r in reps if r['protocol'] == 'standard']
-        for r in reps:
-            if base and r['protocol'] != 'standard' and 'index_mean_last_third' in r:
-                print(f'ratio {r["protocol"]} / standard (mean over last third): '
-                      f'{ratio_to_standard(r, base[0]):.3f}',
-                      file=f)
 
 
 def _rate(run):
