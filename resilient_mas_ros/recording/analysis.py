@@ -33,7 +33,6 @@ import yaml
 from .cdr import cdr_diagnostic_array, cdr_joint_state, cdr_string
 from .mcap_io import DESIGN_ATTACHMENT, RecordingError, RecordingReader, SCENARIO_ATTACHMENT
 from .. import topics
-from ..core.design import compute_design
 from ..core.metrics import index_statistics, last_third, performance_index, tracking_statistics
 from ..core.scenario import parse_scenario
 from ..core.status_events import StatusEvents, summarize as summarize_status
@@ -241,7 +240,8 @@ def estimate_errors(run):
     Fault estimates against the true applied faults, RMS over the last third per agent.
 
     delta_s_hat vs delta_s (Theorems 2-4); d_s_hat vs F_o delta_s (Theorem 1); d_a_hat vs
-    B delta_a (Theorem 3). Gains come from the recorded design, else from the recorded scenario.
+    B delta_a (Theorem 3). F_o comes from the recorded design only (a reader never designs:
+    without it, Theorem 1's estimate is not scored); B from the recorded scenario.
     """
     out = []
     if not run.estimates:
@@ -253,8 +253,6 @@ def estimate_errors(run):
         try:
             sc = parse_scenario(yaml.safe_load(run.scenario_text))
             B = sc.plant.B
-            if F_o is None:
-                F_o = compute_design(sc.plant, sc.graph, sc.design).F_o
         except ValueError:
             pass
     last = last_third(run.t)
