@@ -63,6 +63,36 @@ def test_the_peer_alone_stops_the_run():
     assert node.failed == ['protocols differ'] and not node.logged
 
 
+def test_a_contradiction_after_the_peer_vouched_for_the_run_is_a_strangers():
+    """
+    The peer's endpoint sent this run's configuration before; a contradiction now is not its own.
+
+    A stranger that published and left before the graph listed its endpoint (measured: 1 of
+    60 short-lived publishers beside CPU burners was never listed at all) leaves the peer as
+    the only publisher the graph shows.
+    """
+    node = Graph([PEER_EP])
+    node_support.vouch(node, TOPIC)
+    assert node_support.vouched(node, TOPIC)
+    judge(node)
+    assert not node.failed
+    assert len(node.logged) == 1 and 'rejected shared vector of follower 1' in node.logged[0]
+    other = Graph([(b'\x03' * 16, '/follower_1', 'follower')])   # a new process of the peer
+    node_support.vouch(other, TOPIC)
+    other.pubs = [PEER_EP]            # not the endpoint that vouched: judged as before
+    judge(other)
+    assert other.failed == ['protocols differ']
+
+
+def test_vouching_needs_a_single_publisher():
+    node = Graph([PEER_EP, STRANGER_EP])
+    node_support.vouch(node, TOPIC)   # who sent it cannot be told: nobody vouched
+    assert not node_support.vouched(node, TOPIC)
+    node.pubs = [PEER_EP]
+    judge(node)
+    assert node.failed == ['protocols differ']
+
+
 @pytest.mark.parametrize('pubs', [[PEER_EP, STRANGER_EP], [PEER_EP, UNKNOWN_STRANGER],
                                   [STRANGER_EP]])
 def test_anyone_else_publishing_is_rejected_not_a_stop(pubs):

@@ -38,7 +38,7 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, start_subscription, step_timer, StepDeadline, watchdog_timer
+    RunError, start_subscription, step_timer, StepDeadline, vouch, vouched, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -328,6 +328,7 @@ class FollowerNode(PollingNode):
                        f'this follower {self.mode} with {self.step_ns} ns')
         if problem is None:
             self.nbr_ready[j] = d
+            vouch(self, topics.follower_topic(j, topics.READY))
         else:   # the neighbor itself says so: a real misconfiguration; else a stranger
             judge_contradiction(self, topics.follower_topic(j, topics.READY),
                                 f'{topics.follower_ns(j)}/follower', what, problem, self.fail)
@@ -507,6 +508,9 @@ class FollowerNode(PollingNode):
             if self._bad_values(what, m):
                 return
             stamp, v = m.stamp_ns, m.position
+        topic = topics.follower_topic(j, topics.SHARED)
+        if not vouched(self, topic):   # once: the graph lookup costs a step's worth
+            vouch(self, topic)
         if self.start_ns is None:
             self._defer(j, lambda m, j=j: self.on_shared(j, m), data)
             return

@@ -44,7 +44,7 @@ from .node_support import (
     compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
     load_run_scenario, lock_parameters, PEER_JUDGE_S, publishers_of, reject,
     rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, subscribers_of,
-    watchdog_timer
+    vouch, watchdog_timer
 )
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
@@ -146,6 +146,7 @@ class LeaderNode(Node):
             judge_contradiction(self, topics.follower_topic(i, topics.READY),
                                 f'{topics.follower_ns(i)}/follower', what, problem, self.fail)
             return
+        vouch(self, topics.follower_topic(i, topics.READY))
         if not d.get('ready'):
             self.ready.pop(i, None)
             return

@@ -502,6 +502,26 @@ def _endpoints(node, topic):
     return {bytes(i.endpoint_gid): _node_name(i) for i in node.get_publishers_info_by_topic(topic)}
 
 
+def vouch(node, topic):
+    """
+    Note that a message consistent with this node's configuration arrived on ``topic``.
+
+    When the graph lists exactly one publisher of ``topic`` now, that endpoint has sent this
+    run's configuration: a peer cannot change its protocol or mode without a new process (a new
+    endpoint), so a contradiction later received while that endpoint is the only one listed is
+    a stranger's whose endpoint the graph has not learned (or never will: one that published
+    and left at once). Cheap enough for every announcement; for a stream, call it once.
+    """
+    pubs = _endpoints(node, topic)
+    if len(pubs) == 1:
+        node.__dict__.setdefault('_vouched', {}).setdefault(topic, set()).update(pubs)
+
+
+def vouched(node, topic):
+    """Whether :func:`vouch` already recorded an endpoint for ``topic``."""
+    return bool(node.__dict__.get('_vouched', {}).get(topic))
+
+
 def _verdict(node, topic, expected, at_receipt):
     """
     Classify the sender of a message as 'peer', 'stranger' or None.
@@ -509,7 +529,8 @@ def _verdict(node, topic, expected, at_receipt):
     'peer', 'stranger' or None (not known yet) for a message that arrived while the publishers
     ``at_receipt`` ({gid: name}) were on ``topic``.
 
-    It is the peer's only if the peer was the sole publisher when it arrived: with several
+    It is the peer's only if the peer was the sole publisher when it arrived and had not sent
+    this run's configuration before from that endpoint (:func:`vouch`): with several
     publishers nobody can tell who sent it, and a message that may be a stranger's never stops
     a node. A sole publisher whose name the graph did not know yet is looked up again by its
     endpoint, so a stranger that has left meanwhile is not taken for the peer.
@@ -523,6 +544,8 @@ def _verdict(node, topic, expected, at_receipt):
         name = _endpoints(node, topic).get(gid, name)
     if '_UNKNOWN_' in name:
         return None
+    if gid in node.__dict__.get('_vouched', {}).get(topic, ()):
+        return 'stranger'   # this endpoint said the opposite before: someone the graph missed
     return 'peer' if name == expected else 'stranger'
 
 
