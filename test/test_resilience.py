@@ -225,8 +225,12 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     procs.start('follower_3c', node_cmd('follower', third, ns='/follower_3'))
     refused = 'did not take over its plant within 4 s of its comeback: another process still ' \
         'publishes its shared vector'
-    wait_until(lambda: refused in procs.log('follower_3c'), 60,
-               'the third process of follower 3 to refuse the takeover')
+    try:
+        wait_until(lambda: refused in procs.log('follower_3c'), 60,
+                   'the third process of follower 3 to refuse the takeover')
+    except AssertionError as exc:   # say what it did instead
+        raise AssertionError(f"{exc}; its log ends:\n{procs.log('follower_3c')[-2500:]}\n"
+                             f"the new process's:\n{procs.log('follower_3b')[-1500:]}") from None
     assert procs.alive('follower_3b') and json.loads(store.read_text())['k'] < K
     names = ['follower_1', 'follower_2', 'follower_4', 'follower_3b', 'leader', 'monitor']
     codes = procs.wait(names, timeout=duration + 60)
