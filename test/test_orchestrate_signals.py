@@ -35,13 +35,13 @@ from ros_procs import ROOT
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
 
-def _no_domain(env):
-    """``env`` without ROS_DOMAIN_ID: run_scenario.sh then picks (and leases) a free domain."""
-    return {k: v for k, v in env.items() if k != 'ROS_DOMAIN_ID'}
-
-
 class Orchestrator:
-    """run_scenario.sh started without --domain (it picks a free one and says which)."""
+    """
+    run_scenario.sh on the test's exported, leased domain (it says which).
+
+    The lease is the test's for its whole duration, so no other test's processes can be on the
+    domain when the test looks for processes the run left behind.
+    """
 
     def __init__(self, ros_env, out, prefix=()):
         self.out = out
@@ -50,7 +50,7 @@ class Orchestrator:
                                'config/paper_theorem4.yaml', '--mode', 'lockstep',
                                '--duration', '20', '--out', str(out / 'run')]
         with open(self.err_path, 'w') as err:
-            self.proc = subprocess.Popen(argv, cwd=ROOT, env=_no_domain(ros_env),
+            self.proc = subprocess.Popen(argv, cwd=ROOT, env=ros_env,
                                          stdout=subprocess.DEVNULL, stderr=err,
                                          start_new_session=True)
 
@@ -95,9 +95,10 @@ def _wait_for(pred, timeout, what):
 
 def _processes_of_domain(domain):
     """
-    Return the PIDs of live processes whose environment has ROS_DOMAIN_ID=domain.
+    Return "PID command" of live processes whose environment has ROS_DOMAIN_ID=domain.
 
-    Our run's children.
+    Our run's children (this test process and its CLI runner, test/forked.py, excluded: the
+    runner keeps the environment of the test that started it).
     """
     pids = []
     needle = f'ROS_DOMAIN_ID={domain}'.encode()
@@ -110,7 +111,12 @@ def _processes_of_domain(domain):
         except OSError:
             continue
         if needle in env and state != 'Z':
-            pids.append(int(d.name))
+            try:
+                cmd = (d / 'cmdline').read_bytes().replace(b'\0', b' ').decode()[:160]
+            except OSError:
+                cmd = '?'
+            if 'fork_runner.py' not in cmd:   # the test process's own CLI runner
+                pids.append(f'{d.name} {cmd}')
     return pids
 
 
@@ -195,17 +201,18 @@ def test_random_domain_moves_past_busy_and_leased_ones(tmp_path, capsys):
 def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):
     run = Orchestrator(ros_env, tmp_path)
     run.wait_started()
-    rec = [p for p in _processes_of_domain(run.domain)
+    rec = [int(p.split()[0]) for p in _processes_of_domain(run.domain)
            # the module, not the word: the test's tmp path (in every node's file parameters)
            # holds 'recorder' too
-           if b'resilient_mas_ros.nodes.recorder' in Path(f'/proc/{p}/cmdline').read_bytes()]
+           if 'resilient_mas_ros.nodes.recorder' in p]
     assert rec, 'no recorder process found'
     for p in rec:
         os.kill(p, signal.SIGKILL)
     code = run.finish(timeout=120)
     assert code == 1, (code, run.err[-3000:])
     assert 'recorder died' in run.err and 'recorder: exit status -9' in run.err, run.err[-3000:]
-    assert not _processes_of_domain(run.domain)
+    left = _processes_of_domain(run.domain)
+    assert not left, f'processes of the run left behind: {left}'
 
 
 @pytest.fixture
@@ -231,15 +238,16 @@ def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                           'config/paper_theorem4.yaml', '--mode', 'lockstep', '--duration', '3',
                           '--out', str(full_disk / 'run')],
-                         cwd=ROOT, env=_no_domain(ros_env), capture_output=True, text=True,
-                         timeout=240)
+                         cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=240)
     assert res.returncode == 1, (res.returncode, res.stderr[-3000:])
     first = next(ln for ln in res.stderr.splitlines() if 'error' in ln)
     assert 'recorder died' in first and 'No space left on device' in first, res.stderr[-3000:]
     assert 'at the timeout' not in res.stderr, res.stderr[-3000:]
     assert 'Traceback' not in res.stderr
     m = re.search(r'ROS_DOMAIN_ID (\d+)', res.stderr)
-    assert m and not _processes_of_domain(int(m.group(1)))
+    assert m, res.stderr[-2000:]
+    left = _processes_of_domain(int(m.group(1)))
+    assert not left, f'processes of the run left behind: {left}'
 
 
 def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_env, tmp_path):
