@@ -30,6 +30,7 @@ import shutil
 import signal
 import subprocess
 import sys
+
 from paths import ROOT
 
 LINK = ROOT / 'test' / 'helpers' / 'lossy_link.py'

@@ -18,10 +18,10 @@ import subprocess
 import sys
 import time
 
+from paths import ROOT
 from resilient_mas_ros.recording.mcap_io import RecordingReader
 from ros_procs import node_cmd
 from rosbags.typesys import get_typestore, Stores
-from paths import ROOT
 
 PUBLISHER = ROOT / 'test' / 'helpers' / 'pub_joint_states.py'
 STORE = get_typestore(Stores.ROS2_KILTED)

@@ -21,6 +21,7 @@ import signal
 import subprocess
 import sys
 import time
+
 from paths import ROOT
 
 PY = sys.executable

@@ -17,13 +17,13 @@ import math
 from pathlib import Path
 
 import numpy as np
+from paths import CONFIG
 import pytest
 
 from resilient_mas_ros.core.agents import FollowerAgent
 from resilient_mas_ros.core.design import compute_design
 from resilient_mas_ros.core.faults import FaultChannel, FaultSpecError, make_fault
 from resilient_mas_ros.core.scenario import load_scenario
-from paths import CONFIG
 
 Y = np.array([0.3, -1.2, 2.5, 0.7])
 

@@ -20,6 +20,7 @@ Liveness tracking, the leader model, open-loop advance over an outage, the resta
 """
 
 import numpy as np
+from paths import CONFIG
 import pytest
 from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
 from resilient_mas_ros.core.design import design_for
@@ -30,7 +31,6 @@ from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE
                                                LivenessTracker, RETURNED, STALE, takeover_wait)
 from resilient_mas_ros.core.scenario import load_scenario
 from scipy.linalg import expm
-from paths import CONFIG
 
 MS = 10**6
 

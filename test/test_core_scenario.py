@@ -20,13 +20,13 @@ import re
 import warnings
 
 import numpy as np
+from paths import CONFIG
 import pytest
 from resilient_mas_ros.core.design import compute_design, CouplingWarning, DesignError
 from resilient_mas_ros.core.errors import ScenarioError
 from resilient_mas_ros.core.protocols import PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 import yaml
-from paths import CONFIG
 
 CONFIG_FILES = sorted(CONFIG.glob('*.yaml'))
 DELETE = object()

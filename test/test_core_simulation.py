@@ -25,6 +25,7 @@ import sys
 
 from continuous_reference import continuous_index, window_mean
 import numpy as np
+from paths import CONFIG, ROOT
 import pytest
 from resilient_mas_ros.core.design import compute_design, design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
@@ -34,7 +35,6 @@ from resilient_mas_ros.core.protocols import make_protocol, PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 import yaml
-from paths import CONFIG, ROOT
 
 
 # --- shared runs ------------------------------------------------------------------------------

@@ -16,6 +16,7 @@
 import json
 
 import numpy as np
+from paths import ROOT
 import pytest
 from resilient_mas_ros.core.fault_commands import (
     ClearCommand, command_id, CommandError, FaultBook, parse_command, RunClock, SetCommand
@@ -23,7 +24,6 @@ from resilient_mas_ros.core.fault_commands import (
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.scenario import FaultEntry, load_scenario
-from paths import ROOT
 
 PLANT = two_mass_spring()      # states y1, y1_dot, y2, y2_dot; one input
 N = 4
@@ -346,8 +346,8 @@ def test_future_onset_keeps_the_present_fault_until_then():
     cmd = parse_command(_set(agent=1, components=['y1'], value=0.5, onset=12.0), PLANT, N, NOW)
     assert book.apply(cmd, now=NOW) == [1]
     # said in words, for the injector's event
-    assert book.last_replaced == ["ramp on components [0] from t = 0 s, forever "
-                                  "(ends at t = 12 s)"], book.last_replaced
+    assert book.last_replaced == ['ramp on components [0] from t = 0 s, forever '
+                                  '(ends at t = 12 s)'], book.last_replaced
     ramp, bias = book.faults(1, 'sensor')
     assert ramp['profile'] == 'ramp' and ramp['onset'] == 0.0 and ramp['duration'] == 12.0
     assert bias['profile'] == 'bias' and bias['onset'] == 12.0

@@ -20,12 +20,12 @@ import subprocess
 import sys
 import time
 
+from paths import ROOT
 import pytest
 from resilient_mas_ros.cli import build_parser
 from resilient_mas_ros.cli.inject import ros2_pub_line, with_id
 from test_fault_commands import MALFORMED
 import yaml
-from paths import ROOT
 
 SCENARIO = 'config/paper_theorem4.yaml'
 N = 4

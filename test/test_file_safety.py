@@ -27,6 +27,7 @@ import stat
 
 from forked import cli
 import numpy as np
+from paths import ROOT
 import pytest
 from resilient_mas_ros.core import design as design_mod
 from resilient_mas_ros.core.design import compute_design, load_design, save_design
@@ -36,7 +37,6 @@ from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.safe_files import read_json_file
 from resilient_mas_ros.core.scenario import load_scenario
 import yaml
-from paths import ROOT
 
 
 @pytest.fixture(scope='module')

@@ -26,6 +26,7 @@ import sys
 
 from hypothesis import event, given, HealthCheck, settings, strategies as st
 import numpy as np
+from paths import ROOT
 from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from resilient_mas_ros.core.sanity import check_finite_run
@@ -33,7 +34,6 @@ from resilient_mas_ros.core.scenario import parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 from resilient_mas_ros.core.yaml_loader import load_yaml_text
 import yaml
-from paths import ROOT
 
 PAPER = ROOT / 'config' / 'paper_theorem4.yaml'
 BASE = yaml.safe_load(PAPER.read_text())

@@ -22,6 +22,7 @@ from types import SimpleNamespace
 
 from forked import cli
 import numpy as np
+from paths import CONFIG
 import pytest
 from resilient_mas_ros.core import l2gain
 from resilient_mas_ros.core.design import closed_loop_f1, compute_design
@@ -29,7 +30,6 @@ from resilient_mas_ros.core.scenario import load_scenario
 from resilient_mas_ros.core.simulator import simulate
 from scipy.integrate import solve_ivp
 import yaml
-from paths import CONFIG
 
 
 @pytest.fixture(scope='module')

@@ -30,7 +30,7 @@ from ros_procs import ROOT
 import tools
 
 
-LINTED = ('resilient_mas_ros', 'test', 'launch', 'benchmarks', 'setup.py')
+LINTED = ('resilient_mas_ros', 'test', 'launch', 'benchmarks', 'docs', 'setup.py')
 
 # The license notice of ament_copyright's apache2 template, as comment lines under a
 # "Copyright YEAR HOLDER" line.

@@ -67,7 +67,7 @@ def register(subparsers):
                         help='sign the command with this shared key file (mode 0600; default '
                         '$RESILIENT_MAS_FAULT_KEY)')
     common.add_argument('--run-dir', metavar='DIR',
-                        help="a run of run_scenario.sh (its --out): use its ROS domain, discovery "
+                        help='a run of run_scenario.sh (its --out): use its ROS domain, discovery '
                         'range and fault key (DIR/run.json); --fault-key still wins')
 
     p = subparsers.add_parser('inject', help='send a live fault command to the fault injector',

@@ -18,8 +18,8 @@ import sys
 
 from ..core.metrics import ratio_to_standard
 from ..recording.analysis import load_run, print_progress, report
-from ..recording.report_text import print_report
 from ..recording.mcap_io import RecordingError
+from ..recording.report_text import print_report
 
 
 def register(sub):
