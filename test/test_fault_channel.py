@@ -372,8 +372,15 @@ def test_second_publisher_on_shared_is_reported(procs, peer, mode):
     print(f'intruder on /follower_2/shared reported after {latency:.2f} s')
     st = peer.diag('/follower_3/follower: intruders', level=2)
     assert '/follower_2/shared' in st.message and '/test_peer' in st.message, st.message
-    kv = {k.key: k.value for k in st.values}
-    assert kv['/follower_2/shared'] == '2 publishers: /follower_2/follower, /test_peer'
+    # the publishers as follower 3's graph lists them (republished every second): the first
+    # report can come while that graph still lacks follower 2's name (seen 1 in 6 here)
+    want = '2 publishers: /follower_2/follower, /test_peer'
+
+    def listed():
+        st = peer.diag('/follower_3/follower: intruders', level=2)
+        return {k.key: k.value for k in st.values}.get('/follower_2/shared')
+    peer.spin_until(lambda: listed() == want, 10.0, f'the report to list {want!r}', procs,
+                    ['follower_3'])
     wait_until(lambda: 'intruder on /follower_2/shared: 2 publishers' in procs.log('follower_3'),
                10, 'the intruder line in the log of follower 3')
     assert procs.alive('follower_3')
