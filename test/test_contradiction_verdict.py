@@ -73,7 +73,6 @@ def test_a_contradiction_after_the_peer_vouched_for_the_run_is_a_strangers():
     """
     node = Graph([PEER_EP])
     node_support.vouch(node, TOPIC)
-    assert node_support.vouched(node, TOPIC)
     judge(node)
     assert not node.failed
     assert len(node.logged) == 1 and 'rejected shared vector of follower 1' in node.logged[0]
@@ -86,9 +85,9 @@ def test_a_contradiction_after_the_peer_vouched_for_the_run_is_a_strangers():
 
 def test_vouching_needs_a_single_publisher():
     node = Graph([PEER_EP, STRANGER_EP])
-    node_support.vouch(node, TOPIC)   # who sent it cannot be told: nobody vouched
-    assert not node_support.vouched(node, TOPIC)
+    node_support.vouch(node, TOPIC, once=True)   # who sent it cannot be told: nobody vouched
     node.pubs = [PEER_EP]
+    node_support.vouch(node, TOPIC, once=True)   # a stream's later message: no second lookup
     judge(node)
     assert node.failed == ['protocols differ']
 

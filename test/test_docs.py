@@ -93,8 +93,7 @@ def known():
     agent = _source_options(ROOT / 'scripts' / '_agent.sh')
     for sh in (ROOT / 'scripts').glob('*.sh'):
         opts = _source_options(sh)
-        if 'source "$(dirname "${BASH_SOURCE[0]}")/_agent.sh"' in sh.read_text() or \
-                '_agent.sh' in sh.read_text():
+        if '_agent.sh' in sh.read_text():   # a per-agent script: the common options too
             opts |= agent
         scripts[sh.stem] = opts
     scripts['run_scenario'] = _options(orchestrate.build_parser())

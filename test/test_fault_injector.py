@@ -74,7 +74,7 @@ def test_cli_in_gives_the_onset_from_the_injectors_now(capsys):
 
 def test_cli_run_dir_takes_the_runs_domain_and_key(tmp_path, monkeypatch):
     from resilient_mas_ros.cli.inject import use_run_dir
-    from resilient_mas_ros.cli.orchestrate import write_run_file
+    from resilient_mas_ros.run_dir import write_run_file
     monkeypatch.setenv('ROS_DOMAIN_ID', '3')   # both restored afterwards
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
     write_run_file(tmp_path, 117, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},

@@ -41,7 +41,6 @@ when the text is a JSON object without one).
 import argparse
 import json
 import os
-from pathlib import Path
 import sys
 import time
 import uuid
@@ -358,23 +357,19 @@ def use_run_dir(args):
     """
     Take the ROS domain, discovery range and key of the run in ``args.run_dir``.
 
-    Reads ``DIR/run.json`` (written by run_scenario.sh); sets the environment this process's
-    ROS context is made from, and ``args.fault_key`` unless given. Returns a problem or None.
+    Reads its run file (:mod:`..run_dir`); sets the environment this process's ROS context is
+    made from, and ``args.fault_key`` unless given. Returns a problem or None.
     """
-    path = Path(args.run_dir) / 'run.json'
+    from ..run_dir import read_run_file
     try:
-        info = json.loads(path.read_text())
-        domain = int(info['ros_domain_id'])
-    except FileNotFoundError:
-        return (f'{path} does not exist: --run-dir takes the --out directory of a '
-                'run_scenario.sh run')
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        return f'{path} is not a run file of run_scenario.sh: {exc}'
+        domain, discovery, key = read_run_file(args.run_dir)
+    except ValueError as exc:
+        return str(exc)
     os.environ['ROS_DOMAIN_ID'] = str(domain)
-    if info.get('ros_automatic_discovery_range'):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = info['ros_automatic_discovery_range']
-    if not args.fault_key and info.get('fault_key'):
-        args.fault_key = info['fault_key']
+    if discovery:
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery
+    if not args.fault_key and key:
+        args.fault_key = key
     return None
 
 

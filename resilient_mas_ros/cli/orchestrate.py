@@ -50,6 +50,7 @@ from ..domain_lease import try_lease
 from ..launch_specs import follower_groups
 from ..recording.analysis import load_run, plot, print_progress, report
 from ..recording.report_text import print_report
+from ..run_dir import RUN_FILE, write_run_file
 
 
 def _scripts_dir():
@@ -626,17 +627,6 @@ def _main(args):
     finally:
         if lease is not None:
             lease.release()
-
-
-RUN_FILE = 'run.json'   # in the run directory: what `resilient-mas inject --run-dir` reads
-
-
-def write_run_file(out, domain, env, key_file):
-    """Write ``out/run.json``: the run's ROS domain, discovery range and fault key path."""
-    info = {'ros_domain_id': int(domain),
-            'ros_automatic_discovery_range': env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', ''),
-            'fault_key': key_file}
-    (out / RUN_FILE).write_text(json.dumps(info, indent=1) + '\n')
 
 
 def _run_on_domain(args, sc, out, env, dom):

@@ -38,7 +38,7 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, start_subscription, step_timer, StepDeadline, vouch, vouched, watchdog_timer
+    RunError, start_subscription, step_timer, StepDeadline, vouch, watchdog_timer
 )
 from .plant_store import PlantStore
 from .takeover import TakeoverWatch
@@ -508,9 +508,8 @@ class FollowerNode(PollingNode):
             if self._bad_values(what, m):
                 return
             stamp, v = m.stamp_ns, m.position
-        topic = topics.follower_topic(j, topics.SHARED)
-        if not vouched(self, topic):   # once: the graph lookup costs a step's worth
-            vouch(self, topic)
+        # once per in-neighbor: the graph lookup costs a step's worth
+        vouch(self, topics.follower_topic(j, topics.SHARED), once=True)
         if self.start_ns is None:
             self._defer(j, lambda m, j=j: self.on_shared(j, m), data)
             return

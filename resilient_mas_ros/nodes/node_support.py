@@ -502,7 +502,7 @@ def _endpoints(node, topic):
     return {bytes(i.endpoint_gid): _node_name(i) for i in node.get_publishers_info_by_topic(topic)}
 
 
-def vouch(node, topic):
+def vouch(node, topic, once=False):
     """
     Note that a message consistent with this node's configuration arrived on ``topic``.
 
@@ -510,16 +510,14 @@ def vouch(node, topic):
     run's configuration: a peer cannot change its protocol or mode without a new process (a new
     endpoint), so a contradiction later received while that endpoint is the only one listed is
     a stranger's whose endpoint the graph has not learned (or never will: one that published
-    and left at once). Cheap enough for every announcement; for a stream, call it once.
+    and left at once). Cheap enough for every announcement; a stream passes ``once=True``: the
+    graph is looked up at its first message only, whatever that lookup found.
     """
+    book = node.__dict__.setdefault('_vouched', {})
+    if once and topic in book:
+        return
     pubs = _endpoints(node, topic)
-    if len(pubs) == 1:
-        node.__dict__.setdefault('_vouched', {}).setdefault(topic, set()).update(pubs)
-
-
-def vouched(node, topic):
-    """Whether :func:`vouch` already recorded an endpoint for ``topic``."""
-    return bool(node.__dict__.get('_vouched', {}).get(topic))
+    book.setdefault(topic, set()).update(pubs if len(pubs) == 1 else ())
 
 
 def _verdict(node, topic, expected, at_receipt):

@@ -21,14 +21,13 @@ Reads the JSON-ready reports of :func:`.analysis.report`; a status that changed 
 import sys
 
 from ..core.metrics import ratio_to_standard
-from ..core.status_events import summarize as summarize_status
 
 STATUS_LINES = 3   # a status with more changes is one summary line (each event: report.json)
 
 
 def _print_status(r, f):
     events = r.get('status_events', [])
-    summary = {s['name']: s for s in r.get('status_summary') or summarize_status(events)}
+    summary = {s['name']: s for s in r['status_summary']}
     for name, s in summary.items():
         if s['changes'] > STATUS_LINES:
             longest = '' if s['longest_from_s'] is None else \
