@@ -144,6 +144,34 @@ def test_stop_signal_stops_every_child_and_finalizes_the_recording(
     assert n > 0, 'the finalized recording holds no message'
 
 
+def test_sigkill_of_the_script_leaves_no_process_and_a_finished_recording(ros_env, tmp_path):
+    """
+    SIGKILL of run_scenario.sh (an OOM kill, ``timeout -s KILL``, a cancelled CI job): it can
+    stop nobody, yet within 15 s every child is gone (each gets SIGTERM from the kernel when the
+    orchestrator dies) and the recorder finalized its file on the way.
+    """
+    run = Orchestrator(ros_env, tmp_path)
+    run.wait_started()
+    mcap = tmp_path / 'run' / 'paper_theorem4_theorem4.mcap'
+    assert mcap.exists(), 'the recorder did not open its file'
+    assert len(_processes_of_domain(run.domain)) >= 8, _processes_of_domain(run.domain)
+    os.kill(run.proc.pid, signal.SIGKILL)
+    assert run.finish(timeout=30) == -signal.SIGKILL
+    left = []
+
+    def none_left():
+        left[:] = _processes_of_domain(run.domain)
+        return not left
+    try:
+        _wait_for(none_left, 15, 'the end of every process of the killed run')
+    except AssertionError as exc:
+        raise AssertionError(f'{exc}: left {left}') from None
+    from rosbags.highlevel import AnyReader
+    with AnyReader([mcap]) as reader:
+        n = sum(1 for _ in reader.messages())
+    assert n > 0, 'the finalized recording holds no message'
+
+
 def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
     squatter = subprocess.Popen(
         [sys.executable, '-c', 'import rclpy; rclpy.init(); '

@@ -249,6 +249,32 @@ def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random
     raise RuntimeError(f'no free ROS domain found (tried {tried}); give one with --domain')
 
 
+PR_SET_PDEATHSIG = 1   # linux/prctl.h
+
+
+def _die_with_parent(parent_pid):
+    """
+    Return a ``preexec_fn`` that makes a child get SIGTERM when this process dies.
+
+    Also when this process is SIGKILLed (an OOM kill, ``timeout -s KILL``, a cancelled CI job):
+    the kernel signals the child (Linux ``PR_SET_PDEATHSIG``; kept across the per-agent
+    script's ``exec``), which stops as on any SIGTERM -- the recorder finalizes its file. A
+    parent that died before the child set it up is noticed at once. Elsewhere: no-op.
+    """
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+    def preexec():
+        prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != parent_pid:
+            os.kill(os.getpid(), signal.SIGTERM)
+    return preexec
+
+
 def _killpg(proc, sig):
     """Send ``sig`` to the process group of ``proc`` (each agent runs in its own session)."""
     try:
@@ -308,7 +334,8 @@ class Run:
         log = open(self.logs / f'{log_name or name}.log', 'w')
         self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
                                              stdout=log, stderr=subprocess.STDOUT,
-                                             start_new_session=True), log)
+                                             start_new_session=True,
+                                             preexec_fn=_die_with_parent(os.getpid())), log)
 
     def follower_argv(self, i):
         argv = [SCRIPTS / 'follower.sh', i, self.args.scenario] + self.common() + \
