@@ -39,7 +39,6 @@ Usage: python benchmarks/bench_delivery.py [--rate 1000] [--duration 5]
 [--executor events|single] [--json]
 """
 import argparse
-import functools
 import json
 import os
 from pathlib import Path
@@ -51,7 +50,8 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
-from ros_procs import cpu_seconds, die_with_parent  # noqa: E402
+from ros_procs import cpu_seconds  # noqa: E402
+from resilient_mas_ros.children import dies_with_this_process  # noqa: E402
 
 TOPIC = '/bench/delivery'
 EXECUTOR = ['events']   # --executor
@@ -121,7 +121,7 @@ def child(role, rate, count, env, topic=TOPIC):
                              EXECUTOR[0]],
                             stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT,
                             start_new_session=True,
-                            preexec_fn=functools.partial(die_with_parent, os.getpid()))
+                            preexec_fn=dies_with_this_process())
     proc.lines = queue.Queue()
 
     def pump():

@@ -13,8 +13,6 @@
 # limitations under the License.
 
 """Start real node processes for integration tests, and wait on real events with timeouts."""
-import ctypes
-import functools
 import os
 from pathlib import Path
 import signal
@@ -23,24 +21,9 @@ import sys
 import time
 
 from paths import ROOT
+from resilient_mas_ros.children import dies_with_this_process
 
 PY = sys.executable
-_LIBC = ctypes.CDLL(None, use_errno=True)   # loaded here: a forked child must not import
-PR_SET_PDEATHSIG = 1
-
-
-def die_with_parent(parent=None):
-    """
-    In the child, before it runs: SIGTERM it when the process that started it dies.
-
-    A test (or benchmark) process that is killed then leaves no node running on its domain,
-    where it would meet the next run that leases the domain (Linux). ``parent``: the pid of
-    the starting process; one that died before this call is noticed too. Pass it with
-    ``functools.partial(die_with_parent, os.getpid())``, made in the parent.
-    """
-    _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    if parent is not None and os.getppid() != parent:
-        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def cpu_seconds(pid):
@@ -77,8 +60,7 @@ class Procs:
         log = open(self.logdir / f'{name}.log', 'w')
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                 cwd=self.cwd, start_new_session=True,
-                                preexec_fn=functools.partial(die_with_parent, os.getpid())
-                                if sys.platform == 'linux' else None)
+                                preexec_fn=dies_with_this_process())
         self.p[name] = (proc, log)
         return proc
 

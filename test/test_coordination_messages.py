@@ -20,6 +20,7 @@ and a stranger process that publishes one crafted message on a coordination topi
 leaves.
 """
 import json
+import re
 import subprocess
 import sys
 import time
@@ -125,6 +126,64 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     f = np.load(traj)
     assert bool(f['completed'])
     assert np.array_equal(f['x'], ref.x[1]), 'the stranger changed the run'
+
+
+def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_path):
+    """
+    Two strangers' starts, then the leader's: the run is the leader's, bit for bit.
+
+    With the per-host order (leader last), a stranger's latched start of 25 s ago would make the
+    followers rush through a run that is mostly over: refused, it began before they came up. A
+    second stranger's plausible start, still published while the leader starts, is dropped as
+    not the leader's, and the leader's start -- on the same topic at the same time -- is taken.
+    """
+    duration = 3.0
+    traj = tmp_path / 'f2.npz'
+    wait = {'start_timeout': 300.0}
+    start_team(procs, SCEN, 'lockstep', duration, leader=False, monitor=True,
+               follower_extra={i: dict(wait, **({'trajectory_file': str(traj)} if i == 2 else {}))
+                               for i in range(1, 5)})
+    for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4'):
+        wait_until(lambda n=n: 'fault set' in procs.log(n), 60, f'{n} to come up')
+    start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
+             'num_followers': 4, 'telemetry_every': 10}
+    _stranger(procs, ros_env, '/mas/start', 'string',
+              json.dumps(dict(start, start_ns=time.time_ns() - 25 * 10**9)), subscribers=6)
+    wait_until(lambda: all('before this node came up' in procs.log(f'follower_{i}')
+                           for i in range(1, 5)) and
+               'before this node came up' in procs.log('monitor'), 60,
+               'every follower and the monitor to refuse the start from the past')
+    stays = subprocess.Popen([sys.executable, str(HOSTILE), '/mas/start', 'string',
+                              json.dumps(dict(start, start_ns=time.time_ns() + 10**9)),
+                              'LATCHED_QOS', '6', '600'], env=ros_env, cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert stays.stdout.readline().startswith('published'), stays.stderr.read()[-1500:]
+        wait_until(lambda: all('written by /stranger, not by the leader' in
+                               procs.log(f'follower_{i}') for i in range(1, 5)), 60,
+                   "every follower to drop the staying stranger's start")
+        assert all(procs.alive(n) for n in procs.p), [n for n in procs.p if not procs.alive(n)]
+        procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader',
+                               '--ros-args', '-p', f'scenario:={ROOT / SCEN}',
+                               '-p', 'mode:=lockstep', '-p', f'duration:={duration}',
+                               '-p', "lockstep_clients:=['/monitor/progress']",
+                               '-p', "clients:=['/monitor/ready']"])
+        codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
+                           timeout=180)
+    finally:
+        stays.kill()
+        stays.wait(timeout=30)
+    assert all(c == 0 for c in codes.values()), (codes, procs.log('follower_2')[-2000:])
+    m = re.search(r'MONITOR_SUMMARY (.*)', procs.log('monitor'))
+    summary = json.loads(m.group(1))
+    assert summary['steps_scored'] == summary['steps_expected'] == 301, summary
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+    sc = load_scenario(ROOT / SCEN).with_overrides(duration=duration)
+    ref = simulate(sc, design_for(sc), engine='agents')
+    f = np.load(traj)
+    assert bool(f['completed']) and np.array_equal(f['x'], ref.x[1]), 'not the leader\'s run'
 
 
 def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(

@@ -21,8 +21,9 @@ import json
 
 import pytest
 
-from resilient_mas_ros.core.coordination import (Expected, MAX_START_AHEAD_NS, validate_progress,
-                                                 validate_ready, validate_start)
+from resilient_mas_ros.core.coordination import (Expected, MAX_START_AHEAD_NS, MAX_START_BEHIND_NS,
+                                                 validate_progress, validate_ready,
+                                                 validate_start)
 from resilient_mas_ros.core.errors import CoordinationError
 
 EXP = Expected(dt_ns=10**7, steps=3000, mode='realtime', num_followers=4, protocol='theorem4')
@@ -93,6 +94,24 @@ def test_start_horizon_is_the_documented_one():
     assert validate_start(ok, EXP, NOW)
     with pytest.raises(CoordinationError):
         validate_start(_with(start_ns=NOW + MAX_START_AHEAD_NS + 1), EXP, NOW)
+
+
+def test_a_start_from_before_the_reader_came_up_is_refused():
+    """The hijack: a stranger's latched start 25 s ago, read by a follower up for 5 s."""
+    born = NOW - 5 * 10**9
+    past = _with(start_ns=NOW - 25 * 10**9)
+    with pytest.raises(CoordinationError, match=r'started 20\.0 s before this node came up'):
+        validate_start(past, EXP, NOW, not_before_ns=born)
+    assert validate_start(past, EXP, NOW)     # no bound asked for (a resuming follower)
+    # a start after the reader came up, or within the clock tolerance before it, is the run's
+    assert validate_start(json.dumps(GOOD), EXP, NOW, not_before_ns=born)
+    edge = _with(start_ns=born - MAX_START_BEHIND_NS)
+    assert validate_start(edge, EXP, NOW, not_before_ns=born)
+    with pytest.raises(CoordinationError):
+        validate_start(_with(start_ns=born - MAX_START_BEHIND_NS - 1), EXP, NOW,
+                       not_before_ns=born)
+    # on sim time before /clock a node comes up at 0: no bound
+    assert validate_start(past, EXP, NOW, not_before_ns=0)
 
 
 READY = {'agent': 1, 'protocol': 'theorem4', 'shared': 'xhat', 'mode': 'realtime',

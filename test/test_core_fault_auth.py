@@ -102,6 +102,18 @@ def test_command_verifier_window_and_replay():
         CommandVerifier(KEY, window=0)
 
 
+def test_a_command_signed_before_the_verifier_came_up_is_refused():
+    """A captured command replayed into a restarted injector, or a new run with the same key."""
+    now = [1000.0]
+    captured = sign(CMD, KEY, ts=995.0)
+    old = CommandVerifier(KEY, clock=lambda: 996.0, not_before=990.0)   # up since t = 990
+    assert old.verify(captured) == CMD
+    restarted = CommandVerifier(KEY, window=30.0, clock=lambda: now[0])      # up at t = 1000
+    with pytest.raises(AuthError, match=r'signed 5\.0 s before this injector came up'):
+        restarted.verify(captured)
+    assert restarted.verify(sign(CMD, KEY, ts=1000.0)) == CMD
+
+
 def test_fault_set_verifier_agent_and_order():
     v = FaultSetVerifier(KEY, agent=2)
     fs = {'agent': 2, 'seq': 1, 'faults': {'sensor': [], 'actuator': []}}

@@ -146,8 +146,10 @@ def test_stop_signal_stops_every_child_and_finalizes_the_recording(
 
 def test_sigkill_of_the_script_leaves_no_process_and_a_finished_recording(ros_env, tmp_path):
     """
-    SIGKILL of run_scenario.sh (an OOM kill, ``timeout -s KILL``, a cancelled CI job): it can
-    stop nobody, yet within 15 s every child is gone (each gets SIGTERM from the kernel when the
+    SIGKILL of run_scenario.sh leaves no process behind and a finished recording.
+
+    An OOM kill, ``timeout -s KILL``, a cancelled CI job: the script can stop nobody, yet
+    within 15 s every child is gone (each gets SIGTERM from the kernel when the
     orchestrator dies) and the recorder finalized its file on the way.
     """
     run = Orchestrator(ros_env, tmp_path)
@@ -170,6 +172,36 @@ def test_sigkill_of_the_script_leaves_no_process_and_a_finished_recording(ros_en
     with AnyReader([mcap]) as reader:
         n = sum(1 for _ in reader.messages())
     assert n > 0, 'the finalized recording holds no message'
+
+
+def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
+    """
+    A stranger publishing on /leader/state during a lockstep run: the run is tainted.
+
+    Exit status 4, ``TAINTED`` and the intruder in the last console lines, ``tainted`` with the
+    reasons in the summary file and in the report from the recording.
+    """
+    run = Orchestrator(ros_env, tmp_path)
+    run.wait_started()
+    stamp = time.time_ns()
+    r = subprocess.run([sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'),
+                        '/leader/state', 'shared', json.dumps(
+                            {'frame_id': '', 'values': [0.0] * 4, 'stamp_ns': stamp}),
+                        'STATE_QOS', '1', '3'], env=ros_env, cwd=ROOT, capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-1500:]
+    code = run.finish(timeout=240)
+    err = run.err
+    assert code == 4, (code, err[-3000:])
+    tail = err.strip().splitlines()[-6:]
+    assert any('TAINTED' in ln for ln in tail), tail
+    assert any('intruders: unexpected publisher on /leader/state' in ln and '/stranger' in ln
+               for ln in tail), tail
+    summary = json.loads((tmp_path / 'run' / 'summary_theorem4.json').read_text())
+    assert summary['tainted'] and any('/leader/state' in why for why in
+                                      summary['taint_reasons']), summary['taint_reasons']
+    report = (tmp_path / 'run' / 'report.txt').read_text()
+    assert 'TAINTED: this run cannot be trusted' in report and '/stranger' in report, report
 
 
 def test_busy_domain_is_refused_when_given(ros_env, tmp_path):

@@ -354,6 +354,8 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
 
 def test_outage_policy_costs_little_for_the_scheduled_outage():
     """
+    The outage policy costs little for the scheduled outage.
+
     Follower 2 down from t = 10 s to 15 s (``--outage follower_2@10:5``), resumed as the node
     does: the index over the last third is within 10 % of the undisturbed run's (in-process).
     """
@@ -372,7 +374,8 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     script) rejoins at t = 15 s or later, once the old one is silent: the run completes (exit 0),
     the console says so, the monitor names the outage and the report from the recording lists
     follower 2's gap -- and no other. The recorded ground truth continues across the gap from the
-    last state follower 2 published, advanced open-loop (exactly, not the initial state). Every follower's 'fault estimate' status turns WARN when the Theorem 4
+    last state follower 2 published, advanced open-loop (exactly, not the initial state). Every
+    follower's 'fault estimate' status turns WARN when the Theorem 4
     ramp's estimate grows past fault_estimate_warn.
     """
     from resilient_mas_ros.core.agents import FollowerAgent

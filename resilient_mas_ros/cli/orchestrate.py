@@ -25,6 +25,11 @@ SIGINT, SIGTERM and SIGHUP all stop the run the same way (every child stopped, t
 finalized; exit status 128 + the signal), also when SIGINT was ignored at start (a job started
 with ``&`` from a script). Before starting, the ROS domain is checked for other nodes: another
 run there would mix its data with this one.
+
+A run whose nodes saw a stranger (an intruder, rejected or forged messages) or that scored
+fewer steps than expected (other than a planned ``--outage``) is *tainted*: its summary and
+report say why, the last console lines too, and the exit status is 4 (``--strict``: the nodes
+stop at the first intruder instead, exit status 1).
 """
 import argparse
 import json
@@ -42,6 +47,7 @@ import time
 from typing import NamedTuple
 
 from .simulate import print_table
+from ..children import dies_with_this_process
 from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
@@ -49,6 +55,7 @@ from ..core.scenario import load_scenario, resolve_scenario
 from ..domain_lease import try_lease
 from ..launch_specs import follower_groups
 from ..recording.analysis import load_run, plot, print_progress, report
+from ..recording.integrity import taint_reasons
 from ..recording.report_text import print_report
 from ..run_dir import RUN_FILE, write_run_file
 
@@ -146,6 +153,9 @@ def build_parser():
                     'published state); repeatable, e.g. follower_3@10:5')
     ap.add_argument('--timeout', type=positive_float,
                     help='give up after this many seconds per run')
+    ap.add_argument('--strict', action='store_true',
+                    help='every node stops with an error at the first stranger publishing on a '
+                    'topic it reads (default: report it; the run is then tainted, exit 4)')
     key = ap.add_mutually_exclusive_group()
     key.add_argument('--fault-key', metavar='FILE',
                      help='shared key of signed fault commands (default: a fresh one per run, '
@@ -249,32 +259,6 @@ def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random
     raise RuntimeError(f'no free ROS domain found (tried {tried}); give one with --domain')
 
 
-PR_SET_PDEATHSIG = 1   # linux/prctl.h
-
-
-def _die_with_parent(parent_pid):
-    """
-    Return a ``preexec_fn`` that makes a child get SIGTERM when this process dies.
-
-    Also when this process is SIGKILLed (an OOM kill, ``timeout -s KILL``, a cancelled CI job):
-    the kernel signals the child (Linux ``PR_SET_PDEATHSIG``; kept across the per-agent
-    script's ``exec``), which stops as on any SIGTERM -- the recorder finalizes its file. A
-    parent that died before the child set it up is noticed at once. Elsewhere: no-op.
-    """
-    import ctypes
-
-    try:
-        prctl = ctypes.CDLL(None, use_errno=True).prctl
-    except (OSError, AttributeError):
-        return None
-
-    def preexec():
-        prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-        if os.getppid() != parent_pid:
-            os.kill(os.getpid(), signal.SIGTERM)
-    return preexec
-
-
 def _killpg(proc, sig):
     """Send ``sig`` to the process group of ``proc`` (each agent runs in its own session)."""
     try:
@@ -299,12 +283,15 @@ class Run:
         self.logs = out / 'logs' if protocol == args.protocol else out / 'logs' / protocol
         self.logs.mkdir(parents=True, exist_ok=True)
 
+    def strict(self):
+        return ['--strict'] if self.args.strict else []
+
     def keyed(self):
         """``--fault-key FILE`` for the injector and the followers (nothing when open)."""
         return ['--fault-key', self.args.key_file] if self.args.key_file else []
 
     def common(self):
-        a = ['--mode', self.args.mode, '--protocol', self.protocol]
+        a = ['--mode', self.args.mode, '--protocol', self.protocol] + self.strict()
         if self.args.seed is not None:
             a += ['--seed', str(self.args.seed)]
         if self.args.duration is not None:
@@ -335,7 +322,7 @@ class Run:
         self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
                                              stdout=log, stderr=subprocess.STDOUT,
                                              start_new_session=True,
-                                             preexec_fn=_die_with_parent(os.getpid())), log)
+                                             preexec_fn=dies_with_this_process()), log)
 
     def follower_argv(self, i):
         argv = [SCRIPTS / 'follower.sh', i, self.args.scenario] + self.common() + \
@@ -433,14 +420,17 @@ class Run:
         N = self.sc.num_followers
         for i in self.outages:   # no state of an earlier run in this folder (kept per run start)
             self.plant_file(i).unlink(missing_ok=True)
-        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed())
+        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed()
+                   + self.strict())
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
                                     f'scenario:={Path(sc_path).resolve()}', '-p',
                                     f'design_json:={self.out / "design.json"}',
                                     '-p', f'seed:={self.sc.seed}',
-                                    '-p', f'run_command:={self.run_command()}'])
+                                    '-p', f'run_command:={self.run_command()}']
+                       + (['-p', "planned_outages:='" + ','.join(map(str, sorted(self.outages)))
+                           + "'"] if self.outages else []))
         self.summary = self.out / f'summary_{self.protocol}.json'
         self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
                    + ['-p', f'summary_file:={self.summary}'])
@@ -577,6 +567,11 @@ def run_one(args, sc, protocol, out, env):
     summary['wall_time_s'] = round(time.monotonic() - t0, 2)
     if record:
         summary['mcap'] = str(run.mcap)
+    # the run's verdict, in its summary file too: a planned outage (and its restart) is the plan
+    summary['taint_reasons'] = taint_reasons(summary, run.outages)
+    summary['tainted'] = bool(summary['taint_reasons'])
+    summary['planned_outages'] = sorted(run.outages)
+    run.summary.write_text(json.dumps(summary) + '\n')
     print(f'[run_scenario] {protocol}: done in {summary["wall_time_s"]:.1f} s', file=sys.stderr)
     return summary
 
@@ -719,9 +714,17 @@ def _run_on_domain(args, sc, out, env, dom):
     if mcaps:
         obj['report'] = write_report(mcaps, out)
     print(f'outputs in {out}')
+    tainted = [r for r in results if r['tainted']]
+    obj['tainted'] = bool(tainted)
     if args.json:
-        print(json.dumps(obj, allow_nan=False))
-    return 0
+        print(json.dumps(obj, allow_nan=False), flush=True)
+    for r in tainted:   # the last lines on the console
+        print(f'run_scenario: TAINTED: the {r["protocol"]} run cannot be trusted '
+              f'({len(r["taint_reasons"])} reasons; also in its summary and report):',
+              file=sys.stderr)
+        for why in r['taint_reasons'][:10]:
+            print(f'  - {why}', file=sys.stderr)
+    return 4 if tainted else 0
 
 
 if __name__ == '__main__':

@@ -35,6 +35,13 @@ MAX_MESSAGE_BYTES = 16 * 1024
 # A start signal lies at most this far in the reader's future (the leader's start_delay is a
 # few seconds; a start an hour ahead would freeze the team without a word).
 MAX_START_AHEAD_NS = 120 * 10**9
+# ... and never before its reader existed, by more than this (clocks of a team's hosts agree to
+# milliseconds under NTP; 2 s is far more): the leader latches the start only once every
+# follower and the monitor announced ready, and a start older than the node is one of a run it
+# was never part of -- another run's, or a stranger's "start 25 s ago" that would make the
+# followers rush through the run before the leader exists. A restarted follower resuming a run
+# it saved state of is the one exception (its caller says so).
+MAX_START_BEHIND_NS = 2 * 10**9
 
 
 @dataclass(frozen=True)
@@ -83,11 +90,14 @@ def _same(d, key, want, what):
                                 f'{want!r}')
 
 
-def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
+def validate_start(text: str, expected: Expected, now_ns: int,
+                   not_before_ns: Optional[int] = None) -> dict:
     """
     Check a ``/mas/start`` message against the reader's own run; returns the dict.
 
     :param now_ns: the reader's clock now (ROS time; sim time when used), integer ns.
+    :param not_before_ns: when the reader came up (same clock; None or 0: no bound): a start
+        more than :data:`MAX_START_BEHIND_NS` before it is refused.
     :raises CoordinationError: malformed or implausible, with the reason.
     """
     what = 'start signal'
@@ -116,6 +126,10 @@ def validate_start(text: str, expected: Expected, now_ns: int) -> dict:
     if now_ns > 0 and start - now_ns > MAX_START_AHEAD_NS:
         raise CoordinationError(f'{what}: starts {(start - now_ns) * 1e-9:.0f} s in the future '
                                 f'(at most {MAX_START_AHEAD_NS * 1e-9:.0f} s are plausible)')
+    if not_before_ns and start < not_before_ns - MAX_START_BEHIND_NS:
+        raise CoordinationError(f'{what}: started {(not_before_ns - start) * 1e-9:.1f} s before '
+                                "this node came up: a run it was never part of (another run's "
+                                "start, or a stranger's)")
     return d
 
 
@@ -162,4 +176,4 @@ def validate_progress(step: Any, last: int, window: int, steps: int, who: str) -
 
 
 __all__ = ['Expected', 'decode_object', 'validate_start', 'validate_ready', 'validate_progress',
-           'MAX_START_AHEAD_NS', 'MAX_MESSAGE_BYTES']
+           'MAX_START_AHEAD_NS', 'MAX_START_BEHIND_NS', 'MAX_MESSAGE_BYTES']

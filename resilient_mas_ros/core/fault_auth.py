@@ -22,8 +22,11 @@ With a shared key every fault command, and every fault set the injector publishe
 ``sig`` is the HMAC-SHA256, under the shared key, of the canonical JSON (:func:`canonical_json`:
 sorted keys, no spaces, UTF-8, finite numbers only) of the whole object with ``auth.sig``
 left out (``ts`` and ``nonce`` are signed too). A :class:`CommandVerifier` accepts a command
-only if the signature is right, ``ts`` is within ``window`` s of its own clock and the nonce
-was not seen within the window (replays are refused). A :class:`FaultSetVerifier` (the
+only if the signature is right, ``ts`` is within ``window`` s of its own clock, not before the
+verifier was made, and the nonce was not seen within the window (replays are refused: within
+one injector process by the nonce, into a restarted injector or a new run with the same key
+file by the timestamp -- its nonce memory does not outlive the process, but a command signed
+before the process came up is no command for it). A :class:`FaultSetVerifier` (the
 follower's) accepts a fault set only if the signature is right, it is addressed to its agent
 and it is newer (``(ts, seq)``) than the last one accepted, so an old signed set replayed on
 the topic is refused too.
@@ -138,13 +141,17 @@ class CommandVerifier:
     :param key: shared key (bytes).
     :param window: seconds a timestamp may differ from ``clock()``.
     :param clock: wall clock in s (default :func:`time.time`).
+    :param not_before: refuse commands signed before this time (s; default: ``clock()`` now,
+        when the verifier is made).
     """
 
     def __init__(self, key: bytes, window: float = DEFAULT_WINDOW,
-                 clock: Callable[[], float] = time.time) -> None:
+                 clock: Callable[[], float] = time.time,
+                 not_before: Optional[float] = None) -> None:
         if not window > 0:
             raise ValueError(f'window must be > 0 s, got {window}')
         self.key, self.window, self.clock = key, float(window), clock
+        self.not_before = float(clock() if not_before is None else not_before)
         self._seen: Set[str] = set()                      # nonces of accepted commands ...
         self._arrivals: Deque[Tuple[float, str]] = deque()   # ... (arrival, nonce), oldest first
 
@@ -160,6 +167,9 @@ class CommandVerifier:
             raise AuthError(f"stale timestamp: signed {now - ts:+.1f} s from the injector's "
                             f'clock, more than the {self.window:g} s allowed (clocks out of '
                             'sync, or a replay)')
+        if ts < self.not_before:
+            raise AuthError(f'signed {self.not_before - ts:.1f} s before this injector came up: '
+                            'a command for an earlier injector process or run, replayed')
         self._forget(now)
         if nonce in self._seen:
             raise AuthError('replayed nonce: this signed command was already received')

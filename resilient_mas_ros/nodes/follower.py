@@ -38,9 +38,10 @@ from .liveness import InputLiveness
 from .node_support import (
     barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
     lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, start_subscription, step_timer, StepDeadline, vouch, watchdog_timer
+    RunError, step_timer, StepDeadline, vouch, watchdog_timer
 )
 from .plant_store import PlantStore
+from .start_signal import StartSignal
 from .takeover import TakeoverWatch
 from .. import topics
 from ..core.agents import FollowerAgent
@@ -266,7 +267,10 @@ class FollowerNode(PollingNode):
             # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
             self.create_subscription(String, topics.FAULTS, self.on_faults,
                                      qos.FAULT_SET_READER_QOS)
-        start_subscription(self, self.on_start, self.expected_run)
+        # a start from before this process came up: only into a run it resumes (a comeback)
+        self.start_signal = StartSignal(self, self.on_start, self.expected_run, past_ok=lambda d: (
+            self.mode == 'realtime' and self.plant_store.path is not None and (
+                self.resume_at >= 0 or self.plant_store.load(int(d['start_ns'])) is not None)))
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window,
                                      qos.LATCHED_QOS)
@@ -362,7 +366,7 @@ class FollowerNode(PollingNode):
             self.on_start(d)
 
     def on_start(self, d):
-        if self.start_ns is not None:   # validated (start_subscription); the first one holds
+        if self.start_ns is not None:   # validated (StartSignal); the first one holds
             return
         if self.done is not None:       # it failed (a takeover timed out, say) and lingers
             return
@@ -372,8 +376,12 @@ class FollowerNode(PollingNode):
         self.start_ns = int(d['start_ns'])
         if self.live is not None:
             self.live.start(self.start_ns)
-        self._replay_pending()
+        # step 0's measurement and shared vector first: in lockstep the messages kept from
+        # before the start (in-neighbours that started first) complete step 0 at once, and
+        # computing it before measuring it would skip step 0's publication -- its readers
+        # would wait for it for ever (a lockstep stall at step 0)
         self.measure_and_share()
+        self._replay_pending()
         self.maybe_ready()
         if self.mode == 'realtime':
             self._start_ticking()

@@ -27,6 +27,10 @@ A newcomer changes the count and is looked up at the next check; only a swap wit
 period (a publisher leaves as another comes) waits for the next full lookup. It is reported on
 /diagnostics (ERROR, with the topic, the publisher count and node names) and in the log, once
 per change; with ``strict`` the node stops with a clear error instead of following the topic.
+Publishers that all bear expected names, only more of them (two processes of one team member:
+a restarted follower before its old process is gone, or a stranger that took the name), are
+reported at WARN with the names, in the form :func:`..recording.integrity.same_name_publishers`
+reads; a publisher of another name at ERROR. Both are intruders for ``strict``.
 Topics republished under a prefix (``resilient-mas replay --prefix``) are other topics and are
 not checked; a replay without a prefix into a live team is reported, as it should be.
 """
@@ -34,6 +38,7 @@ import time
 
 from .node_support import watchdog_timer
 from .. import topics
+from ..recording.integrity import SAME_NAME
 
 UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 UNKNOWN_GRACE = 3
@@ -127,14 +132,27 @@ class GraphWatch:
             values = {}
             for topic, names in sorted(found.items()):
                 values[topic] = f'{len(names)} publishers: {", ".join(names)}'
-            first = sorted(found)[0]
-            msg = (f'unexpected publisher on {first}: {", ".join(found[first])}'
-                   + (f' (and {len(found) - 1} more topics)' if len(found) > 1 else ''))
-            self.diag.error(self.NAME, msg, **values)
+            strange = {t: n for t, n in found.items()
+                       if any(x not in topics.expected_publishers(t) for x in n)}
+            first = sorted(strange or found)[0]
+            more = f' (and {len(found) - 1} more topics)' if len(found) > 1 else ''
+            if strange:
+                msg = f'unexpected publisher on {first}: {", ".join(found[first])}{more}'
+                self.diag.error(self.NAME, msg, **values)
+            else:
+                msg = same_name_message(found, first, more)
+                self.diag.warn(self.NAME, msg, **values)
             if self.strict and self.on_strict is not None:
                 self.on_strict(f'strict: {msg}; stopping rather than following it')
         else:
             self.diag.ok(self.NAME, 'no unexpected publishers')
+
+
+def same_name_message(found, first, more):
+    """Return the WARN text for ``found`` topics whose publishers all bear expected names."""
+    names = sorted({n for ns in found.values() for n in ns})
+    return (f'{SAME_NAME} {", ".join(names)} (a restarted process, or a stranger under its '
+            f'name) on {first}: {len(found[first])} publishers{more}')
 
 
 def _fqn(ns, name):

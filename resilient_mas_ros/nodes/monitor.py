@@ -27,7 +27,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose, PoseArray
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
@@ -35,9 +34,10 @@ from . import node_support as msgs
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .node_support import (
-    barrier_announcement, declare_run_parameters, load_run_scenario, lock_parameters, run_node,
-    run_telemetry_every, RunError, start_subscription, watchdog_timer
+    barrier_announcement, declare_run_parameters, load_run_scenario, lock_parameters, PollingNode,
+    run_node, run_telemetry_every, RunError, watchdog_timer
 )
+from .start_signal import StartSignal
 from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
@@ -48,7 +48,7 @@ LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
 
 
-class MonitorNode(Node):
+class MonitorNode(PollingNode):
     """Scores the run: Index(t) = sum_i sum_c |x_i,c - x_0,c| on true states."""
 
     def __init__(self):
@@ -100,7 +100,7 @@ class MonitorNode(Node):
         self.status_events = StatusEvents()
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self.on_diagnostics,
                                  qos.DIAGNOSTICS_QOS)
-        start_subscription(self, self.on_start, Expected(
+        self.start_signal = StartSignal(self, self.on_start, Expected(
             dt_ns=self.step_ns, steps=self.steps, mode=p['mode'], num_followers=self.N,
             telemetry_every=self.tel_every))
         self.last_data = time.monotonic()
@@ -273,6 +273,12 @@ class MonitorNode(Node):
                                   'an outage to the end, not scored')
         self.report()
         self.done = 0
+        if not self.stats.count:   # a run nobody can score is no result, whatever the cause
+            msg = (f'monitor: scored none of the {self.steps} steps of the run (a start signal '
+                   'from the past, or no agent published): no result')
+            self.get_logger().error(msg)
+            print(f'[monitor] error: {msg}', file=sys.stderr, flush=True)
+            self.done = 3
         return True
 
     def check_timeouts(self):

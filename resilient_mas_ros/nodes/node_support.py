@@ -41,11 +41,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 
 from .exit_watch import exit_guard
-from .qos import LATCHED_QOS
-from .. import topics
 from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, resolve_scenario, RUN_MODES  # noqa: F401
 from ..core.telemetry import DEFAULT_RATE as DEFAULT_TELEMETRY_RATE, telemetry_every
@@ -249,20 +246,26 @@ class PolledInputs:
 
     def __init__(self):
         self._subs = {}
+        self._aside = []
 
     def add(self, sub, callback):
         """Poll ``sub`` from now on; ``take()`` hands its samples to ``callback(msg)``."""
         self._subs[sub] = callback
         return sub
 
+    def set_aside(self, sub):
+        """Serve ``sub`` neither by the executor nor by ``take()``: its owner takes its samples."""
+        self._aside.append(sub)
+        return sub
+
     @property
     def subscriptions(self):
         """Return the polled subscriptions."""
-        return list(self._subs)
+        return list(self._subs) + self._aside
 
     def served(self, subscriptions):
         """Return the ``subscriptions`` an executor should serve: all but the polled ones."""
-        return (s for s in subscriptions if s not in self._subs)
+        return (s for s in subscriptions if s not in self._subs and s not in self._aside)
 
     def take(self):
         """Hand every waiting sample to its callback, oldest first per subscription."""
@@ -457,19 +460,19 @@ def load_run_scenario(p):
                              realtime_rate=p['realtime_rate'] if p['realtime_rate'] > 0 else None)
 
 
-def _node_name(info):
+def node_name(info):
     """``'/ns/name'`` of the node of an endpoint (``TopicEndpointInfo``)."""
     return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
 
 
 def publishers_of(node, topic):
     """``['/ns/name', ...]`` of the nodes publishing ``topic`` now (from the ROS graph)."""
-    return sorted(_node_name(i) for i in node.get_publishers_info_by_topic(topic))
+    return sorted(node_name(i) for i in node.get_publishers_info_by_topic(topic))
 
 
 def subscribers_of(node, topic):
     """``['/ns/name', ...]`` of the nodes subscribed to ``topic`` now (from the ROS graph)."""
-    return sorted(_node_name(i) for i in node.get_subscriptions_info_by_topic(topic))
+    return sorted(node_name(i) for i in node.get_subscriptions_info_by_topic(topic))
 
 
 def only_publisher_is(node, topic, expected):
@@ -499,7 +502,7 @@ def _endpoints(node, topic):
     {endpoint gid: '/ns/name'} of the publishers of ``topic`` now (names may still be unknown: they
     contain ``_UNKNOWN_``).
     """
-    return {bytes(i.endpoint_gid): _node_name(i) for i in node.get_publishers_info_by_topic(topic)}
+    return {bytes(i.endpoint_gid): node_name(i) for i in node.get_publishers_info_by_topic(topic)}
 
 
 def vouch(node, topic, once=False):
@@ -664,32 +667,6 @@ def compatible_readers(node, pub):
                 QoSCompatibility.ERROR:
             n += 1
     return n
-
-
-def start_subscription(node, callback, expected):
-    """
-    Subscribe to the latched start signal; ``callback`` gets the validated dict.
-
-    :param expected: :class:`..core.coordination.Expected`, this node's own view of the run.
-        A start that does not match it, lies implausibly far in the future, or arrives while
-        more than one node publishes the start topic is rejected (logged), never adopted.
-    """
-    from ..core.coordination import validate_start
-    from ..core.errors import CoordinationError
-
-    def cb(msg):
-        try:
-            d = validate_start(msg.data, expected, node.get_clock().now().nanoseconds)
-        except CoordinationError as exc:
-            reject(node, 'start signal', str(exc))
-            return
-        pubs = publishers_of(node, topics.START)
-        if len(pubs) > 1:
-            reject(node, 'start signal', f'{len(pubs)} nodes publish {topics.START} '
-                   f'({", ".join(pubs)}); only the leader may: refusing to start on it')
-            return
-        callback(d)
-    return node.create_subscription(String, topics.START, cb, LATCHED_QOS)
 
 
 def make_executor():

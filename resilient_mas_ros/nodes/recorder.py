@@ -190,7 +190,9 @@ class RecorderNode(Node):
                  ('depth', 10000, 'subscription history depth'),
                  ('source_timestamps', False, 'publish_time = the DDS source time (slower '
                   'executor); default: the receive time'),
-                 ('run_command', '', 'command line of the whole run (stored in the recording)')]
+                 ('run_command', '', 'command line of the whole run (stored in the recording)'),
+                 ('planned_outages', '', 'followers whose outage the run plans, comma-separated '
+                  'ids (stored in the recording: their gaps do not taint it)')]
         ro = ParameterDescriptor(read_only=True)
         for name, default, desc in specs:
             self.declare_parameter(name, default, ParameterDescriptor(
@@ -211,7 +213,7 @@ class RecorderNode(Node):
         """Return the ``resilient_mas_ros`` metadata record and the recording's attachments."""
         info = {'package': 'resilient_mas_ros', 'version': __version__,
                 'command_line': json.dumps(sys.argv), 'seed': p['seed'],
-                'run_command': p['run_command'],
+                'run_command': p['run_command'], 'planned_outages': p['planned_outages'],
                 'scenario': '', 'design_json': '',
                 'recorder_start_ns': self.get_clock().now().nanoseconds,
                 'hostname': socket.gethostname(), 'ros_distro': ros_distro(),

@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from .cdr import cdr_diagnostic_array, cdr_joint_state, cdr_string
+from .integrity import taint_reasons
 from .mcap_io import DESIGN_ATTACHMENT, RecordingError, RecordingReader, SCENARIO_ATTACHMENT
 from .. import topics
 from ..core.metrics import index_statistics, last_third, performance_index, tracking_statistics
@@ -378,6 +379,12 @@ def gaps(run):
     return out
 
 
+def planned_outages(run):
+    """Return the followers whose outage the run planned (``--outage``), from its record."""
+    text = str(run.run_info.get('planned_outages') or '')
+    return sorted(int(x) for x in text.split(',') if x.strip().isdigit())
+
+
 def report(run):
     """JSON-ready report of one run."""
     ok = _valid(run)
@@ -399,6 +406,12 @@ def report(run):
                                               run.index_components)
     rep['gaps'] = gaps(run)
     rep['status_events'] = run.status_events
+    rep['planned_outages'] = planned_outages(run)
+    rep['taint_reasons'] = taint_reasons(
+        {'steps_scored': rep['steps_recorded'], 'steps_expected': rep['steps_expected'],
+         'outages': [dict(g, missing=[f'follower {g["agent"]}']) for g in rep['gaps']],
+         'status_events': run.status_events}, rep['planned_outages'])
+    rep['tainted'] = bool(rep['taint_reasons'])
     rep['status_summary'] = summarize_status(run.status_events,
                                              float(run.t[-1]) if len(run.t) else None)
     rep['fault_onsets'] = fault_onsets(run)

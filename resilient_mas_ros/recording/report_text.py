@@ -50,6 +50,11 @@ def print_report(reps, file=None):
               f'seed {r["seed"]}, package {r["package_version"]}', file=f)
         if not r['complete']:
             print(f'   warning: {r["problem"] or "incomplete recording"}', file=f)
+        if r.get('tainted'):
+            print(f'   TAINTED: this run cannot be trusted ({len(r["taint_reasons"])} reasons):',
+                  file=f)
+            for why in r['taint_reasons'][:10]:
+                print(f'     - {why}', file=f)
         print(f'   steps recorded {r["steps_recorded"]} of {r["steps_expected"]} (telemetry at '
               f'{r["telemetry_rate"]:g} Hz: every {r["telemetry_every"]} step(s) and the '
               'last)', file=f)

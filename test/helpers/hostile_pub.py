@@ -15,11 +15,12 @@
 """
 A stranger on the ROS domain: publishes one crafted message on a coordination topic.
 
-Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS]
+Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S]
 KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
 {"frame_id": ..., "values": [...], "stamp_ns": ...} for a JointState). QOS is the name of a
 profile in resilient_mas_ros.nodes.qos (default LATCHED_QOS). Waits for MIN_SUBSCRIBERS (default
-1) matched subscribers, publishes once, waits for the acknowledgements, exits.
+1) matched subscribers, publishes once, waits for the acknowledgements, exits (after STAY_S more
+seconds, default 0: a stranger that stays on the graph, still publishing its latched sample).
 """
 import json
 import sys
@@ -58,6 +59,9 @@ def main():
     pub.publish(msg)
     pub.wait_for_all_acked(Duration(seconds=5))
     print(f'published on {topic}', flush=True)
+    stay = time.monotonic() + (float(sys.argv[6]) if len(sys.argv) > 6 else 0.0)
+    while time.monotonic() < stay:
+        rclpy.spin_once(node, timeout_sec=0.2)
     rclpy.try_shutdown()
     return 0
 
