@@ -234,6 +234,57 @@ def test_signed_commands_live(procs, peer, tmp_path, ros_env):
     assert procs.alive('fault_injector')
 
 
+def test_a_restarted_injector_keeps_live_faults_and_refuses_a_replay(
+        procs, peer, tmp_path, ros_env):
+    """
+    SIGKILL of the injector after a live ``bias 2.0``; a new injector process on the same files.
+
+    It restores the live fault from its command journal (and says so), and refuses the captured
+    signed command replayed into it: signed before it came up (a new run with the same key file
+    is such a new process too).
+    """
+    import signal
+
+    from resilient_mas_ros.core.fault_auth import load_key
+
+    keyfile = _key(tmp_path)
+    key = load_key(keyfile)
+    journal = tmp_path / 'fault_commands.jsonl'
+    _injector(procs, keyfile, command_journal=str(journal))
+    peer.listen_events()
+    pub = peer.command_publisher()
+    captured = _signed({'command': 'set', 'agent': 2, 'channel': 'actuator', 'profile': 'bias',
+                        'value': 2.0, 'id': 'live'}, key)
+    assert peer.request(pub, captured, 'live')['event'] == 'accepted'
+    procs.signal('fault_injector', signal.SIGKILL)
+    procs.p['fault_injector'][0].wait(timeout=30)
+    _injector(procs, keyfile, command_journal=str(journal))
+    peer.spin_until(lambda: 'restored 1 live command(s)' in procs.log('fault_injector'), 60,
+                    'the new injector to restore the live command', procs, ['fault_injector'])
+    assert 'set bias on agent 2 actuator' in procs.log('fault_injector')
+    # the killed process's endpoints stay on the graph until their lease ends, so a match count
+    # does not say the new one listens: the capture is sent again until it is answered
+    from std_msgs.msg import String
+    peer.events.clear()
+    deadline = time.monotonic() + 3 * DISCOVERY
+    while peer.event(cid='live') is None and time.monotonic() < deadline:
+        pub.publish(String(data=captured))
+        end = time.monotonic() + 1.0
+        while peer.event(cid='live') is None and time.monotonic() < end:
+            peer.spin_some()
+    ev = peer.event(cid='live')
+    assert ev is not None, f'the new injector answered nothing in {3 * DISCOVERY} s'
+    assert ev['event'] == 'rejected' and 'before this injector came up' in ev['reason'], ev
+    cli = [sys.executable, '-m', 'resilient_mas_ros.cli', 'inject', 'list', '--json',
+           '--fault-key', str(keyfile), '--timeout', str(DISCOVERY)]
+    res = subprocess.run(cli, env=dict(ros_env, PYTHONPATH=str(ROOT)), capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    sched = json.loads(res.stdout.strip().splitlines()[-1])['schedule']
+    live = sched['2']['in_force']['actuator']
+    assert [(f['profile'], f['value']) for f in live] == [('bias', 2.0)], sched['2']
+
+
 @pytest.mark.timeout(60)
 def test_key_file_readable_by_others_is_refused(procs, tmp_path, ros_env):
     keyfile = _key(tmp_path)

@@ -420,8 +420,11 @@ class Run:
         N = self.sc.num_followers
         for i in self.outages:   # no state of an earlier run in this folder (kept per run start)
             self.plant_file(i).unlink(missing_ok=True)
+        # its record of the live commands, for a restart (none of an earlier run in this folder)
+        journal = self.out / f'fault_commands_{self.protocol}.jsonl'
+        journal.unlink(missing_ok=True)
         self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed()
-                   + self.strict())
+                   + self.strict() + ['-p', f'command_journal:={journal}'])
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',

@@ -37,7 +37,10 @@ Input is bounded: the command subscription takes the serialized bytes and refuse
 
 With ``fault_key`` (a shared key file, mode 0600) every command must be signed and the fault
 sets are signed for the followers to verify (:mod:`resilient_mas_ros.core.fault_auth`); without
-one the injector warns once that the channel is open. ``strict:=true`` stops it when another
+one the injector warns once that the channel is open. With ``command_journal`` (a file; the
+run directory's with run_scenario.sh) every accepted set and clear is recorded, and a restarted
+injector given the same file restores them (:mod:`..core.fault_journal`), saying what it
+restored, before it publishes any fault set. ``strict:=true`` stops it when another
 node publishes on a topic it reads (start signal, leader state).
 
 Scenario time comes from the start signal and the leader's state stamps
@@ -70,6 +73,7 @@ from .node_support import (
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
+from ..core.fault_journal import CommandJournal, JournalError, restore
 from ..core.fault_commands import (
     command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
     SetCommand,
@@ -109,10 +113,26 @@ class FaultInjector(PollingNode):
         self.declare_parameter('auth_window', DEFAULT_WINDOW, ParameterDescriptor(
             description="seconds a signed command's timestamp may differ from this clock",
             read_only=True))
+        self.declare_parameter('command_journal', '', ParameterDescriptor(
+            description='file where the accepted live commands are kept (JSON lines): a '
+            'restarted injector given the same file restores them; empty: none',
+            read_only=True))
         ch = declare_channel_parameters(self)
         lock_parameters(self)
         self.scenario = load_scenario(resolve_scenario(path))
         self.book = FaultBook.from_scenario(self.scenario)
+        journal = self.get_parameter('command_journal').value
+        self.journal = CommandJournal(journal) if journal else None
+        if self.journal is not None:
+            try:
+                restored = restore(self.journal, self.book, self.scenario.plant,
+                                   self.book.num_followers, self.scenario.fault_value_limit)
+            except JournalError as exc:
+                raise ScenarioError('command_journal', str(exc)) from None
+            if restored:
+                self.get_logger().warning(
+                    f'restarted: restored {len(restored)} live command(s) from {journal}: '
+                    + '; '.join(restored))
         self.clock = RunClock()
         self.key = ch['key']
         self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value)
@@ -239,6 +259,8 @@ class FaultInjector(PollingNode):
             agents = self.book.apply(cmd, now)
             for a in agents:
                 self._publish_fault_set(a)
+            if self.journal is not None and not isinstance(cmd, ListCommand):
+                self._journal(now, cmd)
         except UnauthorizedCommand as exc:       # say only why
             self._reject(str(exc), None, now, command_id(text), _digest(text),
                          len(text.encode('utf-8', 'surrogatepass')))
@@ -267,6 +289,14 @@ class FaultInjector(PollingNode):
             self._publish_event(ev)
             seqs = {a: self.book.seq(a) for a in agents}
             self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
+
+    def _journal(self, now, cmd):
+        """Record an accepted command for a restart; a failure is said, not fatal."""
+        try:
+            self.journal.append(now, cmd)
+        except JournalError as exc:
+            self.get_logger().error(f'{exc}: a restarted injector would not restore it')
+            self.diag.error('command journal', str(exc)[:400])
 
     def _reject(self, reason, shown, now, cid, digest, size):
         """
