@@ -22,9 +22,15 @@ and prints the index over the last third against the in-process run at the realt
 ``--latency`` also measures the latency of one reliable stamped topic from host 1 to host 3
 with Fast DDS's defaults and with the shipped profile config/fastdds_network.xml.
 
+``--lockstep-runs N`` instead runs the team N times in lockstep over that link (each run's
+own seed for the link's loss) and counts the runs whose every follower trajectory is bit for
+bit the in-process one, and the runs that stalled (a node that exited non-zero).
+
 Usage (root)::
 
     .venv/bin/python benchmarks/bench_network.py --loss 0 0.05 0.2 --delay 0.02 --latency
+    .venv/bin/python benchmarks/bench_network.py --lockstep-runs 20 --loss 0.1 --delay 0 \
+        --duration 1 --scenario config/paper_theorem3.yaml
 """
 import argparse
 import json
@@ -73,6 +79,44 @@ def team_run(scenario, duration, loss, delay, seed, domain):
                 s['index_mean_last_third'], 'steps_scored': s['steps_scored'], 'link': stats}
 
 
+def lockstep_runs(scenario, duration, loss, delay, runs, seed, domain):
+    """Return ``(identical, stalled, lines)`` over ``runs`` lockstep runs across the hosts."""
+    import numpy as np
+    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+
+    sc = load_scenario(scenario).with_overrides(duration=duration)
+    ref = simulate(sc, design_for(sc), engine='agents')
+    identical = stalled = 0
+    lines = []
+    for r in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            procs = Procs(base_env(domain), Path(tmp) / 'logs')
+            with netns.Testbed(3, lossy={3: (loss, delay)}, seed=seed + r, logdir=tmp) as tb:
+                try:
+                    netns.start_team_on_hosts(tb, procs, scenario, 'lockstep', duration, domain,
+                                              tmp, trajectories=True)
+                    names = ['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)]
+                    codes = procs.wait(names, timeout=duration * 60 + 240)
+                finally:
+                    procs.stop_all()
+                tb.close()
+                stats = tb.link_stats(3)
+            bad = {n: c for n, c in codes.items() if c}
+            if bad:
+                stalled += 1
+                why = {n: procs.log(n).strip().splitlines()[-1:] for n in bad}
+                lines.append(f'run {r + 1}: stalled {bad} {why}')
+                continue
+            same = all(np.array_equal(np.load(Path(tmp) / f'f{i}.npz')['x'], ref.x[i - 1])
+                       for i in range(1, 5))
+            identical += same
+            lines.append(f'run {r + 1}: {"bit-identical" if same else "DIFFERS"}, link {stats}')
+        print(lines[-1], flush=True)
+    return identical, stalled, lines
+
+
 def latency(loss, delay, profile, domain, count=500, rate=100.0):
     env = base_env(domain)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
@@ -98,10 +142,19 @@ def main():
     ap.add_argument('--seed', type=int, default=8)
     ap.add_argument('--domain', type=int, default=151)
     ap.add_argument('--latency', action='store_true')
+    ap.add_argument('--lockstep-runs', type=int, default=0, metavar='N')
     a = ap.parse_args()
     why = netns.unavailable()
     if why:
         sys.exit(f'bench_network: {why}')
+    if a.lockstep_runs:
+        for loss in a.loss:
+            same, stalled, _ = lockstep_runs(a.scenario, a.duration, loss, a.delay,
+                                             a.lockstep_runs, a.seed, a.domain)
+            print(f'lockstep, loss {loss:.0%}, delay {a.delay * 1e3:g} ms: {same} of '
+                  f'{a.lockstep_runs} runs bit-identical to in-process, {stalled} stalled',
+                  flush=True)
+        return
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate

@@ -117,6 +117,17 @@ def expected_publishers(topic):
     return None
 
 
+def expected_subscribers(topic):
+    """
+    Return the nodes that may subscribe to ``topic``, or None when anyone may.
+
+    Only the fault commands have such a contract: the injector is their one reader (the
+    recorder records the events, which echo every accepted command); anyone else reading them
+    captures signed commands to replay, which the injector's intruder check reports.
+    """
+    return frozenset({'/' + INJECTOR_NODE}) if topic == INJECTOR_COMMAND else None
+
+
 def follower_ns(agent_id):
     """Namespace of follower ``agent_id`` (1-based)."""
     return f'/follower_{int(agent_id)}'

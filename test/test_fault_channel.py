@@ -285,6 +285,24 @@ def test_a_restarted_injector_keeps_live_faults_and_refuses_a_replay(
     assert [(f['profile'], f['value']) for f in live] == [('bias', 2.0)], sched['2']
 
 
+def test_a_stranger_reading_the_commands_is_reported(procs, peer):
+    """Only the injector may read the fault commands: another reader can capture and replay."""
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes import qos
+
+    _injector(procs)
+    peer.listen_diagnostics()
+    peer.node.create_subscription(String, topics.INJECTOR_COMMAND, lambda m: None,
+                                  qos.COMMAND_QOS)
+    peer.spin_until(lambda: peer.diag('/fault_injector: eavesdroppers', level=2) is not None,
+                    DISCOVERY, "the injector's ERROR about the stranger reading its commands",
+                    procs, ['fault_injector'])
+    st = peer.diag('/fault_injector: eavesdroppers', level=2)
+    assert 'unexpected subscriber on /fault_injector/command: /test_peer' in st.message, st
+
+
 @pytest.mark.timeout(60)
 def test_key_file_readable_by_others_is_refused(procs, tmp_path, ros_env):
     keyfile = _key(tmp_path)

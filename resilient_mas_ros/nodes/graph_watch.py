@@ -63,6 +63,7 @@ class GraphWatch:
     def __init__(self, node, diagnostics, strict=False, on_strict=None, period=0.5):
         self.node, self.diag, self.strict, self.on_strict = node, diagnostics, strict, on_strict
         self.reported = {}        # topic -> sorted unexpected publisher names (last reported)
+        self.reported_readers = {}   # topic -> unexpected subscriber names (last reported)
         self._unknown = {}        # topic -> checks in a row with a nameless publisher
         self._looked = {}         # topic -> (publishers found, time.monotonic()) of its lookup
         self._timer = watchdog_timer(node, period, self.check)
@@ -110,9 +111,48 @@ class GraphWatch:
                 found[topic] = names
         return found
 
+    def eavesdroppers(self):
+        """
+        ``{topic: [subscriber node names]}`` of the node's subscribed topics read by strangers.
+
+        For the topics with a subscriber contract (:func:`..topics.expected_subscribers`: the
+        fault commands, which only the injector may read), looked up when their subscriber
+        count changed (or every :data:`FULL_LOOKUP_EVERY` s).
+        """
+        found = {}
+        now = time.monotonic()
+        for sub in [*self.node.subscriptions, *getattr(self.node, 'unserved_subscriptions', ())]:
+            topic = sub.topic_name
+            exp = topics.expected_subscribers(topic)
+            if exp is None:
+                continue
+            key = ('readers', topic)
+            last = self._looked.get(key)
+            if last is not None and topic not in self.reported_readers \
+                    and now - last[1] < FULL_LOOKUP_EVERY \
+                    and self.node.count_subscribers(topic) == last[0]:
+                continue
+            infos = self.node.get_subscriptions_info_by_topic(topic)
+            self._looked[key] = (len(infos), now)
+            names = sorted(_fqn(i.node_namespace, i.node_name) for i in infos)
+            others = [n for n in names if n not in exp and UNKNOWN_NAME not in n]
+            if others:
+                found[topic] = others
+        return found
+
     def check(self):
         """One look at the graph; reports changes (see the module doc)."""
         try:
+            readers = self.eavesdroppers()
+            if readers != self.reported_readers:
+                self.reported_readers = readers
+                for topic, names in readers.items():
+                    msg = (f'unexpected subscriber on {topic}: {", ".join(names)} (it can '
+                           'capture every command)')
+                    self.node.get_logger().error(msg)
+                    self.diag.error('eavesdroppers', msg, **{topic: ', '.join(names)})
+                if not readers:
+                    self.diag.ok('eavesdroppers', 'no unexpected subscribers')
             found = self.intruders()
         except Exception as exc:   # noqa: BLE001 - a graph query failing must not kill the node
             self.node.get_logger().warning(f'graph check failed: {exc!r}')

@@ -30,7 +30,7 @@ SAME_NAME = 'same-name publishers:'
 """How an intruder check's WARN begins when every publisher bears an expected name."""
 
 # status names (after '<node>: ') that say a node took in something a run must not
-INTEGRITY_STATUSES = ('intruders', 'rejected messages', 'fault sets')
+INTEGRITY_STATUSES = ('intruders', 'eavesdroppers', 'rejected messages', 'fault sets')
 
 
 def same_name_publishers(message: str) -> List[str]:
