@@ -183,7 +183,7 @@ def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_p
     sc = load_scenario(ROOT / SCEN).with_overrides(duration=duration)
     ref = simulate(sc, design_for(sc), engine='agents')
     f = np.load(traj)
-    assert bool(f['completed']) and np.array_equal(f['x'], ref.x[1]), 'not the leader\'s run'
+    assert bool(f['completed']) and np.array_equal(f['x'], ref.x[1]), "not the leader's run"
 
 
 def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(

@@ -43,12 +43,12 @@ class Orchestrator:
     domain when the test looks for processes the run left behind.
     """
 
-    def __init__(self, ros_env, out, prefix=()):
+    def __init__(self, ros_env, out, prefix=(), duration=20):
         self.out = out
         self.err_path = out / 'console.err'
         argv = list(prefix) + ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                                'config/paper_theorem4.yaml', '--mode', 'lockstep',
-                               '--duration', '20', '--out', str(out / 'run')]
+                               '--duration', str(duration), '--out', str(out / 'run')]
         with open(self.err_path, 'w') as err:
             self.proc = subprocess.Popen(argv, cwd=ROOT, env=ros_env,
                                          stdout=subprocess.DEVNULL, stderr=err,
@@ -181,16 +181,22 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     Exit status 4, ``TAINTED`` and the intruder in the last console lines, ``tainted`` with the
     reasons in the summary file and in the report from the recording.
     """
-    run = Orchestrator(ros_env, tmp_path)
-    run.wait_started()
-    stamp = time.time_ns()
-    r = subprocess.run([sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'),
-                        '/leader/state', 'shared', json.dumps(
-                            {'frame_id': '', 'values': [0.0] * 4, 'stamp_ns': stamp}),
-                        'STATE_QOS', '1', '3'], env=ros_env, cwd=ROOT, capture_output=True,
-                       text=True, timeout=120)
-    assert r.returncode == 0, r.stderr[-1500:]
-    code = run.finish(timeout=240)
+    run = Orchestrator(ros_env, tmp_path, duration=3)
+    # once the domain probe is over and the team starts (a node already there would make the
+    # script refuse the domain), to the end of the run; a stamp before the start: no step's data
+    _wait_for(lambda: (tmp_path / 'run' / 'logs' / 'fault_injector.log').exists()
+              or run.proc.poll() is not None, 120, 'the start of the team')
+    stranger = subprocess.Popen(
+        [sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'), '/leader/state',
+         'shared', json.dumps({'frame_id': '', 'values': [0.0] * 4,
+                               'stamp_ns': time.time_ns()}), 'STATE_QOS', '1', '600'],
+        env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert stranger.stdout.readline().startswith('published'), stranger.stderr.read()
+        code = run.finish(timeout=240)
+    finally:
+        stranger.kill()
+        stranger.wait(timeout=30)
     err = run.err
     assert code == 4, (code, err[-3000:])
     tail = err.strip().splitlines()[-6:]
