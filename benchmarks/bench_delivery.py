@@ -50,8 +50,8 @@ import time
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
-from ros_procs import cpu_seconds  # noqa: E402
 from resilient_mas_ros.children import dies_with_this_process  # noqa: E402
+from ros_procs import cpu_seconds  # noqa: E402
 
 TOPIC = '/bench/delivery'
 EXECUTOR = ['events']   # --executor

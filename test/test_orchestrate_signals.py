@@ -228,7 +228,9 @@ def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
         squatter.kill()
         squatter.wait(timeout=30)
     assert r.returncode == 2, r.stderr[-2000:]
-    assert f'ROS domain {dom} is in use' in r.stderr and '/squatter' in r.stderr, r.stderr
+    # (named, or -- discovered by its endpoints before its name -- as a node not named yet)
+    assert f'ROS domain {dom} is in use' in r.stderr and (
+        '/squatter' in r.stderr or 'a node not named yet' in r.stderr), r.stderr
     assert not (tmp_path / 'logs').exists(), 'the run started anyway'
 
 

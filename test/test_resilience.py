@@ -352,6 +352,34 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
     assert int(f['leader_model_steps']) > 0   # the outage was bridged by the model
 
 
+def test_a_lockstep_follower_restarted_mid_run_refuses_to_join(procs):
+    """
+    A lockstep run cannot be joined once it runs: a new process of follower 3 says so and exits.
+
+    (Its latched start is older than the process; the others wait for the follower that died,
+    which is the one they name, not an innocent neighbor.)
+    """
+    from ros_procs import node_cmd
+
+    start_team(procs, SCENARIO, 'lockstep', 30.0, extra={'step_timeout': 120.0})
+    start_ns = wait_for_start(procs, 120)
+    # the new process must come up past the clock tolerance of a start (2 s): an event of the
+    # clock, which is what the follower judges by
+    from resilient_mas_ros.core.coordination import MAX_START_BEHIND_NS
+    wait_until(lambda: time.time_ns() > start_ns + MAX_START_BEHIND_NS, 30,
+               'the run to be older than the tolerance of a start')
+    procs.signal('follower_3', signal.SIGKILL)
+    procs.p['follower_3'][0].wait(timeout=30)
+    procs.start('follower_3', node_cmd('follower', {
+        'scenario': str(ROOT / SCENARIO), 'mode': 'lockstep', 'duration': 30.0, 'agent_id': 3,
+        'use_injector': True}, ns='/follower_3'))
+    codes = procs.wait(['follower_3'], timeout=120)
+    log = procs.log('follower_3')
+    assert codes['follower_3'] == 3, log[-2000:]
+    assert 'follower 3: cannot join the run in progress' in log and \
+        'a lockstep run cannot be joined once it runs' in log, log[-2000:]
+
+
 def test_outage_policy_costs_little_for_the_scheduled_outage():
     """
     The outage policy costs little for the scheduled outage.

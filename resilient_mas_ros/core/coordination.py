@@ -126,11 +126,22 @@ def validate_start(text: str, expected: Expected, now_ns: int,
     if now_ns > 0 and start - now_ns > MAX_START_AHEAD_NS:
         raise CoordinationError(f'{what}: starts {(start - now_ns) * 1e-9:.0f} s in the future '
                                 f'(at most {MAX_START_AHEAD_NS * 1e-9:.0f} s are plausible)')
-    if not_before_ns and start < not_before_ns - MAX_START_BEHIND_NS:
-        raise CoordinationError(f'{what}: started {(not_before_ns - start) * 1e-9:.1f} s before '
-                                "this node came up: a run it was never part of (another run's "
-                                "start, or a stranger's)")
+    old = start_too_old(start, not_before_ns)
+    if old:
+        raise CoordinationError(f'{what}: {old}')
     return d
+
+
+def start_too_old(start_ns: int, not_before_ns: Optional[int]) -> Optional[str]:
+    """
+    Say why a start at ``start_ns`` is too old for a reader up since ``not_before_ns``.
+
+    None when it is not (or when there is no bound: ``not_before_ns`` None or 0).
+    """
+    if not_before_ns and start_ns < not_before_ns - MAX_START_BEHIND_NS:
+        return (f'started {(not_before_ns - start_ns) * 1e-9:.1f} s before this node came up: a '
+                "run it was never part of (another run's start, or a stranger's)")
+    return None
 
 
 def validate_ready(text: str, agent: int, expected: Expected) -> dict:
@@ -175,5 +186,6 @@ def validate_progress(step: Any, last: int, window: int, steps: int, who: str) -
     return step
 
 
-__all__ = ['Expected', 'decode_object', 'validate_start', 'validate_ready', 'validate_progress',
+__all__ = ['Expected', 'decode_object', 'validate_start', 'start_too_old', 'validate_ready',
+           'validate_progress',
            'MAX_START_AHEAD_NS', 'MAX_START_BEHIND_NS', 'MAX_MESSAGE_BYTES']

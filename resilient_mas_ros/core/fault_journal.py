@@ -26,9 +26,10 @@ Commands are stored normalized and without their signature: the file is the inje
 import json
 import os
 from pathlib import Path
-from typing import List, Tuple, Union
+from typing import List, Optional, Tuple, Union
 
 from .fault_commands import ClearCommand, CommandError, FaultBook, parse_command, SetCommand
+from .plant import Plant
 
 
 class JournalError(CommandError):
@@ -75,8 +76,8 @@ class CommandJournal:
             raise JournalError(f'cannot write the command journal {self.path}: {exc}') from None
 
 
-def restore(journal: CommandJournal, book: FaultBook, plant, num_followers: int,
-            value_limit=None) -> List[str]:
+def restore(journal: CommandJournal, book: FaultBook, plant: Plant, num_followers: int,
+            value_limit: Optional[float] = None) -> List[str]:
     """
     Apply the journal's commands to ``book``, at the times they were accepted.
 

@@ -19,6 +19,15 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 
+def _nameless(node):
+    """Return a node whose endpoints are on the graph while its name is not (yet), else []."""
+    own = '/parameter_events'   # the probe's only endpoint
+    others = sorted(t for t, _ in node.get_topic_names_and_types() if t != own)
+    if others or node.count_publishers(own) > 1:
+        return [f'(a node not named yet, on {", ".join(others[:3]) or own})']
+    return []
+
+
 def other_nodes(domain, window):
     """Names of the ROS nodes seen on ``domain`` within ``window`` seconds (empty: free)."""
     ctx = rclpy.Context()
@@ -34,6 +43,8 @@ def other_nodes(domain, window):
             ex.spin_once(timeout_sec=0.1)
             names = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in
                             node.get_node_names_and_namespaces() if n != 'rmas_domain_probe'})
+            if not names:   # endpoints are discovered before the names of their nodes
+                names = _nameless(node)
             if names:
                 break
         node.destroy_node()

@@ -73,12 +73,12 @@ from .node_support import (
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
-from ..core.fault_journal import CommandJournal, JournalError, restore
 from ..core.fault_commands import (
     command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
     SetCommand,
     UnauthorizedCommand
 )
+from ..core.fault_journal import CommandJournal, JournalError, restore
 from ..core.scenario import load_scenario
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters

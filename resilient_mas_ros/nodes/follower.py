@@ -270,7 +270,8 @@ class FollowerNode(PollingNode):
         # a start from before this process came up: only into a run it resumes (a comeback)
         self.start_signal = StartSignal(self, self.on_start, self.expected_run, past_ok=lambda d: (
             self.mode == 'realtime' and self.plant_store.path is not None and (
-                self.resume_at >= 0 or self.plant_store.load(int(d['start_ns'])) is not None)))
+                self.resume_at >= 0 or self.plant_store.load(int(d['start_ns'])) is not None)),
+            on_past=self.on_run_in_progress)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window,
                                      qos.LATCHED_QOS)
@@ -387,6 +388,14 @@ class FollowerNode(PollingNode):
             self._start_ticking()
         else:
             self.try_advance()
+
+    def on_run_in_progress(self, d, why):
+        """Refuse the leader's start, older than this process: a run it cannot join."""
+        how = ('a lockstep run cannot be joined once it runs' if self.mode == 'lockstep' else
+               'a realtime run is joined only with the plant state of this follower '
+               '(plant_state_file; run_scenario.sh --outage restarts it so)')
+        self.fail(f'follower {self.agent_id}: cannot join the run in progress: the '
+                  f"leader's start {why.split(':')[0]}; {how}")
 
     def resume_running_run(self, d):
         """

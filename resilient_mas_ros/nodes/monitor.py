@@ -102,7 +102,8 @@ class MonitorNode(PollingNode):
                                  qos.DIAGNOSTICS_QOS)
         self.start_signal = StartSignal(self, self.on_start, Expected(
             dt_ns=self.step_ns, steps=self.steps, mode=p['mode'], num_followers=self.N,
-            telemetry_every=self.tel_every))
+            telemetry_every=self.tel_every),
+            on_past=self.on_run_in_progress)
         self.last_data = time.monotonic()
         watchdog_timer(self, 0.5, self.check_timeouts)
         self.diag, self.watch = channel_checks(self, ch['strict'])
@@ -115,6 +116,11 @@ class MonitorNode(PollingNode):
         if text != self.announced:
             self.announced = text
             self.pub_ready.publish(String(data=text))
+
+    def on_run_in_progress(self, d, why):
+        """Refuse the leader's start, older than this monitor: a run it cannot score whole."""
+        msgs.fail_run(self, f"monitor: cannot score the run in progress: the leader's start "
+                      f"{why.split(':')[0]} (start the monitor before the leader)")
 
     def on_start(self, d):
         if self.start_ns is None:

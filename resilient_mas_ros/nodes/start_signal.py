@@ -33,7 +33,7 @@ from std_msgs.msg import String
 from .node_support import node_name, PEER_JUDGE_S, reject, watchdog_timer
 from .qos import LATCHED_QOS
 from .. import topics
-from ..core.coordination import validate_start
+from ..core.coordination import start_too_old, validate_start
 from ..core.errors import CoordinationError
 
 POLL_S = 0.05
@@ -52,11 +52,15 @@ class StartSignal:
     :param expected: :class:`..core.coordination.Expected`, the node's own view of the run.
     :param past_ok: ``past_ok(d) -> bool``: whether a start from before the node came up may be
         adopted (default: never).
+    :param on_past: ``on_past(d, why)``, called when the leader itself latched a start from
+        before the node came up that it may not adopt: a run in progress it cannot join (default:
+        rejected like any other).
     """
 
-    def __init__(self, node, callback, expected, past_ok=None):
+    def __init__(self, node, callback, expected, past_ok=None, on_past=None):
         self.node, self.callback, self.expected = node, callback, expected
         self.past_ok = past_ok or (lambda d: False)
+        self.on_past = on_past
         self.born_ns = node.get_clock().now().nanoseconds   # 0 on sim time before /clock
         self.leader = next(iter(topics.expected_publishers(topics.START)))
         self.held = []        # [(d, gid, give up at (monotonic) or None, why held)]
@@ -79,13 +83,16 @@ class StartSignal:
     def judge_content(self, text, gid):
         try:
             d = validate_start(text, self.expected, self.node.get_clock().now().nanoseconds)
-            if self.born_ns and not self.past_ok(d):
-                d = validate_start(text, self.expected, self.node.get_clock().now().nanoseconds,
-                                   not_before_ns=self.born_ns)
         except CoordinationError as exc:
             reject(self.node, 'start signal', str(exc))
             return
         self.judge_writer(d, gid, None, None)
+
+    def too_old(self, d):
+        """Why ``d`` is too old for this node to adopt (None: it is not)."""
+        if self.past_ok(d):
+            return None
+        return start_too_old(int(d['start_ns']), self.born_ns)
 
     def judge_writer(self, d, gid, give_up, why):
         infos = self.node.get_publishers_info_by_topic(topics.START)
@@ -95,13 +102,21 @@ class StartSignal:
             writer = {bytes(i.endpoint_gid)[:len(gid)]: node_name(i) for i in infos}.get(gid)
         else:   # a middleware that gives no writer GID: the sole publisher, if any
             writer = everyone[0] if len(everyone) == 1 else None
+        old = self.too_old(d)
         if writer == self.leader and len(leaders) == 1:
-            self.adopted = d
-            self.callback(d)
+            if old is None:
+                self.adopted = d
+                self.callback(d)
+            elif self.on_past is not None:
+                self.adopted = d      # judged: the node says what it does about it
+                self.on_past(d, old)
+            else:
+                reject(self.node, 'start signal', old)
             return
         if writer is not None and writer != self.leader and '_UNKNOWN_' not in writer:
             reject(self.node, 'start signal', f'written by {writer}, not by the leader '
-                   f"({self.leader}): dropped (the leader's start is judged whenever it comes)")
+                   f"({self.leader}): dropped (the leader's start is judged whenever it comes)"
+                   + (f'; it also {old}' if old else ''))
             return
         if writer == self.leader:   # two nodes of the leader's name: wait until one is gone
             hold = (f'{len(leaders)} nodes named {self.leader} publish {topics.START}: held '
@@ -113,7 +128,8 @@ class StartSignal:
                 give_up = time.monotonic() + PEER_JUDGE_S
             elif time.monotonic() > give_up:
                 reject(self.node, 'start signal', f'its writer never appeared on the ROS graph '
-                       f'in {PEER_JUDGE_S:g} s (not a ROS node?): dropped')
+                       f'in {PEER_JUDGE_S:g} s (not a ROS node?): dropped'
+                       + (f'; it also {old}' if old else ''))
                 return
         if hold != why:
             self.node.get_logger().warning(f'start signal: {hold}')
