@@ -70,7 +70,10 @@ class StartSignal:
         self.timer = watchdog_timer(node, POLL_S, self.poll)
 
     def poll(self):
-        if self.adopted is not None:
+        if self.adopted is not None:   # judged: no more looks (K nodes of a process: K timers)
+            if self.timer is not None:
+                self.node.destroy_timer(self.timer)
+                self.timer = None
             return
         with self.sub.handle:
             while (got := self.sub.handle.take_message(self.sub.msg_type, False)) is not None:
