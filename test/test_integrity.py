@@ -13,8 +13,8 @@
 # limitations under the License.
 
 """A run is tainted for each reason a stranger or a short score gives, and only for those."""
-from resilient_mas_ros.nodes.graph_watch import same_name_message
-from resilient_mas_ros.recording.integrity import same_name_publishers, taint_reasons
+from resilient_mas_ros.recording.integrity import (same_name_message, same_name_publishers,
+                                                   taint_reasons)
 
 CLEAN = {'steps_scored': 3001, 'steps_expected': 3001, 'outages': [], 'status_events': [
     {'t_s': 2.0, 'name': '/follower_3/follower: liveness', 'level': 'WARN',

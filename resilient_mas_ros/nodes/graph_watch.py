@@ -38,7 +38,7 @@ import time
 
 from .node_support import watchdog_timer
 from .. import topics
-from ..recording.integrity import SAME_NAME
+from ..recording.integrity import same_name_message
 
 UNKNOWN_NAME = '_NODE_NAME_UNKNOWN_'
 UNKNOWN_GRACE = 3
@@ -186,13 +186,6 @@ class GraphWatch:
                 self.on_strict(f'strict: {msg}; stopping rather than following it')
         else:
             self.diag.ok(self.NAME, 'no unexpected publishers')
-
-
-def same_name_message(found, first, more):
-    """Return the WARN text for ``found`` topics whose publishers all bear expected names."""
-    names = sorted({n for ns in found.values() for n in ns})
-    return (f'{SAME_NAME} {", ".join(names)} (a restarted process, or a stranger under its '
-            f'name) on {first}: {len(found[first])} publishers{more}')
 
 
 def _fqn(ns, name):

@@ -43,6 +43,7 @@ from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
 from ..core.telemetry import is_telemetry_step, telemetry_steps
+from ..recording.integrity import when
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
@@ -138,8 +139,7 @@ class MonitorNode(PollingNode):
             lvl = ord(st.level) if isinstance(st.level, bytes) else int(st.level)
             ev = self.status_events.feed(t, st.name, lvl, st.message)
             if ev is not None:
-                when = 'before the start' if t is None else f'at t = {t:.2f} s'
-                self.get_logger().info(f'status {ev["level"]} {when}: {st.name}: '
+                self.get_logger().info(f'status {ev["level"]} {when(t)}: {st.name}: '
                                        f'{st.message}')
 
     def on_leader_raw(self, data):

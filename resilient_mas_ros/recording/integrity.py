@@ -33,6 +33,13 @@ SAME_NAME = 'same-name publishers:'
 INTEGRITY_STATUSES = ('intruders', 'eavesdroppers', 'rejected messages', 'fault sets')
 
 
+def same_name_message(found, first, more):
+    """Return the WARN text for ``found`` topics whose publishers all bear expected names."""
+    names = sorted({n for ns in found.values() for n in ns})
+    return (f'{SAME_NAME} {", ".join(names)} (a restarted process, or a stranger under its '
+            f'name) on {first}: {len(found[first])} publishers{more}')
+
+
 def same_name_publishers(message: str) -> List[str]:
     """Return the node names of a same-name intruder WARN (``nodes.graph_watch``), else []."""
     if not message.startswith(SAME_NAME):
@@ -41,7 +48,8 @@ def same_name_publishers(message: str) -> List[str]:
     return [n.strip() for n in names.split(',') if n.strip()]
 
 
-def _when(t_s):
+def when(t_s):
+    """Return ``'at t = X s'`` for a run time, ``'before the start'`` for None."""
     return 'before the start' if t_s is None else f'at t = {t_s:.2f} s'
 
 
@@ -81,8 +89,9 @@ def taint_reasons(summary: dict, planned_outages: Iterable[int] = ()) -> List[st
         if key in seen:   # the first report of each node's check (the summary counts changes)
             continue
         seen.add(key)
-        reasons.append(f'{node} {_when(e["t_s"])}: {check}: {e["message"]}')
+        reasons.append(f'{node} {when(e["t_s"])}: {check}: {e["message"]}')
     return reasons
 
 
-__all__ = ['SAME_NAME', 'INTEGRITY_STATUSES', 'same_name_publishers', 'taint_reasons']
+__all__ = ['SAME_NAME', 'INTEGRITY_STATUSES', 'same_name_message', 'same_name_publishers',
+           'taint_reasons', 'when']
