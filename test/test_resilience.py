@@ -470,15 +470,18 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     # follower 3 reads follower 2: its liveness status on /diagnostics is WARN during the gap,
     # with the run time, and it recovers after; both are in the monitor's summary (live) and in
     # the report (from the recording). (Under load a late neighbor is also stale for a moment at
-    # other times, and such a WARN can begin before the gap and last through it: the status in
-    # force during the gap is what is asserted, not when it began.)
+    # other times, and such a WARN can begin before the gap and last through it. A status is
+    # stamped when it is published: a process behind the run clock publishes the gap's WARN
+    # late, stepping the gap's steps to catch up. So what is asserted is the status in force
+    # when follower 2 came back, not when the WARN began.)
     g = gaps[0]
-    mid = (g['from_s'] + g['to_s']) / 2
+    lines = [ln for ln in (out / 'logs' / 'followers_1,3.log').read_text(
+        errors='replace').splitlines() if 'follower_3' in ln and 'liveness' in ln]
     for events in (obj['runs'][0]['status_events'], rep['status_events']):
         mine = [e for e in events if e['name'] == '/follower_3/follower: liveness']
-        in_force = [e for e in mine if e['t_s'] is not None and e['t_s'] <= mid]
+        in_force = [e for e in mine if e['t_s'] is not None and e['t_s'] < g['to_s']]
         assert in_force and in_force[-1]['level'] == 'WARN' and \
-            'stale: follower 2 (term dropped)' in in_force[-1]['message'], (g, mine)
+            'stale: follower 2 (term dropped)' in in_force[-1]['message'], (g, mine, lines)
         assert any(e['level'] == 'OK' and e['t_s'] >= g['to_s'] for e in mine), (g, mine)
         # the new process listens on follower 2's own shared topic before it takes over: that is
         # for follower 2's readers to judge (they report two publishers meanwhile), not for it
