@@ -35,6 +35,10 @@ else
   return 1 2>/dev/null || exit 1
 fi
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# One BLAS thread per process: numpy's OpenBLAS starts one per core and spins it after each call,
+# while the team's matrices are small and its processes share the cores (the fast tests took
+# 115 CPU s with them, 90 without). Set OPENBLAS_NUM_THREADS to use more.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 # Loopback-only discovery unless the user asks for the network (multi-host runs).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 if ! python3 -c 'import resilient_mas_ros, rclpy' 2>/dev/null; then

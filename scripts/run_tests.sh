@@ -33,6 +33,10 @@ for arg in "$@"; do
   if [[ "$prev" == -m && "$arg" == "not ros" ]]; then workers="$(nproc)"; fi
   prev="$arg"
 done
+# pytest keeps the test modules it rewrites (for its assertion messages) as bytecode in
+# __pycache__; where PYTHONDONTWRITEBYTECODE is set, every run and every worker rewrites every
+# module again (about 3 s of CPU per worker)
+unset PYTHONDONTWRITEBYTECODE
 python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-$workers}" "$@"
 rc=$?
 set -e

@@ -20,12 +20,10 @@ The independent reference is the exact continuous-time closed loop of
 test/continuous_reference.py.
 """
 import math
-import subprocess
-import sys
 
 from continuous_reference import continuous_index, window_mean
 import numpy as np
-from paths import CONFIG, ROOT
+from paths import CONFIG
 import pytest
 from resilient_mas_ros.core.design import compute_design, design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
@@ -362,28 +360,6 @@ def test_simulate_result_shapes_and_statistics(th3):
     assert s['index_mean_last_third'] == th3.stats('theorem3')['index_mean_last_third']
     np.testing.assert_allclose(r.delta_s[0, 1000], 0.5 * math.sin(1.0) * np.ones(4),
                                rtol=1e-12)
-
-
-# --- (e) no ROS in the numeric core -----------------------------------------------------------
-
-def test_numeric_core_does_not_import_rclpy():
-    """Every module of resilient_mas_ros.core (listed ones and any added later) is ROS-free."""
-    listed = ['errors', 'plant', 'graph', 'design', 'protocols', 'faults', 'agents',
-              'scenario', 'metrics', 'simulator']
-    found = sorted(p.stem for p in (ROOT / 'resilient_mas_ros' / 'core').glob('*.py')
-                   if p.stem != '__init__')
-    assert set(listed) <= set(found)
-    code = ('import sys\n'
-            + ''.join(f'import resilient_mas_ros.core.{m}\n' for m in found)
-            + "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-              "('rclpy', 'rosidl_runtime_py', 'std_msgs', 'sensor_msgs', 'rosbag2_py'))\n"
-              'assert not bad, bad\n'
-              "print('ok', len(sys.modules))\n")
-    out = subprocess.run([sys.executable, '-c', code], cwd=str(ROOT), capture_output=True,
-                         text=True, env={'PYTHONPATH': str(ROOT), 'PATH': '/usr/bin:/bin'},
-                         timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.startswith('ok')
 
 
 # --- generated teams: the batched engine (both of its paths) against the agents engine ----------

@@ -15,8 +15,9 @@
 """
 Lint as tests.
 
-flake8 (99 columns, setup.cfg) and the ament linters (ament_flake8, ament_pep257, with their own
-configurations) over the package, tests, launch files and benchmarks; the Apache-2.0 header in
+The ament linters (ament_flake8, ament_pep257, with their own configurations) over the package,
+tests, launch files, benchmarks and docs (ament_flake8 runs flake8's checks of setup.cfg and
+more, so a plain flake8 pass is not run again); the Apache-2.0 header in
 every Python and shell file; ``bash -n`` and shellcheck over the scripts; mypy on core/.
 """
 import re
@@ -48,13 +49,6 @@ LICENSE_NOTICE = """\
 # See the License for the specific language governing permissions and
 # limitations under the License.
 """
-
-
-def test_flake8_clean():
-    tools.module('flake8')
-    res = subprocess.run([sys.executable, '-m', 'flake8', *LINTED], cwd=ROOT,
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stdout + res.stderr
 
 
 @pytest.mark.skipif(shutil.which('bash') is None, reason='no bash')
