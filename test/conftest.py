@@ -74,3 +74,56 @@ def procs(ros_env, tmp_path):
     p = Procs(ros_env, tmp_path / 'logs')
     yield p
     p.stop_all()
+
+
+#: the niceness of the tests that run no team on the wall clock (their processes inherit it)
+NICE_OTHERS = 10
+
+
+@pytest.fixture(autouse=True)
+def _realtime_first(request):
+    """
+    Give the CPU to the tests that run a team on the wall clock (marker ``realtime``).
+
+    The suite runs four tests at a time on two cores: a realtime team beside three others gets
+    less CPU than its period needs, falls behind the run clock and (rightly) reports gaps. So,
+    where this worker may lower its niceness again (root), every other test runs at niceness
+    NICE_OTHERS and its processes with it; a realtime test and its processes at 0. Lockstep
+    runs, lint and in-process tests do not depend on when they get the CPU, only on how much.
+    """
+    if os.geteuid() == 0:
+        want = 0 if request.node.get_closest_marker('realtime') else NICE_OTHERS
+        if os.getpriority(os.PRIO_PROCESS, 0) != want:
+            os.setpriority(os.PRIO_PROCESS, 0, want)
+    yield
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item):
+    """
+    With RESILIENT_MAS_TEST_CPU=FILE, append each test's CPU seconds to FILE (one JSON line).
+
+    The CPU of this worker and of the processes the test started and reaped (getrusage), so
+    the suite's cost can be found per test (its wall time under load says little: the
+    suite is CPU-bound on two cores).
+    """
+    path = os.environ.get('RESILIENT_MAS_TEST_CPU')
+    if not path:
+        yield
+        return
+    import json
+    import resource
+    import time
+
+    def cpu():
+        s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
+            resource.RUSAGE_CHILDREN)
+        return s.ru_utime + s.ru_stime, c.ru_utime + c.ru_stime
+
+    (s0, c0), w0 = cpu(), time.monotonic()
+    yield
+    (s1, c1), w1 = cpu(), time.monotonic()
+    with open(path, 'a') as fh:
+        fh.write(json.dumps({'test': item.nodeid, 'self_s': round(s1 - s0, 3),
+                             'children_s': round(c1 - c0, 3), 'wall_s': round(w1 - w0, 3)})
+                 + '\n')

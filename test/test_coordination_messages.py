@@ -186,6 +186,7 @@ def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_p
     assert bool(f['completed']) and np.array_equal(f['x'], ref.x[1]), "not the leader's run"
 
 
+@pytest.mark.realtime
 def test_a_running_run_announcement_of_a_stranger_never_undoes_a_followers_ready(
         ros_env, monkeypatch):
     """
@@ -274,6 +275,7 @@ def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
 
 
 @pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+@pytest.mark.realtime
 def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(ros_env, mode):
     """
     What a follower keeps of the state messages that come before its start, and hands on.

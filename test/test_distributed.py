@@ -91,6 +91,7 @@ def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, 
 @pytest.mark.parametrize('mode,per_process', [('realtime', 1), ('lockstep', 1),
                                               ('lockstep', 2)],
                          ids=['realtime', 'lockstep', 'lockstep-2-per-process'])
+@pytest.mark.realtime
 def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode, per_process):
     """
     Inspect the live ROS graph: each follower's subscriptions are exactly the allowed ones.
@@ -179,6 +180,7 @@ def test_dead_follower_mid_run_gives_clear_timeout(procs):
                      r'after step', procs.log('leader')), procs.log('leader')[-1500:]
 
 
+@pytest.mark.realtime
 def test_realtime_on_sim_time_follows_clock(procs, tmp_path, ros_env):
     """use_sim_time: the run starts once /clock runs and steps on it (here 2x wall speed)."""
     import sys

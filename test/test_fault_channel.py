@@ -400,6 +400,7 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
 
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+@pytest.mark.realtime
 def test_second_publisher_on_shared_is_reported(procs, peer, mode):
     """
     A stranger on /follower_2/shared is reported by its reader.

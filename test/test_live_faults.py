@@ -66,6 +66,7 @@ def _bias_on(t, onset, duration, slope, offset):
     return offset + slope * (t - onset) if onset - 1e-12 <= t < onset + duration - 1e-12 else 0.0
 
 
+@pytest.mark.realtime
 def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
     """
     A ramp injected mid-run shows in xbar - x exactly as the profile says.

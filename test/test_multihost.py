@@ -85,6 +85,7 @@ def test_lockstep_across_three_hosts_equals_in_process(hosts, ros_env, tmp_path)
     assert 'in-neighbors [2]' in procs.log('follower_3'), procs.log('follower_3')[-800:]
 
 
+@pytest.mark.realtime
 def test_realtime_with_a_lossy_delayed_host_completes_with_bounded_tracking(
         hosts, ros_env, tmp_path):
     """Host 3's link drops 5 % of the frames each way and delays the rest by 20 ms."""

@@ -318,6 +318,7 @@ def test_a_full_disk_is_named_on_the_console(ros_env, full_disk):
     assert not left, f'processes of the run left behind: {left}'
 
 
+@pytest.mark.realtime
 def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_env, tmp_path):
     """
     The README's flow: ``export ROS_DOMAIN_ID``, run, then ``inject --run-dir DIR``.

@@ -39,6 +39,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 INTO_RUN = 150    # steps the run is under way when the echo subscribes (1.5 s at 100 Hz)
 
 
+@pytest.mark.realtime
 def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
     peer = Peer('echo_probe')

@@ -26,7 +26,7 @@ import pytest
 
 from ros_procs import ROOT
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+pytestmark = [pytest.mark.ros, pytest.mark.realtime, pytest.mark.slow, pytest.mark.timeout(600)]
 
 
 DURATION = 15.0

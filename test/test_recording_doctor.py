@@ -32,6 +32,7 @@ import yaml
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 
 
+@pytest.mark.realtime
 def test_run_scenario_recording_is_doctor_clean(tmp_path):
     from conftest import lease_test_domain
     out = tmp_path / 'run'

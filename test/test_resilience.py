@@ -29,7 +29,7 @@ import pytest
 
 from ros_procs import ROOT, start_team, wait_for_start, wait_until
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.ros, pytest.mark.realtime, pytest.mark.timeout(300)]
 SCENARIO = 'config/paper_theorem4.yaml'
 DT = 10_000_000            # realtime step of the scenario (100 Hz), ns
 STALE_AFTER = 10           # steps (the default)

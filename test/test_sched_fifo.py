@@ -56,6 +56,7 @@ def _can_fifo():
 
 
 @pytest.mark.skipif(not _can_fifo(), reason='SCHED_FIFO needs root, CAP_SYS_NICE or ulimit -r')
+@pytest.mark.realtime
 def test_realtime_run_executor_threads_on_fifo_middleware_threads_not(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
@@ -141,6 +142,7 @@ def _holds(pid, path):
 
 @pytest.mark.skipif(not os.access(LATENCY, os.W_OK),
                     reason=f'{LATENCY} is root-only (the request needs root)')
+@pytest.mark.realtime
 def test_cpu_dma_latency_is_held_while_the_node_runs_and_ends_with_it(ros_env, tmp_path):
     before = _latency_limit()
     assert before > 0, f'another process already holds {LATENCY} at {before} us'

@@ -126,6 +126,7 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
 @pytest.mark.ros
 @pytest.mark.timeout(180)
 @pytest.mark.parametrize('per_process', [1, 2])
+@pytest.mark.realtime
 def test_realtime_follower_ticks_come_at_their_slots(ros_env, tmp_path, per_process):
     """One follower per process: slot i; two (1-2, 3-4): the slot of the first, 1 and 3."""
     procs = Procs(ros_env, tmp_path / 'logs')
