@@ -96,7 +96,7 @@ def specs(role, args):
         protocol = run.get('protocol', sc.protocol)
         output = args.get('output') or f'{sc.name}_{protocol}_{run["mode"]}.mcap'
         add('recorder', {'output': str(Path(output).resolve()), 'scenario': sc_file,
-                         'seed': int(run.get('seed', sc.seed))})
+                         'protocol': protocol, 'seed': int(run.get('seed', sc.seed))})
     if role in ('team', 'monitor'):
         add('monitor', dict(run))
     if role == 'team':

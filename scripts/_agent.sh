@@ -11,8 +11,9 @@
 #                              the Fast DDS profile config/fastdds_network.xml (UDPv4, 50 ms
 #                              heartbeat: lossy links work) unless FASTDDS_DEFAULT_PROFILES_FILE
 #                              is set
-#   --design-file FILE         follower: the run's design (gains JSON, checked on load) instead
-#                              of designing again (run_scenario.sh hands its one design over)
+#   --design-file FILE         follower, recorder: the run's design (gains JSON, checked on
+#                              load by a follower) instead of designing again (run_scenario.sh
+#                              hands its one design over)
 #   --fault-key FILE           shared key (mode 0600) of signed fault commands and fault sets
 #                              (injector and followers; without it the channel is open)
 #   --strict                   stop with an error when a stranger publishes on a topic read

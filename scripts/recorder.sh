@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Start the recorder (one process): scripts/recorder.sh OUT.mcap [options]
 # Records every topic of the domain (topics appearing later too) to OUT.mcap; SIGINT/SIGTERM
-# finalize the file. Useful parameters: -p scenario:=FILE (stored in the recording),
-# -p design_json:=FILE, -p seed:=S, -p regex:=..., -p exclude_regex:=..., -p flush_interval:=1.0
+# finalize the file. Useful parameters: -p scenario:=FILE (stored in the recording, with the
+# design of the run: --design-file FILE, or computed here from the scenario for --protocol),
+# -p seed:=S, -p regex:=..., -p exclude_regex:=..., -p flush_interval:=1.0
 # Common options (--domain, --network, -p, --): see _agent.sh.
 
 # Copyright 2026 The resilient_mas_ros authors

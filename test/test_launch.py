@@ -23,6 +23,7 @@ is on PyPI).
 import json
 import signal
 
+import numpy as np
 import pytest
 
 from resilient_mas_ros.launch_specs import (follower_groups, id_ranges, parse_ids, ROLES,
@@ -157,19 +158,25 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
     """
     The processes the team launch file starts, started without launch.
 
-    The run finishes and every node exits 0 (the injector on SIGINT, as launch stops it).
+    The run finishes and every node exits 0 (the injector and the recorder on SIGINT, as launch
+    stops them); the recording carries the design (no design file is handed over on this path:
+    the recorder designs as the followers do), so its report checks the H-infinity bound.
     """
+    from resilient_mas_ros.recording.analysis import hinf_empirical, load_run
+
     procs = Procs(ros_env, tmp_path / 'logs')
+    mcap = tmp_path / 'team.mcap'
     try:
         names = []
         for x in specs('team', {'scenario': 'paper_theorem4', 'duration': '0.3',
-                                'followers_per_process': '2', 'telemetry_rate': '50'}):
+                                'followers_per_process': '2', 'telemetry_rate': '50',
+                                'record': 'true', 'output': str(mcap)}):
             name = '_'.join([x['executable'] + x['namespace'].replace('/', '_')]
                             + x['arguments'][1:])
             names.append(name)
             procs.start(name, spec_argv(x))
         assert 'followers_1-2' in names and 'followers_3-4' in names, names
-        run = [n for n in names if n != 'fault_injector']
+        run = [n for n in names if n not in ('fault_injector', 'recorder')]
         codes = procs.wait(run, timeout=150)
         assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
         line = [ln for ln in procs.log('monitor').splitlines() if 'MONITOR_SUMMARY' in ln]
@@ -178,8 +185,18 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
         # 0.3 s at 1 ms, telemetry every 20th step and the last: 16 scored samples
         assert summary['telemetry_rate'] == 50.0
         assert summary['steps_scored'] == summary['steps_expected'] == 16
-        procs.signal('fault_injector', signal.SIGINT)
-        assert procs.wait(['fault_injector'], timeout=20) == {'fault_injector': 0}
+        for name in ('fault_injector', 'recorder'):
+            procs.signal(name, signal.SIGINT)
+        assert procs.wait(['fault_injector', 'recorder'], timeout=20) == \
+            {'fault_injector': 0, 'recorder': 0}
+        assert 'computed (fingerprint ' in procs.log('recorder'), procs.log('recorder')[-2000:]
+        fingerprints = {ln.rsplit('fingerprint ', 1)[1].split(')')[0]
+                        for n in names if n.startswith('followers')
+                        for ln in procs.log(n).splitlines() if 'fingerprint ' in ln}
+        run = load_run(mcap)
+        assert fingerprints == {run.design['fingerprint']}, (fingerprints, run.design.keys())
+        check = hinf_empirical(run)
+        assert 'unavailable' not in check and np.isfinite(check['ratio']), check
     finally:
         procs.stop_all()
 

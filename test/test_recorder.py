@@ -53,7 +53,7 @@ def test_write_then_read(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
     try:
         procs.start('rec_all', recorder_cmd(files['all'], scenario=str(SCENARIO), seed=42,
-                                            design_json=str(design), flush_interval=0.3))
+                                            design_file=str(design), flush_interval=0.3))
         procs.start('rec_list', recorder_cmd(files['list'], source_timestamps=True,
                                              topics="['/test/js', 'test/events']"))
         procs.start('rec_regex', recorder_cmd(files['regex'], regex='/test/.*',

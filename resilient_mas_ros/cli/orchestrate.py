@@ -429,7 +429,7 @@ class Run:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
             self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
                                     f'scenario:={Path(sc_path).resolve()}', '-p',
-                                    f'design_json:={self.out / "design.json"}',
+                                    f'design_file:={self.out / "design.json"}',
                                     '-p', f'seed:={self.sc.seed}',
                                     '-p', f'run_command:={self.run_command()}']
                        + (['-p', "planned_outages:='" + ','.join(map(str, sorted(self.outages)))

@@ -39,8 +39,15 @@ sequence number with ``source_timestamps``, else the recorder's count per channe
 the MCAP specification asks when the publisher's is unknown.
 
 Parameters: ``output`` (.mcap path, parents created), ``topics`` (string array; empty = all),
-``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``design_json``, ``seed``,
-``flush_interval``, ``poll_interval``, ``depth``, ``source_timestamps``, ``run_command``.
+``regex`` / ``exclude_regex`` (full-match, as rosbag2), ``scenario``, ``protocol``,
+``design_file``, ``seed``, ``flush_interval``, ``poll_interval``, ``depth``,
+``source_timestamps``, ``run_command``.
+
+The recording carries the design of the run, so that a report of it can check the H-infinity
+bound without designing (a reader only reads): the ``design_file`` handed over (the one design
+of a ``run_scenario.sh`` run), or else the design of ``scenario`` for ``protocol`` that this
+node computes as every follower not handed a design does (same scenario, same code: the same
+fingerprint; the gains agree to the last bits of the BLAS kernel of each host).
 
 Usage::
 
@@ -183,7 +190,9 @@ class RecorderNode(Node):
                  ('regex', '', 'record topics that fully match ("" = see topics)'),
                  ('exclude_regex', '', 'never record topics that fully match'),
                  ('scenario', '', 'scenario YAML of the run (stored in the recording)'),
-                 ('design_json', '', 'gains JSON of the run (stored in the recording)'),
+                 ('protocol', '', "protocol of the run ('' = the scenario's; for its design)"),
+                 ('design_file', '', "gains JSON of the run (stored in the recording; '' = "
+                  'designed here from the scenario, as a follower does)'),
                  ('seed', -1, 'seed of the run (-1: unknown)'),
                  ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)'),
                  ('poll_interval', 0.5, 's between looks for new topics'),
@@ -214,7 +223,7 @@ class RecorderNode(Node):
         info = {'package': 'resilient_mas_ros', 'version': __version__,
                 'command_line': json.dumps(sys.argv), 'seed': p['seed'],
                 'run_command': p['run_command'], 'planned_outages': p['planned_outages'],
-                'scenario': '', 'design_json': '',
+                'scenario': '', 'design_file': '',
                 'recorder_start_ns': self.get_clock().now().nanoseconds,
                 'hostname': socket.gethostname(), 'ros_distro': ros_distro(),
                 'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION', ''),
@@ -222,7 +231,7 @@ class RecorderNode(Node):
                                          'exclude_regex': p['exclude_regex']})}
         attachments = []
         for key, name, media in (('scenario', SCENARIO_ATTACHMENT, 'application/yaml'),
-                                 ('design_json', DESIGN_ATTACHMENT, 'application/json')):
+                                 ('design_file', DESIGN_ATTACHMENT, 'application/json')):
             if not p[key]:
                 continue
             path = self._resolve(key, p[key])
@@ -233,7 +242,28 @@ class RecorderNode(Node):
                                     f'{exc.strerror or exc}') from None
             info[key] = str(path.resolve())
             attachments.append((name, media, data))
+        if p['scenario'] and not p['design_file']:
+            design = self._design(p)
+            if design is not None:
+                info['design_file'] = 'designed by the recorder from the scenario'
+                attachments.append((DESIGN_ATTACHMENT, 'application/json', design))
         return info, attachments
+
+    def _design(self, p):
+        """Return the JSON of the scenario's design for the run's protocol (None: cannot)."""
+        from ..core.design import design_for
+        from ..core.scenario import load_scenario
+
+        try:   # (a DesignError, a ScenarioError and an unknown protocol are ValueErrors)
+            sc = load_scenario(self._resolve('scenario', p['scenario']))
+            d = design_for(sc, p['protocol'] or None)
+        except ValueError as exc:
+            self.get_logger().warning(f'recording without the design: {exc} (a report of it '
+                                      'cannot check the H-infinity bound)')
+            return None
+        self.get_logger().info(f'design of {sc.name} for protocol {p["protocol"] or sc.protocol}'
+                               f' computed (fingerprint {d.fingerprint}) and recorded')
+        return json.dumps(d.to_dict()).encode()
 
     @staticmethod
     def _resolve(key, value):
