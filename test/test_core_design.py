@@ -462,3 +462,25 @@ def test_certificate_p_is_the_stabilizing_riccati_solution():
     F1, F2 = pole_placement_start(A, 1.0, 0.9)
     cert = certify_sof(A, F1, F2, np.eye(8), np.eye(8))
     assert cert.certified and cert.riccati_max_real_eig < 0, cert
+
+
+@pytest.mark.parametrize('m1,m2', [(1e-300, 0.9), (1.1, 1e-9)], ids=['m1_1e-300', 'm2_1e-9'])
+def test_a_degenerate_plant_fails_in_one_line_without_numeric_warnings(m1, m2):
+    """
+    A plant the solvers overflow on: one DesignError line, no RuntimeWarning on the way.
+
+    (Before, numpy's overflow and scipy's eigenvalue warnings, several lines each, came first.)
+    """
+    import warnings
+
+    from resilient_mas_ros.core.errors import DesignError
+    from resilient_mas_ros.core.scenario import load_scenario
+    from paths import CONFIG
+
+    sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
+    plant = two_mass_spring(k1=3.0, k2=2.0, m1=m1, m2=m2)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(DesignError) as exc:
+            dsg.compute_design(plant, sc.graph, sc.design, need_hinf=True)
+    assert str(exc.value) and '\n' not in str(exc.value), str(exc.value)

@@ -20,6 +20,7 @@ channel (the work is in :mod:`resilient_mas_ros.core.l2gain`).
 """
 import json
 
+from .progress import DesignProgress
 from .simulate import _Bar
 
 
@@ -61,7 +62,8 @@ def cmd_certify(args):
     from ..core.errors import ScenarioError
 
     sc = load_scenario(args.scenario).with_overrides(protocol=args.protocol, dt=args.dt)
-    d = design_for(sc)
+    with DesignProgress('certify', sc.design.hinf_time_budget) as progress:
+        d = design_for(sc, progress=progress)
     bar = _Bar('certify')
     try:
         r = certify(sc, d, args.channel, args.length, args.rise, args.tail, progress=bar)

@@ -14,10 +14,10 @@
 
 """``resilient-mas design``: design and certify the gains of a scenario (no ROS needed)."""
 import json
-import sys
 
 import numpy as np
 
+from .progress import DesignProgress
 from ..core.design import compute_design, save_design
 from ..core.scenario import load_scenario
 
@@ -71,7 +71,8 @@ def _fmt(M):
 def cmd_design(args):
     """Print K, c and its bound, F_o, F1, F2, gamma and the certificate."""
     sc = load_scenario(args.scenario)
-    d = compute_design(sc.plant, sc.graph, sc.design, progress=_design_progress())
+    with DesignProgress('design', sc.design.hinf_time_budget) as progress:
+        d = compute_design(sc.plant, sc.graph, sc.design, progress=progress)
     if args.write_gains:
         save_design(d, args.write_gains)
     s = design_summary(d, sc)
@@ -99,14 +100,3 @@ def cmd_design(args):
           f'(d = [B; 0] delta_a) {norms["actuator"]:.4f}, both {norms["both"]:.4f}; '
           'measure them with resilient-mas certify')
     return 0
-
-
-def _design_progress():
-    if not sys.stderr.isatty():
-        return None
-
-    def cb(k, gamma):
-        if k % 50 == 0:
-            print(f'\r  gamma minimization: iteration {k}, gamma = {gamma:.4f}', end='',
-                  file=sys.stderr, flush=True)
-    return cb

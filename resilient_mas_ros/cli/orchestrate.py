@@ -46,6 +46,7 @@ import tempfile
 import time
 from typing import NamedTuple
 
+from .progress import DesignProgress
 from .simulate import print_table
 from ..children import dies_with_this_process
 from ..core.design import design_for, save_design
@@ -658,7 +659,8 @@ def _run_on_domain(args, sc, out, env, dom):
     env['ROS_DOMAIN_ID'] = str(dom)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     try:   # the run's one design: handed to every follower, stored in every recording
-        save_design(design_for(sc), out / 'design.json')
+        with DesignProgress('run_scenario: design', sc.design.hinf_time_budget) as progress:
+            save_design(design_for(sc, progress=progress), out / 'design.json')
     except ValueError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2

@@ -21,6 +21,7 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
+from .progress import DesignProgress
 from ..core.design import design_for
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
@@ -94,7 +95,8 @@ def cmd_simulate(args):
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')
-    d = design_for(sc, sc.protocol)
+    with DesignProgress('simulate', sc.design.hinf_time_budget) as progress:
+        d = design_for(sc, sc.protocol, progress=progress)
     results = {}
     for prot in protocols:
         bar = _Bar(f'{sc.name} {prot}')

@@ -544,6 +544,29 @@ class DesignSettings:
         return h.hexdigest()[:16]
 
 
+class _QuietNumerics:
+    """
+    Silence numpy's floating-point warnings and scipy's RuntimeWarnings inside a design.
+
+    A degenerate plant (a mass of 1e-300, say) makes the solvers overflow and warn on their way
+    to a failure, which the design turns into one clear DesignError line; a design that succeeds
+    is checked anyway (Riccati residuals, the H-infinity certificate). The warnings in between,
+    several lines each, say nothing the user can act on.
+    """
+
+    def __enter__(self):
+        self._err = np.errstate(all='ignore')
+        self._warn = warnings.catch_warnings()
+        self._err.__enter__()
+        self._warn.__enter__()
+        warnings.filterwarnings('ignore', category=RuntimeWarning, module=r'scipy\.')
+        return self
+
+    def __exit__(self, *exc):
+        self._warn.__exit__(*exc)
+        return self._err.__exit__(*exc)
+
+
 class CouplingWarning(UserWarning):
     """c is below the bound (14) and the scenario allowed it."""
 
@@ -579,9 +602,10 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
         cache_dir = Path(cache_dir or default_cache_dir())
         cache_dir.mkdir(parents=True, exist_ok=True)   # the project's own folder
         cache_file = cache_dir / f'design-{fp}.json'
-    K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
-    F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
-    P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
+    with _QuietNumerics():
+        K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
+        F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
+        P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
     if cache_file is not None and os.path.lexists(cache_file):
         d = load_design(cache_file)
         if d.fingerprint != fp:
@@ -597,11 +621,12 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
                residuals={'riccati_12': r12, 'riccati_13': r13, 'lyapunov_s': rs},
                fingerprint=fp)
     try:
-        F1, F2, cert, info = hinf_design(
-            A, settings.Qbar, settings.Rbar, settings.hinf_method, settings.hinf_omega,
-            settings.hinf_zeta, settings.hinf_gamma, settings.hinf_start, settings.hinf_maxiter,
-            progress=progress, time_budget=settings.hinf_time_budget)
-        P_F2, rf = f2_lyapunov(A, F1, F2, settings.Q_F2)
+        with _QuietNumerics():
+            F1, F2, cert, info = hinf_design(
+                A, settings.Qbar, settings.Rbar, settings.hinf_method, settings.hinf_omega,
+                settings.hinf_zeta, settings.hinf_gamma, settings.hinf_start,
+                settings.hinf_maxiter, progress=progress, time_budget=settings.hinf_time_budget)
+            P_F2, rf = f2_lyapunov(A, F1, F2, settings.Q_F2)
         d.F1, d.F2, d.P_F2, d.hinf_certificate, d.hinf_info = F1, F2, P_F2, cert, info
         d.residuals['lyapunov_f2'] = rf
     except DesignError as exc:
