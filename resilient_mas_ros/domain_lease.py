@@ -20,8 +20,10 @@ process id only makes that rare. A process that holds a domain's lease keeps an 
 ``flock`` on ``LOCK_DIR/domain_<id>.lock``; another process cannot take the same domain until
 the lease is released or its holder exits (the kernel drops the lock with the process, so a
 crashed holder leaves nothing stale behind). Only the processes that lease see the leases:
-``run_scenario.sh`` leases the random domain it picks, the test suite one per process test
-(test/conftest.py); a domain given by hand (``--domain``) is the caller's to keep free.
+``run_scenario.sh`` leases its domain (the one given with ``--domain`` or exported, or the random
+one it picks), the test suite one per process test (test/conftest.py), which it hands to the
+``run_scenario.sh`` it starts there (``RESILIENT_MAS_DOMAIN_LEASED``). Other hosts do not see
+this machine's leases: there the probe for nodes on the domain is all there is.
 """
 import errno
 import fcntl

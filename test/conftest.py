@@ -53,6 +53,8 @@ def ros_env():
         'AMENT_PREFIX_PATH': env.get('AMENT_PREFIX_PATH') or sys.prefix,
         'PYTHONUNBUFFERED': '1',
         'PYTHONFAULTHANDLER': '1',   # a node that crashes (SIGSEGV...) logs its Python stack
+        # this process holds the domain's lease for the run_scenario.sh it starts (orchestrate)
+        'RESILIENT_MAS_DOMAIN_LEASED': str(dom),
     })
     old = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                           'RMW_IMPLEMENTATION', 'AMENT_PREFIX_PATH')}

@@ -234,6 +234,26 @@ def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
     assert not (tmp_path / 'logs').exists(), 'the run started anyway'
 
 
+def test_a_domain_another_run_holds_is_refused_at_once(ros_env, tmp_path):
+    """
+    Two runs asked for one domain on one machine: the second is refused before any node starts.
+
+    Here this test process holds the domain's lease (as a first ``run_scenario.sh`` holds the
+    one it was given from its start on) and does not hand it over: the run exits 2 naming the
+    holder, whatever is (not yet) discoverable on the domain.
+    """
+    env = {k: v for k, v in ros_env.items() if k != 'RESILIENT_MAS_DOMAIN_LEASED'}
+    dom = ros_env['ROS_DOMAIN_ID']
+    r = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                        'config/paper_theorem4.yaml', '--duration', '1', '--no-record',
+                        '--domain', dom, '--out', str(tmp_path)],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert f'ROS domain {dom} is held by another run of run_scenario.sh or a test suite on ' \
+        'this machine' in r.stderr, r.stderr
+    assert not (tmp_path / 'logs').exists(), 'the run started anyway'
+
+
 def test_random_domain_moves_past_busy_and_leased_ones(tmp_path, capsys):
     """A random pick skips domains with nodes on them and domains another process leased."""
     from resilient_mas_ros.domain_lease import try_lease
@@ -259,11 +279,26 @@ def test_random_domain_moves_past_busy_and_leased_ones(tmp_path, capsys):
     assert dom == 17 and lease.held and lease.domain == 17
     assert 'domain 12 is held by another run or test suite' in capsys.readouterr().err
     # the busy ones were released again, the chosen one is held until the run ends
-    assert try_lease(5, tmp_path) is not None and try_lease(17, tmp_path) is None
+    again = try_lease(5, tmp_path)
+    assert again is not None and try_lease(17, tmp_path) is None
+    again.release()
     lease.release()
+    # a requested domain is leased too (and released again when busy): a second run on this
+    # machine is refused before any node of the first is up
+    mine = lambda d: try_lease(d, tmp_path)   # noqa: E731
     with pytest.raises(RuntimeError, match='domain 5 is in use'):
-        choose_domain(5, probe=lambda d: busy.get(d, []))
-    assert choose_domain(7, probe=lambda d: busy.get(d, [])) == (7, None)
+        choose_domain(5, probe=lambda d: busy.get(d, []), lease=mine)
+    again = try_lease(5, tmp_path)
+    assert again is not None
+    again.release()
+    dom, held = choose_domain(7, probe=lambda d: busy.get(d, []), lease=mine)
+    assert dom == 7 and held.held
+    with pytest.raises(RuntimeError, match='domain 7 is held by another run'):
+        choose_domain(7, probe=lambda d: busy.get(d, []), lease=mine)
+    held.release()
+    # unless the caller holds it for this run (a test suite): then only probed
+    assert choose_domain(11, probe=lambda d: busy.get(d, []), lease=mine,
+                         leased_by_caller=11) == (11, None)
 
 
 def test_a_recorder_that_dies_is_named_on_the_console(ros_env, tmp_path):

@@ -221,25 +221,40 @@ def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
     return other_nodes(domain, window)
 
 
+#: set by a parent that holds the lease of the domain it hands to run_scenario.sh (a test suite)
+LEASED_ENV = 'RESILIENT_MAS_DOMAIN_LEASED'
+
+
 def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random,
-                  lease=try_lease):
+                  lease=try_lease, leased_by_caller=None):
     """
     Return ``(domain, lease)`` for this run: ``requested`` if free, else a free random one.
 
-    A random domain (1..200) is one that no other process on this machine has leased
-    (:mod:`..domain_lease`: other runs of this script, test suites) and on which no node is
-    seen; its lease is returned, to be held for the whole run. A requested domain is only
-    probed (lease None): the caller chose it and keeps it free.
+    A domain is one that no other process on this machine has leased (:mod:`..domain_lease`:
+    other runs of this script, test suites) and on which no node is seen; its lease is returned,
+    to be held for the whole run, so that a second run on this machine is refused at once even
+    before the first one's nodes are up. A random domain is drawn from 1..200. A requested
+    domain whose lease the caller holds for this run (``leased_by_caller``) is only probed
+    (lease None).
 
-    :raises RuntimeError: the requested domain is busy, or no free one was found.
+    :raises RuntimeError: the requested domain is held or busy, or no free one was found.
     """
     if requested is not None:
+        held = None
+        if leased_by_caller != requested:
+            held = lease(requested)
+            if held is None:
+                raise RuntimeError(f'ROS domain {requested} is held by another run of '
+                                   'run_scenario.sh or a test suite on this machine: choose '
+                                   'another --domain, or wait until that run ends')
         busy = probe(requested)
         if busy:
+            if held is not None:
+                held.release()
             raise RuntimeError(f'ROS domain {requested} is in use by {len(busy)} other node(s) '
                                f'({", ".join(busy[:5])}); another run there would mix its data '
                                'with this one: choose another --domain or stop them')
-        return requested, None
+        return requested, held
     tried = []
     for _ in range(attempts):
         dom = rng.randint(1, 200)
@@ -610,6 +625,12 @@ def main(argv=None):
         return 128 + stop.signum
 
 
+def _leased_by_caller():
+    """Return the domain whose lease the parent holds for this run (LEASED_ENV), or None."""
+    value = os.environ.get(LEASED_ENV, '').strip()
+    return int(value) if value.isdigit() else None
+
+
 def _main(args):
     try:
         sc = load_scenario(args.scenario)
@@ -644,7 +665,7 @@ def _main(args):
         return 2
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # probe like the run
     try:
-        dom, lease = choose_domain(args.domain)
+        dom, lease = choose_domain(args.domain, leased_by_caller=_leased_by_caller())
     except RuntimeError as exc:
         print(f'run_scenario: error: {exc}', file=sys.stderr)
         return 2
