@@ -78,23 +78,25 @@ def procs(ros_env, tmp_path):
     p.stop_all()
 
 
-#: the niceness of the tests that run no team on the wall clock (their processes inherit it)
-NICE_OTHERS = 10
+#: the niceness of a test that runs a team on the wall clock, and of its processes
+NICE_REALTIME = -5
 
 
 @pytest.fixture(autouse=True)
 def _realtime_first(request):
     """
-    Give the CPU to the tests that run a team on the wall clock (marker ``realtime``).
+    Give the CPU to the tests that run a team on the wall clock (marker ``realtime``) first.
 
-    The suite runs four tests at a time on two cores: a realtime team beside three others gets
-    less CPU than its period needs, falls behind the run clock and (rightly) reports gaps. So,
-    where this worker may lower its niceness again (root), every other test runs at niceness
-    NICE_OTHERS and its processes with it; a realtime test and its processes at 0. Lockstep
-    runs, lint and in-process tests do not depend on when they get the CPU, only on how much.
+    The suite runs four tests at a time on two cores: a realtime team beside three others got
+    less CPU than its period needs, fell behind the run clock and (rightly) reported gaps. So,
+    where this worker may raise its priority (root), a realtime test and its processes run at
+    niceness NICE_REALTIME (a CPU share about three times another process's), every other test
+    at 0 as before: lockstep runs, lint and in-process tests depend on how much CPU they get,
+    not when. (Not the other way round, niceness 10 for the others: any other load on the
+    machine at 0 then starved them, and their discovery waits timed out.)
     """
     if os.geteuid() == 0:
-        want = 0 if request.node.get_closest_marker('realtime') else NICE_OTHERS
+        want = NICE_REALTIME if request.node.get_closest_marker('realtime') else 0
         if os.getpriority(os.PRIO_PROCESS, 0) != want:
             os.setpriority(os.PRIO_PROCESS, 0, want)
     yield
