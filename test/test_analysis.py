@@ -38,6 +38,7 @@ def recorded_run(tmp_path_factory):
     out = tmp_path_factory.mktemp('run')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with lease_test_domain() as lease:   # no other process takes it meanwhile
+        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
              '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
@@ -123,6 +124,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with lease_test_domain() as lease:   # no other process takes it meanwhile
+        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
              '--mode', 'lockstep', '--duration', '2', '--json', '--domain', str(lease.domain),

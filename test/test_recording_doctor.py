@@ -39,6 +39,7 @@ def test_run_scenario_recording_is_doctor_clean(tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     # a bare scenario name, from another directory: names work for run_scenario.sh too
     with lease_test_domain() as lease:   # no other process takes it meanwhile
+        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'paper_theorem4', '--mode',
              'realtime', '--duration', '2', '--json', '--domain', str(lease.domain),

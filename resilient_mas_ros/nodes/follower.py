@@ -165,7 +165,8 @@ class FollowerNode(PollingNode):
         # the run's one design when handed over (checked on load), else designed here
         design = design_for(sc, design_file=self.design_file or None)
         self.design_source = (f'{self.design_file} (fingerprint {design.fingerprint})'
-                              if self.design_file else f'designed here (fingerprint {design.fingerprint})')
+                              if self.design_file else
+                              f'designed here (fingerprint {design.fingerprint})')
         self.agent = FollowerAgent(sc, design, self.agent_id, dt=self.step_ns * 1e-9)
         proto = self.agent.protocol
         self.protocol = self.agent.protocol_name
