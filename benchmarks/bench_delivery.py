@@ -17,7 +17,7 @@ Benchmark: the CPU that one delivered state message costs, all threads of all pr
 
 The floor under every distributed figure: a follower step is one timer tick, one publish of
 its shared vector and one delivery per in-neighbor. Each case runs a publisher node whose
-step timer (``node_support.step_timer``, an EventsExecutor as in the nodes) publishes the
+step timer (``stepping.step_timer``, an EventsExecutor as in the nodes) publishes the
 nodes' 4-value JointState (reused message, state QoS) ``--rate`` times per second for
 ``--duration`` s, and counts the CPU time (user + system, every thread, ``/proc/PID/stat``)
 of every process of the case over that window:
@@ -60,14 +60,14 @@ CHILD = r"""
 import sys, time
 import rclpy
 from sensor_msgs.msg import JointState
-from resilient_mas_ros.nodes import node_support as ns, qos
+from resilient_mas_ros.nodes import lifecycle, messages, qos, stepping
 role, rate, count, topic = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 rclpy.init()
 if sys.argv[5] == 'single':
     from rclpy.executors import SingleThreadedExecutor
     ex = SingleThreadedExecutor()
 else:
-    ex = ns.make_executor()   # the nodes' executor
+    ex = lifecycle.make_executor()   # the nodes' executor
 got = [0]
 def on_msg(data):
     got[0] += 1
@@ -94,7 +94,7 @@ while pub.get_subscription_count() < want:
     if time.monotonic() > deadline:
         print('error: the subscriber was not matched within 30 s', flush=True)
         sys.exit(1)
-buf = ns.JointStateBuffer(['y1', 'y1_dot', 'y2', 'y2_dot'])
+buf = messages.JointStateBuffer(['y1', 'y1_dot', 'y2', 'y2_dot'])
 x = [0.1, 0.2, 0.3, 0.4]
 sent = [0]
 publish = role != 'timer_only'
@@ -106,13 +106,13 @@ def tick():
         pub.publish(buf.fill(x, sent[0]))
 print('start', flush=True)
 t0 = time.monotonic()
-timer = ns.step_timer(p, 1.0 / rate, tick)
+timer = stepping.step_timer(p, 1.0 / rate, tick)
 while sent[0] < count or (role == 'pub_and_sub' and got[0] < count):
     ex.spin_once(timeout_sec=0.1)
     if time.monotonic() - t0 > 10 + 3 * count / rate:
         break
 print(f'end {sent[0]} {time.monotonic() - t0:.3f} {got[0]}', flush=True)
-ns.linger(p)
+lifecycle.linger(p)
 """
 
 

@@ -16,8 +16,8 @@
 Benchmark: the cost of one publish of a follower's 4-component JointState from rclpy.
 
 Times ``publisher.publish(msg)`` (the call the nodes make every step) on the nodes' state QoS,
-three ways: a fresh message built per call (``msgs.joint_state``, what the nodes did before),
-the reused message of ``msgs.JointStateBuffer`` (what they do now; fill + publish), and the
+three ways: a fresh message built per call (``messages.joint_state``, what the nodes did before),
+the reused message of ``messages.JointStateBuffer`` (what they do now; fill + publish), and the
 publish call alone; each with no subscriber and with one matched reliable subscriber in
 another process (private domain, loopback). ``--json`` prints one object as the last line.
 
@@ -56,13 +56,13 @@ except BaseException:   # terminated by the benchmark: just end
 
 
 def measure(pub, count):
-    from resilient_mas_ros.nodes import node_support as msgs
+    from resilient_mas_ros.nodes import messages
     names = ['y1', 'y1_dot', 'y2', 'y2_dot']
     x = np.array([0.1, 0.2, 0.3, 0.4])
-    buf = msgs.JointStateBuffer(names)
+    buf = messages.JointStateBuffer(names)
     out = {}
     for label, fn in (
-            ('fresh_message_us', lambda k: pub.publish(msgs.joint_state(names, x, k))),
+            ('fresh_message_us', lambda k: pub.publish(messages.joint_state(names, x, k))),
             ('reused_message_us', lambda k: pub.publish(buf.fill(x, k))),
             ('publish_call_only_us', lambda k, m=buf.fill(x, 0): pub.publish(m))):
         for k in range(500):            # warm up

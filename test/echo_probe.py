@@ -28,7 +28,7 @@ import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from resilient_mas_ros.nodes import node_support as msgs, qos
+from resilient_mas_ros.nodes import messages, qos
 from sensor_msgs.msg import JointState
 
 
@@ -64,14 +64,14 @@ class EchoProbe:
                                      qos.STATE_QOS)
 
     def step(self, m):
-        return (msgs.ns_from_stamp(m.header.stamp) - self.start_ns) // self.dt_ns
+        return (messages.ns_from_stamp(m.header.stamp) - self.start_ns) // self.dt_ns
 
     def _ref(self, t, m):
         self.latest[t] = max(self.latest.get(t, -1), self.step(m))
 
     def _echo(self, t, m):
         if t not in self.steps:
-            self.first_age_ns[t] = time.time_ns() - msgs.ns_from_stamp(m.header.stamp)
+            self.first_age_ns[t] = time.time_ns() - messages.ns_from_stamp(m.header.stamp)
             self.steps[t] = []
         self.steps[t].append(self.step(m))
 

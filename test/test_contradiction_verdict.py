@@ -15,7 +15,7 @@
 """
 Who sent a message that contradicts a node's configuration.
 
-The verdict of node_support.judge_contradiction on a stand-in for the ROS graph. The peer itself
+The verdict of peers.judge_contradiction on a stand-in for the ROS graph. The peer itself
 stops the run (a real misconfiguration); anything that may be a stranger's is rejected, never a
 stop -- also when the stranger has left before the graph learned its name.
 """
@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from resilient_mas_ros.nodes import node_support
+from resilient_mas_ros.nodes import peers
 
 PEER = '/follower_1/follower'
 TOPIC = '/follower_1/shared'
@@ -53,8 +53,8 @@ UNKNOWN_PEER = (b'\x01' * 16, '/', '_NODE_NAME_UNKNOWN_')
 
 
 def judge(node):
-    node_support.judge_contradiction(node, TOPIC, PEER, 'shared vector of follower 1',
-                                     'protocols differ', node.failed.append)
+    peers.judge_contradiction(node, TOPIC, PEER, 'shared vector of follower 1',
+                              'protocols differ', node.failed.append)
 
 
 def test_the_peer_alone_stops_the_run():
@@ -72,12 +72,12 @@ def test_a_contradiction_after_the_peer_vouched_for_the_run_is_a_strangers():
     the only publisher the graph shows.
     """
     node = Graph([PEER_EP])
-    node_support.vouch(node, TOPIC)
+    peers.vouch(node, TOPIC)
     judge(node)
     assert not node.failed
     assert len(node.logged) == 1 and 'rejected shared vector of follower 1' in node.logged[0]
     other = Graph([(b'\x03' * 16, '/follower_1', 'follower')])   # a new process of the peer
-    node_support.vouch(other, TOPIC)
+    peers.vouch(other, TOPIC)
     other.pubs = [PEER_EP]            # not the endpoint that vouched: judged as before
     judge(other)
     assert other.failed == ['protocols differ']
@@ -85,9 +85,9 @@ def test_a_contradiction_after_the_peer_vouched_for_the_run_is_a_strangers():
 
 def test_vouching_needs_a_single_publisher():
     node = Graph([PEER_EP, STRANGER_EP])
-    node_support.vouch(node, TOPIC, once=True)   # who sent it cannot be told: nobody vouched
+    peers.vouch(node, TOPIC, once=True)   # who sent it cannot be told: nobody vouched
     node.pubs = [PEER_EP]
-    node_support.vouch(node, TOPIC, once=True)   # a stream's later message: no second lookup
+    peers.vouch(node, TOPIC, once=True)   # a stream's later message: no second lookup
     judge(node)
     assert node.failed == ['protocols differ']
 
@@ -106,11 +106,11 @@ def test_a_stranger_that_left_before_its_name_was_known_is_not_taken_for_the_pee
     judge(node)
     assert not node.failed and not node.logged      # judged again later
     node.pubs = [PEER_EP]                # the stranger left, the peer came up
-    node_support.rejudge_contradictions(node)
+    peers.rejudge_contradictions(node)
     assert not node.failed and not node.logged      # its endpoint is not the peer's
-    monkeypatch.setattr(node_support.time, 'monotonic',
-                        lambda t=node_support.time.monotonic(): t + node_support.PEER_JUDGE_S + 1)
-    node_support.rejudge_contradictions(node)
+    monkeypatch.setattr(peers.time, 'monotonic',
+                        lambda t=peers.time.monotonic(): t + peers.PEER_JUDGE_S + 1)
+    peers.rejudge_contradictions(node)
     assert not node.failed and len(node.logged) == 1, 'undecided after the grace: rejected'
 
 
@@ -119,7 +119,7 @@ def test_the_peer_whose_name_arrives_late_is_still_the_peer():
     judge(node)
     assert not node.failed
     node.pubs = [PEER_EP]
-    node_support.rejudge_contradictions(node)
+    peers.rejudge_contradictions(node)
     assert node.failed == ['protocols differ'] and not node.logged
 
 
@@ -135,8 +135,8 @@ def test_a_rejection_is_on_diagnostics_as_often_as_in_the_log():
     node = Graph([])
     node.diag = Diag()
     for _ in range(3):
-        node_support.reject(node, 'start signal', 'no start_ns')
-    node_support.reject(node, 'shared vector of follower 1', '2 values (want 4 finite ones)')
+        peers.reject(node, 'start signal', 'no start_ns')
+    peers.reject(node, 'shared vector of follower 1', '2 values (want 4 finite ones)')
     assert len(node.logged) == 2, 'a repeat within REJECT_LOG_EVERY is not logged again'
     assert [c[0] for c in node.diag.calls] == ['rejected messages'] * 2
     name, message, values = node.diag.calls[-1]

@@ -248,7 +248,7 @@ def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
     from rclpy.serialization import serialize_message
 
     from resilient_mas_ros.nodes import follower as follower_mod
-    from resilient_mas_ros.nodes import node_support
+    from resilient_mas_ros.nodes import messages
 
     rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_1', '-p', f'scenario:={ROOT / SCEN}',
                      '-p', 'mode:=lockstep', '-p', 'agent_id:=1', '-p', 'use_injector:=false'])
@@ -258,7 +258,7 @@ def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
         assert node.pinned
 
         def sample(values, stamp_ns):
-            return serialize_message(node_support.joint_state(
+            return serialize_message(messages.joint_state(
                 [f'c{i}' for i in range(len(values))], values, stamp_ns))
         for values in ([1.0, 2.0, 3.0], [0.0, float('nan'), 0.0, 0.0]):
             before = node.__dict__.get('_rejected_total', 0)
@@ -291,7 +291,7 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
     from rclpy.serialization import serialize_message
 
     from resilient_mas_ros.nodes import follower as follower_mod
-    from resilient_mas_ros.nodes import node_support
+    from resilient_mas_ros.nodes import messages
 
     rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_1', '-p', f'scenario:={ROOT / SCEN}',
                      '-p', f'mode:={mode}', '-p', 'agent_id:=1', '-p', 'use_injector:=false'])
@@ -301,9 +301,9 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
         assert node.pinned and list(node.neighbors) == [4]
         step = node.step_ns
         for k in range(50):
-            node.on_shared(4, serialize_message(node_support.joint_state(
+            node.on_shared(4, serialize_message(messages.joint_state(
                 node.names, [float(k)] * 4, k * step, frame_id=node.protocol)))
-            node.on_leader(serialize_message(node_support.joint_state(
+            node.on_leader(serialize_message(messages.joint_state(
                 node.names, [-float(k)] * 4, k * step)))
         kept = [sender for sender, _, _ in node.pending]
         if mode == 'realtime':

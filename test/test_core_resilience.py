@@ -246,14 +246,14 @@ def test_liveness_log_holds_flaps_of_one_input_and_counts_them(monkeypatch):
     """
     from types import SimpleNamespace
 
-    from resilient_mas_ros.nodes import liveness, node_support
+    from resilient_mas_ros.nodes import liveness, peers
 
     lines = []
     log = SimpleNamespace(info=lambda m: lines.append(('info', m)),
                           warning=lambda m: lines.append(('warning', m)))
     node = SimpleNamespace(get_logger=lambda: log)
     clock = [50.0]
-    monkeypatch.setattr(node_support.time, 'monotonic', lambda: clock[0])
+    monkeypatch.setattr(peers.time, 'monotonic', lambda: clock[0])
     step = 10_000_000
     live = liveness.InputLiveness(node, [2], False, None, step, stale_after=1)
     live.start(0)

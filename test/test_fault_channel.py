@@ -408,7 +408,7 @@ def test_second_publisher_on_shared_is_reported(procs, peer, mode):
     A stranger publishing on /follower_2/shared is reported by follower 3 (which reads it) on
     /diagnostics with its node name and in the log; the latency is printed (the benchmark
     benchmarks/bench_intruder.py measures it). In realtime follower 3 takes that input at its
-    steps, with no executor serving it (node_support.PolledInputs): it is watched all the same.
+    steps, with no executor serving it (stepping.PolledInputs): it is watched all the same.
     """
     from sensor_msgs.msg import JointState
 

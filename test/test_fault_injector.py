@@ -331,7 +331,7 @@ def test_injector_end_to_end(injector, client):
 
     from resilient_mas_ros import topics
     from resilient_mas_ros.nodes import qos
-    from resilient_mas_ros.nodes.node_support import joint_state
+    from resilient_mas_ros.nodes.messages import joint_state
 
     start_pub = client.node.create_publisher(String, topics.START, qos.LATCHED_QOS)
     leader_pub = client.node.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)

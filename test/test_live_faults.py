@@ -80,7 +80,7 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
     from std_msgs.msg import String
 
     from resilient_mas_ros import topics
-    from resilient_mas_ros.nodes import node_support as msgs
+    from resilient_mas_ros.nodes import messages
     from resilient_mas_ros.nodes import qos
 
     procs = Procs(ros_env, tmp_path / 'logs')
@@ -95,16 +95,17 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
                                  lambda m: start.update(json.loads(m.data)), qos.LATCHED_QOS)
 
         def stamp_k(m):
-            return (msgs.ns_from_stamp(m.header.stamp) - start['start_ns']) // start['dt_ns']
+            return (messages.ns_from_stamp(m.header.stamp) - start['start_ns']) // start['dt_ns']
 
         # keyed by stamp (ns): samples may arrive before the start signal does
         node.create_subscription(
             JointState, topics.follower_topic(2, topics.MEASURED_STATE),
-            lambda m: meas.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
+            lambda m: meas.__setitem__(messages.ns_from_stamp(m.header.stamp), messages.values(m)),
             qos.STATE_QOS)
         node.create_subscription(
             JointState, topics.follower_topic(2, topics.EVAL_GROUND_TRUTH),
-            lambda m: truth.__setitem__(msgs.ns_from_stamp(m.header.stamp), msgs.values(m)),
+            lambda m: truth.__setitem__(messages.ns_from_stamp(m.header.stamp),
+                                        messages.values(m)),
             qos.STATE_QOS)
         node.create_subscription(
             JointState, topics.LEADER_STATE,

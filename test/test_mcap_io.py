@@ -322,7 +322,7 @@ def test_joint_state_layout_reads_what_rclpy_serializes_and_nothing_else(frame_i
     """
     from rclpy.serialization import serialize_message
 
-    from resilient_mas_ros.nodes.node_support import JointStateBuffer
+    from resilient_mas_ros.nodes.messages import JointStateBuffer
     from resilient_mas_ros.recording.cdr import cdr_joint_state, JointStateLayout
 
     rng = np.random.default_rng(len(names))

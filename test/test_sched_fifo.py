@@ -93,16 +93,16 @@ def test_realtime_run_executor_threads_on_fifo_middleware_threads_not(ros_env, t
      r'leader: cpu_dma_latency 0 refused: .*root-only.*-1 leaves'),
 ])
 def test_a_refused_knob_is_a_clear_error(monkeypatch, call, make, message):
-    from resilient_mas_ros.nodes import node_support
+    from resilient_mas_ros.nodes import realtime_knobs, run_params
 
     def refuse(*_):
         raise PermissionError(1, 'Operation not permitted')
-    monkeypatch.setattr(node_support.os, call, refuse)
-    with pytest.raises(node_support.RunError, match=message):
-        make(node_support)
+    monkeypatch.setattr(realtime_knobs.os, call, refuse)
+    with pytest.raises(run_params.RunError, match=message):
+        make(realtime_knobs)
     # nothing asked: nothing done
-    assert node_support.FifoScheduling(0, 'follower_2').priority == 0
-    assert node_support.CpuLatencyRequest(-1, 'leader')._fd is None
+    assert realtime_knobs.FifoScheduling(0, 'follower_2').priority == 0
+    assert realtime_knobs.CpuLatencyRequest(-1, 'leader')._fd is None
 
 
 @pytest.mark.parametrize('param,value,message', [

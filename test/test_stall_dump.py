@@ -33,7 +33,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 
 HELD = r"""
 import sys, time
-from resilient_mas_ros.nodes.node_support import StallDump
+from resilient_mas_ros.nodes.lifecycle import StallDump
 dump = StallDump()
 print('armed', flush=True)
 if sys.argv[1] == 'held':
@@ -60,7 +60,7 @@ def test_a_held_node_thread_prints_every_stack(how):
 
 
 def test_sigusr1_prints_every_stack_on_demand(tmp_path):
-    code = ('import time\nfrom resilient_mas_ros.nodes.node_support import StallDump\n'
+    code = ('import time\nfrom resilient_mas_ros.nodes.lifecycle import StallDump\n'
             'StallDump()\nStallDump.cancel()\nprint("ready", flush=True)\ntime.sleep(20)\n')
     errf = tmp_path / 'stderr'
     with open(errf, 'w') as err:

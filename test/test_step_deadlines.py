@@ -15,7 +15,7 @@
 """
 Realtime steps fired by the spin loop at their slots, and inputs taken at the step.
 
-``node_support.fire_due_steps`` and ``PolledInputs`` on their own (the latter with a real rclpy
+``stepping.fire_due_steps`` and ``PolledInputs`` on their own (the latter with a real rclpy
 publisher and subscription in one process), then a real team: every follower tick comes at or
 after its slot ``start + k dt + i dt / (N + 1)`` and does exactly the steps due then.
 """
@@ -34,7 +34,7 @@ class _Node:
 
 
 def _deadline(node, at_ns, calls, then=None):
-    from resilient_mas_ros.nodes.node_support import StepDeadline
+    from resilient_mas_ros.nodes.stepping import StepDeadline
 
     box = {'at': at_ns}
 
@@ -49,7 +49,7 @@ def _deadline(node, at_ns, calls, then=None):
 
 
 def test_fire_due_steps_calls_what_is_due_and_says_how_long_to_wait():
-    from resilient_mas_ros.nodes.node_support import fire_due_steps
+    from resilient_mas_ros.nodes.stepping import fire_due_steps
 
     now = time.time_ns()
     due, later, finished = _Node(), _Node(), _Node()
@@ -75,7 +75,8 @@ def test_polled_inputs_are_not_served_by_the_executor_and_taken_in_order(ros_env
     from rclpy.node import Node
     from std_msgs.msg import Int64
 
-    from resilient_mas_ros.nodes.node_support import make_executor, PollingNode
+    from resilient_mas_ros.nodes.lifecycle import make_executor
+    from resilient_mas_ros.nodes.stepping import PollingNode
 
     for k, v in ros_env.items():
         monkeypatch.setenv(k, v)

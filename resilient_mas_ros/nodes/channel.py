@@ -22,7 +22,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from .diagnostics import Diagnostics
 from .graph_watch import GraphWatch
-from .node_support import fail_run
+from .lifecycle import fail_run
 from ..core.fault_auth import load_key
 
 

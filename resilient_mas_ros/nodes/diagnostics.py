@@ -30,7 +30,7 @@ The status name is ``<node fully qualified name>: <name>``; values are strings.
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from . import qos
-from .node_support import watchdog_timer
+from .stepping import watchdog_timer
 from .. import topics
 
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,

@@ -67,9 +67,9 @@ from std_msgs.msg import String
 
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (
-    lock_parameters, PollingNode, resolve_scenario, run_node, stamp_ns_of_raw
-)
+from .lifecycle import run_node
+from .run_params import lock_parameters
+from .stepping import PollingNode
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
@@ -79,7 +79,8 @@ from ..core.fault_commands import (
     UnauthorizedCommand
 )
 from ..core.fault_journal import CommandJournal, JournalError, restore
-from ..core.scenario import load_scenario
+from ..core.scenario import load_scenario, resolve_scenario
+from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
 ECHO_CHARS = 1000         # rejected command texts are echoed in events up to this many
@@ -162,7 +163,7 @@ class FaultInjector(PollingNode):
             self._publish_fault_set(a)
         self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
         # only the newest leader stamp matters ("now"), and only when a command is handled: a
-        # depth-1 reader that no executor serves (node_support.PolledInputs); the newest sample
+        # depth-1 reader that no executor serves (stepping.PolledInputs); the newest sample
         # is taken when needed (``_now``), so the leader's every step wakes nobody here (raw:
         # only its stamp is read, the values are never deserialized)
         self.polled.add(self.create_subscription(JointState, topics.LEADER_STATE,

@@ -31,17 +31,18 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from . import node_support as msgs
+from . import messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
+from .lifecycle import fail_run, run_node
 from .liveness import InputLiveness
-from .node_support import (
-    barrier_announcement, declare_run_parameters, fail_run, judge_contradiction, load_run_scenario,
-    lock_parameters, PollingNode, reject, rejudge_contradictions, run_node, run_telemetry_every,
-    RunError, step_timer, StepDeadline, vouch, watchdog_timer
-)
+from .peers import barrier_announcement, judge_contradiction, reject, rejudge_contradictions, vouch
 from .plant_store import PlantStore
+from .run_params import (
+    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
+)
 from .start_signal import StartSignal
+from .stepping import PollingNode, step_timer, StepDeadline, watchdog_timer
 from .takeover import TakeoverWatch
 from .. import topics
 from ..core.agents import FollowerAgent
@@ -62,7 +63,7 @@ class FollowerNode(PollingNode):
 
     Per step it publishes one control message, its shared vector; the telemetry topics follow
     at ``telemetry_rate`` (the measured state's stamp also tells the leader its lockstep
-    progress), each sample only when a subscription is matched (:func:`.node_support.is_read`).
+    progress), each sample only when a subscription is matched (:func:`.messages.is_read`).
     Each stream reuses one message object. ``agent_id`` and ``namespace`` may be given by a
     process hosting several followers (``followers``); otherwise they come from the ROS
     arguments as for any node.
@@ -173,8 +174,8 @@ class FollowerNode(PollingNode):
         self.names = list(sc.plant.state_names)
         self.inames = list(sc.plant.input_names)
         self.est_labels = [lb for lb, _ in proto.estimate_layout]
-        self.est_names = msgs.estimate_names(self.est_labels, self.names)
-        self.fault_names = msgs.fault_names(self.names, self.inames)
+        self.est_names = messages.estimate_names(self.est_labels, self.names)
+        self.fault_names = messages.fault_names(self.names, self.inames)
         self.neighbors = proto.neighbor_ids
         self.pinned = proto.needs_leader
         # the 'fault estimate' status: WARN while an estimate is large (protocols that have one)
@@ -227,16 +228,16 @@ class FollowerNode(PollingNode):
         self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
         self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
         # one reusable message per stream: publishing allocates no message objects
-        self.msg_meas = msgs.JointStateBuffer(self.names)
-        self.msg_shared = msgs.JointStateBuffer(self.names, self.protocol)
+        self.msg_meas = messages.JointStateBuffer(self.names)
+        self.msg_shared = messages.JointStateBuffer(self.names, self.protocol)
         # what an in-neighbor's shared vector looks like on the wire (same plant, protocol)
         self.shared_layout = JointStateLayout(self.protocol, self.names)
         self.leader_layout = JointStateLayout('', self.names)   # as the leader publishes x_0
-        self.msg_u = msgs.JointStateBuffer(self.inames)
-        self.msg_ubar = msgs.JointStateBuffer(self.inames)
-        self.msg_gt = msgs.JointStateBuffer(self.names)
-        self.msg_est = msgs.JointStateBuffer(self.est_names)
-        self.msg_fault = msgs.JointStateBuffer(self.fault_names)
+        self.msg_u = messages.JointStateBuffer(self.inames)
+        self.msg_ubar = messages.JointStateBuffer(self.inames)
+        self.msg_gt = messages.JointStateBuffer(self.names)
+        self.msg_est = messages.JointStateBuffer(self.est_names)
+        self.msg_fault = messages.JointStateBuffer(self.fault_names)
         self.est_buf = np.empty(len(self.est_names))
         self.fault_buf = np.empty(len(self.fault_names))
         self.pub_ready = self.create_publisher(String, topics.READY, qos.LATCHED_QOS)
@@ -309,7 +310,7 @@ class FollowerNode(PollingNode):
 
         Lockstep: each sample is a step's data and drives the run, so the executor hands it
         over as it comes. Realtime: the step uses each input's newest sample, so the samples
-        are taken at the step (:class:`.node_support.PolledInputs`).
+        are taken at the step (:class:`.stepping.PolledInputs`).
         """
         sub = self.create_subscription(JointState, topic, callback, qos.STATE_QOS, raw=True)
         if self.mode == 'realtime':
@@ -608,7 +609,7 @@ class FollowerNode(PollingNode):
         self.own_shared = a.shared()
         self.pub_shared.publish(self.msg_shared.fill(self.own_shared, st))
         tel = is_telemetry_step(k, self.tel_every, self.steps)
-        if tel and msgs.is_read(self.pub_meas):
+        if tel and messages.is_read(self.pub_meas):
             self.pub_meas.publish(self.msg_meas.fill(xbar, st))
         if self.trajectory_file:   # the whole run is kept only when asked for
             h = self.history
@@ -617,9 +618,9 @@ class FollowerNode(PollingNode):
             h['delta_s'].append(a.delta_s)
             h['z'].append(a.protocol.z.copy())
         if self.publish_eval and tel:
-            if msgs.is_read(self.pub_gt):
+            if messages.is_read(self.pub_gt):
                 self.pub_gt.publish(self.msg_gt.fill(a.plant.x, st))
-            if self.est_names and msgs.is_read(self.pub_est):
+            if self.est_names and messages.is_read(self.pub_est):
                 n = len(self.names)
                 for j, (_, sl) in enumerate(a.protocol.estimate_layout):
                     self.est_buf[j * n:(j + 1) * n] = a.protocol.z[sl]
@@ -661,11 +662,11 @@ class FollowerNode(PollingNode):
         u, ubar, delta_a = a.advance(k, neighbors, leader)
         if k % self.tel_every == 0:
             st = self.stamp(k)
-            if msgs.is_read(self.pub_u):
+            if messages.is_read(self.pub_u):
                 self.pub_u.publish(self.msg_u.fill(u, st))
-            if msgs.is_read(self.pub_ubar):
+            if messages.is_read(self.pub_ubar):
                 self.pub_ubar.publish(self.msg_ubar.fill(ubar, st))
-            if self.publish_eval and msgs.is_read(self.pub_fault):
+            if self.publish_eval and messages.is_read(self.pub_fault):
                 n = len(self.names)
                 self.fault_buf[:n] = a.delta_s
                 self.fault_buf[n:] = delta_a

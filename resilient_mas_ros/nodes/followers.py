@@ -27,7 +27,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from .node_support import run_node
+from .lifecycle import run_node
 from .. import topics
 from ..launch_specs import parse_ids
 

@@ -36,7 +36,7 @@ not checked; a replay without a prefix into a live team is reported, as it shoul
 """
 import time
 
-from .node_support import watchdog_timer
+from .stepping import watchdog_timer
 from .. import topics
 from ..recording.integrity import same_name_message
 

@@ -37,19 +37,24 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from . import node_support as msgs
+from . import messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (
-    compatible_readers, declare_run_parameters, decode_object, fail_run, judge_contradiction,
-    load_run_scenario, lock_parameters, PEER_JUDGE_S, publishers_of, reject,
-    rejudge_contradictions, run_node, run_telemetry_every, RunError, step_timer, subscribers_of,
-    vouch, watchdog_timer
+from .lifecycle import fail_run, run_node
+from .messages import decode_object
+from .peers import (
+    compatible_readers, judge_contradiction, PEER_JUDGE_S, publishers_of, reject,
+    rejudge_contradictions, subscribers_of, vouch
 )
+from .run_params import (
+    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
+)
+from .stepping import step_timer, watchdog_timer
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress, validate_ready
 from ..core.errors import CoordinationError
+from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 
 
 class LeaderNode(Node):
@@ -97,7 +102,7 @@ class LeaderNode(Node):
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
         # one reused message for x_0[k]: publishing allocates no message objects
-        self.msg_state = msgs.JointStateBuffer(self.names)
+        self.msg_state = messages.JointStateBuffer(self.names)
         self.progress_subs = []   # lockstep: the followers' measured states (their progress)
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
@@ -366,7 +371,7 @@ class LeaderNode(Node):
                    'signal: not from a real client')
             return
         try:
-            k = (msgs.stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
+            k = (stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
         except ValueError as exc:
             reject(self, f'measured state of {who}', str(exc))
             return

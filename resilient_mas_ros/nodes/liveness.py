@@ -33,7 +33,7 @@ per input at most every :data:`LOG_EVERY` s; the changes in between are counted 
 inputs flap must not log every flap), and :meth:`InputLiveness.log_held` writes what is still
 held at the end of the run.
 """
-from .node_support import LogThrottle
+from .peers import LogThrottle
 from ..core.resilience import LeaderModel, LivenessTracker, STALE, STALE_AFTER_STEPS
 
 LEADER = 'leader'

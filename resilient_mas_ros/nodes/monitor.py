@@ -30,19 +30,22 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
-from . import node_support as msgs
+from . import lifecycle, messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
-from .node_support import (
-    barrier_announcement, declare_run_parameters, load_run_scenario, lock_parameters, PollingNode,
-    run_node, run_telemetry_every, RunError, watchdog_timer
+from .lifecycle import run_node
+from .peers import barrier_announcement
+from .run_params import (
+    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
 )
 from .start_signal import StartSignal
+from .stepping import PollingNode, watchdog_timer
 from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
 from ..core.telemetry import is_telemetry_step, telemetry_steps
+from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 from ..recording.integrity import when
 
 LANE = 1.0      # m between agents' lanes in the PoseArray
@@ -120,8 +123,8 @@ class MonitorNode(PollingNode):
 
     def on_run_in_progress(self, d, why):
         """Refuse the leader's start, older than this monitor: a run it cannot score whole."""
-        msgs.fail_run(self, f"monitor: cannot score the run in progress: the leader's start "
-                      f"{why.split(':')[0]} (start the monitor before the leader)")
+        lifecycle.fail_run(self, f"monitor: cannot score the run in progress: the leader's "
+                           f"start {why.split(':')[0]} (start the monitor before the leader)")
 
     def on_start(self, d):
         if self.start_ns is None:
@@ -133,7 +136,7 @@ class MonitorNode(PollingNode):
                 self.on_state(who, msg)
 
     def on_diagnostics(self, msg):
-        stamp = msgs.ns_from_stamp(msg.header.stamp)
+        stamp = messages.ns_from_stamp(msg.header.stamp)
         t = None if self.start_ns is None else round((stamp - self.start_ns) * 1e-9, 3)
         for st in msg.status:
             lvl = ord(st.level) if isinstance(st.level, bytes) else int(st.level)
@@ -145,7 +148,7 @@ class MonitorNode(PollingNode):
     def on_leader_raw(self, data):
         if self.start_ns is not None:
             try:
-                k = (msgs.stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
+                k = (stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
             except ValueError:
                 return
             if k < self.k or not is_telemetry_step(k, self.tel_every, self.steps):
@@ -157,10 +160,10 @@ class MonitorNode(PollingNode):
         if self.start_ns is None:
             self.pending.append((who, msg))
             return
-        k = (msgs.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
+        k = (messages.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
         if k < self.k or not is_telemetry_step(k, self.tel_every, self.steps):
             return
-        self.buf.setdefault(k, {})[who] = msgs.values(msg)
+        self.buf.setdefault(k, {})[who] = messages.values(msg)
         self.last_data = time.monotonic()
         self.score()
 
@@ -201,7 +204,7 @@ class MonitorNode(PollingNode):
             xs = np.array([d[i] for i in range(1, self.N + 1)])
             index = self.stats.add(self.k * self.step_ns * 1e-9, xs, x0)
             st = self.start_ns + self.k * self.step_ns
-            self.pub_idx.publish(msgs.joint_state(['index'], [index], st))
+            self.pub_idx.publish(messages.joint_state(['index'], [index], st))
             if self.last_pose is None or self.k - self.last_pose >= self.pose_every:
                 self.last_pose = self.k
                 self.publish_poses(x0, xs, st)
@@ -220,7 +223,7 @@ class MonitorNode(PollingNode):
 
     def publish_poses(self, x0, xs, st):
         pa = PoseArray()
-        pa.header.stamp = msgs.stamp_from_ns(st)
+        pa.header.stamp = messages.stamp_from_ns(st)
         pa.header.frame_id = 'world'
         for lane, x in enumerate([x0] + list(xs)):
             for m, c in enumerate(self.comps):

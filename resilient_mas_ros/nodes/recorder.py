@@ -75,10 +75,12 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from std_msgs.msg import String
 
 from .exit_watch import exit_guard
-from .node_support import CLEANUP_LIMIT, message_class, resolve_scenario
+from .lifecycle import CLEANUP_LIMIT
+from .messages import message_class
 from .qos import LATCHED_QOS
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
+from ..core.scenario import resolve_scenario
 from ..recording import msgdef
 from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
                                  ros_distro, SCENARIO_ATTACHMENT)
@@ -426,7 +428,7 @@ def main(args=None):
     """
     Console script ``recorder``.
 
-    Unlike ``nodes.node_support.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
+    Unlike ``nodes.lifecycle.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
     shut the context down at once, losing what the middleware has received but not delivered.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -449,7 +451,7 @@ def main(args=None):
         status = 0
     finally:
         stop.ignore()
-        if executor is not None:   # unhook it from the subscriptions first (node_support.run_node)
+        if executor is not None:   # unhook it from the subscriptions first (lifecycle.run_node)
             try:
                 executor.shutdown(timeout_sec=1.0)
             except Exception:   # noqa: BLE001 - best effort on the way out

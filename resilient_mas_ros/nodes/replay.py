@@ -42,7 +42,8 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from .exit_watch import exit_guard
-from .node_support import CLEANUP_LIMIT, linger, LINGER_MAX, message_class
+from .lifecycle import CLEANUP_LIMIT, linger, LINGER_MAX
+from .messages import message_class
 from .. import topics
 from ..core.errors import ResilientMasError
 from ..recording import msgdef
@@ -247,7 +248,7 @@ def run(args, prog='replay', ros_args=None):
         if node is not None:
             # a replay the user stopped waits only a moment for the last acknowledgements
             linger(node, timeout=1.0 if stopped else LINGER_MAX)
-            # the middleware's teardown must not keep the process (node_support.run_node)
+            # the middleware's teardown must not keep the process (lifecycle.run_node)
             guard = exit_guard(status, prog, CLEANUP_LIMIT)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -30,8 +30,9 @@ import time
 
 from std_msgs.msg import String
 
-from .node_support import node_name, PEER_JUDGE_S, reject, watchdog_timer
+from .peers import node_name, PEER_JUDGE_S, reject
 from .qos import LATCHED_QOS
+from .stepping import watchdog_timer
 from .. import topics
 from ..core.coordination import start_too_old, validate_start
 from ..core.errors import CoordinationError

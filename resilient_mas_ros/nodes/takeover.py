@@ -28,8 +28,8 @@ process was starved is not missed because the executor had not served it yet).
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from .node_support import stamp_ns_of_raw
 from ..core.resilience import TAKEOVER_QUIET_S, takeover_wait
+from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 
 # best effort matches every writer (a reliable one too); only the newest stamp matters
 LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

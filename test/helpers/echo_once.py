@@ -26,7 +26,7 @@ import time
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from resilient_mas_ros.nodes.exit_watch import exit_guard
-from resilient_mas_ros.nodes.node_support import CLEANUP_LIMIT
+from resilient_mas_ros.nodes.lifecycle import CLEANUP_LIMIT
 
 
 def main():

@@ -28,7 +28,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
-from resilient_mas_ros.nodes import node_support, qos
+from resilient_mas_ros.nodes import messages, qos
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
@@ -46,8 +46,8 @@ def main():
     else:
         d = json.loads(payload)
         pub = node.create_publisher(JointState, topic, profile)
-        msg = node_support.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
-                                       d['stamp_ns'])
+        msg = messages.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
+                                   d['stamp_ns'])
         msg.header.frame_id = d['frame_id']
     deadline = time.monotonic() + 30.0
     while pub.get_subscription_count() < need and time.monotonic() < deadline:

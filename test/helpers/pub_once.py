@@ -25,7 +25,7 @@ import rclpy
 from rclpy.duration import Duration
 from resilient_mas_ros.nodes import qos
 from resilient_mas_ros.nodes.exit_watch import exit_guard
-from resilient_mas_ros.nodes.node_support import CLEANUP_LIMIT
+from resilient_mas_ros.nodes.lifecycle import CLEANUP_LIMIT
 from std_msgs.msg import String
 
 

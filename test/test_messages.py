@@ -16,8 +16,9 @@
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from resilient_mas_ros.nodes import node_support as msgs
+from resilient_mas_ros.nodes import messages
 from resilient_mas_ros.recording import cdr
+from resilient_mas_ros.recording.cdr import stamp_ns as stamp_ns_of_raw
 from sensor_msgs.msg import JointState
 
 STAMPS = [0, 1, 999_999_999, 1_000_000_000, 1_797_399_167_013_017_945, 2 ** 31 * 10 ** 9 - 1]
@@ -25,27 +26,27 @@ STAMPS = [0, 1, 999_999_999, 1_000_000_000, 1_797_399_167_013_017_945, 2 ** 31 *
 
 @pytest.mark.parametrize('ns', STAMPS)
 def test_stamp_read_off_the_serialized_bytes(ns):
-    data = serialize_message(msgs.joint_state(['y1', 'y2'], [0.5, -1.0], ns, 'theorem4'))
-    assert msgs.stamp_ns_of_raw(data) == ns == msgs.ns_from_stamp(
+    data = serialize_message(messages.joint_state(['y1', 'y2'], [0.5, -1.0], ns, 'theorem4'))
+    assert stamp_ns_of_raw(data) == ns == messages.ns_from_stamp(
         deserialize_message(data, JointState).header.stamp)
     assert cdr.cdr_joint_state(data).stamp_ns == ns      # the full decoder agrees
 
 
 def test_stamp_of_a_too_short_buffer_is_a_clear_error():
     with pytest.raises(ValueError, match='at least 12 bytes'):
-        msgs.stamp_ns_of_raw(b'\x00\x01\x00\x00')
+        stamp_ns_of_raw(b'\x00\x01\x00\x00')
 
 
 def test_reused_message_serializes_like_a_fresh_one():
     names = ['y1', 'y1_dot', 'y2', 'y2_dot']
-    buf = msgs.JointStateBuffer(names, 'theorem3')
+    buf = messages.JointStateBuffer(names, 'theorem3')
     rng = np.random.default_rng(0)
     for ns in STAMPS:
         x = rng.normal(size=4)
         m = buf.fill(x, ns)
         assert m is buf.msg                       # one object for the whole stream
-        got, want = serialize_message(m), serialize_message(msgs.joint_state(names, x, ns,
-                                                                             'theorem3'))
+        got, want = serialize_message(m), serialize_message(
+            messages.joint_state(names, x, ns, 'theorem3'))
         # the same layout and every field equal; not the same bytes: the serializer does not
         # zero the alignment padding (it holds whatever its buffer held)
         assert len(got) == len(want)

@@ -1,0 +1,124 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Message layouts and conversions of the nodes (the only place that knows them).
+
+State-like messages are ``sensor_msgs/JointState``: ``name`` = component names,
+``position`` = values, ``header.stamp`` = run start + k dt (integer nanoseconds, so a
+reader recovers the scenario time ``t = (stamp - start_ns) / 1e9`` and the step ``k``
+exactly). Also the JSON objects of ``std_msgs/String`` topics and message classes by
+type name.
+"""
+import importlib
+import json
+
+from builtin_interfaces.msg import Time
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from ..recording import msgdef
+
+
+def stamp_from_ns(ns):
+    """builtin_interfaces/Time from integer nanoseconds."""
+    ns = int(ns)
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def ns_from_stamp(stamp):
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def joint_state(names, values, stamp_ns, frame_id=''):
+    """Return a JointState with ``position = values`` (any float array of len(names))."""
+    msg = JointState()
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def values(msg):
+    """``position`` of a JointState as a float ndarray."""
+    return np.asarray(msg.position, dtype=float)
+
+
+class JointStateBuffer:
+    """
+    One JointState message reused for every publish of a stream (no per-step allocation).
+
+    ``fill(values, stamp_ns)`` writes the values into the message's own float64 buffer (a
+    numpy view of its ``array('d')``) and sets the stamp; the names never change.
+    """
+
+    def __init__(self, names, frame_id=''):
+        import array
+        self.msg = JointState()
+        self.msg.header.frame_id = frame_id
+        self.msg.name = list(names)
+        self.msg.position = array.array('d', bytes(8 * len(names)))
+        self._view = np.frombuffer(self.msg.position, dtype=float)
+        self._stamp = self.msg.header.stamp
+
+    def fill(self, values, stamp_ns):
+        """Set position and stamp; returns the message, ready to publish."""
+        self._view[:] = values
+        ns = int(stamp_ns)
+        self._stamp.sec = ns // 1_000_000_000
+        self._stamp.nanosec = ns % 1_000_000_000
+        return self.msg
+
+
+def is_read(pub):
+    """
+    Tell whether a telemetry sample on ``pub`` can reach anyone: a subscription is matched.
+
+    State streams are volatile (``qos.STATE_QOS``): a sample published while no subscription
+    is matched is delivered to nobody, not even to one that matches later, so skipping it
+    changes nothing a reader can see and saves its conversion and write (telemetry is mostly
+    unread outside recorded or monitored runs).
+    """
+    return pub.get_subscription_count() > 0
+
+
+def estimate_names(labels, state_names):
+    """Component names of the estimates message: ``'<label>/<state>'``."""
+    return [f'{lb}/{s}' for lb in labels for s in state_names]
+
+
+def fault_names(state_names, input_names):
+    """Component names of the applied-fault message: ``sensor/<state>``, ``actuator/<input>``."""
+    return [f'sensor/{s}' for s in state_names] + [f'actuator/{u}' for u in input_names]
+
+
+def message_class(type_name):
+    """Return the Python message class of ``pkg/msg/Type``."""
+    pkg, name = msgdef.split_type_name(type_name)
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def decode_object(node, msg, what):
+    """Return the JSON object in a std_msgs/String, or None (logged) when it is not one."""
+    try:
+        d = json.loads(msg.data)
+    except ValueError as exc:
+        node.get_logger().error(f'ignoring malformed {what}: {exc}')
+        return None
+    if not isinstance(d, dict):
+        node.get_logger().error(f'ignoring {what}: not a JSON object')
+        return None
+    return d
