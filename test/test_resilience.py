@@ -437,9 +437,9 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     # the new process resumed from the last state the old one published, at its comeback
     restarted = (out / 'logs' / 'follower_2.restarted.log').read_text(errors='replace')
     m = re.search(r'restarted into the running run at step (\d+): plant resumed from its state at '
-                  r'step (\d+)', restarted)
+                  r'step (\d+).*; saved plant state (\[[^]]*\])', restarted)
     assert m, restarted[-2000:]
-    k_back, k_saved = int(m.group(1)), int(m.group(2))
+    k_back, k_saved, x_saved = int(m.group(1)), int(m.group(2)), json.loads(m.group(3))
     assert k_back >= 1500 and k_saved < k_back, (k_back, k_saved)
     assert round(gaps[0]['to_s'] / 0.01) == k_back, (gaps, k_back)
     # the recorded ground truth of follower 2 (every step at 100 Hz): continuous across the gap
@@ -447,12 +447,17 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     run = load_run(out / 'paper_theorem4_theorem4.mcap')
     x2 = run.x[1]
     # (its last published step is the saved one, or, killed between the publish and the save,
-    # the one after it)
-    assert np.isfinite(x2[k_saved]).all() and np.isfinite(x2[k_back]).all()
+    # the one after it; a sample published just before the SIGKILL may never have left the
+    # process, so the recording can end a step or two earlier: the saved state is the one the
+    # new process logged, and where the recording has it, it is the recorded one)
+    assert np.isfinite(x2[k_back]).all()
     assert np.isnan(x2[k_saved + 2:k_back]).all(), (k_saved, k_back)
+    assert np.isfinite(x2[k_saved - 5:k_saved - 2]).all(), (k_saved, x2[k_saved - 5:k_saved + 2])
+    if np.isfinite(x2[k_saved]).all():
+        np.testing.assert_array_equal(x2[k_saved], x_saved)
     agent = FollowerAgent(sc, design_for(sc), 2, dt=DT * 1e-9)
     np.testing.assert_array_equal(x2[k_back], advance_open_loop(
-        sc.plant, DT * 1e-9, x2[k_saved], k_saved, k_back, agent.actuator))
+        sc.plant, DT * 1e-9, np.array(x_saved), k_saved, k_back, agent.actuator))
     init = np.asarray(sc.followers_x0[1])
     assert np.abs(x2[k_back] - init).max() > 0.1, 'the plant went back to its initial state'
     undisturbed = _in_process_outage(sc, 3000, None, None)

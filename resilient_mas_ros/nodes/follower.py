@@ -463,7 +463,8 @@ class FollowerNode(PollingNode):
             f'follower {self.agent_id}: restarted into the running run at step {due}: plant '
             f'resumed from its state at step {k_saved}, advanced open-loop over '
             f'{(due - k_saved) * self.step_ns * 1e-9:.2f} s; protocol state from that step '
-            f'(last shared vector heard from the process it replaces: {last})')
+            f'(last shared vector heard from the process it replaces: {last}); saved plant '
+            f'state {json.dumps([float(v) for v in x])}')
         if self.live is not None:
             self.live.start(start)
         self._replay_pending()
