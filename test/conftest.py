@@ -91,15 +91,17 @@ def _realtime_first(request):
     less CPU than its period needs, fell behind the run clock and (rightly) reported gaps. So,
     where this worker may raise its priority (root), a realtime test and its processes run at
     niceness NICE_REALTIME (a CPU share about three times another process's), every other test
-    at 0 as before: lockstep runs, lint and in-process tests depend on how much CPU they get,
-    not when. (Not the other way round, niceness 10 for the others: any other load on the
-    machine at 0 then starved them, and their discovery waits timed out.)
+    at the niceness the suite was started with: lockstep runs, lint and in-process tests depend
+    on how much CPU they get, not when. (Not the other way round, niceness 10 for the others:
+    any other load on the machine at 0 then starved them, and their discovery waits timed out.)
     """
-    if os.geteuid() == 0:
-        want = NICE_REALTIME if request.node.get_closest_marker('realtime') else 0
-        if os.getpriority(os.PRIO_PROCESS, 0) != want:
-            os.setpriority(os.PRIO_PROCESS, 0, want)
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    raised = os.geteuid() == 0 and request.node.get_closest_marker('realtime') is not None
+    if raised:
+        os.setpriority(os.PRIO_PROCESS, 0, NICE_REALTIME)
     yield
+    if raised:   # back before the next test's fixtures (a module's team, say) start anything
+        os.setpriority(os.PRIO_PROCESS, 0, before)
 
 
 @pytest.hookimpl(hookwrapper=True)
