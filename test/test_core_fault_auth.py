@@ -158,3 +158,13 @@ def test_key_files(tmp_path):
     with pytest.raises(KeyFileError, match='not a regular file'):
         os.chmod(tmp_path, 0o700)
         load_key(tmp_path)
+
+
+def test_key_id_names_a_key_and_tells_nothing_else():
+    """The same key gives the same 12-digit id; another key another; the key is not in it."""
+    from resilient_mas_ros.core.fault_auth import key_id
+
+    a, b = b'0123456789abcdef' * 4, b'fedcba9876543210' * 4
+    assert key_id(a) == key_id(bytes(a)) and len(key_id(a)) == 12
+    assert key_id(a) != key_id(b)
+    assert int(key_id(a), 16) >= 0 and key_id(a) not in a.decode()

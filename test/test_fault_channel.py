@@ -339,7 +339,7 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
     from resilient_mas_ros import topics
     from resilient_mas_ros.nodes import qos
     from resilient_mas_ros.core.design import design_for
-    from resilient_mas_ros.core.fault_auth import sign
+    from resilient_mas_ros.core.fault_auth import key_id, load_key, sign
     from resilient_mas_ros.core.metrics import performance_index
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
@@ -387,6 +387,10 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
     st = peer.diag('/follower_2/follower: intruders', level=2)
     assert st is not None and '/test_peer' in st.message, st
     assert any(kv.key == topics.follower_topic(2, topics.FAULTS) for kv in st.values)
+    # the injector names its key by a public id, not by where the key file lies
+    st = peer.diag('/fault_injector: fault channel')
+    assert st is not None and {kv.key: kv.value for kv in st.values}.get('key_id') == \
+        key_id(load_key(keyfile)) and str(tmp_path) not in repr(st), st
     # the run is the in-process run, bit for bit: the forgery changed nothing
     sc = load_scenario(SCENARIO).with_overrides(duration=duration)
     ref = simulate(sc, design_for(sc), engine='agents')

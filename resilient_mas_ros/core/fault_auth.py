@@ -219,6 +219,16 @@ class FaultSetVerifier:
         return strip_auth(obj)
 
 
+def key_id(key: bytes) -> str:
+    """
+    Return a short public name of ``key``: 12 hex digits, the same on every host with the key.
+
+    ``HMAC-SHA256(key, "resilient_mas_ros key id")``: it tells two ends whether they share a key
+    and says nothing about the key (nor, unlike a path, about the machine that holds it).
+    """
+    return hmac.new(key, b'resilient_mas_ros key id', hashlib.sha256).hexdigest()[:12]
+
+
 def load_key(path: Union[str, 'os.PathLike[str]']) -> bytes:
     """
     Return the key in file ``path`` (bytes of its stripped text).

@@ -72,7 +72,7 @@ from .run_params import lock_parameters
 from .stepping import PollingNode
 from .. import topics
 from ..core.errors import ScenarioError
-from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, sign
+from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, key_id, sign
 from ..core.fault_commands import (
     command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
     SetCommand,
@@ -149,7 +149,7 @@ class FaultInjector(PollingNode):
             self.diag.warn('fault channel', msg, signed='false')
         else:
             self.diag.ok('fault channel', 'commands and fault sets are signed (HMAC-SHA256)',
-                         signed='true', key_file=ch['fault_key'])
+                         signed='true', key_id=key_id(self.key))
 
         self._fault_pubs = {
             a: self.create_publisher(String, topics.follower_topic(a, topics.FAULTS),
