@@ -189,7 +189,7 @@ def test_takeover_waits_for_discovery_then_for_the_old_process_to_fall_silent():
     assert wait(5000 * MS, heard=s + 100 * MS, others=1, matched=1) is None
 
 
-def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_percent():
+def test_fault_estimate_check_warns_above_the_threshold_again_as_it_grows_clears_below_90_pct():
     chk = FaultEstimateCheck(2.0)
     small, big = np.array([1.0, 1.0, 0.0, 0.0]), np.array([2.0, 0.1, 0.0, 0.0])
     assert chk.update({}) is None
@@ -197,6 +197,11 @@ def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_perc
     change = chk.update({'delta_s_hat': small, 'd_a_hat': big})
     assert change == (True, 'd_a_hat', pytest.approx(np.sqrt(4.01))) and chk.large
     assert chk.update({'d_a_hat': big}) is None            # no change, no event
+    # a large estimate that keeps growing is reported again at 1.5 times its last report
+    assert chk.update({'d_a_hat': np.array([2.9, 0, 0, 0])}) is None
+    grown = chk.update({'d_a_hat': np.array([3.01, 0, 0, 0])})
+    assert grown == (True, 'd_a_hat', pytest.approx(3.01))
+    assert chk.update({'d_a_hat': np.array([4.5, 0, 0, 0])}) is None
     assert chk.update({'d_a_hat': np.array([1.9, 0, 0, 0])}) is None    # hysteresis: still large
     cleared = chk.update({'d_a_hat': np.array([1.79, 0, 0, 0])})
     assert cleared == (False, 'd_a_hat', pytest.approx(1.79))
@@ -204,7 +209,7 @@ def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_perc
     # the estimates, and keeps the WARN
     nan = np.array([np.nan] * 4)
     assert not chk.large and chk.update({'x': nan}) == (True, 'x', float('inf'))
-    assert chk.update({'x': nan, 'y': small}) is None and chk.large
+    assert chk.update({'x': nan, 'y': small}) is None and chk.large   # once: inf grows no more
     for est in ({'a': nan, 'b': big}, {'b': big, 'a': nan}, {'a': nan, 'b': small}):
         assert FaultEstimateCheck(2.0).update(est) == (True, 'a', float('inf')), est
     for bad in (0.0, -1.0, float('inf'), float('nan')):
@@ -212,6 +217,8 @@ def test_fault_estimate_check_warns_above_the_threshold_and_clears_below_90_perc
             FaultEstimateCheck(bad)
     with pytest.raises(ValueError, match='clear must be in'):
         FaultEstimateCheck(1.0, clear=1.5)
+    with pytest.raises(ValueError, match='grow must be > 1'):
+        FaultEstimateCheck(1.0, grow=1.0)
 
 
 def test_default_fault_estimate_warn_is_above_fault_free_runs_and_below_the_ramp():

@@ -37,6 +37,7 @@ need synchronized clocks anyway, since the start is an absolute time).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Iterable, List, Optional, TYPE_CHECKING
 
 import numpy as np
@@ -65,6 +66,8 @@ TAKEOVER_QUIET_S = 1.0
 FAULT_ESTIMATE_WARN = 3.0
 #: the WARN clears once every estimate's norm is below this fraction of the threshold
 FAULT_ESTIMATE_CLEAR = 0.9
+#: a large estimate is reported again once grown by this factor since its last report
+FAULT_ESTIMATE_GROW = 1.5
 
 
 @dataclass(frozen=True)
@@ -317,9 +320,11 @@ class FaultEstimateCheck:
     The ``large fault estimate`` verdict of a follower that estimates faults.
 
     WARN once the Euclidean norm of any of its fault estimates (``delta_s_hat``, ``d_a_hat``,
-    ...: each an n-vector) exceeds ``threshold``; OK again once every norm is below
-    ``clear * threshold`` (hysteresis: an estimate hovering at the threshold does not turn into
-    a stream of events).
+    ...: each an n-vector) exceeds ``threshold``, and again each time the largest norm has grown
+    by ``grow`` times the one last reported (so that the status shows an estimate that keeps
+    growing -- a sensor ramp's -- at most a few times: 3, 4.5, 6.75, ...); OK again once every
+    norm is below ``clear * threshold`` (hysteresis: an estimate hovering at the threshold does
+    not turn into a stream of events).
 
     Parameters
     ----------
@@ -327,27 +332,36 @@ class FaultEstimateCheck:
         ``fault_estimate_warn`` (> 0, finite).
     clear : float
         Fraction of ``threshold`` below which the WARN clears (0 < clear <= 1).
+    grow : float
+        Factor (> 1) by which the largest norm must grow past the one last reported to be
+        reported again while it is large.
 
     """
 
     def __init__(self, threshold: float = FAULT_ESTIMATE_WARN,
-                 clear: float = FAULT_ESTIMATE_CLEAR) -> None:
+                 clear: float = FAULT_ESTIMATE_CLEAR,
+                 grow: float = FAULT_ESTIMATE_GROW) -> None:
         threshold = float(threshold)
         if not (np.isfinite(threshold) and threshold > 0):
             raise ValueError(f'fault_estimate_warn must be a finite number > 0, got {threshold}')
         if not 0 < clear <= 1:
             raise ValueError(f'clear must be in (0, 1], got {clear}')
+        if not grow > 1:
+            raise ValueError(f'grow must be > 1, got {grow}')
         self.threshold = threshold
         self.clear = float(clear) * threshold
+        self.grow = float(grow)
         self.large = False
+        self.reported = 0.0    # the largest norm last reported (while large)
 
     def update(self, estimates: dict) -> Optional[tuple]:
         """
-        Judge ``{label: estimate (n,)}``; return ``(large, label, norm)`` on a change, else None.
+        Judge ``{label: estimate (n,)}``; return ``(large, label, norm)`` to report, else None.
 
-        ``label`` and ``norm`` are those of the largest estimate. A non-finite estimate (NaN,
-        inf) counts as infinitely large: it is the largest whatever the order, it warns, and
-        it never clears the WARN.
+        To report: a change (large, or small again), or a large norm ``grow`` times the one last
+        reported. ``label`` and ``norm`` are those of the largest estimate. A non-finite
+        estimate (NaN, inf) counts as infinitely large: it is the largest whatever the order,
+        it warns (once), and it never clears the WARN.
         """
         if not estimates:
             return None
@@ -356,8 +370,9 @@ class FaultEstimateCheck:
             x = float(np.linalg.norm(v))
             return x if np.isfinite(x) else float('inf')
         top, label = max((norm(v), lb) for lb, v in estimates.items())
-        if not self.large and top > self.threshold:
-            self.large = True
+        if not self.large and top > self.threshold or \
+                self.large and math.isfinite(self.reported) and top >= self.grow * self.reported:
+            self.large, self.reported = True, top
             return True, label, top
         if self.large and top < self.clear:
             self.large = False
@@ -368,4 +383,4 @@ class FaultEstimateCheck:
 __all__ = ['LivenessTracker', 'LivenessEvent', 'LeaderModel', 'advance_open_loop',
            'leader_state_at', 'takeover_wait', 'FaultEstimateCheck', 'STALE_AFTER_STEPS',
            'STALE', 'RETURNED', 'TAKEOVER_WATCH_S', 'TAKEOVER_QUIET_S', 'FAULT_ESTIMATE_WARN',
-           'FAULT_ESTIMATE_CLEAR']
+           'FAULT_ESTIMATE_CLEAR', 'FAULT_ESTIMATE_GROW']
