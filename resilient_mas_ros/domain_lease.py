@@ -31,6 +31,8 @@ import os
 from pathlib import Path
 
 LOCK_DIR = Path('/tmp/resilient_mas_ros-domains')
+#: set by a parent that holds the lease of the domain it hands to run_scenario.sh (a test suite)
+LEASED_ENV = 'RESILIENT_MAS_DOMAIN_LEASED'
 #: valid ROS_DOMAIN_IDs (with Fast DDS's default ports, 233 and above give invalid ports)
 MAX_DOMAIN = 232
 

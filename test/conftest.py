@@ -19,7 +19,7 @@ from pathlib import Path
 import sys
 
 import pytest
-from resilient_mas_ros.domain_lease import lease_domain, MAX_DOMAIN
+from resilient_mas_ros.domain_lease import lease_domain, LEASED_ENV, MAX_DOMAIN
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the helpers beside this file
 
@@ -54,7 +54,7 @@ def ros_env():
         'PYTHONUNBUFFERED': '1',
         'PYTHONFAULTHANDLER': '1',   # a node that crashes (SIGSEGV...) logs its Python stack
         # this process holds the domain's lease for the run_scenario.sh it starts (orchestrate)
-        'RESILIENT_MAS_DOMAIN_LEASED': str(dom),
+        LEASED_ENV: str(dom),
     })
     old = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
                                           'RMW_IMPLEMENTATION', 'AMENT_PREFIX_PATH')}

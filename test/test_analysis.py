@@ -35,10 +35,11 @@ def recorded_run(tmp_path_factory):
     import os
 
     from conftest import lease_test_domain
+    from resilient_mas_ros.domain_lease import LEASED_ENV
     out = tmp_path_factory.mktemp('run')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with lease_test_domain() as lease:   # no other process takes it meanwhile
-        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
+        env[LEASED_ENV] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem3.yaml',
              '--mode', 'lockstep', '--duration', '2', '--compare-standard', '--json',
@@ -116,6 +117,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
     import yaml
 
     from conftest import lease_test_domain
+    from resilient_mas_ros.domain_lease import LEASED_ENV
     from resilient_mas_ros.core import l2gain
     from resilient_mas_ros.core.design import design_for
     from resilient_mas_ros.core.scenario import load_scenario
@@ -124,7 +126,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with lease_test_domain() as lease:   # no other process takes it meanwhile
-        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
+        env[LEASED_ENV] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'config/paper_theorem4.yaml',
              '--mode', 'lockstep', '--duration', '2', '--json', '--domain', str(lease.domain),

@@ -242,7 +242,9 @@ def test_a_domain_another_run_holds_is_refused_at_once(ros_env, tmp_path):
     one it was given from its start on) and does not hand it over: the run exits 2 naming the
     holder, whatever is (not yet) discoverable on the domain.
     """
-    env = {k: v for k, v in ros_env.items() if k != 'RESILIENT_MAS_DOMAIN_LEASED'}
+    from resilient_mas_ros.domain_lease import LEASED_ENV
+
+    env = {k: v for k, v in ros_env.items() if k != LEASED_ENV}
     dom = ros_env['ROS_DOMAIN_ID']
     r = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                         'config/paper_theorem4.yaml', '--duration', '1', '--no-record',

@@ -35,11 +35,12 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(400)]
 @pytest.mark.realtime
 def test_run_scenario_recording_is_doctor_clean(tmp_path):
     from conftest import lease_test_domain
+    from resilient_mas_ros.domain_lease import LEASED_ENV
     out = tmp_path / 'run'
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     # a bare scenario name, from another directory: names work for run_scenario.sh too
     with lease_test_domain() as lease:   # no other process takes it meanwhile
-        env['RESILIENT_MAS_DOMAIN_LEASED'] = str(lease.domain)   # held for the run
+        env[LEASED_ENV] = str(lease.domain)   # held for the run
         res = subprocess.run(
             ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), 'paper_theorem4', '--mode',
              'realtime', '--duration', '2', '--json', '--domain', str(lease.domain),

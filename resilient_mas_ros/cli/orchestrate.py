@@ -53,7 +53,7 @@ from ..core.design import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
-from ..domain_lease import try_lease
+from ..domain_lease import LEASED_ENV, try_lease
 from ..launch_specs import follower_groups
 from ..recording.analysis import load_run, plot, print_progress, report
 from ..recording.integrity import taint_reasons
@@ -219,10 +219,6 @@ def other_nodes_on_domain(domain, window=DOMAIN_PROBE_S):
     from ..nodes.domain_probe import other_nodes   # a short-lived rclpy node: ROS side
 
     return other_nodes(domain, window)
-
-
-#: set by a parent that holds the lease of the domain it hands to run_scenario.sh (a test suite)
-LEASED_ENV = 'RESILIENT_MAS_DOMAIN_LEASED'
 
 
 def choose_domain(requested, probe=other_nodes_on_domain, attempts=8, rng=random,

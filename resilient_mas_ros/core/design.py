@@ -27,6 +27,7 @@ All agents use identical gains:
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 import hashlib
 import json
@@ -544,7 +545,8 @@ class DesignSettings:
         return h.hexdigest()[:16]
 
 
-class _QuietNumerics:
+@contextlib.contextmanager
+def _quiet_numerics():
     """
     Silence numpy's floating-point warnings and scipy's RuntimeWarnings inside a design.
 
@@ -553,18 +555,9 @@ class _QuietNumerics:
     is checked anyway (Riccati residuals, the H-infinity certificate). The warnings in between,
     several lines each, say nothing the user can act on.
     """
-
-    def __enter__(self):
-        self._err = np.errstate(all='ignore')
-        self._warn = warnings.catch_warnings()
-        self._err.__enter__()
-        self._warn.__enter__()
+    with np.errstate(all='ignore'), warnings.catch_warnings():
         warnings.filterwarnings('ignore', category=RuntimeWarning, module=r'scipy\.')
-        return self
-
-    def __exit__(self, *exc):
-        self._warn.__exit__(*exc)
-        return self._err.__exit__(*exc)
+        yield
 
 
 class CouplingWarning(UserWarning):
@@ -602,7 +595,7 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
         cache_dir = Path(cache_dir or default_cache_dir())
         cache_dir.mkdir(parents=True, exist_ok=True)   # the project's own folder
         cache_file = cache_dir / f'design-{fp}.json'
-    with _QuietNumerics():
+    with _quiet_numerics():
         K, P, r12 = lqr_gain(A, B, settings.Q, settings.R)
         F_o, P_o, r13 = observer_gain(A, settings.Q_o, settings.R_o)
         P_s, rs = adaptive_lyapunov(A, B, K, F_o, settings.Q_s)
@@ -621,7 +614,7 @@ def compute_design(plant: Plant, graph: Graph, settings: DesignSettings, need_hi
                residuals={'riccati_12': r12, 'riccati_13': r13, 'lyapunov_s': rs},
                fingerprint=fp)
     try:
-        with _QuietNumerics():
+        with _quiet_numerics():
             F1, F2, cert, info = hinf_design(
                 A, settings.Qbar, settings.Rbar, settings.hinf_method, settings.hinf_omega,
                 settings.hinf_zeta, settings.hinf_gamma, settings.hinf_start,

@@ -154,7 +154,7 @@ class RecorderNode(Node):
         self.selection = TopicSelection(p['topics'], p['regex'], p['exclude_regex'])
         self.depth = p['depth']
         self.source_timestamps = p['source_timestamps']
-        run_info, attachments = self._run_description(p)
+        run_info, attachments, sc = self._run_description(p)
         out = Path(p['output'] or time.strftime('recording_%Y%m%d-%H%M%S.mcap'))
         if out.exists():
             self.get_logger().warning(f'overwriting {out}')
@@ -179,8 +179,8 @@ class RecorderNode(Node):
                                    'command')
         # the start barrier: with a scenario, the leader (-p clients:=['/recorder/ready']) waits
         # until every run stream the selection takes is matched, so step 0 is recorded too
-        self.needs = [t for t in topics.run_streams(self._agent_ids(p['scenario']))
-                      if self.selection(t)] if p['scenario'] else []
+        self.needs = [t for t in topics.run_streams(sc.graph.agent_ids)
+                      if self.selection(t)] if sc is not None else []
         self.pub_ready = self.create_publisher(String, topics.RECORDER_READY, LATCHED_QOS)
         self.announced = None
         self.create_timer(p['poll_interval'], self.poll_graph)
@@ -221,7 +221,11 @@ class RecorderNode(Node):
         return p
 
     def _run_description(self, p):
-        """Return the ``resilient_mas_ros`` metadata record and the recording's attachments."""
+        """
+        Return the ``resilient_mas_ros`` metadata record, the attachments and the scenario.
+
+        The scenario (None: no ``scenario`` parameter) is loaded once, here.
+        """
         info = {'package': 'resilient_mas_ros', 'version': __version__,
                 'command_line': json.dumps(sys.argv), 'seed': p['seed'],
                 'run_command': p['run_command'], 'planned_outages': p['planned_outages'],
@@ -244,26 +248,25 @@ class RecorderNode(Node):
                                     f'{exc.strerror or exc}') from None
             info[key] = str(path.resolve())
             attachments.append((name, media, data))
-        if p['scenario'] and not p['design_file']:
-            design = self._design(p)
+        sc = self._load_scenario(p['scenario']) if p['scenario'] else None
+        if sc is not None and not p['design_file']:
+            design = self._design(sc, p['protocol'])
             if design is not None:
                 info['design_file'] = 'designed by the recorder from the scenario'
                 attachments.append((DESIGN_ATTACHMENT, 'application/json', design))
-        return info, attachments
+        return info, attachments, sc
 
-    def _design(self, p):
+    def _design(self, sc, protocol):
         """Return the JSON of the scenario's design for the run's protocol (None: cannot)."""
         from ..core.design import design_for
-        from ..core.scenario import load_scenario
 
-        try:   # (a DesignError, a ScenarioError and an unknown protocol are ValueErrors)
-            sc = load_scenario(self._resolve('scenario', p['scenario']))
-            d = design_for(sc, p['protocol'] or None)
+        try:   # (a DesignError and an unknown protocol are ValueErrors)
+            d = design_for(sc, protocol or None)
         except ValueError as exc:
             self.get_logger().warning(f'recording without the design: {exc} (a report of it '
                                       'cannot check the H-infinity bound)')
             return None
-        self.get_logger().info(f'design of {sc.name} for protocol {p["protocol"] or sc.protocol}'
+        self.get_logger().info(f'design of {sc.name} for protocol {protocol or sc.protocol}'
                                f' computed (fingerprint {d.fingerprint}) and recorded')
         return json.dumps(d.to_dict()).encode()
 
@@ -273,10 +276,10 @@ class RecorderNode(Node):
             return Path(resolve_scenario(value))
         return Path(value)
 
-    def _agent_ids(self, scenario):
+    def _load_scenario(self, scenario):
         from ..core.scenario import load_scenario
         try:
-            return load_scenario(self._resolve('scenario', scenario)).graph.agent_ids
+            return load_scenario(self._resolve('scenario', scenario))
         except ValueError as exc:
             raise RecorderError(f'parameter "scenario": {exc}') from None
 
