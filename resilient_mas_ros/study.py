@@ -183,13 +183,13 @@ def _index(part, lst, key, where):
 
 def run_raw(base, combo, seed):
     """Scenario dict of one run: ``base`` with the ``combo`` values set and the seed applied."""
-    from .core.faults import agent_noise_seed
+    from .core.faults import agent_noise_seed, is_seeded
     raw = copy.deepcopy(base)
     for path, value in combo:
         set_path(raw, path, value)
     raw['initial'] = dict(raw.get('initial') or {}, seed=int(seed))
     for f in raw.get('faults') or []:
-        if isinstance(f, dict) and f.get('profile') == 'noise':
+        if isinstance(f, dict) and is_seeded(f.get('profile')):
             f['seed'] = agent_noise_seed(int(f.get('seed', 0)), 1_000_000 + int(seed))
     return raw
 

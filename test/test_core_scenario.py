@@ -479,7 +479,7 @@ def test_shared_noise_reproduces_one_stream_for_all_agents():
 
 @pytest.mark.parametrize('entry, msg', [
     ({'profile': 'noise', 'std': 0.1, 'shared': 'yes'}, 'faults[0].shared: must be true or'),
-    ({'profile': 'bias', 'value': 0.1, 'shared': True}, 'only a noise fault has a stream'),
+    ({'profile': 'bias', 'value': 0.1, 'shared': True}, 'only a random fault (noise) has a stream'),
 ])
 def test_bad_shared_key(entry, msg):
     raw = yaml.safe_load((CONFIG / 'no_faults.yaml').read_text())

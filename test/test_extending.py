@@ -15,17 +15,21 @@
 """
 The "Extending" page of the docs (docs/extending.md), followed literally.
 
-Its protocol block, run as written, adds a sixth protocol that the whole in-process stack then uses
-(registered at test time).
+Its protocol block, run as written, adds a sixth protocol that the whole in-process stack then
+uses; its fault-profile block a ninth profile that scenario files, both engines, sweeps, fault
+commands and ``inject`` then accept (both registered at test time, unregistered after).
 """
 import json
+import math
 import re
 
 import numpy as np
 import pytest
 from resilient_mas_ros import cli
-from resilient_mas_ros.core import protocols
+from resilient_mas_ros import study
+from resilient_mas_ros.core import faults, protocols
 from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.fault_commands import parse_command
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 from ros_procs import ROOT
@@ -34,12 +38,12 @@ import yaml
 NAME = 'integral_standard'
 
 
-def docs_protocol_block():
-    """Return the python block under "## A new protocol" of docs/extending.md."""
+def docs_block(heading):
+    """Return the python block under ``heading`` of docs/extending.md."""
     text = (ROOT / 'docs' / 'extending.md').read_text()
-    section = text.split('## A new protocol', 1)[1].split('\n## ', 1)[0]
+    section = text.split(heading, 1)[1].split('\n## ', 1)[0]
     blocks = re.findall(r'```python\n(.*?)```', section, re.S)
-    assert len(blocks) == 1, 'the section should hold exactly one python block'
+    assert len(blocks) == 1, f'the section {heading!r} should hold exactly one python block'
     return blocks[0]
 
 
@@ -48,7 +52,7 @@ def toy():
     """Register the docs' protocol by running its block; unregister afterwards."""
     assert NAME not in protocols.PROTOCOLS
     namespace = {}
-    exec(compile(docs_protocol_block(), 'docs/extending.md', 'exec'), namespace)
+    exec(compile(docs_block('## A new protocol'), 'docs/extending.md', 'exec'), namespace)
     yield namespace['IntegralStandard']
     protocols.unregister_protocol(NAME)
     assert NAME not in protocols.PROTOCOLS
@@ -114,3 +118,86 @@ def test_unknown_without_registration(tmp_path):
     raw['protocol'] = NAME
     with pytest.raises(ValueError, match='protocol'):
         parse_scenario(raw)
+
+
+# --- the fault profile of the docs ---------------------------------------------------------------
+
+PROFILE = 'square_wave'
+
+
+@pytest.fixture
+def square():
+    """Register the docs' fault profile by running its block; unregister afterwards."""
+    assert PROFILE not in faults.PROFILES
+    namespace = {}
+    exec(compile(docs_block('## A new fault profile'), 'docs/extending.md', 'exec'), namespace)
+    yield namespace['SquareWave']
+    faults.unregister_profile(PROFILE)
+    assert PROFILE not in faults.PROFILES
+
+
+def _square(t, onset, period, amplitude):
+    return amplitude if math.floor(2.0 * (t - onset) / period) % 2 == 0 else -amplitude
+
+
+def _fault_scenario(tmp_path, amplitude=0.4):
+    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem3.yaml').read_text())
+    raw['faults'].append({'agents': [2], 'channel': 'sensor', 'profile': PROFILE,
+                          'amplitude': amplitude, 'period': 0.5, 'components': ['y1'],
+                          'onset': 0.25, 'duration': 1.0})
+    raw['simulation']['duration'] = 2.0
+    path = tmp_path / 'square.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def test_profile_registry_and_validation(square):
+    """The class alone gives the name, the parameters, their defaults and their check."""
+    assert faults.PROFILES[PROFILE] is square and list(faults.PROFILES)[-1] == PROFILE
+    f = faults.make_fault({'profile': PROFILE, 'amplitude': [0.1, 0.2], 'components': [0, 2]}, 4)
+    assert f.params['period'] == 1.0 and f.time_only
+    assert f.dense(0.6, None).tolist() == [-0.1, 0.0, -0.2, 0.0]
+    with pytest.raises(faults.FaultSpecError, match='period must be > 0'):
+        faults.make_fault({'profile': PROFILE, 'amplitude': 1.0, 'period': 0.0}, 4)
+    with pytest.raises(faults.FaultSpecError, match='needs parameter'):
+        faults.make_fault({'profile': PROFILE}, 4)
+
+
+def test_profile_in_a_scenario_both_engines(square, tmp_path):
+    """A scenario file schedules it; both engines apply exactly the block's square wave."""
+    sc = load_scenario(_fault_scenario(tmp_path))
+    d = design_for(sc)
+    fast, exact = simulate(sc, d, engine='batched'), simulate(sc, d, engine='agents')
+    assert np.allclose(fast.x, exact.x, rtol=0, atol=1e-12)
+    sine = 0.5 * np.sin(exact.t)                    # the scenario's own sensor fault
+    want = np.array([_square(t, 0.25, 0.5, 0.4) if 0.25 <= t < 1.25 else 0.0
+                     for t in exact.t])
+    for run in (fast, exact):
+        assert np.allclose(run.delta_s[1, :, 0], sine + want, rtol=0, atol=1e-12)
+        assert np.allclose(run.delta_s[1, :, 1], sine, rtol=0, atol=1e-12)
+        assert np.allclose(run.delta_s[0, :, 0], sine, rtol=0, atol=1e-12)
+
+
+def test_profile_in_a_sweep(square, tmp_path):
+    """A sweep sets its parameter like any other: a larger square wave, a larger index."""
+    path = _fault_scenario(tmp_path)
+    fault = len(yaml.safe_load(path.read_text())['faults']) - 1
+    key = f'faults.{fault}.amplitude'
+    rows, _ = study.sweep(path, sets=[study.parse_set(f'{key}=0.0,20.0')], seeds=(1,),
+                          protocols=['standard'], jobs=1, progress=False)
+    rows = sorted(rows, key=lambda r: r[key])
+    assert len(rows) == 2 and rows[0]['index_max'] < rows[1]['index_max']
+
+
+def test_profile_in_fault_commands_and_inject(square, capsys):
+    """The injector's parser and ``resilient-mas inject set --profile`` take it."""
+    sc = load_scenario(ROOT / 'config' / 'paper_theorem3.yaml')
+    cmd = parse_command(json.dumps({'command': 'set', 'agent': 2, 'channel': 'actuator',
+                                    'profile': PROFILE, 'amplitude': 0.3, 'period': 2.0}),
+                        sc.plant, sc.graph.num_followers, now=1.0)
+    assert cmd.spec['profile'] == PROFILE and cmd.spec['period'] == 2.0
+    assert cmd.spec['onset'] == 1.0
+    assert cli.main(['inject', 'set', '--agent', '2', '--channel', 'sensor', '--profile', PROFILE,
+                     '--param', 'amplitude=0.3', '--param', 'period=2', '--print-only']) == 0
+    sent = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert sent['profile'] == PROFILE and sent['amplitude'] == 0.3 and sent['period'] == 2

@@ -78,7 +78,7 @@ def register(subparsers):
     s = verbs.add_parser('set', parents=[common], help='add or replace a fault',
                          description='Add a fault on one agent channel, or replace the fault on '
                          'the same component set. Profiles and their parameters: ' +
-                         '; '.join(f'{k} [{", ".join(v["required"] + tuple(v["optional"]))}]'
+                         '; '.join(f'{k} [{", ".join(v.required + tuple(v.optional))}]'
                                    for k, v in PROFILES.items()))
     s.add_argument('--agent', type=int, required=True, help='follower id (1..N)')
     s.add_argument('--channel', choices=CHANNELS, required=True)

@@ -34,7 +34,8 @@ from .design import DesignSettings, HINF_METHODS
 from .discretization import check_scheme, DEFAULT_SCHEME
 from .errors import GraphError, ScenarioError
 from .faults import (
-    agent_noise_seed, CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, make_fault, resolve_components
+    agent_noise_seed, CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, is_seeded, make_fault,
+    resolve_components
 )
 from .graph import generate_graph, GENERATORS, Graph, make_graph, MAX_FOLLOWERS
 from .plant import Plant, two_mass_spring
@@ -410,8 +411,9 @@ def _faults(lst, plant, N, value_limit=None):
         shared = e.pop('shared', False)
         if not isinstance(shared, bool):
             raise ScenarioError(f'{key}.shared', f'must be true or false, got {shared!r}')
-        if shared and e.get('profile') != 'noise':
-            raise ScenarioError(f'{key}.shared', 'only a noise fault has a stream to share')
+        if shared and not is_seeded(e.get('profile')):
+            raise ScenarioError(f'{key}.shared', 'only a random fault (noise) has a stream to '
+                                'share')
         channel = e.pop('channel', None)
         if channel not in CHANNELS:
             raise ScenarioError(f'{key}.channel', f'must be one of {CHANNELS}, got {channel!r}')
@@ -424,7 +426,7 @@ def _faults(lst, plant, N, value_limit=None):
             raise ScenarioError(key, str(exc)) from None
         spec = f.to_dict()
         for a in agents:
-            if spec['profile'] == 'noise' and not shared:
+            if is_seeded(spec['profile']) and not shared:
                 # every agent its own stream (shared: true gives all the entry's one seed)
                 out.append(FaultEntry(a, channel, dict(spec, seed=agent_noise_seed(
                     spec['seed'], a))))
