@@ -73,14 +73,15 @@ def _save(fig, path):
     return path
 
 
-def plot_estimates(run, path):
+def plot_estimates(run, path, truth):
     """
     Fault estimates against the true applied faults, one panel per estimate, all agents.
 
-    :param run: a recorded run (``estimates``, ``delta_s``, ``delta_a``, ``t``).
+    :param run: a recorded run (``estimates``, ``t``, ``state_names``, ``protocol``).
     :param path: output PNG path.
+    :param truth: ``{label: (name, signal (N, T, n))}``, the true fault of each estimate that
+        has one (``recording.analysis.estimate_truths``); drawn dashed.
     """
-    truth = {'delta_s_hat': ('delta_s', run.delta_s)}
     labels = list(run.estimates)
     fig, axes = plt.subplots(len(labels), 1, figsize=(8, 2.8 * len(labels)), squeeze=False,
                              sharex=True)

@@ -44,7 +44,7 @@ import numpy as np
 import yaml
 
 from .core.errors import ScenarioError
-from .core.protocols import PROTOCOLS
+from .core.protocols import protocol_class, PROTOCOLS
 
 ALIASES = {
     'c': 'design.c', 'a_s': 'design.a_s', 'a_d': 'design.a_d',
@@ -209,7 +209,7 @@ def _one(task):
     k, raw, source, protocol = task
     sc = parse_scenario(raw, source)
     key = (sc.design.fingerprint(sc.plant.A, sc.plant.B, 0.0), sc.graph.adjacency.tobytes(),
-           sc.graph.pinning.tobytes(), protocol in ('theorem2', 'theorem3', 'theorem4'))
+           sc.graph.pinning.tobytes(), protocol_class(protocol).needs_hinf())
     d = _DESIGNS.get(key)
     if d is None:
         d = compute_design(sc.plant, sc.graph, sc.design, need_hinf=key[-1])

@@ -22,7 +22,9 @@ from resilient_mas_ros.core.errors import DesignError, ProtocolInputError, Scena
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.protocols import (
-    make_protocol, PROTOCOLS, SHARED_MEANING, Standard, Theorem1, Theorem2, Theorem3, Theorem4
+    certifiable_protocols, LinearProtocol, make_protocol, protocol_class, PROTOCOLS,
+    register_protocol, registered_class, SHARED_MEANING, Standard, Theorem1, Theorem2, Theorem3,
+    Theorem4, true_signal
 )
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
@@ -392,3 +394,46 @@ def test_hinf_protocols_refuse_a_design_without_hinf_gains(name, plant, design):
     d = dataclasses.replace(design, F1=None, F2=None, P_F2=None, hinf_error='no gains')
     with pytest.raises(DesignError, match='no gains'):
         CLASSES[name](d, plant, WEIGHTS, 0.0, 0.001)
+
+
+def test_classes_say_what_is_certified_and_which_truth_each_estimate_tracks():
+    """The satellites' facts (certify, report, plots) come from the classes."""
+    assert certifiable_protocols() == ('theorem2', 'theorem4')
+    assert protocol_class('theorem2').certify_channel() == 'sensor'
+    assert protocol_class('theorem4').certify_channel() == 'both'
+    with pytest.raises(ValueError, match='no H-infinity certificate'):
+        protocol_class('theorem3').certify_channel()
+    assert {n: protocol_class(n).truths for n in PROTOCOLS} == {
+        'standard': {}, 'theorem1': {'d_s_hat': 'F_o delta_s'},
+        'theorem2': {'delta_s_hat': 'delta_s'},
+        'theorem3': {'delta_s_hat': 'delta_s', 'd_a_hat': 'B delta_a'},
+        'theorem4': {'delta_s_hat': 'delta_s'}}
+    assert registered_class('theorem1') is protocol_class('theorem1')
+    assert registered_class('nope') is None and registered_class(None) is None
+
+
+def test_true_signal_evaluates_a_truth():
+    """``M delta_x`` multiplies every sample; a missing or mismatched M gives None."""
+    rng = np.random.default_rng(3)
+    ds, da = rng.standard_normal((2, 5, 4)), rng.standard_normal((2, 5, 2))
+    B = rng.standard_normal((4, 2))
+    assert true_signal('delta_s', ds, da, {}) is ds
+    got = true_signal('B delta_a', ds, da, {'B': B})
+    assert np.allclose(got[1, 3], B @ da[1, 3], rtol=0, atol=1e-15)
+    assert true_signal('B delta_a', ds, da, {}) is None
+    assert true_signal('B delta_s', ds, da, {'B': B}) is None     # 2 columns, 4 states
+
+
+@pytest.mark.parametrize('attrs, match', [
+    ({'truths': {'nope_hat': 'delta_s'}}, 'truths of unknown estimates'),
+    ({'truths': {'e_hat': 'K x'}}, 'truth of e_hat'),
+    ({'hinf_channels': ('sensors',)}, 'hinf_channels'),
+])
+def test_registration_refuses_a_malformed_class(attrs, match):
+    """A wrong truth or channel is a TypeError at registration, not a wrong report later."""
+    base = {'name': 'malformed', 'shared_meaning': 'measurement', 'state_blocks': ('e',),
+            'estimates': {'e': 'e_hat'}}
+    cls = type('Malformed', (LinearProtocol,), dict(base, **attrs))
+    with pytest.raises(TypeError, match=match):
+        register_protocol(cls)
+    assert 'malformed' not in PROTOCOLS

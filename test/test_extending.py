@@ -32,6 +32,7 @@ from resilient_mas_ros.core.design import design_for
 from resilient_mas_ros.core.fault_commands import parse_command
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
+from resilient_mas_ros.recording.analysis import plot, report, RunSeries
 from ros_procs import ROOT
 import yaml
 
@@ -201,3 +202,83 @@ def test_profile_in_fault_commands_and_inject(square, capsys):
                      '--param', 'amplitude=0.3', '--param', 'period=2', '--print-only']) == 0
     sent = json.loads(capsys.readouterr().out.splitlines()[0])
     assert sent['profile'] == PROFILE and sent['amplitude'] == 0.3 and sent['period'] == 2
+
+
+# --- a toy H-infinity protocol -------------------------------------------------------------------
+
+HINF = 'toy_hinf'
+
+
+@pytest.fixture
+def toy_hinf():
+    """Theorem 2's observer under another name: a class that only names itself."""
+    assert HINF not in protocols.PROTOCOLS
+
+    @protocols.register_protocol
+    class ToyHinf(protocols.protocol_class('theorem2')):
+        """Eqs. (23)-(27) again: certified on the sensor channel, as its parent."""
+
+        name = HINF
+
+    yield ToyHinf
+    protocols.unregister_protocol(HINF)
+    assert HINF not in protocols.PROTOCOLS
+
+
+def _hinf_scenario(tmp_path, duration=4.0):
+    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem2.yaml').read_text())
+    raw['protocol'] = HINF
+    raw['simulation']['duration'] = duration
+    path = tmp_path / 'toy_hinf.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def _as_recorded(result, sc, design, scenario_text):
+    """Shape the in-process run as a recording's series (what report and plot read)."""
+    return RunSeries(
+        path='in-process', protocol=result.protocol, mode='lockstep', scenario_name=sc.name,
+        start={}, t=result.t, x0=result.x0, x=result.x, xbar=result.xbar,
+        delta_s=result.delta_s, delta_a=result.delta_a, estimates=result.estimates,
+        index=result.index, index_components=result.index_components,
+        state_names=sc.plant.state_names, input_names=sc.plant.input_names, complete=True,
+        problem='', scenario_text=scenario_text,
+        design=json.loads(json.dumps(design.to_dict())),
+        shared=result.protocol_state[:, :, :sc.plant.n])
+
+
+def test_hinf_protocol_through_design_simulate_certify_sweep_report_plot(toy_hinf, tmp_path,
+                                                                         capsys):
+    """
+    Design, simulate, certify, sweep, report and plot take it from the class alone.
+
+    It is Theorem 2 renamed, so each must give what it gives for Theorem 2.
+    """
+    assert HINF in protocols.certifiable_protocols() and toy_hinf.needs_hinf()
+    path = _hinf_scenario(tmp_path)
+    sc = load_scenario(path)
+    d = design_for(sc)
+    assert d.F1 is not None and d.hinf_certificate is not None
+    toy = simulate(sc, d)
+    ref = simulate(sc, d, protocol='theorem2')
+    assert np.array_equal(toy.x, ref.x) and np.array_equal(toy.index, ref.index)
+
+    assert cli.main(['certify', str(path), '--length', '4', '--rise', '1', '--tail', '2',
+                     '--json']) == 0
+    cert = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert cert['protocol'] == HINF and cert['channel'] == 'sensor'
+    assert 0 < cert['measured_ratio'] <= cert['gamma_certified']
+
+    rows, _ = study.sweep(path, seeds=(1,), protocols=[HINF, 'theorem2'], jobs=1,
+                          progress=False)
+    mine, parent = ({m: r[m] for m in study.METRICS} for r in rows)
+    assert mine == parent
+
+    run = _as_recorded(toy, sc, d, path.read_text())
+    rep = report(run)
+    assert 'ratio' in rep['hinf_empirical'], rep['hinf_empirical']
+    assert [e['truth'] for e in rep['estimates']] == ['delta_s'] * sc.num_followers
+    pngs = plot([run], tmp_path / 'plots')
+    assert [p.name for p in pngs] == [f'{sc.name}_{HINF}_lockstep.png',
+                                      f'{sc.name}_{HINF}_estimates.png']
+    assert all(p.stat().st_size > 10_000 for p in pngs)

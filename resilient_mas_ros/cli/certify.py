@@ -22,23 +22,25 @@ import json
 
 from .progress import DesignProgress
 from .simulate import _Bar
+from ..core.protocols import certifiable_protocols
 
 
 def register(sub):
     """Add the ``certify`` subcommand."""
     p = sub.add_parser('certify', help='measure the L2 gain the H-infinity certificate bounds, '
                        'with the worst-direction fault input')
-    p.add_argument('scenario', help='scenario YAML file (protocol theorem2 or theorem4)')
+    p.add_argument('scenario', help='scenario YAML file (an H-infinity protocol: '
+                   f'{", ".join(certifiable_protocols())})')
     p.add_argument('--channel', choices=('sensor', 'actuator', 'both'),
-                   help='fault channel to drive (default: sensor for theorem2, both for '
-                   'theorem4)')
+                   help="fault channel to drive (default: the protocol's H-infinity channels: "
+                   'sensor for theorem2, both for theorem4)')
     p.add_argument('--length', type=float, default=60.0,
                    help='input window length [s] (default 60)')
     p.add_argument('--rise', type=float, default=10.0,
                    help='raised-cosine ramp at each end of the window [s] (default 10)')
     p.add_argument('--tail', type=float, default=30.0,
                    help='time after the window while the response decays [s] (default 30)')
-    p.add_argument('--protocol', choices=('theorem2', 'theorem4'),
+    p.add_argument('--protocol', choices=certifiable_protocols(),
                    help="override the scenario's protocol")
     p.add_argument('--dt', type=float, help='override simulation.dt [s]')
     p.add_argument('--json', action='store_true', help='print one JSON object')

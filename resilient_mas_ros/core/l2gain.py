@@ -44,6 +44,7 @@ from scipy.linalg import orth, solve_continuous_are
 from scipy.optimize import minimize_scalar
 
 from .design import closed_loop_f1, hinf_norm
+from .protocols import certifiable_protocols, protocol_class
 
 if TYPE_CHECKING:
     from .design import Design
@@ -59,7 +60,6 @@ STATEMENT = (
     'it bounds neither the gain from the fault itself nor the tracking error x_i - x_0.')
 
 CHANNELS = ('sensor', 'actuator', 'both')
-HINF_PROTOCOLS = ('theorem2', 'theorem4')
 
 
 def performance_weight(F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray,
@@ -232,8 +232,9 @@ def certify(scenario: Scenario, design: Design, channel: Optional[str] = None,
     Drive the sampled closed loop (the in-process simulator, every follower) with the
     worst-direction input of ``channel`` and measure the L2 ratio it achieves.
 
-    The protocol is the scenario's (theorem2 or theorem4); the default channel is ``sensor``
-    for theorem2 and ``both`` for theorem4. Followers and leader start at zero, so the
+    The protocol is the scenario's, one with ``hinf_channels`` (theorem2, theorem4); the
+    default channel is its :meth:`~.protocols.LinearProtocol.certify_channel` (``sensor`` for
+    theorem2, ``both`` for theorem4). Followers and leader start at zero, so the
     errors start at zero (the certificate's setting). Returns a JSON-ready dict.
     """
     from .errors import ScenarioError
@@ -241,10 +242,10 @@ def certify(scenario: Scenario, design: Design, channel: Optional[str] = None,
     from .simulator import simulate
 
     protocol = scenario.protocol
-    if protocol not in HINF_PROTOCOLS:
+    if protocol not in certifiable_protocols():
         raise ScenarioError('protocol', f'certify needs an H-infinity protocol '
-                            f'{HINF_PROTOCOLS}, the scenario runs {protocol!r}')
-    channel = channel or ('sensor' if protocol == 'theorem2' else 'both')
+                            f'{certifiable_protocols()}, the scenario runs {protocol!r}')
+    channel = channel or protocol_class(protocol).certify_channel()
     if channel not in CHANNELS:
         raise ValueError(f'channel must be one of {CHANNELS}, got {channel!r}')
     if not 0 < 2 * rise <= length:

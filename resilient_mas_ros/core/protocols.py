@@ -70,6 +70,17 @@ def register_protocol(cls: P) -> P:
     for attr in ('name', 'shared_meaning'):
         if not isinstance(getattr(cls, attr, None), str) or not getattr(cls, attr):
             raise TypeError(f'protocol class {cls.__name__} needs a non-empty {attr!r}')
+    bad = sorted(set(cls.truths) - set(cls.estimates.values()))
+    if bad:
+        raise TypeError(f'protocol class {cls.__name__}: truths of unknown estimates {bad}')
+    for label, expr in cls.truths.items():
+        words = expr.split()
+        if not 1 <= len(words) <= 2 or words[-1] not in TRUTH_SIGNALS:
+            raise TypeError(f'protocol class {cls.__name__}: truth of {label} must be '
+                            f"'delta_s', 'delta_a' or 'M delta_s' / 'M delta_a', got {expr!r}")
+    if not set(cls.hinf_channels) <= {'sensor', 'actuator'}:
+        raise TypeError(f'protocol class {cls.__name__}: hinf_channels must name sensor and/or '
+                        f'actuator, got {cls.hinf_channels}')
     if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
         raise ValueError(f'protocol {cls.name!r} is registered already '
                          f'({_REGISTRY[cls.name].__name__})')
@@ -93,6 +104,38 @@ def protocol_class(name: str) -> 'type[LinearProtocol]':
     except (KeyError, TypeError):
         raise ValueError(f'unknown protocol {name!r}; choose one of {tuple(_REGISTRY)}') \
             from None
+
+
+def certifiable_protocols() -> Tuple[str, ...]:
+    """Names of the registered protocols the H-infinity bound certifies (``hinf_channels``)."""
+    return tuple(name for name, cls in _REGISTRY.items() if cls.hinf_channels)
+
+
+def registered_class(name: Any) -> 'Optional[type[LinearProtocol]]':
+    """Return the class of protocol ``name``, or None when no protocol of that name is known."""
+    return _REGISTRY.get(name) if isinstance(name, str) else None
+
+
+#: the fault signals a truth names (the applied sensor and actuator faults of eqs. 3, 4)
+TRUTH_SIGNALS = ('delta_s', 'delta_a')
+
+
+def true_signal(expr: str, delta_s: np.ndarray, delta_a: np.ndarray,
+                matrices: Mapping[str, Optional[np.ndarray]]) -> Optional[np.ndarray]:
+    """
+    Evaluate a truth of :attr:`LinearProtocol.truths` on recorded faults, shapes (N, T, dim).
+
+    ``'delta_s'`` / ``'delta_a'`` are the faults themselves; ``'M delta_s'`` multiplies each
+    sample by ``matrices['M']``. None when ``M`` is missing or its columns do not match.
+    """
+    words = expr.split()
+    signal = delta_s if words[-1] == 'delta_s' else delta_a
+    if len(words) == 1:
+        return signal
+    M = matrices.get(words[0])
+    if M is None or M.ndim != 2 or M.shape[1] != signal.shape[-1]:
+        return None
+    return np.einsum('ij,atj->ati', M, signal)
 
 
 class _Names(Sequence):
@@ -160,6 +203,13 @@ class LinearProtocol:
     state_blocks: Tuple[str, ...] = ()
     #: block name -> estimate label published for evaluation
     estimates: Dict[str, str] = {}
+    #: estimate label -> the true signal it tracks (see :func:`true_signal`: 'delta_s',
+    #: 'delta_a', or a matrix, a Design gain or the plant's 'B', times one); reports score it
+    #: and plots draw it
+    truths: Dict[str, str] = {}
+    #: the fault channels on which Lemma 1's H-infinity bound certifies the protocol (what
+    #: ``certify`` drives by default: both when two are named); empty: no certificate
+    hinf_channels: Tuple[str, ...] = ()
 
     def __init__(self, design: Design, plant: Plant, in_weights: Mapping[int, float],
                  pin: float, dt: float, scheme: str = DEFAULT_SCHEME) -> None:
@@ -192,6 +242,13 @@ class LinearProtocol:
     def needs_hinf(cls) -> bool:
         """Return True when the protocol uses the H-infinity gains (F1, F2 or P_F2)."""
         return bool(set(cls.gains) & set(HINF_GAINS))
+
+    @classmethod
+    def certify_channel(cls) -> str:
+        """Return the channel ``certify`` drives by default: 'sensor', 'actuator' or 'both'."""
+        if not cls.hinf_channels:
+            raise ValueError(f'protocol {cls.name} has no H-infinity certificate')
+        return cls.hinf_channels[0] if len(cls.hinf_channels) == 1 else 'both'
 
     @classmethod
     def estimate_labels(cls) -> list:
@@ -353,6 +410,7 @@ class Theorem1(LinearProtocol):
     gains = ('K', 'c', 'F_o', 'P_s', 'a_s')
     state_blocks = ('xhat', 'r', 'dhat_s')
     estimates = {'dhat_s': 'd_s_hat'}
+    truths = {'d_s_hat': 'F_o delta_s'}
 
     def _continuous(self, design, plant):
         n, I, Z, g, dg = self._blocks()
@@ -390,6 +448,8 @@ class Theorem2(LinearProtocol):
     gains: Tuple[str, ...] = ('K', 'c', 'F1', 'F2')
     state_blocks: Tuple[str, ...] = ('xhat', 'delta_hat')
     estimates = {'delta_hat': 'delta_s_hat'}
+    truths = {'delta_s_hat': 'delta_s'}
+    hinf_channels: Tuple[str, ...] = ('sensor',)
 
     def _hinf_parts(self, design, plant):
         n, I, Z, g, dg = self._blocks()
@@ -427,6 +487,8 @@ class Theorem3(Theorem2):
     gains: Tuple[str, ...] = ('K', 'c', 'F1', 'F2', 'P_F2', 'a_d')
     state_blocks: Tuple[str, ...] = ('xhat', 'delta_hat', 'dhat_a')
     estimates = {'delta_hat': 'delta_s_hat', 'dhat_a': 'd_a_hat'}
+    truths = {'delta_s_hat': 'delta_s', 'd_a_hat': 'B delta_a'}
+    hinf_channels: Tuple[str, ...] = ()       # adaptive: Lemma 1's bound does not cover it
 
     def _continuous(self, design, plant):
         Az2, Bw2, Cu2, Du2, Cs2, Ds2 = self._hinf_parts(design, plant)
@@ -452,6 +514,7 @@ class Theorem4(Theorem2):
     """Eqs. (38)-(42): the Theorem 2 protocol, actuator fault treated as a disturbance."""
 
     name = 'theorem4'
+    hinf_channels: Tuple[str, ...] = ('sensor', 'actuator')
 
 
 def make_protocol(name: str, design: Design, plant: Plant, graph: Graph, agent_id: int,

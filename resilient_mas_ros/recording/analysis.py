@@ -35,6 +35,7 @@ from .integrity import taint_reasons
 from .mcap_io import DESIGN_ATTACHMENT, RecordingError, RecordingReader, SCENARIO_ATTACHMENT
 from .. import topics
 from ..core.metrics import index_statistics, last_third, performance_index, tracking_statistics
+from ..core.protocols import registered_class, true_signal
 from ..core.scenario import parse_scenario
 from ..core.status_events import StatusEvents, summarize as summarize_status
 
@@ -236,37 +237,47 @@ def _rms(a):
     return float(np.sqrt(np.mean(a ** 2))) if a.size else None
 
 
+def estimate_truths(run):
+    """
+    ``{label: (truth, signal (N, T, n))}``: the true fault each recorded estimate tracks.
+
+    Which truth is the protocol class's (``truths``: delta_s_hat vs delta_s for Theorems 2-4,
+    d_s_hat vs F_o delta_s for Theorem 1, d_a_hat vs B delta_a for Theorem 3). Design gains
+    come from the recorded design only (a reader never designs: without it such an estimate
+    is not scored); B from the recorded scenario. A protocol not registered here: none.
+    """
+    cls = registered_class(run.protocol)
+    if cls is None or not run.estimates:
+        return {}
+    wanted = [(lb, expr) for lb, expr in cls.truths.items() if lb in run.estimates]
+    names = {expr.split()[0] for _, expr in wanted if len(expr.split()) == 2}
+    matrices = {}
+    for name in names:
+        if name == 'B' and run.scenario_text:
+            try:
+                matrices['B'] = parse_scenario(yaml.safe_load(run.scenario_text)).plant.B
+            except ValueError:
+                pass
+        elif name != 'B' and run.design is not None and run.design.get(name) is not None:
+            matrices[name] = np.array(run.design[name], dtype=float)
+    out = {}
+    for lb, expr in wanted:
+        signal = true_signal(expr, run.delta_s, run.delta_a, matrices)
+        if signal is not None:
+            out[lb] = (expr, signal)
+    return out
+
+
 def estimate_errors(run):
     """
-    Fault estimates against the true applied faults, RMS over the last third per agent.
+    Score the fault estimates against the true faults (:func:`estimate_truths`).
 
-    delta_s_hat vs delta_s (Theorems 2-4); d_s_hat vs F_o delta_s (Theorem 1); d_a_hat vs
-    B delta_a (Theorem 3). F_o comes from the recorded design only (a reader never designs:
-    without it, Theorem 1's estimate is not scored); B from the recorded scenario.
+    One row per agent and estimate: the RMS error and the truth's RMS over the last third.
     """
     out = []
-    if not run.estimates:
-        return out
-    F_o = B = None
-    if run.design is not None:
-        F_o = np.array(run.design.get('F_o')) if run.design.get('F_o') is not None else None
-    if run.scenario_text:
-        try:
-            sc = parse_scenario(yaml.safe_load(run.scenario_text))
-            B = sc.plant.B
-        except ValueError:
-            pass
     last = last_third(run.t)
-    pairs = []
-    if 'delta_s_hat' in run.estimates:
-        pairs.append(('delta_s_hat', 'delta_s', run.estimates['delta_s_hat'], run.delta_s))
-    if 'd_s_hat' in run.estimates and F_o is not None:
-        pairs.append(('d_s_hat', 'F_o delta_s', run.estimates['d_s_hat'],
-                      np.einsum('ij,atj->ati', F_o, run.delta_s)))
-    if 'd_a_hat' in run.estimates and B is not None and run.delta_a.shape[-1] == B.shape[1]:
-        pairs.append(('d_a_hat', 'B delta_a', run.estimates['d_a_hat'],
-                      np.einsum('ij,atj->ati', B, run.delta_a)))
-    for est_name, true_name, est, true in pairs:
+    for est_name, (true_name, true) in estimate_truths(run).items():
+        est = run.estimates[est_name]
         for i in range(est.shape[0]):
             e = est[i, last] - true[i, last]
             out.append({'agent': i + 1, 'estimate': est_name, 'truth': true_name,
@@ -287,7 +298,8 @@ def hinf_empirical(run):
     """
     from ..core import l2gain
 
-    if run.protocol not in l2gain.HINF_PROTOCOLS:
+    cls = registered_class(run.protocol)
+    if cls is None or not cls.hinf_channels:
         return None
     out = {'statement': l2gain.STATEMENT}
     d = run.design or {}
@@ -444,5 +456,6 @@ def plot(runs, out):
                             f'telemetry {_rate(main):g} Hz)')]
     for r in runs:
         if r.estimates:
-            paths.append(plot_estimates(r, out / f'{r.scenario_name}_{r.protocol}_estimates.png'))
+            paths.append(plot_estimates(r, out / f'{r.scenario_name}_{r.protocol}_estimates.png',
+                                        estimate_truths(r)))
     return paths
