@@ -304,7 +304,7 @@ def memory(rss, per_process):
 
 def index_check(traj, scenario, rate):
     """Index over the last third from the followers' trajectories vs the in-process run."""
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.metrics import index_statistics, performance_index
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate

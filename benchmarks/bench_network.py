@@ -82,7 +82,7 @@ def team_run(scenario, duration, loss, delay, seed, domain):
 def lockstep_runs(scenario, duration, loss, delay, runs, seed, domain):
     """Return ``(identical, stalled, lines)`` over ``runs`` lockstep runs across the hosts."""
     import numpy as np
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 
@@ -155,7 +155,7 @@ def main():
                   f'{a.lockstep_runs} runs bit-identical to in-process, {stalled} stalled',
                   flush=True)
         return
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 

@@ -30,7 +30,7 @@ from pathlib import Path
 import statistics
 import time
 
-from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.design_files import design_for
 from resilient_mas_ros.core.scenario import load_scenario
 from resilient_mas_ros.core.simulator import ENGINES, simulate
 

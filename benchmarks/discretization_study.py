@@ -39,7 +39,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 
 from continuous_reference import continuous_index, window_mean  # noqa: E402, I100
 from resilient_mas_ros.core import agents as agents_mod  # noqa: E402
-from resilient_mas_ros.core.design import compute_design  # noqa: E402
+from resilient_mas_ros.core.design_files import compute_design  # noqa: E402
 from resilient_mas_ros.core.metrics import index_statistics  # noqa: E402
 from resilient_mas_ros.core.plant import zoh_block  # noqa: E402
 from resilient_mas_ros.core.protocols import make_protocol  # noqa: E402

@@ -201,7 +201,7 @@ _DESIGNS = {}
 
 def _one(task):
     """Worker: one run -> its row (index statistics)."""
-    from .core.design import compute_design
+    from .core.design_files import compute_design
     from .core.metrics import index_statistics
     from .core.scenario import parse_scenario
     from .core.simulator import simulate

@@ -69,7 +69,7 @@ def test_report_from_recording_equals_in_process_run(recorded_run):
     runs = {r['protocol']: r for r in rep['runs']}
     assert set(runs) == {'theorem3', 'standard'}
 
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 
@@ -119,7 +119,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
     from conftest import lease_test_domain
     from resilient_mas_ros.domain_lease import LEASED_ENV
     from resilient_mas_ros.core import l2gain
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
     from resilient_mas_ros.recording.analysis import hinf_empirical, load_run

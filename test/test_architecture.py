@@ -72,15 +72,15 @@ def _type_checking_only(tree):
     return out
 
 
-def imports_of(mod):
+def imports_of(mod, annotations=False):
     """
     Return {imported name: first line} of every import in ``mod`` that runs.
 
     {imported name: first line} of every import in ``mod`` that runs (module level or lazy; not
-    those under ``if TYPE_CHECKING:``).
+    those under ``if TYPE_CHECKING:`` unless ``annotations``).
     """
     tree = ast.parse(MODULES[mod].read_text(), str(MODULES[mod]))
-    skip = _type_checking_only(tree)
+    skip = set() if annotations else _type_checking_only(tree)
     out = {}
     for node in ast.walk(tree):
         if isinstance(node, (ast.Import, ast.ImportFrom)) and id(node) not in skip:
@@ -89,12 +89,12 @@ def imports_of(mod):
     return out
 
 
-def package_graph():
-    """Return {module: set of package modules it imports}."""
+def package_graph(annotations=False):
+    """Return {module: set of package modules it imports} (``annotations``: also for types)."""
     graph = {}
     for mod in MODULES:
         deps = set()
-        for name in imports_of(mod):
+        for name in imports_of(mod, annotations):
             # the longest package module that the name is or lies in
             while name and name not in MODULES:
                 name = name.rpartition('.')[0]
@@ -158,6 +158,19 @@ def test_import_graph_is_acyclic():
     """No import cycle in the package, counting imports inside functions."""
     cycle = _find_cycle(package_graph())
     assert cycle is None, 'import cycle: ' + ' -> '.join(cycle)
+
+
+def test_core_is_acyclic_also_in_its_types():
+    """
+    Within core, no circle even through annotation-only imports (``if TYPE_CHECKING:``).
+
+    The design sits below the protocols and the scenario: certificate <- design <- protocols,
+    scenario <- design_files.
+    """
+    graph = package_graph(annotations=True)
+    core = {m: {d for d in deps if _in(d, 'core')} for m, deps in graph.items() if _in(m, 'core')}
+    cycle = _find_cycle(core)
+    assert cycle is None, 'type-level import circle in core: ' + ' -> '.join(cycle)
 
 
 def test_layers_point_one_way():

@@ -118,7 +118,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
     assert 'rejected lockstep progress of follower 3' in procs.log('leader'), \
         procs.log('leader')[-2000:]
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
     sc = load_scenario(ROOT / SCEN).with_overrides(duration=duration)
@@ -177,7 +177,7 @@ def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_p
     m = re.search(r'MONITOR_SUMMARY (.*)', procs.log('monitor'))
     summary = json.loads(m.group(1))
     assert summary['steps_scored'] == summary['steps_expected'] == 301, summary
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
     sc = load_scenario(ROOT / SCEN).with_overrides(duration=duration)

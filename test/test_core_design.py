@@ -24,11 +24,13 @@ import json
 
 import numpy as np
 import pytest
-from resilient_mas_ros.core import design as dsg
-from resilient_mas_ros.core.design import (
-    certify_sof, compute_design, DesignError, DesignSettings, gamma_min, hinf_design, hinf_norm,
-    lemma1_iteration, load_design, pole_placement_start
+from resilient_mas_ros.core import certificate, design as dsg
+from resilient_mas_ros.core.certificate import (
+    certify_sof, gamma_min, hinf_design, hinf_norm, lemma1_iteration, pole_placement_start
 )
+from resilient_mas_ros.core.design import DesignSettings
+from resilient_mas_ros.core.design_files import compute_design, load_design
+from resilient_mas_ros.core.errors import DesignError
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import Plant, two_mass_spring
 from scipy.linalg import solve_continuous_are
@@ -181,7 +183,7 @@ def test_default_hinf_certificate_numbers(plant, design):
     roots = np.roots([1.0, 1.8, 1.0])
     for e in ev:
         assert np.min(np.abs(e - roots)) < 1e-6, ev
-    np.testing.assert_allclose(dsg.closed_loop_f1(A, design.F1, design.F2), Acl)
+    np.testing.assert_allclose(certificate.closed_loop_f1(A, design.F1, design.F2), Acl)
 
 
 def test_lemma1_equations_20_and_21_hold_at_the_certified_gamma(plant, design):
@@ -320,7 +322,7 @@ def test_textbook_iteration_from_zero_drifts_towards_f1_zero_and_the_imaginary_a
         F1, F2, done, conv = lemma1_iteration(plant.A, I8, I8, 20.0, np.zeros((8, 8)),
                                               max_iter=its)
         assert not conv
-        maxre = np.max(np.linalg.eigvals(dsg.closed_loop_f1(plant.A, F1, F2)).real)
+        maxre = np.max(np.linalg.eigvals(certificate.closed_loop_f1(plant.A, F1, F2)).real)
         out.append((np.linalg.norm(F1), maxre))
     (f1_a, re_a), (f1_b, re_b) = out
     assert f1_b < f1_a < 1.0, out
@@ -388,7 +390,7 @@ def assert_designs_identical(d1, d2):
         if isinstance(v, np.ndarray):
             assert isinstance(w, np.ndarray) and w.dtype == v.dtype, k
             assert np.array_equal(v, w), k
-        elif isinstance(v, dsg.HinfCertificate):
+        elif isinstance(v, certificate.HinfCertificate):
             assert v.to_dict() == w.to_dict(), k
         else:
             assert v == w, k
@@ -455,7 +457,7 @@ def test_expensive_design_is_cached_and_reloaded_identically(plant, graph, tmp_p
 
 def test_certificate_p_is_the_stabilizing_riccati_solution():
     """The certified P makes A_cl + D D^T P / gamma^2 Hurwitz (it is what bounds the gain)."""
-    from resilient_mas_ros.core.design import certify_sof, pole_placement_start
+    from resilient_mas_ros.core.certificate import certify_sof, pole_placement_start
     from resilient_mas_ros.core.plant import two_mass_spring
 
     A = two_mass_spring().A
@@ -482,5 +484,5 @@ def test_a_degenerate_plant_fails_in_one_line_without_numeric_warnings(m1, m2):
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         with pytest.raises(DesignError) as exc:
-            dsg.compute_design(plant, sc.graph, sc.design, need_hinf=True)
+            compute_design(plant, sc.graph, sc.design, need_hinf=True)
     assert str(exc.value) and '\n' not in str(exc.value), str(exc.value)

@@ -21,7 +21,7 @@ from paths import CONFIG
 import pytest
 
 from resilient_mas_ros.core.agents import FollowerAgent
-from resilient_mas_ros.core.design import compute_design
+from resilient_mas_ros.core.design_files import compute_design
 from resilient_mas_ros.core.faults import FaultChannel, FaultSpecError, make_fault
 from resilient_mas_ros.core.scenario import load_scenario
 
@@ -295,7 +295,7 @@ def test_agent_fault_set_is_all_or_nothing():
 
     An unchanged spec keeps its fault object (a stuck fault keeps the value it holds).
     """
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
 
     sc = load_scenario(Path(__file__).resolve().parents[1] / 'config' / 'paper_theorem3.yaml')
     agent = FollowerAgent(sc, design_for(sc), 1)

@@ -17,7 +17,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from resilient_mas_ros.core.design import compute_design, DesignSettings
+from resilient_mas_ros.core.design import DesignSettings
+from resilient_mas_ros.core.design_files import compute_design
 from resilient_mas_ros.core.errors import DesignError, ProtocolInputError, ScenarioError
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring

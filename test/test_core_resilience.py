@@ -23,7 +23,7 @@ import numpy as np
 from paths import CONFIG
 import pytest
 from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
-from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.design_files import design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE_WARN,

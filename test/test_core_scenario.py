@@ -22,8 +22,9 @@ import warnings
 import numpy as np
 from paths import CONFIG
 import pytest
-from resilient_mas_ros.core.design import compute_design, CouplingWarning, DesignError
-from resilient_mas_ros.core.errors import ScenarioError
+from resilient_mas_ros.core.design import CouplingWarning
+from resilient_mas_ros.core.design_files import compute_design
+from resilient_mas_ros.core.errors import DesignError, ScenarioError
 from resilient_mas_ros.core.protocols import PROTOCOLS
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 import yaml
@@ -445,7 +446,7 @@ def _noise_scenario(shared=None, agents='all'):
 
 def _noise_samples(sc, agent, steps=200):
     from resilient_mas_ros.core.agents import FollowerAgent
-    from resilient_mas_ros.core.design import compute_design
+    from resilient_mas_ros.core.design_files import compute_design
     d = compute_design(sc.plant, sc.graph, sc.design)
     a = FollowerAgent(sc, d, agent, protocol='standard')
     return np.array([a.sensor.apply(k * sc.dt, np.zeros(4))[1] for k in range(steps)])
@@ -479,7 +480,7 @@ def test_shared_noise_reproduces_one_stream_for_all_agents():
 
 @pytest.mark.parametrize('entry, msg', [
     ({'profile': 'noise', 'std': 0.1, 'shared': 'yes'}, 'faults[0].shared: must be true or'),
-    ({'profile': 'bias', 'value': 0.1, 'shared': True}, 'only a random fault (noise) has a stream'),
+    ({'profile': 'bias', 'value': 0.1, 'shared': True}, 'only a random fault (noise) has a'),
 ])
 def test_bad_shared_key(entry, msg):
     raw = yaml.safe_load((CONFIG / 'no_faults.yaml').read_text())

@@ -25,7 +25,7 @@ from continuous_reference import continuous_index, window_mean
 import numpy as np
 from paths import CONFIG
 import pytest
-from resilient_mas_ros.core.design import compute_design, design_for
+from resilient_mas_ros.core.design_files import compute_design, design_for
 from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.metrics import index_statistics, performance_index
 from resilient_mas_ros.core.plant import DiscretePlant

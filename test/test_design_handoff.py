@@ -17,7 +17,7 @@ import json
 
 import numpy as np
 import pytest
-from resilient_mas_ros.core.design import design_for, load_run_design, save_design
+from resilient_mas_ros.core.design_files import design_for, load_run_design, save_design
 from resilient_mas_ros.core.errors import DesignError
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from ros_procs import Procs, ROOT, start_team

@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
 
 def _sim(scenario, duration, protocol=None, dt=None, engine='batched'):
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 

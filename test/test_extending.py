@@ -28,7 +28,7 @@ import pytest
 from resilient_mas_ros import cli
 from resilient_mas_ros import study
 from resilient_mas_ros.core import faults, protocols
-from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.design_files import design_for
 from resilient_mas_ros.core.fault_commands import parse_command
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate

@@ -338,7 +338,7 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
 
     from resilient_mas_ros import topics
     from resilient_mas_ros.nodes import qos
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.fault_auth import key_id, load_key, sign
     from resilient_mas_ros.core.metrics import performance_index
     from resilient_mas_ros.core.scenario import load_scenario

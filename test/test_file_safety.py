@@ -29,8 +29,8 @@ from forked import cli
 import numpy as np
 from paths import ROOT
 import pytest
-from resilient_mas_ros.core import design as design_mod
-from resilient_mas_ros.core.design import compute_design, load_design, save_design
+from resilient_mas_ros.core import design_files
+from resilient_mas_ros.core.design_files import compute_design, load_design, save_design
 from resilient_mas_ros.core.errors import UnsafePathError
 from resilient_mas_ros.core.graph import make_graph
 from resilient_mas_ros.core.plant import two_mass_spring
@@ -189,7 +189,7 @@ def test_relative_gains_file_lives_beside_the_scenario(tmp_path):
     assert (scen_dir / 'gains.json').is_file()
     assert list(cwd.iterdir()) == []
     sc = load_scenario(scenario)   # and it is read back from there, verified
-    d = design_mod.design_for(sc)
+    d = design_files.design_for(sc)
     np.testing.assert_array_equal(d.K, load_design(scen_dir / 'gains.json').K)
 
 

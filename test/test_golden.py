@@ -127,7 +127,7 @@ def test_lockstep_matches_golden(ros_env, tmp_path, handed_design):
     traj = {i: tmp_path / f'f{i}.npz' for i in range(1, 5)}
     extra = {i: {'trajectory_file': str(traj[i])} for i in traj}
     if handed_design:
-        from resilient_mas_ros.core.design import design_for, save_design
+        from resilient_mas_ros.core.design_files import design_for, save_design
         from resilient_mas_ros.core.scenario import load_scenario
 
         design = tmp_path / 'design.json'

@@ -27,7 +27,7 @@ import sys
 from hypothesis import event, given, HealthCheck, settings, strategies as st
 import numpy as np
 from paths import ROOT
-from resilient_mas_ros.core.design import design_for
+from resilient_mas_ros.core.design_files import design_for
 from resilient_mas_ros.core.errors import DesignError, GraphError, ScenarioError, UnsafePathError
 from resilient_mas_ros.core.sanity import check_finite_run
 from resilient_mas_ros.core.scenario import parse_scenario

@@ -25,7 +25,8 @@ import numpy as np
 from paths import CONFIG
 import pytest
 from resilient_mas_ros.core import l2gain
-from resilient_mas_ros.core.design import closed_loop_f1, compute_design
+from resilient_mas_ros.core.certificate import closed_loop_f1
+from resilient_mas_ros.core.design_files import compute_design
 from resilient_mas_ros.core.scenario import load_scenario
 from resilient_mas_ros.core.simulator import simulate
 from scipy.integrate import solve_ivp

@@ -52,7 +52,7 @@ def hosts(tmp_path, ros_env):
 
 
 def _sim(scenario, duration, dt=None):
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 

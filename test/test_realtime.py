@@ -44,7 +44,7 @@ def test_realtime_theorem4_matches_in_process_and_beats_standard(ros_env, tmp_pa
     assert obj['mode'] == 'realtime' and obj['protocol'] == 'theorem4'
     assert obj['steps_scored'] == 1501, obj['steps_scored']
 
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 

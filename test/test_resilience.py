@@ -37,7 +37,7 @@ STALE_AFTER = 10           # steps (the default)
 
 def _protocol(agent_id):
     from resilient_mas_ros.core.agents import FollowerAgent
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
 
     sc = load_scenario(ROOT / SCENARIO)
@@ -126,7 +126,7 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
     steps and steps with the model's x0, which is the leader's own trajectory to the bit; the
     team's tracking over the outage stays near the undisturbed run's.
     """
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.resilience import leader_state_at
     from resilient_mas_ros.core.simulator import simulate
 
@@ -181,7 +181,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     """
     from ros_procs import node_cmd
     from resilient_mas_ros.core.agents import FollowerAgent
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop
 
     # 45 s: after the takeover at 15 s, a third process must still start, see the new one publish
@@ -282,7 +282,7 @@ def _in_process_outage(sc, K, k_kill, k_back, victim=None):
     state of step k_kill); its out-neighbors drop its term meanwhile.
     """
     from resilient_mas_ros.core.agents import FollowerAgent, LeaderAgent
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop
 
     d, dt = design_for(sc), DT * 1e-9
@@ -407,7 +407,7 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     ramp's estimate grows past fault_estimate_warn.
     """
     from resilient_mas_ros.core.agents import FollowerAgent
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop, FAULT_ESTIMATE_WARN
     from resilient_mas_ros.recording.analysis import load_run
 

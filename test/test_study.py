@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from resilient_mas_ros import study
-from resilient_mas_ros.core.design import compute_design
+from resilient_mas_ros.core.design_files import compute_design
 from resilient_mas_ros.core.errors import ScenarioError
 from resilient_mas_ros.core.metrics import index_statistics
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario

@@ -55,7 +55,7 @@ def _positive(name, v):
 
 def cmd_certify(args):
     """Print the measured ratio beside gamma and the channel's H-infinity norm."""
-    from ..core.design import design_for
+    from ..core.design_files import design_for
     from ..core.l2gain import certify
     from ..core.scenario import load_scenario
 

@@ -18,7 +18,7 @@ import json
 import numpy as np
 
 from .progress import DesignProgress
-from ..core.design import compute_design, save_design
+from ..core.design_files import compute_design, save_design
 from ..core.scenario import load_scenario
 
 

@@ -49,7 +49,7 @@ from typing import NamedTuple
 from .progress import DesignProgress
 from .simulate import print_table
 from ..children import dies_with_this_process
-from ..core.design import design_for, save_design
+from ..core.design_files import design_for, save_design
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario

@@ -19,7 +19,7 @@ import time
 
 class DesignProgress:
     """
-    A ``progress(k, gamma)`` callback for :func:`..core.design.design_for` (and compute_design).
+    A ``progress(k, gamma)`` callback for the design (``core.design_files.design_for``).
 
     Only the iterative H-infinity search calls it (``design.hinf.method: gamma_min``), once per
     iteration. On a terminal one line is rewritten in place every 50 iterations; elsewhere (a

@@ -22,7 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .progress import DesignProgress
-from ..core.design import design_for
+from ..core.design_files import design_for
 from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.sanity import check_finite_run

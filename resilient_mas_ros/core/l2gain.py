@@ -43,7 +43,7 @@ import numpy as np
 from scipy.linalg import orth, solve_continuous_are
 from scipy.optimize import minimize_scalar
 
-from .design import closed_loop_f1, hinf_norm
+from .certificate import closed_loop_f1, hinf_norm
 from .protocols import certifiable_protocols, protocol_class
 
 if TYPE_CHECKING:

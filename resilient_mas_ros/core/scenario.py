@@ -30,7 +30,8 @@ from typing import Any, List, Optional, Union
 
 import numpy as np
 
-from .design import DesignSettings, HINF_METHODS
+from .certificate import HINF_METHODS
+from .design import DesignSettings
 from .discretization import check_scheme, DEFAULT_SCHEME
 from .errors import GraphError, ScenarioError
 from .faults import (

@@ -47,7 +47,7 @@ from .takeover import TakeoverWatch
 from .. import topics
 from ..core.agents import FollowerAgent
 from ..core.coordination import Expected, validate_ready
-from ..core.design import design_for
+from ..core.design_files import design_for
 from ..core.errors import CoordinationError
 from ..core.fault_auth import AuthError, FaultSetVerifier
 from ..core.resilience import (

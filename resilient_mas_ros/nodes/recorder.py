@@ -258,7 +258,7 @@ class RecorderNode(Node):
 
     def _design(self, sc, protocol):
         """Return the JSON of the scenario's design for the run's protocol (None: cannot)."""
-        from ..core.design import design_for
+        from ..core.design_files import design_for
 
         try:   # (a DesignError and an unknown protocol are ValueErrors)
             d = design_for(sc, protocol or None)

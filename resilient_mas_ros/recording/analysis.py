@@ -322,7 +322,7 @@ def hinf_empirical(run):
     Qt = l2gain.performance_weight(F1, F2, st.Qbar, st.Rbar)
     P = None
     if gamma:
-        from ..core.design import closed_loop_f1
+        from ..core.certificate import closed_loop_f1
         P = l2gain.storage_matrix(closed_loop_f1(sc.plant.A, F1, F2), Qt, gamma)
     r = l2gain.empirical_ratio(run.t, run.xbar, run.shared, run.estimates['delta_s_hat'],
                                run.delta_s, run.delta_a, B, Qt, gamma, P)

@@ -157,7 +157,7 @@ def _result_series(res):
 
 def in_process_result(scenario, protocol, engine='batched', duration=None):
     """Return the SimResult of one in-process run of a paper scenario under ``protocol``."""
-    from resilient_mas_ros.core.design import design_for
+    from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate
 
