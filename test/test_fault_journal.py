@@ -18,7 +18,8 @@ import os
 
 from paths import ROOT
 import pytest
-from resilient_mas_ros.core.fault_commands import FaultBook, parse_command
+from resilient_mas_ros.core.fault_book import FaultBook
+from resilient_mas_ros.core.fault_commands import parse_command
 from resilient_mas_ros.core.fault_journal import CommandJournal, JournalError, restore
 from resilient_mas_ros.core.scenario import load_scenario
 

@@ -28,7 +28,8 @@ import os
 from pathlib import Path
 from typing import List, Optional, Tuple, Union
 
-from .fault_commands import ClearCommand, CommandError, FaultBook, parse_command, SetCommand
+from .fault_book import FaultBook
+from .fault_commands import ClearCommand, CommandError, parse_command, SetCommand
 from .plant import Plant
 
 

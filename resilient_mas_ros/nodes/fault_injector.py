@@ -44,7 +44,7 @@ restored, before it publishes any fault set. ``strict:=true`` stops it when anot
 node publishes on a topic it reads (start signal, leader state).
 
 Scenario time comes from the start signal and the leader's state stamps
-(:class:`~resilient_mas_ros.core.fault_commands.RunClock`). The node never dies on input: any
+(:class:`~resilient_mas_ros.core.fault_book.RunClock`). The node never dies on input: any
 failure while handling a command is reported as a rejection.
 
 Run: ``scripts/fault_injector.sh SCENARIO [--fault-key FILE]`` or
@@ -73,9 +73,9 @@ from .stepping import PollingNode
 from .. import topics
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, key_id, sign
+from ..core.fault_book import FaultBook, RunClock
 from ..core.fault_commands import (
-    command_id, CommandError, FaultBook, ListCommand, MAX_COMMAND_BYTES, parse_command, RunClock,
-    SetCommand,
+    command_id, CommandError, ListCommand, MAX_COMMAND_BYTES, parse_command, SetCommand,
     UnauthorizedCommand
 )
 from ..core.fault_journal import CommandJournal, JournalError, restore
