@@ -41,6 +41,8 @@ from .faults import (
 from .graph import generate_graph, GENERATORS, Graph, make_graph, MAX_FOLLOWERS
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
+from .scenario_fields import (check_keys, finite_bounded, mapping, matrix,
+                              MAX_INITIAL_ABS, number, short, target_agents, vector)
 from .yaml_loader import read_yaml_file
 
 PathLike = Union[str, os.PathLike]
@@ -50,8 +52,6 @@ PathLike = Union[str, os.PathLike]
 MAX_STEPS = 10_000_000           # 10^4 s at 1 ms; the in-process trajectory is also budgeted
 MIN_DT = 1e-6                    # s
 MAX_RATE = 10_000.0              # Hz, realtime
-MAX_ABS = 1e9                    # any number in a scenario file (weights, gains, c, ...)
-MAX_INITIAL_ABS = 1e6            # initial-state bounds and vectors
 MAX_HINF_MAXITER = 100_000     # and design.hinf.time_budget (default 600 s) bounds the time
 
 # Defaults of the design keys: the DesignSettings field defaults (their one home).
@@ -155,91 +155,18 @@ class Scenario:
         return [f.spec for f in self.faults if f.agent == agent and f.channel == channel]
 
 
-def _mapping(d, key):
-    if d is None:
-        return {}
-    if not isinstance(d, dict):
-        raise ScenarioError(key, f'must be a mapping, got {type(d).__name__}')
-    return d
-
-
-def _check_keys(d, key, allowed):
-    extra = sorted(set(d) - set(allowed))
-    if extra:
-        raise ScenarioError(key, f'unknown key(s) {extra}; allowed: {sorted(allowed)}')
-
-
-def _short(v, limit=60):
-    """Return the repr of ``v`` cut to ``limit`` characters (errors stay one short line)."""
-    r = repr(v)
-    return r if len(r) <= limit else r[:limit] + '...'
-
-
-def _number(v, key, positive=False, nonneg=False, max_abs=MAX_ABS):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ScenarioError(key, f'must be a number, got {_short(v)}')
-    try:
-        v = float(v)
-    except OverflowError:
-        raise ScenarioError(key, f'must be at most {max_abs:g} in magnitude, got an integer of '
-                            f'{len(str(abs(v)))} digits') from None
-    if not math.isfinite(v):
-        raise ScenarioError(key, f'must be finite, got {v}')
-    if abs(v) > max_abs:
-        raise ScenarioError(key, f'must be at most {max_abs:g} in magnitude, got {v:g}')
-    if positive and v <= 0:
-        raise ScenarioError(key, f'must be > 0, got {v}')
-    if nonneg and v < 0:
-        raise ScenarioError(key, f'must be >= 0, got {v}')
-    return v
-
-
-def _matrix(v, key, shape, spd=False):
-    """'identity', a scalar (times identity), a list (diagonal) or a full nested list."""
-    r, c = shape
-    if v == 'identity' or v is None:
-        M = np.eye(r, c)
-    elif isinstance(v, (int, float)) and not isinstance(v, bool):
-        M = _number(v, key) * np.eye(r, c)
-    else:
-        try:
-            M = np.array(v, dtype=float)
-        except (TypeError, ValueError, OverflowError):
-            raise ScenarioError(key, 'must be a matrix of finite numbers, a number or '
-                                f'"identity", got {_short(v)}') from None
-        if M.ndim == 1 and r == c and M.shape == (r,):
-            M = np.diag(M)
-        if M.shape != (r, c):
-            raise ScenarioError(key, f'must have shape {shape}, got {M.shape}')
-    _finite_bounded(M, key)
-    if spd:
-        if not np.allclose(M, M.T):
-            raise ScenarioError(key, 'must be symmetric')
-        if np.min(np.linalg.eigvalsh(0.5 * (M + M.T))) <= 0:
-            raise ScenarioError(key, 'must be positive definite')
-    return M
-
-
-def _finite_bounded(M, key, max_abs=MAX_ABS):
-    if not np.all(np.isfinite(M)):
-        raise ScenarioError(key, 'entries must be finite')
-    if M.size and np.max(np.abs(M)) > max_abs:
-        raise ScenarioError(key, f'entries must be at most {max_abs:g} in magnitude, got '
-                            f'{np.max(np.abs(M)):g}')
-
-
 def _plant(d):
-    d = _mapping(d, 'plant')
+    d = mapping(d, 'plant')
     model = d.get('model', 'two_mass_spring')
     if model == 'two_mass_spring':
-        _check_keys(d, 'plant', ('model', 'params'))
-        params = _mapping(d.get('params'), 'plant.params')
-        _check_keys(params, 'plant.params', ('k1', 'k2', 'm1', 'm2'))
+        check_keys(d, 'plant', ('model', 'params'))
+        params = mapping(d.get('params'), 'plant.params')
+        check_keys(params, 'plant.params', ('k1', 'k2', 'm1', 'm2'))
         for k, v in params.items():
-            _number(v, f'plant.params.{k}', positive=True)
+            number(v, f'plant.params.{k}', positive=True)
         return two_mass_spring(**params)
     if model == 'linear':
-        _check_keys(d, 'plant', ('model', 'A', 'B', 'state_names', 'input_names'))
+        check_keys(d, 'plant', ('model', 'A', 'B', 'state_names', 'input_names'))
         for k in ('A', 'B'):
             if k not in d:
                 raise ScenarioError(f'plant.{k}', 'is required for model: linear')
@@ -248,8 +175,8 @@ def _plant(d):
             B = np.array(d['B'], dtype=float)
         except (TypeError, ValueError, OverflowError):
             raise ScenarioError('plant', 'A and B must be numeric matrices') from None
-        _finite_bounded(A, 'plant.A')
-        _finite_bounded(B, 'plant.B')
+        finite_bounded(A, 'plant.A')
+        finite_bounded(B, 'plant.B')
         if A.ndim == 2 and B.ndim == 2 and B.shape[1] == 0:
             raise ScenarioError('plant.B', 'needs at least one input column')
         names = {}
@@ -268,9 +195,9 @@ GENERATE_KEYS = ('generate', 'followers', 'seed', 'pinned', 'weights', 'pin_weig
 
 
 def _graph(d):
-    d = _mapping(d, 'graph')
+    d = mapping(d, 'graph')
     if 'generate' in d:
-        _check_keys(d, 'graph', GENERATE_KEYS)
+        check_keys(d, 'graph', GENERATE_KEYS)
         if d['generate'] not in GENERATORS:
             raise ScenarioError('graph.generate',
                                 f'must be one of {list(GENERATORS)}, got {d["generate"]!r}')
@@ -281,10 +208,10 @@ def _graph(d):
             g = generate_graph(d['generate'], d['followers'], **kw)
         except GraphError as exc:
             raise ScenarioError('graph', str(exc)) from None
-        _finite_bounded(g.adjacency, 'graph.weights')
-        _finite_bounded(g.pinning, 'graph.pin_weight')
+        finite_bounded(g.adjacency, 'graph.weights')
+        finite_bounded(g.pinning, 'graph.pin_weight')
         return g
-    _check_keys(d, 'graph', ('adjacency', 'pinning'))
+    check_keys(d, 'graph', ('adjacency', 'pinning'))
     for k in ('adjacency', 'pinning'):
         if k not in d:
             raise ScenarioError(f'graph.{k}', 'is required')
@@ -298,18 +225,18 @@ def _graph(d):
         raise ScenarioError('graph', str(exc)) from None
     except OverflowError:
         raise ScenarioError('graph', 'weights must be finite numbers') from None
-    _finite_bounded(g.adjacency, 'graph.adjacency')
-    _finite_bounded(g.pinning, 'graph.pinning')
+    finite_bounded(g.adjacency, 'graph.adjacency')
+    finite_bounded(g.pinning, 'graph.pinning')
     return g
 
 
 def _design(d, n, m):
-    d = _mapping(d, 'design')
+    d = mapping(d, 'design')
     keys = ('Q', 'R', 'Q_o', 'R_o', 'Q_s', 'Q_F2', 'c', 'allow_low_coupling', 'a_s', 'a_d',
             'hinf', 'gains_file')
-    _check_keys(d, 'design', keys)
-    h = _mapping(d.get('hinf'), 'design.hinf')
-    _check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
+    check_keys(d, 'design', keys)
+    h = mapping(d.get('hinf'), 'design.hinf')
+    check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
                                    'maxiter', 'time_budget'))
     method = h.get('method', _DESIGN_DEFAULTS['hinf_method'])
     if method not in HINF_METHODS:
@@ -321,7 +248,7 @@ def _design(d, n, m):
     maxiter = h.get('maxiter', _DESIGN_DEFAULTS['hinf_maxiter'])
     if isinstance(maxiter, bool) or not isinstance(maxiter, int) or maxiter < 1:
         raise ScenarioError('design.hinf.maxiter',
-                            f'must be a positive integer, got {_short(maxiter)}')
+                            f'must be a positive integer, got {short(maxiter)}')
     if maxiter > MAX_HINF_MAXITER:
         raise ScenarioError('design.hinf.maxiter',
                             f'must be at most {MAX_HINF_MAXITER}, got {maxiter}')
@@ -333,61 +260,30 @@ def _design(d, n, m):
     if gains_file is not None and not isinstance(gains_file, str):
         raise ScenarioError('design.gains_file', 'must be a path string')
     return DesignSettings(
-        Q=_matrix(d.get('Q'), 'design.Q', (n, n), spd=True),
-        R=_matrix(d.get('R'), 'design.R', (m, m), spd=True),
-        Q_o=_matrix(d.get('Q_o'), 'design.Q_o', (n, n), spd=True),
-        R_o=_matrix(d.get('R_o'), 'design.R_o', (n, n), spd=True),
-        Q_s=_matrix(d.get('Q_s'), 'design.Q_s', (2 * n, 2 * n), spd=True),
-        Q_F2=_matrix(d.get('Q_F2'), 'design.Q_F2', (2 * n, 2 * n), spd=True),
-        Qbar=_matrix(h.get('Qbar'), 'design.hinf.Qbar', (2 * n, 2 * n), spd=True),
-        Rbar=_matrix(h.get('Rbar'), 'design.hinf.Rbar', (2 * n, 2 * n), spd=True),
-        c=_number(d.get('c', _DESIGN_DEFAULTS['c']), 'design.c', positive=True),
+        Q=matrix(d.get('Q'), 'design.Q', (n, n), spd=True),
+        R=matrix(d.get('R'), 'design.R', (m, m), spd=True),
+        Q_o=matrix(d.get('Q_o'), 'design.Q_o', (n, n), spd=True),
+        R_o=matrix(d.get('R_o'), 'design.R_o', (n, n), spd=True),
+        Q_s=matrix(d.get('Q_s'), 'design.Q_s', (2 * n, 2 * n), spd=True),
+        Q_F2=matrix(d.get('Q_F2'), 'design.Q_F2', (2 * n, 2 * n), spd=True),
+        Qbar=matrix(h.get('Qbar'), 'design.hinf.Qbar', (2 * n, 2 * n), spd=True),
+        Rbar=matrix(h.get('Rbar'), 'design.hinf.Rbar', (2 * n, 2 * n), spd=True),
+        c=number(d.get('c', _DESIGN_DEFAULTS['c']), 'design.c', positive=True),
         allow_low_coupling=alc,
-        a_s=_number(d.get('a_s', _DESIGN_DEFAULTS['a_s']), 'design.a_s', positive=True),
-        a_d=_number(d.get('a_d', _DESIGN_DEFAULTS['a_d']), 'design.a_d', positive=True),
+        a_s=number(d.get('a_s', _DESIGN_DEFAULTS['a_s']), 'design.a_s', positive=True),
+        a_d=number(d.get('a_d', _DESIGN_DEFAULTS['a_d']), 'design.a_d', positive=True),
         hinf_method=method,
-        hinf_omega=_number(h.get('omega', _DESIGN_DEFAULTS['hinf_omega']), 'design.hinf.omega',
+        hinf_omega=number(h.get('omega', _DESIGN_DEFAULTS['hinf_omega']), 'design.hinf.omega',
                            positive=True),
-        hinf_zeta=_number(h.get('zeta', _DESIGN_DEFAULTS['hinf_zeta']), 'design.hinf.zeta',
+        hinf_zeta=number(h.get('zeta', _DESIGN_DEFAULTS['hinf_zeta']), 'design.hinf.zeta',
                           positive=True),
-        hinf_gamma=None if gamma is None else _number(gamma, 'design.hinf.gamma', positive=True),
+        hinf_gamma=None if gamma is None else number(gamma, 'design.hinf.gamma', positive=True),
         hinf_start=start,
         hinf_maxiter=maxiter,
-        hinf_time_budget=_number(h.get('time_budget', _DESIGN_DEFAULTS['hinf_time_budget']),
+        hinf_time_budget=number(h.get('time_budget', _DESIGN_DEFAULTS['hinf_time_budget']),
                                  'design.hinf.time_budget', positive=True),
         gains_file=gains_file,
     )
-
-
-def _agents(v, key, N):
-    if v == 'all' or v is None:
-        return list(range(1, N + 1))
-    if isinstance(v, dict):
-        return _random_agents(v, key, N)
-    if isinstance(v, int) and not isinstance(v, bool):
-        v = [v]
-    if not isinstance(v, list) or not v:
-        raise ScenarioError(key, "must be 'all', an agent id, a list of agent ids or "
-                            '{random: COUNT, seed: S}')
-    for a in v:
-        if isinstance(a, bool) or not isinstance(a, int) or not 1 <= a <= N:
-            raise ScenarioError(key, f'agent id {a!r} out of range 1..{N}')
-    if len(set(v)) != len(v):
-        raise ScenarioError(key, f'lists an agent twice: {v}')
-    return v
-
-
-def _random_agents(v, key, N):
-    """``{random: COUNT, seed: S}``: COUNT distinct followers drawn by ``default_rng(S)``."""
-    _check_keys(v, key, ('random', 'seed'))
-    count, seed = v.get('random'), v.get('seed', 0)
-    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= N:
-        raise ScenarioError(f'{key}.random', f'must be a number of followers in 1..{N}, '
-                            f'got {count!r}')
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f'{key}.seed', f'must be a non-negative integer, got {seed!r}')
-    picked = np.random.default_rng(seed).choice(N, size=count, replace=False)
-    return sorted(int(a) + 1 for a in picked)
 
 
 def _components(v, key, names):
@@ -406,9 +302,9 @@ def _faults(lst, plant, N, value_limit=None):
     out = []
     for k, e in enumerate(lst):
         key = f'faults[{k}]'
-        e = _mapping(e, key)
+        e = mapping(e, key)
         e = dict(e)
-        agents = _agents(e.pop('agents', 'all'), f'{key}.agents', N)
+        agents = target_agents(e.pop('agents', 'all'), f'{key}.agents', N)
         shared = e.pop('shared', False)
         if not isinstance(shared, bool):
             raise ScenarioError(f'{key}.shared', f'must be true or false, got {shared!r}')
@@ -436,25 +332,14 @@ def _faults(lst, plant, N, value_limit=None):
     return tuple(out)
 
 
-def _vector(v, key, n):
-    try:
-        x = np.array(v, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise ScenarioError(key, f'must be a list of {n} numbers') from None
-    if x.shape != (n,) or not np.all(np.isfinite(x)):
-        raise ScenarioError(key, f'must be {n} finite numbers, got shape {x.shape}')
-    _finite_bounded(x, key, MAX_INITIAL_ABS)
-    return x
-
-
 def _initial(d, n, N):
-    d = _mapping(d, 'initial')
-    _check_keys(d, 'initial', ('seed', 'low', 'high', 'leader', 'followers'))
+    d = mapping(d, 'initial')
+    check_keys(d, 'initial', ('seed', 'low', 'high', 'leader', 'followers'))
     seed = d.get('seed', 1)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError('initial.seed', f'must be a non-negative integer, got {seed!r}')
-    low = _number(d.get('low', -1.0), 'initial.low', max_abs=MAX_INITIAL_ABS)
-    high = _number(d.get('high', 1.0), 'initial.high', max_abs=MAX_INITIAL_ABS)
+    low = number(d.get('low', -1.0), 'initial.low', max_abs=MAX_INITIAL_ABS)
+    high = number(d.get('high', 1.0), 'initial.high', max_abs=MAX_INITIAL_ABS)
     if not high > low:
         raise ScenarioError('initial.high', 'must be greater than initial.low')
     # Leader first, then followers 1..N, each uniform per component: documented order.
@@ -462,13 +347,13 @@ def _initial(d, n, N):
     x0 = rng.uniform(low, high, n)
     xs = rng.uniform(low, high, (N, n))
     if d.get('leader') is not None:
-        x0 = _vector(d['leader'], 'initial.leader', n)
+        x0 = vector(d['leader'], 'initial.leader', n)
     if d.get('followers') is not None:
         f = d['followers']
         if not isinstance(f, list) or len(f) != N:
             raise ScenarioError('initial.followers', f'must list {N} state vectors (one per '
                                 'follower)')
-        xs = np.array([_vector(v, f'initial.followers[{k}]', n) for k, v in enumerate(f)])
+        xs = np.array([vector(v, f'initial.followers[{k}]', n) for k, v in enumerate(f)])
     return x0, xs, seed
 
 
@@ -476,7 +361,7 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     """Validate a scenario dict; see the module doc."""
     if not isinstance(raw, dict):
         raise ScenarioError('', f'{source or "scenario"}: top level must be a mapping')
-    _check_keys(raw, '(top level)', TOP_KEYS)
+    check_keys(raw, '(top level)', TOP_KEYS)
     for k in ('name', 'description'):
         if raw.get(k) is not None and not isinstance(raw[k], (str, int, float)):
             raise ScenarioError(k, f'must be a string, got {type(raw[k]).__name__}')
@@ -487,18 +372,18 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     if protocol not in PROTOCOLS:
         raise ScenarioError('protocol', f'must be one of {PROTOCOLS}, got {protocol!r}')
     design = _design(raw.get('design'), plant.n, plant.m)
-    lim = _mapping(raw.get('limits'), 'limits')
-    _check_keys(lim, 'limits', ('fault_value',))
-    fault_limit = _number(lim.get('fault_value', FAULT_VALUE_LIMIT), 'limits.fault_value',
+    lim = mapping(raw.get('limits'), 'limits')
+    check_keys(lim, 'limits', ('fault_value',))
+    fault_limit = number(lim.get('fault_value', FAULT_VALUE_LIMIT), 'limits.fault_value',
                           positive=True)
     faults = _faults(raw.get('faults'), plant, N, fault_limit)
     x0, xs, seed = _initial(raw.get('initial'), plant.n, N)
-    sim = _mapping(raw.get('simulation'), 'simulation')
-    _check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate', 'discretization'))
+    sim = mapping(raw.get('simulation'), 'simulation')
+    check_keys(sim, 'simulation', ('dt', 'duration', 'realtime_rate', 'discretization'))
     scheme = check_scheme(sim.get('discretization', DEFAULT_SCHEME))
-    dt = _number(sim.get('dt', 0.001), 'simulation.dt', positive=True)
-    duration = _number(sim.get('duration', 30.0), 'simulation.duration', positive=True)
-    rate = _number(sim.get('realtime_rate', 100.0), 'simulation.realtime_rate', positive=True)
+    dt = number(sim.get('dt', 0.001), 'simulation.dt', positive=True)
+    duration = number(sim.get('duration', 30.0), 'simulation.duration', positive=True)
+    rate = number(sim.get('realtime_rate', 100.0), 'simulation.realtime_rate', positive=True)
     if dt < MIN_DT:
         raise ScenarioError('simulation.dt', f'must be at least {MIN_DT:g} s, got {dt:g}')
     if rate > MAX_RATE:
@@ -513,8 +398,8 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
                                 f'steps, more than the limit of {MAX_STEPS:.3g}')
     if abs(duration / dt - round(duration / dt)) > 1e-6:
         raise ScenarioError('simulation.duration', f'must be a whole number of steps dt = {dt}')
-    met = _mapping(raw.get('metrics'), 'metrics')
-    _check_keys(met, 'metrics', ('index_components',))
+    met = mapping(raw.get('metrics'), 'metrics')
+    check_keys(met, 'metrics', ('index_components',))
     default_idx = ['y1', 'y2'] if {'y1', 'y2'} <= set(plant.state_names) else 'all'
     idx = _components(met.get('index_components', default_idx), 'metrics.index_components',
                       plant.state_names)
