@@ -27,9 +27,9 @@ import pytest
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording import msgdef
 from resilient_mas_ros.recording.cdr import cdr_string
-from resilient_mas_ros.recording.mcap_io import (bag_metadata, metadata_file_yaml, OfferedQos,
-                                                 parse_qos_yaml, qos_yaml,
-                                                 RecordingError, RecordingReader,
+from resilient_mas_ros.recording.bag_metadata import (bag_metadata, metadata_file_yaml,
+                                                      OfferedQos, parse_qos_yaml, qos_yaml)
+from resilient_mas_ros.recording.mcap_io import (RecordingError, RecordingReader,
                                                  RecordingWriter, ROSBAG2_METADATA,
                                                  ROSBAG2_METADATA_KEY, RUN_METADATA)
 from resilient_mas_ros.recording.playback import (PlaybackError, remap, run_start_ns,

@@ -29,7 +29,8 @@ from recording_helpers import (assert_doctor_clean, by_topic, js_seq, publisher_
                                recorder_cmd, ROOT, run_cli, sent_counts, STORE, str_seq,
                                wait_exit, wait_for_log)
 from resilient_mas_ros import __version__
-from resilient_mas_ros.recording.mcap_io import parse_qos_yaml, RecordingReader
+from resilient_mas_ros.recording.bag_metadata import parse_qos_yaml
+from resilient_mas_ros.recording.mcap_io import RecordingReader
 from ros_procs import Procs
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader as BagReader

@@ -25,7 +25,7 @@ import subprocess
 from mcap.reader import make_reader
 import pytest
 from recording_helpers import assert_doctor_clean
-from resilient_mas_ros.recording.mcap_io import parse_qos_yaml
+from resilient_mas_ros.recording.bag_metadata import parse_qos_yaml
 from ros_procs import ROOT
 import yaml
 

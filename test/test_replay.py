@@ -35,7 +35,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from recording_helpers import (by_topic, publisher_cmd, recorder_cmd, ROOT, run_cli,
                                sent_counts, STORE, wait_exit, wait_for_log)
 from resilient_mas_ros.recording import msgdef
-from resilient_mas_ros.recording.mcap_io import OfferedQos, RecordingWriter
+from resilient_mas_ros.recording.bag_metadata import OfferedQos
+from resilient_mas_ros.recording.mcap_io import RecordingWriter
 from ros_procs import Procs
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState

@@ -18,7 +18,8 @@
 def _repair(args):
     import sys
 
-    from ..recording.mcap_io import RecordingError, repair_recording
+    from ..recording.mcap_io import RecordingError
+    from ..recording.repair import repair_recording
     try:
         before, after = repair_recording(args.file, args.out)
     except (FileNotFoundError, RecordingError) as exc:

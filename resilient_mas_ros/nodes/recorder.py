@@ -82,8 +82,8 @@ from .. import __version__, topics
 from ..core.errors import ResilientMasError
 from ..core.scenario import resolve_scenario
 from ..recording import msgdef
-from ..recording.mcap_io import (DESIGN_ATTACHMENT, OfferedQos, RecordingWriter,
-                                 ros_distro, SCENARIO_ATTACHMENT)
+from ..recording.bag_metadata import OfferedQos, ros_distro
+from ..recording.mcap_io import DESIGN_ATTACHMENT, RecordingWriter, SCENARIO_ATTACHMENT
 from ..recording.queue_writer import QueueWriter
 
 # After a stop request the recorder keeps taking messages until the middleware is empty

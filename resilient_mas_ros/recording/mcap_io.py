@@ -37,7 +37,6 @@ sequential scan that stops at the first unreadable record, so a file whose write
 yields every message up to its last flushed chunk (``problem`` says what was wrong).
 """
 from dataclasses import dataclass, field
-import os
 from pathlib import Path
 import struct
 from typing import NamedTuple
@@ -49,6 +48,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 import yaml
 
+from .bag_metadata import (bag_metadata, bag_metadata_yaml, parse_qos_yaml, qos_yaml,
+                           ros_distro, TopicInfo)
 from .. import __version__
 from ..core.errors import ResilientMasError
 
@@ -57,159 +58,15 @@ SCHEMA_ENCODING = 'ros2msg'
 MESSAGE_ENCODING = 'cdr'
 ROSBAG2_METADATA = 'rosbag2'
 ROSBAG2_METADATA_KEY = 'serialized_metadata'
-ROSBAG2_VERSION = 9
 RUN_METADATA = 'resilient_mas_ros'
 SCENARIO_ATTACHMENT = 'scenario.yaml'
 DESIGN_ATTACHMENT = 'design.json'
 MAGIC = b'\x89MCAP0\r\n'
 LIBRARY = f'resilient_mas_ros/{__version__}'
-INFINITE_NS = 2**63 - 1   # RMW_DURATION_INFINITE
 
 
 class RecordingError(ResilientMasError, ValueError):
     """A file is not a readable MCAP recording (empty, not MCAP, unreadable header)."""
-
-
-class OfferedQos(NamedTuple):
-    """
-    One publisher's QoS, in rosbag2's terms (lower-case rmw policy names, durations in ns).
-
-    ``history`` is e.g. ``'keep_last'`` or ``'unknown'`` (what DDS discovery reports),
-    ``reliability`` ``'reliable'`` | ``'best_effort'``, ``durability`` ``'volatile'`` |
-    ``'transient_local'``, ``liveliness`` ``'automatic'`` | ``'manual_by_topic'``; durations are
-    integer nanoseconds, :data:`INFINITE_NS` for infinite.
-    """
-
-    history: str
-    depth: int
-    reliability: str
-    durability: str
-    deadline_ns: int = INFINITE_NS
-    lifespan_ns: int = INFINITE_NS
-    liveliness: str = 'automatic'
-    liveliness_lease_duration_ns: int = INFINITE_NS
-    avoid_ros_namespace_conventions: bool = False
-
-    def to_rosbag2(self):
-        """Return the dict rosbag2 (metadata version 9) writes for this profile."""
-        def t(ns):
-            return {'sec': int(ns) // 1_000_000_000, 'nsec': int(ns) % 1_000_000_000}
-        return {'history': self.history, 'depth': int(self.depth),
-                'reliability': self.reliability, 'durability': self.durability,
-                'deadline': t(self.deadline_ns), 'lifespan': t(self.lifespan_ns),
-                'liveliness': self.liveliness,
-                'liveliness_lease_duration': t(self.liveliness_lease_duration_ns),
-                'avoid_ros_namespace_conventions': bool(self.avoid_ros_namespace_conventions)}
-
-
-# The ROS 2 distribution of the PyPI wheels pinned in requirements.txt; a sourced ROS 2 sets
-# ROS_DISTRO, which then wins.
-WHEEL_DISTRO = 'kilted'
-
-
-def ros_distro():
-    """Return the ROS 2 distribution the recording is made with (rosbag2's ``ros_distro``)."""
-    return os.environ.get('ROS_DISTRO') or WHEEL_DISTRO
-
-
-def _dump(obj):
-    return yaml.safe_dump(obj, sort_keys=False, default_flow_style=False).rstrip('\n')
-
-
-def qos_yaml(profiles):
-    """
-    ``offered_qos_profiles`` channel metadata: a YAML list, as rosbag2 serializes it.
-
-    Parameters
-    ----------
-    profiles : sequence of OfferedQos
-        One per publisher on the topic.
-
-    """
-    return _dump([p.to_rosbag2() for p in profiles]) if profiles else '[]'
-
-
-def parse_qos_yaml(text):
-    """Inverse of :func:`qos_yaml` (also reads rosbag2's older integer enums as given)."""
-    items = yaml.safe_load(text) if text else []
-    out = []
-    for d in items or []:
-        def ns(key):
-            return int(d[key]['sec']) * 1_000_000_000 + int(d[key]['nsec'])
-        out.append(OfferedQos(str(d['history']), int(d['depth']), str(d['reliability']),
-                              str(d['durability']), ns('deadline'), ns('lifespan'),
-                              str(d['liveliness']), ns('liveliness_lease_duration'),
-                              bool(d['avoid_ros_namespace_conventions'])))
-    return out
-
-
-@dataclass
-class TopicInfo:
-    """What a recording knows about one topic (one channel)."""
-
-    channel_id: int
-    topic: str
-    type_name: str
-    message_encoding: str
-    schema_encoding: str
-    definition: str
-    offered_qos: list
-    type_hash: str
-    count: int = 0
-
-
-def bag_metadata(topics, file_name, start_ns, end_ns, custom_data=None, ros_distro=''):
-    """
-    rosbag2 ``BagMetadata`` (version 9) of a single-file MCAP bag, as a dict.
-
-    Parameters
-    ----------
-    topics : iterable of TopicInfo
-        With their message counts.
-    file_name : str
-        The MCAP file's name (``relative_file_paths``).
-    start_ns, end_ns : int
-        First and last message log times [ns] (0, 0 if empty).
-    custom_data : dict of str to str, optional
-        rosbag2 ``custom_data``.
-    ros_distro : str
-        ``ROS_DISTRO`` of the recording.
-
-    """
-    topics = list(topics)
-    count = sum(t.count for t in topics)
-    duration = max(0, end_ns - start_ns) if count else 0
-    start = start_ns if count else 0
-    return {
-        'version': ROSBAG2_VERSION,
-        'storage_identifier': 'mcap',
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': count,
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': t.topic, 'type': t.type_name,
-                                'serialization_format': t.message_encoding,
-                                'offered_qos_profiles': [q.to_rosbag2() for q in t.offered_qos],
-                                'type_description_hash': t.type_hash},
-             'message_count': t.count} for t in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration}, 'message_count': count}],
-        'custom_data': dict(custom_data or {}),
-        'ros_distro': ros_distro,
-    }
-
-
-def bag_metadata_yaml(metadata):
-    """``serialized_metadata`` value of the ``rosbag2`` MCAP metadata record."""
-    return _dump(metadata)
-
-
-def metadata_file_yaml(metadata):
-    """Text of a rosbag2 ``metadata.yaml`` for a bag directory holding the MCAP file."""
-    return _dump({'rosbag2_bagfile_information': metadata}) + '\n'
 
 
 def _end_chunk(writer):
@@ -505,7 +362,7 @@ class RecordingReader:
                     return None
                 out = RecordingSummary(self.path, header.profile, header.library)
                 for ch in summ.channels.values():
-                    out.topics[ch.topic] = _topic_info(ch, summ.schemas.get(ch.schema_id))
+                    out.topics[ch.topic] = topic_info(ch, summ.schemas.get(ch.schema_id))
                 counts = summ.statistics.channel_message_counts
                 for info in out.topics.values():
                     info.count = int(counts.get(info.channel_id, 0))
@@ -531,7 +388,7 @@ class RecordingReader:
                 schemas[rec.id] = rec
             elif isinstance(rec, Channel):
                 if rec.id not in by_id:
-                    by_id[rec.id] = info = _topic_info(rec, schemas.get(rec.schema_id))
+                    by_id[rec.id] = info = topic_info(rec, schemas.get(rec.schema_id))
                     out.topics[rec.topic] = info
             elif isinstance(rec, Message):
                 info = by_id.get(rec.channel_id)
@@ -578,86 +435,8 @@ class RecordingReader:
                 by_id[rec.id] = (rec.topic, sch.name if sch is not None else '')
 
 
-def repair_recording(src, dst=None):
-    """
-    Rewrite a recording whose writer was killed as a complete file.
-
-    Rewrite a recording whose writer was killed as a complete file (summary, indexes, ``rosbag2``
-    metadata record, footer), so that every MCAP reader, rosbags too, opens it.
-
-    Everything the stream holds up to its last complete record is kept as it is: header,
-    schemas, channels (with their metadata), messages (times and sequence), metadata records
-    and attachments; the ``rosbag2`` record is made anew from the messages kept.
-
-    Parameters
-    ----------
-    src : str or Path
-        The damaged (or complete) recording.
-    dst : str or Path, optional
-        Where to write; default: replace ``src`` (through a temporary file beside it, so an
-        interrupted repair leaves ``src`` as it was).
-
-    Returns
-    -------
-    (RecordingSummary, RecordingSummary)
-        Of ``src`` as read, and of the repaired file.
-
-    """
-    reader = RecordingReader(src)
-    before = reader.summary()
-    src = Path(src)
-    out = Path(dst) if dst is not None else src.with_name(f'.{src.name}.repair.tmp')
-    writer = None
-    try:
-        channels = {}    # old channel id -> new
-        schemas = {}     # old schema id -> Schema
-        run_info = {}
-        for rec in reader._records():
-            if isinstance(rec, Header):
-                writer = RecordingWriter(out, profile=rec.profile or PROFILE,
-                                         library=rec.library or LIBRARY)
-                writer.file_name = (out if dst is not None else src).name
-            elif writer is None:
-                continue
-            elif isinstance(rec, Schema):
-                schemas[rec.id] = rec
-            elif isinstance(rec, Channel) and rec.id not in channels:
-                sch = schemas.get(rec.schema_id)
-                info = _topic_info(rec, sch)
-                channels[rec.id] = writer.add_topic(rec.topic, info.type_name,
-                                                    info.definition, info.offered_qos,
-                                                    info.type_hash)
-            elif isinstance(rec, Message) and rec.channel_id in channels:
-                writer.write(channels[rec.channel_id], rec.log_time, rec.publish_time,
-                             rec.data, rec.sequence)
-            elif isinstance(rec, Metadata) and rec.name != ROSBAG2_METADATA:
-                if rec.name == RUN_METADATA:
-                    run_info = dict(rec.metadata)
-                writer._writer.add_metadata(rec.name, dict(rec.metadata))
-            elif isinstance(rec, Attachment):
-                writer._writer.add_attachment(create_time=rec.create_time,
-                                              log_time=rec.log_time, name=rec.name,
-                                              media_type=rec.media_type, data=bytes(rec.data))
-        if writer is None:
-            raise RecordingError(f'{src}: no MCAP header could be read: nothing to repair')
-        if 'version' in run_info:
-            writer.custom_data = {'resilient_mas_ros.version': run_info['version'],
-                                  'resilient_mas_ros.seed': run_info.get('seed', '-1')}
-        writer.ros_distro = run_info.get('ros_distro') or writer.ros_distro
-        writer.close()
-        if dst is None:
-            os.replace(out, src)
-            out = src
-    except BaseException:
-        if writer is not None and not writer.closed:
-            writer._file.close()
-        if dst is None and out.exists() and out != src:
-            out.unlink()
-        raise
-    return before, RecordingReader(out).summary()
-
-
-def _topic_info(channel, schema):
+def topic_info(channel, schema):
+    """Return the :class:`~.bag_metadata.TopicInfo` of an MCAP channel and its schema."""
     meta = dict(channel.metadata)
     try:
         qos = parse_qos_yaml(meta.get('offered_qos_profiles', ''))
