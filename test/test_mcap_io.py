@@ -26,9 +26,9 @@ import numpy as np
 import pytest
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording import msgdef
-from resilient_mas_ros.recording.cdr import cdr_string
 from resilient_mas_ros.recording.bag_metadata import (bag_metadata, metadata_file_yaml,
                                                       OfferedQos, parse_qos_yaml, qos_yaml)
+from resilient_mas_ros.recording.cdr import cdr_string, cdr_string_bytes
 from resilient_mas_ros.recording.mcap_io import (RecordingError, RecordingReader,
                                                  RecordingWriter, ROSBAG2_METADATA,
                                                  ROSBAG2_METADATA_KEY, RUN_METADATA)
@@ -242,6 +242,18 @@ def test_cdr_string():
     assert cdr_string(str_bytes('')) == ''
     with pytest.raises(ValueError):
         cdr_string(b'\x00\x01\x00\x00\xff\x00\x00\x00abc')
+
+
+def test_cdr_string_bytes_never_trusts_the_declared_length():
+    """The text in place: exact for a real message, cut to what is there, empty when short."""
+    for text in ('{"start_ns": 5}', '', 'ü' * 40):
+        raw = str_bytes(text)
+        assert bytes(cdr_string_bytes(raw)) == text.encode() == cdr_string(raw).encode()
+    big_endian = b'\x00\x00\x00\x00\x00\x00\x00\x04abc\x00'
+    assert bytes(cdr_string_bytes(big_endian)) == b'abc'
+    lying = b'\x00\x01\x00\x00\xff\xff\xff\x7fabcd'     # declares 2 GB, holds 4 bytes
+    assert bytes(cdr_string_bytes(lying)) == b'abc'
+    assert bytes(cdr_string_bytes(b'\x00\x01\x00')) == b''
 
 
 def test_playback_logic(tmp_path):

@@ -54,7 +54,6 @@ import ctypes
 import hashlib
 import json
 import os
-import struct
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -80,11 +79,10 @@ from ..core.fault_commands import (
 )
 from ..core.fault_journal import CommandJournal, JournalError, restore
 from ..core.scenario import load_scenario, resolve_scenario
-from ..recording.cdr import stamp_ns as stamp_ns_of_raw
+from ..recording.cdr import cdr_string_bytes, stamp_ns as stamp_ns_of_raw
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
 ECHO_CHARS = 1000         # rejected command texts are echoed in events up to this many
-_CDR_HEADER = 8           # encapsulation (4 bytes) + string length (uint32)
 
 
 class FaultInjector(PollingNode):
@@ -248,7 +246,7 @@ class FaultInjector(PollingNode):
         text = None
         try:
             now = self._now()
-            size = _cdr_string_size(raw)
+            size = len(cdr_string_bytes(raw))
             if size > MAX_COMMAND_BYTES:
                 self._reject(f'command too long ({size} bytes, at most {MAX_COMMAND_BYTES}); '
                              'not read', _cdr_prefix(raw, ECHO_CHARS), now, None,
@@ -344,29 +342,14 @@ class FaultInjector(PollingNode):
                 pass
 
 
-def _cdr_string_size(raw):
-    """Bytes of the text in a serialized std_msgs/String (without the terminating NUL)."""
-    if len(raw) < _CDR_HEADER:
-        return 0
-    n = struct.unpack_from('<I' if raw[1] & 1 else '>I', raw, 4)[0]
-    return max(0, min(n, len(raw) - _CDR_HEADER) - 1)
-
-
 def _cdr_prefix(raw, chars):
-    """
-    Return the first ``chars`` characters of a serialized String's text.
-
-    Invalid UTF-8 replaced.
-    """
-    size = _cdr_string_size(raw)
-    return bytes(memoryview(raw)[_CDR_HEADER:_CDR_HEADER + min(size, 4 * chars)]).decode(
-        'utf-8', 'replace')[:chars]
+    """Return the first ``chars`` characters of a serialized String's text (bad UTF-8 replaced)."""
+    return bytes(cdr_string_bytes(raw)[:4 * chars]).decode('utf-8', 'replace')[:chars]
 
 
 def _cdr_digest(raw):
     """sha256 (hex) of a serialized String's text, read in place."""
-    size = _cdr_string_size(raw)
-    return hashlib.sha256(memoryview(raw)[_CDR_HEADER:_CDR_HEADER + size]).hexdigest()
+    return hashlib.sha256(cdr_string_bytes(raw)).hexdigest()
 
 
 def _digest(text):

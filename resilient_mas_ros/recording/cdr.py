@@ -47,6 +47,15 @@ def stamp_ns(data):
     return sec * 1_000_000_000 + nsec
 
 
+# A serialized std_msgs/String: the encapsulation header, the length (uint32, counting the
+# terminating NUL), then the text and its NUL.
+STRING_TEXT_OFFSET = 8
+
+
+def _string_length(data):
+    return struct.unpack_from('<I' if data[1] & 1 else '>I', data, 4)[0]
+
+
 def cdr_string(data):
     """
     Return the ``data`` field of a CDR-serialized ``std_msgs/String`` (plain or XCDR2, any endian).
@@ -57,13 +66,26 @@ def cdr_string(data):
         If ``data`` is too short for its declared length.
 
     """
-    if len(data) < 8:
+    if len(data) < STRING_TEXT_OFFSET:
         raise ValueError('CDR string message shorter than 8 bytes')
-    little = bool(data[1] & 1)
-    (n,) = struct.unpack('<I' if little else '>I', data[4:8])
-    if n == 0 or 8 + n > len(data):
+    n = _string_length(data)
+    if n == 0 or STRING_TEXT_OFFSET + n > len(data):
         raise ValueError('CDR string length out of range')
-    return data[8:8 + n - 1].decode('utf-8')
+    return bytes(data[STRING_TEXT_OFFSET:STRING_TEXT_OFFSET + n - 1]).decode('utf-8')
+
+
+def cdr_string_bytes(data):
+    """
+    Return the text bytes of a serialized ``std_msgs/String`` in place, never raising.
+
+    A view without the terminating NUL, cut to the bytes present (a declared length beyond them
+    is not believed), empty for data shorter than the header; not decoded, so that a reader can
+    measure or hash a hostile message without copying or trusting it.
+    """
+    if len(data) < STRING_TEXT_OFFSET:
+        return memoryview(b'')
+    size = max(0, min(_string_length(data), len(data) - STRING_TEXT_OFFSET) - 1)
+    return memoryview(data)[STRING_TEXT_OFFSET:STRING_TEXT_OFFSET + size]
 
 
 @dataclass(frozen=True)
