@@ -145,7 +145,8 @@ def test_run_clock():
     assert clk.now() == pytest.approx(1.234)
     clk.on_start(json.dumps({'start_ns': 9 * 10**9, 'dt_ns': 10**6}))   # new run
     assert clk.now() == 0.0
-    for bad in ('[]', '{"start_ns": 1.5, "dt_ns": 1}', '{"start_ns": 1, "dt_ns": 0}', 'x'):
+    for bad in ('[]', '{"start_ns": 1.5, "dt_ns": 1}', '{"start_ns": 1, "dt_ns": 0}', 'x',
+                '{"start_ns": 1, "dt_ns": 1, "pad": "%s"}' % ('x' * 20000)):   # too long
         with pytest.raises(ValueError):
             clk.on_start(bad)
     assert clk.start_ns == 9 * 10**9

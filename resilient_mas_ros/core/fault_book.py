@@ -34,10 +34,10 @@ stamps.
 from __future__ import annotations
 
 import copy
-import json
 import math
 from typing import Any, Dict, Iterable, List, Optional, Tuple, Union
 
+from .coordination import decode_object
 from .fault_commands import ClearCommand, ListCommand, ONSET_TOLERANCE, SetCommand
 from .faults import CHANNELS, replace_or_add
 
@@ -208,9 +208,7 @@ class RunClock:
             When the text is not such a JSON object.
 
         """
-        obj = json.loads(text)
-        if not isinstance(obj, dict):
-            raise ValueError('start signal must be a JSON object')
+        obj = decode_object(text, 'start signal')
         for k in ('start_ns', 'dt_ns'):
             v = obj.get(k)
             if isinstance(v, bool) or not isinstance(v, int):

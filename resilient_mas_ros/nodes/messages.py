@@ -22,12 +22,13 @@ exactly). Also the JSON objects of ``std_msgs/String`` topics and message classe
 type name.
 """
 import importlib
-import json
 
 from builtin_interfaces.msg import Time
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from ..core import coordination
+from ..core.errors import CoordinationError
 from ..recording import msgdef
 
 
@@ -112,13 +113,13 @@ def message_class(type_name):
 
 
 def decode_object(node, msg, what):
-    """Return the JSON object in a std_msgs/String, or None (logged) when it is not one."""
+    """
+    Return the JSON object in a std_msgs/String, or None (logged) when it is not one.
+
+    Decoded by the coordination messages' one decoder (bounded; one-line reasons).
+    """
     try:
-        d = json.loads(msg.data)
-    except ValueError as exc:
-        node.get_logger().error(f'ignoring malformed {what}: {exc}')
+        return coordination.decode_object(msg.data, what)
+    except CoordinationError as exc:
+        node.get_logger().error(f'ignoring {exc}')
         return None
-    if not isinstance(d, dict):
-        node.get_logger().error(f'ignoring {what}: not a JSON object')
-        return None
-    return d
