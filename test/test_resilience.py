@@ -222,6 +222,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
                'the new process of follower 3 to take over')
     third = {k: v for k, v in params.items() if k != 'trajectory_file'}
     third.update(resume_at=1.0, takeover_timeout=4.0)
+    third_started_ns = time.time_ns()      # realtime: the run's clock is this clock
     procs.start('follower_3c', node_cmd('follower', third, ns='/follower_3'))
     refused = 'did not take over its plant within 4 s of its comeback: another process still ' \
         'publishes its shared vector'
@@ -256,8 +257,15 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     # the step after the saved one, or (killed between the publish and the save) one later
     got = [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
            for o in summary['outages']]
+    # (seen once, in a soak repetition beside more load than the soak's: 43 more gaps of
+    # follower 3 of 0.01-0.1 s from t = 28.45 s on; the message says when the third process
+    # started and what the monitor and the processes of follower 3 logged, to find the cause)
     assert len(got) == 1 and got[0][0] == ['follower 3'] and got[0][2] == k0 and \
-        got[0][1] in (k_saved + 1, k_saved + 2), (summary['outages'], k_saved, k0)
+        got[0][1] in (k_saved + 1, k_saved + 2), (
+            summary['outages'][:12], len(got), k_saved, k0,
+            f'third process started at t = {(third_started_ns - saved["start_ns"]) * 1e-9:.2f} s',
+            [ln for ln in procs.log('monitor').splitlines() if 'no data from' in ln][:12],
+            procs.log('follower_3c')[-2000:], procs.log('follower_3b')[-2000:])
     assert summary['steps_scored'] == K + 1 - (k0 - got[0][1])
     init = np.asarray(sc.followers_x0[2])
     assert np.abs(f3['x'][0] - init).max() > 0.1, 'the plant went back to its initial state'
