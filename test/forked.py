@@ -54,18 +54,21 @@ def _runner():
     return _server[0]
 
 
-def cli(*args, cwd=None, timeout=120):
+def cli(*args, cwd=None, env=None, timeout=120):
     """
     ``resilient-mas ARGS`` in a forked process: a CompletedProcess with its status and output.
 
-    The child runs the CLI's real ``main`` in ``cwd`` (default: the repository root) with this
-    test process's environment as the runner started with it.
+    The child runs the CLI's real ``main`` in ``cwd`` (default: the repository root) with
+    ``env`` as its whole environment (default: this test process's environment as the runner
+    started with it). The tests' one CLI runner.
     """
     args = [str(a) for a in args]
     srv = _runner()
     with tempfile.TemporaryDirectory() as d:
         job = {'cli': args, 'cwd': str(cwd or RUNNER.parents[2]), 'stdout': f'{d}/out',
                'stderr': f'{d}/err', 'timeout': timeout}
+        if env is not None:
+            job['env'] = {str(k): str(v) for k, v in env.items()}
         srv.stdin.write(json.dumps(job) + '\n')
         srv.stdin.flush()
         line = srv.stdout.readline()

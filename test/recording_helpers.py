@@ -92,12 +92,6 @@ def str_seq(data):
     return json.loads(STORE.deserialize_cdr(data, 'std_msgs/msg/String').data)['seq']
 
 
-def run_cli(args, env, timeout=60):
-    """``python -m resilient_mas_ros.cli ARGS`` as a subprocess (completed process)."""
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', *args], env=env,
-                          cwd=ROOT, capture_output=True, text=True, timeout=timeout)
-
-
 def assert_doctor_clean(path):
     """``pymcap-cli doctor`` (the MCAP checker from PyPI) finds 0 errors and 0 warnings."""
     import tools

@@ -56,14 +56,10 @@ def recorded_run(tmp_path_factory):
     return out, json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def _cli(*args):
-    return cli(*args)
-
-
 def test_report_from_recording_equals_in_process_run(recorded_run):
     out, summary = recorded_run
     files = [out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap']
-    res = _cli('report', *files, '--json')
+    res = cli('report', *files, '--json')
     assert res.returncode == 0, res.stderr
     rep = json.loads(res.stdout)
     runs = {r['protocol']: r for r in rep['runs']}
@@ -133,7 +129,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
              '--out', str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
             timeout=360)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    rep = _cli('report', tmp_path / 'paper_theorem4_theorem4.mcap', '--json')
+    rep = cli('report', tmp_path / 'paper_theorem4_theorem4.mcap', '--json')
     assert rep.returncode == 0, rep.stderr
     h = json.loads(rep.stdout)['runs'][0]['hinf_empirical']
     assert h['statement'] == l2gain.STATEMENT
@@ -156,13 +152,13 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
         xbar=xbar, shared=xhat, estimates={'delta_s_hat': dhat}, delta_s=ds, delta_a=da))
     for key in ('ratio', 'energy_w', 'energy_d', 'bound_w'):
         assert h[key] == pytest.approx(ref[key], rel=1e-9), (key, h[key], ref[key])
-    text = _cli('report', tmp_path / 'paper_theorem4_theorem4.mcap')
+    text = cli('report', tmp_path / 'paper_theorem4_theorem4.mcap')
     assert "H-infinity, this run's own faults: ||w|| / ||d|| = " in text.stdout, text.stdout
 
 
 def test_plot_from_recording(recorded_run, tmp_path):
     out, _ = recorded_run
-    res = _cli('plot', out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap',
+    res = cli('plot', out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap',
                '--out', tmp_path)
     assert res.returncode == 0, res.stderr
     pngs = sorted(p.name for p in tmp_path.glob('*.png'))
@@ -213,7 +209,7 @@ def test_truncated_recording_gives_partial_report_with_warning(recorded_run, tmp
     cut = tmp_path / 'cut.mcap'
     data = src.read_bytes()
     cut.write_bytes(data[:int(len(data) * 0.6)])
-    res = _cli('report', cut, '--json')
+    res = cli('report', cut, '--json')
     assert res.returncode == 0, res.stderr
     assert 'warning' in res.stderr and 'Traceback' not in res.stderr
     r = json.loads(res.stdout)['runs'][0]
@@ -232,7 +228,7 @@ def test_bad_files_get_one_clear_error(tmp_path, kind, verb):
     elif kind == 'directory':
         path.mkdir()
     args = [verb, path] + (['--out', tmp_path / 'figs'] if verb == 'plot' else [])
-    res = _cli(*args)
+    res = cli(*args)
     assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
     assert 'Traceback' not in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
@@ -247,5 +243,5 @@ def test_recording_without_a_run_is_a_clear_error(tmp_path):
         w = Writer(f)
         w.start(profile='ros2', library='test')
         w.finish()
-    res = _cli('report', path)
+    res = cli('report', path)
     assert res.returncode == 2 and 'no start signal' in res.stderr, res.stderr

@@ -19,22 +19,18 @@ from forked import cli
 from ros_procs import ROOT
 
 
-def _cli(args, cwd):
-    return cli(*args, cwd=cwd)
-
-
 def test_design_bare_name_json(tmp_path):
     """``resilient-mas design paper_theorem4 --json`` from any directory."""
-    res = _cli(['design', 'paper_theorem4', '--json'], tmp_path)
+    res = cli('design', 'paper_theorem4', '--json', cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     d = json.loads(res.stdout.strip().splitlines()[-1])
-    by_path = _cli(['design', str(ROOT / 'config' / 'paper_theorem4.yaml'), '--json'], tmp_path)
+    by_path = cli('design', str(ROOT / 'config' / 'paper_theorem4.yaml'), '--json', cwd=tmp_path)
     assert d == json.loads(by_path.stdout.strip().splitlines()[-1])
     assert len(d['K'][0]) == 4
 
 
 def test_simulate_unknown_name_is_one_line_error(tmp_path):
-    res = _cli(['simulate', 'paper_theorem9'], tmp_path)
+    res = cli('simulate', 'paper_theorem9', cwd=tmp_path)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and 'paper_theorem9' in lines[0] and 'known:' in lines[0], res.stderr

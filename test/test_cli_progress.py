@@ -16,8 +16,8 @@
 import io
 import os
 
+from forked import cli
 from paths import CONFIG
-from recording_helpers import run_cli
 from resilient_mas_ros.cli.progress import DesignProgress
 
 
@@ -54,7 +54,7 @@ def test_design_of_a_gamma_min_scenario_shows_its_progress(tmp_path):
     sc.write_text((CONFIG / 'paper_theorem4.yaml').read_text().replace(
         'hinf: {method: pole_placement, omega: 1.0, zeta: 0.9}',
         'hinf: {method: gamma_min, maxiter: 30}'))
-    res = run_cli(['design', str(sc)], dict(os.environ, RESILIENT_MAS_CACHE=str(tmp_path / 'c')),
-                  timeout=120)
+    res = cli('design', str(sc), env=dict(os.environ, RESILIENT_MAS_CACHE=str(tmp_path / 'c')),
+              timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     assert 'design: gamma minimization: iteration 1, gamma = ' in res.stderr, res.stderr

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 
+from forked import cli
 from paths import ROOT
 import pytest
 from resilient_mas_ros.cli import build_parser
@@ -32,6 +33,9 @@ N = 4
 START_NS = 1_700_000_000 * 10**9
 DT_NS = 10**6
 DISCOVERY_TIMEOUT = 20.0
+# the injector's start (interpreter, imports, scenario, node) and discovery: 3-5 s on a quiet
+# machine; beside the soak's burners and another test run it once took more than 20 s
+INJECTOR_UP_TIMEOUT = 60.0
 REPLY_TIMEOUT = 10.0
 
 # At scenario time 0 an onset of 1 s is in the future: keep those for the clock phase.
@@ -213,7 +217,7 @@ class Client:
         from resilient_mas_ros import topics
 
         self.spin_until(lambda: self.node.count_subscribers(topics.INJECTOR_COMMAND) > 0,
-                        DISCOVERY_TIMEOUT, f'the injector subscription on '
+                        INJECTOR_UP_TIMEOUT, f'the injector subscription on '
                         f'{topics.INJECTOR_COMMAND}')
 
     def command_publisher(self):
@@ -270,7 +274,7 @@ def _profiles(fs, channel):
 
 
 @pytest.mark.ros
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(150)
 def test_injector_end_to_end(injector, client):
     # 1. Scheduled fault sets, latched: subscribe only after the injector published them (it
     #    creates its command subscription after publishing).
@@ -364,13 +368,11 @@ def test_injector_end_to_end(injector, client):
 
 
 def _cli(ros_env, *argv, timeout=30):
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'inject', *argv],
-                          cwd=ROOT, env=_env(ros_env), capture_output=True, text=True,
-                          timeout=timeout)
+    return cli('inject', *argv, env=_env(ros_env), timeout=timeout)
 
 
 @pytest.mark.ros
-@pytest.mark.timeout(90)
+@pytest.mark.timeout(150)
 def test_inject_cli_against_injector(ros_env, injector, client):
     client.wait_for_injector()
     client.subscribe_faults([3])

@@ -23,11 +23,12 @@ import os
 import signal
 import time
 
+from forked import cli
 from mcap.reader import make_reader
 import pytest
 from recording_helpers import (assert_doctor_clean, by_topic, js_seq, publisher_cmd,
-                               recorder_cmd, ROOT, run_cli, sent_counts, STORE, str_seq,
-                               wait_exit, wait_for_log)
+                               recorder_cmd, ROOT, sent_counts, STORE, str_seq, wait_exit,
+                               wait_for_log)
 from resilient_mas_ros import __version__
 from resilient_mas_ros.recording.bag_metadata import parse_qos_yaml
 from resilient_mas_ros.recording.mcap_io import RecordingReader
@@ -223,7 +224,7 @@ def test_sigterm_completes_sigkill_keeps_flushed(ros_env, tmp_path):
     assert len(seqs) >= n_before - 1000, (len(seqs), n_before)
     assert cut.summary().message_count >= len(seqs)
 
-    res = run_cli(['replay', str(kill), '--delay', '0', '--rate', '50'], ros_env)
+    res = cli('replay', str(kill), '--delay', '0', '--rate', '50', env=ros_env)
     assert res.returncode == 0, res.stderr
     assert 'warning' in res.stderr and 'Traceback' not in res.stderr
     assert 'published' in res.stdout
@@ -235,13 +236,13 @@ def test_sigterm_completes_sigkill_keeps_flushed(ros_env, tmp_path):
             list(r.messages())
     cut_msgs = [(m.topic, m.log_time, m.data) for m in RecordingReader(kill).messages()]
     fixed = tmp_path / 'fixed.mcap'
-    res = run_cli(['repair', str(kill), '--out', str(fixed)], ros_env)
+    res = cli('repair', str(kill), '--out', str(fixed), env=ros_env)
     assert res.returncode == 0 and 'was incomplete' in res.stdout, res.stdout + res.stderr
     with BagReader(fixed) as r:
         assert [(c.topic, t, d) for c, t, d in r.messages()] == cut_msgs
     assert RecordingReader(fixed).summary().complete
     assert_doctor_clean(fixed)
-    res = run_cli(['repair', str(kill)], ros_env)   # in place
+    res = cli('repair', str(kill), env=ros_env)   # in place
     assert res.returncode == 0, res.stderr
     assert RecordingReader(kill).summary().complete
     assert [(m.topic, m.log_time, m.data) for m in RecordingReader(kill).messages()] == cut_msgs

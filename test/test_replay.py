@@ -26,14 +26,15 @@ import subprocess
 import sys
 import time
 
+from forked import cli
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from recording_helpers import (by_topic, publisher_cmd, recorder_cmd, ROOT, run_cli,
-                               sent_counts, STORE, wait_exit, wait_for_log)
+from recording_helpers import (by_topic, publisher_cmd, recorder_cmd, ROOT, sent_counts,
+                               STORE, wait_exit, wait_for_log)
 from resilient_mas_ros.recording import msgdef
 from resilient_mas_ros.recording.bag_metadata import OfferedQos
 from resilient_mas_ros.recording.mcap_io import RecordingWriter
@@ -277,7 +278,7 @@ def test_bad_input_is_one_line_error(ros_env, tmp_path, kind):
         path.mkdir()
     elif kind == 'magic_only':
         path.write_bytes(b'\x89MCAP0\r\n')
-    res = run_cli(['replay', str(path)], ros_env)
+    res = cli('replay', str(path), env=ros_env)
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2, res.stderr
     assert 'Traceback' not in res.stderr
@@ -301,7 +302,7 @@ def test_truncated_file_plays_with_a_warning(ros_env, tmp_path):
     data = full.read_bytes()
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(data[:len(data) // 2])
-    res = run_cli(['replay', str(cut), '--delay', '0', '--rate', '10'], ros_env)
+    res = cli('replay', str(cut), '--delay', '0', '--rate', '10', env=ros_env)
     assert res.returncode == 0, res.stderr
     assert 'Traceback' not in res.stderr
     assert 'warning' in res.stderr and 'truncated' in res.stderr

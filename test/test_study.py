@@ -15,9 +15,8 @@
 """``resilient-mas sweep``: table shape, reproducibility, bad keys (resilient_mas_ros.study)."""
 import csv
 import json
-import subprocess
-import sys
 
+from forked import cli
 import numpy as np
 import pytest
 
@@ -104,9 +103,7 @@ def test_seeds_change_initial_states_and_noise():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'sweep', str(SCEN),
-                           *map(str, args)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    return cli('sweep', SCEN, *args, timeout=300)
 
 
 def test_cli_writes_tables_and_box_plots(tmp_path):
