@@ -41,9 +41,15 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 # Loopback-only discovery unless the user asks for the network (multi-host runs).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-if ! python3 -c 'import resilient_mas_ros, rclpy' 2>/dev/null; then
+# The distribution of the wheels (bag_metadata.WHEEL_DISTRO, pinned by requirements.txt) unless
+# a sourced ROS 2 set it: ros2 doctor and rosbag2 tools read ROS_DISTRO. Read while checking that
+# the package and rclpy import.
+if ! _RMAS_DISTRO="$(python3 -c 'import rclpy
+from resilient_mas_ros.recording.bag_metadata import ros_distro
+print(ros_distro())' 2>/dev/null)"; then
   echo "resilient_mas_ros: python cannot import resilient_mas_ros and rclpy;" \
        "run scripts/bootstrap.sh" >&2
   # shellcheck disable=SC2317  # the exit is reached when this file is run, not sourced
   return 1 2>/dev/null || exit 1
 fi
+export ROS_DISTRO="$_RMAS_DISTRO"

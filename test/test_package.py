@@ -130,3 +130,18 @@ def test_colcon_build_installs_the_package(tmp_path):
     for exe in ('leader', 'follower', 'followers', 'fault_injector', 'monitor', 'recorder',
                 'replay', 'resilient-mas'):
         assert (inst / 'lib' / 'resilient_mas_ros' / exe).is_file(), exe
+
+
+def test_env_sh_names_the_wheels_distribution_unless_one_is_set():
+    """``scripts/env.sh`` exports ROS_DISTRO (ros2 doctor reads it); a sourced ROS 2's wins."""
+    from resilient_mas_ros.recording.bag_metadata import WHEEL_DISTRO
+
+    def distro(env):
+        res = subprocess.run(['bash', '-c', 'source scripts/env.sh && echo "$ROS_DISTRO"'],
+                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0, res.stderr
+        return res.stdout.strip()
+
+    bare = {k: v for k, v in os.environ.items() if k != 'ROS_DISTRO'}
+    assert distro(bare) == WHEEL_DISTRO == 'kilted'
+    assert distro(dict(bare, ROS_DISTRO='rolling')) == 'rolling'
