@@ -128,6 +128,27 @@ def expected_subscribers(topic):
     return frozenset({'/' + INJECTOR_NODE}) if topic == INJECTOR_COMMAND else None
 
 
+_TEAM_NODE = re.compile(rf'/({LEADER_NODE}|{MONITOR_NODE}|{INJECTOR_NODE}|{RECORDER_NODE}|'
+                        rf'follower_[1-9][0-9]*/{FOLLOWER_NODE})')
+_TEAM_PREFIXES = ('/mas/', LEADER_NS + '/', MONITOR_NS + '/', INJECTOR_NS + '/', '/recorder/',
+                  '/follower_')
+
+
+def is_team_node(name):
+    """Return True for the fully qualified name of a team's node (what a run starts)."""
+    return bool(_TEAM_NODE.fullmatch(name))
+
+
+def is_team_topic(topic):
+    """
+    Return True for a topic of a team, whose publishers a run's nodes would read as their own.
+
+    The topics under its namespaces (``/mas``, ``/leader``, ``/follower_<i>``, ...) and
+    ``/diagnostics``.
+    """
+    return topic == DIAGNOSTICS or topic.startswith(_TEAM_PREFIXES)
+
+
 def follower_ns(agent_id):
     """Namespace of follower ``agent_id`` (1-based)."""
     return f'/follower_{int(agent_id)}'

@@ -159,7 +159,7 @@ def test_report_states_the_hinf_ratio_of_the_runs_own_faults(tmp_path):
 def test_plot_from_recording(recorded_run, tmp_path):
     out, _ = recorded_run
     res = cli('plot', out / 'paper_theorem3_theorem3.mcap', out / 'paper_theorem3_standard.mcap',
-               '--out', tmp_path)
+              '--out', tmp_path)
     assert res.returncode == 0, res.stderr
     pngs = sorted(p.name for p in tmp_path.glob('*.png'))
     assert pngs == ['paper_theorem3_theorem3_estimates.png',

@@ -210,10 +210,51 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     assert 'TAINTED: this run cannot be trusted' in report and '/stranger' in report, report
 
 
+# a node that publishes on a team topic (a stranger's leader: it takes the domain)
+SQUATTER = ('import rclpy; from sensor_msgs.msg import JointState; rclpy.init(); '
+            'n = rclpy.create_node("squatter"); '
+            'n.create_publisher(JointState, "/leader/state", 10); rclpy.spin(n)')
+# a node that only watches (as ros2 topic echo /diagnostics, rqt or a live viewer would)
+OBSERVER = ('import rclpy; from diagnostic_msgs.msg import DiagnosticArray; rclpy.init(); '
+            'n = rclpy.create_node("observer"); '
+            'n.create_subscription(DiagnosticArray, "/diagnostics", lambda m: None, 10); '
+            'rclpy.spin(n)')
+
+
+def test_observers_do_not_take_a_domain_a_publisher_of_team_topics_does(ros_env):
+    """
+    The probe's rule on a graph that holds both: the observer is seen and not counted.
+
+    Judged by a node that has discovered the observer and its subscription (a probe that had
+    not yet would pass for the wrong reason).
+    """
+    from resilient_mas_ros.nodes.domain_probe import _occupants
+    from ros_peer import Peer
+
+    peer = Peer('watcher')
+    started = [subprocess.Popen([sys.executable, '-c', OBSERVER], env=ros_env)]
+    try:
+        def sees_observer():
+            peer.spin_some()
+            names = {f'{ns.rstrip("/")}/{n}'
+                     for n, ns in peer.node.get_node_names_and_namespaces()}
+            return '/observer' in names and any(
+                i.node_name == 'observer'
+                for i in peer.node.get_subscriptions_info_by_topic('/diagnostics'))
+        _wait_for(sees_observer, 30, 'discovery of the observer and its subscription')
+        assert _occupants(peer.node) == []
+        started.append(subprocess.Popen([sys.executable, '-c', SQUATTER], env=ros_env))
+        _wait_for(lambda: (peer.spin_some(), _occupants(peer.node))[1] == ['/squatter'], 30,
+                  'the squatter publishing on /leader/state to count')
+    finally:
+        for proc in started:
+            proc.kill()
+            proc.wait(timeout=30)
+        peer.close()
+
+
 def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
-    squatter = subprocess.Popen(
-        [sys.executable, '-c', 'import rclpy; rclpy.init(); '
-         'n = rclpy.create_node("squatter"); rclpy.spin(n)'], env=ros_env)
+    squatter = subprocess.Popen([sys.executable, '-c', SQUATTER], env=ros_env)
     try:
         dom = int(ros_env['ROS_DOMAIN_ID'])
         _wait_for(lambda: other_nodes_on_domain(dom, window=1.0) == ['/squatter'], 30,

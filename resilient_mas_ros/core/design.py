@@ -32,7 +32,7 @@ import contextlib
 from dataclasses import dataclass, field
 import hashlib
 import json
-from typing import Any, Mapping, Optional, Tuple
+from typing import Any, Iterator, Mapping, Optional, Tuple
 import warnings
 
 import numpy as np
@@ -204,7 +204,7 @@ class DesignSettings:
 
 
 @contextlib.contextmanager
-def quiet_numerics():
+def quiet_numerics() -> Iterator[None]:
     """
     Silence numpy's floating-point warnings and scipy's RuntimeWarnings inside a design.
 

@@ -182,12 +182,12 @@ class Bias(FaultProfile):
     per_component = ('value',)
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return ``value``."""
         return fault.params['value']
 
     @classmethod
-    def series(cls, fault, t):
+    def series(cls, fault: 'Fault', t: np.ndarray) -> np.ndarray:
         """Return ``value`` at every time."""
         v = fault.params['value']
         return np.broadcast_to(np.asarray(v, dtype=float), (len(t),) + np.shape(v))
@@ -210,13 +210,13 @@ class Ramp(FaultProfile):
     per_component = ('slope', 'offset')
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return ``offset + slope (t - t0)``."""
         p = fault.params
         return p['offset'] + p['slope'] * (t - fault.onset)
 
     @classmethod
-    def series(cls, fault, t):
+    def series(cls, fault: 'Fault', t: np.ndarray) -> np.ndarray:
         """Return the ramp at every time."""
         p = fault.params
         return p['offset'] + np.multiply.outer(t - fault.onset, p['slope'])
@@ -232,14 +232,14 @@ class Sinusoid(FaultProfile):
     per_component = ('amplitude', 'offset')
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return the sinusoid at t."""
         p = fault.params
         tt = t - fault.onset if p['relative'] else t
         return p['offset'] + p['amplitude'] * math.sin(p['frequency'] * tt + p['phase'])
 
     @classmethod
-    def series(cls, fault, t):
+    def series(cls, fault: 'Fault', t: np.ndarray) -> np.ndarray:
         """Return the sinusoid at every time (``sin`` from numpy)."""
         p = fault.params
         tt = t - fault.onset if p['relative'] else t
@@ -247,7 +247,7 @@ class Sinusoid(FaultProfile):
                                                p['amplitude'])
 
     @classmethod
-    def parse(cls, key, v, ncomp, where, limit):
+    def parse(cls, key: str, v: Any, ncomp: int, where: str, limit: float) -> Any:
         """Check ``relative`` (a boolean) and the numbers."""
         if key == 'relative':
             if not isinstance(v, bool):
@@ -264,8 +264,9 @@ class Stuck(FaultProfile):
     time_only = False
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return ``y(t0) - y(t)`` (``y(t0)`` is held from the first evaluation on)."""
+        assert y is not None, 'a stuck fault depends on the signal'
         held = fault.state.get('held')
         if held is None:
             held = fault.state['held'] = np.array(y[fault.idx], dtype=float)
@@ -282,12 +283,13 @@ class LossOfEffectiveness(FaultProfile):
     time_only = False
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return ``(effectiveness - 1) y``."""
+        assert y is not None, 'a loss of effectiveness depends on the signal'
         return (fault.params['effectiveness'] - 1.0) * y[fault.idx]
 
     @classmethod
-    def check(cls, params, ncomp, where):
+    def check(cls, params: Dict[str, Any], ncomp: int, where: str) -> Dict[str, Any]:
         """Check that the effectiveness lies in [0, 1]."""
         e = np.asarray(params['effectiveness'])
         if np.any(e < 0) or np.any(e > 1):
@@ -307,7 +309,7 @@ class Noise(FaultProfile):
     seeded = True
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return the next draw of the fault's generator (``default_rng(seed)``)."""
         p = fault.params
         rng = fault.state.get('rng')
@@ -316,7 +318,7 @@ class Noise(FaultProfile):
         return p['mean'] + p['std'] * rng.standard_normal(len(fault.idx))
 
     @classmethod
-    def parse(cls, key, v, ncomp, where, limit):
+    def parse(cls, key: str, v: Any, ncomp: int, where: str, limit: float) -> Any:
         """Check ``seed`` (a non-negative integer) and the numbers."""
         if key == 'seed':
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
@@ -325,7 +327,7 @@ class Noise(FaultProfile):
         return super().parse(key, v, ncomp, where, limit)
 
     @classmethod
-    def check(cls, params, ncomp, where):
+    def check(cls, params: Dict[str, Any], ncomp: int, where: str) -> Dict[str, Any]:
         """Check ``std`` >= 0."""
         if np.any(np.asarray(params['std']) < 0):
             raise FaultSpecError(f'{where}std must be >= 0')
@@ -340,7 +342,7 @@ class Samples(FaultProfile):
     required = ('times', 'values')
 
     @staticmethod
-    def value(fault, t, y):
+    def value(fault: 'Fault', t: float, y: Optional[np.ndarray]) -> Any:
         """Return the interpolated sample at t."""
         tt, vv = fault.params['times'], fault.params['values']
         s = t - fault.onset
@@ -353,7 +355,7 @@ class Samples(FaultProfile):
         return (1.0 - a) * vv[k - 1] + a * vv[k]
 
     @classmethod
-    def series(cls, fault, t):
+    def series(cls, fault: 'Fault', t: np.ndarray) -> np.ndarray:
         """Return the interpolated samples at every time."""
         tt, vv = fault.params['times'], fault.params['values']
         s = t - fault.onset
@@ -366,7 +368,7 @@ class Samples(FaultProfile):
         return v
 
     @classmethod
-    def parse(cls, key, v, ncomp, where, limit):
+    def parse(cls, key: str, v: Any, ncomp: int, where: str, limit: float) -> Any:
         """Check ``times`` (increasing from 0) and ``values`` (one row per time)."""
         try:
             a = np.array(v, dtype=float)
@@ -388,7 +390,7 @@ class Samples(FaultProfile):
         return a
 
     @classmethod
-    def check(cls, params, ncomp, where):
+    def check(cls, params: Dict[str, Any], ncomp: int, where: str) -> Dict[str, Any]:
         """Check as many rows as times; spread one column to every component."""
         tt, vv = params['times'], params['values']
         if vv.shape[0] != tt.size:

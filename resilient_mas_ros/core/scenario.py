@@ -237,7 +237,7 @@ def _design(d, n, m):
     check_keys(d, 'design', keys)
     h = mapping(d.get('hinf'), 'design.hinf')
     check_keys(h, 'design.hinf', ('method', 'omega', 'zeta', 'Qbar', 'Rbar', 'gamma', 'start',
-                                   'maxiter', 'time_budget'))
+                                  'maxiter', 'time_budget'))
     method = h.get('method', _DESIGN_DEFAULTS['hinf_method'])
     if method not in HINF_METHODS:
         raise ScenarioError('design.hinf.method', f'must be one of {HINF_METHODS}, got {method!r}')
@@ -274,14 +274,14 @@ def _design(d, n, m):
         a_d=number(d.get('a_d', _DESIGN_DEFAULTS['a_d']), 'design.a_d', positive=True),
         hinf_method=method,
         hinf_omega=number(h.get('omega', _DESIGN_DEFAULTS['hinf_omega']), 'design.hinf.omega',
-                           positive=True),
-        hinf_zeta=number(h.get('zeta', _DESIGN_DEFAULTS['hinf_zeta']), 'design.hinf.zeta',
                           positive=True),
+        hinf_zeta=number(h.get('zeta', _DESIGN_DEFAULTS['hinf_zeta']), 'design.hinf.zeta',
+                         positive=True),
         hinf_gamma=None if gamma is None else number(gamma, 'design.hinf.gamma', positive=True),
         hinf_start=start,
         hinf_maxiter=maxiter,
         hinf_time_budget=number(h.get('time_budget', _DESIGN_DEFAULTS['hinf_time_budget']),
-                                 'design.hinf.time_budget', positive=True),
+                                'design.hinf.time_budget', positive=True),
         gains_file=gains_file,
     )
 
@@ -375,7 +375,7 @@ def parse_scenario(raw: Any, source: str = '') -> Scenario:
     lim = mapping(raw.get('limits'), 'limits')
     check_keys(lim, 'limits', ('fault_value',))
     fault_limit = number(lim.get('fault_value', FAULT_VALUE_LIMIT), 'limits.fault_value',
-                          positive=True)
+                         positive=True)
     faults = _faults(raw.get('faults'), plant, N, fault_limit)
     x0, xs, seed = _initial(raw.get('initial'), plant.n, N)
     sim = mapping(raw.get('simulation'), 'simulation')

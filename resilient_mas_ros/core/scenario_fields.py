@@ -122,7 +122,7 @@ def vector(v: Any, key: str, n: int) -> np.ndarray:
 
 
 def target_agents(v: Any, key: str, N: int) -> list:
-    """Follower ids of a fault entry: 'all', one id, a list of ids or ``{random: COUNT, seed: S}``."""
+    """Return the follower ids of a fault entry: 'all', an id, a list, ``{random: N, seed: S}``."""
     if v == 'all' or v is None:
         return list(range(1, N + 1))
     if isinstance(v, dict):

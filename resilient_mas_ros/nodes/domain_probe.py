@@ -12,28 +12,53 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""A short-lived probe node: which ROS nodes are on a domain (run_scenario checks it is free)."""
+"""
+A short-lived probe node: whether a ROS domain is free for a run (run_scenario checks it).
+
+A domain is taken when a team's node is up on it, or any node publishes on a team topic
+(``topics.is_team_topic``: a stranger's start signal, states or diagnostics would mix with the
+run's). Observers are not counted: ``ros2 topic echo``, rqt, a live viewer, the ros2cli daemon
+only read, or publish outside the team's topics.
+"""
 import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from .graph_watch import UNKNOWN_NAME
+from .peers import node_name
+from .. import topics
 
-def _nameless(node):
-    """Return a node whose endpoints are on the graph while its name is not (yet), else []."""
-    own = '/parameter_events'   # the probe's only endpoint
-    others = sorted(t for t, _ in node.get_topic_names_and_types() if t != own)
-    if others or node.count_publishers(own) > 1:
-        return [f'(a node not named yet, on {", ".join(others[:3]) or own})']
-    return []
+PROBE_NODE = 'rmas_domain_probe'
+
+
+def _occupants(node):
+    """Return the team's nodes and the publishers of team topics ``node`` sees on its domain."""
+    found = {name for name in (f'{ns.rstrip("/")}/{n}' for n, ns in
+                               node.get_node_names_and_namespaces() if n != PROBE_NODE)
+             if topics.is_team_node(name)}
+    for topic, _ in node.get_topic_names_and_types():
+        if not topics.is_team_topic(topic):
+            continue
+        for info in node.get_publishers_info_by_topic(topic):
+            if info.node_name == PROBE_NODE:
+                continue
+            # endpoints are discovered before the names of their nodes
+            found.add(f'(a node not named yet, publishing on {topic})'
+                      if info.node_name in ('', UNKNOWN_NAME) else node_name(info))
+    return sorted(found)
 
 
 def other_nodes(domain, window):
-    """Names of the ROS nodes seen on ``domain`` within ``window`` seconds (empty: free)."""
+    """
+    Return the nodes that take ``domain`` (see the module doc), seen within ``window`` seconds.
+
+    Empty: the domain is free for a run.
+    """
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     try:
-        node = rclpy.create_node('rmas_domain_probe', context=ctx,
+        node = rclpy.create_node(PROBE_NODE, context=ctx,
                                  enable_rosout=False, start_parameter_services=False)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
@@ -41,10 +66,7 @@ def other_nodes(domain, window):
         names = []
         while time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
-            names = sorted({f'{ns.rstrip("/")}/{n}' for n, ns in
-                            node.get_node_names_and_namespaces() if n != 'rmas_domain_probe'})
-            if not names:   # endpoints are discovered before the names of their nodes
-                names = _nameless(node)
+            names = _occupants(node)
             if names:
                 break
         node.destroy_node()

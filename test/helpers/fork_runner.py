@@ -26,7 +26,8 @@ working directory and stdout/stderr files; an uncaught exception prints its trac
 
 stdin: JSON ``{"preload": [module], "jobs": [job]}``, a job being ``{"import": module}`` (exit
 0, or 3 if rclpy ended up in ``sys.modules``) or ``{"cli": [arg], "cwd": dir, "stdout": file,
-"stderr": file, "env": {name: value}}`` (``env``, optional: the child's whole environment). stdout: the JSON list of the jobs' exit statuses.
+"stderr": file, "env": {name: value}}`` (``env``, optional: the child's whole
+environment). stdout: the JSON list of the jobs' exit statuses.
 
 ``--serve MODULE...``: preload the modules, then read one JSON job per line and answer each with
 one line ``{"code": status}``, until stdin closes; a job's ``timeout`` (s, default 120) kills
