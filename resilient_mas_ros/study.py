@@ -183,7 +183,8 @@ def _index(part, lst, key, where):
 
 def run_raw(base, combo, seed):
     """Scenario dict of one run: ``base`` with the ``combo`` values set and the seed applied."""
-    from .core.faults import agent_noise_seed, is_seeded
+    from .core.fault_profiles import is_seeded
+    from .core.faults import agent_noise_seed
     raw = copy.deepcopy(base)
     for path, value in combo:
         set_path(raw, path, value)

@@ -22,7 +22,8 @@ import pytest
 
 from resilient_mas_ros.core.agents import FollowerAgent
 from resilient_mas_ros.core.design_files import compute_design
-from resilient_mas_ros.core.faults import FaultChannel, FaultSpecError, make_fault
+from resilient_mas_ros.core.fault_profiles import FaultSpecError
+from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.scenario import load_scenario
 
 Y = np.array([0.3, -1.2, 2.5, 0.7])

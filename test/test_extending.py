@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 from resilient_mas_ros import cli
 from resilient_mas_ros import study
-from resilient_mas_ros.core import faults, protocols
+from resilient_mas_ros.core import fault_profiles, faults, protocols
 from resilient_mas_ros.core.design_files import design_for
 from resilient_mas_ros.core.fault_commands import parse_command
 from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
@@ -129,12 +129,12 @@ PROFILE = 'square_wave'
 @pytest.fixture
 def square():
     """Register the docs' fault profile by running its block; unregister afterwards."""
-    assert PROFILE not in faults.PROFILES
+    assert PROFILE not in fault_profiles.PROFILES
     namespace = {}
     exec(compile(docs_block('## A new fault profile'), 'docs/extending.md', 'exec'), namespace)
     yield namespace['SquareWave']
-    faults.unregister_profile(PROFILE)
-    assert PROFILE not in faults.PROFILES
+    fault_profiles.unregister_profile(PROFILE)
+    assert PROFILE not in fault_profiles.PROFILES
 
 
 def _square(t, onset, period, amplitude):
@@ -154,13 +154,14 @@ def _fault_scenario(tmp_path, amplitude=0.4):
 
 def test_profile_registry_and_validation(square):
     """The class alone gives the name, the parameters, their defaults and their check."""
-    assert faults.PROFILES[PROFILE] is square and list(faults.PROFILES)[-1] == PROFILE
+    assert fault_profiles.PROFILES[PROFILE] is square
+    assert list(fault_profiles.PROFILES)[-1] == PROFILE
     f = faults.make_fault({'profile': PROFILE, 'amplitude': [0.1, 0.2], 'components': [0, 2]}, 4)
     assert f.params['period'] == 1.0 and f.time_only
     assert f.dense(0.6, None).tolist() == [-0.1, 0.0, -0.2, 0.0]
-    with pytest.raises(faults.FaultSpecError, match='period must be > 0'):
+    with pytest.raises(fault_profiles.FaultSpecError, match='period must be > 0'):
         faults.make_fault({'profile': PROFILE, 'amplitude': 1.0, 'period': 0.0}, 4)
-    with pytest.raises(faults.FaultSpecError, match='needs parameter'):
+    with pytest.raises(fault_profiles.FaultSpecError, match='needs parameter'):
         faults.make_fault({'profile': PROFILE}, 4)
 
 

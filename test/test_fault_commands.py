@@ -247,7 +247,7 @@ def test_live_fault_values_are_bounded_by_the_scenarios_limit(tmp_path):
     """
     import yaml
 
-    from resilient_mas_ros.core.faults import FAULT_VALUE_LIMIT
+    from resilient_mas_ros.core.fault_profiles import FAULT_VALUE_LIMIT
     with pytest.raises(CommandError, match='at most 1e\\+06 in magnitude'):
         parse_command(_set(value=1e300), PLANT, N, NOW)
     raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem4.yaml').read_text())

@@ -46,7 +46,8 @@ import time
 import uuid
 
 from .. import topics
-from ..core.faults import CHANNELS, PROFILES
+from ..core.fault_profiles import PROFILES
+from ..core.faults import CHANNELS
 
 DEFAULT_TIMEOUT = 10.0
 EXIT_ACCEPTED, EXIT_REJECTED, EXIT_NO_INJECTOR = 0, 1, 2

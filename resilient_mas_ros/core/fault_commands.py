@@ -32,7 +32,7 @@ channel, ``plant.input_names`` for the actuator channel), a mix, one index/name,
 (the default). ``onset`` (scenario seconds) defaults to *now*; an onset in the past is
 rejected. ``onset_in`` instead gives it in seconds from the injector's now (a command that
 travels a while is then never late). ``duration`` (s) is optional (forever). The other keys
-are the profile's parameters, see :data:`resilient_mas_ros.core.faults.PROFILES`.
+are the profile's parameters, see :data:`resilient_mas_ros.core.fault_profiles.PROFILES`.
 
 ``clear`` removes faults::
 
@@ -69,7 +69,8 @@ from typing import Any, Optional, TYPE_CHECKING, Union
 
 from .errors import ResilientMasError
 from .fault_auth import AUTH_KEY, AuthError
-from .faults import CHANNELS, FaultSpecError, make_fault, resolve_components
+from .fault_profiles import FaultSpecError
+from .faults import CHANNELS, make_fault, resolve_components
 
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
     from .fault_auth import CommandVerifier
@@ -378,7 +379,7 @@ def parse_command(text: Union[str, bytes], plant: Plant, num_followers: int, now
         read). Without one an ``auth`` block is ignored.
     value_limit : float, optional
         Bound on the magnitude of fault parameters (the scenario's ``limits.fault_value``;
-        default :data:`~resilient_mas_ros.core.faults.FAULT_VALUE_LIMIT`).
+        default :data:`~resilient_mas_ros.core.fault_profiles.FAULT_VALUE_LIMIT`).
 
     Returns
     -------

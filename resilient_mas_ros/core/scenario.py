@@ -34,10 +34,8 @@ from .certificate import HINF_METHODS
 from .design import DesignSettings
 from .discretization import check_scheme, DEFAULT_SCHEME
 from .errors import GraphError, ScenarioError
-from .faults import (
-    agent_noise_seed, CHANNELS, FAULT_VALUE_LIMIT, FaultSpecError, is_seeded, make_fault,
-    resolve_components
-)
+from .fault_profiles import FAULT_VALUE_LIMIT, FaultSpecError, is_seeded
+from .faults import agent_noise_seed, CHANNELS, make_fault, resolve_components
 from .graph import generate_graph, GENERATORS, Graph, make_graph, MAX_FOLLOWERS
 from .plant import Plant, two_mass_spring
 from .protocols import PROTOCOLS
