@@ -59,11 +59,12 @@ def toy():
     assert NAME not in protocols.PROTOCOLS
 
 
-def _scenario(tmp_path, duration=2.0):
-    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem3.yaml').read_text())
-    raw['protocol'] = NAME
+def _scenario(tmp_path, duration=2.0, protocol=NAME, base='paper_theorem3'):
+    """Write ``config/BASE.yaml`` with ``protocol`` and ``duration``; return its path."""
+    raw = yaml.safe_load((ROOT / 'config' / f'{base}.yaml').read_text())
+    raw['protocol'] = protocol
     raw['simulation']['duration'] = duration
-    path = tmp_path / 'toy.yaml'
+    path = tmp_path / f'{protocol}.yaml'
     path.write_text(yaml.safe_dump(raw))
     return path
 
@@ -226,15 +227,6 @@ def toy_hinf():
     assert HINF not in protocols.PROTOCOLS
 
 
-def _hinf_scenario(tmp_path, duration=4.0):
-    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem2.yaml').read_text())
-    raw['protocol'] = HINF
-    raw['simulation']['duration'] = duration
-    path = tmp_path / 'toy_hinf.yaml'
-    path.write_text(yaml.safe_dump(raw))
-    return path
-
-
 def _as_recorded(result, sc, design, scenario_text):
     """Shape the in-process run as a recording's series (what report and plot read)."""
     return RunSeries(
@@ -256,7 +248,7 @@ def test_hinf_protocol_through_design_simulate_certify_sweep_report_plot(toy_hin
     It is Theorem 2 renamed, so each must give what it gives for Theorem 2.
     """
     assert HINF in protocols.certifiable_protocols() and toy_hinf.needs_hinf()
-    path = _hinf_scenario(tmp_path)
+    path = _scenario(tmp_path, 4.0, HINF, 'paper_theorem2')
     sc = load_scenario(path)
     d = design_for(sc)
     assert d.F1 is not None and d.hinf_certificate is not None
