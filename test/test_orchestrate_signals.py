@@ -29,7 +29,8 @@ import sys
 import time
 
 import pytest
-from resilient_mas_ros.cli.orchestrate import choose_domain, other_nodes_on_domain
+from resilient_mas_ros.cli.orchestrate import (choose_domain, failure_order,
+                                               other_nodes_on_domain)
 from ros_procs import ROOT
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
@@ -295,6 +296,22 @@ def test_a_domain_another_run_holds_is_refused_at_once(ros_env, tmp_path):
     assert f'ROS domain {dom} is held by another run of run_scenario.sh or a test suite on ' \
         'this machine' in r.stderr, r.stderr
     assert not (tmp_path / 'logs').exists(), 'the run started anyway'
+
+
+def test_the_headline_names_the_process_that_failed_first():
+    """
+    A follower killed, then the monitor that lost it: the follower is named, not the monitor.
+
+    The order of the processes' start (the monitor before the followers) does not decide it;
+    among exits seen at once a helper comes first; processes stopped by the run come last.
+    """
+    bad = {'monitor': 3, 'follower_3': -9, 'leader': None, 'follower_1': None}
+    assert failure_order(bad, {'follower_3': 10.0, 'monitor': 12.5}) == [
+        'follower_3', 'monitor', 'leader', 'follower_1']
+    assert failure_order({'monitor': 3, 'recorder': 'exited'},
+                         {'monitor': 5.0, 'recorder': 5.0}) == ['recorder', 'monitor']
+    assert failure_order({'monitor': 3, 'recorder': 'exited'},
+                         {'monitor': 4.8, 'recorder': 5.0}) == ['monitor', 'recorder']
 
 
 def test_random_domain_moves_past_busy_and_leased_ones(tmp_path, capsys):

@@ -287,6 +287,7 @@ class Run:
         self.args, self.sc, self.protocol, self.out, self.env = args, scenario, protocol, out, env
         self.procs = {}
         self.timed_out = False
+        self.exited_at = {}   # name -> monotonic time its exit was first seen
         self.outages = {o.agent: o for o in args.outage}
         self.outage_phase = dict.fromkeys(self.outages, 'armed')   # -> 'started' -> 'done'
         self.victims = {}                 # agent -> (process, log) an outage is to kill
@@ -483,6 +484,7 @@ class Run:
             codes = {n: self.procs[n][0].poll() for n in run_nodes}
             early = {n: self.procs[n][0].poll() for n in helpers
                      if self.procs[n][0].poll() is not None}
+            self.note_exits({**codes, **early})
             if early:
                 return {**codes, **{n: 'exited' if c == 0 else c for n, c in early.items()}}
             if any(c not in (None, 0) for c in codes.values()) or \
@@ -491,7 +493,16 @@ class Run:
             time.sleep(0.2)
         else:
             self.timed_out = True
-        return {n: self.procs[n][0].poll() for n in run_nodes}
+        codes = {n: self.procs[n][0].poll() for n in run_nodes}
+        self.note_exits(codes)
+        return codes
+
+    def note_exits(self, codes):
+        """Remember when each process of ``codes`` (name -> status or None) was seen exited."""
+        now = time.monotonic()
+        for n, c in codes.items():
+            if c is not None:
+                self.exited_at.setdefault(n, now)
 
     def stop(self):
         """
@@ -549,6 +560,19 @@ class Run:
         return lines[-1] if lines else ''
 
 
+def failure_order(bad, exited_at):
+    """
+    Order the failed processes of a run for its report: the first to fail first.
+
+    ``bad``: name -> exit status (None: still running, stopped by us); ``exited_at``: name ->
+    when its exit was first seen. The first to exit is the likeliest cause (a follower killed,
+    then the monitor that lost it); among those seen at once, a helper (recorder, injector)
+    first, whose death explains the others'; the processes we stopped last.
+    """
+    helpers = ('recorder', 'fault_injector')
+    return sorted(bad, key=lambda n: (exited_at.get(n, math.inf), n not in helpers))
+
+
 def run_one(args, sc, protocol, out, env):
     """One run of ``protocol``; returns the monitor summary dict (raises RuntimeError)."""
     run = Run(args, sc, protocol, out, env)
@@ -568,14 +592,14 @@ def run_one(args, sc, protocol, out, env):
     bad = {n: c for n, c in codes.items() if c != 0}
     if bad:
         lines = []
-        # A helper that died explains the others' failures: name it first.
-        for n in sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector')):
+        order = failure_order(bad, run.exited_at)
+        for n in order:
             c = bad[n]
             state = (('still running at the timeout' if run.timed_out else
                       'stopped: still running when the run failed') if c is None else
                      'exited before the end of the run' if c == 'exited' else f'exit status {c}')
             lines.append(f'  {n}: {state}; last log lines:\n{run.tail(n)}')
-        first = next(iter(sorted(bad, key=lambda n: n not in ('recorder', 'fault_injector'))))
+        first = order[0]
         why = run.cause(first)
         raise RuntimeError(f'run of {protocol} failed: {first} died'
                            + (f' ({why})' if why else '') + ':\n' + '\n'.join(lines))
