@@ -397,15 +397,15 @@ def test_inject_cli_against_injector(ros_env, injector, client):
 
 
 @pytest.mark.ros
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(120)   # well above the CLI run's own bound: a failure is reported, not cut
 def test_inject_cli_without_injector(ros_env):
-    res = _cli(ros_env, 'clear', '--timeout', '1')
+    res = _cli(ros_env, 'clear', '--timeout', '1', timeout=60)
     assert res.returncode == 2, res.stdout + res.stderr
     assert 'no fault injector found' in res.stderr
 
 
 @pytest.mark.ros
-@pytest.mark.timeout(30)
+@pytest.mark.timeout(120)   # well above the run's own bound: a failure is reported, not cut
 @pytest.mark.parametrize('params,message', [
     ([], 'parameter is required'),
     (['-p', 'scenario:=does/not/exist.yaml'], 'cannot read scenario file'),
@@ -414,6 +414,6 @@ def test_inject_cli_without_injector(ros_env):
 def test_injector_bad_scenario_parameter(ros_env, params, message):
     res = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.nodes.fault_injector',
                           '--ros-args', *params], cwd=ROOT, env=_env(ros_env),
-                         capture_output=True, text=True, timeout=25)
+                         capture_output=True, text=True, timeout=60)   # start-up under load
     assert res.returncode == 2, res.stdout + res.stderr
     assert message in res.stderr and 'Traceback' not in res.stderr

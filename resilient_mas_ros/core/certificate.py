@@ -28,9 +28,9 @@ import time
 from typing import Any, Callable, Optional, Tuple
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
 from .errors import DesignError
+from .lazy import scipy_linalg
 
 HINF_METHODS = ('pole_placement', 'gamma_min', 'iteration')
 # Relative residual below which a Riccati / Lemma 1 equation counts as satisfied.
@@ -167,7 +167,8 @@ def certify_sof(A: np.ndarray, F1: np.ndarray, F2: np.ndarray, Qbar: np.ndarray,
     g_ach = hinf_norm(Acl, Dbar, Cz)
     gamma = g_ach * (1.0 + margin)
     try:
-        P = symmetric(solve_continuous_are(Acl, Dbar, Qt, -gamma ** 2 * np.eye(2 * n)))
+        P = symmetric(scipy_linalg().solve_continuous_are(Acl, Dbar, Qt,
+                                                          -gamma ** 2 * np.eye(2 * n)))
     except (np.linalg.LinAlgError, ValueError) as exc:
         reasons.append(f'bounded-real Riccati equation at gamma={gamma:.4g} failed: {exc}')
         return HinfCertificate(False, g_ach, gamma, max_re, nan, nan, nan, reasons)
@@ -242,7 +243,8 @@ def lemma1_iteration(A: np.ndarray, Qbar: np.ndarray, Rbar: np.ndarray, gamma: f
     for it in range(1, max_iter + 1):
         _check_deadline(deadline, 'the Lemma 1 iteration')
         try:
-            P = symmetric(solve_continuous_are(Abar, np.eye(2 * n), Qbar + M.T @ Rinv @ M, Reff))
+            P = symmetric(scipy_linalg().solve_continuous_are(
+                Abar, np.eye(2 * n), Qbar + M.T @ Rinv @ M, Reff))
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise DesignError(f'iteration {it}: Riccati equation (21) unsolvable: {exc}') from None
         Knew = Rinv @ (Bbar.T @ P + M) @ Cpinv
@@ -344,7 +346,8 @@ def _hinf_design(A, Qbar, Rbar, method, omega, zeta, gamma, start, maxiter, marg
             Kbar = np.vstack([F2, -F1])
             Acl = Abar - Kbar @ Cbar
             Qt = Qbar + Cbar.T @ Kbar.T @ Rbar @ Kbar @ Cbar
-            P = symmetric(solve_continuous_are(Acl, np.eye(2 * n), Qt, -g ** 2 * np.eye(2 * n)))
+            P = symmetric(scipy_linalg().solve_continuous_are(
+                Acl, np.eye(2 * n), Qt, -g ** 2 * np.eye(2 * n)))
             M0 = Rbar @ Kbar @ Cbar - P
         else:
             raise DesignError(f"iteration start must be 'zero' or 'pole_placement', got {start!r}")

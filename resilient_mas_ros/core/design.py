@@ -37,10 +37,10 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 
 from .certificate import closed_loop_f1, HinfCertificate, relative_residual, symmetric
 from .errors import DesignError
+from .lazy import scipy_linalg
 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
@@ -51,7 +51,7 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray,
     ``K`` has shape (m, n), ``P`` shape (n, n).
     """
     try:
-        P = symmetric(solve_continuous_are(A, B, Q, R))
+        P = symmetric(scipy_linalg().solve_continuous_are(A, B, Q, R))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f'control Riccati equation (12) has no stabilizing solution: {exc}. '
                           '(A, B) must be stabilizable and Q > 0') from None
@@ -66,7 +66,7 @@ def observer_gain(A: np.ndarray, Q_o: np.ndarray,
     """Solve the filter ARE (13); return ``(F_o, P_o, relative_residual)``, shapes (n, n)."""
     n = A.shape[0]
     try:
-        P = symmetric(solve_continuous_are(A.T, np.eye(n), Q_o, R_o))
+        P = symmetric(scipy_linalg().solve_continuous_are(A.T, np.eye(n), Q_o, R_o))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(f'observer Riccati equation (13) has no solution: {exc}') from None
     Rinv = np.linalg.inv(R_o)
@@ -80,7 +80,7 @@ def adaptive_lyapunov(A: np.ndarray, B: np.ndarray, K: np.ndarray, F: np.ndarray
     As = np.block([[A, -B @ K], [F, A - B @ K - F]])
     if np.max(np.linalg.eigvals(As).real) >= 0:
         raise DesignError('A_s of Theorem 1 is not Hurwitz; check Q, R, Q_o, R_o')
-    Ps = symmetric(solve_continuous_lyapunov(As.T, -Q_s))
+    Ps = symmetric(scipy_linalg().solve_continuous_lyapunov(As.T, -Q_s))
     return Ps, relative_residual(Ps @ As + As.T @ Ps + Q_s, Ps, Q_s)
 
 
@@ -88,7 +88,7 @@ def f2_lyapunov(A: np.ndarray, F1: np.ndarray, F2: np.ndarray,
                 Q_F2: np.ndarray) -> Tuple[np.ndarray, float]:
     """``P_F2 > 0`` with ``P_F2 A_F1 + A_F1^T P_F2 = -Q_F2`` (Theorem 3)."""
     Acl = closed_loop_f1(A, F1, F2)
-    P = symmetric(solve_continuous_lyapunov(Acl.T, -Q_F2))
+    P = symmetric(scipy_linalg().solve_continuous_lyapunov(Acl.T, -Q_F2))
     return P, relative_residual(P @ Acl + Acl.T @ P + Q_F2, P, Q_F2)
 
 

@@ -46,9 +46,9 @@ from __future__ import annotations
 from typing import Tuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from .errors import ScenarioError
+from .lazy import scipy_linalg
 from .plant import zoh_block
 
 SCHEMES = ('innovation_hold', 'zoh', 'predictor')
@@ -102,5 +102,5 @@ def discretize(scheme: str, Az: np.ndarray, Bw: np.ndarray, Am: np.ndarray, A: n
     big[:nz, :nz] = Az
     big[:nz, nz:] = Bw
     big[nz:, nz:] = W
-    E = expm(big * dt)
+    E = scipy_linalg().expm(big * dt)
     return E[:nz, :nz].copy(), E[:nz, nz:].copy()

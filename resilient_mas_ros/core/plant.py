@@ -26,9 +26,9 @@ from typing import Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import expm
 
 from .errors import ScenarioError
+from .lazy import scipy_linalg
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ def zoh_block(A: np.ndarray, B: np.ndarray, dt: float) -> Tuple[np.ndarray, np.n
         M = np.zeros((n + p, n + p))
         M[:n, :n] = A
         M[:n, n:] = B
-        E = expm(M * dt)
+        E = scipy_linalg().expm(M * dt)
         hit = (E[:n, :n].copy(), E[:n, n:].copy())
         if len(_ZOH_CACHE) >= 256:
             _ZOH_CACHE.clear()

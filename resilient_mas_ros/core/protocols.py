@@ -41,10 +41,10 @@ from collections.abc import Iterator, Mapping, Sequence
 from typing import Any, Dict, List, Optional, Tuple, TYPE_CHECKING, TypeVar
 
 import numpy as np
-from scipy.linalg import block_diag
 
 from .discretization import DEFAULT_SCHEME, discretize
 from .errors import DesignError, ProtocolInputError
+from .lazy import scipy_linalg
 
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
     from .design import Design
@@ -431,7 +431,7 @@ class Theorem1(LinearProtocol):
     def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
         # xhat models x_i - x_0 (input -BK xhat = B u held, as the plant holds u), r models
         # x_0; dhat_s leaks at a_s.
-        return block_diag(plant.A, plant.A, -design.a_s * np.eye(self.n))
+        return scipy_linalg().block_diag(plant.A, plant.A, -design.a_s * np.eye(self.n))
 
 
 @register_protocol
@@ -471,7 +471,7 @@ class Theorem2(LinearProtocol):
 
     def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
         # xhat models x_i (input c B K ehat = B u held); delta_hat is a pure integrator.
-        return block_diag(plant.A, np.zeros((self.n, self.n)))
+        return scipy_linalg().block_diag(plant.A, np.zeros((self.n, self.n)))
 
 
 @register_protocol
@@ -506,7 +506,8 @@ class Theorem3(Theorem2):
     def _internal_model(self, design: Design, plant: Plant) -> np.ndarray:
         # dhat_a (the estimate of B delta_a) enters xhat held, as the plant holds delta_a[k];
         # it leaks at a_d.
-        return block_diag(plant.A, np.zeros((self.n, self.n)), -design.a_d * np.eye(self.n))
+        return scipy_linalg().block_diag(plant.A, np.zeros((self.n, self.n)),
+                                         -design.a_d * np.eye(self.n))
 
 
 @register_protocol
