@@ -48,13 +48,18 @@ def docs_block(heading):
     return blocks[0]
 
 
+def docs_class(heading, name):
+    """Run the python block under ``heading`` of docs/extending.md; return its class ``name``."""
+    namespace = {}
+    exec(compile(docs_block(heading), 'docs/extending.md', 'exec'), namespace)
+    return namespace[name]
+
+
 @pytest.fixture
 def toy():
     """Register the docs' protocol by running its block; unregister afterwards."""
     assert NAME not in protocols.PROTOCOLS
-    namespace = {}
-    exec(compile(docs_block('## A new protocol'), 'docs/extending.md', 'exec'), namespace)
-    yield namespace['IntegralStandard']
+    yield docs_class('## A new protocol', 'IntegralStandard')
     protocols.unregister_protocol(NAME)
     assert NAME not in protocols.PROTOCOLS
 
@@ -131,9 +136,7 @@ PROFILE = 'square_wave'
 def square():
     """Register the docs' fault profile by running its block; unregister afterwards."""
     assert PROFILE not in fault_profiles.PROFILES
-    namespace = {}
-    exec(compile(docs_block('## A new fault profile'), 'docs/extending.md', 'exec'), namespace)
-    yield namespace['SquareWave']
+    yield docs_class('## A new fault profile', 'SquareWave')
     fault_profiles.unregister_profile(PROFILE)
     assert PROFILE not in fault_profiles.PROFILES
 

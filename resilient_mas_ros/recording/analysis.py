@@ -80,6 +80,22 @@ class RunSeries:
     shared: np.ndarray = None
     stride: int = 1        # series hold every stride-th telemetry step (and the last): load_run
     status_events: list = field(default_factory=list)   # /diagnostics changes (status_events)
+    _scenario: object = field(default=None, repr=False, compare=False)   # recorded_scenario()
+
+
+def recorded_scenario(run):
+    """
+    Return the scenario ``run`` recorded, parsed once per run (None when it recorded none).
+
+    ``run``: a :class:`RunSeries` or any object with ``scenario_text``. Raises ValueError (as
+    ``parse_scenario``) when the recorded text does not parse.
+    """
+    if not run.scenario_text:
+        return None
+    sc = getattr(run, '_scenario', None)
+    if sc is None:
+        sc = run._scenario = parse_scenario(yaml.safe_load(run.scenario_text))
+    return sc
 
 
 # At most this many values per recorded series (steps x followers x states) are kept: a longer
@@ -255,7 +271,7 @@ def estimate_truths(run):
     for name in names:
         if name == 'B' and run.scenario_text:
             try:
-                matrices['B'] = parse_scenario(yaml.safe_load(run.scenario_text)).plant.B
+                matrices['B'] = recorded_scenario(run).plant.B
             except ValueError:
                 pass
         elif name != 'B' and run.design is not None and run.design.get(name) is not None:
@@ -306,9 +322,8 @@ def hinf_empirical(run):
     if d.get('F1') is None or not run.scenario_text or 'delta_s_hat' not in run.estimates:
         out['unavailable'] = 'the recording lacks the design, the scenario or delta_s_hat'
         return out
-    from ..core.scenario import parse_scenario
     try:
-        sc = parse_scenario(yaml.safe_load(run.scenario_text))
+        sc = recorded_scenario(run)
     except ValueError as exc:
         out['unavailable'] = f'recorded scenario unreadable: {exc}'
         return out
