@@ -21,7 +21,18 @@
 
 _RMAS_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _RMAS_VENV="${RESILIENT_MAS_VENV:-$_RMAS_ROOT/.venv}"
-if [[ -n "${ROS_DISTRO:-}" ]] && python3 -c 'import rclpy, resilient_mas_ros' 2>/dev/null; then
+# A script started by another one (run_scenario.sh starts one per agent) inherits an environment
+# already set up and checked: _RMAS_ENV_OK names the venv choice and the python3 it was checked
+# with, and the checks below (Python start-ups importing rclpy, about 0.4 s of CPU each time an
+# agent starts) are not made again.
+_rmas_checked=""
+if [[ -n "${_RMAS_ENV_OK:-}" && -n "${ROS_DISTRO:-}" \
+      && "$_RMAS_ENV_OK" == "${RESILIENT_MAS_VENV:-}:$(command -v python3 2>/dev/null)" ]]; then
+  _rmas_checked=1
+fi
+if [[ -n "$_rmas_checked" ]]; then
+  :   # set up by the script that started this one
+elif [[ -n "${ROS_DISTRO:-}" ]] && python3 -c 'import rclpy, resilient_mas_ros' 2>/dev/null; then
   :   # (a) a sourced ROS 2 installation with this package: use it as it is
 elif [[ -x "$_RMAS_VENV/bin/python" ]]; then
   export VIRTUAL_ENV="$_RMAS_VENV"
@@ -44,7 +55,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 # The distribution of the wheels (bag_metadata.WHEEL_DISTRO, pinned by requirements.txt) unless
 # a sourced ROS 2 set it: ros2 doctor and rosbag2 tools read ROS_DISTRO. Read while checking that
 # the package and rclpy import.
-if ! _RMAS_DISTRO="$(python3 -c 'import rclpy
+if [[ -n "$_rmas_checked" ]]; then
+  _RMAS_DISTRO="$ROS_DISTRO"
+elif ! _RMAS_DISTRO="$(python3 -c 'import rclpy
 from resilient_mas_ros.recording.bag_metadata import ros_distro
 print(ros_distro())' 2>/dev/null)"; then
   echo "resilient_mas_ros: python cannot import resilient_mas_ros and rclpy;" \
@@ -53,3 +66,5 @@ print(ros_distro())' 2>/dev/null)"; then
   return 1 2>/dev/null || exit 1
 fi
 export ROS_DISTRO="$_RMAS_DISTRO"
+_RMAS_ENV_OK="${RESILIENT_MAS_VENV:-}:$(command -v python3)"
+export _RMAS_ENV_OK

@@ -145,3 +145,17 @@ def test_env_sh_names_the_wheels_distribution_unless_one_is_set():
     bare = {k: v for k, v in os.environ.items() if k != 'ROS_DISTRO'}
     assert distro(bare) == WHEEL_DISTRO == 'kilted'
     assert distro(dict(bare, ROS_DISTRO='rolling')) == 'rolling'
+
+
+def test_env_sh_checked_once_keeps_its_defaults_in_child_scripts():
+    """A script started by a set-up one skips the import checks, not the environment's defaults."""
+    res = subprocess.run(
+        ['bash', '-c', 'source scripts/env.sh && unset ROS_AUTOMATIC_DISCOVERY_RANGE '
+         'OPENBLAS_NUM_THREADS && echo "$_RMAS_ENV_OK" && '
+         'bash -c "source scripts/env.sh && echo \\$ROS_AUTOMATIC_DISCOVERY_RANGE '
+         '\\$OPENBLAS_NUM_THREADS \\$ROS_DISTRO"'],
+        cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    marker, child = res.stdout.split('\n')[:2]
+    assert marker.endswith('/python3'), marker
+    assert child.split() == ['LOCALHOST', '1', os.environ.get('ROS_DISTRO', 'kilted')], child
