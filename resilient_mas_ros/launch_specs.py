@@ -51,72 +51,114 @@ def _truthy(value):
 
 
 def run_parameters(scenario_file, args):
-    """Return the parameters every run node takes, from launch arguments (strings or values)."""
-    p = {'scenario': scenario_file, 'mode': str(args.get('mode', 'lockstep'))}
+    """
+    Return the parameters every run node (leader, followers, monitor) takes, from ``args``.
+
+    Launch arguments are strings, the orchestrator's values typed: both are converted here.
+    """
+    p = {'scenario': scenario_file, 'mode': str(args.get('mode') or 'lockstep')}
     if p['mode'] not in ('lockstep', 'realtime'):
         raise ValueError(f"mode must be lockstep or realtime, got {p['mode']!r}")
     if args.get('protocol'):
         p['protocol'] = str(args['protocol'])
-    for key, param, conv in (('duration', 'duration', float), ('seed', 'seed', int),
+    if _truthy(args.get('strict', False)):
+        p['strict'] = True
+    for key, param, conv in (('seed', 'seed', int), ('duration', 'duration', float),
                              ('rate', 'realtime_rate', float),
-                             ('telemetry_rate', 'telemetry_rate', float)):
+                             ('telemetry_rate', 'telemetry_rate', float),
+                             ('sched_priority', 'sched_priority', int),
+                             ('cpu_dma_latency', 'cpu_dma_latency', int)):
         value = args.get(key)
         if value not in (None, ''):
             p[param] = conv(value)
     return p
 
 
+def _path(value):
+    """Return a file argument as an absolute path string ('' when not given)."""
+    return str(Path(value).resolve()) if value not in (None, '') else ''
+
+
 def specs(role, args):
     """
-    Process specs of ``role`` (one of :data:`ROLES`) for launch arguments ``args``.
+    Process specs of ``role`` (one of :data:`ROLES`) for the run arguments ``args``.
 
-    ``args``: scenario (path or bare name), mode, protocol, duration, seed, rate,
-    telemetry_rate; team and recorder also record / output; team followers_per_process (K > 1:
-    the followers K to a process, executable ``followers`` with ``--ids``); follower
-    agent_id; leader wait_for (e.g. 'monitor,recorder': the clients on other hosts whose
-    start-barrier announcement it waits for); fault_key (a
-    key file: injector and followers) and strict (true: stop on an intruder). Returns a list
-    of dicts with ``executable``, ``namespace`` ('' = root), ``parameters`` and ``arguments``
-    (command-line arguments before ``--ros-args``).
+    The one composer of a team: the team launch, ``run_scenario.sh`` (cli/orchestrate.py) and
+    the tests start these specs. ``args`` (launch arguments as strings, or typed values):
+    scenario (path or bare name), mode, protocol, duration, seed, rate, telemetry_rate,
+    sched_priority and cpu_dma_latency (the run nodes); team and recorder also record /
+    output; team followers_per_process (K > 1: the followers K to a process, executable
+    ``followers`` with ``--ids``) and ``alone`` (ids of followers that keep a process of their
+    own whatever K: those an outage kills); follower agent_id; leader wait_for (e.g.
+    'monitor,recorder': the clients on other hosts whose start-barrier announcement it waits
+    for); fault_key (a key file: injector and followers) and strict (true: stop on an
+    intruder); design_file (the run's gains: followers and recorder); summary_file (monitor),
+    command_journal (injector), run_command and planned_outages (recorder), plant_state_files
+    (``{agent id: file}``: where an outage's follower keeps its plant state).
+
+    Returns a list of dicts with ``name`` (the process's name in a run: its log file),
+    ``executable``, ``namespace`` ('' = root), ``parameters`` and ``arguments`` (command-line
+    arguments before ``--ros-args``), in start order (the leader last).
     """
     if role not in ROLES:
         raise ValueError(f'unknown role {role!r} (one of {", ".join(ROLES)})')
     sc_file = str(Path(resolve_scenario(args.get('scenario') or 'paper_theorem4')).resolve())
     sc = load_scenario(sc_file)
     run = run_parameters(sc_file, args)
+    design = _path(args.get('design_file'))
+    plant_files = {int(i): str(f) for i, f in (args.get('plant_state_files') or {}).items()}
     out = []
 
-    def add(exe, params, ns='', arguments=()):
-        out.append({'executable': exe, 'namespace': ns, 'parameters': params,
+    def add(name, exe, params, ns='', arguments=()):
+        out.append({'name': name, 'executable': exe, 'namespace': ns, 'parameters': params,
                     'arguments': list(arguments)})
 
+    def follower(i):
+        params = dict(run, agent_id=i)
+        if i in plant_files:
+            params['plant_state_file'] = plant_files[i]
+        add(f'follower_{i}', 'follower', params, topics.follower_ns(i))
+
     if role in ('team', 'fault_injector'):
-        add('fault_injector', {'scenario': sc_file})
+        params = {'scenario': sc_file}
+        if args.get('command_journal'):
+            params['command_journal'] = str(args['command_journal'])
+        add('fault_injector', 'fault_injector', params)
     if role == 'recorder' or role == 'team' and _truthy(args.get('record', False)):
         protocol = run.get('protocol', sc.protocol)
         output = args.get('output') or f'{sc.name}_{protocol}_{run["mode"]}.mcap'
-        add('recorder', {'output': str(Path(output).resolve()), 'scenario': sc_file,
-                         'protocol': protocol, 'seed': int(run.get('seed', sc.seed))})
+        params = {'output': str(Path(output).resolve()), 'scenario': sc_file,
+                  'protocol': protocol, 'seed': int(run.get('seed', sc.seed))}
+        for key in ('run_command', 'planned_outages'):
+            if args.get(key):
+                params[key] = str(args[key])
+        add('recorder', 'recorder', params)
     if role in ('team', 'monitor'):
-        add('monitor', dict(run))
+        params = dict(run)
+        if args.get('summary_file'):
+            params['summary_file'] = str(args['summary_file'])
+        add('monitor', 'monitor', params)
     if role == 'team':
         per_process = _count(args.get('followers_per_process'), 'followers_per_process')
-        if per_process == 1:
-            for i in sc.graph.agent_ids:
-                add('follower', dict(run, agent_id=i), topics.follower_ns(i))
-        else:   # the nodes set their own namespaces and agent ids (nodes/followers.py)
-            for ids in follower_groups(sc.graph.agent_ids, per_process):
-                add('followers', dict(run), arguments=['--ids', ids])
+        alone = {int(i) for i in args.get('alone') or ()}
+        shared = [i for i in sc.graph.agent_ids if per_process > 1 and i not in alone]
+        for i in sc.graph.agent_ids:
+            if i not in shared:
+                follower(i)
+        # the nodes set their own namespaces and agent ids (nodes/followers.py)
+        for ids in follower_groups(shared, per_process):
+            add(f'followers_{ids}', 'followers', dict(run), arguments=['--ids', ids])
     elif role == 'follower':
         i = int(args.get('agent_id') or 0)
         if i not in sc.graph.agent_ids:
             raise ValueError(f'agent_id must be one of {list(sc.graph.agent_ids)} for '
                              f'scenario {sc.name}, got {args.get("agent_id")!r}')
-        add('follower', dict(run, agent_id=i), topics.follower_ns(i))
+        follower(i)
     if role == 'team':
         recording = any(x['executable'] == 'recorder' for x in out)
         clients = [topics.MONITOR_READY] + ([topics.RECORDER_READY] if recording else [])
-        add('leader', dict(run, lockstep_clients=[topics.MONITOR_PROGRESS], clients=clients))
+        add('leader', 'leader',
+            dict(run, lockstep_clients=[topics.MONITOR_PROGRESS], clients=clients))
     elif role == 'leader':
         wait = [w.strip() for w in str(args.get('wait_for') or '').split(',') if w.strip()]
         bad = [w for w in wait if w not in CLIENTS]
@@ -127,9 +169,38 @@ def specs(role, args):
         params = dict(run, clients=[CLIENTS[w] for w in wait] or [''])
         if 'monitor' in wait:
             params['lockstep_clients'] = [topics.MONITOR_PROGRESS]
-        add('leader', params)
-    _channel(out, args)
+        add('leader', 'leader', params)
+    _channel(out, args, design)
     return out
+
+
+def with_design_file(args):
+    """
+    Return ``args`` with the run's ``design_file``: the one given, else designed once and saved.
+
+    What the team launch does before :func:`specs` (``run_scenario.sh`` designs into its run
+    directory), so that the followers and the recorder all load one design instead of each
+    designing again: saved beside the recording (``<output>.design.json``) when the team
+    records, else in a new temporary folder.
+    """
+    if args.get('design_file'):
+        return dict(args)
+    import tempfile
+
+    from .core.design_files import design_for, save_design
+
+    sc_file = resolve_scenario(args.get('scenario') or 'paper_theorem4')
+    run = run_parameters(str(sc_file), args)
+    sc = load_scenario(sc_file).with_overrides(protocol=run.get('protocol'),
+                                               seed=run.get('seed'),
+                                               duration=run.get('duration'))
+    if _truthy(args.get('record', False)) and args.get('output'):
+        path = Path(str(args['output'])).resolve().with_suffix('.design.json')
+    else:
+        path = Path(tempfile.mkdtemp(prefix='rmas_design_')) / 'design.json'
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_design(design_for(sc), path)
+    return dict(args, design_file=str(path))
 
 
 def _count(value, name):
@@ -144,20 +215,23 @@ def _count(value, name):
     return n
 
 
-def _channel(out, args):
+def _channel(out, args, design):
     """
-    Return the fault channel's launch arguments.
+    Add the fault channel's and the design's parameters to the specs ``out``.
 
-    ``fault_key`` (injector and followers: signed commands and fault sets) and ``strict`` (every
-    node with an intruder check).
+    ``fault_key`` (injector and followers: signed commands and fault sets), ``strict`` (every
+    node with an intruder check: the run nodes have it from :func:`run_parameters`) and the
+    run's design file (followers and recorder).
     """
-    key = str(args.get('fault_key') or '')
+    key = _path(args.get('fault_key'))
     strict = _truthy(args.get('strict', False))
     for x in out:
         if key and x['executable'] in ('fault_injector', 'follower', 'followers'):
-            x['parameters']['fault_key'] = str(Path(key).resolve())
-        if strict and x['executable'] != 'recorder':
+            x['parameters']['fault_key'] = key
+        if strict and x['executable'] == 'fault_injector':
             x['parameters']['strict'] = True
+        if design and x['executable'] in ('follower', 'followers', 'recorder'):
+            x['parameters']['design_file'] = design
 
 
 def parse_ids(text):
@@ -202,11 +276,17 @@ def follower_groups(ids, per_process):
     return [id_ranges(ids[s:s + k]) for s in range(0, len(ids), k)]
 
 
+def _quoted(text):
+    """``text`` as a YAML single-quoted scalar (ROS reads every ``-p name:=value`` as YAML)."""
+    return "'" + str(text).replace("'", "''") + "'"
+
+
 def spec_argv(spec, python=None):
     """
     Return the command line that starts ``spec`` without launch.
 
-    ``python -m module --ros-args``.
+    ``python -m module [arguments] --ros-args [-r __ns:=NS] -p name:=value ...``; strings are
+    quoted, so that a value such as ``2,3``, ``true`` or one with ``: `` stays the string given.
     """
     argv = [python or sys.executable, '-m', MODULES[spec['executable']],
             *spec.get('arguments', ()), '--ros-args']
@@ -217,7 +297,24 @@ def spec_argv(spec, python=None):
             v = 'true' if v else 'false'
         elif isinstance(v, float):
             v = repr(v)
-        elif isinstance(v, list):
-            v = '[' + ', '.join(f"'{x}'" for x in v) + ']'
+        elif isinstance(v, int):
+            v = str(v)
+        elif isinstance(v, (list, tuple)):
+            v = '[' + ', '.join(_quoted(x) for x in v) + ']'
+        else:
+            v = _quoted(v)
         argv += ['-p', f'{k}:={v}']
     return argv
+
+
+def enclave_args(spec, env):
+    """
+    Return ``['--enclave', '/resilient_mas/ROLE']`` for ``spec`` under SROS2, else ``[]``.
+
+    As the per-agent scripts do (scripts/_agent.sh): with ``ROS_SECURITY_ENABLE=true`` and no
+    ``ROS_SECURITY_ENCLAVE_OVERRIDE``, each process has its enclave, named after its namespace
+    (``follower_2``) or its executable (``leader``, ``followers``).
+    """
+    if env.get('ROS_SECURITY_ENABLE') != 'true' or env.get('ROS_SECURITY_ENCLAVE_OVERRIDE'):
+        return []
+    return ['--enclave', f'/resilient_mas/{spec["namespace"].lstrip("/") or spec["executable"]}']

@@ -99,52 +99,46 @@ class Procs:
             log.close()
 
 
-def followers_cmd(ids, params, trajectory_dir=None):
-    """Return the argv of one process hosting the follower nodes ``ids`` (nodes/followers.py)."""
-    spec = ','.join(str(i) for i in ids)
-    argv = [PY, '-m', 'resilient_mas_ros.nodes.followers', '--ids', spec]
-    if trajectory_dir:
-        argv += ['--trajectory-dir', str(trajectory_dir)]
-    return argv + node_cmd('follower', params)[3:]
-
-
 def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
                injector=True, monitor=False, leader=True, extra=None, follower_extra=None,
                per_process=1, trajectory_dir=None):
     """
-    Start injector, followers and leader (and monitor) of a scenario as real processes.
+    Start the team's processes of a scenario as the composer specifies them (launch_specs.specs).
 
-    ``per_process`` K > 1: the followers run K to a process (named ``followers_<first>``),
+    The processes ``run_scenario.sh`` and the team launch start, less what a test leaves out:
+    the injector (``injector=False``: the followers then run without it), the monitor (unless
+    ``monitor``: the leader then waits for no client), the leader, followers not in
+    ``followers``. ``extra``: parameters of every run node; ``follower_extra``: {id: params}.
+    ``per_process`` K > 1: the followers run K to a process (named ``followers_<ids>``),
     each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given.
     """
     from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.launch_specs import spec_argv, specs
 
     sc = load_scenario(ROOT / scenario)
-    common = {'scenario': str(ROOT / scenario), 'mode': mode, 'duration': float(duration)}
-    if protocol:
-        common['protocol'] = protocol
-    common.update(extra or {})
-    if injector:
-        procs.start('fault_injector', node_cmd('fault_injector', {'scenario': common['scenario']}))
-    if monitor:
-        procs.start('monitor', node_cmd('monitor', common))
-    ids = list(followers if followers is not None else sc.graph.agent_ids)
-    if per_process > 1:
-        params = dict(common, use_injector=injector)
-        for s in range(0, len(ids), per_process):
-            group = ids[s:s + per_process]
-            procs.start(f'followers_{group[0]}', followers_cmd(group, params, trajectory_dir))
-        ids = []
-    for i in ids:
-        params = dict(common, agent_id=i, use_injector=injector)
-        params.update((follower_extra or {}).get(i, {}))
-        procs.start(f'follower_{i}', node_cmd('follower', params, ns=f'/follower_{i}'))
-    if leader:
-        lp = dict(common)
-        if monitor:
-            lp['lockstep_clients'] = "['/monitor/progress']"
-            lp['clients'] = "['/monitor/ready']"
-        procs.start('leader', node_cmd('leader', lp))
+    team = specs('team', {'scenario': str(ROOT / scenario), 'mode': mode,
+                          'duration': float(duration), 'protocol': protocol,
+                          'followers_per_process': per_process})
+    ids = set(followers if followers is not None else sc.graph.agent_ids)
+    if per_process > 1 and ids != set(sc.graph.agent_ids):
+        raise ValueError('start_team: a subset of followers runs one to a process')
+    for x in team:
+        exe, params = x['executable'], x['parameters']
+        if exe == 'fault_injector' and not injector or exe == 'monitor' and not monitor \
+                or exe == 'leader' and not leader \
+                or exe == 'follower' and params['agent_id'] not in ids:
+            continue
+        if exe == 'leader' and not monitor:
+            del params['clients'], params['lockstep_clients']
+        if exe != 'fault_injector':
+            params.update(extra or {})
+        if exe in ('follower', 'followers'):
+            params['use_injector'] = injector
+        if exe == 'follower':
+            params.update((follower_extra or {}).get(params['agent_id'], {}))
+        if exe == 'followers' and trajectory_dir:
+            x['arguments'] += ['--trajectory-dir', str(trajectory_dir)]
+        procs.start(x['name'], spec_argv(x))
     return sc
 
 

@@ -73,7 +73,7 @@ def test_lockstep_16_followers_in_multi_node_processes_equals_in_process(procs, 
     duration = 0.5
     start_team(procs, 'config/scale_16.yaml', 'lockstep', duration, per_process=4,
                trajectory_dir=tmp_path)
-    groups = [f'followers_{i}' for i in (1, 5, 9, 13)]
+    groups = ['followers_1-4', 'followers_5-8', 'followers_9-12', 'followers_13-16']
     codes = procs.wait(['leader'] + groups, timeout=240)
     assert all(c == 0 for c in codes.values()), codes
     for g in groups:

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from resilient_mas_ros.launch_specs import (follower_groups, id_ranges, parse_ids, ROLES,
-                                            spec_argv, specs)
+                                            spec_argv, specs, with_design_file)
 from ros_procs import Procs, ROOT
 
 SC_FILE = str((ROOT / 'config' / 'paper_theorem4.yaml').resolve())
@@ -96,6 +96,53 @@ def test_team_specs_with_followers_sharing_processes():
             specs('team', {'followers_per_process': bad})
 
 
+def test_run_scenario_options_reach_the_nodes_that_use_them(tmp_path):
+    """
+    The composer's run options as ``run_scenario.sh`` gives them, each to its nodes only.
+
+    A follower with an outage keeps a process of its own (and its plant-state file) while the
+    others share theirs; the design goes to the followers and the recorder; strings stay
+    strings on the command line (``planned_outages`` '2', a command line with ': ').
+    """
+    s = specs('team', {'scenario': 'paper_theorem4', 'mode': 'realtime', 'protocol': 'theorem4',
+                       'followers_per_process': 2, 'alone': [2],
+                       'plant_state_files': {2: tmp_path / 'p2.json'},
+                       'design_file': tmp_path / 'd.json', 'record': True,
+                       'output': tmp_path / 'r.mcap', 'summary_file': tmp_path / 's.json',
+                       'command_journal': tmp_path / 'j.jsonl', 'strict': True,
+                       'run_command': "run: it's 'quoted'", 'planned_outages': '2',
+                       'sched_priority': 10, 'cpu_dma_latency': 0, 'rate': 50.0})
+    by = {x['name']: x for x in s}
+    assert list(by) == ['fault_injector', 'recorder', 'monitor', 'follower_2',
+                        'followers_1,3', 'followers_4', 'leader']
+    assert by['follower_2']['parameters']['plant_state_file'] == str(tmp_path / 'p2.json')
+    design = str((tmp_path / 'd.json').resolve())
+    for name, x in by.items():
+        p = x['parameters']
+        handed = name not in ('fault_injector', 'monitor', 'leader')
+        assert (p.get('design_file') == design) == handed, name
+        run_node = x['executable'] in ('follower', 'followers', 'monitor', 'leader')
+        knobs = (p.get('sched_priority'), p.get('cpu_dma_latency'), p.get('realtime_rate'))
+        assert knobs == ((10, 0, 50.0) if run_node else (None, None, None)), name
+        assert p.get('strict', False) == (name != 'recorder'), name
+    assert by['monitor']['parameters']['summary_file'] == str(tmp_path / 's.json')
+    assert by['fault_injector']['parameters']['command_journal'] == str(tmp_path / 'j.jsonl')
+    argv = spec_argv(by['recorder'], python='py')
+    assert "planned_outages:='2'" in argv, argv
+    assert "run_command:='run: it''s ''quoted'''" in argv, argv
+    assert "clients:=['/monitor/ready', '/recorder/ready']" in spec_argv(by['leader'])
+
+
+def test_with_design_file_designs_once_beside_the_recording(tmp_path):
+    from resilient_mas_ros.core.design_files import load_design
+
+    assert with_design_file({'design_file': 'mine.json'})['design_file'] == 'mine.json'
+    args = with_design_file({'scenario': 'paper_theorem4', 'record': 'true',
+                             'output': str(tmp_path / 'run.mcap')})
+    assert args['design_file'] == str(tmp_path / 'run.design.json')
+    assert load_design(args['design_file']).fingerprint
+
+
 @pytest.mark.parametrize('ids, text', [([1], '1'), ([1, 2, 3, 5, 7, 8], '1-3,5,7-8'),
                                        ([4, 2, 3], '2-4'), (list(range(1, 101)), '1-100')])
 def test_follower_id_ranges_round_trip(ids, text):
@@ -159,8 +206,9 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
     The processes the team launch file starts, started without launch.
 
     The run finishes and every node exits 0 (the injector and the recorder on SIGINT, as launch
-    stops them); the recording carries the design (no design file is handed over on this path:
-    the recorder designs as the followers do), so its report checks the H-infinity bound.
+    stops them); the team's one design, made as the launch makes it (with_design_file: beside
+    the recording), is what every follower loads and what the recording carries, so its report
+    checks the H-infinity bound.
     """
     from resilient_mas_ros.recording.analysis import hinf_empirical, load_run
 
@@ -168,13 +216,13 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
     mcap = tmp_path / 'team.mcap'
     try:
         names = []
-        for x in specs('team', {'scenario': 'paper_theorem4', 'duration': '0.3',
-                                'followers_per_process': '2', 'telemetry_rate': '50',
-                                'record': 'true', 'output': str(mcap)}):
-            name = '_'.join([x['executable'] + x['namespace'].replace('/', '_')]
-                            + x['arguments'][1:])
-            names.append(name)
-            procs.start(name, spec_argv(x))
+        args = with_design_file({'scenario': 'paper_theorem4', 'duration': '0.3',
+                                 'followers_per_process': '2', 'telemetry_rate': '50',
+                                 'record': 'true', 'output': str(mcap)})
+        assert args['design_file'] == str(tmp_path / 'team.design.json')
+        for x in specs('team', args):
+            names.append(x['name'])
+            procs.start(x['name'], spec_argv(x))
         assert 'followers_1-2' in names and 'followers_3-4' in names, names
         run = [n for n in names if n not in ('fault_injector', 'recorder')]
         codes = procs.wait(run, timeout=150)
@@ -189,7 +237,10 @@ def test_team_from_the_launch_specs_runs(ros_env, tmp_path):
             procs.signal(name, signal.SIGINT)
         assert procs.wait(['fault_injector', 'recorder'], timeout=20) == \
             {'fault_injector': 0, 'recorder': 0}
-        assert 'computed (fingerprint ' in procs.log('recorder'), procs.log('recorder')[-2000:]
+        assert 'computed (fingerprint ' not in procs.log('recorder'), procs.log('recorder')
+        for n in names:
+            if n.startswith('followers'):
+                assert f"design {args['design_file']} (fingerprint" in procs.log(n), procs.log(n)
         fingerprints = {ln.rsplit('fingerprint ', 1)[1].split(')')[0]
                         for n in names if n.startswith('followers')
                         for ln in procs.log(n).splitlines() if 'fingerprint ' in ln}

@@ -91,8 +91,8 @@ def test_leader_waits_for_a_late_monitor_which_scores_every_step(ros_env, tmp_pa
     try:
         start_team(procs, SCENARIO, 'lockstep', 0.5, leader=False)
         start_team(procs, SCENARIO, 'lockstep', 0.5, followers=[], injector=False,
-                   extra={'lockstep_clients': "['/monitor/progress']",
-                          'clients': "['/monitor/ready']"})
+                   extra={'lockstep_clients': ['/monitor/progress'],
+                          'clients': ['/monitor/ready']})
         wait_until(lambda: 'the start waits for the start barrier' in procs.log('leader'), 90,
                    'the leader to wait for the barrier with every follower ready')
         assert 'no announcement on /monitor/ready yet' in procs.log('leader')

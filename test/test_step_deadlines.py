@@ -136,7 +136,7 @@ def test_realtime_follower_ticks_come_at_their_slots(ros_env, tmp_path, per_proc
         if per_process > 1:
             start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 3.0,
                        per_process=per_process, trajectory_dir=tmp_path)
-            names = ['followers_1', 'followers_3']
+            names = ['followers_1-2', 'followers_3-4']
         else:
             start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 3.0,
                        follower_extra={i: {'trajectory_file': str(tmp_path / f'follower_{i}.npz')}

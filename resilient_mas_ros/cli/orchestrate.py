@@ -15,9 +15,10 @@
 """
 Start a whole scenario as separate processes (scripts/run_scenario.sh is the front end).
 
-Every agent is started through its own per-agent script in scripts/ (exactly one process
-each; with ``--followers-per-process K``, K follower nodes share a process through
-scripts/followers.sh), in one private ROS domain with loopback-only discovery. Waits for the
+Every agent is started as the process the team's composer specifies
+(:func:`resilient_mas_ros.launch_specs.specs`, as the team launch does; one process each, with
+``--followers-per-process K`` K follower nodes to a process), in one private ROS domain with
+loopback-only discovery. Waits for the
 run, stops the long-lived nodes cleanly (SIGINT), prints the index summary; ``--json`` makes
 the last line one JSON object.
 
@@ -55,27 +56,11 @@ from ..core.metrics import ratio_to_standard
 from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
 from ..domain_lease import LEASED_ENV, try_lease
-from ..launch_specs import follower_groups
+from ..launch_specs import enclave_args, spec_argv, specs
 from ..recording.analysis import load_run, plot, print_progress, report
 from ..recording.integrity import taint_reasons
 from ..recording.report_text import print_report
 from ..run_dir import RUN_FILE, write_run_file
-
-
-def _scripts_dir():
-    """scripts/ of the source tree, or of the installed package's share/ (colcon install)."""
-    src = Path(__file__).resolve().parents[2] / 'scripts'
-    if (src / 'leader.sh').is_file():
-        return src
-    try:
-        # optional: only a colcon install has an ament index to look in
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('resilient_mas_ros')) / 'scripts'
-    except Exception:   # noqa: BLE001 - fall back to the source layout, which then errors
-        return src
-
-
-SCRIPTS = _scripts_dir()
 
 
 def positive_float(text):
@@ -296,54 +281,47 @@ class Run:
         # DIR/logs for the run asked for; the --compare-standard run's own DIR/logs/standard
         self.logs = out / 'logs' if protocol == args.protocol else out / 'logs' / protocol
         self.logs.mkdir(parents=True, exist_ok=True)
+        self.summary = out / f'summary_{protocol}.json'
+        self.journal = out / f'fault_commands_{protocol}.jsonl'
+        self.mcap = None
+        self.specs = {}                   # process name -> its spec (launch_specs.specs)
 
-    def strict(self):
-        return ['--strict'] if self.args.strict else []
-
-    def keyed(self):
-        """``--fault-key FILE`` for the injector and the followers (nothing when open)."""
-        return ['--fault-key', self.args.key_file] if self.args.key_file else []
-
-    def common(self):
-        a = ['--mode', self.args.mode, '--protocol', self.protocol] + self.strict()
-        if self.args.seed is not None:
-            a += ['--seed', str(self.args.seed)]
-        if self.args.duration is not None:
-            a += ['--duration', str(self.args.duration)]
-        if self.args.rate is not None:
-            a += ['--rate', str(self.args.rate)]
-        if self.args.telemetry_rate is not None:
-            a += ['-p', f'telemetry_rate:={float(self.args.telemetry_rate)!r}']
-        if self.args.sched_priority:
-            a += ['-p', f'sched_priority:={int(self.args.sched_priority)}']
-        if self.args.cpu_dma_latency >= 0:
-            a += ['-p', f'cpu_dma_latency:={int(self.args.cpu_dma_latency)}']
-        return a
+    def team_args(self, record):
+        """Return the composer's arguments of this run (launch_specs.specs)."""
+        a = self.args
+        args = {'scenario': a.scenario, 'mode': a.mode, 'protocol': self.protocol,
+                'seed': a.seed, 'duration': a.duration, 'rate': a.rate,
+                'telemetry_rate': a.telemetry_rate, 'strict': bool(a.strict),
+                'sched_priority': a.sched_priority or None,
+                'cpu_dma_latency': a.cpu_dma_latency if a.cpu_dma_latency >= 0 else None,
+                'fault_key': a.key_file or '', 'design_file': self.out / 'design.json',
+                'followers_per_process': a.followers_per_process,
+                # a follower with an --outage runs alone: its process is the one killed and
+                # restarted, keeping its plant's state in its own file for its comeback
+                'alone': sorted(self.outages),
+                'plant_state_files': {i: self.plant_file(i) for i in self.outages},
+                'summary_file': self.summary, 'command_journal': self.journal,
+                'record': record}
+        if record:
+            args.update(output=self.mcap, run_command=self.run_command(),
+                        planned_outages=','.join(map(str, sorted(self.outages))))
+        return args
 
     def run_command(self):
-        """
-        Return the run's command line as a YAML-quoted parameter value.
-
-        Return the whole run's command line and this run's protocol, as a YAML-quoted parameter
-        value (ROS parses -p values as YAML: a bare '#' or ': ' would cut or reshape it).
-        """
+        """Return the whole run's command line and this run's protocol (the recording's)."""
         text = shlex.join(['scripts/run_scenario.sh'] + list(self.args.argv))
-        text += f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
-        return "'" + text.replace("'", "''") + "'"
+        return text + f'  (this run: protocol {self.protocol}, mode {self.args.mode})'
 
     def start(self, name, argv, log_name=None):
         log = open(self.logs / f'{log_name or name}.log', 'w')
+        argv = list(argv) + enclave_args(self.specs[name], self.env)
         self.procs[name] = (subprocess.Popen([str(a) for a in argv], env=self.env,
                                              stdout=log, stderr=subprocess.STDOUT,
                                              start_new_session=True,
                                              preexec_fn=dies_with_this_process()), log)
 
     def follower_argv(self, i):
-        argv = [SCRIPTS / 'follower.sh', i, self.args.scenario] + self.common() + \
-            ['--design-file', self.out / 'design.json'] + self.keyed()
-        if i in self.outages:   # where it keeps its plant's state for its comeback
-            argv += ['-p', f'plant_state_file:={self.plant_file(i)}']
-        return argv
+        return spec_argv(self.specs[f'follower_{i}'])
 
     def plant_file(self, i):
         return self.out / f'plant_{i}_{self.protocol}.json'
@@ -430,42 +408,17 @@ class Run:
                       flush=True)
 
     def launch(self, record):
-        sc_path = self.args.scenario
-        N = self.sc.num_followers
+        """Start the run's processes: the team's specs (launch_specs.specs), the leader last."""
         for i in self.outages:   # no state of an earlier run in this folder (kept per run start)
             self.plant_file(i).unlink(missing_ok=True)
         # its record of the live commands, for a restart (none of an earlier run in this folder)
-        journal = self.out / f'fault_commands_{self.protocol}.jsonl'
-        journal.unlink(missing_ok=True)
-        self.start('fault_injector', [SCRIPTS / 'fault_injector.sh', sc_path] + self.keyed()
-                   + self.strict() + ['-p', f'command_journal:={journal}'])
+        self.journal.unlink(missing_ok=True)
         if record:
             self.mcap = self.out / f'{self.sc.name}_{self.protocol}.mcap'
-            self.start('recorder', [SCRIPTS / 'recorder.sh', self.mcap, '-p',
-                                    f'scenario:={Path(sc_path).resolve()}', '-p',
-                                    f'design_file:={self.out / "design.json"}',
-                                    '-p', f'seed:={self.sc.seed}',
-                                    '-p', f'run_command:={self.run_command()}']
-                       + (['-p', "planned_outages:='" + ','.join(map(str, sorted(self.outages)))
-                           + "'"] if self.outages else []))
-        self.summary = self.out / f'summary_{self.protocol}.json'
-        self.start('monitor', [SCRIPTS / 'monitor.sh', sc_path] + self.common()
-                   + ['-p', f'summary_file:={self.summary}'])
-        K = self.args.followers_per_process
-        # the run's one design, handed to every follower; a
-        # follower with an --outage runs alone: its process is the one killed and restarted
-        shared = [i for i in range(1, N + 1) if K > 1 and i not in self.outages]
-        for i in range(1, N + 1):
-            if i not in shared:
-                self.start(f'follower_{i}', self.follower_argv(i))
-        for spec in follower_groups(shared, K):
-            self.start(f'followers_{spec}', [SCRIPTS / 'followers.sh', spec, self.args.scenario]
-                       + self.common() + ['--design-file', self.out / 'design.json']
-                       + self.keyed())
-        clients = ['/monitor/ready'] + (['/recorder/ready'] if record else [])
-        self.start('leader', [SCRIPTS / 'leader.sh', sc_path] + self.common()
-                   + ['-p', "lockstep_clients:=['/monitor/progress']",
-                      '-p', 'clients:=[' + ', '.join(f"'{c}'" for c in clients) + ']'])
+        team = specs('team', self.team_args(record))
+        self.specs = {x['name']: x for x in team}
+        for x in team:
+            self.start(x['name'], spec_argv(x))
 
     def wait(self, timeout):
         """
@@ -576,7 +529,7 @@ def failure_order(bad, exited_at):
 def run_one(args, sc, protocol, out, env):
     """One run of ``protocol``; returns the monitor summary dict (raises RuntimeError)."""
     run = Run(args, sc, protocol, out, env)
-    record = not args.no_record and (SCRIPTS / 'recorder.sh').is_file()
+    record = not args.no_record
     duration = args.duration or sc.duration
     timeout = args.timeout or (90 + 20 * duration)
     print(f'[run_scenario] {sc.name}: protocol {protocol}, mode {args.mode}, {duration:g} s, '

@@ -28,7 +28,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from ..launch_specs import PACKAGE, ROLES, specs
+from ..launch_specs import PACKAGE, ROLES, specs, with_design_file
 
 RUN_ARGUMENTS = {   # name -> (default, description)
     'scenario': ('paper_theorem4', 'scenario YAML file, or a name in config/'),
@@ -46,6 +46,8 @@ STRICT = ('false', 'true: a node stops with an error when a stranger publishes o
 ROLE_ARGUMENTS = {
     'team': {**RUN_ARGUMENTS, 'record': ('false', 'also start the MCAP recorder'),
              'output': OUTPUT, 'fault_key': FAULT_KEY, 'strict': STRICT,
+             'design_file': ('', "the run's gains JSON (resilient-mas design --out; '' = "
+                                 'designed once at launch, saved beside the recording)'),
              'followers_per_process': ('1', 'follower nodes per process (K > 1: the '
                                             'followers executable, K nodes each)')},
     'leader': {**RUN_ARGUMENTS, 'wait_for': ('', 'clients to wait for before the start, '
@@ -80,6 +82,8 @@ def launch_description(role):
 
 def _nodes(context, role, names):
     values = {n: LaunchConfiguration(n).perform(context) for n in names}
+    if role == 'team':   # one design for the whole team, handed to the followers and recorder
+        values = with_design_file(values)
     actions = []
     for spec in specs(role, values):
         extra = {} if spec['executable'] in RUN_NODES else {
