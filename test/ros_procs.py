@@ -151,7 +151,7 @@ def wait_for_start(procs, timeout, name='leader'):
     discovery. A test that waited for "start" and then killed an agent "3 s into the run"
     killed it before the run or 50 ms into it, three times in about fifteen suite runs.
     """
-    from resilient_mas_ros.cli.orchestrate import Run
+    from resilient_mas_ros.cli.team_run import Run
 
     found = []
 

@@ -29,8 +29,8 @@ import sys
 import time
 
 import pytest
-from resilient_mas_ros.cli.orchestrate import (choose_domain, failure_order,
-                                               other_nodes_on_domain)
+from resilient_mas_ros.cli.orchestrate import choose_domain, other_nodes_on_domain
+from resilient_mas_ros.cli.team_run import failure_order
 from ros_procs import ROOT
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]

@@ -58,12 +58,19 @@ def test_run_scenario_validates_and_passes_cpu_dma_latency(tmp_path):
     assert res.returncode == 2, res.stderr
     assert '--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us' in res.stderr, \
         res.stderr
-    from resilient_mas_ros.cli.orchestrate import parse_args, Run
+    from resilient_mas_ros.cli.orchestrate import parse_args
+    from resilient_mas_ros.cli.team_run import Run
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.launch_specs import specs
 
-    def common(*argv):
-        return Run(parse_args([SC, *argv]), None, 'theorem4', tmp_path, {}).common()
-    assert ['-p', 'cpu_dma_latency:=0'] == common('--cpu-dma-latency', '0')[-2:]
-    assert not any('cpu_dma_latency' in a for a in common())   # default: nothing asked
+    def knob(*argv):
+        run = Run(parse_args([SC, *argv]), load_scenario(SC), 'theorem4', tmp_path, {})
+        return {x['name']: x['parameters'].get('cpu_dma_latency')
+                for x in specs('team', run.team_args(record=False))}
+    run_nodes = ['monitor'] + [f'follower_{i}' for i in range(1, 5)] + ['leader']
+    assert knob('--cpu-dma-latency', '0') == dict({'fault_injector': None},
+                                                  **dict.fromkeys(run_nodes, 0))
+    assert set(knob().values()) == {None}   # default: nothing asked
 
 
 @pytest.mark.parametrize('script', ['leader.sh', 'follower.sh', 'followers.sh',

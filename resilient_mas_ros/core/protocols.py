@@ -29,22 +29,25 @@ data it holds (held over the step) and advances to k+1.
 
 Protocol states start at zero (paper section 5).
 
-The registry: every protocol class states its ``name``, what its shared vector means
-(``shared_meaning``: neighbors refuse a mismatch), the design gains it needs (``gains``) and the
-fault estimates it publishes (``estimates``), and is registered with :func:`register_protocol`.
-:data:`PROTOCOLS` and :data:`SHARED_MEANING` are live views of that one registry; adding a
-protocol is a new class here with the decorator (see docs/extending.md).
+Every protocol class states its ``name``, what its shared vector means (``shared_meaning``:
+neighbors refuse a mismatch), the design gains it needs (``gains``) and the fault estimates it
+publishes (``estimates``), and is registered with :func:`register_protocol` in the one registry
+(:mod:`.protocol_registry`; its names are offered here too); adding a protocol is a new class
+with the decorator (see docs/extending.md).
 """
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
-from typing import Any, Dict, List, Optional, Tuple, TYPE_CHECKING, TypeVar
+from collections.abc import Mapping
+from typing import Dict, List, Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 
 from .discretization import DEFAULT_SCHEME, discretize
 from .errors import DesignError, ProtocolInputError
 from .lazy import scipy_linalg
+from .protocol_registry import (certifiable_protocols, protocol_class, PROTOCOLS,
+                                register_protocol, registered_class, SHARED_MEANING, true_signal,
+                                TRUTH_SIGNALS, unregister_protocol)
 
 if TYPE_CHECKING:   # annotations only (importing them here would make cycles)
     from .design import Design
@@ -61,116 +64,11 @@ def _readonly(a):
     return v
 
 
-P = TypeVar('P', bound='type[LinearProtocol]')
-_REGISTRY: Dict[str, Any] = {}
-
-
-def register_protocol(cls: P) -> P:
-    """Class decorator: add a protocol class to the registry (its ``name`` must be new)."""
-    for attr in ('name', 'shared_meaning'):
-        if not isinstance(getattr(cls, attr, None), str) or not getattr(cls, attr):
-            raise TypeError(f'protocol class {cls.__name__} needs a non-empty {attr!r}')
-    bad = sorted(set(cls.truths) - set(cls.estimates.values()))
-    if bad:
-        raise TypeError(f'protocol class {cls.__name__}: truths of unknown estimates {bad}')
-    for label, expr in cls.truths.items():
-        words = expr.split()
-        if not 1 <= len(words) <= 2 or words[-1] not in TRUTH_SIGNALS:
-            raise TypeError(f'protocol class {cls.__name__}: truth of {label} must be '
-                            f"'delta_s', 'delta_a' or 'M delta_s' / 'M delta_a', got {expr!r}")
-    if not set(cls.hinf_channels) <= {'sensor', 'actuator'}:
-        raise TypeError(f'protocol class {cls.__name__}: hinf_channels must name sensor and/or '
-                        f'actuator, got {cls.hinf_channels}')
-    if cls.name in _REGISTRY and _REGISTRY[cls.name] is not cls:
-        raise ValueError(f'protocol {cls.name!r} is registered already '
-                         f'({_REGISTRY[cls.name].__name__})')
-    _REGISTRY[cls.name] = cls
-    return cls
-
-
-def unregister_protocol(name: str) -> None:
-    """Remove a protocol from the registry (for protocols registered at test time)."""
-    _REGISTRY.pop(name, None)
-
-
-def protocol_class(name: str) -> 'type[LinearProtocol]':
-    """
-    Return the registered class of protocol ``name``.
-
-    ValueError naming the choices otherwise.
-    """
-    try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):
-        raise ValueError(f'unknown protocol {name!r}; choose one of {tuple(_REGISTRY)}') \
-            from None
-
-
-def certifiable_protocols() -> Tuple[str, ...]:
-    """Names of the registered protocols the H-infinity bound certifies (``hinf_channels``)."""
-    return tuple(name for name, cls in _REGISTRY.items() if cls.hinf_channels)
-
-
-def registered_class(name: Any) -> 'Optional[type[LinearProtocol]]':
-    """Return the class of protocol ``name``, or None when no protocol of that name is known."""
-    return _REGISTRY.get(name) if isinstance(name, str) else None
-
-
-#: the fault signals a truth names (the applied sensor and actuator faults of eqs. 3, 4)
-TRUTH_SIGNALS = ('delta_s', 'delta_a')
-
-
-def true_signal(expr: str, delta_s: np.ndarray, delta_a: np.ndarray,
-                matrices: Mapping[str, Optional[np.ndarray]]) -> Optional[np.ndarray]:
-    """
-    Evaluate a truth of :attr:`LinearProtocol.truths` on recorded faults, shapes (N, T, dim).
-
-    ``'delta_s'`` / ``'delta_a'`` are the faults themselves; ``'M delta_s'`` multiplies each
-    sample by ``matrices['M']``. None when ``M`` is missing or its columns do not match.
-    """
-    words = expr.split()
-    signal = delta_s if words[-1] == 'delta_s' else delta_a
-    if len(words) == 1:
-        return signal
-    M = matrices.get(words[0])
-    if M is None or M.ndim != 2 or M.shape[1] != signal.shape[-1]:
-        return None
-    return np.einsum('ij,atj->ati', M, signal)
-
-
-class _Names(Sequence):
-    """Live tuple-like view of the registered protocol names, in registration order."""
-
-    def __getitem__(self, i):
-        return tuple(_REGISTRY)[i]
-
-    def __len__(self) -> int:
-        return len(_REGISTRY)
-
-    def __contains__(self, name) -> bool:
-        return isinstance(name, str) and name in _REGISTRY
-
-    def __repr__(self) -> str:
-        return repr(tuple(_REGISTRY))
-
-
-class _Meanings(Mapping):
-    """Live view ``{protocol name: shared_meaning}`` of the registry."""
-
-    def __getitem__(self, name: str) -> str:
-        return _REGISTRY[name].shared_meaning
-
-    def __iter__(self) -> Iterator:
-        return iter(_REGISTRY)
-
-    def __len__(self) -> int:
-        return len(_REGISTRY)
-
-
-#: the registered protocol names (a live view: a protocol registered later is in it)
-PROTOCOLS: Sequence = _Names()
-#: what each protocol's shared vector s_i is, so that neighbors can refuse a mismatch
-SHARED_MEANING: Mapping = _Meanings()
+#: what this module offers from the registry (its home: :mod:`.protocol_registry`)
+__all__ = ['certifiable_protocols', 'HINF_GAINS', 'LinearProtocol', 'make_protocol', 'PROTOCOLS',
+           'protocol_class', 'register_protocol', 'registered_class', 'SHARED_MEANING',
+           'Standard', 'Theorem1', 'Theorem2', 'Theorem3', 'Theorem4', 'true_signal',
+           'TRUTH_SIGNALS', 'unregister_protocol']
 
 
 class LinearProtocol:
