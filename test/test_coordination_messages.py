@@ -262,12 +262,12 @@ def test_a_leader_state_that_is_not_n_finite_values_is_rejected(ros_env):
                 [f'c{i}' for i in range(len(values))], values, stamp_ns))
         for values in ([1.0, 2.0, 3.0], [0.0, float('nan'), 0.0, 0.0]):
             before = node.__dict__.get('_rejected_total', 0)
-            node.on_leader(sample(values, 1))
+            node.inputs.leader(sample(values, 1))
             # rejected at once (not kept for the start), and counted on /diagnostics
             assert node.__dict__.get('_rejected_total', 0) == before + 1, values
-            assert not node.pending
-        node.on_leader(sample([0.0, 0.0, 0.0, 0.0], 1))
-        assert len(node.pending) == 1          # a well-formed one waits for the start
+            assert not node.inputs.pending
+        node.inputs.leader(sample([0.0, 0.0, 0.0, 0.0], 1))
+        assert len(node.inputs.pending) == 1          # a well-formed one waits for the start
     finally:
         if node is not None:
             node.destroy_node()
@@ -301,11 +301,11 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
         assert node.pinned and list(node.neighbors) == [4]
         step = node.step_ns
         for k in range(50):
-            node.on_shared(4, serialize_message(messages.joint_state(
+            node.inputs.shared(4, serialize_message(messages.joint_state(
                 node.names, [float(k)] * 4, k * step, frame_id=node.protocol)))
-            node.on_leader(serialize_message(messages.joint_state(
+            node.inputs.leader(serialize_message(messages.joint_state(
                 node.names, [-float(k)] * 4, k * step)))
-        kept = [sender for sender, _, _ in node.pending]
+        kept = [sender for sender, _, _ in node.inputs.pending]
         if mode == 'realtime':
             assert kept == [4, 'leader'], kept       # the newest of each, in arrival order
         else:
@@ -313,16 +313,19 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
         node.start_ns = 0
         if node.live is not None:
             node.live.start(0)
-        node._replay_pending()
-        assert not node.pending
+        node.inputs.replay()
+        assert not node.inputs.pending
         if mode == 'realtime':
-            assert list(node.latest_nbr[4]) == [49.0] * 4
-            assert list(node.latest_leader) == [-49.0] * 4
+            assert list(node.inputs.latest_shared[4]) == [49.0] * 4
+            assert list(node.inputs.latest_leader) == [-49.0] * 4
             assert node.live.tracker.latest == {'follower 4': 49 * step, 'leader': 49 * step}
-        else:   # every step's data is there for the lockstep steps
-            assert sorted(node.nbr_buf[4]) == list(range(50))
-            assert sorted(node.leader_buf) == list(range(50))
-            assert list(node.nbr_buf[4][7]) == [7.0] * 4
+        else:   # every step's data is there for the lockstep steps (the window holds them)
+            window = 'the lockstep window from the leader (a slower agent holds it)'
+            assert all(node.inbox.missing(k) == [window] for k in range(50))
+            assert node.inbox.missing(50) == ['follower 4', 'the leader', window]
+            node.inbox.open_window(49)
+            shared, leader = node.inbox.take(7)
+            assert list(shared[4]) == [7.0] * 4 and list(leader) == [-7.0] * 4
     finally:
         if node is not None:
             node.destroy_node()

@@ -510,3 +510,20 @@ def test_unknown_scenario_name_is_one_error_naming_where_it_looked(tmp_path, mon
     msg = str(err.value)
     assert "'paper_theorem9'" in msg and str(CONFIG) in msg
     assert 'known: ' in msg and 'paper_theorem4' in msg and '\n' not in msg
+
+
+def test_follower_agent_estimates_are_the_protocols_estimate_slices():
+    """``FollowerAgent.estimates()``: {label: z slice} in the protocol's layout (none: empty)."""
+    from resilient_mas_ros.core.agents import FollowerAgent
+    from resilient_mas_ros.core.design_files import design_for
+
+    sc = load_scenario(CONFIG / 'paper_theorem4.yaml')
+    agent = FollowerAgent(sc, design_for(sc), 2, dt=sc.dt)
+    agent.protocol.z = np.arange(len(agent.protocol.z), dtype=float)
+    got = agent.estimates()
+    layout = agent.protocol.estimate_layout
+    assert list(got) == [label for label, _ in layout] and got
+    for label, sl in layout:
+        assert got[label].tolist() == agent.protocol.z[sl].tolist()
+    std = FollowerAgent(sc.with_overrides(protocol='standard'), design_for(sc), 2, dt=sc.dt)
+    assert std.estimates() == {}

@@ -25,7 +25,7 @@ numbers. One step k of follower i, at scenario time ``t_k = k dt``:
 """
 from __future__ import annotations
 
-from typing import Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
+from typing import Dict, Mapping, Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 
@@ -105,6 +105,16 @@ class FollowerAgent:
     def shared(self) -> np.ndarray:
         """Return the protocol's shared vector at the current step (n,)."""
         return self.protocol.shared(self.xbar)
+
+    def estimates(self) -> Dict[str, np.ndarray]:
+        """
+        Return the protocol's fault estimates now, ``{label: slice of z}`` (empty: none).
+
+        The labels and order of the protocol's ``estimate_layout``; the arrays are views of its
+        state (copy them to keep them).
+        """
+        z = self.protocol.z
+        return {label: z[sl] for label, sl in self.protocol.estimate_layout}
 
     def advance(self, k: int, neighbors: Mapping[int, np.ndarray],
                 leader: Optional[np.ndarray] = None) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -20,41 +20,66 @@ state if pinned, its own ``faults`` topic from the injector, the start signal an
 window (coordination), the in-neighbors' ``ready`` announcements (protocol check) and /clock
 when ``use_sim_time`` is set; a restarted follower, until it takes over its plant, also listens
 on its own ``shared`` topic (:mod:`.takeover`). Never to ground truth.
+
+The node wires its parts, each of which owns one thing: the state inputs
+(:mod:`.follower_inputs`; in lockstep into :class:`~resilient_mas_ros.core.lockstep_inbox.
+LockstepInbox`), the telemetry (:mod:`.follower_telemetry`), the ready handshake
+(:mod:`.follower_ready`), the fault sets and the fault-estimate status (:mod:`.follower_faults`),
+the comeback into a running run (:mod:`.comeback`) and the trajectory file
+(:class:`~resilient_mas_ros.core.trajectory_log.TrajectoryLog`).
 """
-import json
-import math
 import os
 import sys
 import time
 
-import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
 from . import messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
+from .comeback import Comeback
+from .follower_faults import FaultEstimateStatus, FaultSetInput
+from .follower_inputs import FollowerInputs
+from .follower_ready import ReadyExchange
+from .follower_telemetry import FollowerTelemetry
 from .lifecycle import fail_run, run_node
 from .liveness import InputLiveness
-from .peers import barrier_announcement, judge_contradiction, reject, rejudge_contradictions, vouch
+from .peers import rejudge_contradictions
 from .plant_store import PlantStore
 from .run_params import (
     declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
 )
 from .start_signal import StartSignal
 from .stepping import PollingNode, step_timer, StepDeadline, watchdog_timer
-from .takeover import TakeoverWatch
 from .. import topics
 from ..core.agents import FollowerAgent
-from ..core.coordination import Expected, validate_ready
+from ..core.coordination import Expected
 from ..core.design_files import design_for
-from ..core.errors import CoordinationError
-from ..core.fault_auth import AuthError, FaultSetVerifier
-from ..core.resilience import (
-    advance_open_loop, FAULT_ESTIMATE_WARN, FaultEstimateCheck, STALE_AFTER_STEPS
-)
+from ..core.lockstep_inbox import LockstepInbox
+from ..core.resilience import FAULT_ESTIMATE_WARN, STALE_AFTER_STEPS
 from ..core.telemetry import is_telemetry_step
-from ..recording.cdr import cdr_joint_state, JointStateLayout
+from ..core.trajectory_log import TrajectoryLog
+
+
+#: the follower's own parameters (beside the run parameters): name, default, description
+FOLLOWER_PARAMETERS = (
+    ('agent_id', 0, 'which follower, 1..N (its namespace is /follower_<agent_id>)'),
+    ('use_injector', True, 'wait for the fault set of the fault injector (false: no faults)'),
+    ('publish_eval', True, 'publish the evaluation topics (true state, faults, estimates)'),
+    ('trajectory_file', '', 'write the whole run to this .npz file at the end (tests)'),
+    ('design_file', '', "the run's gains JSON, checked on load ('' = designed here)"),
+    ('stale_after', STALE_AFTER_STEPS, 'realtime: steps after which an input is stale'),
+    ('fault_estimate_warn', FAULT_ESTIMATE_WARN,
+     "norm of a fault estimate above which the 'fault estimate' status turns WARN"),
+    ('plant_state_file', '', 'realtime: keep the published plant state here (a restart '
+     'resumes it)'),
+    ('resume_at', -1.0, 'a restarted follower: take over its plant no earlier than this run '
+     'time [s] (< 0: at once)'),
+    ('takeover_timeout', 60.0, 'a restarted follower: fail when it could not take over '
+     'within this many seconds'),
+)
 
 
 class FollowerNode(PollingNode):
@@ -93,21 +118,15 @@ class FollowerNode(PollingNode):
             f'in-neighbors {list(self.neighbors)}, pinned {self.pinned}, {self.steps} steps of '
             f'{self.step_ns / 1e6:g} ms, telemetry every {self.tel_every} step(s), design '
             f'{self.design_source}')
-        self.maybe_ready()
+        self.ready.announce()
 
     def _read_parameters(self):
         """Read the run parameters every node has, and the follower's own."""
         self.p = declare_run_parameters(self)
-        self.declare_parameter('agent_id', 0)
-        self.declare_parameter('use_injector', True)
-        self.declare_parameter('publish_eval', True)
-        self.declare_parameter('trajectory_file', '')
-        self.declare_parameter('design_file', '')
-        self.declare_parameter('stale_after', STALE_AFTER_STEPS)
-        self.declare_parameter('fault_estimate_warn', FAULT_ESTIMATE_WARN)
-        self.declare_parameter('plant_state_file', '')
-        self.declare_parameter('resume_at', -1.0)
-        self.declare_parameter('takeover_timeout', 60.0)
+        read_only = ParameterDescriptor(read_only=True)
+        for name, default, text in FOLLOWER_PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=text, read_only=read_only.read_only))
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)
@@ -116,37 +135,21 @@ class FollowerNode(PollingNode):
         self.mode = self.p['mode']
         self.channel = declare_channel_parameters(self)
         key = self.channel['key']
-        self.fault_sets = FaultSetVerifier(key, self.agent_id) if key is not None else None
-        self.rejected_sets = 0
+        self.fault_sets = FaultSetInput(self, key, self.agent_id)
         # realtime: the plant's last published state survives this process (a restart resumes it)
         self.plant_store = PlantStore(self.get_parameter('plant_state_file').value
                                       if self.mode == 'realtime' else '')
         # a scheduled restart: resume no earlier than this scenario time (s; < 0: at once)
-        self.resume_at = float(self.get_parameter('resume_at').value)
-        # a comeback that cannot take over (the process it replaces still publishes) fails then
-        self.takeover_timeout = float(self.get_parameter('takeover_timeout').value)
-        if not self.takeover_timeout > 0:
-            raise RunError(f'parameter "takeover_timeout" must be > 0, got '
-                           f'{self.takeover_timeout}')
-        self.resume_timer = None
-        self.takeover = None        # a restart: who else publishes its shared vector (takeover)
-        self.takeover_held = None   # since when the takeover waits for the process it replaces
-        self.takeover_why = None    # what it waits for (logged when it changes)
+        self.comeback = Comeback(self, self.get_parameter('resume_at').value,
+                                 self.get_parameter('takeover_timeout').value)
 
     def _start_channel_checks(self):
         """/diagnostics, the intruder check, and the status of the fault-set check."""
         self.diag, self.watch = channel_checks(self, self.channel['strict'])
-        if self.fault_check is not None:
-            self.diag.ok(self.FAULT_STATUS, f'fault estimates below fault_estimate_warn = '
-                         f'{self.fault_check.threshold:g}')
-        if not self.use_injector:
-            return
-        if self.fault_sets is None:
-            self.diag.warn('fault sets', 'fault sets are not verified (no fault_key): anyone '
-                           'on the domain can publish them', signed='false')
-        else:
-            self.diag.ok('fault sets', 'only fault sets signed by the injector are taken',
-                         signed='true')
+        if self.fault_status is not None:
+            self.fault_status.announce(self.diag)
+        if self.use_injector:
+            self.fault_sets.announce(self.diag)
 
     def _build_agent(self, sc):
         """Check the agent id and namespace; the run's step; the design; the core agent."""
@@ -179,12 +182,9 @@ class FollowerNode(PollingNode):
         self.neighbors = proto.neighbor_ids
         self.pinned = proto.needs_leader
         # the 'fault estimate' status: WARN while an estimate is large (protocols that have one)
-        try:
-            self.fault_check = FaultEstimateCheck(
-                float(self.get_parameter('fault_estimate_warn').value)) \
-                if proto.estimate_layout else None
-        except ValueError as exc:
-            raise RunError(f'parameter {exc}') from None
+        self.fault_status = FaultEstimateStatus(
+            self, self.agent_id, self.get_parameter('fault_estimate_warn').value) \
+            if proto.estimate_layout else None
         # what this follower's own configuration says the run is (coordination checks)
         self.expected_run = Expected(dt_ns=self.step_ns, steps=self.steps, mode=self.mode,
                                      num_followers=sc.num_followers, protocol=self.protocol,
@@ -200,54 +200,26 @@ class FollowerNode(PollingNode):
 
     def _reset_run_state(self):
         """Buffers and progress of the run (nothing received yet)."""
-        # lockstep buffers: step -> vector, per in-neighbor and for the leader
-        self.nbr_buf = {j: {} for j in self.neighbors}
-        self.leader_buf = {}
-        self.latest_nbr = {}
-        self.latest_leader = None
+        self.inbox = LockstepInbox(self.neighbors, self.pinned)   # lockstep: the step data
+        self.inputs = FollowerInputs(self, self.protocol, self.names)
         self.own_shared = None   # the shared vector published last (measure_and_share)
-        self.window = -1
         self.k = 0
         self.start_ns = None
         self.faults_seq = None if self.use_injector else -1
         self.deferred_start = None   # a running run joined before the fault set arrived
         self.k_first = 0             # first step of this process (> 0 after a restart)
-        self.nbr_ready = {}
-        self.pending = []        # (sender, callback, message) that came before the start
-        self.announced_ready = None   # what the last announcement said
         self.waiting_since = None
-        self.history = {k: [] for k in ('x', 'xbar', 'delta_s', 'z', 'u', 'ubar', 'delta_a',
-                                        'leader')}
-        # realtime: (clock ns of the tick, steps done in it), kept only for trajectory_file
-        self.ticks = []
+        # the whole run, step by step: only for a trajectory_file
+        self.traj = TrajectoryLog(len(self.names)) if self.trajectory_file else None
 
     def _create_publishers(self):
-        q = qos.STATE_QOS
-        self.pub_meas = self.create_publisher(JointState, topics.MEASURED_STATE, q)
-        self.pub_shared = self.create_publisher(JointState, topics.SHARED, q)
-        self.pub_u = self.create_publisher(JointState, topics.INPUT_COMMANDED, q)
-        self.pub_ubar = self.create_publisher(JointState, topics.INPUT_APPLIED, q)
+        self.pub_shared = self.create_publisher(JointState, topics.SHARED, qos.STATE_QOS)
         # one reusable message per stream: publishing allocates no message objects
-        self.msg_meas = messages.JointStateBuffer(self.names)
         self.msg_shared = messages.JointStateBuffer(self.names, self.protocol)
-        # what an in-neighbor's shared vector looks like on the wire (same plant, protocol)
-        self.shared_layout = JointStateLayout(self.protocol, self.names)
-        self.leader_layout = JointStateLayout('', self.names)   # as the leader publishes x_0
-        self.msg_u = messages.JointStateBuffer(self.inames)
-        self.msg_ubar = messages.JointStateBuffer(self.inames)
-        self.msg_gt = messages.JointStateBuffer(self.names)
-        self.msg_est = messages.JointStateBuffer(self.est_names)
-        self.msg_fault = messages.JointStateBuffer(self.fault_names)
-        self.est_buf = np.empty(len(self.est_names))
-        self.fault_buf = np.empty(len(self.fault_names))
-        self.pub_ready = self.create_publisher(String, topics.READY, qos.LATCHED_QOS)
-        if self.publish_eval:
-            self.pub_gt = self.create_publisher(JointState, topics.EVAL_GROUND_TRUTH, q)
-            self.pub_fault = self.create_publisher(JointState, topics.EVAL_FAULT, q)
-            self.pub_est = self.create_publisher(JointState, topics.EVAL_ESTIMATES, q)
-        self.outputs = [self.pub_meas, self.pub_shared, self.pub_u, self.pub_ubar]
-        if self.publish_eval:
-            self.outputs += [self.pub_gt, self.pub_fault, self.pub_est]
+        self.tel = FollowerTelemetry(self, self.names, self.inames, self.est_names,
+                                     self.fault_names, self.publish_eval)
+        t = self.tel
+        self.outputs = [t.pub_meas, self.pub_shared, t.pub_u, t.pub_ubar] + t.eval_publishers
 
     def _create_subscriptions(self):
         """
@@ -258,13 +230,11 @@ class FollowerNode(PollingNode):
         """
         self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
-            self.needed.append(self._input(topics.follower_topic(j, topics.SHARED),
-                                           lambda m, j=j: self.on_shared(j, m)))
-            self.create_subscription(String, topics.follower_topic(j, topics.READY),
-                                     lambda m, j=j: self.on_neighbor_ready(j, m),
-                                     qos.LATCHED_QOS)
+            self.needed.append(self.inputs.subscribe(topics.follower_topic(j, topics.SHARED),
+                                                     lambda m, j=j: self.inputs.shared(j, m)))
+        self.ready = ReadyExchange(self)   # its own announcement; the in-neighbors' checked
         if self.pinned:
-            self.needed.append(self._input(topics.LEADER_STATE, self.on_leader))
+            self.needed.append(self.inputs.subscribe(topics.LEADER_STATE, self.inputs.leader))
         if self.use_injector:
             # deeper than the writer's 1: a stranger's flood cannot push out the injector's set
             self.create_subscription(String, topics.FAULTS, self.on_faults,
@@ -272,98 +242,22 @@ class FollowerNode(PollingNode):
         # a start from before this process came up: only into a run it resumes (a comeback)
         self.start_signal = StartSignal(self, self.on_start, self.expected_run, past_ok=lambda d: (
             self.mode == 'realtime' and self.plant_store.path is not None and (
-                self.resume_at >= 0 or self.plant_store.load(int(d['start_ns'])) is not None)),
-            on_past=self.on_run_in_progress)
+                self.comeback.resume_at >= 0
+                or self.plant_store.load(int(d['start_ns'])) is not None)),
+            on_past=self.comeback.refuse)
         if self.mode == 'lockstep':
             self.create_subscription(Int64, topics.LOCKSTEP_WINDOW, self.on_window,
                                      qos.LATCHED_QOS)
 
     # -- start-up -------------------------------------------------------------------------------
-    def maybe_ready(self):
-        """
-        Announce this follower (protocol, mode, step); ``ready`` once its faults are in.
-
-        Announced at once, so neighbors can refuse a protocol mismatch early, and again with
-        ``ready: true`` when the fault set arrived (when an injector is used).
-        """
-        # on sim time the clock reads 0 until /clock arrives: not ready before that, or the
-        # first tick would find the whole run already due
-        ready = self.faults_seq is not None and self.get_clock().now().nanoseconds > 0
-        # once running, the announcement also carries the run's start: a restarted leader
-        # (whose latched start signal died with it) resumes the run from it
-        d = {'agent': self.agent_id, 'protocol': self.protocol,
-             'shared': self.agent.protocol.shared_meaning, 'mode': self.mode,
-             'steps': self.steps, 'dt_ns': self.step_ns, 'telemetry_every': self.tel_every,
-             'ready': ready, 'start_ns': self.start_ns}
-        # the start barrier: what this follower needs and what of it is matched, both ways
-        d.update(barrier_announcement(self, [s.topic_name for s in self.needed], self.needed,
-                                      self.outputs))
-        text = json.dumps(d, sort_keys=True)
-        if text == self.announced_ready:
-            return
-        self.announced_ready = text
-        self.pub_ready.publish(String(data=text))
-
-    def _input(self, topic, callback):
-        """
-        Subscribe to a state input (raw: the fixed layout is read in place, recording.cdr).
-
-        Lockstep: each sample is a step's data and drives the run, so the executor hands it
-        over as it comes. Realtime: the step uses each input's newest sample, so the samples
-        are taken at the step (:class:`.stepping.PolledInputs`).
-        """
-        sub = self.create_subscription(JointState, topic, callback, qos.STATE_QOS, raw=True)
-        if self.mode == 'realtime':
-            self.polled.add(sub, callback)
-        return sub
-
-    def on_neighbor_ready(self, j, msg):
-        what = f'ready announcement of follower {j}'
-        try:
-            d = validate_ready(msg.data, j, self.expected_run)
-        except CoordinationError as exc:
-            reject(self, what, str(exc))
-            return
-        mine = self.agent.protocol.shared_meaning
-        problem = None
-        if d.get('shared') != mine or d.get('protocol') != self.protocol:
-            problem = (f'follower {self.agent_id} runs protocol {self.protocol} but its '
-                       f'in-neighbor follower {j} runs {d.get("protocol")}: their shared vectors '
-                       'mean different things; run every follower with the same protocol')
-        elif d.get('mode') != self.mode or d.get('dt_ns') != self.step_ns:
-            problem = (f'follower {j} runs mode {d.get("mode")} with step {d.get("dt_ns")} ns, '
-                       f'this follower {self.mode} with {self.step_ns} ns')
-        if problem is None:
-            self.nbr_ready[j] = d
-            vouch(self, topics.follower_topic(j, topics.READY))
-        else:   # the neighbor itself says so: a real misconfiguration; else a stranger
-            judge_contradiction(self, topics.follower_topic(j, topics.READY),
-                                f'{topics.follower_ns(j)}/follower', what, problem, self.fail)
-
     def on_faults(self, msg):
-        try:
-            d = json.loads(msg.data)
-            if self.fault_sets is not None:
-                try:
-                    d = self.fault_sets.verify(d)
-                except AuthError as exc:
-                    self.rejected_sets += 1
-                    self.get_logger().error(f"ignoring a fault set that is not the injector's: "
-                                            f'{exc}')
-                    self.diag.error('fault sets', f'ignored a forged or replayed fault set: '
-                                    f'{exc}', rejected=self.rejected_sets)
-                    return
-            f = d['faults']
-            self.agent.set_faults(f.get('sensor', []), f.get('actuator', []))
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            self.get_logger().error(f'ignoring malformed fault set: {exc}')
+        d = self.fault_sets.take(msg.data)
+        if d is None:
             return
         first = self.faults_seq is None
         self.faults_seq = d.get('seq', 0)
-        self.get_logger().info(f'fault set #{self.faults_seq}: {len(f.get("sensor", []))} sensor, '
-                               f'{len(f.get("actuator", []))} actuator faults')
         if first:
-            self.maybe_ready()
+            self.ready.announce()
         if self.deferred_start is not None:
             d, self.deferred_start = self.deferred_start, None
             self.on_start(d)
@@ -374,7 +268,7 @@ class FollowerNode(PollingNode):
         if self.done is not None:       # it failed (a takeover timed out, say) and lingers
             return
         if self.mode == 'realtime' and self.plant_store.path is not None and \
-                self.resume_running_run(d):
+                self.comeback.resume(d):
             return
         self.start_ns = int(d['start_ns'])
         if self.live is not None:
@@ -384,214 +278,16 @@ class FollowerNode(PollingNode):
         # computing it before measuring it would skip step 0's publication -- its readers
         # would wait for it for ever (a lockstep stall at step 0)
         self.measure_and_share()
-        self._replay_pending()
-        self.maybe_ready()
+        self.inputs.replay()
+        self.ready.announce()
         if self.mode == 'realtime':
             self._start_ticking()
         else:
             self.try_advance()
 
-    def on_run_in_progress(self, d, why):
-        """Refuse the leader's start, older than this process: a run it cannot join."""
-        how = ('a lockstep run cannot be joined once it runs' if self.mode == 'lockstep' else
-               'a realtime run is joined only with the plant state of this follower '
-               '(plant_state_file; run_scenario.sh --outage restarts it so)')
-        self.fail(f'follower {self.agent_id}: cannot join the run in progress: the '
-                  f"leader's start {why.split(':')[0]}; {how}")
-
-    def resume_running_run(self, d):
-        """
-        Resume after a restart into a running realtime run.
-
-        Resume the plant, or False (a normal start).
-
-        The plant continues from the last state this follower published (its plant store),
-        advanced open-loop over the outage (u = 0 plus the actuator fault in force, which needs
-        the fault set: the start waits for it). The protocol restarts from its state at that
-        last published step (for Theorems 2-4 exactly the x_hat it shared and the fault
-        estimates it published), not from zero: a fault estimate (a sensor ramp's, say) is
-        still close after seconds, while from zero the protocol must learn it again; measured
-        in-process on paper_theorem4 (5 s outage at t = 10 s, index over [20, 30] s): +16.5 %
-        from zero, -0.3 % from the last estimates.
-
-        It never takes over while the process it replaces still publishes its shared vector
-        (:mod:`.takeover`): it waits, and fails after ``takeover_timeout`` s of that.
-        """
-        start = int(d['start_ns'])
-        saved = self.plant_store.load(start)
-        now = self.get_clock().now().nanoseconds
-        due = min((now - start) // self.step_ns, self.steps - 1)
-        if self.takeover is None:
-            if self.resume_at < 0 and (saved is None or due <= saved[0]):
-                return False     # a first start (perhaps late): the normal path
-            # a comeback (scheduled, or a state of this run is saved): from now on, listen to
-            # who else publishes this follower's shared vector
-            self.takeover = TakeoverWatch(self, self.pub_shared.topic_name,
-                                          self.live.stale_after * self.step_ns)
-        blocker = None
-        if self.resume_at < 0 or due >= min(round(self.resume_at * 1e9 / self.step_ns),
-                                            self.steps - 1):
-            # not before the scheduled moment; then not while the process it replaces publishes
-            blocker = self.takeover.blocker()
-            if blocker is None and (saved is None or saved[0] >= due):
-                blocker = (f'its plant store {self.plant_store.path} holds no state of this run '
-                           'before the current step')
-            if blocker is not None:
-                self._report_takeover_wait(blocker)
-        else:
-            blocker = 'before its resume_at'
-        if blocker is not None or self.use_injector and self.faults_seq is None:
-            self.deferred_start = d     # not yet; tried again every step
-            if self.resume_timer is None:
-                self.resume_timer = self.create_timer(self.step_ns * 1e-9, self._retry_start)
-            return True
-        if self.resume_timer is not None:
-            self.destroy_timer(self.resume_timer)
-            self.resume_timer = None
-        heard = self.takeover.last_stamp_ns
-        self.takeover.close()            # before this process publishes there itself
-        k_saved, x, z = saved
-        self.agent.plant.x = advance_open_loop(self.scenario.plant, self.step_ns * 1e-9,
-                                               np.array(x), k_saved, due, self.agent.actuator)
-        if len(z) == len(self.agent.protocol.z):
-            self.agent.protocol.z = np.array(z)
-        self.start_ns = start
-        self.k = self.k_first = due
-        last = 'none heard by this process' if heard is None else \
-            f'step {(heard - start) // self.step_ns}'
-        self.get_logger().warning(
-            f'follower {self.agent_id}: restarted into the running run at step {due}: plant '
-            f'resumed from its state at step {k_saved}, advanced open-loop over '
-            f'{(due - k_saved) * self.step_ns * 1e-9:.2f} s; protocol state from that step '
-            f'(last shared vector heard from the process it replaces: {last}); saved plant '
-            f'state {json.dumps([float(v) for v in x])}')
-        if self.live is not None:
-            self.live.start(start)
-        self._replay_pending()
-        self.measure_and_share()
-        self._start_ticking()
-        self.maybe_ready()
-        return True
-
-    def _report_takeover_wait(self, why):
-        """Log what holds the takeover (when that changes); fail after takeover_timeout s."""
-        now = time.monotonic()
-        kind = why.split(' (')[0]
-        if self.takeover_held is None:
-            self.takeover_held = now
-        if kind != self.takeover_why:
-            self.takeover_why = kind
-            self.get_logger().warning(
-                f'follower {self.agent_id}: not taking over its plant yet: {why} (waiting up to '
-                f'{self.takeover_timeout:g} s from its comeback)')
-        if now - self.takeover_held > self.takeover_timeout:
-            self.fail(f'follower {self.agent_id}: did not take over its plant within '
-                      f'{self.takeover_timeout:g} s of its comeback: {why}; is another '
-                      f'follower {self.agent_id} still running on ROS_DOMAIN_ID '
-                      f'{os.environ.get("ROS_DOMAIN_ID", "0")}? Stop it first')
-
-    def _retry_start(self):
-        if self.done is not None:    # a failed follower lingers, and must not start any more
-            self.destroy_timer(self.resume_timer)
-            self.resume_timer = None
-            return
-        if self.deferred_start is not None and self.start_ns is None:
-            d, self.deferred_start = self.deferred_start, None
-            self.on_start(d)
-
     # -- data in ----------------------------------------------------------------------------------
-    def on_shared(self, j, data):
-        """
-        Take in-neighbor j's shared vector (serialized: a raw subscription).
-
-        A sample with this run's layout (frame_id = the protocol, the state names) is read in
-        place; anything else is decoded in full and judged: another protocol is a
-        contradiction, a wrong count or a non-finite value a rejection.
-        """
-        fast = self.shared_layout.read(data)
-        if fast is not None and all(map(math.isfinite, fast[1])):
-            stamp, v = fast[0], np.array(fast[1])
-        else:
-            what = f'shared vector of follower {j}'
-            try:
-                m = cdr_joint_state(data)
-            except ValueError as exc:
-                reject(self, what, f'not a JointState: {exc}')
-                return
-            if m.frame_id != self.protocol:
-                problem = (f'follower {j} shares a {m.frame_id!r:.40} vector but follower '
-                           f'{self.agent_id} runs {self.protocol}: protocols must match')
-                judge_contradiction(self, topics.follower_topic(j, topics.SHARED),
-                                    f'{topics.follower_ns(j)}/follower', what, problem,
-                                    self.fail)
-                return
-            if self._bad_values(what, m):
-                return
-            stamp, v = m.stamp_ns, m.position
-        # once per in-neighbor: the graph lookup costs a step's worth
-        vouch(self, topics.follower_topic(j, topics.SHARED), once=True)
-        if self.start_ns is None:
-            self._defer(j, lambda m, j=j: self.on_shared(j, m), data)
-            return
-        self.latest_nbr[j] = v
-        if self.live is not None:
-            self.live.heard_neighbor(j, stamp)
-        if self.mode == 'lockstep':
-            self.nbr_buf[j][(stamp - self.start_ns) // self.step_ns] = v
-            self.try_advance()
-
-    def _defer(self, sender, callback, data):
-        """
-        Keep a state message that came before this follower's start, for ``_replay_pending``.
-
-        Lockstep keeps every one (each is a step's data). Realtime uses only a sender's newest
-        sample, so it keeps only that: a restarted follower waiting to take over its plant
-        (up to ``takeover_timeout``) holds one message per sender, not every one of the wait.
-        """
-        if self.mode == 'realtime':
-            self.pending = [p for p in self.pending if p[0] != sender]
-        self.pending.append((sender, callback, data))
-
-    def _replay_pending(self):
-        """Hand the messages kept before the start to their callbacks, in arrival order."""
-        pending, self.pending = self.pending, []
-        for _, callback, data in pending:
-            callback(data)
-
-    def _bad_values(self, what, m):
-        """Reject (and return True) a decoded state that is not n finite values."""
-        n = self.scenario.plant.n
-        if len(m.position) == n and np.all(np.isfinite(m.position)):
-            return False
-        reject(self, what, f'{len(m.position)} values (want {n} finite ones)')
-        return True
-
-    def on_leader(self, data):
-        """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
-        fast = self.leader_layout.read(data)
-        if fast is not None and all(map(math.isfinite, fast[1])):
-            stamp, v = fast[0], np.array(fast[1])
-        else:
-            try:
-                m = cdr_joint_state(data)
-            except ValueError as exc:
-                reject(self, 'leader state', f'not a JointState: {exc}')
-                return
-            if self._bad_values('leader state', m):
-                return
-            stamp, v = m.stamp_ns, m.position
-        if self.start_ns is None:
-            self._defer('leader', self.on_leader, data)
-            return
-        self.latest_leader = v
-        if self.live is not None:
-            self.live.heard_leader(stamp, v)
-        if self.mode == 'lockstep':
-            self.leader_buf[(stamp - self.start_ns) // self.step_ns] = v
-            self.try_advance()
-
     def on_window(self, msg):
-        self.window = max(self.window, int(msg.data))
+        self.inbox.open_window(msg.data)
         self.try_advance()
 
     # -- stepping ---------------------------------------------------------------------------------
@@ -610,47 +306,14 @@ class FollowerNode(PollingNode):
         self.own_shared = a.shared()
         self.pub_shared.publish(self.msg_shared.fill(self.own_shared, st))
         tel = is_telemetry_step(k, self.tel_every, self.steps)
-        if tel and messages.is_read(self.pub_meas):
-            self.pub_meas.publish(self.msg_meas.fill(xbar, st))
-        if self.trajectory_file:   # the whole run is kept only when asked for
-            h = self.history
-            h['x'].append(a.plant.x.copy())
-            h['xbar'].append(xbar)
-            h['delta_s'].append(a.delta_s)
-            h['z'].append(a.protocol.z.copy())
-        if self.publish_eval and tel:
-            if messages.is_read(self.pub_gt):
-                self.pub_gt.publish(self.msg_gt.fill(a.plant.x, st))
-            if self.est_names and messages.is_read(self.pub_est):
-                n = len(self.names)
-                for j, (_, sl) in enumerate(a.protocol.estimate_layout):
-                    self.est_buf[j * n:(j + 1) * n] = a.protocol.z[sl]
-                self.pub_est.publish(self.msg_est.fill(self.est_buf, st))
-        if tel and self.fault_check is not None:
-            change = self.fault_check.update({lb: a.protocol.z[sl]
-                                              for lb, sl in a.protocol.estimate_layout})
-            if change is not None:
-                self.report_fault_estimate(k, *change)
+        if tel:
+            self.tel.measured(st, xbar, a)
+        if self.traj is not None:
+            self.traj.measured(a.plant.x, xbar, a.delta_s, a.protocol.z)
+        if tel and self.fault_status is not None:
+            self.fault_status.update(k, k * self.step_ns * 1e-9, a.estimates())
         # after the step's samples went out: the store only ever holds a published state
         self.plant_store.save(self.start_ns, k, a.plant.x, a.protocol.z)
-
-    FAULT_STATUS = 'fault estimate'
-
-    def report_fault_estimate(self, k, large, label, norm):
-        """Set the 'fault estimate' status on /diagnostics (and log it) after a change."""
-        chk, t = self.fault_check, k * self.step_ns * 1e-9
-        if large:
-            msg = (f'large fault estimate: |{label}| = {norm:.3f} at t = {t:.2f} s, above '
-                   f'fault_estimate_warn = {chk.threshold:g}')
-            self.get_logger().warning(f'follower {self.agent_id}: {msg}')
-            self.diag.warn(self.FAULT_STATUS, msg, estimate=label, norm=f'{norm:.6g}', step=k,
-                           fault_estimate_warn=f'{chk.threshold:g}')
-        else:
-            msg = (f'fault estimates small again: largest |{label}| = {norm:.3f} at t = '
-                   f'{t:.2f} s, below {chk.clear:g}')
-            self.get_logger().info(f'follower {self.agent_id}: {msg}')
-            self.diag.ok(self.FAULT_STATUS, msg, estimate=label, norm=f'{norm:.6g}', step=k,
-                         fault_estimate_warn=f'{chk.threshold:g}')
 
     def compute(self, neighbors, leader):
         """
@@ -662,24 +325,9 @@ class FollowerNode(PollingNode):
         k, a = self.k, self.agent
         u, ubar, delta_a = a.advance(k, neighbors, leader)
         if k % self.tel_every == 0:
-            st = self.stamp(k)
-            if messages.is_read(self.pub_u):
-                self.pub_u.publish(self.msg_u.fill(u, st))
-            if messages.is_read(self.pub_ubar):
-                self.pub_ubar.publish(self.msg_ubar.fill(ubar, st))
-            if self.publish_eval and messages.is_read(self.pub_fault):
-                n = len(self.names)
-                self.fault_buf[:n] = a.delta_s
-                self.fault_buf[n:] = delta_a
-                self.pub_fault.publish(self.msg_fault.fill(self.fault_buf, st))
-        if self.trajectory_file:
-            h = self.history
-            h['u'].append(u)
-            h['ubar'].append(ubar)
-            h['delta_a'].append(delta_a)
-            # the leader state stepped with (received, or the model's), NaN when not pinned
-            h['leader'].append(np.full(len(self.names), np.nan) if leader is None else
-                               np.array(leader, dtype=float))
+            self.tel.stepped(self.stamp(k), u, ubar, a.delta_s, delta_a)
+        if self.traj is not None:   # the leader state stepped with (received, or the model's)
+            self.traj.stepped(u, ubar, delta_a, leader)
         self.k = k + 1
         self.measure_and_share()
         if self.k >= self.steps:
@@ -688,17 +336,11 @@ class FollowerNode(PollingNode):
     def try_advance(self):
         """Lockstep: compute every step whose data is complete and inside the window."""
         while self.done is None and self.start_ns is not None and self.k < self.steps:
-            k = self.k
-            if k > self.window:
+            inputs = self.inbox.take(self.k)
+            if inputs is None:
                 return self.mark_waiting()
-            if self.pinned and k not in self.leader_buf:
-                return self.mark_waiting()
-            if any(k not in self.nbr_buf[j] for j in self.neighbors):
-                return self.mark_waiting()
-            nbrs = {j: self.nbr_buf[j].pop(k) for j in self.neighbors}
-            leader = self.leader_buf.pop(k) if self.pinned else None
             self.waiting_since = None
-            self.compute(nbrs, leader)
+            self.compute(*inputs)
 
     def mark_waiting(self):
         if self.waiting_since is None:
@@ -729,13 +371,13 @@ class FollowerNode(PollingNode):
         self.polled.take()
         now = self.get_clock().now().nanoseconds
         due = min((now - self.start_ns - self.phase_ns) // self.step_ns + 1, self.steps)
-        if due > self.k and self.trajectory_file:
-            self.ticks.append((now, due - self.k))
+        if due > self.k and self.traj is not None:
+            self.traj.tick(now, due - self.k)
         while self.k < due and self.done is None:
             # a neighbor not heard yet, or stale, stands in our own shared vector, so that its
             # coupling term is zero (no information, no correction); a stale leader is on model
-            nbrs, leader = self.live.inputs(self.k, self.latest_nbr, self.latest_leader,
-                                            self.own_shared)
+            nbrs, leader = self.live.inputs(self.k, self.inputs.latest_shared,
+                                            self.inputs.latest_leader, self.own_shared)
             self.compute(nbrs, leader)
 
     def check_timeouts(self):
@@ -746,7 +388,7 @@ class FollowerNode(PollingNode):
             return
         now = time.monotonic()
         if self.start_ns is None:
-            self.maybe_ready()
+            self.ready.announce()
         if self.start_ns is None:
             # a comeback that has the start and its fault set waits on its own clock (resume_at,
             # then takeover_timeout), not on the start timeout
@@ -760,11 +402,7 @@ class FollowerNode(PollingNode):
             return
         if self.waiting_since is not None and now - self.waiting_since > self.p['step_timeout']:
             k = self.k
-            missing = [f'follower {j}' for j in self.neighbors if k not in self.nbr_buf[j]]
-            if self.pinned and k not in self.leader_buf:
-                missing.append('the leader')
-            if k > self.window:
-                missing.append('the lockstep window from the leader (a slower agent holds it)')
+            missing = self.inbox.missing(k)
             self.fail(f'follower {self.agent_id}: waited {self.p["step_timeout"]:g} s for '
                       f'step {k} data from {", ".join(missing)}; is it still running?')
 
@@ -780,22 +418,12 @@ class FollowerNode(PollingNode):
         """Write the trajectory file (if asked), whatever the outcome."""
         if self.live is not None and self.live.tracker is not None:
             self.live.log_held()
-        if not self.trajectory_file:
+        if self.traj is None:
             return
-        h = self.history
-        arr = {k: np.array(v) for k, v in h.items()}
-        arr['t'] = (self.k_first + np.arange(len(h['x']))) * self.step_ns * 1e-9
-        arr['agent_id'] = self.agent_id
-        arr['protocol'] = self.protocol
-        arr['completed'] = self.done == 0
-        arr['start_ns'] = self.start_ns if self.start_ns is not None else -1
-        arr['dt_ns'] = self.step_ns
-        arr['k_first'] = self.k_first
-        arr['tick_ns'] = np.array([t for t, _ in self.ticks], dtype=np.int64)
-        arr['tick_steps'] = np.array([n for _, n in self.ticks], dtype=np.int64)
-        if self.live is not None:
-            arr.update(self.live.as_arrays())
-        np.savez(self.trajectory_file, **arr)
+        self.traj.save(self.trajectory_file, self.k_first, self.step_ns, agent_id=self.agent_id,
+                       protocol=self.protocol, completed=self.done == 0,
+                       start_ns=self.start_ns if self.start_ns is not None else -1,
+                       **(self.live.as_arrays() if self.live is not None else {}))
 
 
 def main(args=None):

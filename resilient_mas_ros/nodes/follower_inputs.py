@@ -1,0 +1,156 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A follower's state inputs: its in-neighbors' shared vectors and the leader's state.
+
+Each sample comes serialized (a raw subscription): one in this run's layout is read in place
+(:class:`~resilient_mas_ros.recording.cdr.JointStateLayout`), anything else decoded in full and
+judged (another protocol is a contradiction, a wrong count or a non-finite value a rejection).
+Before the follower's start the samples are kept and handed over at the start
+(:meth:`FollowerInputs.replay`); then the newest of each sender is what a realtime step uses,
+and in lockstep each sample is its step's data (the node's lockstep inbox).
+"""
+import math
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from . import qos
+
+from .peers import judge_contradiction, reject, vouch
+from .. import topics
+from ..recording.cdr import cdr_joint_state, JointStateLayout
+
+
+class FollowerInputs:
+    """The state inputs of one follower node (its protocol, the plant's state names)."""
+
+    def __init__(self, node, protocol, names):
+        self.node = node
+        self.n_states = len(names)
+        self.shared_layout = JointStateLayout(protocol, names)   # an in-neighbor's, same run
+        self.leader_layout = JointStateLayout('', names)         # as the leader publishes x_0
+        self.latest_shared = {}    # in-neighbor -> its newest shared vector
+        self.latest_leader = None  # the newest leader state
+        self.pending = []          # (sender, callback, message) that came before the start
+
+    def subscribe(self, topic, callback):
+        """
+        Subscribe to a state input (raw: the fixed layout is read in place, recording.cdr).
+
+        Lockstep: each sample is a step's data and drives the run, so the executor hands it
+        over as it comes. Realtime: the step uses each input's newest sample, so the samples
+        are taken at the step (:class:`.stepping.PolledInputs`).
+        """
+        n = self.node
+        sub = n.create_subscription(JointState, topic, callback, qos.STATE_QOS, raw=True)
+        if n.mode == 'realtime':
+            n.polled.add(sub, callback)
+        return sub
+
+    def shared(self, j, data):
+        """
+        Take in-neighbor j's shared vector (serialized: a raw subscription).
+
+        A sample with this run's layout (frame_id = the protocol, the state names) is read in
+        place; anything else is decoded in full and judged: another protocol is a
+        contradiction, a wrong count or a non-finite value a rejection.
+        """
+        n = self.node
+        what = f'shared vector of follower {j}'
+
+        def same_protocol(m):
+            if m.frame_id == n.protocol:
+                return True
+            problem = (f'follower {j} shares a {m.frame_id!r:.40} vector but follower '
+                       f'{n.agent_id} runs {n.protocol}: protocols must match')
+            judge_contradiction(n, topics.follower_topic(j, topics.SHARED),
+                                f'{topics.follower_ns(j)}/follower', what, problem, n.fail)
+            return False
+        got = self._decode(data, self.shared_layout, what, same_protocol)
+        if got is None:
+            return
+        stamp, v = got
+        # once per in-neighbor: the graph lookup costs a step's worth
+        vouch(n, topics.follower_topic(j, topics.SHARED), once=True)
+        if n.start_ns is None:
+            self._defer(j, lambda m, j=j: self.shared(j, m), data)
+            return
+        self.latest_shared[j] = v
+        if n.live is not None:
+            n.live.heard_neighbor(j, stamp)
+        if n.mode == 'lockstep':
+            n.inbox.put_shared(j, (stamp - n.start_ns) // n.step_ns, v)
+            n.try_advance()
+
+    def _defer(self, sender, callback, data):
+        """
+        Keep a state message that came before this follower's start, for :meth:`replay`.
+
+        Lockstep keeps every one (each is a step's data). Realtime uses only a sender's newest
+        sample, so it keeps only that: a restarted follower waiting to take over its plant
+        (up to ``takeover_timeout``) holds one message per sender, not every one of the wait.
+        """
+        n = self.node
+        if n.mode == 'realtime':
+            self.pending = [p for p in self.pending if p[0] != sender]
+        self.pending.append((sender, callback, data))
+
+    def replay(self):
+        """Hand the messages kept before the start to their callbacks, in arrival order."""
+        pending, self.pending = self.pending, []
+        for _, callback, data in pending:
+            callback(data)
+
+    def _decode(self, data, layout, what, check=None):
+        """
+        Return ``(stamp_ns, vector)`` of a serialized state sample, or None (rejected).
+
+        A sample in this run's layout is read in place; anything else is decoded in full and
+        judged: not a JointState, ``check(message)`` false (it reported why) or not n finite
+        values is rejected.
+        """
+        fast = layout.read(data)
+        if fast is not None and all(map(math.isfinite, fast[1])):
+            return fast[0], np.array(fast[1])
+        try:
+            m = cdr_joint_state(data)
+        except ValueError as exc:
+            reject(self.node, what, f'not a JointState: {exc}')
+            return None
+        if check is not None and not check(m):
+            return None
+        want = self.n_states
+        if len(m.position) != want or not np.all(np.isfinite(m.position)):
+            reject(self.node, what, f'{len(m.position)} values (want {want} finite ones)')
+            return None
+        return m.stamp_ns, m.position
+
+    def leader(self, data):
+        """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
+        n = self.node
+        got = self._decode(data, self.leader_layout, 'leader state')
+        if got is None:
+            return
+        stamp, v = got
+        if n.start_ns is None:
+            self._defer('leader', self.leader, data)
+            return
+        self.latest_leader = v
+        if n.live is not None:
+            n.live.heard_leader(stamp, v)
+        if n.mode == 'lockstep':
+            n.inbox.put_leader((stamp - n.start_ns) // n.step_ns, v)
+            n.try_advance()
