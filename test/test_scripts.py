@@ -85,3 +85,57 @@ def test_agent_script_help_is_about_the_script(script):
     assert res.stdout.splitlines()[0] == first[2:], res.stdout[:300]
     assert 'Common options:' in res.stdout and '--domain ID' in res.stdout, res.stdout
     assert '_agent.sh' not in res.stdout and 'source me' not in res.stdout, res.stdout
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(240)
+def test_a_team_of_per_agent_scripts_records_a_report_with_the_hinf_check(ros_env, tmp_path):
+    """
+    The per-agent recipe (one script per agent, as on separate hosts) records a full report.
+
+    fault_injector.sh, recorder.sh (-p scenario:=FILE: it designs the run's gains from the
+    scenario, as each follower does), monitor.sh, four follower.sh and leader.sh --wait-for
+    monitor,recorder, in lockstep: the run ends, the recording is complete and its report
+    states the H-infinity check (the design is in the recording), with the followers' own
+    design fingerprint.
+    """
+    import json
+    import signal
+
+    from forked import cli
+    from ros_procs import Procs, wait_until
+
+    sc = str(ROOT / 'config' / 'paper_theorem4.yaml')
+    mcap = tmp_path / 'team.mcap'
+    common = [sc, '--mode', 'lockstep', '--duration', '0.5']
+    scripts = ROOT / 'scripts'
+    procs = Procs(ros_env, tmp_path / 'logs')
+    try:
+        procs.start('fault_injector', ['bash', str(scripts / 'fault_injector.sh'), sc])
+        procs.start('recorder', ['bash', str(scripts / 'recorder.sh'), str(mcap),
+                                 '-p', f'scenario:={sc}'])
+        procs.start('monitor', ['bash', str(scripts / 'monitor.sh')] + common)
+        for i in range(1, 5):
+            procs.start(f'follower_{i}', ['bash', str(scripts / 'follower.sh'), str(i)] + common)
+        procs.start('leader', ['bash', str(scripts / 'leader.sh')] + common
+                    + ['--wait-for', 'monitor,recorder'])
+        run = ['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)]
+        codes = procs.wait(run, timeout=180)
+        assert set(codes.values()) == {0}, (codes, procs.log('leader')[-2000:])
+        wait_until(lambda: 'recording to' in procs.log('recorder'), 30, 'the recorder to record')
+        for name in ('fault_injector', 'recorder'):
+            procs.signal(name, signal.SIGINT)
+        assert procs.wait(['fault_injector', 'recorder'], 60) == \
+            {'fault_injector': 0, 'recorder': 0}
+    finally:
+        procs.stop_all()
+    res = cli('report', mcap, '--json')
+    assert res.returncode == 0, res.stderr
+    rep = json.loads(res.stdout)['runs'][0]
+    assert rep['complete'] and rep['steps_recorded'] == rep['steps_expected'] == 51, rep
+    check = rep['hinf_empirical']
+    assert 'unavailable' not in check and check['ratio'] > 0, check
+    followers = {ln.rsplit('fingerprint ', 1)[1].split(')')[0]
+                 for i in range(1, 5) for ln in procs.log(f'follower_{i}').splitlines()
+                 if 'designed here (fingerprint ' in ln}
+    assert followers == {rep['design_fingerprint']}, (followers, rep['design_fingerprint'])
