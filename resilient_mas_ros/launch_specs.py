@@ -25,6 +25,7 @@ import sys
 
 from . import topics
 from .core.scenario import load_scenario, resolve_scenario
+from .run_options import RUN_OPTIONS
 
 PACKAGE = 'resilient_mas_ros'
 # clients the leader can be told to wait for (start barrier): name -> their ready topic
@@ -63,14 +64,10 @@ def run_parameters(scenario_file, args):
         p['protocol'] = str(args['protocol'])
     if _truthy(args.get('strict', False)):
         p['strict'] = True
-    for key, param, conv in (('seed', 'seed', int), ('duration', 'duration', float),
-                             ('rate', 'realtime_rate', float),
-                             ('telemetry_rate', 'telemetry_rate', float),
-                             ('sched_priority', 'sched_priority', int),
-                             ('cpu_dma_latency', 'cpu_dma_latency', int)):
-        value = args.get(key)
-        if value not in (None, ''):
-            p[param] = conv(value)
+    for o in RUN_OPTIONS:   # the one table of run options: each given one, typed
+        value = args.get(o.name)
+        if o.name not in ('mode', 'protocol') and value not in (None, ''):
+            p[o.param] = o.kind(value)
     return p
 
 

@@ -29,17 +29,12 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from ..launch_specs import PACKAGE, ROLES, specs, with_design_file
+from ..run_options import RUN_OPTIONS
 
-RUN_ARGUMENTS = {   # name -> (default, description)
-    'scenario': ('paper_theorem4', 'scenario YAML file, or a name in config/'),
-    'mode': ('lockstep', 'lockstep | realtime'),
-    'protocol': ('', "protocol override ('' = the scenario's)"),
-    'duration': ('', "run length [s] ('' = the scenario's)"),
-    'seed': ('', "initial-state seed ('' = the scenario's)"),
-    'rate': ('', "realtime step rate [Hz] ('' = the scenario's)"),
-    'telemetry_rate': ('', 'rate of the telemetry topics [Hz], a divisor of the step rate '
-                           "('' = 100 Hz; 0 = every step)"),
-}
+#: name -> (default, description): the scenario and the run options marked for launch
+RUN_ARGUMENTS = {'scenario': ('paper_theorem4', 'scenario YAML file, or a name in config/'),
+                 **{o.name: (o.default if o.kind is str else '', o.text)
+                    for o in RUN_OPTIONS if o.launch}}
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
 FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")
 STRICT = ('false', 'true: a node stops with an error when a stranger publishes on its topics')

@@ -23,7 +23,8 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 
 from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, RUN_MODES
-from ..core.telemetry import DEFAULT_RATE as DEFAULT_TELEMETRY_RATE, telemetry_every
+from ..core.telemetry import telemetry_every
+from ..run_options import RUN_OPTIONS
 
 
 class RunError(ResilientMasError, RuntimeError):
@@ -41,22 +42,8 @@ def declare_run_parameters(node):
     ``step_timeout`` [s] (lockstep: longest wait for a peer's step data).
     """
     ro = ParameterDescriptor(read_only=True)
-    specs = [('scenario', '', 'scenario YAML path or name in config/'),
-             ('mode', 'lockstep', 'lockstep | realtime'),
-             ('protocol', '', "protocol override ('' = the scenario's)"),
-             ('duration', 0.0, 'run length override [s] (<= 0: the scenario file)'),
-             ('seed', -1, 'initial-state seed override (-1: the scenario file)'),
-             ('realtime_rate', 0.0, 'realtime step rate override [Hz] (<= 0: the scenario)'),
-             ('dt', 0.0, 'lockstep step override [s] (<= 0: the scenario file)'),
-             ('telemetry_rate', DEFAULT_TELEMETRY_RATE,
-              'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)'),
-             ('start_timeout', 60.0, 'seconds to wait for all agents before failing'),
-             ('step_timeout', 20.0, 'lockstep: seconds to wait for a peer before failing'),
-             ('sched_priority', 0, 'realtime: SCHED_FIFO priority 1-99 of the executor threads '
-              'while the run goes on (0: the normal scheduler); needs root or ulimit -r'),
-             ('cpu_dma_latency', -1, 'us: while the node runs, no CPU idles in a state slower '
-              'to leave than this (/dev/cpu_dma_latency, as cyclictest holds it; 0: the CPUs '
-              'poll instead of sleeping); -1: the kernel chooses; needs root')]
+    specs = [('scenario', '', 'scenario YAML path or name in config/')] + \
+        [(o.param, o.default, o.text) for o in RUN_OPTIONS]   # the one table of run options
     for name, default, desc in specs:
         node.declare_parameter(name, default, ParameterDescriptor(
             description=desc, read_only=ro.read_only))
