@@ -132,6 +132,8 @@ def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_p
     """
     Two strangers' starts, then the leader's: the run is the leader's, bit for bit.
 
+    (The fault injector drops the strangers' starts too: its clock is the leader's run's.)
+
     With the per-host order (leader last), a stranger's latched start of 25 s ago would make the
     followers rush through a run that is mostly over: refused, it began before they came up. A
     second stranger's plausible start, still published while the leader starts, is dropped as
@@ -162,6 +164,9 @@ def test_strangers_starts_neither_hijack_nor_block_the_run(procs, ros_env, tmp_p
         wait_until(lambda: all('written by /stranger, not by the leader' in
                                procs.log(f'follower_{i}') for i in range(1, 5)), 60,
                    "every follower to drop the staying stranger's start")
+        # the injector, which follows each new start of the leader, takes no stranger's either
+        wait_until(lambda: 'written by /stranger, not by the leader' in
+                   procs.log('fault_injector'), 60, "the injector to drop the strangers' starts")
         assert all(procs.alive(n) for n in procs.p), [n for n in procs.p if not procs.alive(n)]
         procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader',
                                '--ros-args', '-p', f'scenario:={ROOT / SCEN}',

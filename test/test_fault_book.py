@@ -137,16 +137,16 @@ def test_run_clock():
     assert clk.now() == 0.0
     clk.on_leader_stamp(10**9)
     assert clk.now() == 0.0                       # no start signal yet
-    clk.on_start(json.dumps({'start_ns': 2 * 10**9, 'dt_ns': 10**6, 'mode': 'realtime'}))
+    clk.on_start({'start_ns': 2 * 10**9, 'dt_ns': 10**6, 'mode': 'realtime'})
     assert clk.now() == 0.0                       # stamp of an earlier run forgotten
     clk.on_leader_stamp(2 * 10**9 + 1234 * 10**6)
     assert clk.now() == pytest.approx(1.234)
-    clk.on_start(json.dumps({'start_ns': 2 * 10**9, 'dt_ns': 10**6}))   # repeated: kept
+    clk.on_start({'start_ns': 2 * 10**9, 'dt_ns': 10**6})   # repeated: kept
     assert clk.now() == pytest.approx(1.234)
-    clk.on_start(json.dumps({'start_ns': 9 * 10**9, 'dt_ns': 10**6}))   # new run
+    clk.on_start({'start_ns': 9 * 10**9, 'dt_ns': 10**6})   # new run
     assert clk.now() == 0.0
-    for bad in ('[]', '{"start_ns": 1.5, "dt_ns": 1}', '{"start_ns": 1, "dt_ns": 0}', 'x',
-                '{"start_ns": 1, "dt_ns": 1, "pad": "%s"}' % ('x' * 20000)):   # too long
+    for bad in ([], {'start_ns': 1.5, 'dt_ns': 1}, {'start_ns': 1, 'dt_ns': 0},
+                {'start_ns': 1, 'dt_ns': True}, 'x'):
         with pytest.raises(ValueError):
             clk.on_start(bad)
     assert clk.start_ns == 9 * 10**9

@@ -329,7 +329,9 @@ def test_injector_end_to_end(injector, client):
     assert fs['faults']['sensor'] == [] and _profiles(fs, 'actuator') == [('sinusoid', [0])]
     assert client.latest(1)['seq'] == 0 and client.latest(3)['seq'] == 0
 
-    # 4. Scenario time from the start signal and the leader's stamps.
+    # 4. Scenario time from the start signal and the leader's stamps. The start is judged as
+    # every node judges it: written by the leader's node (here a node named so), a whole start.
+    import rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
@@ -337,9 +339,12 @@ def test_injector_end_to_end(injector, client):
     from resilient_mas_ros.nodes import qos
     from resilient_mas_ros.nodes.messages import joint_state
 
-    start_pub = client.node.create_publisher(String, topics.START, qos.LATCHED_QOS)
-    leader_pub = client.node.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
-    start_pub.publish(String(data=json.dumps({'start_ns': START_NS, 'dt_ns': DT_NS})))
+    lead = rclpy.create_node('leader', context=client.ctx)
+    start_pub = lead.create_publisher(String, topics.START, qos.LATCHED_QOS)
+    leader_pub = lead.create_publisher(JointState, topics.LEADER_STATE, qos.STATE_QOS)
+    start = {'dt_ns': DT_NS, 'steps': 30000, 'mode': 'lockstep', 'protocol': 'theorem4',
+             'num_followers': 4}
+    start_pub.publish(String(data=json.dumps(dict(start, start_ns=START_NS))))
     client.spin_until(lambda: leader_pub.get_subscription_count() > 0, DISCOVERY_TIMEOUT,
                       f'the injector subscription on {topics.LEADER_STATE}')
     names = ['y1', 'y1_dot', 'y2', 'y2_dot']
@@ -352,6 +357,14 @@ def test_injector_end_to_end(injector, client):
             break
         time.sleep(0.1)
     assert ev['t'] == pytest.approx(5.0), f'scenario time never reached 5 s: {ev}'
+    # a stranger's start (2 s later: t would read 3 s) is dropped: the clock stays the leader's
+    stranger = client.node.create_publisher(String, topics.START, qos.LATCHED_QOS)
+    stranger.publish(String(data=json.dumps(dict(start, start_ns=START_NS + 2 * 10**9))))
+    client.spin_until(lambda: 'written by /test_fault_injector_client, not by the leader'
+                      in _log(injector), DISCOVERY_TIMEOUT, "the injector to drop the stranger's "
+                      'start')
+    ev = client.request({'command': 'clear', 'agent': 4, 'channel': 'sensor'}, 'probe-stranger')
+    assert ev['t'] == pytest.approx(5.0), ev
     ev = client.request({'command': 'set', 'agent': 1, 'channel': 'actuator',
                          'profile': 'step', 'value': 1.0, 'onset': 1.0}, 'past')
     assert ev['event'] == 'rejected' and 'in the past' in ev['reason'], ev

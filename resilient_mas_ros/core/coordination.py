@@ -51,12 +51,13 @@ class Expected:
 
     ``protocol`` None: any protocol (the monitor and injector follow the leader's).
     ``telemetry_every`` None: any telemetry rate (else steps between telemetry samples, see
-    :mod:`.telemetry`; a start signal without it means every step).
+    :mod:`.telemetry`; a start signal without it means every step). ``dt_ns``, ``steps``,
+    ``mode`` None: any (a reader that is not given the run's options: the fault injector).
     """
 
-    dt_ns: int
-    steps: int
-    mode: str
+    dt_ns: Optional[int]
+    steps: Optional[int]
+    mode: Optional[str]
     num_followers: int
     protocol: Optional[str] = None
     telemetry_every: Optional[int] = None
@@ -108,9 +109,9 @@ def validate_start(text: str, expected: Expected, now_ns: int,
     start = _int(d, 'start_ns', what)
     if start <= 0:
         raise CoordinationError(f'{what}: start_ns must be > 0, got {start}')
-    _same(d, 'dt_ns', expected.dt_ns, what)
-    _same(d, 'steps', expected.steps, what)
-    _same(d, 'mode', expected.mode, what)
+    for key in ('dt_ns', 'steps', 'mode'):
+        if getattr(expected, key) is not None:
+            _same(d, key, getattr(expected, key), what)
     if 'num_followers' in d:
         _same(d, 'num_followers', expected.num_followers, what)
     if expected.telemetry_every is not None and \

@@ -37,7 +37,6 @@ import copy
 import math
 from typing import Any, Dict, Iterable, List, Optional, Tuple, Union
 
-from .coordination import decode_object
 from .fault_commands import ClearCommand, ListCommand, ONSET_TOLERANCE, SetCommand
 from .faults import CHANNELS, replace_or_add
 
@@ -198,17 +197,20 @@ class RunClock:
         self.dt_ns: Optional[int] = None
         self._stamp_ns: Optional[int] = None
 
-    def on_start(self, text: str) -> None:
+    def on_start(self, obj: Dict[str, Any]) -> None:
         """
-        Take a start signal (JSON object with integer ``start_ns`` and ``dt_ns``).
+        Take a start signal, as :func:`.coordination.validate_start` returns it.
+
+        Its integer ``start_ns`` and ``dt_ns`` are what the clock uses.
 
         Raises
         ------
         ValueError
-            When the text is not such a JSON object.
+            When it has no such integers.
 
         """
-        obj = decode_object(text, 'start signal')
+        if not isinstance(obj, dict):
+            raise ValueError(f'start signal must be a JSON object, got {type(obj).__name__}')
         for k in ('start_ns', 'dt_ns'):
             v = obj.get(k)
             if isinstance(v, bool) or not isinstance(v, int):

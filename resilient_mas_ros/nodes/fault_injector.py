@@ -44,7 +44,10 @@ restored, before it publishes any fault set. ``strict:=true`` stops it when anot
 node publishes on a topic it reads (start signal, leader state).
 
 Scenario time comes from the start signal and the leader's state stamps
-(:class:`~resilient_mas_ros.core.fault_book.RunClock`). The node never dies on input: any
+(:class:`~resilient_mas_ros.core.fault_book.RunClock`); the start is judged as every node judges
+it (:mod:`.start_signal`: its content, and that the leader's node wrote it), so a stranger's
+start is dropped and cannot move the clock; each new start of the leader (a new run) is
+followed. The node never dies on input: any
 failure while handling a command is reported as a rejection.
 
 Run: ``scripts/fault_injector.sh SCENARIO [--fault-key FILE]`` or
@@ -68,8 +71,10 @@ from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import run_node
 from .run_params import lock_parameters
+from .start_signal import StartSignal
 from .stepping import PollingNode
 from .. import topics
+from ..core.coordination import Expected
 from ..core.errors import ScenarioError
 from ..core.fault_auth import CommandVerifier, DEFAULT_WINDOW, key_id, sign
 from ..core.fault_book import FaultBook, RunClock
@@ -159,7 +164,13 @@ class FaultInjector(PollingNode):
                                                  qos.LATCHED_QOS)
         for a in self.book.agents:
             self._publish_fault_set(a)
-        self.create_subscription(String, topics.START, self._on_start, qos.LATCHED_QOS)
+        # the run's start, judged like every node's (its content, and that the leader wrote
+        # it): a stranger's start cannot move this clock; each new start of the leader (a new
+        # run) is followed, and one from before this process came up too (a restart)
+        self.start_signal = StartSignal(
+            self, self._on_start,
+            Expected(dt_ns=None, steps=None, mode=None, num_followers=self.book.num_followers),
+            past_ok=lambda d: True, follow=True)
         # only the newest leader stamp matters ("now"), and only when a command is handled: a
         # depth-1 reader that no executor serves (stepping.PolledInputs); the newest sample
         # is taken when needed (``_now``), so the leader's every step wakes nobody here (raw:
@@ -196,16 +207,12 @@ class FaultInjector(PollingNode):
             fs = sign(fs, self.key)
         self._fault_pubs[agent].publish(String(data=json.dumps(fs)))
 
-    def _on_start(self, msg):
-        """
-        Take the start signal (scenario time origin).
-
-        :param msg: std_msgs/String start signal JSON.
-        """
+    def _on_start(self, d):
+        """Take the judged start signal ``d`` of a run (the scenario time origin)."""
         try:
-            self.clock.on_start(msg.data)
-        except Exception as exc:
-            self.get_logger().warning(f'ignoring malformed start signal: {exc}')
+            self.clock.on_start(d)
+        except ValueError as exc:
+            self.get_logger().warning(f'ignoring a start signal: {exc}')
 
     def _on_leader(self, msg):
         """

@@ -56,10 +56,14 @@ class StartSignal:
     :param on_past: ``on_past(d, why)``, called when the leader itself latched a start from
         before the node came up that it may not adopt: a run in progress it cannot join (default:
         rejected like any other).
+    :param follow: keep judging after the first adoption, and adopt each new start of the
+        leader (another ``start_ns``: a new run) too (the fault injector, which may serve one
+        run after another); default: the first adopted start is the node's only one.
     """
 
-    def __init__(self, node, callback, expected, past_ok=None, on_past=None):
+    def __init__(self, node, callback, expected, past_ok=None, on_past=None, follow=False):
         self.node, self.callback, self.expected = node, callback, expected
+        self.follow = follow
         self.past_ok = past_ok or (lambda d: False)
         self.on_past = on_past
         self.born_ns = node.get_clock().now().nanoseconds   # 0 on sim time before /clock
@@ -71,7 +75,8 @@ class StartSignal:
         self.timer = watchdog_timer(node, POLL_S, self.poll)
 
     def poll(self):
-        if self.adopted is not None:   # judged: no more looks (K nodes of a process: K timers)
+        if self.adopted is not None and not self.follow:   # judged: no more looks (K nodes of
+            # a process: K timers)
             if self.timer is not None:
                 self.node.destroy_timer(self.timer)
                 self.timer = None
@@ -81,7 +86,7 @@ class StartSignal:
                 self.judge_content(got[0].data, _gid(got[1]))
         held, self.held = self.held, []
         for d, gid, give_up, why in held:
-            if self.adopted is None:
+            if self.adopted is None or self.follow:
                 self.judge_writer(d, gid, give_up, why)
 
     def judge_content(self, text, gid):
@@ -109,8 +114,10 @@ class StartSignal:
         old = self.too_old(d)
         if writer == self.leader and len(leaders) == 1:
             if old is None:
-                self.adopted = d
-                self.callback(d)
+                if self.adopted is None or self.follow and \
+                        int(d['start_ns']) != int(self.adopted['start_ns']):
+                    self.adopted = d
+                    self.callback(d)
             elif self.on_past is not None:
                 self.adopted = d      # judged: the node says what it does about it
                 self.on_past(d, old)
