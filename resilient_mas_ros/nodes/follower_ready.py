@@ -27,10 +27,8 @@ import json
 from std_msgs.msg import String
 
 from . import qos
-from .peers import barrier_announcement, judge_contradiction, reject, vouch
+from .peers import barrier_announcement, checked_ready, judge_contradiction, vouch
 from .. import topics
-from ..core.coordination import validate_ready
-from ..core.errors import CoordinationError
 
 
 class ReadyExchange:
@@ -73,12 +71,10 @@ class ReadyExchange:
     def on_neighbor(self, j, msg):
         """Check in-neighbor ``j``'s announcement against this follower's own run."""
         n = self.node
-        what = f'ready announcement of follower {j}'
-        try:
-            d = validate_ready(msg.data, j, n.expected_run)
-        except CoordinationError as exc:
-            reject(n, what, str(exc))
+        d = checked_ready(n, j, msg.data, n.expected_run)
+        if d is None:
             return
+        what = f'ready announcement of follower {j}'
         mine = n.agent.protocol.shared_meaning
         problem = None
         if d.get('shared') != mine or d.get('protocol') != n.protocol:

@@ -43,7 +43,7 @@ from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import fail_run, run_node
 from .messages import decode_object
 from .peers import (
-    compatible_readers, judge_contradiction, PEER_JUDGE_S, publishers_of, reject,
+    checked_ready, compatible_readers, judge_contradiction, PEER_JUDGE_S, publishers_of, reject,
     rejudge_contradictions, subscribers_of, vouch
 )
 from .run_params import (
@@ -52,7 +52,7 @@ from .run_params import (
 from .stepping import step_timer, watchdog_timer
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
-from ..core.coordination import Expected, validate_progress, validate_ready
+from ..core.coordination import Expected, validate_progress
 from ..core.errors import CoordinationError
 from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 
@@ -134,12 +134,10 @@ class LeaderNode(Node):
                                f'{self.steps} steps of {self.step_ns / 1e6:g} ms)')
 
     def on_ready(self, i, msg):
-        what = f'ready announcement of follower {i}'
-        try:
-            d = validate_ready(msg.data, i, self.expected_run)
-        except CoordinationError as exc:
-            reject(self, what, str(exc))
+        d = checked_ready(self, i, msg.data, self.expected_run)
+        if d is None:
             return
+        what = f'ready announcement of follower {i}'
         if (d.get('mode'), d.get('dt_ns'), d.get('steps'), d.get('telemetry_every', 1)) != \
                 (self.mode, self.step_ns, self.steps, self.tel_every):
             problem = (f'follower {i} is set up for {d.get("mode")} / {d.get("dt_ns")} ns / '

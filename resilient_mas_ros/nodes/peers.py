@@ -17,10 +17,14 @@ Who is on the graph, and what a node does about messages it must not use.
 
 Publishers and subscribers of a topic by node name, the verdict on a contradicting
 message (the peer itself, or a stranger: :func:`judge_contradiction`), rejected
-messages (logged at most every few seconds, counted on /diagnostics: :func:`reject`),
+messages (logged at most every few seconds, counted on /diagnostics: :func:`reject`; a ready
+announcement checked: :func:`checked_ready`),
 the start-barrier announcement and the readers a publisher is compatible with.
 """
 import time
+
+from ..core.coordination import validate_ready
+from ..core.errors import CoordinationError
 
 
 def node_name(info):
@@ -183,6 +187,20 @@ class LogThrottle:
         for k in out:
             self._book[k] = (None, 0)
         return out
+
+
+def checked_ready(node, agent, text, expected):
+    """
+    Return follower ``agent``'s ready announcement ``text``, checked, or None (rejected).
+
+    Checked by :func:`..core.coordination.validate_ready` against the reader's ``expected`` run;
+    a malformed one is rejected (:func:`reject`).
+    """
+    try:
+        return validate_ready(text, agent, expected)
+    except CoordinationError as exc:
+        reject(node, f'ready announcement of follower {agent}', str(exc))
+        return None
 
 
 def reject(node, what, reason):
