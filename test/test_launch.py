@@ -277,3 +277,16 @@ def test_team_launch_file_runs(ros_env, tmp_path):
     assert ls.run() == 0
     summary = RecordingReader(out).summary()
     assert summary.complete and summary.topics['/follower_1/measured_state'].count == 301
+
+
+def test_enclaves_are_named_as_the_per_agent_scripts_name_them():
+    """Under SROS2 each composed process gets the enclave scripts/_agent.sh would give it."""
+    from resilient_mas_ros.launch_specs import enclave_args
+
+    team = {x['name']: x for x in specs('team', {'followers_per_process': '2', 'alone': [3]})}
+    secure = {'ROS_SECURITY_ENABLE': 'true'}
+    assert enclave_args(team['follower_3'], secure) == ['--enclave', '/resilient_mas/follower_3']
+    assert enclave_args(team['followers_1-2'], secure) == ['--enclave', '/resilient_mas/followers']
+    assert enclave_args(team['leader'], secure) == ['--enclave', '/resilient_mas/leader']
+    assert enclave_args(team['leader'], {}) == []
+    assert enclave_args(team['leader'], dict(secure, ROS_SECURITY_ENCLAVE_OVERRIDE='/x')) == []

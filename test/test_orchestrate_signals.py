@@ -182,11 +182,15 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     Exit status 4, ``TAINTED`` and the intruder in the last console lines, ``tainted`` with the
     reasons in the summary file and in the report from the recording.
     """
-    run = Orchestrator(ros_env, tmp_path, duration=3)
-    # once the domain probe is over and the team starts (a node already there would make the
-    # script refuse the domain), to the end of the run; a stamp before the start: no step's data
-    _wait_for(lambda: (tmp_path / 'run' / 'logs' / 'fault_injector.log').exists()
-              or run.proc.poll() is not None, 120, 'the start of the team')
+    # 8 s of lockstep (about 15 s of wall time beside two CPU burners): the stranger, started
+    # as soon as the domain probe is over (run.json is written then, before the team starts:
+    # a node already there would make the script refuse the domain), needs up to about 9 s to
+    # come up beside them, and must be seen during the run (after it, the run's data was not
+    # fed: a 3 s run once ended before the stranger was up); a stamp before the start: no
+    # step's data
+    run = Orchestrator(ros_env, tmp_path, duration=8)
+    _wait_for(lambda: (tmp_path / 'run' / 'run.json').exists()
+              or run.proc.poll() is not None, 120, 'the end of the domain probe')
     stranger = subprocess.Popen(
         [sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'), '/leader/state',
          'shared', json.dumps({'frame_id': '', 'values': [0.0] * 4,
