@@ -69,17 +69,7 @@ class FollowerInputs:
         contradiction, a wrong count or a non-finite value a rejection.
         """
         n = self.node
-        what = f'shared vector of follower {j}'
-
-        def same_protocol(m):
-            if m.frame_id == n.protocol:
-                return True
-            problem = (f'follower {j} shares a {m.frame_id!r:.40} vector but follower '
-                       f'{n.agent_id} runs {n.protocol}: protocols must match')
-            judge_contradiction(n, topics.follower_topic(j, topics.SHARED),
-                                f'{topics.follower_ns(j)}/follower', what, problem, n.fail)
-            return False
-        got = self._decode(data, self.shared_layout, what, same_protocol)
+        got = self._decode(data, self.shared_layout, j)
         if got is None:
             return
         stamp, v = got
@@ -114,34 +104,41 @@ class FollowerInputs:
         for _, callback, data in pending:
             callback(data)
 
-    def _decode(self, data, layout, what, check=None):
+    def _decode(self, data, layout, sender):
         """
         Return ``(stamp_ns, vector)`` of a serialized state sample, or None (rejected).
 
-        A sample in this run's layout is read in place; anything else is decoded in full and
-        judged: not a JointState, ``check(message)`` false (it reported why) or not n finite
-        values is rejected.
+        ``sender``: the in-neighbor's id, None for the leader. A sample in this run's layout is
+        read in place (the hot path: nothing else is done); anything else is decoded in full
+        and judged: not a JointState, a neighbor's vector of another protocol (a contradiction)
+        or not n finite values is rejected.
         """
         fast = layout.read(data)
         if fast is not None and all(map(math.isfinite, fast[1])):
             return fast[0], np.array(fast[1])
+        n = self.node
+        what = 'leader state' if sender is None else f'shared vector of follower {sender}'
         try:
             m = cdr_joint_state(data)
         except ValueError as exc:
-            reject(self.node, what, f'not a JointState: {exc}')
+            reject(n, what, f'not a JointState: {exc}')
             return None
-        if check is not None and not check(m):
+        if sender is not None and m.frame_id != n.protocol:
+            problem = (f'follower {sender} shares a {m.frame_id!r:.40} vector but follower '
+                       f'{n.agent_id} runs {n.protocol}: protocols must match')
+            judge_contradiction(n, topics.follower_topic(sender, topics.SHARED),
+                                f'{topics.follower_ns(sender)}/follower', what, problem, n.fail)
             return None
         want = self.n_states
         if len(m.position) != want or not np.all(np.isfinite(m.position)):
-            reject(self.node, what, f'{len(m.position)} values (want {want} finite ones)')
+            reject(n, what, f'{len(m.position)} values (want {want} finite ones)')
             return None
         return m.stamp_ns, m.position
 
     def leader(self, data):
         """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
         n = self.node
-        got = self._decode(data, self.leader_layout, 'leader state')
+        got = self._decode(data, self.leader_layout, None)
         if got is None:
             return
         stamp, v = got
