@@ -13,51 +13,173 @@
 # limitations under the License.
 
 """
-The run options: one table for the node parameters, the composer and the launch arguments.
+The run options: one table for the node parameters, the composer, the launch arguments and CLIs.
 
 Every run node (leader, followers, monitor) declares each option as a read-only parameter
 (:func:`resilient_mas_ros.nodes.run_params.declare_run_parameters`); the team's composer
 (:func:`resilient_mas_ros.launch_specs.specs`) converts each given value to the parameter's
-type; the launch files declare the ones marked ``launch`` as arguments ('' = not given).
-The scenario itself is the one more run parameter (a path, or a name in config/). No ROS here.
+type; the launch files declare the ones marked ``launch`` as arguments ('' = not given);
+:func:`add_run_options` gives ``run_scenario.sh`` (those marked ``run_scenario``) and the
+per-agent scripts (all of them, :mod:`resilient_mas_ros.cli.agent`) their ``--flag`` with its
+value check and help. The scenario itself is the one more run parameter (a path, or a name in
+config/). No ROS here.
 """
-from typing import Any, NamedTuple
+import argparse
+import math
+from typing import Any, Callable, NamedTuple, Union
 
 from .core.telemetry import DEFAULT_RATE
 
+RUN_MODES = ('lockstep', 'realtime')
+
+
+def positive(text):
+    """Return ``text`` as a finite number > 0 (``--rate abc``, ``0``, ``inf`` are refused)."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f'must be a positive number, got {text!r}')
+    return v
+
+
+def count(text):
+    """Return ``text`` as a non-negative integer (``--seed 1.5`` is refused)."""
+    if not str(text).strip().isdigit():
+        raise ValueError(f'must be a non-negative integer, got {text!r}')
+    return int(text)
+
+
+def number(text):
+    """Return ``text`` as a finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise ValueError(f'must be a number, got {text!r}')
+    return v
+
+
+def priority(text):
+    """Return ``text`` as a SCHED_FIFO priority 1-99, or 0: the normal scheduler."""
+    try:
+        v = int(text)
+    except ValueError:
+        v = -1
+    if not 0 <= v <= 99:
+        raise ValueError(f'must be 0 (the normal scheduler) or 1-99, got {text!r}')
+    return v
+
+
+def latency(text):
+    """Return ``text`` as microseconds >= 0, or -1: the kernel chooses."""
+    try:
+        v = int(text)
+    except ValueError:
+        v = -2
+    if v < -1:
+        raise ValueError(f'must be -1 (the kernel chooses) or >= 0 us, got {text!r}')
+    return v
+
+
+def protocol_name(text):
+    """Return ``text`` if it names a registered protocol."""
+    from .core.protocols import PROTOCOLS
+    if text not in PROTOCOLS:
+        raise ValueError(f'must be one of {", ".join(PROTOCOLS)}, got {text!r}')
+    return text
+
 
 class RunOption(NamedTuple):
-    """One run option: its names, type, node default and the one description of it."""
+    """One run option: its names, type, node default, value check and the one text of it."""
 
-    name: str         # composer key and launch argument (run_scenario.sh: --name-with-dashes)
+    name: str         # composer key and launch argument (command lines: --name-with-dashes)
     param: str        # node parameter
     kind: type        # int, float or str
     default: Any      # the node parameter's default (the scenario's value where it overrides)
-    text: str         # the one description: node parameter, launch argument
-    launch: bool = True   # a launch argument of the launch files
+    text: str         # what it is: node parameter, launch argument and --help
+    unset: str = ''   # the values that mean "not given: the scenario's", if any
+    check: Union[Callable, tuple] = str   # a command line's value: a check, or the choices
+    metavar: str = ''
+    launch: bool = True        # a launch argument of the launch files
+    run_scenario: bool = True  # an option of run_scenario.sh (every one is a per-agent one)
+
+    @property
+    def flag(self):
+        """Return the command-line option: ``--telemetry-rate``."""
+        return '--' + self.name.replace('_', '-')
+
+    @property
+    def description(self):
+        """Return the node parameter's and launch argument's description."""
+        return f'{self.text} ({self.unset})' if self.unset else self.text
 
 
 RUN_OPTIONS = (
-    RunOption('mode', 'mode', str, 'lockstep', 'lockstep | realtime'),
-    RunOption('protocol', 'protocol', str, '', "protocol override ('' = the scenario's)"),
-    RunOption('duration', 'duration', float, 0.0,
-              "run length override [s] (<= 0 or '': the scenario's)"),
-    RunOption('seed', 'seed', int, -1, "initial-state seed override (-1 or '': the scenario's)"),
-    RunOption('rate', 'realtime_rate', float, 0.0,
-              "realtime step rate override [Hz] (<= 0 or '': the scenario's)"),
-    RunOption('dt', 'dt', float, 0.0, "lockstep step override [s] (<= 0: the scenario's)",
-              launch=False),
+    RunOption('mode', 'mode', str, 'lockstep', 'lockstep | realtime', check=RUN_MODES),
+    RunOption('protocol', 'protocol', str, '', 'protocol', "'': the scenario's",
+              check=protocol_name, metavar='NAME'),
+    RunOption('duration', 'duration', float, 0.0, 'run length [s]',
+              "<= 0 or '': the scenario's", positive, 'S'),
+    RunOption('seed', 'seed', int, -1, 'initial-state seed', "-1 or '': the scenario's", count,
+              'N'),
+    RunOption('rate', 'realtime_rate', float, 0.0, 'realtime step rate [Hz]',
+              "<= 0 or '': the scenario's", positive, 'HZ'),
+    RunOption('dt', 'dt', float, 0.0, 'lockstep step [s]', "<= 0: the scenario's", positive, 'S',
+              launch=False, run_scenario=False),
     RunOption('telemetry_rate', 'telemetry_rate', float, DEFAULT_RATE,
-              'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)'),
+              'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)',
+              check=number, metavar='HZ'),
     RunOption('start_timeout', 'start_timeout', float, 60.0,
-              'seconds to wait for all agents before failing', launch=False),
+              'seconds to wait for all agents before failing', check=positive, metavar='S',
+              launch=False, run_scenario=False),
     RunOption('step_timeout', 'step_timeout', float, 20.0,
-              'lockstep: seconds to wait for a peer before failing', launch=False),
+              'lockstep: seconds to wait for a peer before failing', check=positive,
+              metavar='S', launch=False, run_scenario=False),
     RunOption('sched_priority', 'sched_priority', int, 0,
               'realtime: SCHED_FIFO priority 1-99 of the executor threads while the run goes on '
-              '(0: the normal scheduler); needs root or ulimit -r', launch=False),
+              '(0: the normal scheduler); needs root or ulimit -r', check=priority, metavar='P',
+              launch=False),
     RunOption('cpu_dma_latency', 'cpu_dma_latency', int, -1,
               'us: while the node runs, no CPU idles in a state slower to leave than this '
               '(/dev/cpu_dma_latency, as cyclictest holds it; 0: the CPUs poll instead of '
-              'sleeping); -1: the kernel chooses; needs root', launch=False),
+              'sleeping); -1: the kernel chooses; needs root', check=latency, metavar='US',
+              launch=False),
 )
+
+
+def arg_type(check):
+    """Return an ``argparse`` type of a value check (its message becomes argparse's error)."""
+    def parse(text):
+        try:
+            return check(text)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    parse.__name__ = check.__name__
+    return parse
+
+
+def add_run_options(parser, front='agent'):
+    """
+    Add the run options of a front end to an ``argparse`` parser.
+
+    ``front``: 'agent' (a per-agent script: every option) or 'run_scenario'. Not given = None
+    (the node's default) except ``--mode`` (lockstep).
+    """
+    for o in RUN_OPTIONS:
+        if front == 'run_scenario' and not o.run_scenario:
+            continue
+        default = "the scenario's" if o.unset else f'{o.default:g}' \
+            if not isinstance(o.default, str) else o.default
+        kw = {'metavar': o.metavar or None, 'help': f'{o.text} (default: {default})'}
+        if isinstance(o.check, tuple):
+            kw.update(choices=o.check, default=o.default, metavar=None)
+        elif o.check is protocol_name:   # the registry's names, listed by --help
+            from .core.protocols import PROTOCOLS
+            kw.update(choices=PROTOCOLS, metavar=None)
+        else:
+            kw.update(type=arg_type(o.check))
+        parser.add_argument(o.flag, dest=o.name, **kw)
+    return parser

@@ -20,7 +20,8 @@ docs quote exists.
 
 A quoted command is a code span or a code-block line naming ``resilient-mas VERB``, a script of
 ``scripts/`` or a benchmark; each ``--flag`` that follows it must be an option of that very
-command (read from its argparse parser, or from the script's option cases). A flag quoted on
+command (read from its argparse parser, or from the script's option cases; a per-agent script's
+common options from cli/agent.py). A flag quoted on
 its own must be an option of some command. A quoted path under ``config/``, ``scripts/``,
 ``benchmarks/``, ``test/``, ``docs/`` or ``launch/`` must exist.
 """
@@ -30,7 +31,7 @@ import sys
 
 import pytest
 from resilient_mas_ros import cli
-from resilient_mas_ros.cli import orchestrate
+from resilient_mas_ros.cli import agent, orchestrate
 from ros_procs import ROOT
 from tools import executable
 
@@ -90,11 +91,11 @@ def _source_options(path):
 def known():
     verbs = _verb_options()
     scripts = {}
-    agent = _source_options(ROOT / 'scripts' / '_agent.sh')
+    common = _options(agent.build_parser())   # every per-agent script's options
     for sh in (ROOT / 'scripts').glob('*.sh'):
         opts = _source_options(sh)
         if '_agent.sh' in sh.read_text():   # a per-agent script: the common options too
-            opts |= agent
+            opts |= common
         scripts[sh.stem] = opts
     scripts['run_scenario'] = _options(orchestrate.build_parser())
     benches = {b.stem: _source_options(b) for b in (ROOT / 'benchmarks').glob('*.py')}

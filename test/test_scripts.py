@@ -25,12 +25,19 @@ SC = 'config/paper_theorem4.yaml'
 
 @pytest.mark.parametrize('argv,message', [
     (['follower.sh', '1', SC, '--rate', 'abc'], "--rate must be a positive number, got 'abc'"),
-    (['follower.sh', '1', SC, '--rate', '0'], "--rate must be > 0, got '0'"),
+    (['follower.sh', '1', SC, '--rate', '0'], "--rate must be a positive number, got '0'"),
     (['leader.sh', SC, '--duration', '-1'], "--duration must be a positive number, got '-1'"),
     (['monitor.sh', SC, '--dt', 'x1'], "--dt must be a positive number, got 'x1'"),
     (['leader.sh', SC, '--seed', '1.5'], "--seed must be a non-negative integer, got '1.5'"),
     (['fault_injector.sh', SC, '--domain', 'seven'],
      "--domain must be a non-negative integer, got 'seven'"),
+    (['fault_injector.sh', SC, '--domain', '233'],
+     "--domain must be a ROS domain 0-232, got '233'"),
+    (['monitor.sh', SC, '--telemetry-rate', 'fast'],
+     "--telemetry-rate must be a number, got 'fast'"),
+    (['monitor.sh', SC, '--bogus', '3'], 'unknown option --bogus (see --help)'),
+    (['follower.sh', '1', SC, '--fault-key', '/nonexistent'],
+     'fault key file /nonexistent not found'),
 ])
 def test_agent_scripts_validate_numbers(argv, message):
     """A per-agent script exits 2 naming the option; no node is started."""
@@ -56,8 +63,8 @@ def test_run_scenario_validates_and_passes_cpu_dma_latency(tmp_path):
                           '--cpu-dma-latency', '-5'], cwd=ROOT, capture_output=True, text=True,
                          timeout=60)
     assert res.returncode == 2, res.stderr
-    assert '--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us' in res.stderr, \
-        res.stderr
+    assert 'argument --cpu-dma-latency: must be -1 (the kernel chooses) or >= 0 us' \
+        in res.stderr, res.stderr
     from resilient_mas_ros.cli.orchestrate import parse_args
     from resilient_mas_ros.cli.team_run import Run
     from resilient_mas_ros.core.scenario import load_scenario

@@ -50,23 +50,12 @@ from .simulate import print_table
 from .team_run import run_one, STOP_SIGNALS
 from ..core.design_files import design_for, save_design
 from ..core.metrics import ratio_to_standard
-from ..core.protocols import PROTOCOLS
 from ..core.scenario import load_scenario, resolve_scenario
 from ..domain_lease import LEASED_ENV, try_lease
 from ..recording.analysis import load_run, plot, print_progress, report
 from ..recording.report_text import print_report
 from ..run_dir import RUN_FILE, write_run_file
-
-
-def positive_float(text):
-    """``argparse`` type: a finite number > 0 (``--rate abc``, ``--rate 0`` get a clear error)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'must be a number, got {text!r}') from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text!r}')
-    return v
+from ..run_options import add_run_options, arg_type, positive
 
 
 class Outage(NamedTuple):
@@ -116,12 +105,7 @@ def build_parser():
     """Return the argparse parser of scripts/run_scenario.sh (also read by the docs)."""
     ap = argparse.ArgumentParser(prog='run_scenario.sh', description=__doc__.strip())
     ap.add_argument('scenario', help='scenario YAML file, or a name in config/ (paper_theorem4)')
-    ap.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
-    ap.add_argument('--protocol', choices=PROTOCOLS)
-    ap.add_argument('--seed', type=int)
-    ap.add_argument('--duration', type=positive_float)
-    ap.add_argument('--rate', type=positive_float,
-                    help='realtime step rate [Hz] (default: scenario)')
+    add_run_options(ap, 'run_scenario')   # mode, protocol, seed, duration, rate, ...
     ap.add_argument('--compare-standard', action='store_true',
                     help='then run the standard protocol (5) with the same faults and states')
     ap.add_argument('--json', action='store_true', help='last output line: one JSON object')
@@ -133,7 +117,7 @@ def build_parser():
                     help='realtime: SIGKILL follower I at run time T s and start it again with '
                     'its script, rejoining at T + D s (its plant resumes from its last '
                     'published state); repeatable, e.g. follower_3@10:5')
-    ap.add_argument('--timeout', type=positive_float,
+    ap.add_argument('--timeout', type=arg_type(positive),
                     help='give up after this many seconds per run')
     ap.add_argument('--strict', action='store_true',
                     help='every node stops with an error at the first stranger publishing on a '
@@ -146,17 +130,6 @@ def build_parser():
                      help='no key: unsigned fault commands and fault sets (an open channel)')
     ap.add_argument('--followers-per-process', type=int, default=1, metavar='K',
                     help='follower nodes per process (default 1: one process per follower)')
-    ap.add_argument('--telemetry-rate', type=float, metavar='HZ',
-                    help='rate of the telemetry topics, a divisor of the step rate (default '
-                    '100 Hz; 0: every step)')
-    ap.add_argument('--sched-priority', type=int, default=0, metavar='P',
-                    help="realtime: SCHED_FIFO priority P (1-99) of the leader's and "
-                    "followers' executor threads (default 0: the normal scheduler; needs root "
-                    'or ulimit -r P)')
-    ap.add_argument('--cpu-dma-latency', type=int, default=-1, metavar='US',
-                    help="hold the CPUs' wake-up latency at US microseconds while the run "
-                    'goes on (/dev/cpu_dma_latency, as cyclictest does; 0: idle CPUs poll '
-                    'instead of sleeping; default -1: the kernel chooses; needs root)')
     return ap
 
 
@@ -164,10 +137,6 @@ def parse_args(argv):
     """Command line of scripts/run_scenario.sh: parsed and checked."""
     ap = build_parser()
     args = ap.parse_args(argv)
-    if args.cpu_dma_latency < -1:
-        ap.error('--cpu-dma-latency must be -1 (the kernel chooses) or >= 0 us')
-    if not 0 <= args.sched_priority <= 99:
-        ap.error('--sched-priority must be 0 (the normal scheduler) or 1-99')
     if args.followers_per_process < 1:
         ap.error('--followers-per-process must be >= 1')
     return args

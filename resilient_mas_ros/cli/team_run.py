@@ -34,6 +34,7 @@ import time
 from ..children import dies_with_this_process
 from ..launch_specs import enclave_args, spec_argv, specs
 from ..recording.integrity import taint_reasons
+from ..run_options import RUN_OPTIONS
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -74,20 +75,17 @@ class Run:
     def team_args(self, record):
         """Return the composer's arguments of this run (launch_specs.specs)."""
         a = self.args
-        args = {'scenario': a.scenario, 'mode': a.mode, 'protocol': self.protocol,
-                'seed': a.seed, 'duration': a.duration, 'rate': a.rate,
-                'telemetry_rate': a.telemetry_rate, 'strict': bool(a.strict),
-                'sched_priority': a.sched_priority or None,
-                'cpu_dma_latency': a.cpu_dma_latency if a.cpu_dma_latency >= 0 else None,
-                'fault_key': getattr(a, 'key_file', None) or '',
-                'design_file': self.out / 'design.json',
-                'followers_per_process': a.followers_per_process,
-                # a follower with an --outage runs alone: its process is the one killed and
-                # restarted, keeping its plant's state in its own file for its comeback
-                'alone': sorted(self.outages),
-                'plant_state_files': {i: self.plant_file(i) for i in self.outages},
-                'summary_file': self.summary, 'command_journal': self.journal,
-                'record': record}
+        args = {o.name: getattr(a, o.name) for o in RUN_OPTIONS if o.run_scenario}
+        args.update(scenario=a.scenario, protocol=self.protocol, strict=bool(a.strict))
+        args.update({'fault_key': getattr(a, 'key_file', None) or '',
+                     'design_file': self.out / 'design.json',
+                     'followers_per_process': a.followers_per_process,
+                     # a follower with an --outage runs alone: its process is the one killed
+                     # and restarted, keeping its plant's state in its own file for its comeback
+                     'alone': sorted(self.outages),
+                     'plant_state_files': {i: self.plant_file(i) for i in self.outages},
+                     'summary_file': self.summary, 'command_journal': self.journal,
+                     'record': record})
         if record:
             args.update(output=self.mcap, run_command=self.run_command(),
                         planned_outages=','.join(map(str, sorted(self.outages))))

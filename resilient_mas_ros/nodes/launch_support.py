@@ -33,7 +33,7 @@ from ..run_options import RUN_OPTIONS
 
 #: name -> (default, description): the scenario and the run options marked for launch
 RUN_ARGUMENTS = {'scenario': ('paper_theorem4', 'scenario YAML file, or a name in config/'),
-                 **{o.name: (o.default if o.kind is str else '', o.text)
+                 **{o.name: (o.default if o.kind is str else '', o.description)
                     for o in RUN_OPTIONS if o.launch}}
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
 FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")

@@ -43,7 +43,7 @@ def declare_run_parameters(node):
     """
     ro = ParameterDescriptor(read_only=True)
     specs = [('scenario', '', 'scenario YAML path or name in config/')] + \
-        [(o.param, o.default, o.text) for o in RUN_OPTIONS]   # the one table of run options
+        [(o.param, o.default, o.description) for o in RUN_OPTIONS]   # the one table of run options
     for name, default, desc in specs:
         node.declare_parameter(name, default, ParameterDescriptor(
             description=desc, read_only=ro.read_only))
