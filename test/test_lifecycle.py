@@ -13,9 +13,11 @@
 # limitations under the License.
 
 """
-A node's thread that is held away from its executor prints every thread's stack.
+A node process: its stall dump, and how a stop signal ends it.
 
-Real processes: faulthandler prints from its own thread, so the process must be one of its own.
+A thread held away from its executor prints every thread's stack (real processes: faulthandler
+prints from its own thread, so the process must be one of its own). SIGINT stops a node with
+StopRequested, so the interpreter never turns a caught interrupt into death by SIGINT.
 """
 import os
 import re
@@ -80,3 +82,32 @@ def test_sigusr1_prints_every_stack_on_demand(tmp_path):
     finally:
         proc.kill()
         proc.wait(timeout=10)
+
+
+INTERRUPTED_IN_C = r"""
+import ctypes, sys
+from resilient_mas_ros.nodes import lifecycle
+if sys.argv[1] == 'stop_on_sigint':
+    lifecycle.stop_on_sigint()
+# SIGINT while a C extension runs Python code through PyRun_String (as rclpy's pybind11 module
+# does); the exception ends that code, as a node's try/except would catch it
+ctypes.pythonapi.PyRun_SimpleString(
+    b"import os, signal; os.kill(os.getpid(), signal.SIGINT)\nfor _ in range(10**7): pass")
+print('caught; exiting 0', flush=True)
+sys.exit(0)
+"""
+
+
+@pytest.mark.parametrize('handler,status', [('default', -signal.SIGINT), ('stop_on_sigint', 0)])
+def test_a_caught_interrupt_ends_the_process_with_its_status(handler, status, tmp_path):
+    """
+    CPython kills itself with SIGINT at exit after such an interrupt; StopRequested does not.
+
+    Run with ``python -m`` as the nodes are (the interpreter checks its mark on that way out).
+    """
+    (tmp_path / 'interrupted_in_c.py').write_text(INTERRUPTED_IN_C)
+    res = subprocess.run([sys.executable, '-m', 'interrupted_in_c', handler], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=30,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert 'caught; exiting 0' in res.stdout, res.stdout + res.stderr
+    assert res.returncode == status, res.stdout + res.stderr

@@ -148,7 +148,6 @@ def run_node(factory, args=None):
     ``finish()`` called on the way out). The process runs until every node is done, or one
     failed (its status is the process's).
     """
-    rclpy.init(args=args)
     nodes = []
     status = 0
     ex = fifo = latency = None
@@ -156,6 +155,11 @@ def run_node(factory, args=None):
     def failed():
         return next((n.done for n in nodes if n.done), 0)
 
+    stop_on_sigint()   # before init: rclpy's handler calls the one it found there
+    try:
+        rclpy.init(args=args)
+    except StopRequested:   # stopped before it began
+        return 0
     try:
         made = factory()
         nodes = list(made) if isinstance(made, (list, tuple)) else [made]
@@ -183,7 +187,7 @@ def run_node(factory, args=None):
         name = nodes[0].get_name() if nodes else os.path.basename(sys.argv[0])
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
         status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (StopRequested, KeyboardInterrupt, ExternalShutdownException):
         # SIGINT/SIGTERM is the normal way to stop a node (ros2 launch, run_scenario.sh):
         # a clean shutdown, exit 0, unless the run had already failed
         status = failed()
@@ -231,6 +235,29 @@ def run_node(factory, args=None):
 
 
 _STOP = {'requested': False}
+
+
+class StopRequested(BaseException):
+    """SIGINT (or SIGTERM, where a node handles it itself) asked the process to stop."""
+
+
+def raise_stop(signum, frame):
+    """Signal handler: raise :class:`StopRequested` in the main thread."""
+    raise StopRequested(signal.Signals(signum).name)
+
+
+def stop_on_sigint():
+    """
+    Make SIGINT raise :class:`StopRequested` instead of ``KeyboardInterrupt``.
+
+    A KeyboardInterrupt raised while a C extension runs Python code through ``PyRun_String``
+    (rclpy's pybind11 module does) marks it unhandled for good in CPython: even when the node
+    catches it and exits 0, the interpreter ends itself with SIGINT at exit (status -2, no
+    traceback). A node stopped with Ctrl-C in its first second "died of SIGINT" that way in 4 of
+    12 tries. An inherited ignored SIGINT stays ignored.
+    """
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, raise_stop)
 
 
 def ignore_stop_signals():

@@ -75,7 +75,7 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from std_msgs.msg import String
 
 from .exit_watch import exit_guard
-from .lifecycle import CLEANUP_LIMIT
+from .lifecycle import CLEANUP_LIMIT, StopRequested
 from .messages import message_class
 from .qos import LATCHED_QOS
 from .. import __version__, topics
@@ -407,7 +407,8 @@ class _StopRequest:
     """
     SIGINT/SIGTERM set a flag (the main loop then drains and finalizes).
 
-    A second one raises KeyboardInterrupt, which still finalizes the file but skips the drain.
+    A second one raises StopRequested (not KeyboardInterrupt: lifecycle.stop_on_sigint), which
+    still finalizes the file but skips the drain.
     """
 
     def __init__(self):
@@ -417,7 +418,7 @@ class _StopRequest:
 
     def _handle(self, signum, frame):
         if self.requested:
-            raise KeyboardInterrupt
+            raise StopRequested(signal.Signals(signum).name)
         self.requested = True
 
     @staticmethod
@@ -450,7 +451,7 @@ def main(args=None):
     except (RecorderError, ParameterException) as exc:
         print(f'[recorder] error: {exc}', file=sys.stderr, flush=True)
         status = 2
-    except KeyboardInterrupt:   # a second signal: finalize without the drain, still clean
+    except StopRequested:   # a second signal: finalize without the drain, still clean
         status = 0
     finally:
         stop.ignore()

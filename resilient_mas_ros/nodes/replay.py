@@ -42,7 +42,7 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 
 from .exit_watch import exit_guard
-from .lifecycle import CLEANUP_LIMIT, linger, LINGER_MAX
+from .lifecycle import CLEANUP_LIMIT, linger, LINGER_MAX, raise_stop, StopRequested
 from .messages import message_class
 from .. import topics
 from ..core.errors import ResilientMasError
@@ -162,10 +162,6 @@ class ReplayNode(Node):
                 return counts
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def run(args, prog='replay', ros_args=None):
     """
     Replay ``args.file`` with the options of :func:`add_replay_arguments`; exit status.
@@ -223,7 +219,7 @@ def run(args, prog='replay', ros_args=None):
     # both stop a replay, whatever the disposition it inherited: a shell that starts it in the
     # background without job control hands it SIGINT ignored, and Python then keeps it ignored
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _raise_interrupt)
+        signal.signal(sig, raise_stop)
     node = None
     status = 0
     stopped = False
@@ -234,7 +230,7 @@ def run(args, prog='replay', ros_args=None):
         counts = node.play(reader, timeline, args.loop)
     except ReplayError as exc:
         status = error(exc)
-    except KeyboardInterrupt:   # SIGINT/SIGTERM: the normal end of a --loop replay
+    except StopRequested:   # SIGINT/SIGTERM: the normal end of a --loop replay
         status, stopped = 0, True
         if node is not None:
             counts = node.counts
