@@ -101,7 +101,7 @@ sys.exit(0)
 @pytest.mark.parametrize('handler,status', [('default', -signal.SIGINT), ('stop_on_sigint', 0)])
 def test_a_caught_interrupt_ends_the_process_with_its_status(handler, status, tmp_path):
     """
-    CPython kills itself with SIGINT at exit after such an interrupt; StopRequested does not.
+    The interpreter kills itself with SIGINT at exit after such an interrupt, not after a stop.
 
     Run with ``python -m`` as the nodes are (the interpreter checks its mark on that way out).
     """
