@@ -353,6 +353,7 @@ class FaultEstimateCheck:
         self.grow = float(grow)
         self.large = False
         self.reported = 0.0    # the largest norm last reported (while large)
+        self.current = None    # (label, norm) of the largest estimate last judged
 
     def update(self, estimates: dict) -> Optional[tuple]:
         """
@@ -370,6 +371,7 @@ class FaultEstimateCheck:
             x = float(np.linalg.norm(v))
             return x if np.isfinite(x) else float('inf')
         top, label = max((norm(v), lb) for lb, v in estimates.items())
+        self.current = (label, top)
         if not self.large and top > self.threshold or \
                 self.large and math.isfinite(self.reported) and top >= self.grow * self.reported:
             self.large, self.reported = True, top

@@ -21,6 +21,7 @@ its agent. :class:`FaultEstimateStatus`: its 'fault estimate' status on /diagnos
 while an estimate is large (:class:`~resilient_mas_ros.core.resilience.FaultEstimateCheck`).
 """
 import json
+import math
 
 from .run_params import RunError
 from ..core.fault_auth import AuthError, FaultSetVerifier
@@ -71,9 +72,15 @@ class FaultSetInput:
 
 
 class FaultEstimateStatus:
-    """The 'fault estimate' status of follower ``agent_id`` (``warn``: the threshold)."""
+    """
+    The 'fault estimate' status of follower ``agent_id`` (``warn``: the threshold).
+
+    Its level and message change (and are logged) when the estimate crosses the threshold; its
+    values carry the current largest estimate, refreshed every ``REFRESH_S`` of run time.
+    """
 
     STATUS = 'fault estimate'
+    REFRESH_S = 1.0
 
     def __init__(self, node, agent_id, warn):
         self.node, self.agent_id = node, agent_id
@@ -81,16 +88,21 @@ class FaultEstimateStatus:
             self.check = FaultEstimateCheck(float(warn))
         except ValueError as exc:
             raise RunError(f'parameter {exc}') from None
+        self._status = ('ok', f'fault estimates below fault_estimate_warn = '
+                        f'{self.check.threshold:g}', {})
+        self._refreshed = -math.inf   # run time [s] of the last refresh
 
     def announce(self, diag):
         """Set the status before the run: OK, estimates below the threshold."""
-        diag.ok(self.STATUS, f'fault estimates below fault_estimate_warn = '
-                f'{self.check.threshold:g}')
+        level, msg, values = self._status
+        diag.set(level, self.STATUS, msg, **values)
 
     def update(self, k, t, estimates):
-        """Judge step ``k``'s estimates (at ``t`` s); set the status (and log it) on a change."""
+        """Judge step ``k``'s estimates (at ``t`` s): set and log a change, else refresh."""
         change = self.check.update(estimates)
         if change is None:
+            if self.check.current is not None and t - self._refreshed >= self.REFRESH_S:
+                self._set(k, t, *self._status)
             return
         large, label, norm = change
         chk, log = self.check, self.node.get_logger()
@@ -100,9 +112,16 @@ class FaultEstimateStatus:
             msg = (f'large fault estimate: |{label}| = {norm:.3f} at t = {t:.2f} s, above '
                    f'fault_estimate_warn = {chk.threshold:g}')
             log.warning(f'follower {self.agent_id}: {msg}')
-            self.node.diag.warn(self.STATUS, msg, **values)
         else:
             msg = (f'fault estimates small again: largest |{label}| = {norm:.3f} at t = '
                    f'{t:.2f} s, below {chk.clear:g}')
             log.info(f'follower {self.agent_id}: {msg}')
-            self.node.diag.ok(self.STATUS, msg, **values)
+        self._status = ('warn' if large else 'ok', msg, values)
+        self._set(k, t, *self._status)
+
+    def _set(self, k, t, level, msg, values):
+        """Set the status with the current largest estimate among its values."""
+        label, norm = self.check.current
+        self._refreshed = t
+        self.node.diag.set(level, self.STATUS, msg, **values, current_estimate=label,
+                           current_norm=f'{norm:.6g}', current_step=k)
