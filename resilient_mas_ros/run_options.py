@@ -28,9 +28,8 @@ import argparse
 import math
 from typing import Any, Callable, NamedTuple, Union
 
+from .core.scenario import RUN_MODES
 from .core.telemetry import DEFAULT_RATE
-
-RUN_MODES = ('lockstep', 'realtime')
 
 
 def positive(text):
@@ -51,14 +50,14 @@ def count(text):
     return int(text)
 
 
-def number(text):
-    """Return ``text`` as a finite number."""
+def non_negative(text):
+    """Return ``text`` as a finite number >= 0."""
     try:
         v = float(text)
     except ValueError:
         v = math.nan
-    if not math.isfinite(v):
-        raise ValueError(f'must be a number, got {text!r}')
+    if not (v >= 0 and math.isfinite(v)):
+        raise ValueError(f'must be a number >= 0, got {text!r}')
     return v
 
 
@@ -105,6 +104,7 @@ class RunOption(NamedTuple):
     metavar: str = ''
     launch: bool = True        # a launch argument of the launch files
     run_scenario: bool = True  # an option of run_scenario.sh (every one is a per-agent one)
+    limits: tuple = ()         # (lowest, highest) node parameter value: its declared range
 
     @property
     def flag(self):
@@ -121,32 +121,32 @@ RUN_OPTIONS = (
     RunOption('mode', 'mode', str, 'lockstep', 'lockstep | realtime', check=RUN_MODES),
     RunOption('protocol', 'protocol', str, '', 'protocol', "'': the scenario's",
               check=protocol_name, metavar='NAME'),
-    RunOption('duration', 'duration', float, 0.0, 'run length [s]',
-              "<= 0 or '': the scenario's", positive, 'S'),
+    RunOption('duration', 'duration', float, 0.0, 'run length [s]', "0 or '': the scenario's",
+              positive, 'S', limits=(0.0, 1e7)),
     RunOption('seed', 'seed', int, -1, 'initial-state seed', "-1 or '': the scenario's", count,
-              'N'),
+              'N', limits=(-1, 2**32 - 1)),
     RunOption('rate', 'realtime_rate', float, 0.0, 'realtime step rate [Hz]',
-              "<= 0 or '': the scenario's", positive, 'HZ'),
-    RunOption('dt', 'dt', float, 0.0, 'lockstep step [s]', "<= 0: the scenario's", positive, 'S',
-              launch=False, run_scenario=False),
+              "0 or '': the scenario's", positive, 'HZ', limits=(0.0, 1e6)),
+    RunOption('dt', 'dt', float, 0.0, 'lockstep step [s]', "0: the scenario's", positive, 'S',
+              launch=False, run_scenario=False, limits=(0.0, 10.0)),
     RunOption('telemetry_rate', 'telemetry_rate', float, DEFAULT_RATE,
-              'Hz of the telemetry topics, a divisor of the step rate (<= 0: every step)',
-              check=number, metavar='HZ'),
+              'Hz of the telemetry topics, a divisor of the step rate (0: every step)',
+              check=non_negative, metavar='HZ', limits=(0.0, 1e6)),
     RunOption('start_timeout', 'start_timeout', float, 60.0,
               'seconds to wait for all agents before failing', check=positive, metavar='S',
-              launch=False, run_scenario=False),
+              launch=False, run_scenario=False, limits=(1e-3, 1e6)),
     RunOption('step_timeout', 'step_timeout', float, 20.0,
               'lockstep: seconds to wait for a peer before failing', check=positive,
-              metavar='S', launch=False, run_scenario=False),
+              metavar='S', launch=False, run_scenario=False, limits=(1e-3, 1e6)),
     RunOption('sched_priority', 'sched_priority', int, 0,
               'realtime: SCHED_FIFO priority 1-99 of the executor threads while the run goes on '
               '(0: the normal scheduler); needs root or ulimit -r', check=priority, metavar='P',
-              launch=False),
+              launch=False, limits=(0, 99)),
     RunOption('cpu_dma_latency', 'cpu_dma_latency', int, -1,
               'us: while the node runs, no CPU idles in a state slower to leave than this '
               '(/dev/cpu_dma_latency, as cyclictest holds it; 0: the CPUs poll instead of '
               'sleeping); -1: the kernel chooses; needs root', check=latency, metavar='US',
-              launch=False),
+              launch=False, limits=(-1, 2**31 - 1)),
 )
 
 

@@ -57,6 +57,7 @@ def test_nothing_given_is_nothing_passed_and_the_host_part_sets_the_environment(
 
 @pytest.mark.parametrize('argv,message', [
     (['--rate', 'nan'], "follower.sh: --rate must be a positive number, got 'nan'"),
+    (['--telemetry-rate', '-1'], "follower.sh: --telemetry-rate must be a number >= 0, got '-1'"),
     (['--sched-priority', '100'], 'follower.sh: --sched-priority must be 0 (the normal '
      "scheduler) or 1-99, got '100'"),
     (['--protocol', 'theorem9'], 'follower.sh: --protocol invalid choice'),

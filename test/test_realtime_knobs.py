@@ -106,10 +106,8 @@ def test_a_refused_knob_is_a_clear_error(monkeypatch, call, make, message):
 
 
 @pytest.mark.parametrize('param,value,message', [
-    ('sched_priority', 100, 'parameter "sched_priority" must be 0 (the normal scheduler) or a '
-                            'SCHED_FIFO priority 1-99, got 100'),
-    ('cpu_dma_latency', -5, 'parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a '
-                            'latency >= 0 us, got -5'),
+    ('sched_priority', 100, 'must be within [0, 99]: Invalid parameter value (100)'),
+    ('cpu_dma_latency', -5, 'must be within [-1, 2147483647]: Invalid parameter value (-5)'),
 ])
 def test_a_knob_out_of_range_is_refused_at_start(ros_env, tmp_path, param, value, message):
     procs = Procs(ros_env, tmp_path / 'logs')
@@ -120,7 +118,8 @@ def test_a_knob_out_of_range_is_refused_at_start(ros_env, tmp_path, param, value
     finally:
         procs.stop_all()
     assert codes['follower_1'] == 2, codes
-    assert message in procs.log('follower_1'), procs.log('follower_1')
+    log = procs.log('follower_1')
+    assert f'error: parameter "{param}" (' in log and message in log, log
 
 
 def _latency_limit():

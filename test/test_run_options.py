@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The one table of run options: typed, and read by the composer and the launch arguments."""
+"""The one table of run options: typed, ranged, read by the composer and the launch arguments."""
+import pytest
 from resilient_mas_ros.launch_specs import run_parameters
 from resilient_mas_ros.run_options import RUN_OPTIONS
 
@@ -35,3 +36,42 @@ def test_the_composer_types_every_given_option_as_its_parameter():
         assert p[o.param] == o.kind(given[o.name]) and type(p[o.param]) is o.kind, o
     empty = run_parameters('/x.yaml', {o.name: '' for o in RUN_OPTIONS if o.name != 'mode'})
     assert empty == {'scenario': '/x.yaml', 'mode': 'lockstep'}   # '' = not given
+
+
+def test_every_number_has_a_range_holding_its_default_and_what_the_cli_accepts():
+    for o in RUN_OPTIONS:
+        if o.kind is str:
+            continue
+        lo, hi = o.limits
+        assert lo <= o.default <= hi and type(lo) is type(hi) is o.kind, o
+        if not isinstance(o.check, tuple):
+            assert lo <= o.check(str(hi)) <= hi, o
+
+
+@pytest.mark.ros
+def test_nodes_declare_the_ranges_and_refuse_a_value_outside(ros_env):
+    """A run node's parameters carry the table's ranges (ros2 param describe shows them)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from resilient_mas_ros.nodes.run_params import declare_run_parameters, RunError
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node('ranges', context=ctx, parameter_overrides=[
+            Parameter('scenario', value='paper_theorem4')])
+        declare_run_parameters(node)
+        seed = node.describe_parameter('seed')
+        assert seed.read_only and [(r.from_value, r.to_value) for r in seed.integer_range] == \
+            [(-1, 2**32 - 1)]
+        rate = node.describe_parameter('realtime_rate').floating_point_range
+        assert [(r.from_value, r.to_value) for r in rate] == [(0.0, 1e6)]
+        bad = Node('ranges_bad', context=ctx, parameter_overrides=[
+            Parameter('scenario', value='paper_theorem4'), Parameter('duration', value=-2.0)])
+        with pytest.raises(RunError, match=r'parameter "duration" \(run length \[s\] .*\) must '
+                                           r'be within \[0, 1e\+07\]'):
+            declare_run_parameters(bad)
+    finally:
+        rclpy.shutdown(context=ctx)

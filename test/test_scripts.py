@@ -34,7 +34,7 @@ SC = 'config/paper_theorem4.yaml'
     (['fault_injector.sh', SC, '--domain', '233'],
      "--domain must be a ROS domain 0-232, got '233'"),
     (['monitor.sh', SC, '--telemetry-rate', 'fast'],
-     "--telemetry-rate must be a number, got 'fast'"),
+     "--telemetry-rate must be a number >= 0, got 'fast'"),
     (['monitor.sh', SC, '--bogus', '3'], 'unknown option --bogus (see --help)'),
     (['follower.sh', '1', SC, '--fault-key', '/nonexistent'],
      'fault key file /nonexistent not found'),

@@ -19,7 +19,9 @@ Run options as node parameters (read-only while the run goes on), their checks
 (:class:`RunError`), the telemetry rate and the scenario with the overrides applied
 (identical in every process of a run).
 """
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import InvalidParameterValueException
 
 from ..core.errors import ResilientMasError
 from ..core.scenario import load_scenario, RUN_MODES
@@ -31,36 +33,40 @@ class RunError(ResilientMasError, RuntimeError):
     """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
 
 
+def run_descriptor(o):
+    """Return the read-only ParameterDescriptor of run option ``o``, with its range if any."""
+    d = ParameterDescriptor(description=o.description, read_only=True)
+    if o.limits and o.kind is int:
+        d.integer_range = [IntegerRange(from_value=o.limits[0], to_value=o.limits[1], step=1)]
+    elif o.limits:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(o.limits[0]), to_value=float(o.limits[1]), step=0.0)]
+    return d
+
+
 def declare_run_parameters(node):
     """
     Declare the parameters every run node has; returns them as a dict.
 
-    ``scenario`` (path or name), ``mode`` (lockstep|realtime), ``protocol`` ('' = scenario's),
-    ``duration`` (<= 0: scenario's), ``seed`` (-1: scenario's), ``realtime_rate`` [Hz] and
-    ``dt`` [s] (<= 0: scenario's), ``telemetry_rate`` [Hz] (see core.telemetry),
-    ``start_timeout`` [s],
-    ``step_timeout`` [s] (lockstep: longest wait for a peer's step data).
+    ``scenario`` (path or name) and the run options of
+    :data:`~resilient_mas_ros.run_options.RUN_OPTIONS`, read-only, each with its description
+    and (numbers) its range: a value out of range is a RunError naming the parameter.
     """
-    ro = ParameterDescriptor(read_only=True)
-    specs = [('scenario', '', 'scenario YAML path or name in config/')] + \
-        [(o.param, o.default, o.description) for o in RUN_OPTIONS]   # the one table of run options
-    for name, default, desc in specs:
-        node.declare_parameter(name, default, ParameterDescriptor(
-            description=desc, read_only=ro.read_only))
-    p = {name: node.get_parameter(name).value for name, _, _ in specs}
+    node.declare_parameter('scenario', '', ParameterDescriptor(
+        description='scenario YAML path or name in config/', read_only=True))
+    for o in RUN_OPTIONS:   # the one table of run options
+        try:
+            node.declare_parameter(o.param, o.default, run_descriptor(o))
+        except InvalidParameterValueException as exc:
+            lo, hi = (str(x) if o.kind is int else f'{x:g}' for x in o.limits)
+            raise RunError(f'parameter "{o.param}" ({o.description}) must be within '
+                           f'[{lo}, {hi}]: {exc}') from None
+    p = {name: node.get_parameter(name).value
+         for name in ['scenario'] + [o.param for o in RUN_OPTIONS]}
     if not p['scenario']:
         raise RunError('parameter "scenario" is required (a YAML path or a name in config/)')
     if p['mode'] not in RUN_MODES:
         raise RunError(f'parameter "mode" must be one of {RUN_MODES}, got {p["mode"]!r}')
-    for k in ('start_timeout', 'step_timeout'):
-        if not p[k] > 0:
-            raise RunError(f'parameter "{k}" must be > 0, got {p[k]}')
-    if not 0 <= p['sched_priority'] <= 99:
-        raise RunError('parameter "sched_priority" must be 0 (the normal scheduler) or a '
-                       f'SCHED_FIFO priority 1-99, got {p["sched_priority"]}')
-    if p['cpu_dma_latency'] < -1:
-        raise RunError('parameter "cpu_dma_latency" must be -1 (the kernel chooses) or a '
-                       f'latency >= 0 us, got {p["cpu_dma_latency"]}')
     return p
 
 
