@@ -85,8 +85,11 @@ def test_sigusr1_prints_every_stack_on_demand(tmp_path):
 
 
 INTERRUPTED_IN_C = r"""
-import ctypes, sys
+import ctypes, signal, sys
 from resilient_mas_ros.nodes import lifecycle
+# as started from a terminal (a background job of a shell without job control, such as a
+# script's "cmd &", inherits SIGINT ignored, and Python then keeps it so)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 if sys.argv[1] == 'stop_on_sigint':
     lifecycle.stop_on_sigint()
 # SIGINT while a C extension runs Python code through PyRun_String (as rclpy's pybind11 module
