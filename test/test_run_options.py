@@ -75,3 +75,37 @@ def test_nodes_declare_the_ranges_and_refuse_a_value_outside(ros_env):
             declare_run_parameters(bad)
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_every_nodes_own_parameters_are_described_and_numbers_ranged():
+    from resilient_mas_ros.nodes.follower import FOLLOWER_PARAMETERS
+    from resilient_mas_ros.nodes.leader import LEADER_PARAMETERS
+    from resilient_mas_ros.nodes.monitor import MONITOR_PARAMETERS
+    for row in FOLLOWER_PARAMETERS + LEADER_PARAMETERS + MONITOR_PARAMETERS:
+        name, default, text = row[:3]
+        assert text and len(row) in (3, 4), row
+        if type(default) in (int, float):
+            lo, hi = row[3]
+            assert lo <= default <= hi, row
+
+
+@pytest.mark.ros
+def test_a_nodes_own_parameter_out_of_range_is_refused_by_name(ros_env):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from resilient_mas_ros.nodes.leader import LEADER_PARAMETERS
+    from resilient_mas_ros.nodes.run_params import declare_node_parameters, RunError
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        ok = declare_node_parameters(Node('own', context=ctx), LEADER_PARAMETERS)
+        assert ok['window'] == 20 and ok['clients'] == ['']
+        bad = Node('own_bad', context=ctx, parameter_overrides=[Parameter('window', value=0)])
+        with pytest.raises(RunError, match=r'parameter "window" \(lockstep: .*\) must be within '
+                                           r'\[1, 1000000\]'):
+            declare_node_parameters(bad, LEADER_PARAMETERS)
+    finally:
+        rclpy.shutdown(context=ctx)

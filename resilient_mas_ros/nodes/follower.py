@@ -32,7 +32,6 @@ import os
 import sys
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
@@ -48,9 +47,8 @@ from .lifecycle import fail_run, run_node
 from .liveness import InputLiveness
 from .peers import rejudge_contradictions
 from .plant_store import PlantStore
-from .run_params import (
-    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
-)
+from .run_params import (declare_node_parameters, declare_run_parameters, load_run_scenario,
+                         lock_parameters, run_telemetry_every, RunError)
 from .start_signal import StartSignal
 from .stepping import PollingNode, step_timer, StepDeadline, watchdog_timer
 from .. import topics
@@ -63,22 +61,26 @@ from ..core.telemetry import is_telemetry_step
 from ..core.trajectory_log import TrajectoryLog
 
 
-#: the follower's own parameters (beside the run parameters): name, default, description
+#: the follower's own parameters (beside the run parameters): name, default, description and
+#: the range of a number (run_params.declare_node_parameters)
 FOLLOWER_PARAMETERS = (
-    ('agent_id', 0, 'which follower, 1..N (its namespace is /follower_<agent_id>)'),
+    ('agent_id', 0, 'which follower, 1..N (its namespace is /follower_<agent_id>)',
+     (0, 1_000_000)),
     ('use_injector', True, 'wait for the fault set of the fault injector (false: no faults)'),
     ('publish_eval', True, 'publish the evaluation topics (true state, faults, estimates)'),
     ('trajectory_file', '', 'write the whole run to this .npz file at the end (tests)'),
     ('design_file', '', "the run's gains JSON, checked on load ('' = designed here)"),
-    ('stale_after', STALE_AFTER_STEPS, 'realtime: steps after which an input is stale'),
+    ('stale_after', STALE_AFTER_STEPS, 'realtime: steps after which an input is stale',
+     (1, 1_000_000)),
     ('fault_estimate_warn', FAULT_ESTIMATE_WARN,
-     "norm of a fault estimate above which the 'fault estimate' status turns WARN"),
+     "norm of a fault estimate above which the 'fault estimate' status turns WARN",
+     (0.0, 1e12)),
     ('plant_state_file', '', 'realtime: keep the published plant state here (a restart '
      'resumes it)'),
     ('resume_at', -1.0, 'a restarted follower: take over its plant no earlier than this run '
-     'time [s] (< 0: at once)'),
+     'time [s] (-1: at once)', (-1.0, 1e7)),
     ('takeover_timeout', 60.0, 'a restarted follower: fail when it could not take over '
-     'within this many seconds'),
+     'within this many seconds', (1e-3, 1e6)),
 )
 
 
@@ -123,10 +125,7 @@ class FollowerNode(PollingNode):
     def _read_parameters(self):
         """Read the run parameters every node has, and the follower's own."""
         self.p = declare_run_parameters(self)
-        read_only = ParameterDescriptor(read_only=True)
-        for name, default, text in FOLLOWER_PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, read_only=read_only.read_only))
+        declare_node_parameters(self, FOLLOWER_PARAMETERS)
         self.agent_id = int(self.get_parameter('agent_id').value)
         self.use_injector = bool(self.get_parameter('use_injector').value)
         self.publish_eval = bool(self.get_parameter('publish_eval').value)

@@ -46,15 +46,27 @@ from .peers import (
     checked_ready, compatible_readers, judge_contradiction, PEER_JUDGE_S, publishers_of, reject,
     rejudge_contradictions, subscribers_of, vouch
 )
-from .run_params import (
-    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
-)
+from .run_params import (declare_node_parameters, declare_run_parameters, load_run_scenario,
+                         lock_parameters, run_telemetry_every)
 from .stepping import step_timer, watchdog_timer
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress
 from ..core.errors import CoordinationError
 from ..recording.cdr import stamp_ns as stamp_ns_of_raw
+
+
+#: the leader's own parameters (beside the run parameters): name, default, description, range
+LEADER_PARAMETERS = (
+    ('window', 20, 'lockstep: steps the leader may run ahead of the slowest agent',
+     (1, 1_000_000)),
+    ('lockstep_clients', [''], 'lockstep: progress topics of clients the window also waits for '
+     "(e.g. '/monitor/progress')"),
+    ('clients', [''], 'ready topics of clients on other hosts the start barrier waits for '
+     "(e.g. '/monitor/ready', '/recorder/ready')"),
+    ('start_delay', 1.0, 'realtime: seconds from the start signal to step 0 (every agent gets '
+     'the signal first)', (0.0, 3600.0)),
+)
 
 
 class LeaderNode(Node):
@@ -64,17 +76,12 @@ class LeaderNode(Node):
         super().__init__(topics.LEADER_NODE)
         p = declare_run_parameters(self)
         ch = declare_channel_parameters(self, key=False)
-        self.declare_parameter('window', 20)
-        self.declare_parameter('lockstep_clients', [''])
-        self.declare_parameter('clients', [''])
-        self.declare_parameter('start_delay', 1.0)
+        own = declare_node_parameters(self, LEADER_PARAMETERS)
         self.p = p
-        self.window = int(self.get_parameter('window').value)
-        if self.window < 1:
-            raise RunError(f'parameter window must be >= 1, got {self.window}')
-        extra = [t for t in self.get_parameter('lockstep_clients').value if t]
-        self.barrier_clients = {t: None for t in self.get_parameter('clients').value if t}
-        self.start_delay = float(self.get_parameter('start_delay').value)
+        self.window = int(own['window'])
+        extra = [t for t in own['lockstep_clients'] if t]
+        self.barrier_clients = {t: None for t in own['clients'] if t}
+        self.start_delay = float(own['start_delay'])
         self.done = None
         sc = load_run_scenario(p)
         self.scenario = sc

@@ -35,9 +35,8 @@ from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import run_node
 from .peers import barrier_announcement
-from .run_params import (
-    declare_run_parameters, load_run_scenario, lock_parameters, run_telemetry_every, RunError
-)
+from .run_params import (declare_node_parameters, declare_run_parameters, load_run_scenario,
+                         lock_parameters, run_telemetry_every)
 from .start_signal import StartSignal
 from .stepping import PollingNode, watchdog_timer
 from .. import topics
@@ -52,6 +51,13 @@ LANE = 1.0      # m between agents' lanes in the PoseArray
 SPACING = 3.0   # m between the masses of one agent
 
 
+#: the monitor's own parameters (beside the run parameters): name, default, description, range
+MONITOR_PARAMETERS = (
+    ('summary_file', '', "write the run's summary JSON here at the end ('' = none)"),
+    ('pose_rate', 20.0, 'Hz of /mas/team_poses (the team for RViz and Foxglove)', (1e-3, 1e4)),
+)
+
+
 class MonitorNode(PollingNode):
     """Scores the run: Index(t) = sum_i sum_c |x_i,c - x_0,c| on true states."""
 
@@ -59,12 +65,9 @@ class MonitorNode(PollingNode):
         super().__init__(topics.MONITOR_NODE)
         p = declare_run_parameters(self)
         ch = declare_channel_parameters(self, key=False)
-        self.declare_parameter('summary_file', '')
-        self.declare_parameter('pose_rate', 20.0)
-        self.summary_file = self.get_parameter('summary_file').value
-        self.pose_rate = float(self.get_parameter('pose_rate').value)
-        if not self.pose_rate > 0:
-            raise RunError(f'parameter pose_rate must be > 0 Hz, got {self.pose_rate}')
+        own = declare_node_parameters(self, MONITOR_PARAMETERS)
+        self.summary_file = own['summary_file']
+        self.pose_rate = float(own['pose_rate'])
         lock_parameters(self)
         self.p = p
         self.done = None

@@ -33,15 +33,36 @@ class RunError(ResilientMasError, RuntimeError):
     """A run cannot go on (timeout, missing peer, protocol mismatch); message says why."""
 
 
-def run_descriptor(o):
-    """Return the read-only ParameterDescriptor of run option ``o``, with its range if any."""
-    d = ParameterDescriptor(description=o.description, read_only=True)
-    if o.limits and o.kind is int:
-        d.integer_range = [IntegerRange(from_value=o.limits[0], to_value=o.limits[1], step=1)]
-    elif o.limits:
+def descriptor(description, kind, limits=()):
+    """Return a read-only ParameterDescriptor, with the range ``limits`` (lowest, highest)."""
+    d = ParameterDescriptor(description=description, read_only=True)
+    if limits and kind is int:
+        d.integer_range = [IntegerRange(from_value=limits[0], to_value=limits[1], step=1)]
+    elif limits:
         d.floating_point_range = [FloatingPointRange(
-            from_value=float(o.limits[0]), to_value=float(o.limits[1]), step=0.0)]
+            from_value=float(limits[0]), to_value=float(limits[1]), step=0.0)]
     return d
+
+
+def declare_described(node, name, default, description, limits=()):
+    """
+    Declare one read-only parameter with its description and range; return its value.
+
+    A value out of the range is a RunError naming the parameter, its meaning and the range.
+    """
+    kind = type(default)
+    try:
+        node.declare_parameter(name, default, descriptor(description, kind, limits))
+    except InvalidParameterValueException as exc:
+        lo, hi = (str(x) if kind is int else f'{x:g}' for x in limits)
+        raise RunError(f'parameter "{name}" ({description}) must be within [{lo}, {hi}]: '
+                       f'{exc}') from None
+    return node.get_parameter(name).value
+
+
+def declare_node_parameters(node, table):
+    """Declare each ``(name, default, description[, limits])`` of ``table``; return the values."""
+    return {row[0]: declare_described(node, *row) for row in table}
 
 
 def declare_run_parameters(node):
@@ -52,17 +73,10 @@ def declare_run_parameters(node):
     :data:`~resilient_mas_ros.run_options.RUN_OPTIONS`, read-only, each with its description
     and (numbers) its range: a value out of range is a RunError naming the parameter.
     """
-    node.declare_parameter('scenario', '', ParameterDescriptor(
-        description='scenario YAML path or name in config/', read_only=True))
+    p = {'scenario': declare_described(node, 'scenario', '',
+                                       'scenario YAML path or name in config/')}
     for o in RUN_OPTIONS:   # the one table of run options
-        try:
-            node.declare_parameter(o.param, o.default, run_descriptor(o))
-        except InvalidParameterValueException as exc:
-            lo, hi = (str(x) if o.kind is int else f'{x:g}' for x in o.limits)
-            raise RunError(f'parameter "{o.param}" ({o.description}) must be within '
-                           f'[{lo}, {hi}]: {exc}') from None
-    p = {name: node.get_parameter(name).value
-         for name in ['scenario'] + [o.param for o in RUN_OPTIONS]}
+        p[o.param] = declare_described(node, o.param, o.default, o.description, o.limits)
     if not p['scenario']:
         raise RunError('parameter "scenario" is required (a YAML path or a name in config/)')
     if p['mode'] not in RUN_MODES:
