@@ -122,6 +122,7 @@ def test_colcon_build_installs_the_package(tmp_path):
                 'paper_theorem4.yaml'):
         assert (share / 'config' / cfg).is_file(), cfg
     assert (share / 'config' / 'fastdds_network.xml').is_file()   # used by --network
+    assert (share / 'config' / 'diagnostics' / 'analyzers.yaml').is_file()
     assert (share / 'scripts' / 'run_scenario.sh').is_file()
     assert (share / 'scripts' / 'followers.sh').is_file()
     assert (share / 'config' / 'scale_100.yaml').is_file()
