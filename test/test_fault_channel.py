@@ -234,6 +234,49 @@ def test_signed_commands_live(procs, peer, tmp_path, ros_env):
     assert procs.alive('fault_injector')
 
 
+def _set_command(peer, text, timeout=DISCOVERY):
+    """Set the injector's ``command`` parameter; return the SetParametersResult."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(peer.node, '/fault_injector')
+    assert client.wait_for_services(timeout_sec=timeout), 'no parameter services of the injector'
+    fut = client.set_parameters([Parameter('command', value=text)])
+    peer.spin_until(fut.done, timeout, 'the answer to setting the command parameter')
+    return fut.result().results[0]
+
+
+@pytest.mark.timeout(150)
+@pytest.mark.parametrize('signed', [False, True], ids=['open', 'signed'])
+def test_the_command_parameter_answers_inline(procs, peer, tmp_path, signed):
+    """``ros2 param set /fault_injector command '{...}'``: accepted, or refused with the why."""
+    from resilient_mas_ros.core.fault_auth import load_key
+
+    keyfile = _key(tmp_path) if signed else None
+    _injector(procs, keyfile)
+    peer.listen_events()
+    assert _set_command(peer, '').successful   # up (an empty command does nothing)
+    # signed once the injector is up: it refuses what was signed before it started
+    base = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias', 'value': 0.5}
+    good = _signed(dict(base, id='param'), load_key(keyfile)) if signed else \
+        json.dumps(dict(base, id='param'))
+    res = _set_command(peer, good)
+    assert res.successful, res.reason
+    peer.spin_until(lambda: peer.event('param') is not None, DISCOVERY, 'the accepted event')
+    assert peer.event('param')['event'] == 'accepted'
+    bad = dict(base, value='much', id='bad')
+    res = _set_command(peer, json.dumps(bad))
+    assert not res.successful and res.reason.startswith('rejected: '), res.reason
+    if signed:
+        assert 'unsigned' in res.reason, res.reason
+        res = _set_command(peer, good)     # the same signed text again: a replay
+        assert not res.successful and 'replayed nonce' in res.reason, res.reason
+    else:
+        assert 'value' in res.reason, res.reason
+    assert procs.alive('fault_injector')
+
+
+
 def test_a_restarted_injector_keeps_live_faults_and_refuses_a_replay(
         procs, peer, tmp_path, ros_env):
     """

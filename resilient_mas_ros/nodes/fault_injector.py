@@ -59,10 +59,11 @@ import json
 import os
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -122,7 +123,13 @@ class FaultInjector(PollingNode):
             'restarted injector given the same file restores them; empty: none',
             read_only=True))
         ch = declare_channel_parameters(self)
-        lock_parameters(self)
+        self.declare_parameter('command', '', ParameterDescriptor(
+            description="set to a fault command's JSON (as on /fault_injector/command; signed "
+            'when the channel is): applied at once, answered in the result (accepted: ... / '
+            'rejected: why)'))
+        # added before the lock: the last to run, so its answer is the result's reason
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        lock_parameters(self, settable=('command',))
         self.scenario = load_scenario(resolve_scenario(path))
         self.book = FaultBook.from_scenario(self.scenario)
         journal = self.get_parameter('command_journal').value
@@ -245,12 +252,11 @@ class FaultInjector(PollingNode):
 
     def _on_command(self, raw):
         """
-        Validate and apply one command, publish the changed fault sets, report an event.
+        Validate and apply one command from the topic (see :meth:`_handle`).
 
         :param raw: the serialized std_msgs/String (CDR bytes) of the command.
         """
         now = 0.0
-        text = None
         try:
             now = self._now()
             size = len(cdr_string_bytes(raw))
@@ -260,6 +266,49 @@ class FaultInjector(PollingNode):
                              _cdr_digest(raw), size)
                 return
             text = deserialize_message(raw, String).data
+        except Exception as exc:        # never die on input: report whatever went wrong
+            self.get_logger().error(f'internal error reading a command: {exc!r}')
+            self._reject(f'internal error: {exc!r}', _cdr_prefix(raw, ECHO_CHARS), now, None,
+                         _cdr_digest(raw), len(raw))
+            return
+        self._handle(text, now)
+
+    def _on_set_parameters(self, params):
+        """
+        Handle a command set as the ``command`` parameter at once; the set's result answers.
+
+        ``ros2 param set /fault_injector command '{...}'`` (or any parameter client) succeeds
+        when the command is accepted and fails with ``rejected: <why>`` as its reason
+        (rclpy keeps a reason for failures only); the event also goes to
+        /fault_injector/events, as for a command on the topic.
+        """
+        for p in params:
+            if p.name != 'command':
+                continue
+            if p.type_ != Parameter.Type.STRING:
+                return SetParametersResult(successful=False,
+                                           reason='rejected: command must be a JSON string')
+            if not p.value:
+                return SetParametersResult(successful=True, reason='nothing to do')
+            now = self._now()
+            size = len(p.value.encode('utf-8', 'surrogatepass'))
+            if size > MAX_COMMAND_BYTES:
+                ev = self._reject(f'command too long ({size} bytes, at most '
+                                  f'{MAX_COMMAND_BYTES}); not read', p.value[:ECHO_CHARS], now,
+                                  None, _digest(p.value), size)
+            else:
+                ev = self._handle(p.value, now)
+            return SetParametersResult(successful=ev['event'] == 'accepted',
+                                       reason=f"{ev['event']}: {ev['reason']}")
+        return SetParametersResult(successful=True)
+
+    def _handle(self, text, now):
+        """
+        Validate and apply one command's text, publish the changed fault sets and the event.
+
+        Returns the event (``accepted`` or ``rejected``, with the reason).
+        """
+        try:
             cmd = parse_command(text, self.scenario.plant, self.book.num_followers, now,
                                 self.verifier, self.scenario.fault_value_limit)
             agents = self.book.apply(cmd, now)
@@ -268,33 +317,31 @@ class FaultInjector(PollingNode):
             if self.journal is not None and not isinstance(cmd, ListCommand):
                 self._journal(now, cmd)
         except UnauthorizedCommand as exc:       # say only why
-            self._reject(str(exc), None, now, command_id(text), _digest(text),
-                         len(text.encode('utf-8', 'surrogatepass')))
+            return self._reject(str(exc), None, now, command_id(text), _digest(text),
+                                len(text.encode('utf-8', 'surrogatepass')))
         except CommandError as exc:
-            self._reject(str(exc), text[:ECHO_CHARS], now, command_id(text), _digest(text),
-                         len(text.encode('utf-8', 'surrogatepass')))
+            return self._reject(str(exc), text[:ECHO_CHARS], now, command_id(text),
+                                _digest(text), len(text.encode('utf-8', 'surrogatepass')))
         except Exception as exc:        # never die on input: report whatever went wrong
             self.get_logger().error(f'internal error handling a command: {exc!r}')
-            shown = text[:ECHO_CHARS] if text is not None else _cdr_prefix(raw, ECHO_CHARS)
-            self._reject(f'internal error: {exc!r}', shown, now,
-                         command_id(text) if text is not None else None,
-                         _digest(text) if text is not None else _cdr_digest(raw),
-                         len(raw))
-        else:
-            extra = {}
-            if isinstance(cmd, ListCommand):
-                extra['schedule'] = {str(a): v for a, v in self.book.schedule(now).items()}
-            reason = cmd.summary()
-            if isinstance(cmd, SetCommand) and self.book.last_replaced:
-                reason += '; replaces ' + '; '.join(self.book.last_replaced)
-            ev = {'event': 'accepted', 'reason': reason, 'command': cmd.to_dict(),
-                  't': now, 'sha256': _digest(text)}
-            if cmd.id is not None:
-                ev['id'] = cmd.id
-            ev.update(extra)
-            self._publish_event(ev)
-            seqs = {a: self.book.seq(a) for a in agents}
-            self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
+            return self._reject(f'internal error: {exc!r}', text[:ECHO_CHARS], now,
+                                command_id(text), _digest(text),
+                                len(text.encode('utf-8', 'surrogatepass')))
+        extra = {}
+        if isinstance(cmd, ListCommand):
+            extra['schedule'] = {str(a): v for a, v in self.book.schedule(now).items()}
+        reason = cmd.summary()
+        if isinstance(cmd, SetCommand) and self.book.last_replaced:
+            reason += '; replaces ' + '; '.join(self.book.last_replaced)
+        ev = {'event': 'accepted', 'reason': reason, 'command': cmd.to_dict(),
+              't': now, 'sha256': _digest(text)}
+        if cmd.id is not None:
+            ev['id'] = cmd.id
+        ev.update(extra)
+        self._publish_event(ev)
+        seqs = {a: self.book.seq(a) for a in agents}
+        self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
+        return ev
 
     def _journal(self, now, cmd):
         """Record an accepted command for a restart; a failure is said, not fatal."""
@@ -306,7 +353,7 @@ class FaultInjector(PollingNode):
 
     def _reject(self, reason, shown, now, cid, digest, size):
         """
-        Publish and log one rejection.
+        Publish and log one rejection; return its event.
 
         :param reason: why, for a human.
         :param shown: the command text to echo (truncated), or None to echo nothing.
@@ -325,6 +372,7 @@ class FaultInjector(PollingNode):
             shown if len(shown) <= _LOG_TEXT_CHARS else shown[:_LOG_TEXT_CHARS] + '...')
         self.get_logger().warning(f'rejected at t = {now:.3f} s: {reason}; command: '
                                   f'{logged!r} ({size} bytes, sha256 {digest[:12]})')
+        return ev
 
     def _publish_event(self, ev):
         """

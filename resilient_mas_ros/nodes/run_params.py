@@ -92,17 +92,17 @@ def run_telemetry_every(p, step_ns):
         raise RunError(f'parameter {exc}') from None
 
 
-def lock_parameters(node):
-    """After all declarations: refuse any parameter change while the run goes on."""
-    node.add_on_set_parameters_callback(_reject_runtime_changes)
+def lock_parameters(node, settable=()):
+    """After all declarations: refuse any change while the run goes on, but of ``settable``."""
+    allowed = {'use_sim_time', *settable}
 
-
-def _reject_runtime_changes(params):
-    names = [p.name for p in params if p.name != 'use_sim_time']
-    if names:
-        return SetParametersResult(successful=False,
-                                   reason=f'{names} cannot change during a run')
-    return SetParametersResult(successful=True)
+    def reject_runtime_changes(params):
+        names = [p.name for p in params if p.name not in allowed]
+        if names:
+            return SetParametersResult(successful=False,
+                                       reason=f'{names} cannot change during a run')
+        return SetParametersResult(successful=True)
+    node.add_on_set_parameters_callback(reject_runtime_changes)
 
 
 def load_run_scenario(p):
