@@ -64,7 +64,7 @@ TEAM_POSES = '/mas/team_poses'              # geometry_msgs/PoseArray, mass posi
 
 # -- per follower (relative, inside /follower_<id>) ---------------------------------------------
 MEASURED_STATE = 'measured_state'           # JointState xbar_i (corrupted measurement)
-SHARED = 'shared'                           # JointState s_i; header.frame_id = protocol name
+SHARED = 'shared'                           # JointState s_i (no frame_id: not a pose)
 INPUT_COMMANDED = 'input/commanded'         # JointState u_i
 INPUT_APPLIED = 'input/applied'             # JointState ubar_i = u_i + delta_a
 READY = 'ready'                             # std_msgs/String JSON {agent, protocol}, latched

@@ -71,7 +71,8 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     _stranger(procs, ros_env, '/follower_1/ready', 'string', json.dumps(
         {'agent': 1, 'protocol': 'theorem3', 'shared': 'xhat', 'mode': 'lockstep',
          'dt_ns': 10**6, 'steps': 3000, 'ready': True}))
-    # one shared vector of another protocol on follower 1's topic (follower 2 reads it)
+    # one shared vector with a frame_id (not this run's layout: its vectors have none) on
+    # follower 1's topic (follower 2 reads it)
     _stranger(procs, ros_env, '/follower_1/shared', 'shared', json.dumps(
         {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
@@ -83,7 +84,7 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
     # judged when the graph knows who published (up to PEER_JUDGE_S after receipt)
     wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
-               'follower 2 to reject the shared vector of another protocol')
+               'follower 2 to reject the shared vector with a frame')
     assert 'no start_ns' in procs.log('monitor'), procs.log('monitor')[-2000:]
     # ... and on /diagnostics (republished every second: a listener that comes now sees it)
     peer = Peer('diagnostics_listener')
@@ -307,7 +308,7 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
         step = node.step_ns
         for k in range(50):
             node.inputs.shared(4, serialize_message(messages.joint_state(
-                node.names, [float(k)] * 4, k * step, frame_id=node.protocol)))
+                node.names, [float(k)] * 4, k * step)))
             node.inputs.leader(serialize_message(messages.joint_state(
                 node.names, [-float(k)] * 4, k * step)))
         kept = [sender for sender, _, _ in node.inputs.pending]

@@ -91,7 +91,7 @@ class LinearProtocol:
 
     """
 
-    #: the protocol's name (scenario files, parameters, messages' frame_id)
+    #: the protocol's name (scenario files, parameters, ready announcements)
     name: str = ''
     #: what the shared vector s_i is (neighbors must share the same thing)
     shared_meaning: str = ''

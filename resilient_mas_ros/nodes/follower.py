@@ -200,7 +200,7 @@ class FollowerNode(PollingNode):
     def _reset_run_state(self):
         """Buffers and progress of the run (nothing received yet)."""
         self.inbox = LockstepInbox(self.neighbors, self.pinned)   # lockstep: the step data
-        self.inputs = FollowerInputs(self, self.protocol, self.names)
+        self.inputs = FollowerInputs(self, self.names)
         self.own_shared = None   # the shared vector published last (measure_and_share)
         self.k = 0
         self.start_ns = None
@@ -214,7 +214,7 @@ class FollowerNode(PollingNode):
     def _create_publishers(self):
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, qos.STATE_QOS)
         # one reusable message per stream: publishing allocates no message objects
-        self.msg_shared = messages.JointStateBuffer(self.names, self.protocol)
+        self.msg_shared = messages.JointStateBuffer(self.names)
         self.tel = FollowerTelemetry(self, self.names, self.inames, self.est_names,
                                      self.fault_names, self.publish_eval)
         t = self.tel

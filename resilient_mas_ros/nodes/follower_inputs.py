@@ -29,19 +29,20 @@ from sensor_msgs.msg import JointState
 
 from . import qos
 
-from .peers import judge_contradiction, reject, vouch
+from .peers import reject, vouch
 from .. import topics
 from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
 class FollowerInputs:
-    """The state inputs of one follower node (its protocol, the plant's state names)."""
+    """The state inputs of one follower node (``names``: the plant's state names)."""
 
-    def __init__(self, node, protocol, names):
+    def __init__(self, node, names):
         self.node = node
         self.n_states = len(names)
-        self.shared_layout = JointStateLayout(protocol, names)   # an in-neighbor's, same run
-        self.leader_layout = JointStateLayout('', names)         # as the leader publishes x_0
+        # an in-neighbor's shared vector and the leader's x_0 alike: no frame (they are not
+        # poses), the plant's state names
+        self.layout = JointStateLayout('', names)
         self.latest_shared = {}    # in-neighbor -> its newest shared vector
         self.latest_leader = None  # the newest leader state
         self.pending = []          # (sender, callback, message) that came before the start
@@ -64,12 +65,13 @@ class FollowerInputs:
         """
         Take in-neighbor j's shared vector (serialized: a raw subscription).
 
-        A sample with this run's layout (frame_id = the protocol, the state names) is read in
-        place; anything else is decoded in full and judged: another protocol is a
-        contradiction, a wrong count or a non-finite value a rejection.
+        A sample in this run's layout (no frame_id, the state names) is read in place;
+        anything else is decoded in full and judged: a frame, a wrong count or a non-finite
+        value is a rejection. (That the neighbor runs the same protocol, its ready
+        announcement says: :class:`.follower_ready.ReadyExchange`.)
         """
         n = self.node
-        got = self._decode(data, self.shared_layout, j)
+        got = self._decode(data, self.layout, j)
         if got is None:
             return
         stamp, v = got
@@ -110,8 +112,8 @@ class FollowerInputs:
 
         ``sender``: the in-neighbor's id, None for the leader. A sample in this run's layout is
         read in place (the hot path: nothing else is done); anything else is decoded in full
-        and judged: not a JointState, a neighbor's vector of another protocol (a contradiction)
-        or not n finite values is rejected.
+        and judged: not a JointState, a frame_id (a pose, not this run's vector) or not n finite
+        values is rejected.
         """
         fast = layout.read(data)
         if fast is not None and all(map(math.isfinite, fast[1])):
@@ -123,11 +125,9 @@ class FollowerInputs:
         except ValueError as exc:
             reject(n, what, f'not a JointState: {exc}')
             return None
-        if sender is not None and m.frame_id != n.protocol:
-            problem = (f'follower {sender} shares a {m.frame_id!r:.40} vector but follower '
-                       f'{n.agent_id} runs {n.protocol}: protocols must match')
-            judge_contradiction(n, topics.follower_topic(sender, topics.SHARED),
-                                f'{topics.follower_ns(sender)}/follower', what, problem, n.fail)
+        if m.frame_id:
+            reject(n, what, f'frame_id {m.frame_id!r:.40}: not a vector of this run (its '
+                   'state vectors have no frame)')
             return None
         want = self.n_states
         if len(m.position) != want or not np.all(np.isfinite(m.position)):
@@ -138,7 +138,7 @@ class FollowerInputs:
     def leader(self, data):
         """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
         n = self.node
-        got = self._decode(data, self.leader_layout, None)
+        got = self._decode(data, self.layout, None)
         if got is None:
             return
         stamp, v = got
