@@ -32,55 +32,40 @@ from .core.scenario import RUN_MODES
 from .core.telemetry import DEFAULT_RATE
 
 
+def _checked(kind, text, ok, what):
+    """Return ``kind(text)`` when ``ok`` of it, else raise ValueError('must be <what>, ...')."""
+    try:
+        v = kind(text)
+    except ValueError:
+        v = None
+    if v is None or not ok(v):
+        raise ValueError(f'must be {what}, got {text!r}')
+    return v
+
+
 def positive(text):
     """Return ``text`` as a finite number > 0 (``--rate abc``, ``0``, ``inf`` are refused)."""
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (v > 0 and math.isfinite(v)):
-        raise ValueError(f'must be a positive number, got {text!r}')
-    return v
+    return _checked(float, text, lambda v: v > 0 and math.isfinite(v), 'a positive number')
 
 
 def count(text):
     """Return ``text`` as a non-negative integer (``--seed 1.5`` is refused)."""
-    if not str(text).strip().isdigit():
-        raise ValueError(f'must be a non-negative integer, got {text!r}')
-    return int(text)
+    return _checked(int, text, lambda v: v >= 0, 'a non-negative integer')
 
 
 def non_negative(text):
     """Return ``text`` as a finite number >= 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (v >= 0 and math.isfinite(v)):
-        raise ValueError(f'must be a number >= 0, got {text!r}')
-    return v
+    return _checked(float, text, lambda v: v >= 0 and math.isfinite(v), 'a number >= 0')
 
 
 def priority(text):
     """Return ``text`` as a SCHED_FIFO priority 1-99, or 0: the normal scheduler."""
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if not 0 <= v <= 99:
-        raise ValueError(f'must be 0 (the normal scheduler) or 1-99, got {text!r}')
-    return v
+    return _checked(int, text, lambda v: 0 <= v <= 99, '0 (the normal scheduler) or 1-99')
 
 
 def latency(text):
     """Return ``text`` as microseconds >= 0, or -1: the kernel chooses."""
-    try:
-        v = int(text)
-    except ValueError:
-        v = -2
-    if v < -1:
-        raise ValueError(f'must be -1 (the kernel chooses) or >= 0 us, got {text!r}')
-    return v
+    return _checked(int, text, lambda v: v >= -1, '-1 (the kernel chooses) or >= 0 us')
 
 
 def protocol_name(text):
