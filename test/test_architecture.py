@@ -223,7 +223,8 @@ def test_every_ros_free_module_imports_without_rclpy():
 
 
 #: exceptions that are no errors (control flow), and why
-NOT_ERRORS = {f'{PKG}.cli.orchestrate.Stopped': 'a stop signal, like KeyboardInterrupt'}
+NOT_ERRORS = {f'{PKG}.cli.orchestrate.Stopped': 'a stop signal, like KeyboardInterrupt',
+              f'{PKG}.nodes.lifecycle.StopRequested': 'a stop signal (for KeyboardInterrupt)'}
 #: modules that need a package only a sourced ROS 2 has (not on PyPI): checked where it is
 OPTIONAL = {f'{PKG}.nodes.launch_support': 'launch_ros'}
 

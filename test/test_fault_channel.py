@@ -276,7 +276,6 @@ def test_the_command_parameter_answers_inline(procs, peer, tmp_path, signed):
     assert procs.alive('fault_injector')
 
 
-
 def test_a_restarted_injector_keeps_live_faults_and_refuses_a_replay(
         procs, peer, tmp_path, ros_env):
     """

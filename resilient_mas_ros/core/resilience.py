@@ -353,7 +353,7 @@ class FaultEstimateCheck:
         self.grow = float(grow)
         self.large = False
         self.reported = 0.0    # the largest norm last reported (while large)
-        self.current = None    # (label, norm) of the largest estimate last judged
+        self.current: Optional[tuple] = None   # (label, norm): the largest estimate judged last
 
     def update(self, estimates: dict) -> Optional[tuple]:
         """
