@@ -259,6 +259,7 @@ def test_observers_do_not_take_a_domain_a_publisher_of_team_topics_does(ros_env)
 
 
 def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
+    """A domain with a stranger on a team topic: refused before the run, or the run tainted."""
     squatter = subprocess.Popen([sys.executable, '-c', SQUATTER], env=ros_env)
     try:
         dom = int(ros_env['ROS_DOMAIN_ID'])
@@ -273,6 +274,14 @@ def test_busy_domain_is_refused_when_given(ros_env, tmp_path):
         # its middleware teardown for many seconds after SIGTERM)
         squatter.kill()
         squatter.wait(timeout=30)
+    if r.returncode == 4:
+        # the probe watches for DOMAIN_PROBE_S (absence cannot be awaited as an event); a
+        # squatter starved of CPU for longer is not discovered in time -- then the run's own
+        # nodes find it: never a success, always named (once in 7 soak repetitions, beside two CPU
+        # burners and a second test run)
+        assert 'TAINTED' in r.stderr and \
+            'unexpected publisher on /leader/state: /squatter' in r.stderr, r.stderr[-2000:]
+        return
     assert r.returncode == 2, r.stderr[-2000:]
     # (named, or -- discovered by its endpoints before its name -- as a node not named yet)
     assert f'ROS domain {dom} is in use' in r.stderr and (
