@@ -63,6 +63,7 @@ class Run:
         self.outage_phase = dict.fromkeys(self.outages, 'armed')   # -> 'started' -> 'done'
         self.victims = {}                 # agent -> (process, log) an outage is to kill
         self.progress_pos = 0             # how far show_progress has read the monitor's log
+        self.first_progress = None        # (monotonic s, step) of the first progress line
         self.start_ns = None              # the run's start, from the leader's log
         # DIR/logs for the run asked for; the --compare-standard run's own DIR/logs/standard
         self.logs = out / 'logs' if protocol == args.protocol else out / 'logs' / protocol
@@ -132,8 +133,20 @@ class Run:
         for ln in text[:cut].splitlines():
             i = ln.find('progress: step ')
             if i >= 0:
-                print(f'[run_scenario] {self.protocol}: {ln[i + 10:]}', file=sys.stderr,
-                      flush=True)
+                print(f'[run_scenario] {self.protocol}: {ln[i + 10:]}{self.eta(ln)}',
+                      file=sys.stderr, flush=True)
+
+    def eta(self, line):
+        """', ETA N s' for a progress line, at the pace since the first one ('' before)."""
+        m = re.search(r'step (\d+) of (\d+)', line)
+        if m is None:
+            return ''
+        k, n, now = int(m.group(1)), int(m.group(2)), time.monotonic()
+        if self.first_progress is None:
+            self.first_progress = (now, k)
+            return ''
+        t1, k1 = self.first_progress
+        return f', ETA {(now - t1) / (k - k1) * (n - k):.0f} s' if k > k1 else ''
 
     START_RE = re.compile(r'\): start \(start_ns=(\d+)\)')
 
