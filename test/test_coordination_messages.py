@@ -114,11 +114,16 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     _stranger(procs, ros_env, '/follower_3/measured_state', 'shared', json.dumps(
         {'frame_id': '', 'values': [0.0, 0.0, 0.0, 0.0],
          'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=1)
+    # a stranger's monitor progress that its content cannot give away (step 0: within any
+    # window): the leader counts only the monitor's own (keyed by writer) and drops it
+    _stranger(procs, ros_env, '/monitor/progress', 'int64', '0', subscribers=1)
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=180)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])
     assert 'rejected lockstep progress of follower 3' in procs.log('leader'), \
         procs.log('leader')[-2000:]
+    assert 'rejected lockstep progress on /monitor/progress: written by /stranger' in \
+        procs.log('leader'), procs.log('leader')[-2000:]
     from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.core.simulator import simulate

@@ -33,13 +33,13 @@ import os
 import sys
 import time
 
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
 from . import messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
+from .keyed_progress import KeyedProgress
 from .lifecycle import fail_run, run_node
 from .messages import decode_object
 from .peers import (
@@ -48,7 +48,7 @@ from .peers import (
 )
 from .run_params import (declare_node_parameters, declare_run_parameters, load_run_scenario,
                          lock_parameters, run_telemetry_every)
-from .stepping import step_timer, watchdog_timer
+from .stepping import PollingNode, step_timer, watchdog_timer
 from .. import start_barrier, topics
 from ..core.agents import LeaderAgent
 from ..core.coordination import Expected, validate_progress
@@ -69,7 +69,7 @@ LEADER_PARAMETERS = (
 )
 
 
-class LeaderNode(Node):
+class LeaderNode(PollingNode):
     """Thin plumbing around :class:`~resilient_mas_ros.core.agents.LeaderAgent`."""
 
     def __init__(self):
@@ -119,11 +119,13 @@ class LeaderNode(Node):
                     JointState, topics.follower_topic(i, topics.MEASURED_STATE),
                     lambda m, i=i: self.on_measured(f'follower {i}', m), qos.STATE_QOS,
                     raw=True))
-        self.client_progress_subs = []   # lockstep: the extra clients' progress (the monitor's)
-        if self.mode == 'lockstep':
-            for t in extra:
-                self.client_progress_subs.append(self.create_subscription(
-                    Int64, t, lambda m, t=t: self.on_progress(t, m), qos.LATCHED_QOS))
+        # lockstep: the extra clients' progress (the monitor's), each counted only from the
+        # client's own node (a stranger's is dropped), taken at each follower's progress and
+        # on a timer
+        self.client_progress_subs = [KeyedProgress(self, t, lambda k, t=t: self.note_progress(
+            t, k)) for t in extra] if self.mode == 'lockstep' else []
+        if self.client_progress_subs:
+            watchdog_timer(self, 0.02, self.poll_clients)
         for t in self.barrier_clients:
             self.create_subscription(String, t, lambda m, t=t: self.on_client(t, m),
                                      qos.LATCHED_QOS)
@@ -381,9 +383,11 @@ class LeaderNode(Node):
             reject(self, f'measured state of {who}', str(exc))
             return
         self.note_progress(who, k - 1)
+        self.poll_clients()
 
-    def on_progress(self, who, msg):
-        self.note_progress(who, int(msg.data))
+    def poll_clients(self):
+        for c in self.client_progress_subs:
+            c.poll()
 
     def note_progress(self, who, step):
         """

@@ -27,6 +27,12 @@ from ..core.coordination import validate_ready
 from ..core.errors import CoordinationError
 
 
+def writer_gid(info):
+    """Return the writer GID (bytes) of a sample's MessageInfo; empty when none is given."""
+    gid = (info or {}).get('publisher_gid') or {}
+    return bytes(gid.get('data') or b'')
+
+
 def node_name(info):
     """``'/ns/name'`` of the node of an endpoint (``TopicEndpointInfo``)."""
     return f'{info.node_namespace.rstrip("/")}/{info.node_name}'

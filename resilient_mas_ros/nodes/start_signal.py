@@ -30,7 +30,7 @@ import time
 
 from std_msgs.msg import String
 
-from .peers import node_name, PEER_JUDGE_S, reject
+from .peers import node_name, PEER_JUDGE_S, reject, writer_gid
 from .qos import LATCHED_QOS
 from .stepping import watchdog_timer
 from .. import topics
@@ -39,11 +39,6 @@ from ..core.errors import CoordinationError
 
 POLL_S = 0.05
 """Seconds between two looks for start samples."""
-
-
-def _gid(info):
-    gid = (info or {}).get('publisher_gid') or {}
-    return bytes(gid.get('data') or b'')
 
 
 class StartSignal:
@@ -83,7 +78,7 @@ class StartSignal:
             return
         with self.sub.handle:
             while (got := self.sub.handle.take_message(self.sub.msg_type, False)) is not None:
-                self.judge_content(got[0].data, _gid(got[1]))
+                self.judge_content(got[0].data, writer_gid(got[1]))
         held, self.held = self.held, []
         for d, gid, give_up, why in held:
             if self.adopted is None or self.follow:
