@@ -49,7 +49,9 @@ class KeyedProgress:
         self.sub = node.create_subscription(Int64, topic, lambda m: None, READER_QOS)
         node.polled.set_aside(self.sub)
         self.held = []   # [(step, gid, give up at)]: writers not on the graph yet
-        self._cache = {}  # the topic's writers as last read from the graph, and their count
+        self._known = {}  # writer GID -> node, of every writer ever seen on the topic
+        self._count = None   # the count of writers when the graph was last read in full
+        self.own_now = 0     # writers of the client's name on the graph now
 
     @property
     def topic_name(self):
@@ -59,16 +61,26 @@ class KeyedProgress:
         return self.sub.get_publisher_count()
 
     def _writers(self, gids):
-        """{writer GID: node} of the topic, read again when a GID or the count is new."""
+        """
+        Return {writer GID: node} of every writer seen on the topic (the graph read when new).
+
+        The graph is read again when a GID or the count of writers is new. A writer stays known
+        after it left: the client's last report is often taken after the client has gone (the
+        monitor exits once it published it). ``self.own_now`` is the number of writers of the
+        client's name on the graph now (2 or more: an impersonator).
+        """
         count = self.sub.get_publisher_count()
-        known = self._cache.get('writers', {})
-        if count != self._cache.get('count') or any(
-                g and not any(w[:len(g)] == g for w in known) for g in gids):
+        if count != self._count or any(
+                g and not any(w[:len(g)] == g for w in self._known) for g in gids):
             infos = self.node.get_publishers_info_by_topic(self.topic)
-            known = {bytes(i.endpoint_gid): node_name(i) for i in infos}
-            if not any(UNKNOWN_NAME in n or n.endswith('/') for n in known.values()):
-                self._cache = {'writers': known, 'count': count}
-        return known
+            now = {bytes(i.endpoint_gid): node_name(i) for i in infos}
+            named = {g: n for g, n in now.items()
+                     if UNKNOWN_NAME not in n and not n.endswith('/')}
+            self._known.update(named)
+            self.own_now = sum(n in self.expected for n in now.values())
+            if len(named) == len(now):
+                self._count = count
+        return self._known
 
     def poll(self):
         """Take every waiting sample; count the client's own, drop a stranger's."""
@@ -79,7 +91,6 @@ class KeyedProgress:
         if not self.held:
             return
         writers = self._writers([gid for _, gid, _ in self.held])
-        own = [n for n in writers.values() if n in self.expected]
         held, self.held = self.held, []
         for step, gid, give_up in held:
             writer = next((n for g, n in writers.items() if gid and g[:len(gid)] == gid), None)
@@ -87,9 +98,9 @@ class KeyedProgress:
                 writer = next(iter(writers.values()))
             if writer is not None and (UNKNOWN_NAME in writer or writer.endswith('/')):
                 writer = None   # on the graph, its node not named yet
-            if writer in self.expected and len(own) == 1:
+            if writer in self.expected and self.own_now <= 1:
                 self.on_step(step)
-            elif writer is not None and (writer not in self.expected or len(own) > 1):
+            elif writer is not None:
                 reject(self.node, f'lockstep progress on {self.topic}',
                        f'written by {writer}, not by {"/".join(sorted(self.expected))} alone: '
                        'dropped')
