@@ -261,9 +261,7 @@ class FaultInjector(PollingNode):
             now = self._now()
             size = len(cdr_string_bytes(raw))
             if size > MAX_COMMAND_BYTES:
-                self._reject(f'command too long ({size} bytes, at most {MAX_COMMAND_BYTES}); '
-                             'not read', _cdr_prefix(raw, ECHO_CHARS), now, None,
-                             _cdr_digest(raw), size)
+                self._too_long(size, _cdr_prefix(raw, ECHO_CHARS), now, _cdr_digest(raw))
                 return
             text = deserialize_message(raw, String).data
         except Exception as exc:        # never die on input: report whatever went wrong
@@ -293,9 +291,7 @@ class FaultInjector(PollingNode):
             now = self._now()
             size = len(p.value.encode('utf-8', 'surrogatepass'))
             if size > MAX_COMMAND_BYTES:
-                ev = self._reject(f'command too long ({size} bytes, at most '
-                                  f'{MAX_COMMAND_BYTES}); not read', p.value[:ECHO_CHARS], now,
-                                  None, _digest(p.value), size)
+                ev = self._too_long(size, p.value[:ECHO_CHARS], now, _digest(p.value))
             else:
                 ev = self._handle(p.value, now)
             return SetParametersResult(successful=ev['event'] == 'accepted',
@@ -342,6 +338,11 @@ class FaultInjector(PollingNode):
         seqs = {a: self.book.seq(a) for a in agents}
         self.get_logger().info(f'accepted at t = {now:.3f} s: {reason} (seq {seqs})')
         return ev
+
+    def _too_long(self, size, shown, now, digest):
+        """Refuse a command over MAX_COMMAND_BYTES unread; return the event."""
+        return self._reject(f'command too long ({size} bytes, at most {MAX_COMMAND_BYTES}); '
+                            'not read', shown, now, None, digest, size)
 
     def _journal(self, now, cmd):
         """Record an accepted command for a restart; a failure is said, not fatal."""
