@@ -26,6 +26,19 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
+# A SIGKILLed process (the tests kill some on purpose) leaves its Fast DDS shared-memory files in
+# /dev/shm; remove those no live process holds, with Fast DDS's own `fastdds shm clean` code.
+python3 - "$(python3 -c 'import sys; print(sys.prefix)')/tools/fastdds" <<'PY' || true
+import contextlib, io, sys
+sys.path.insert(0, sys.argv[1])
+try:
+    from shm.clean import Clean
+except ImportError as e:
+    sys.exit(f'run_tests: Fast DDS shm clean not found ({e}); stale /dev/shm files stay')
+with contextlib.redirect_stdout(io.StringIO()) as out:
+    Clean().run(False)
+print('run_tests: Fast DDS shm clean: ' + ', '.join(out.getvalue().split('\n')[1:5]))
+PY
 set +e
 workers=4
 prev=''
