@@ -37,11 +37,24 @@ SCEN = 'config/paper_theorem4.yaml'
 
 
 def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
-    r = subprocess.run([sys.executable, str(HOSTILE), topic, kind, payload, qos,
-                        str(subscribers)], env=env, capture_output=True, text=True, timeout=60,
-                       cwd=ROOT)
+    _stranger_done(procs, topic, _stranger_start(env, topic, kind, payload, qos, subscribers))
+
+
+def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1, wait_s=30):
+    """The stranger's process, started: it waits for its readers (wait_s), publishes, exits."""
+    return subprocess.Popen([sys.executable, str(HOSTILE), topic, kind, payload, qos,
+                             str(subscribers), '0', str(wait_s)], env=env, cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _stranger_done(procs, topic, proc, timeout=60):
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
     dead = [n for n in procs.p if not procs.alive(n)]   # who left, and why
-    assert r.returncode == 0, f'the stranger could not publish on {topic}: {r.stderr[-1500:]}' + \
+    assert proc.returncode == 0, f'the stranger could not publish on {topic}: {err[-1500:]}' + \
         ''.join(f'\n{n} is not running; its log ends:\n{procs.log(n)[-1500:]}' for n in dead)
 
 
@@ -99,7 +112,21 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
         assert int(values['total']) >= 5, values
     finally:
         peer.close()
-    # now the real leader: the run must go through exactly as without the stranger
+    # now the real leader: the run must go through exactly as without the strangers, who are up
+    # and waiting for it (the leader is their only reader here) before it starts: they publish
+    # as soon as its readers match, before or around the start of its run (started after it,
+    # each stranger's start-up beside CPU burners outlasted the whole 3 s run: soak, 3 of 3)
+    strangers = {
+        # spoofed progress: a measured state of follower 3 stamped an hour ahead says
+        # "follower 3 is done" -- the leader must not believe it
+        '/follower_3/measured_state': _stranger_start(
+            ros_env, '/follower_3/measured_state', 'shared', json.dumps(
+                {'frame_id': '', 'values': [0.0, 0.0, 0.0, 0.0],
+                 'stamp_ns': time.time_ns() + 3600 * 10**9}), wait_s=240),
+        # a stranger's monitor progress that its content cannot give away (step 0: within any
+        # window): the leader counts only the monitor's own (keyed by writer) and drops it
+        '/monitor/progress': _stranger_start(ros_env, '/monitor/progress', 'int64', '0',
+                                             wait_s=240)}
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',
@@ -108,15 +135,8 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                            # before the monitor matched its state topic and the monitor would
                            # never score step 0 (fresh-clone CI of stop 15)
                            '-p', "clients:=['/monitor/ready']"])
-    # spoofed progress: a measured state of follower 3 stamped an hour ahead says "follower 3
-    # is done" -- the leader must not believe it (sent once the leader, its only reader here,
-    # reads the topic: before or around the start)
-    _stranger(procs, ros_env, '/follower_3/measured_state', 'shared', json.dumps(
-        {'frame_id': '', 'values': [0.0, 0.0, 0.0, 0.0],
-         'stamp_ns': time.time_ns() + 3600 * 10**9}), subscribers=1)
-    # a stranger's monitor progress that its content cannot give away (step 0: within any
-    # window): the leader counts only the monitor's own (keyed by writer) and drops it
-    _stranger(procs, ros_env, '/monitor/progress', 'int64', '0', subscribers=1)
+    for topic, proc in strangers.items():
+        _stranger_done(procs, topic, proc, timeout=300)
     codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=180)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader')[-2000:])

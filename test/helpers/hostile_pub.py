@@ -15,12 +15,13 @@
 """
 A stranger on the ROS domain: publishes one crafted message on a coordination topic.
 
-Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S]
+Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S] [WAIT_S]
 KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
 {"frame_id": ..., "values": [...], "stamp_ns": ...} for a JointState). QOS is the name of a
 profile in resilient_mas_ros.nodes.qos (default LATCHED_QOS). Waits for MIN_SUBSCRIBERS (default
-1) matched subscribers, publishes once, waits for the acknowledgements, exits (after STAY_S more
-seconds, default 0: a stranger that stays on the graph, still publishing its latched sample).
+1) matched subscribers (at most WAIT_S, default 30 s), publishes once, waits for the
+acknowledgements, exits (after STAY_S more seconds, default 0: a stranger that stays on the
+graph, still publishing its latched sample).
 """
 import json
 import sys
@@ -49,11 +50,12 @@ def main():
         msg = messages.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
                                    d['stamp_ns'])
         msg.header.frame_id = d['frame_id']
-    deadline = time.monotonic() + 30.0
+    wait = float(sys.argv[7]) if len(sys.argv) > 7 else 30.0
+    deadline = time.monotonic() + wait
     while pub.get_subscription_count() < need and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
     if pub.get_subscription_count() < need:
-        print(f'only {pub.get_subscription_count()} subscribers on {topic} within 30 s',
+        print(f'only {pub.get_subscription_count()} subscribers on {topic} within {wait:g} s',
               file=sys.stderr)
         return 1
     pub.publish(msg)
