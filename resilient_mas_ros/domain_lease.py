@@ -23,12 +23,15 @@ crashed holder leaves nothing stale behind). Only the processes that lease see t
 ``run_scenario.sh`` leases its domain (the one given with ``--domain`` or exported, or the random
 one it picks), the test suite one per process test (test/conftest.py), which it hands to the
 ``run_scenario.sh`` it starts there (``RESILIENT_MAS_DOMAIN_LEASED``). Other hosts do not see
-this machine's leases: there the probe for nodes on the domain is all there is.
+this machine's leases: there the probe for nodes on the domain is all there is. Taking a lease
+removes the domain's stale Fast DDS shared-memory ports (:mod:`.shm_ports`).
 """
 import errno
 import fcntl
 import os
 from pathlib import Path
+
+from .shm_ports import clear_domain
 
 LOCK_DIR = Path('/tmp/resilient_mas_ros-domains')
 #: set by a parent that holds the lease of the domain it hands to run_scenario.sh (a test suite)
@@ -101,6 +104,7 @@ def try_lease(domain, lock_dir=None):
         if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN):
             return None
         raise
+    clear_domain(domain)   # what SIGKILLed runs on this domain left in /dev/shm
     return DomainLease(domain, fd, path)
 
 

@@ -99,3 +99,27 @@ def test_the_lock_folder_is_shared_and_an_unusable_one_is_one_clear_error(tmp_pa
     with pytest.raises(RuntimeError, match=r'cannot lease ROS domain 3: .*a_file: the lock '
                                            'folder of the domain leases'):
         try_lease(3, blocked)
+
+
+def test_a_lease_removes_the_domains_stale_shared_memory_ports_only(tmp_path):
+    """Stale Fast DDS ports of the domain go; a live listener's and other domains' stay."""
+    import fcntl
+
+    from resilient_mas_ros.shm_ports import clear_domain, domain_ports
+
+    ports = domain_ports(7)
+    assert (ports.start, ports.stop) == (7400 + 7 * 250, 7400 + 8 * 250)
+    mine = [f'fastdds_port{ports.start + k}' for k in (11, 13, 15)]
+    other = f'fastdds_port{ports.stop + 11}'              # domain 8
+    for name in mine + [other]:
+        (tmp_path / name).write_bytes(b'\0' * 64)
+        (tmp_path / f'sem.{name}_mutex').write_bytes(b'')
+    (tmp_path / f'{mine[1]}_el').write_bytes(b'')         # a lock file nobody holds: stale
+    (tmp_path / f'{mine[2]}_el').write_bytes(b'')         # held: a live listener
+    with open(tmp_path / f'{mine[2]}_el', 'rb') as held:
+        fcntl.flock(held, fcntl.LOCK_SH)   # flock: the check's own open file conflicts with it
+        assert clear_domain(7, tmp_path) == 2
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted([mine[2], f'{mine[2]}_el', f'sem.{mine[2]}_mutex', other,
+                           f'sem.{other}_mutex'])
+    assert clear_domain(7, tmp_path / 'missing') == 0
