@@ -41,7 +41,7 @@ def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1
 
 
 def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1, wait_s=30):
-    """The stranger's process, started: it waits for its readers (wait_s), publishes, exits."""
+    """Start the stranger's process: it waits for its readers (wait_s), publishes, exits."""
     return subprocess.Popen([sys.executable, str(HOSTILE), topic, kind, payload, qos,
                              str(subscribers), '0', str(wait_s)], env=env, cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
