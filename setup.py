@@ -37,7 +37,9 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap',
                       'zstandard', 'tqdm'],
-    extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli']},
+    extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli'],
+                    # sweeps on a Dask cluster (--scheduler) and Parquet exports (--parquet)
+                    'studies': ['distributed', 'pyarrow']},
     zip_safe=True,
     maintainer='resilient_mas_ros developers',
     maintainer_email='dev@resilient-mas-ros.invalid',

@@ -16,26 +16,32 @@
 ``resilient-mas sweep``: parameter studies of the in-process simulator.
 
     resilient-mas sweep SCENARIO --set c=5,10,15 --set faults.0.value=0.1,0.5 --seeds 1-20
-                      --protocols theorem4,standard --jobs 2 --out DIR
+                      --protocols theorem4,standard [--jobs 2 | --scheduler ADDRESS] --out DIR
+                      [--resume | --fresh] [--parquet]
 
 Every combination of the ``--set`` values, every seed and every protocol is one run of
-:func:`~resilient_mas_ros.core.simulator.simulate` (a process pool of ``--jobs`` workers). A
-``--set`` path is a dotted path into the scenario file (``faults.0.value``,
-``design.hinf.omega``; list entries by index) or one of the short names of :data:`ALIASES`
-(``c`` = ``design.c``); values are YAML scalars separated by commas. A seed sets
-``initial.seed`` and re-seeds every noise fault (from the fault's seed and the run's), so each
-(combination, seed, protocol) is reproducible on its own, in any order and with any ``--jobs``.
+:func:`~resilient_mas_ros.core.simulator.simulate`, computed in a pool of ``--jobs`` local
+processes or on a Dask cluster (``--scheduler``; :mod:`.study_executors`). A ``--set`` path is
+a dotted path into the scenario file (``faults.0.value``, ``design.hinf.omega``; list entries
+by index) or one of the short names of :data:`ALIASES` (``c`` = ``design.c``); values are YAML
+scalars separated by commas. A seed sets ``initial.seed`` and re-seeds every noise fault (from
+the fault's seed and the run's), so each (combination, seed, protocol) is reproducible on its
+own, in any order, with any executor and any number of workers: the rows are bit-identical.
 
-``DIR`` gets ``runs.csv`` / ``runs.json`` (one row per run: index mean over the last third,
-final, max; ratio to the standard protocol of the same combination and seed),
-``summary.csv`` / ``summary.json`` (per combination and protocol: mean, std and the 5/25/50/
-75/95th percentiles over the seeds) and box plots ``box_<metric>.png``.
+Each finished run is committed at once to the run store ``DIR/runs.sqlite``
+(:mod:`.study_store`): a sweep stopped by anything loses only the runs in flight, and
+``--resume`` computes only the missing (or failed) runs. A run that raises is stored with its
+error, reported at the end (exit status 1) and never stops the sweep.
+
+``DIR`` gets, exported from the store: ``runs.csv`` / ``runs.json`` (one row per run: index
+mean over the last third, final, max; ratio to the standard protocol of the same combination
+and seed; ``error`` for a failed run), ``summary.csv`` / ``summary.json`` (per combination and
+protocol: mean, std and the 5/25/50/75/95th percentiles over the seeds), box plots
+``box_<metric>.png`` and, with ``--parquet``, ``runs.parquet`` (:mod:`.study_outputs`).
 """
 import copy
-import csv
 import itertools
 import json
-import multiprocessing
 import os
 from pathlib import Path
 import sys
@@ -201,13 +207,26 @@ _DESIGNS = {}
 
 
 def _one(task):
-    """Worker: one run -> its row (index statistics)."""
+    """Worker: one run -> ``(k, result)``; never raises (an error is the result, with its text)."""
+    import socket
+    import time
+    k, raw, source, protocol = task
+    cpu = time.process_time()
+    try:
+        metrics = _metrics(raw, source, protocol)
+    except Exception as exc:  # a run that raises is a result to store, not the sweep's end
+        return k, {'error': f'{type(exc).__name__}: {exc}'.splitlines()[0][:500],
+                   'worker': f'{socket.gethostname()}:{os.getpid()}'}
+    return k, {'metrics': metrics, 'cpu_s': time.process_time() - cpu,
+               'worker': f'{socket.gethostname()}:{os.getpid()}'}
+
+
+def _metrics(raw, source, protocol):
     from .core.design_files import compute_design
     from .core.metrics import index_statistics
     from .core.scenario import parse_scenario
     from .core.simulator import simulate
 
-    k, raw, source, protocol = task
     sc = parse_scenario(raw, source)
     key = (sc.design.fingerprint(sc.plant.A, sc.plant.B, 0.0), sc.graph.adjacency.tobytes(),
            sc.graph.pinning.tobytes(), protocol_class(protocol).needs_hinf())
@@ -217,15 +236,29 @@ def _one(task):
         _DESIGNS[key] = d
     r = simulate(sc, d, protocol=protocol)
     s = index_statistics(r.t, r.index)
-    return k, {m: s[m] for m in METRICS}
+    return {m: s[m] for m in METRICS}
+
+
+def _failed(task, reason):
+    return task[0], {'error': reason}
 
 
 def sweep(scenario_path, sets=(), seeds=(1,), protocols=None, jobs=None, progress=True,
-          duration=None, dt=None):
-    """Run the study; returns ``(rows, summary)`` (lists of dicts, see the module doc)."""
+          duration=None, dt=None, store=None, resume=False, fresh=False, scheduler=None,
+          say=None):
+    """
+    Run the study; returns ``(rows, summary)`` (lists of dicts, see the module doc).
+
+    A failed run's row has ``error`` (its text) instead of the metrics. With ``store`` (a
+    directory) every run is committed to its run store as it finishes (:mod:`.study_store`;
+    ``resume``: compute only the runs it lacks; ``fresh``: start it again); ``scheduler``: a
+    Dask scheduler's address instead of the local ``jobs``. ``say`` prints status lines
+    (stderr by default).
+    """
     from .core.scenario import load_scenario, parse_scenario
     import warnings
 
+    say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     base_sc = load_scenario(scenario_path)
     base = copy.deepcopy(base_sc.raw)
     if duration is not None:
@@ -254,43 +287,74 @@ def sweep(scenario_path, sets=(), seeds=(1,), protocols=None, jobs=None, progres
             for p in protocols:
                 meta.append((ci, combo, seed, p))
                 tasks.append((len(tasks), raw, str(scenario_path), p))
-    jobs = max(1, min(int(jobs or os.cpu_count() or 1), len(tasks)))
     results = [None] * len(tasks)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(tasks), desc='sweep', unit='run', file=sys.stderr)
+    db = None
+    if store is not None:
+        from . import __version__
+        from .study_store import run_key, RunStore, scenario_hash
+        db = RunStore(store, scenario_hash(base), __version__, resume=resume, fresh=fresh)
+        done = db.finished()
+        for k, (_, combo, seed, p) in enumerate(meta):
+            hit = done.get(run_key(combo, seed, p))
+            if hit is not None:
+                results[k] = {'metrics': hit['metrics']}
+        have = sum(r is not None for r in results)
+        if resume:
+            say(f'sweep: resuming {db.path}: {have} of {len(tasks)} runs stored, computing '
+                f'{len(tasks) - have}')
+    todo = [t for t in tasks if results[t[0]] is None]
     try:
-        if jobs == 1:
-            it = map(_one, tasks)
-            for k, res in it:
-                results[k] = res
-                if bar is not None:
-                    bar.update()
-        else:
-            ctx = multiprocessing.get_context('spawn')
-            with ctx.Pool(jobs) as pool:
-                for k, res in pool.imap_unordered(_one, tasks):
-                    results[k] = res
-                    if bar is not None:
-                        bar.update()
+        _compute(todo, results, meta, db, jobs, scheduler, progress, say)
     finally:
-        if bar is not None:
-            bar.close()
+        if db is not None:
+            db.close()
     rows = []
     for (ci, combo, seed, p), res in zip(meta, results):
         row = {'combination': ci}
         row.update(dict(combo))
         row.update({'seed': seed, 'protocol': p})
-        row.update(res)
+        row.update(res['metrics'] if res.get('error') is None else {'error': res['error']})
         rows.append(row)
     std = {(r['combination'], r['seed']): r for r in rows if r['protocol'] == 'standard'}
     for r in rows:
         s = std.get((r['combination'], r['seed']))
+        if 'error' in r:
+            continue
         r['ratio_to_standard'] = (r['index_mean_last_third'] / s['index_mean_last_third']
-                                  if s is not None and s['index_mean_last_third'] > 0
-                                  else None)
+                                  if s is not None and 'error' not in s
+                                  and s['index_mean_last_third'] > 0 else None)
     return rows, summarize(rows, paths)
+
+
+def _compute(todo, results, meta, db, jobs, scheduler, progress, say):
+    """Run ``todo``, filling ``results`` and committing each finished run to ``db``."""
+    from .study_executors import run_dask, run_local
+    if not todo:
+        return
+    if scheduler:
+        it = run_dask(_one, todo, scheduler, _failed, say)
+    else:
+        it = run_local(_one, todo, max(1, min(int(jobs or os.cpu_count() or 1), len(todo))))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(todo), desc='sweep', unit='run', file=sys.stderr)
+    failures = 0
+    try:
+        for k, res in it:
+            results[k] = res
+            if db is not None:
+                _, combo, seed, p = meta[k]
+                db.commit(combo, seed, p, res)
+            if res.get('error') is not None:
+                failures += 1
+                if bar is not None:
+                    bar.set_postfix(failed=failures)
+            if bar is not None:
+                bar.update()
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def summarize(rows, paths):
@@ -302,9 +366,12 @@ def summarize(rows, paths):
     for (ci, p), rs in sorted(groups.items(), key=lambda kv: kv[0][0]):
         s = {'combination': ci}
         s.update({path: rs[0][path] for path in paths})
-        s.update({'protocol': p, 'runs': len(rs)})
+        ok = [r for r in rs if 'error' not in r]
+        s.update({'protocol': p, 'runs': len(ok)})
+        if len(ok) < len(rs):
+            s['failed'] = len(rs) - len(ok)
         for m in METRICS + ('ratio_to_standard',):
-            v = np.array([r[m] for r in rs if r[m] is not None], dtype=float)
+            v = np.array([r[m] for r in rs if r.get(m) is not None], dtype=float)
             if not v.size:
                 continue
             s[f'{m}_mean'] = float(v.mean())
@@ -315,87 +382,12 @@ def summarize(rows, paths):
     return out
 
 
-# --- output -------------------------------------------------------------------------------------
-
-def _write_csv(path, rows):
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, 'w', newline='') as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ('' if r.get(k) is None else
-                            (f'{r[k]:.10g}' if isinstance(r[k], float) else r[k])) for k in keys})
-
-
-def write_outputs(out, rows, summary, paths, title=''):
-    """Write the tables and box plots into ``out``; returns the written paths."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, data in (('runs', rows), ('summary', summary)):
-        _write_csv(out / f'{name}.csv', data)
-        (out / f'{name}.json').write_text(json.dumps(data, indent=1) + '\n')
-        written += [out / f'{name}.csv', out / f'{name}.json']
-    for m in ('index_mean_last_third', 'ratio_to_standard'):
-        p = box_plot(rows, paths, m, out / f'box_{m}.png', title)
-        if p is not None:
-            written.append(p)
-    return written
-
-
-def _label(row, paths):
-    return '\n'.join(f'{p}={row[p]}' for p in paths) or 'scenario'
-
-
-def box_plot(rows, paths, metric, path, title=''):
-    """One box per (combination, protocol) over the seeds; None if the metric is empty."""
-    from .plotting import plt
-    protos = list(dict.fromkeys(r['protocol'] for r in rows if r.get(metric) is not None))
-    if metric == 'ratio_to_standard':
-        protos = [p for p in protos if p != 'standard']
-    if not protos:
-        return None
-    combos = sorted({r['combination'] for r in rows})
-    labels = {r['combination']: _label(r, paths) for r in rows}
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(combos) * len(protos) ** 0.5 + 2), 4.2))
-    width = 0.8 / len(protos)
-    colors = plt.rcParams['axes.prop_cycle'].by_key()['color']
-    for j, p in enumerate(protos):
-        data = [[r[metric] for r in rows if r['combination'] == c and r['protocol'] == p
-                 and r.get(metric) is not None] for c in combos]
-        pos = [i + (j - (len(protos) - 1) / 2) * width for i in range(len(combos))]
-        bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
-                        manage_ticks=False, showfliers=False)
-        for b in bp['boxes']:
-            b.set_facecolor(colors[j % len(colors)])
-            b.set_alpha(0.6)
-        for x, vals in zip(pos, data):                      # every run, as a dot
-            ax.plot([x] * len(vals), vals, 'o', ms=3, color=colors[j % len(colors)],
-                    markeredgecolor='k', markeredgewidth=0.4)
-        ax.plot([], [], 's', color=colors[j % len(colors)], label=p)
-    ax.set_xticks(range(len(combos)))
-    ax.set_xticklabels([labels[c] for c in combos], fontsize=8)
-    if metric == 'ratio_to_standard':
-        ax.axhline(1.0, color='k', lw=0.8, ls='--')
-        ax.set_ylabel('index / standard (mean over last third)')
-    else:
-        ax.set_ylabel('index, mean over last third')
-        ax.set_yscale('log')
-    ax.set_title(title or metric, fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
 # --- command line ---------------------------------------------------------------------------
 
 def register_sweep(sub):
     """Add the ``sweep`` subcommand to an argparse subparsers object."""
-    p = sub.add_parser('sweep', help='parameter study: every combination, seed and protocol '
-                       'in-process, on all cores')
+    p = sub.add_parser('sweep', help='parameter study: every combination, seed and protocol, '
+                       'on all cores or a Dask cluster, each run stored as it finishes')
     p.add_argument('scenario', help='scenario YAML file')
     p.add_argument('--set', dest='sets', action='append', default=[], metavar='PATH=V1,V2',
                    help='values of one scenario entry (dotted path or short name: '
@@ -403,37 +395,85 @@ def register_sweep(sub):
     p.add_argument('--seeds', default='1', help="seeds, e.g. '1-20' or '1,4,9' (default 1)")
     p.add_argument('--protocols', help="comma-separated protocols (default: the scenario's); "
                    'include standard for the ratio')
-    p.add_argument('--jobs', type=int, help='worker processes (default: all cores)')
+    p.add_argument('--jobs', type=int, help='local worker processes (default: all cores)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run on the Dask cluster of this scheduler (e.g. tcp://host:8786) '
+                   'instead of local processes')
     p.add_argument('--duration', type=float, help='override simulation.duration [s]')
     p.add_argument('--dt', type=float, help='override simulation.dt [s]')
     p.add_argument('--title', default='', help='title of the box plots')
-    p.add_argument('--out', metavar='DIR', required=True, help='output directory')
+    p.add_argument('--out', metavar='DIR', required=True,
+                   help='output directory: the run store runs.sqlite and its exports')
+    again = p.add_mutually_exclusive_group()
+    again.add_argument('--resume', action='store_true',
+                       help="continue DIR's run store: compute only the runs it lacks (or that "
+                       'failed)')
+    again.add_argument('--fresh', action='store_true',
+                       help="delete DIR's run store first and compute every run")
+    p.add_argument('--parquet', action='store_true',
+                   help='also export runs.parquet (needs pyarrow)')
     p.add_argument('--json', action='store_true', help='print the summary as one JSON object')
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args):
-    """Run a sweep from parsed arguments; prints the summary table."""
+    """Run a sweep from parsed arguments; prints the summary table (exit 1 if a run failed)."""
+    from .study_outputs import write_outputs
     sets = [parse_set(s) for s in args.sets]
     seeds = parse_seeds(args.seeds)
     protocols = parse_protocols(args.protocols) if args.protocols else None
     if args.jobs is not None and args.jobs < 1:
         raise ScenarioError('--jobs', f'must be >= 1, got {args.jobs}')
+    if args.jobs is not None and args.scheduler:
+        raise ScenarioError('--jobs', 'the Dask cluster has its own workers: give --jobs or '
+                            '--scheduler, not both')
     for name in ('duration', 'dt'):
         v = getattr(args, name)
         if v is not None and not v > 0:
             raise ScenarioError(f'--{name}', f'must be > 0, got {v}')
-    rows, summary = sweep(args.scenario, sets, seeds, protocols, args.jobs,
-                          progress=True, duration=args.duration, dt=args.dt)
+    if args.parquet:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ScenarioError('--parquet', 'needs pyarrow (pip install pyarrow)') from None
+    try:
+        rows, summary = sweep(args.scenario, sets, seeds, protocols, args.jobs,
+                              progress=True, duration=args.duration, dt=args.dt,
+                              store=args.out, resume=args.resume, fresh=args.fresh,
+                              scheduler=args.scheduler)
+    except KeyboardInterrupt:
+        print(f'resilient-mas sweep: interrupted; the finished runs are stored in '
+              f'{Path(args.out) / "runs.sqlite"}: --resume continues', file=sys.stderr)
+        return 130
     paths = [p for p, _ in sets]
-    written = write_outputs(args.out, rows, summary, paths, args.title)
+    written = write_outputs(args.out, rows, summary, paths, args.title, parquet=args.parquet)
+    failed = [r for r in rows if 'error' in r]
     if args.json:
         print(json.dumps(summary))
-        return 0
+    else:
+        _print_summary(rows, summary, paths, len(seeds))
+        print('wrote ' + ', '.join(str(p) for p in written))
+    if failed:
+        print(f'resilient-mas sweep: {len(failed)} of {len(rows)} runs failed (stored with '
+              'their errors; --resume retries them):', file=sys.stderr)
+        for r in failed[:10]:
+            label = ', '.join(f'{p}={r[p]}' for p in paths)
+            print(f'  {label + ", " if label else ""}seed {r["seed"]}, {r["protocol"]}: '
+                  f'{r["error"]}', file=sys.stderr)
+        if len(failed) > 10:
+            print(f'  ... and {len(failed) - 10} more (runs.csv, column error)', file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_summary(rows, summary, paths, n_seeds):
     print(f'{len(rows)} runs; index mean over the last third, median [p5, p95] over '
-          f'{len(seeds)} seed(s):')
+          f'{n_seeds} seed(s):')
     for s in summary:
         label = ', '.join(f'{p}={s[p]}' for p in paths)
+        if 'index_mean_last_third_p50' not in s:
+            print(f'  {label + "  " if label else ""}{s["protocol"]:<9} every run failed')
+            continue
         ratio = ''
         if 'ratio_to_standard_p50' in s and s['protocol'] != 'standard':
             ratio = (f'   ratio to standard {s["ratio_to_standard_p50"]:.3f} '
@@ -441,5 +481,3 @@ def cmd_sweep(args):
         print(f'  {label + "  " if label else ""}{s["protocol"]:<9} '
               f'{s["index_mean_last_third_p50"]:.4f} [{s["index_mean_last_third_p5"]:.4f}, '
               f'{s["index_mean_last_third_p95"]:.4f}]{ratio}')
-    print('wrote ' + ', '.join(str(p) for p in written))
-    return 0

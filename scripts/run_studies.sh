@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerate the figures of docs/results.md, "Where the proposed protocols lose":
 # five modest sweeps (30 s runs at 1 ms, the ramp 120 s at 10 ms; seeds 1-4) into docs/studies/<study>/.
-#   scripts/run_studies.sh [--jobs N] [--seeds S] [--out DIR]   (defaults: 2, 1-4, docs/studies)
+#   scripts/run_studies.sh [--jobs N] [--seeds S] [--out DIR] [--resume]   (defaults: 2, 1-4,
+#   docs/studies; each study starts afresh unless --resume continues its run store)
 
 # Copyright 2026 The resilient_mas_ros authors
 #
@@ -22,12 +23,14 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 JOBS=2
 SEEDS=1-4
 OUT="$ROOT/docs/studies"
+AGAIN=--fresh
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --jobs) JOBS="$2"; shift 2 ;;
     --seeds) SEEDS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
-    -h|--help) sed -n 2,4p "${BASH_SOURCE[0]}"; exit 0 ;;
+    --resume) AGAIN=--resume; shift ;;
+    -h|--help) sed -n 2,5p "${BASH_SOURCE[0]}"; exit 0 ;;
     *) echo "run_studies.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -35,7 +38,7 @@ done
 # shellcheck source=/dev/null
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
-sweep() { resilient-mas sweep "$@" --seeds "$SEEDS" --jobs "$JOBS"; }
+sweep() { resilient-mas sweep "$@" --seeds "$SEEDS" --jobs "$JOBS" "$AGAIN"; }
 sweep config/studies/actuator_loe.yaml --set faults.0.effectiveness=1.0,0.5,0.2,0.05 \
   --protocols theorem3,theorem4,standard --title 'actuator loss of effectiveness' \
   --out "$OUT/actuator_loe"

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Run the whole test suite: bootstraps .venv first if needed (idempotent), then pytest on
 # parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 4, since the process tests
-# mostly wait on discovery and clocks; one per core for -m "not ros", which is CPU-bound), with
-# the 25 slowest tests listed at the end.
+# mostly wait on discovery and clocks; one per core for a -m "not ros ..." tier, which is
+# CPU-bound), with the 25 slowest tests listed at the end.
 # Extra arguments go to pytest (e.g. scripts/run_tests.sh -k design -x; the fast tier without
-# ROS processes: scripts/run_tests.sh -m "not ros").
+# ROS processes or a Dask cluster: scripts/run_tests.sh -m "not ros and not cluster").
 
 # Copyright 2026 The resilient_mas_ros authors
 #
@@ -43,7 +43,7 @@ set +e
 workers=4
 prev=''
 for arg in "$@"; do
-  if [[ "$prev" == -m && "$arg" == "not ros" ]]; then workers="$(nproc)"; fi
+  if [[ "$prev" == -m && "$arg" == "not ros"* ]]; then workers="$(nproc)"; fi
   prev="$arg"
 done
 # pytest keeps the test modules it rewrites (for its assertion messages) as bytecode in

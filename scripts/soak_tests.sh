@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Run the tests that start processes (-m ros) N times in a row with two CPU burners beside them,
-# then print the failures per test: a test that fails once in N under load is a flake to fix.
+# Run the tests that start processes (-m 'ros or cluster') N times in a row with two CPU burners
+# beside them, then print the failures per test: a test that fails once in N under load is a
+# flake to fix.
 # Usage: scripts/soak_tests.sh N [pytest arguments, e.g. -k fault_channel]
 # Each repetition's JUnit XML and output stay in out/soak/ (or $SOAK_DIR).
 
@@ -43,7 +44,7 @@ echo "soak_tests: $n repetitions of the process tests beside 2 CPU burners; outp
 for ((r = 1; r <= n; r++)); do
   start=$SECONDS
   set +e
-  bash "$ROOT/scripts/run_tests.sh" -m ros -q -p no:cacheprovider \
+  bash "$ROOT/scripts/run_tests.sh" -m "ros or cluster" -q -p no:cacheprovider \
     --junitxml="$out/run_$r.xml" "$@" > "$out/run_$r.log" 2>&1
   rc=$?
   set -e

@@ -48,6 +48,8 @@ IMPORTS = {'rclpy': ('rclpy', None), 'rcl_interfaces': ('rcl_interfaces', None),
            'yaml': ('python3-yaml', 'PyYAML'), 'matplotlib': ('python3-matplotlib', 'matplotlib'),
            'mcap': ('python3-mcap-pip', 'mcap'), 'zstandard': ('python3-zstandard', 'zstandard'),
            'tqdm': ('python3-tqdm', 'tqdm')}
+OPTIONAL = {'distributed': 'distributed', 'pyarrow': 'pyarrow'}
+"""Imported only by the features that need them (sweep --scheduler, --parquet): setup.py extras."""
 
 
 def _third_party_imports():
@@ -68,6 +70,10 @@ def test_every_import_is_a_declared_dependency():
     deps = {e.text for e in root if e.tag.endswith('depend')}
     text = (ROOT / 'setup.py').read_text()
     for mod in sorted(_third_party_imports()):
+        if mod in OPTIONAL:
+            assert f"'{OPTIONAL[mod]}'" in text.split('extras_require', 1)[1], \
+                f'setup.py extras_require lacks {OPTIONAL[mod]}'
+            continue
         assert mod in IMPORTS, f'{mod} is imported but not known to this test: declare it'
         key, pip = IMPORTS[mod]
         assert key in deps, f'package.xml lacks {key} (imported as {mod})'
