@@ -135,6 +135,8 @@ def test_cli_writes_tables_and_box_plots(tmp_path):
     (['--seeds', '5-1'], "--seeds: expected e.g. '1-20'"),
     (['--protocols', 'theorem9'], "--protocols: unknown protocol 'theorem9'"),
     (['--jobs', '0'], '--jobs: must be >= 1'),
+    (['--jobs', '2', '--scheduler', 'tcp://127.0.0.1:1'], '--jobs: the Dask cluster has its own '
+                                                          'workers'),
 ])
 def test_bad_arguments_get_one_error_line_naming_the_key(tmp_path, capsys, args, msg):
     from resilient_mas_ros.cli import main

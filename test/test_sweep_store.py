@@ -137,3 +137,18 @@ def test_sigkill_loses_only_the_runs_in_flight_and_resume_computes_the_rest(tmp_
     write_outputs(ref, rows, summary, ['c'])
     for name in ('runs.json', 'runs.csv', 'summary.json', 'summary.csv'):
         assert (out / name).read_text() == (ref / name).read_text(), name
+
+
+def test_parquet_export_holds_every_row_and_column(tmp_path):
+    import pyarrow.parquet as pq
+
+    from resilient_mas_ros.study_outputs import write_parquet
+    rows = [{'combination': 0, 'design.Q': [1, 2], 'seed': 1, 'protocol': 'theorem4',
+             'index_max': 0.1 + 0.2},
+            {'combination': 1, 'design.Q': 'identity', 'seed': 1, 'protocol': 'theorem4',
+             'error': 'ValueError: boom'}]
+    table = pq.read_table(write_parquet(tmp_path / 'runs.parquet', rows)).to_pylist()
+    assert [r['seed'] for r in table] == [1, 1]
+    assert table[0]['index_max'] == 0.1 + 0.2 and table[1]['index_max'] is None
+    assert table[1]['error'] == 'ValueError: boom' and table[0]['error'] is None
+    assert [r['design.Q'] for r in table] == ['[1, 2]', '"identity"']   # mixed types: JSON text
