@@ -39,7 +39,9 @@ setup(
                       'zstandard', 'tqdm'],
     extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli'],
                     # sweeps on a Dask cluster (--scheduler) and Parquet exports (--parquet)
-                    'studies': ['distributed', 'pyarrow']},
+                    'studies': ['distributed', 'pyarrow'],
+                    # the live view (a Foxglove WebSocket server)
+                    'live': ['foxglove-sdk']},
     zip_safe=True,
     maintainer='resilient_mas_ros developers',
     maintainer_email='dev@resilient-mas-ros.invalid',
@@ -54,6 +56,7 @@ setup(
             'fault_injector = resilient_mas_ros.nodes.fault_injector:main',
             'monitor = resilient_mas_ros.nodes.monitor:main',
             'recorder = resilient_mas_ros.nodes.recorder:main',
+            'live_view = resilient_mas_ros.nodes.live_view:main',
             'replay = resilient_mas_ros.nodes.replay:main',
         ],
     },

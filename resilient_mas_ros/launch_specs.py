@@ -30,14 +30,15 @@ from .run_options import RUN_OPTIONS
 PACKAGE = 'resilient_mas_ros'
 # clients the leader can be told to wait for (start barrier): name -> their ready topic
 CLIENTS = {'monitor': topics.MONITOR_READY, 'recorder': topics.RECORDER_READY}
-ROLES = ('team', 'leader', 'follower', 'fault_injector', 'monitor', 'recorder')
+ROLES = ('team', 'leader', 'follower', 'fault_injector', 'monitor', 'recorder', 'live_view')
 # executable -> module of its main() (the console scripts of setup.py)
 MODULES = {'leader': 'resilient_mas_ros.nodes.leader',
            'follower': 'resilient_mas_ros.nodes.follower',
            'followers': 'resilient_mas_ros.nodes.followers',
            'fault_injector': 'resilient_mas_ros.nodes.fault_injector',
            'monitor': 'resilient_mas_ros.nodes.monitor',
-           'recorder': 'resilient_mas_ros.nodes.recorder'}
+           'recorder': 'resilient_mas_ros.nodes.recorder',
+           'live_view': 'resilient_mas_ros.nodes.live_view'}
 
 
 def _truthy(value):
@@ -130,6 +131,14 @@ def specs(role, args):
             if args.get(key):
                 params[key] = str(args[key])
         add('recorder', 'recorder', params)
+    live = int(args.get('live') or 0)
+    if role == 'live_view' or role == 'team' and live:
+        params = {'port': live or 8765, 'host': str(args.get('live_host') or '127.0.0.1')}
+        # a team without a key has an open fault channel: so has its live view
+        if _truthy(args.get('open_channel', False)) or role == 'team' and not \
+                _path(args.get('fault_key')):
+            params['open_channel'] = True
+        add('live_view', 'live_view', params)
     if role in ('team', 'monitor'):
         params = dict(run)
         if args.get('summary_file'):
@@ -223,7 +232,8 @@ def _channel(out, args, design):
     key = _path(args.get('fault_key'))
     strict = _truthy(args.get('strict', False))
     for x in out:
-        if key and x['executable'] in ('fault_injector', 'follower', 'followers'):
+        if key and x['executable'] in ('fault_injector', 'follower', 'followers', 'live_view'):
+            x['parameters'].pop('open_channel', None)
             x['parameters']['fault_key'] = key
         if strict and x['executable'] == 'fault_injector':
             x['parameters']['strict'] = True

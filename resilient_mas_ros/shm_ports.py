@@ -42,13 +42,13 @@ _PORT = re.compile(r'fastdds_port(\d+)')
 
 
 def domain_ports(domain):
-    """The range of Fast DDS port numbers of ``domain`` (default port mapping)."""
+    """Return the range of Fast DDS port numbers of ``domain`` (default port mapping)."""
     first = PORT_BASE + DOMAIN_GAIN * int(domain)
     return range(first, first + DOMAIN_GAIN)
 
 
 def _locked(path):
-    """True if some process holds a lock on the file ``path`` (Fast DDS's own test)."""
+    """Return True if some process holds a lock on the file ``path`` (Fast DDS's own test)."""
     try:
         with open(path, 'ab') as fh:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -154,6 +154,12 @@ def follower_ns(agent_id):
     return f'/follower_{int(agent_id)}'
 
 
+def split_follower_topic(topic):
+    """``'/follower_3/eval/ground_truth'`` -> ``(3, 'eval/ground_truth')``; None for others."""
+    m = _FOLLOWER_TOPIC.fullmatch(topic)
+    return (int(m.group(1)), m.group(2)) if m else None
+
+
 def follower_topic(agent_id, relative):
     """Absolute name of a follower's relative topic, for nodes outside its namespace."""
     return f'{follower_ns(agent_id)}/{relative}'

@@ -48,8 +48,9 @@ IMPORTS = {'rclpy': ('rclpy', None), 'rcl_interfaces': ('rcl_interfaces', None),
            'yaml': ('python3-yaml', 'PyYAML'), 'matplotlib': ('python3-matplotlib', 'matplotlib'),
            'mcap': ('python3-mcap-pip', 'mcap'), 'zstandard': ('python3-zstandard', 'zstandard'),
            'tqdm': ('python3-tqdm', 'tqdm')}
-OPTIONAL = {'distributed': 'distributed', 'pyarrow': 'pyarrow'}
-"""Imported only by the features that need them (sweep --scheduler, --parquet): setup.py extras."""
+OPTIONAL = {'distributed': 'distributed', 'pyarrow': 'pyarrow', 'foxglove': 'foxglove-sdk'}
+"""Imported only by the features that need them (sweep --scheduler and --parquet, the live view):
+setup.py extras."""
 
 
 def _third_party_imports():

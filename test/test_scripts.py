@@ -81,7 +81,8 @@ def test_run_scenario_validates_and_passes_cpu_dma_latency(tmp_path):
 
 
 @pytest.mark.parametrize('script', ['leader.sh', 'follower.sh', 'followers.sh',
-                                    'fault_injector.sh', 'monitor.sh', 'recorder.sh'])
+                                    'fault_injector.sh', 'monitor.sh', 'recorder.sh',
+                                    'live_view.sh'])
 def test_agent_script_help_is_about_the_script(script):
     """``--help`` starts with what the script starts, then the common options; exit 0."""
     path = ROOT / 'scripts' / script

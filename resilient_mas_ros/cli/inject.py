@@ -132,26 +132,6 @@ def _keygen(args):
     return 0
 
 
-def signed(text, key):
-    """
-    Sign a fault command with ``key``.
-
-    Return the command text signed with ``key`` (a JSON object), or unchanged (anything else: the
-    injector then rejects it for what it is).
-    """
-    from ..core.fault_auth import sign
-    try:
-        obj = json.loads(text)
-    except (ValueError, RecursionError):
-        return text
-    if not isinstance(obj, dict):
-        return text
-    try:
-        return json.dumps(sign(obj, key), allow_nan=False)
-    except ValueError:
-        return text
-
-
 def _json_value(s):
     try:
         return json.loads(s)
@@ -272,7 +252,8 @@ def send(text, timeout=DEFAULT_TIMEOUT, key=None):
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
     if key is not None:
-        text = signed(text, key)
+        from ..core.fault_auth import sign_text
+        text = sign_text(text, key)
     ctx = Context()
     rclpy.init(context=ctx)
     node = None

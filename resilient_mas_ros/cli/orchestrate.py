@@ -112,6 +112,12 @@ def build_parser():
     ap.add_argument('--out', metavar='DIR', help='logs, summaries (and recordings) go here')
     ap.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a random one in 1..200)')
     ap.add_argument('--no-record', action='store_true', help='do not start the recorder')
+    ap.add_argument('--live', type=int, metavar='PORT',
+                    help='serve the team live on ws://127.0.0.1:PORT (Foxglove WebSocket; the '
+                    "clients' fault commands are signed with the run's key)")
+    ap.add_argument('--live-host', default='127.0.0.1', metavar='ADDRESS',
+                    help='address the live view binds (default 127.0.0.1, this machine only; '
+                    'another one opens the team to that network: a warning says so)')
     ap.add_argument('--outage', action='append', default=[], type=outage_spec,
                     metavar='follower_I@T:D',
                     help='realtime: SIGKILL follower I at run time T s and start it again with '
@@ -139,6 +145,8 @@ def parse_args(argv):
     args = ap.parse_args(argv)
     if args.followers_per_process < 1:
         ap.error('--followers-per-process must be >= 1')
+    if args.live is not None and not 1 <= args.live <= 65535:
+        ap.error(f'--live must be a TCP port 1..65535, got {args.live}')
     return args
 
 
@@ -326,6 +334,10 @@ def _run_on_domain(args, sc, out, env, dom):
     how = f'--run-dir {out}' if args.key_file else f'--run-dir {out} (open channel: unsigned)'
     print(f'[run_scenario] ROS_DOMAIN_ID {dom}; fault commands: resilient-mas inject {how} ... '
           f'(the domain and key are in {out / RUN_FILE})', file=sys.stderr, flush=True)
+    if args.live:
+        print(f'[run_scenario] live view: ws://{args.live_host}:{args.live} (Foxglove: open '
+              'connection, Foxglove WebSocket; layout docs/foxglove_layout.json)',
+              file=sys.stderr, flush=True)
     protocols = [sc.protocol]
     if args.compare_standard and sc.protocol != 'standard':
         protocols.append('standard')

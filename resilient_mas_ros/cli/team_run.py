@@ -41,6 +41,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # s a child may take to stop after SIGINT before it is killed: the recorder writes what it has
 # queued and finalizes its file (beside CPU burners a lagging recorder outlasted 15 s)
 STOP_GRACE = {'recorder': 60.0, None: 15.0}
+# the long-lived processes of a run beside the run nodes: they must outlive it
+HELPERS = ('recorder', 'fault_injector', 'live_view')
 
 
 def _killpg(proc, sig):
@@ -86,7 +88,7 @@ class Run:
                      'alone': sorted(self.outages),
                      'plant_state_files': {i: self.plant_file(i) for i in self.outages},
                      'summary_file': self.summary, 'command_journal': self.journal,
-                     'record': record})
+                     'record': record, 'live': a.live or 0, 'live_host': a.live_host})
         if record:
             args.update(output=self.mcap, run_command=self.run_command(),
                         planned_outages=','.join(map(str, sorted(self.outages))))
@@ -225,7 +227,7 @@ class Run:
         early is a failure of the run too (a recorder that died of a full disk, say), and its
         exit code is returned with the others.
         """
-        helpers = [n for n in ('fault_injector', 'recorder') if n in self.procs]
+        helpers = [n for n in HELPERS if n in self.procs]
         run_nodes = [n for n in self.procs if n not in helpers]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -319,8 +321,7 @@ def failure_order(bad, exited_at):
     then the monitor that lost it); among those seen at once, a helper (recorder, injector)
     first, whose death explains the others'; the processes we stopped last.
     """
-    helpers = ('recorder', 'fault_injector')
-    return sorted(bad, key=lambda n: (exited_at.get(n, math.inf), n not in helpers))
+    return sorted(bad, key=lambda n: (exited_at.get(n, math.inf), n not in HELPERS))
 
 
 def run_one(args, sc, protocol, out, env):

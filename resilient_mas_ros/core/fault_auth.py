@@ -101,6 +101,24 @@ def sign(obj: dict, key: bytes, ts: Optional[float] = None,
     return out
 
 
+def sign_text(text: str, key: bytes) -> str:
+    """
+    Return a fault command's text signed with ``key``, if it is a JSON object.
+
+    Anything else comes back unchanged: the injector then rejects it for what it is.
+    """
+    try:
+        obj = json.loads(text)
+    except (ValueError, RecursionError):
+        return text
+    if not isinstance(obj, dict):
+        return text
+    try:
+        return json.dumps(sign(obj, key), allow_nan=False)
+    except ValueError:
+        return text
+
+
 def check_signature(obj: Any, key: bytes) -> Tuple[float, str]:
     """
     Check the ``auth`` block of ``obj``; returns ``(ts, nonce)``.

@@ -38,13 +38,16 @@ RUN_ARGUMENTS = {'scenario': ('paper_theorem4', 'scenario YAML file, or a name i
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
 FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")
 STRICT = ('false', 'true: a node stops with an error when a stranger publishes on its topics')
+LIVE = ('0', 'port of a live view (Foxglove WebSocket server) of the team; 0 = none')
+LIVE_HOST = ('127.0.0.1', 'address the live view binds (127.0.0.1: this machine only)')
 ROLE_ARGUMENTS = {
     'team': {**RUN_ARGUMENTS, 'record': ('false', 'also start the MCAP recorder'),
              'output': OUTPUT, 'fault_key': FAULT_KEY, 'strict': STRICT,
              'design_file': ('', "the run's gains JSON (resilient-mas design --out; '' = "
                                  'designed once at launch, saved beside the recording)'),
              'followers_per_process': ('1', 'follower nodes per process (K > 1: the '
-                                            'followers executable, K nodes each)')},
+                                            'followers executable, K nodes each)'),
+             'live': LIVE, 'live_host': LIVE_HOST},
     'leader': {**RUN_ARGUMENTS, 'wait_for': ('', 'clients to wait for before the start, '
                                                  'comma-separated: monitor,recorder'),
                'strict': STRICT},
@@ -56,6 +59,9 @@ ROLE_ARGUMENTS = {
     'recorder': {'scenario': RUN_ARGUMENTS['scenario'], 'output': OUTPUT,
                  'mode': RUN_ARGUMENTS['mode'], 'protocol': RUN_ARGUMENTS['protocol'],
                  'seed': RUN_ARGUMENTS['seed']},
+    'live_view': {'live': ('8765', 'port of the Foxglove WebSocket server'),
+                  'live_host': LIVE_HOST, 'fault_key': FAULT_KEY,
+                  'open_channel': ('false', 'true: accept unsigned client fault commands')},
 }
 RUN_NODES = ('leader', 'follower', 'followers', 'monitor')
 # launch sends SIGINT to the long-lived helpers when the run is over and escalates to SIGTERM

@@ -1,0 +1,105 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The live view (resilient_mas_ros.nodes.live_view) of a real run, seen by a Foxglove client.
+
+``run_scenario.sh --live PORT``: the client gets the team's topics as ``ros2msg``/CDR channels
+that decode to the messages the team sent, the tracking-error series, and its fault command
+(Foxglove's Publish panel: std_msgs/String JSON on /fault_injector/command) reaches the
+injector signed with the run's key; a publication on another topic is refused.
+"""
+import json
+import re
+import socket
+import subprocess
+
+from foxglove_client import FoxgloveClient
+import pytest
+from rclpy.serialization import deserialize_message
+from ros_procs import ROOT
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+pytestmark = [pytest.mark.ros, pytest.mark.realtime]
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, tmp_path):
+    port = _free_port()
+    out = tmp_path / 'run'
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                            'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration',
+                            '20', '--live', str(port), '--no-record', '--json', '--out',
+                            str(out)], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    client = None
+    try:
+        client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout=120)
+        team = ['/leader/state', '/follower_2/shared', '/monitor/index', '/diagnostics',
+                '/fault_injector/events', '/live/tracking_error']
+        client.wait_for('the team topics advertised',
+                        lambda: all(t in client.channels for t in team), 120)
+        assert 'clientPublish' in client.server_info['capabilities']
+        state = client.channels['/leader/state']
+        assert (state['encoding'], state['schemaEncoding'], state['schemaName']) == \
+            ('cdr', 'ros2msg', 'sensor_msgs/msg/JointState')
+        assert state['schema'].startswith('# This is a message that holds data to describe')
+        client.subscribe('/leader/state', '/live/tracking_error', '/fault_injector/events')
+        client.wait_for('leader states and tracking errors', lambda: len(
+            client.messages.get('/leader/state', [])) >= 20 and len(
+            client.messages.get('/live/tracking_error', [])) >= 5, 60)
+        x0 = deserialize_message(client.messages['/leader/state'][-1][1], JointState)
+        assert len(x0.position) == 4 and x0.header.stamp.sec > 0
+        series = json.loads(client.messages['/live/tracking_error'][-1][1])
+        assert set(series) == {'t', 'follower_1', 'follower_2', 'follower_3', 'follower_4'}
+        assert all(v >= 0 for v in series.values())
+        # a fault command from the client: signed by the live view, accepted by the injector
+        client.advertise(7, '/fault_injector/command')
+        client.advertise(8, '/leader/state', 'sensor_msgs/msg/JointState')
+        client.pump(0.5)
+        client.publish(8, {'position': [9.0, 9.0, 9.0, 9.0]})   # refused: not the command topic
+        client.publish(7, {'data': json.dumps({'id': 'from-foxglove', 'command': 'set',
+                                               'agent': 2, 'channel': 'sensor',
+                                               'profile': 'bias', 'value': 0.5})})
+
+        def answered():
+            for _, raw in client.messages.get('/fault_injector/events', []):
+                ev = json.loads(deserialize_message(raw, String).data)
+                if ev.get('id') == 'from-foxglove':
+                    return ev
+            return None
+        client.wait_for("the injector's answer to the client's command",
+                        lambda: answered() is not None, 60)
+        ev = answered()
+        assert ev['event'] == 'accepted', ev
+        stdout, stderr = run.communicate(timeout=240)
+    finally:
+        if client is not None:
+            client.close()
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert run.returncode == 0, stderr[-3000:]
+    assert f'live view: ws://127.0.0.1:{port}' in stderr
+    log = (out / 'logs' / 'live_view.log').read_text()
+    assert re.search(r'signs its clients\' fault commands with key [0-9a-f]{12}', log), log
+    assert 'fault command of client 1 sent (signed for it)' in log, log
+    assert 'refused a publication of client 1 on /leader/state' in log, log
+    assert json.loads(stdout.strip().splitlines()[-1])['tainted'] is False
