@@ -36,7 +36,7 @@ setup(
         ('share/' + package_name + '/scripts', glob('scripts/*.sh')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap',
-                      'zstandard', 'tqdm'],
+                      'zstandard', 'tqdm', 'rich'],
     extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli'],
                     # sweeps on a Dask cluster (--scheduler) and Parquet exports (--parquet)
                     'studies': ['distributed', 'pyarrow'],

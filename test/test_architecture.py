@@ -136,6 +136,7 @@ def _in(mod, *prefixes):
 #: CLI modules that start a node themselves (so they may import nodes/ or rclpy, lazily)
 NODE_STARTING_CLI = {f'{PKG}.cli.replay': 'replay starts the replay node',
                      f'{PKG}.cli.inject': 'inject is a short-lived ROS client',
+                     f'{PKG}.cli.watch': 'watch is a read-only ROS client (a dashboard)',
                      f'{PKG}.cli.orchestrate': 'probes the ROS domain with a short-lived node'}
 #: modules outside nodes/ that use rclpy lazily, and why
 RCLPY_OUTSIDE_NODES = dict(NODE_STARTING_CLI)

@@ -47,7 +47,7 @@ IMPORTS = {'rclpy': ('rclpy', None), 'rcl_interfaces': ('rcl_interfaces', None),
            'numpy': ('python3-numpy', 'numpy'), 'scipy': ('python3-scipy', 'scipy'),
            'yaml': ('python3-yaml', 'PyYAML'), 'matplotlib': ('python3-matplotlib', 'matplotlib'),
            'mcap': ('python3-mcap-pip', 'mcap'), 'zstandard': ('python3-zstandard', 'zstandard'),
-           'tqdm': ('python3-tqdm', 'tqdm')}
+           'tqdm': ('python3-tqdm', 'tqdm'), 'rich': ('python3-rich', 'rich')}
 OPTIONAL = {'distributed': 'distributed', 'pyarrow': 'pyarrow', 'foxglove': 'foxglove-sdk'}
 """Imported only by the features that need them (sweep --scheduler and --parquet, the live view):
 setup.py extras."""

@@ -31,6 +31,7 @@ SUBCOMMAND_MODULES = (      # one module per verb, in the order ``--help`` lists
     'resilient_mas_ros.cli.certify',    # measured L2 ratio against the H-infinity certificate
     'resilient_mas_ros.cli.sweep',      # parameter studies (resilient_mas_ros.study)
     'resilient_mas_ros.cli.inject',
+    'resilient_mas_ros.cli.watch',      # a terminal dashboard of a running team
     'resilient_mas_ros.cli.report',     # from recordings
     'resilient_mas_ros.cli.plot',       # from recordings
     'resilient_mas_ros.cli.replay',     # republishes a recording (starts a node)

@@ -1,0 +1,105 @@
+# Copyright 2026 The resilient_mas_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""``resilient-mas watch``: the dashboard's view (resilient_mas_ros.cli.watch.TeamView)."""
+import json
+import re
+import subprocess
+import sys
+import time
+
+import pytest
+from resilient_mas_ros.cli.watch import TeamView
+from ros_procs import ROOT
+
+
+class Clock:
+    t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_the_view_shows_status_error_faults_and_progress_with_eta():
+    clock = Clock()
+    v = TeamView(clock)
+    assert v.progress() == 'waiting for the start signal'
+    v.on_start('not json')
+    v.on_start(json.dumps({'start_ns': 10**9, 'dt_ns': 10**6, 'steps': 1000,
+                           'num_followers': 3, 'protocol': 'theorem4'}))
+    assert v.agents() == [1, 2, 3]
+    v.on_leader(10**9 + 100 * 10**6, [0.0, 0.0])
+    v.on_ground_truth(1, [3.0, 4.0])
+    v.on_ground_truth(2, [1.0])                       # wrong length: ignored
+    v.on_faults(1, json.dumps({'agent': 1, 'seq': 0, 'faults': {
+        'sensor': [{'profile': 'bias', 'value': 0.5}], 'actuator': []}}))
+    v.on_status('/follower_2/follower: intruders', 2, 'unexpected publisher on /leader/state')
+    v.on_status('/follower_3/follower: fault estimate', 1, 'norm 3.1 > 3.0')
+    v.on_status('/leader: rejected messages', 1, 'not a follower')   # not a follower's
+    v.on_index(2.5)
+    assert v.row(1) == ('ok', '', '5.0000', 'sensor bias')
+    assert v.row(2)[:2] == ('intruder', 'intruders: unexpected publisher on /leader/state')
+    assert v.row(3)[0] == 'warn'
+    clock.t += 10.0                                  # 100 more steps in 10 s
+    v.on_leader(10**9 + 200 * 10**6, [0.0, 0.0])
+    assert v.progress() == 'step 200 of 1000 (20 %), ETA 80 s'
+    assert v.row(1)[0] == 'stale' and 'no ground truth for 10 s' in v.row(1)[1]
+    v.on_leader(10**9 + 1000 * 10**6, [0.0, 0.0])
+    assert v.done() and v.progress() == 'step 1000 of 1000 (100 %); run finished'
+    assert v.row(1)[0] == 'ok'                       # the run is over: not stale
+
+
+def test_the_view_renders_as_plain_text():
+    from rich.console import Console
+    v = TeamView()
+    v.on_start(json.dumps({'start_ns': 0, 'dt_ns': 10**6, 'steps': 10, 'num_followers': 2}))
+    console = Console(width=120, record=True, color_system=None)
+    console.print(v.render())
+    text = console.export_text()
+    assert 'follower 1' in text and 'follower 2' in text and 'started: 10 steps of 1 ms' in text
+
+
+@pytest.mark.ros
+@pytest.mark.realtime
+def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
+    """A real run and ``resilient-mas watch --run-dir`` beside it: four followers ok, the end."""
+    out = tmp_path / 'run'
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                            'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration',
+                            '12', '--no-record', '--out', str(out)], cwd=ROOT, env=ros_env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / 'run.json').exists():
+            assert run.poll() is None and time.monotonic() < deadline, \
+                'run_scenario.sh wrote no run.json within 60 s'
+            time.sleep(0.1)
+        env = dict(ros_env)
+        env.pop('ROS_DOMAIN_ID')                     # from the run directory only
+        watch = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'watch',
+                                '--run-dir', str(out), '--for', '240', '--interval', '2'],
+                               cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+        _, err = run.communicate(timeout=240)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.communicate()
+    assert run.returncode == 0, err[-3000:]
+    assert watch.returncode == 0, watch.stderr[-3000:]
+    text = watch.stdout
+    last = text[text.rindex('follower 1'):]
+    assert re.search(r'step (\d+) of \1 \(100 %\); run finished', last), text[-3000:]
+    for i in range(1, 5):
+        assert re.search(rf'follower {i}\s+\S*\s*ok', last), last
+    assert 'ETA' in text                            # an earlier snapshot, while it ran
