@@ -243,7 +243,10 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     f3 = fs[3]
     k0, k_saved = int(f3['k_first']), saved['k']
     assert int(f3['start_ns']) == saved['start_ns']
-    assert k0 in (1500, 1501) and 1000 <= k_saved <= 1100, (k_saved, k0)
+    # back at t = 15 s (resume_at), or later when the machine starves the new process at that
+    # moment (soak beside two CPU burners: step 1592 once, in a repetition 30 % slower than the
+    # others); never earlier, and everything below is checked from the step it came back at
+    assert k0 >= 1500 and 1000 <= k_saved <= 1100, (k_saved, k0)
     assert f3['x'].shape[0] == K + 1 - k0 and bool(f3['completed'])
     agent = FollowerAgent(sc, design_for(sc), 3, dt=DT * 1e-9)
     want = advance_open_loop(sc.plant, DT * 1e-9, np.array(saved['x']), k_saved, k0,
