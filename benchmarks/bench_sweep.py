@@ -16,12 +16,12 @@
 A sweep locally and on a Dask cluster on this machine: the cluster's overhead.
 
 A 200-run sweep (paper_theorem4, ``--set c=10,15``, seeds 1-50, theorem4 and standard, 2 s at
-``--dt``) as ``resilient-mas sweep --jobs 2`` and as ``--scheduler`` on a cluster of a scheduler
-and two one-thread workers started here beforehand (their start-up is not timed). Each sweep is
-a fresh process with a fresh run store; the wall times (process start to exit) and the
-overhead ``cluster / local - 1`` are printed; the rows of both are checked equal.
+``--dt``, 0.5 ms) as ``resilient-mas sweep --jobs 2`` and as ``--scheduler`` on a cluster of a
+scheduler and two one-thread workers started here beforehand (their start-up is not timed).
+Each sweep is a fresh process with a fresh run store; the wall times (process start to exit)
+and the overhead ``cluster / local - 1`` are printed; the rows of both are checked equal.
 
-    python benchmarks/bench_sweep.py [--dt 0.002] [--reps 2] [--json]
+    python benchmarks/bench_sweep.py [--dt 0.0005] [--reps 2] [--json]
 """
 import argparse
 import json
@@ -57,7 +57,7 @@ def timed_sweep(out, dt, *extra):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--dt', type=float, default=0.002)
+    ap.add_argument('--dt', type=float, default=0.0005)
     ap.add_argument('--reps', type=int, default=2)
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args()
@@ -87,10 +87,13 @@ def main():
                       f'overhead {100 * (cluster / local - 1):+.1f} %, rows equal: {same}',
                       file=sys.stderr, flush=True)
     finally:
-        for p in procs:
+        for p in reversed(procs):          # the workers, then the scheduler
             p.terminate()
-        for p in procs:
-            p.wait(timeout=30)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
     if args.json:
         print(json.dumps({'runs': 200, 'dt': args.dt, 'cases': cases}))
 
