@@ -233,7 +233,6 @@ def _channel(out, args, design):
     strict = _truthy(args.get('strict', False))
     for x in out:
         if key and x['executable'] in ('fault_injector', 'follower', 'followers', 'live_view'):
-            x['parameters'].pop('open_channel', None)
             x['parameters']['fault_key'] = key
         if strict and x['executable'] == 'fault_injector':
             x['parameters']['strict'] = True

@@ -27,12 +27,13 @@ On a terminal the table is redrawn in place; otherwise a plain snapshot is print
 Ctrl-C. It only reads: a watcher never changes a run (nor makes its domain look busy).
 """
 import json
-import math
 import os
 import sys
 import time
 
+from .. import topics
 from ..core.errors import ResilientMasError
+from ..core.metrics import tracking_error
 
 STALE_S = 2.0
 LEVELS = {0: 'ok', 1: 'warn', 2: 'error', 3: 'stale'}
@@ -70,8 +71,7 @@ class TeamView:
 
     def on_ground_truth(self, agent, x):
         if self.x0 is not None and len(x) == len(self.x0):
-            self.errors[agent] = (math.sqrt(sum((a - b) ** 2 for a, b in zip(x, self.x0))),
-                                  self.clock())
+            self.errors[agent] = (tracking_error(x, self.x0), self.clock())
 
     def on_index(self, value):
         self.index = value
@@ -79,9 +79,9 @@ class TeamView:
     def on_status(self, name, level, message):
         """One ``/diagnostics`` status (``'/follower_2/follower: intruders'``, level 0..3)."""
         node, _, check = name.partition(': ')
-        parts = node.strip('/').split('/')
-        if len(parts) == 2 and parts[0].startswith('follower_') and parts[0][9:].isdigit():
-            self.statuses.setdefault(int(parts[0][9:]), {})[check] = (int(level), message)
+        split = topics.split_follower_topic(node)     # '/follower_2/follower' -> (2, 'follower')
+        if split is not None and split[1] == topics.FOLLOWER_NODE:
+            self.statuses.setdefault(split[0], {})[check] = (int(level), message)
 
     def on_faults(self, agent, text):
         try:
@@ -245,7 +245,6 @@ class _Feed:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
 
-        from .. import topics
         from ..nodes import qos
         self.node, self.view, self.topics = node, view, topics
         self.JointState, self.String, self.qos = JointState, String, qos

@@ -68,6 +68,11 @@ def _index_of_errors(err: np.ndarray) -> float:
     return float(np.abs(err).sum())
 
 
+def tracking_error(x: Sequence[float], x0: Sequence[float]) -> float:
+    """Return ``|x_i - x_0|`` (Euclidean) of one follower's state against the leader's."""
+    return float(np.linalg.norm(np.asarray(x, dtype=float) - np.asarray(x0, dtype=float)))
+
+
 def last_third(t: ArrayLike) -> np.ndarray:
     """Boolean mask of the samples of ``t`` in the last third of the run (``t >= 2 t_end / 3``)."""
     t = np.asarray(t)

@@ -44,7 +44,6 @@ Usage::
 """
 import ipaddress
 import json
-import math
 import threading
 import time
 
@@ -60,6 +59,7 @@ from .messages import message_class
 from .run_params import declare_node_parameters, lock_parameters, RunError
 from .. import topics
 from ..core.fault_auth import key_id, load_key, sign_text
+from ..core.metrics import tracking_error
 from ..recording import msgdef
 
 NODE = 'live_view'
@@ -188,7 +188,7 @@ class LiveViewNode(Node):
             def follower(data):
                 x, x0 = deserialize_message(data, JointState).position, self.leader
                 if x0 is not None and len(x) == len(x0):
-                    self.errors[name] = math.sqrt(sum((a - b) ** 2 for a, b in zip(x, x0)))
+                    self.errors[name] = tracking_error(x, x0)
             return follower
         return None
 
