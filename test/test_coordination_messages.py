@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from ros_peer import diag_level, Peer
+from resilient_mas_ros.nodes.peers import PEER_JUDGE_S
 from ros_procs import ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
@@ -40,10 +41,11 @@ def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1
     _stranger_done(procs, topic, _stranger_start(env, topic, kind, payload, qos, subscribers))
 
 
-def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1, wait_s=30):
-    """Start the stranger's process: it waits for its readers (wait_s), publishes, exits."""
+def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1, wait_s=30,
+                    stay_s=0):
+    """Start a stranger: it waits for its readers (wait_s), publishes, stays stay_s, exits."""
     return subprocess.Popen([sys.executable, str(HOSTILE), topic, kind, payload, qos,
-                             str(subscribers), '0', str(wait_s)], env=env, cwd=ROOT,
+                             str(subscribers), str(stay_s), str(wait_s)], env=env, cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -125,8 +127,11 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
                  'stamp_ns': time.time_ns() + 3600 * 10**9}), wait_s=240),
         # a stranger's monitor progress that its content cannot give away (step 0: within any
         # window): the leader counts only the monitor's own (keyed by writer) and drops it
+        # it stays on the graph longer than the leader's judging window (PEER_JUDGE_S) so the
+        # leader can name it: one that left at once was dropped unnamed ("its writer did not
+        # appear on the ROS graph", fresh-clone CI of stop 32)
         '/monitor/progress': _stranger_start(ros_env, '/monitor/progress', 'int64', '0',
-                                             wait_s=240)}
+                                             wait_s=240, stay_s=3 * PEER_JUDGE_S)}
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',
