@@ -28,8 +28,8 @@ import time
 import numpy as np
 import pytest
 
-from ros_peer import diag_level, Peer
 from resilient_mas_ros.nodes.peers import PEER_JUDGE_S
+from ros_peer import diag_level, Peer
 from ros_procs import ROOT, start_team, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
