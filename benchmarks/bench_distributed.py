@@ -40,7 +40,7 @@ process are grouped in id order, as ``run_scenario.sh`` groups them, or with
 process; no gain measured, see docs/benchmarks.md). Usage: python benchmarks/bench_distributed.py
 [--lockstep-duration 5] [--realtime-duration 10] [--scale] [--cases NAMES]
 [--group-by-graph] [--per-process-100 K] [--sched-priority P] [--cpu-dma-latency US]
-[--json]
+[--key] [--json]. ``--key``: every run with a run key (MACs on the team's messages).
 """
 import argparse
 import json
@@ -117,15 +117,20 @@ def run(tmp, name, scenario, mode, duration, per_process=1, rate=None, telemetry
         extra['sched_priority'] = int(run.sched_priority)
     if getattr(run, 'cpu_dma_latency', -1) >= 0:
         extra['cpu_dma_latency'] = int(run.cpu_dma_latency)
+    key = None
+    if getattr(run, 'keyed', False):   # the run's key: authenticated team messages
+        from resilient_mas_ros.core.fault_auth import generate_key_file
+        key = rdir / 'run.key'
+        generate_key_file(key)
     if per_process == 1:
         fx = {i: {'trajectory_file': str(rdir / f'follower_{i}.npz')} for i in range(1, N + 1)}
-        start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx)
+        start_team(procs, sc_path, mode, duration, extra=extra, follower_extra=fx, key=key)
         fprocs = [f'follower_{i}' for i in range(1, N + 1)]
     else:
         order = graph_ordered(load_scenario(sc_path).graph) if graph_order else \
             list(range(1, N + 1))
         start_team(procs, sc_path, mode, duration, extra=extra, per_process=per_process,
-                   trajectory_dir=rdir, followers=order)
+                   trajectory_dir=rdir, followers=order, key=key)
         fprocs = [f'followers_{order[s]}' for s in range(0, N, per_process)]
     rss, cpu = [], []
     started = None   # when the leader said start; realtime steps begin start_delay (1 s) later
@@ -350,6 +355,9 @@ def main():
     ap.add_argument('--cpu-dma-latency', type=int, default=-1, metavar='US',
                     help="the run nodes' cpu_dma_latency: 0 keeps idle CPUs polling while a "
                     'run goes on (default -1: the kernel chooses; needs root)')
+    ap.add_argument('--key', action='store_true',
+                    help="every run with a run key: the team's messages carry MACs and are "
+                    'checked (core.team_auth), the fault sets are signed')
     ap.add_argument('--json', action='store_true', help='print one JSON object as the last line')
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(',') if c.strip()] or \
@@ -363,7 +371,8 @@ def main():
     run.graph_order = args.group_by_graph
     run.sched_priority = args.sched_priority
     run.cpu_dma_latency = args.cpu_dma_latency
-    out = {'load_average_start': [round(x, 2) for x in os.getloadavg()],
+    run.keyed = args.key
+    out = {'keyed': args.key, 'load_average_start': [round(x, 2) for x in os.getloadavg()],
            'grouping': 'graph order' if args.group_by_graph else 'id order',
            'sched_priority': args.sched_priority, 'cpu_dma_latency': args.cpu_dma_latency,
            'host': host_costs(), 'cases': []}

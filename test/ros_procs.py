@@ -101,7 +101,7 @@ class Procs:
 
 def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
                injector=True, monitor=False, leader=True, extra=None, follower_extra=None,
-               per_process=1, trajectory_dir=None):
+               per_process=1, trajectory_dir=None, key=None):
     """
     Start the team's processes of a scenario as the composer specifies them (launch_specs.specs).
 
@@ -111,6 +111,7 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
     ``followers``. ``extra``: parameters of every run node; ``follower_extra``: {id: params}.
     ``per_process`` K > 1: the followers run K to a process (named ``followers_<ids>``),
     each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given.
+    ``key``: the run's key file (signed fault channel, authenticated team messages).
     """
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.launch_specs import spec_argv, specs
@@ -118,7 +119,8 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
     sc = load_scenario(ROOT / scenario)
     team = specs('team', {'scenario': str(ROOT / scenario), 'mode': mode,
                           'duration': float(duration), 'protocol': protocol,
-                          'followers_per_process': per_process})
+                          'followers_per_process': per_process,
+                          'fault_key': str(key) if key else ''})
     ids = set(followers if followers is not None else sc.graph.agent_ids)
     if per_process > 1 and ids != set(sc.graph.agent_ids):
         raise ValueError('start_team: a subset of followers runs one to a process')

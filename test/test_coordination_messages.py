@@ -21,6 +21,7 @@ leaves.
 """
 import json
 import re
+import select
 import subprocess
 import sys
 import time
@@ -47,6 +48,23 @@ def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1,
     return subprocess.Popen([sys.executable, str(HOSTILE), topic, kind, payload, qos,
                              str(subscribers), str(stay_s), str(wait_s)], env=env, cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _stranger_up(procs, topic, proc, timeout=120):
+    """Wait until a stranger's publisher exists (its ``up on TOPIC`` line on stderr)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stderr], [], [], max(0.0, deadline - time.monotonic()))
+        if not ready:
+            break
+        line = proc.stderr.readline()
+        if line.startswith('up on'):
+            return
+        if not line:   # it ended
+            _stranger_done(procs, topic, proc)
+            raise AssertionError(f'the stranger on {topic} exited before its publisher was up')
+    proc.kill()
+    raise AssertionError(f'the stranger on {topic} was not up within {timeout} s')
 
 
 def _stranger_done(procs, topic, proc, timeout=60):
@@ -132,6 +150,10 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
         # appear on the ROS graph", fresh-clone CI of stop 32)
         '/monitor/progress': _stranger_start(ros_env, '/monitor/progress', 'int64', '0',
                                              wait_s=240, stay_s=3 * PEER_JUDGE_S)}
+    # ... up, not merely started: a stranger whose start-up outlasted the leader's whole life
+    # never matched it ("only 0 subscribers on /monitor/progress within 240 s", soak)
+    for topic, proc in strangers.items():
+        _stranger_up(procs, topic, proc)
     procs.start('leader', [sys.executable, '-m', 'resilient_mas_ros.nodes.leader', '--ros-args',
                            '-p', f'scenario:={ROOT / SCEN}', '-p', 'mode:=lockstep',
                            '-p', f'duration:={duration}',

@@ -413,8 +413,9 @@ def test_forged_fault_set_is_ignored_and_reported(procs, peer, tmp_path):
     peer.spin_until(lambda: procs.log('follower_2').count(
         "ignoring a fault set that is not the injector's") >= 3, DISCOVERY,
         'follower 2 to ignore the three forged fault sets', procs, ['follower_2'])
+    # the leader with the run's key too: a keyed follower takes only a start signed with it
     start_team(procs, 'config/paper_theorem4.yaml', 'lockstep', duration, injector=False,
-               followers=[], extra={'step_timeout': 60.0})
+               followers=[], extra={'step_timeout': 60.0}, key=keyfile)
     names = ['leader'] + [f'follower_{i}' for i in traj]
     # spin meanwhile: the diagnostics are volatile and arrive while the run goes on
     peer.spin_until(lambda: not any(procs.alive(n) for n in names), 200,

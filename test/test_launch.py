@@ -185,14 +185,16 @@ def test_fault_channel_arguments(tmp_path):
     """
     ``fault_key`` and ``strict`` go to the nodes that use them.
 
-    fault_key goes to the injector and the followers (absolute), strict to every node with an
-    intruder check (not the recorder).
+    fault_key (absolute) goes to every node that signs or checks with the run's key: the
+    injector, the leader, the followers, the monitor and the recorder (its announcement); strict
+    to every node with an intruder check (not the recorder).
     """
     key = tmp_path / 'k.key'
     s = specs('team', {'record': 'true', 'output': str(tmp_path / 'r.mcap'),
                        'fault_key': str(key), 'strict': 'true'})
     for x in s:
-        keyed = x['executable'] in ('fault_injector', 'follower')
+        keyed = x['executable'] in ('fault_injector', 'leader', 'follower', 'monitor',
+                                    'recorder')
         assert (x['parameters'].get('fault_key') == str(key.resolve())) == keyed, x
         assert x['parameters'].get('strict', False) == (x['executable'] != 'recorder'), x
     assert all('fault_key' not in x['parameters'] and 'strict' not in x['parameters']

@@ -24,15 +24,17 @@ from .diagnostics import Diagnostics
 from .graph_watch import GraphWatch
 from .lifecycle import fail_run
 from ..core.fault_auth import load_key
+from ..core.team_auth import team_auth
 
 
 def declare_channel_parameters(node, key=True):
     """
     Declare the channel parameters ``strict`` and, with ``key``, ``fault_key``.
 
-    Declare ``strict`` (stop on an intruder) and, with ``key``, ``fault_key`` (path of the shared
-    key of signed fault commands and fault sets, '' = none); returns them as a dict with the loaded
-    key (bytes or None) under ``key``.
+    Declare ``strict`` (stop on an intruder) and, with ``key``, ``fault_key`` (path of the run's
+    shared key: signed fault commands and fault sets, and the MACs of the team's messages, '' =
+    none); returns them as a dict with the loaded key (bytes or None) under ``key``, and sets
+    ``node.team_auth`` (a :class:`..core.team_auth.TeamAuth`, None without a key).
 
     :raises KeyFileError: a key file that is missing, too short or readable by others.
     """
@@ -42,12 +44,14 @@ def declare_channel_parameters(node, key=True):
     p = {'strict': bool(node.get_parameter('strict').value), 'key': None}
     if key:
         node.declare_parameter('fault_key', '', ParameterDescriptor(
-            description="shared key file of signed fault commands and fault sets ('' = none, "
-            'the channel is open)', read_only=True))
+            description="the run's shared key file: signed fault commands and fault sets, "
+            "authenticated team messages ('' = none: an open run)", read_only=True))
         path = node.get_parameter('fault_key').value
         p['fault_key'] = path
         if path:
             p['key'] = load_key(path)
+    # the run's key also authenticates the team's messages (core.team_auth): None = open run
+    node.team_auth = team_auth(p['key'])
     return p
 
 

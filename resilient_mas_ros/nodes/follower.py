@@ -214,7 +214,7 @@ class FollowerNode(PollingNode):
     def _create_publishers(self):
         self.pub_shared = self.create_publisher(JointState, topics.SHARED, qos.STATE_QOS)
         # one reusable message per stream: publishing allocates no message objects
-        self.msg_shared = messages.JointStateBuffer(self.names)
+        self.msg_shared = messages.signed_buffer(self, self.pub_shared, self.names)
         self.tel = FollowerTelemetry(self, self.names, self.inames, self.est_names,
                                      self.fault_names, self.publish_eval)
         t = self.tel

@@ -18,6 +18,8 @@ A follower's state inputs: its in-neighbors' shared vectors and the leader's sta
 Each sample comes serialized (a raw subscription): one in this run's layout is read in place
 (:class:`~resilient_mas_ros.recording.cdr.JointStateLayout`), anything else decoded in full and
 judged (another protocol is a contradiction, a wrong count or a non-finite value a rejection).
+With the run's key a sample is used only if its MAC is right (:mod:`..core.team_auth`): one
+without, or with a wrong one, is rejected and dropped.
 Before the follower's start the samples are kept and handed over at the start
 (:meth:`FollowerInputs.replay`); then the newest of each sender is what a realtime step uses,
 and in lockstep each sample is its step's data (the node's lockstep inbox).
@@ -31,6 +33,7 @@ from . import qos
 
 from .peers import reject, vouch
 from .. import topics
+from ..core.team_auth import NewestStamp, tag_bytes, TAG_WORDS, TeamAuth
 from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
@@ -42,10 +45,15 @@ class FollowerInputs:
         self.n_states = len(names)
         # an in-neighbor's shared vector and the leader's x_0 alike: no frame (they are not
         # poses), the plant's state names
-        self.layout = JointStateLayout('', names)
+        self.auth = node.team_auth   # with the run's key every sample must carry its MAC
+        self.layout = JointStateLayout('', names, TAG_WORDS if self.auth else 0)
+        self.newest = NewestStamp()  # realtime: an older authentic sample is a replay
         self.latest_shared = {}    # in-neighbor -> its newest shared vector
         self.latest_leader = None  # the newest leader state
         self.pending = []          # (sender, callback, message) that came before the start
+        self.leader_key = TeamAuth.topic_key(topics.LEADER_STATE)
+        self.shared_keys = {j: TeamAuth.topic_key(topics.follower_topic(j, topics.SHARED))
+                            for j in node.neighbors}
 
     def subscribe(self, topic, callback):
         """
@@ -117,7 +125,10 @@ class FollowerInputs:
         """
         fast = layout.read(data)
         if fast is not None and all(map(math.isfinite, fast[1])):
-            return fast[0], np.array(fast[1])
+            if self.auth is None:
+                return fast[0], np.array(fast[1])
+            values, tag = layout.signed_parts(data)
+            return self._authentic(sender, fast[0], values, tag, fast[1])
         n = self.node
         what = 'leader state' if sender is None else f'shared vector of follower {sender}'
         try:
@@ -133,7 +144,23 @@ class FollowerInputs:
         if len(m.position) != want or not np.all(np.isfinite(m.position)):
             reject(n, what, f'{len(m.position)} values (want {want} finite ones)')
             return None
+        if self.auth is not None:
+            return self._authentic(sender, m.stamp_ns, m.position.astype('<f8').tobytes(),
+                                   tag_bytes(m.effort), m.position)
         return m.stamp_ns, m.position
+
+    def _authentic(self, sender, stamp, values_le, tag, values):
+        """Return ``(stamp, values)`` of a sample whose MAC is right, else None (rejected)."""
+        topic = self.leader_key if sender is None else self.shared_keys[sender]
+        why = self.auth.check_state(topic, stamp, values_le, tag)
+        if why is None and self.node.mode == 'realtime' and \
+                not self.newest.admit(sender, stamp):
+            why = 'older than the newest authentic sample of its sender: a replay, dropped'
+        if why is not None:
+            reject(self.node, 'leader state' if sender is None else
+                   f'shared vector of follower {sender}', why)
+            return None
+        return stamp, np.array(values)
 
     def leader(self, data):
         """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""

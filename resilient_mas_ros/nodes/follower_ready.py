@@ -22,11 +22,9 @@ announcement also carries the run's start (a restarted leader resumes the run fr
 in-neighbor that announces another protocol or step is a misconfiguration when the neighbor
 itself says so, else a stranger (:mod:`.peers`).
 """
-import json
-
 from std_msgs.msg import String
 
-from . import qos
+from . import messages, qos
 from .peers import barrier_announcement, checked_ready, judge_contradiction, vouch
 from .. import topics
 
@@ -62,7 +60,7 @@ class ReadyExchange:
              'ready': ready, 'start_ns': n.start_ns}
         # the start barrier: what this follower needs and what of it is matched, both ways
         d.update(barrier_announcement(n, [s.topic_name for s in n.needed], n.needed, n.outputs))
-        text = json.dumps(d, sort_keys=True)
+        text = messages.coordination_text(n, self.pub.topic_name, d)
         if text == self.announced:
             return
         self.announced = text

@@ -38,14 +38,13 @@ class FollowerTelemetry:
         self.pub_meas = node.create_publisher(JointState, topics.MEASURED_STATE, q)
         self.pub_u = node.create_publisher(JointState, topics.INPUT_COMMANDED, q)
         self.pub_ubar = node.create_publisher(JointState, topics.INPUT_APPLIED, q)
-        self.msg_meas = messages.JointStateBuffer(names)
-        self.msg_u = messages.JointStateBuffer(inames)
-        self.msg_ubar = messages.JointStateBuffer(inames)
+        # signed with the run's key (the leader reads the measured state as lockstep progress,
+        # the monitor scores the ground truth): every stream alike
+        self.msg_meas = messages.signed_buffer(node, self.pub_meas, names)
+        self.msg_u = messages.signed_buffer(node, self.pub_u, inames)
+        self.msg_ubar = messages.signed_buffer(node, self.pub_ubar, inames)
         self.evaluation = bool(publish_eval)
         self.has_estimates = bool(est_names)
-        self.msg_gt = messages.JointStateBuffer(names)
-        self.msg_est = messages.JointStateBuffer(est_names)
-        self.msg_fault = messages.JointStateBuffer(fault_names)
         self.est_buf = np.empty(len(est_names))
         self.fault_buf = np.empty(len(fault_names))
         self.eval_publishers = []
@@ -54,6 +53,9 @@ class FollowerTelemetry:
             self.pub_fault = node.create_publisher(JointState, topics.EVAL_FAULT, q)
             self.pub_est = node.create_publisher(JointState, topics.EVAL_ESTIMATES, q)
             self.eval_publishers = [self.pub_gt, self.pub_fault, self.pub_est]
+            self.msg_gt = messages.signed_buffer(node, self.pub_gt, names)
+            self.msg_est = messages.signed_buffer(node, self.pub_est, est_names)
+            self.msg_fault = messages.signed_buffer(node, self.pub_fault, fault_names)
 
     def measured(self, stamp_ns, xbar, agent):
         """At a telemetry step: the measurement; the true state and the fault estimates."""

@@ -36,7 +36,8 @@ RUN_ARGUMENTS = {'scenario': ('paper_theorem4', 'scenario YAML file, or a name i
                  **{o.name: (o.default if o.kind is str else '', o.description)
                     for o in RUN_OPTIONS if o.launch}}
 OUTPUT = ('', 'recording file (default: <scenario>_<protocol>_<mode>.mcap here)')
-FAULT_KEY = ('', "key file of signed fault commands and fault sets ('' = an open channel)")
+FAULT_KEY = ('', "the run's key file: signed fault commands and fault sets, authenticated "
+             "team messages ('' = an open run)")
 STRICT = ('false', 'true: a node stops with an error when a stranger publishes on its topics')
 LIVE = ('0', 'port of a live view (Foxglove WebSocket server) of the team; 0 = none')
 LIVE_HOST = ('127.0.0.1', 'address the live view binds (127.0.0.1: this machine only)')
@@ -50,15 +51,15 @@ ROLE_ARGUMENTS = {
              'live': LIVE, 'live_host': LIVE_HOST},
     'leader': {**RUN_ARGUMENTS, 'wait_for': ('', 'clients to wait for before the start, '
                                                  'comma-separated: monitor,recorder'),
-               'strict': STRICT},
+               'fault_key': FAULT_KEY, 'strict': STRICT},
     'follower': {**RUN_ARGUMENTS, 'agent_id': ('1', 'which follower, 1..N'),
                  'fault_key': FAULT_KEY, 'strict': STRICT},
     'fault_injector': {'scenario': RUN_ARGUMENTS['scenario'], 'fault_key': FAULT_KEY,
                        'strict': STRICT},
-    'monitor': {**RUN_ARGUMENTS, 'strict': STRICT},
+    'monitor': {**RUN_ARGUMENTS, 'fault_key': FAULT_KEY, 'strict': STRICT},
     'recorder': {'scenario': RUN_ARGUMENTS['scenario'], 'output': OUTPUT,
                  'mode': RUN_ARGUMENTS['mode'], 'protocol': RUN_ARGUMENTS['protocol'],
-                 'seed': RUN_ARGUMENTS['seed']},
+                 'seed': RUN_ARGUMENTS['seed'], 'fault_key': FAULT_KEY},
     'live_view': {'live': ('8765', 'port of the Foxglove WebSocket server'),
                   'live_host': LIVE_HOST, 'fault_key': FAULT_KEY,
                   'open_channel': ('false', 'true: accept unsigned client fault commands')},

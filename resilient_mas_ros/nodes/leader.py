@@ -28,7 +28,6 @@ docs/benchmarks.md). The window is at least ``telemetry_every`` steps, so a foll
 its next telemetry step inside it. Extra clients that publish nothing else (the monitor) send
 a progress topic.
 """
-import json
 import os
 import sys
 import time
@@ -75,7 +74,7 @@ class LeaderNode(PollingNode):
     def __init__(self):
         super().__init__(topics.LEADER_NODE)
         p = declare_run_parameters(self)
-        ch = declare_channel_parameters(self, key=False)
+        ch = declare_channel_parameters(self)
         own = declare_node_parameters(self, LEADER_PARAMETERS)
         self.p = p
         self.window = int(own['window'])
@@ -109,8 +108,12 @@ class LeaderNode(PollingNode):
         self.pub_start = self.create_publisher(String, topics.START, qos.LATCHED_QOS)
         self.pub_window = self.create_publisher(Int64, topics.LOCKSTEP_WINDOW, qos.LATCHED_QOS)
         # one reused message for x_0[k]: publishing allocates no message objects
-        self.msg_state = messages.JointStateBuffer(self.names)
+        self.msg_state = messages.signed_buffer(self, self.pub_state, self.names)
         self.progress_subs = []   # lockstep: the followers' measured states (their progress)
+        self.measured_auth = messages.StateVerifier(
+            self.team_auth, self.names,
+            {f'follower {i}': topics.follower_topic(i, topics.MEASURED_STATE)
+             for i in sc.graph.agent_ids}) if self.team_auth is not None else None
         for i in sc.graph.agent_ids:
             self.create_subscription(String, topics.follower_topic(i, topics.READY),
                                      lambda m, i=i: self.on_ready(i, m), qos.LATCHED_QOS)
@@ -234,7 +237,8 @@ class LeaderNode(PollingNode):
         for _ in range(due):   # the very steps an uninterrupted leader took
             self.agent.advance()
         self.k = due
-        self.pub_start.publish(String(data=json.dumps(self.start_info())))
+        self.pub_start.publish(String(data=messages.coordination_text(
+            self, topics.START, self.start_info())))
         self.get_logger().warning(f'leader: restarted into the running run at step {due}: x0 '
                                   "resumed from the run's start")
         self.last_move = time.monotonic()
@@ -251,6 +255,8 @@ class LeaderNode(PollingNode):
                     self.scenario.index_components)}
 
     def on_client(self, topic, msg):
+        if not messages.authentic_text(self, topic, msg.data, f'announcement on {topic}'):
+            return
         d = decode_object(self, msg, f'announcement on {topic}')
         if d is not None:
             self.barrier_clients[topic] = d
@@ -323,7 +329,8 @@ class LeaderNode(PollingNode):
         now = self.get_clock().now().nanoseconds
         delay = 0 if self.mode == 'lockstep' else int(self.start_delay * 1e9)
         self.start_ns = now + delay
-        self.pub_start.publish(String(data=json.dumps(self.start_info())))
+        self.pub_start.publish(String(data=messages.coordination_text(
+            self, topics.START, self.start_info())))
         # the run's clock is t = (now - start_ns) / 1e9 (run_scenario.sh reads it here)
         self.get_logger().info(f'all {self.N} followers ready (protocol {self.protocol}): start '
                                f'(start_ns={self.start_ns})')
@@ -378,11 +385,16 @@ class LeaderNode(PollingNode):
                    'signal: not from a real client')
             return
         try:
-            k = (stamp_ns_of_raw(data) - self.start_ns) // self.step_ns
+            stamp = stamp_ns_of_raw(data)
         except ValueError as exc:
             reject(self, f'measured state of {who}', str(exc))
             return
-        self.note_progress(who, k - 1)
+        if self.team_auth is not None:   # with the run's key: the follower's signed samples only
+            why = self.measured_auth.check(who, stamp, data)
+            if why is not None:
+                reject(self, f'lockstep progress of {who}', why)
+                return
+        self.note_progress(who, (stamp - self.start_ns) // self.step_ns - 1)
         self.poll_clients()
 
     def poll_clients(self):

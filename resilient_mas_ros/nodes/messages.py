@@ -22,14 +22,18 @@ exactly). Also the JSON objects of ``std_msgs/String`` topics and message classe
 type name.
 """
 import importlib
+import json
 
 from builtin_interfaces.msg import Time
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from .peers import reject
 from ..core import coordination
 from ..core.errors import CoordinationError
+from ..core.team_auth import tag_bytes, TAG_WORDS
 from ..recording import msgdef
+from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
 def stamp_from_ns(ns):
@@ -63,10 +67,12 @@ class JointStateBuffer:
     One JointState message reused for every publish of a stream (no per-step allocation).
 
     ``fill(values, stamp_ns)`` writes the values into the message's own float64 buffer (a
-    numpy view of its ``array('d')``) and sets the stamp; the names never change.
+    numpy view of its ``array('d')``) and sets the stamp; the names never change. With
+    ``auth`` (a :class:`..core.team_auth.TeamAuth`) and the stream's fully resolved ``topic``,
+    each fill also writes the sample's MAC into ``effort``.
     """
 
-    def __init__(self, names, frame_id=''):
+    def __init__(self, names, frame_id='', auth=None, topic=None):
         import array
         self.msg = JointState()
         self.msg.header.frame_id = frame_id
@@ -74,14 +80,63 @@ class JointStateBuffer:
         self.msg.position = array.array('d', bytes(8 * len(names)))
         self._view = np.frombuffer(self.msg.position, dtype=float)
         self._stamp = self.msg.header.stamp
+        self._auth = auth
+        if auth is not None:
+            if not topic:
+                raise ValueError('a signed stream needs its topic name')
+            self._topic = auth.topic_key(topic)
+            self.msg.effort = array.array('d', bytes(8 * TAG_WORDS))
+            self._tag = np.frombuffer(self.msg.effort, dtype=float)
 
     def fill(self, values, stamp_ns):
-        """Set position and stamp; returns the message, ready to publish."""
+        """Set position and stamp (and the MAC, when signed); returns the message."""
         self._view[:] = values
         ns = int(stamp_ns)
         self._stamp.sec = ns // 1_000_000_000
         self._stamp.nanosec = ns % 1_000_000_000
+        if self._auth is not None:
+            self._tag[:] = self._auth.state_words(self._topic, ns, self._view.tobytes())
         return self.msg
+
+
+def signed_buffer(node, pub, names):
+    """Return the :class:`JointStateBuffer` of publisher ``pub`` (signed if the node has a key)."""
+    auth = getattr(node, 'team_auth', None)
+    return JointStateBuffer(names, auth=auth, topic=pub.topic_name if auth else None)
+
+
+class StateVerifier:
+    """
+    Checks the MACs of serialized state samples of several senders of one layout.
+
+    :param auth: the node's :class:`..core.team_auth.TeamAuth`.
+    :param names: the samples' component names (all senders alike).
+    :param topic_of: sender -> its topic's fully resolved name.
+    """
+
+    def __init__(self, auth, names, topic_of):
+        self.auth = auth
+        self.layout = JointStateLayout('', names, TAG_WORDS)
+        self.keys = {s: auth.topic_key(t) for s, t in topic_of.items()}
+
+    def check(self, sender, stamp_ns, data):
+        """Return why ``data`` (``sender``'s, stamped ``stamp_ns``) is not authentic, or None."""
+        if self.layout.read(data) is not None:
+            values, tag = self.layout.signed_parts(data)
+        else:
+            try:
+                m = cdr_joint_state(data)
+            except ValueError as exc:
+                return f'not a JointState: {exc}'
+            values, tag = m.position.astype('<f8').tobytes(), tag_bytes(m.effort)
+        return self.auth.check_state(self.keys[sender], stamp_ns, values, tag)
+
+
+def check_state_msg(auth, topic_key, msg):
+    """Return why a deserialized JointState is not authentic under ``auth`` (None: it is)."""
+    values = np.ascontiguousarray(msg.position, dtype='<f8').tobytes()
+    return auth.check_state(topic_key, ns_from_stamp(msg.header.stamp), values,
+                            tag_bytes(msg.effort))
 
 
 def is_read(pub):
@@ -104,6 +159,30 @@ def estimate_names(labels, state_names):
 def fault_names(state_names, input_names):
     """Component names of the applied-fault message: ``sensor/<state>``, ``actuator/<input>``."""
     return [f'sensor/{s}' for s in state_names] + [f'actuator/{u}' for u in input_names]
+
+
+def coordination_text(node, topic, obj):
+    """Return the JSON text of a coordination object for ``topic``, with its MAC if keyed."""
+    auth = getattr(node, 'team_auth', None)
+    return auth.sign_json(topic, obj) if auth else json.dumps(obj, sort_keys=True)
+
+
+def authentic_text(node, topic, text, what):
+    """
+    Tell whether a coordination object's ``text`` from ``topic`` may be used.
+
+    Always with no key; with the run's key only when its MAC is right (else it is rejected:
+    logged, counted, on /diagnostics).
+    """
+    auth = getattr(node, 'team_auth', None)
+    if auth is None:
+        return True
+    try:
+        auth.check_json(topic, text)
+    except CoordinationError as exc:
+        reject(node, what, str(exc))
+        return False
+    return True
 
 
 def message_class(type_name):

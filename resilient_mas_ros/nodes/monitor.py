@@ -34,7 +34,7 @@ from . import lifecycle, messages
 from . import qos
 from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import run_node
-from .peers import barrier_announcement
+from .peers import barrier_announcement, reject
 from .run_params import (declare_node_parameters, declare_run_parameters, load_run_scenario,
                          lock_parameters, run_telemetry_every)
 from .start_signal import StartSignal
@@ -43,6 +43,7 @@ from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
+from ..core.team_auth import TeamAuth
 from ..core.telemetry import is_telemetry_step, telemetry_steps
 from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 from ..recording.integrity import when
@@ -64,7 +65,7 @@ class MonitorNode(PollingNode):
     def __init__(self):
         super().__init__(topics.MONITOR_NODE)
         p = declare_run_parameters(self)
-        ch = declare_channel_parameters(self, key=False)
+        ch = declare_channel_parameters(self)
         own = declare_node_parameters(self, MONITOR_PARAMETERS)
         self.summary_file = own['summary_file']
         self.pose_rate = float(own['pose_rate'])
@@ -94,6 +95,10 @@ class MonitorNode(PollingNode):
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
         self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, qos.LATCHED_QOS)
         self.pub_ready = self.create_publisher(String, topics.MONITOR_READY, qos.LATCHED_QOS)
+        # the topics of the scored streams, as their MACs sign them (core.team_auth)
+        self.state_keys = {0: TeamAuth.topic_key(topics.LEADER_STATE)}
+        self.state_keys.update({i: TeamAuth.topic_key(topics.follower_topic(
+            i, topics.EVAL_GROUND_TRUTH)) for i in sc.graph.agent_ids})
         # the leader state comes every step; raw, so off-telemetry steps cost no deserialization
         self.needed = [self.create_subscription(JointState, topics.LEADER_STATE,
                                                 self.on_leader_raw, q, raw=True)]
@@ -119,7 +124,7 @@ class MonitorNode(PollingNode):
     def announce(self):
         """Announce the start barrier: every stream the index needs, matched (the leader waits)."""
         d = barrier_announcement(self, [s.topic_name for s in self.needed], self.needed, [])
-        text = json.dumps(dict(d, client='monitor'), sort_keys=True)
+        text = messages.coordination_text(self, topics.MONITOR_READY, dict(d, client='monitor'))
         if text != self.announced:
             self.announced = text
             self.pub_ready.publish(String(data=text))
@@ -160,6 +165,12 @@ class MonitorNode(PollingNode):
         self.on_state(0, deserialize_message(data, JointState))
 
     def on_state(self, who, msg):
+        if self.team_auth is not None:   # with the run's key: scored only if authentic
+            why = messages.check_state_msg(self.team_auth, self.state_keys[who], msg)
+            if why is not None:
+                reject(self, 'leader state' if who == 0 else f'ground truth of follower {who}',
+                       why)
+                return
         if self.start_ns is None:
             self.pending.append((who, msg))
             return

@@ -23,6 +23,7 @@ the start-barrier announcement and the readers a publisher is compatible with.
 """
 import time
 
+from .. import topics
 from ..core.coordination import validate_ready
 from ..core.errors import CoordinationError
 
@@ -200,9 +201,13 @@ def checked_ready(node, agent, text, expected):
     Return follower ``agent``'s ready announcement ``text``, checked, or None (rejected).
 
     Checked by :func:`..core.coordination.validate_ready` against the reader's ``expected`` run;
-    a malformed one is rejected (:func:`reject`).
+    a malformed one is rejected (:func:`reject`), and so is one without its MAC when the reader
+    has the run's key (``node.team_auth``, :mod:`..core.team_auth`).
     """
+    auth = getattr(node, 'team_auth', None)
     try:
+        if auth is not None:
+            auth.check_json(topics.follower_topic(agent, topics.READY), text)
         return validate_ready(text, agent, expected)
     except CoordinationError as exc:
         reject(node, f'ready announcement of follower {agent}', str(exc))

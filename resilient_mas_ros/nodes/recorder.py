@@ -74,13 +74,16 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from std_msgs.msg import String
 
+from . import messages
 from .exit_watch import exit_guard
 from .lifecycle import CLEANUP_LIMIT, StopRequested
 from .messages import message_class
 from .qos import LATCHED_QOS
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
+from ..core.fault_auth import KeyFileError, load_key
 from ..core.scenario import resolve_scenario
+from ..core.team_auth import team_auth
 from ..recording import msgdef
 from ..recording.bag_metadata import OfferedQos, ros_distro
 from ..recording.mcap_io import DESIGN_ATTACHMENT, RecordingWriter, SCENARIO_ATTACHMENT
@@ -151,6 +154,10 @@ class RecorderNode(Node):
     def __init__(self):
         super().__init__(topics.RECORDER_NODE)
         p = self._declare_parameters()
+        try:
+            self.team_auth = team_auth(load_key(p['fault_key']) if p['fault_key'] else None)
+        except KeyFileError as exc:
+            raise RecorderError(f'parameter "fault_key": {exc}') from None
         self.selection = TopicSelection(p['topics'], p['regex'], p['exclude_regex'])
         self.depth = p['depth']
         self.source_timestamps = p['source_timestamps']
@@ -203,7 +210,9 @@ class RecorderNode(Node):
                   'executor); default: the receive time'),
                  ('run_command', '', 'command line of the whole run (stored in the recording)'),
                  ('planned_outages', '', 'followers whose outage the run plans, comma-separated '
-                  'ids (stored in the recording: their gaps do not taint it)')]
+                  'ids (stored in the recording: their gaps do not taint it)'),
+                 ('fault_key', '', "the run's key file: the start-barrier announcement is "
+                  "signed, as the leader of a keyed run wants it ('' = none)")]
         ro = ParameterDescriptor(read_only=True)
         for name, default, desc in specs:
             self.declare_parameter(name, default, ParameterDescriptor(
@@ -287,7 +296,7 @@ class RecorderNode(Node):
         """Publish the start-barrier announcement when it changed."""
         d = {'client': 'recorder', 'needs': self.needs, 'outputs': {},
              'reads': {t: s.get_publisher_count() for t, s in self.subs.items()}}
-        text = json.dumps(d, sort_keys=True)
+        text = messages.coordination_text(self, topics.RECORDER_READY, d)
         if text != self.announced:
             self.announced = text
             self.pub_ready.publish(String(data=text))

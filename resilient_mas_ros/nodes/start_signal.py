@@ -24,7 +24,8 @@ publisher GID is looked up on the ROS graph, and only a sample written by the le
 adopted. A stranger's start (another node's name) is rejected and dropped, and the genuine one
 is judged whenever it comes, before or after it; a sample whose writer the graph does not know
 yet, or that more than one node named like the leader publishes, is held and judged again until
-that is clear (``PEER_JUDGE_S`` for an unknown writer).
+that is clear (``PEER_JUDGE_S`` for an unknown writer). With the run's key a start without the
+leader's MAC is rejected before anything else (:mod:`..core.team_auth`).
 """
 import time
 
@@ -85,7 +86,10 @@ class StartSignal:
                 self.judge_writer(d, gid, give_up, why)
 
     def judge_content(self, text, gid):
+        auth = getattr(self.node, 'team_auth', None)
         try:
+            if auth is not None:   # with the run's key: only the leader's signed start
+                auth.check_json(topics.START, text)
             d = validate_start(text, self.expected, self.node.get_clock().now().nanoseconds)
         except CoordinationError as exc:
             reject(self.node, 'start signal', str(exc))

@@ -96,6 +96,7 @@ class JointStateSample:
     frame_id: str
     name: tuple
     position: np.ndarray
+    effort: tuple = ()     # a signed sample's MAC (core.team_auth); () when none or truncated
 
 
 class CdrReader:
@@ -165,7 +166,13 @@ def cdr_joint_state(data):
     r = CdrReader(data)
     stamp, frame_id = r.header()
     names = tuple(r.string() for _ in range(r.u32()))
-    return JointStateSample(stamp, frame_id, names, r.doubles())
+    position = r.doubles()
+    try:
+        r.doubles()                      # velocity
+        effort = tuple(r.doubles())
+    except ValueError:                   # a sample that ends after its positions
+        effort = ()
+    return JointStateSample(stamp, frame_id, names, position, effort)
 
 
 class JointStateLayout:
@@ -177,10 +184,11 @@ class JointStateLayout:
     comparison and unpacks the stamp and the values at their known offsets, instead of
     decoding every field. Little-endian plain CDR, as the nodes publish; anything else (another
     frame_id or names, big-endian, truncated) gives None, and the caller decodes the sample in
-    full with :func:`cdr_joint_state` to judge it.
+    full with :func:`cdr_joint_state` to judge it. With ``tag_words`` the stream is signed:
+    no velocity, a MAC of that many words in ``effort`` (:meth:`signed_parts`).
     """
 
-    def __init__(self, frame_id, names):
+    def __init__(self, frame_id, names, tag_words=0):
         pos = 12                  # after the encapsulation header and the stamp
         pieces = []               # (offset, bytes): the fixed fields, without alignment padding
 
@@ -202,9 +210,16 @@ class JointStateLayout:
         for name in names:
             string(name)
         put(struct.pack('<I', len(names)), 4)     # as many positions as names
+        self._values_at = pos + (-(pos - 4)) % 8 if names else pos
+        self._values_end = self._values_at + 8 * len(names)
+        self._tag_at = None
+        if tag_words:   # a signed stream: no velocity, the tag in effort (core.team_auth)
+            pos = self._values_end
+            put(struct.pack('<II', 0, tag_words), 4)
+            self._tag_at = pos + (-(pos - 4)) % 8
+            self._tag_end = self._tag_at + 8 * tag_words
         # padding bytes are not compared: the serializer leaves whatever was in its buffer
         self._pieces = [(a, a + len(b), b) for a, b in pieces]
-        self._values_at = pos + (-(pos - 4)) % 8 if names else pos
         self._fmt = struct.Struct(f'<{len(names)}d')
         self._stamp = struct.Struct('<iI')
 
@@ -219,8 +234,20 @@ class JointStateLayout:
             values = self._fmt.unpack_from(data, self._values_at)
         except struct.error:   # truncated
             return None
+        if self._tag_at is not None and len(data) < self._tag_end:
+            return None
         sec, nanosec = self._stamp.unpack_from(data, 4)
         return sec * 1_000_000_000 + nanosec, values
+
+    def signed_parts(self, data):
+        """
+        Return ``(values bytes, tag bytes)`` of a sample :meth:`read` accepted (signed layout).
+
+        Both as on the wire (little-endian float64): the ``position`` the tag signs and the
+        tag in ``effort`` (:class:`..core.team_auth.TeamAuth`).
+        """
+        return (bytes(data[self._values_at:self._values_end]),
+                bytes(data[self._tag_at:self._tag_end]))
 
 
 class DiagnosticSample(NamedTuple):

@@ -19,7 +19,8 @@ Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S] [WAIT_
 KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
 {"frame_id": ..., "values": [...], "stamp_ns": ...} for a JointState). QOS is the name of a
 profile in resilient_mas_ros.nodes.qos (default LATCHED_QOS). Waits for MIN_SUBSCRIBERS (default
-1) matched subscribers (at most WAIT_S, default 30 s), publishes once, waits for the
+1) matched subscribers (at most WAIT_S, default 30 s; ``up on TOPIC`` on stderr once its
+publisher exists), publishes once, waits for the
 acknowledgements, exits (after STAY_S more seconds, default 0: a stranger that stays on the
 graph, still publishing its latched sample).
 """
@@ -50,6 +51,7 @@ def main():
         msg = messages.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
                                    d['stamp_ns'])
         msg.header.frame_id = d['frame_id']
+    print(f'up on {topic}', file=sys.stderr, flush=True)   # on the graph: the caller may go on
     wait = float(sys.argv[7]) if len(sys.argv) > 7 else 30.0
     deadline = time.monotonic() + wait
     while pub.get_subscription_count() < need and time.monotonic() < deadline:
