@@ -70,8 +70,9 @@ def build_parser(prog='agent'):
                       'by a follower) instead of designing again (run_scenario.sh hands its '
                       'one design over)')
     node.add_argument('--fault-key', metavar='FILE',
-                      help='shared key (mode 0600) of signed fault commands and fault sets '
-                      '(injector and followers; without it the channel is open)')
+                      help="the run's shared key (mode 0600): signed fault commands and fault "
+                      "sets, authenticated team messages (give every agent of the run the same "
+                      'file; without it the run is open)')
     node.add_argument('--strict', action='store_true',
                       help='stop with an error when a stranger publishes on a topic read')
     node.add_argument('-p', dest='params', action='append', default=[], metavar='NAME:=VALUE',
