@@ -15,7 +15,6 @@
 """``resilient-mas watch``: the dashboard's view (resilient_mas_ros.cli.watch.TeamView)."""
 import json
 import re
-import subprocess
 import sys
 import time
 
@@ -73,33 +72,69 @@ def test_the_view_renders_as_plain_text():
 @pytest.mark.ros
 @pytest.mark.realtime
 def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
-    """A real run and ``resilient-mas watch --run-dir`` beside it: four followers ok, the end."""
+    """
+    A real run and ``resilient-mas watch --run-dir`` beside it, each on a pseudo-terminal.
+
+    Follower 3 has a planned outage (killed at 4 s, back at 7 s): the watch's live screen shows
+    it stale meanwhile, and four followers ok at the end of the run. ``run_scenario.sh`` shows
+    its progress lines with an ETA on the terminal; run on pipes (every other run test) it
+    prints none.
+    """
+    from pty_proc import PtyProc
+
     out = tmp_path / 'run'
-    run = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
-                            'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration',
-                            '12', '--no-record', '--out', str(out)], cwd=ROOT, env=ros_env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = PtyProc(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                   'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration', '12',
+                   '--no-record', '--outage', 'follower_3@4:3', '--out', str(out)],
+                  cwd=ROOT, env=ros_env)
+    watch = None
     try:
         deadline = time.monotonic() + 60
         while not (out / 'run.json').exists():
-            assert run.poll() is None and time.monotonic() < deadline, \
-                'run_scenario.sh wrote no run.json within 60 s'
+            assert run.proc.poll() is None and time.monotonic() < deadline, \
+                f'run_scenario.sh wrote no run.json within 60 s:\n{run.text[-3000:]}'
             time.sleep(0.1)
         env = dict(ros_env)
         env.pop('ROS_DOMAIN_ID')                     # from the run directory only
-        watch = subprocess.run([sys.executable, '-m', 'resilient_mas_ros.cli', 'watch',
-                                '--run-dir', str(out), '--for', '240', '--interval', '2'],
-                               cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
-        _, err = run.communicate(timeout=240)
+        watch = PtyProc([sys.executable, '-m', 'resilient_mas_ros.cli', 'watch',
+                         '--run-dir', str(out), '--for', '240'], cwd=ROOT, env=env)
+        code = run.wait(timeout=240)
+        watch_code = watch.wait(timeout=60)
     finally:
-        if run.poll() is None:
-            run.kill()
-            run.communicate()
-    assert run.returncode == 0, err[-3000:]
-    assert watch.returncode == 0, watch.stderr[-3000:]
-    text = watch.stdout
+        run.kill()
+        if watch is not None:
+            watch.kill()
+    assert code == 0, run.text[-3000:]
+    assert watch_code == 0, watch.text[-3000:]
+    console = run.text
+    assert re.search(r'theorem4: step \d+ of \d+ .*, ETA \d+ s', console), console[-3000:]
+    text = watch.text
     last = text[text.rindex('follower 1'):]
     assert re.search(r'step (\d+) of \1 \(100 %\); run finished', last), text[-3000:]
-    for i in range(1, 5):
+    for i in range(1, 4):
         assert re.search(rf'follower {i}\s+\S*\s*ok', last), last
-    assert 'ETA' in text                            # an earlier snapshot, while it ran
+    # follower 4 reads follower 3: it may still list the killed process beside the new one (a
+    # same-name WARN, planned: the graph keeps a killed participant until its lease ends)
+    assert re.search(r'follower 4\s+\S*\s*(ok|warn)', last), last
+    assert re.search(r'follower 3\s+\S*\s*stale', text), text[-5000:]
+    assert 'ETA' in text                            # an earlier screen, while it ran
+
+
+@pytest.mark.parametrize('terminal', [True, False], ids=['terminal', 'pipe'])
+def test_progress_lines_only_on_a_terminal(tmp_path, capsys, terminal):
+    """run_scenario.sh echoes the monitor's progress (with an ETA) on a terminal, else nothing."""
+    from resilient_mas_ros.cli.team_run import Run
+    run = Run.__new__(Run)
+    run.procs, run.logs, run.protocol = {'monitor': None}, tmp_path, 'theorem4'
+    run.progress_pos, run.first_progress, run.console_is_terminal = 0, None, terminal
+    log = tmp_path / 'monitor.log'
+    for k in (300, 600):
+        with open(log, 'a') as f:
+            f.write(f'[INFO] [1.0] [monitor]: progress: step {k} of 3000 (t = {k / 1000} s)\n')
+        run.show_progress()
+    err = capsys.readouterr().err
+    if terminal:
+        assert 'theorem4: step 300 of 3000' in err and \
+            re.search(r'step 600 of 3000 .*, ETA \d+ s', err), err
+    else:
+        assert err == ''

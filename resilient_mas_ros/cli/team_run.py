@@ -66,6 +66,7 @@ class Run:
         self.victims = {}                 # agent -> (process, log) an outage is to kill
         self.progress_pos = 0             # how far show_progress has read the monitor's log
         self.first_progress = None        # (monotonic s, step) of the first progress line
+        self.console_is_terminal = sys.stderr.isatty()
         self.start_ns = None              # the run's start, from the leader's log
         # DIR/logs for the run asked for; the --compare-standard run's own DIR/logs/standard
         self.logs = out / 'logs' if protocol == args.protocol else out / 'logs' / protocol
@@ -121,8 +122,13 @@ class Run:
     OUTAGE_LEAD_S = 10.0
 
     def show_progress(self):
-        """Echo the monitor's progress lines (every tenth of the run) on the console."""
-        if 'monitor' not in self.procs:
+        """
+        Echo the monitor's progress lines (every tenth of the run, with an ETA) on the console.
+
+        Only on a terminal: a console that is a file or a pipe (CI, a caller that parses it)
+        gets none of them.
+        """
+        if 'monitor' not in self.procs or not self.console_is_terminal:
             return
         try:
             with open(self.logs / 'monitor.log', errors='replace') as f:
