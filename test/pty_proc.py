@@ -46,12 +46,12 @@ class PtyProc:
 
     @property
     def raw(self):
-        """Everything written so far, as the terminal got it."""
+        """Return everything written so far, as the terminal got it."""
         return b''.join(self._chunks).decode('utf-8', errors='replace')
 
     @property
     def text(self):
-        """What was written so far without the terminal's control sequences."""
+        """Return what was written so far, without the terminal's control sequences."""
         return ANSI.sub('', self.raw)
 
     def wait(self, timeout):

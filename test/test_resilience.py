@@ -434,9 +434,8 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     m = re.search(r'outage: follower 2 killed \(SIGKILL\) at t = (\d+\.\d+) s \(run clock',
                   res.stderr)
     assert m and float(m.group(1)) >= 10.0, res.stderr[-2000:]
-    # progress on the console, every tenth of the run (from the monitor)
-    assert re.search(r'\[run_scenario\] theorem4: step 300 of 3000 \(t = 3\.0 s of 30 s\), index ',
-                     res.stderr), res.stderr[-2000:]
+    # a console that is a pipe gets no progress lines (a terminal's: test_watch.py)
+    assert 'theorem4: step ' not in res.stderr, res.stderr[-2000:]
     obj = json.loads(res.stdout.strip().splitlines()[-1])
     outages = obj['runs'][0]['outages']
     assert [o['missing'] for o in outages] == [['follower 2']], outages

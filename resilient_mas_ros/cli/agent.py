@@ -71,7 +71,7 @@ def build_parser(prog='agent'):
                       'one design over)')
     node.add_argument('--fault-key', metavar='FILE',
                       help="the run's shared key (mode 0600): signed fault commands and fault "
-                      "sets, authenticated team messages (give every agent of the run the same "
+                      'sets, authenticated team messages (give every agent of the run the same '
                       'file; without it the run is open)')
     node.add_argument('--strict', action='store_true',
                       help='stop with an error when a stranger publishes on a topic read')
