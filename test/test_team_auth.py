@@ -16,7 +16,7 @@
 Authenticated team messages (core.team_auth): the MACs, their wire layout, and a forged stream.
 
 The unit tests need no ROS processes; the last test runs a keyed lockstep team beside a stranger
-that forges every step of ``/leader/state`` ahead of the leader.
+that forges each next step of ``/leader/state``, racing the leader.
 """
 import json
 import struct
@@ -131,7 +131,7 @@ def test_newest_stamp_refuses_older_samples_per_sender():
 def test_a_forged_leader_stream_is_dropped_and_the_keyed_run_is_bit_identical(
         procs, ros_env, tmp_path):
     """
-    A stranger forges every step of /leader/state, ahead of the leader, in a keyed lockstep run.
+    A stranger forges each next step of /leader/state, racing the leader, in a keyed lockstep run.
 
     Every forged sample lacks the run's MAC: the pinned follower and the monitor reject them
     (logged, counted on /diagnostics: the run is tainted), and the followers' trajectories are
@@ -161,7 +161,7 @@ def test_a_forged_leader_stream_is_dropped_and_the_keyed_run_is_bit_identical(
     finally:
         forger.kill()
         _, err = forger.communicate(timeout=30)
-    assert forged.startswith('forged'), f'the forger never forged: {err[-1500:]}'
+    assert forged.startswith('forging'), f'the forger never forged: {err[-1500:]}'
     assert all(c == 0 for c in codes.values()), (codes, procs.log('follower_1')[-2000:])
     exact = g.in_process_result(g.LOCKSTEP_SCENARIO, None, 'agents', duration)
     for i, path in traj.items():

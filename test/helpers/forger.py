@@ -13,28 +13,28 @@
 # limitations under the License.
 
 """
-A stranger that forges a run's state stream: every step's sample, ahead of the real writer.
+A stranger that forges a run's state stream: each next step's sample, racing the real writer.
 
 Usage: forger.py TOPIC STEPS VALUE NAMES
-Waits for the run's start signal (it reads ``start_ns`` and the step off ``/mas/start``, as
-anyone on the domain can), then publishes on TOPIC (a JointState state stream, e.g.
-``/leader/state``) a sample in the stream's layout (NAMES: its component names, comma-separated)
-of values VALUE for every step 0..STEPS, stamped exactly as the real writer stamps step k, with
-four made-up MAC words in ``effort`` -- all at once, so each arrives before the real one, and
-BURSTS times in all, BURST_GAP_S apart. Prints ``forged N samples`` at each burst and stays on
-the graph until killed.
+Reads the run's start signal (``start_ns`` and the step, off ``/mas/start``, as anyone on the
+domain can) and the real stream itself; whenever the real writer's sample of step k arrives it
+publishes on TOPIC (a JointState state stream, e.g. ``/leader/state``) samples of steps k + 1
+and k + 2 (up to STEPS) in the stream's layout (NAMES: its component names, comma-separated),
+values VALUE, stamped exactly as the real writer stamps them, with four made-up MAC words in
+``effort``: each is out before the real one, and the stream carries three times its own
+traffic, not a flood (a flood is another attack: a reader's history of STATE_DEPTH samples
+is shared by every writer). Prints ``forging`` at its first sample and stays until killed.
 """
 import json
 import sys
-import time
 
 import rclpy
 from resilient_mas_ros.nodes import messages, qos
+from resilient_mas_ros.recording.cdr import stamp_ns
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-BURSTS = 4
-BURST_GAP_S = 0.3
+AHEAD = 2
 
 
 def main():
@@ -42,30 +42,33 @@ def main():
     names = sys.argv[4].split(',')
     rclpy.init()
     node = rclpy.create_node('forger')
-    got = []
-    node.create_subscription(String, '/mas/start', lambda m: got.append(m.data),
-                             qos.LATCHED_QOS)
+    run = {}
+
+    def on_start(m):
+        try:
+            d = json.loads(m.data)
+            run.setdefault('start', (int(d['start_ns']), int(d['dt_ns'])))
+        except (ValueError, KeyError, TypeError):
+            pass
+    node.create_subscription(String, '/mas/start', on_start, qos.LATCHED_QOS)
     pub = node.create_publisher(JointState, topic, qos.STATE_QOS)
-    start = None
-    while start is None:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        for text in got:
-            try:
-                d = json.loads(text)
-                start = (int(d['start_ns']), int(d['dt_ns']))
-            except (ValueError, KeyError, TypeError):
+    forged = set()
+
+    def on_real(data):
+        if 'start' not in run:
+            return
+        start_ns, dt_ns = run['start']
+        k = (stamp_ns(data) - start_ns) // dt_ns
+        for j in range(k + 1, min(k + AHEAD, steps) + 1):
+            if j in forged:
                 continue
-    start_ns, dt_ns = start
-    msgs = []
-    for k in range(steps + 1):
-        msg = messages.joint_state(names, [value] * len(names), start_ns + k * dt_ns)
-        msg.effort = [123456789.0, 987654321.0, 42.0, 7.0]   # a made-up tag
-        msgs.append(msg)
-    for burst in range(BURSTS):   # at once, then again while the run goes on
-        for msg in msgs:
+            msg = messages.joint_state(names, [value] * len(names), start_ns + j * dt_ns)
+            msg.effort = [123456789.0, 987654321.0, 42.0, 7.0]   # a made-up tag
             pub.publish(msg)
-        print(f'forged {len(msgs)} samples', flush=True)
-        time.sleep(BURST_GAP_S)
+            if not forged:
+                print('forging', flush=True)
+            forged.add(j)
+    node.create_subscription(JointState, topic, on_real, qos.STATE_QOS, raw=True)
     while True:
         rclpy.spin_once(node, timeout_sec=0.2)
 
