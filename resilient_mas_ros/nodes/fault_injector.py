@@ -68,9 +68,10 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from . import qos
+from . import messages, qos
 from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import run_node
+from .peers import reject
 from .run_params import lock_parameters
 from .start_signal import StartSignal
 from .stepping import PollingNode
@@ -132,6 +133,9 @@ class FaultInjector(PollingNode):
         lock_parameters(self, settable=('command',))
         self.scenario = load_scenario(resolve_scenario(path))
         self.book = FaultBook.from_scenario(self.scenario)
+        self.leader_auth = messages.StateVerifier(
+            self.team_auth, self.scenario.plant.state_names, {0: topics.LEADER_STATE}) \
+            if self.team_auth is not None else None
         journal = self.get_parameter('command_journal').value
         self.journal = CommandJournal(journal) if journal else None
         if self.journal is not None:
@@ -228,9 +232,16 @@ class FaultInjector(PollingNode):
         :param msg: serialized sensor_msgs/JointState leader state; only its stamp is used.
         """
         try:
-            self.clock.on_leader_stamp(stamp_ns_of_raw(msg))
+            stamp = stamp_ns_of_raw(msg)
         except Exception as exc:
             self.get_logger().warning(f'ignoring leader state with a bad stamp: {exc}')
+            return
+        if self.leader_auth is not None:   # with the run's key: the leader's own samples only
+            why = self.leader_auth.check(0, stamp, msg)
+            if why is not None:
+                reject(self, 'leader state', why)
+                return
+        self.clock.on_leader_stamp(stamp)
 
     def _on_lost(self, info):
         """
