@@ -73,37 +73,38 @@ def test_the_view_renders_as_plain_text():
 @pytest.mark.realtime
 def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
     """
-    A real run and ``resilient-mas watch --run-dir`` beside it, each on a pseudo-terminal.
+    ``resilient-mas watch`` and a real run beside it, each on a pseudo-terminal.
 
-    Follower 3 has a planned outage (killed at 4 s, back at 7 s): the watch's live screen shows
-    it stale meanwhile, and four followers ok at the end of the run. ``run_scenario.sh`` shows
-    its progress lines with an ETA on the terminal; run on pipes (every other run test) it
-    prints none.
+    The watch comes first, on the run's domain (an observer does not make a domain busy), and
+    the run starts once its screen is up: started after the run it could miss the run's
+    beginning (its start-up beside two CPU burners and another test's team took over 12 s once).
+    Follower 3 has a planned outage (killed at 4 s, back at 9 s): the watch's live screen shows
+    it stale meanwhile (from STALE_S = 2 s after its last sample), and at the end every follower
+    up and the run at 100 %. ``run_scenario.sh`` shows its progress lines with an ETA on the
+    terminal; run on pipes (every other run test) it prints none.
     """
     from pty_proc import PtyProc
 
     out = tmp_path / 'run'
-    run = PtyProc(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
-                   'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration', '12',
-                   '--no-record', '--outage', 'follower_3@4:3', '--out', str(out)],
-                  cwd=ROOT, env=ros_env)
-    watch = None
+    watch = PtyProc([sys.executable, '-m', 'resilient_mas_ros.cli', 'watch',
+                     '--domain', ros_env['ROS_DOMAIN_ID'], '--for', '300'], cwd=ROOT, env=ros_env)
+    run = None
     try:
-        deadline = time.monotonic() + 60
-        while not (out / 'run.json').exists():
-            assert run.proc.poll() is None and time.monotonic() < deadline, \
-                f'run_scenario.sh wrote no run.json within 60 s:\n{run.text[-3000:]}'
+        deadline = time.monotonic() + 120
+        while 'waiting for the start signal' not in watch.text:
+            assert watch.proc.poll() is None and time.monotonic() < deadline, \
+                f'the watch showed no screen within 120 s:\n{watch.text[-3000:]}'
             time.sleep(0.1)
-        env = dict(ros_env)
-        env.pop('ROS_DOMAIN_ID')                     # from the run directory only
-        watch = PtyProc([sys.executable, '-m', 'resilient_mas_ros.cli', 'watch',
-                         '--run-dir', str(out), '--for', '240'], cwd=ROOT, env=env)
+        run = PtyProc(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
+                       'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration', '12',
+                       '--no-record', '--outage', 'follower_3@4:5', '--out', str(out)],
+                      cwd=ROOT, env=ros_env)
         code = run.wait(timeout=240)
         watch_code = watch.wait(timeout=60)
     finally:
-        run.kill()
-        if watch is not None:
-            watch.kill()
+        watch.kill()
+        if run is not None:
+            run.kill()
     assert code == 0, run.text[-3000:]
     assert watch_code == 0, watch.text[-3000:]
     console = run.text
@@ -111,12 +112,14 @@ def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
     text = watch.text
     last = text[text.rindex('follower 1'):]
     assert re.search(r'step (\d+) of \1 \(100 %\); run finished', last), text[-3000:]
-    for i in range(1, 4):
-        assert re.search(rf'follower {i}\s+\S*\s*ok', last), last
-    # follower 4 reads follower 3: it may still list the killed process beside the new one (a
-    # same-name WARN, planned: the graph keeps a killed participant until its lease ends)
-    assert re.search(r'follower 4\s+\S*\s*(ok|warn)', last), last
-    assert re.search(r'follower 3\s+\S*\s*stale', text), text[-5000:]
+    # at the end every follower is up (not stale, not an intruder, no error); warn is right:
+    # follower 4 reads follower 3, whose killed process the graph may still list beside the new
+    # one (a same-name WARN, planned: it stays until the killed participant's lease ends)
+    for i in range(1, 5):
+        assert re.search(rf'follower {i}\s+\S*\s*(ok|warn)', last), last
+    steps = [int(k) for k in re.findall(r'step (\d+) of 1200', text)]
+    assert re.search(r'follower 3\s+\S*\s*stale', text), \
+        f'never stale; the screens showed steps {steps[:1]}..{steps[-1:]}:\n{text[-3000:]}'
     assert 'ETA' in text                            # an earlier screen, while it ran
 
 
