@@ -23,7 +23,8 @@ and k + 2 (up to STEPS) in the stream's layout (NAMES: its component names, comm
 values VALUE, stamped exactly as the real writer stamps them, with four made-up MAC words in
 ``effort``: each is out before the real one, and the stream carries three times its own
 traffic, not a flood (a flood is another attack: a reader's history of STATE_DEPTH samples
-is shared by every writer). Prints ``forging`` at its first sample and stays until killed.
+is shared by every writer). Writes ``up`` to stderr once its endpoints exist, prints
+``forging`` at its first sample and stays until killed.
 """
 import json
 import sys
@@ -69,6 +70,7 @@ def main():
                 print('forging', flush=True)
             forged.add(j)
     node.create_subscription(JointState, topic, on_real, qos.STATE_QOS, raw=True)
+    print('up', file=sys.stderr, flush=True)   # on the graph: the caller may start the run
     while True:
         rclpy.spin_once(node, timeout_sec=0.2)
 
