@@ -89,9 +89,8 @@ def specs(role, args):
     ``followers`` with ``--ids``) and ``alone`` (ids of followers that keep a process of their
     own whatever K: those an outage kills); follower agent_id; leader wait_for (e.g.
     'monitor,recorder': the clients on other hosts whose start-barrier announcement it waits
-    for); fault_key (the run's key file: injector, leader, followers, monitor,
-    recorder, live view)
-    and strict (true: stop on an intruder); design_file (the run's gains: followers and
+    for); fault_key (the run's key file: every process) and strict (true: stop on an
+    intruder); design_file (the run's gains: followers and
     recorder); summary_file (monitor), command_journal (injector), run_command and
     planned_outages (recorder), plant_state_files (``{agent id: file}``: where an outage's
     follower keeps its plant state).
@@ -227,17 +226,15 @@ def _channel(out, args, design):
     """
     Add the fault channel's and the design's parameters to the specs ``out``.
 
-    ``fault_key`` (the run's key: the injector's signed commands and fault sets, the MACs of
-    the team's messages: leader, followers, monitor; the live view signs for clients),
-    ``strict`` (every
-    node with an intruder check: the run nodes have it from :func:`run_parameters`) and the
-    run's design file (followers and recorder).
+    ``fault_key`` (every process: the injector's signed commands and fault sets, the MACs of
+    the team's messages, the live view signing for its clients), ``strict`` (every node with an
+    intruder check: the run nodes have it from :func:`run_parameters`) and the run's design
+    file (followers and recorder).
     """
     key = _path(args.get('fault_key'))
     strict = _truthy(args.get('strict', False))
     for x in out:
-        if key and x['executable'] in ('fault_injector', 'leader', 'follower', 'followers',
-                                       'monitor', 'recorder', 'live_view'):
+        if key:   # every process signs or checks with the run's key
             x['parameters']['fault_key'] = key
         if strict and x['executable'] == 'fault_injector':
             x['parameters']['strict'] = True

@@ -89,10 +89,12 @@ def test_deserialized_and_in_place_checks_agree():
     from resilient_mas_ros.nodes import messages
     from sensor_msgs.msg import JointState
     a = TeamAuth(KEY)
-    msg = deserialize_message(_wire(a, [0.5, 0.25, -1.0, 8.0]), JointState)
-    assert messages.check_state_msg(a, a.topic_key(TOPIC), msg) is None
+    data = _wire(a, [0.5, 0.25, -1.0, 8.0])
+    v = messages.StateVerifier(a, NAMES, {1: TOPIC})
+    msg = deserialize_message(data, JointState)
+    assert v.check_msg(1, msg) is None and v.check(1, STAMP, data) is None
     msg.position[2] = -1.5
-    assert 'bad MAC' in messages.check_state_msg(a, a.topic_key(TOPIC), msg)
+    assert 'bad MAC' in v.check_msg(1, msg)
 
 
 def test_coordination_objects():

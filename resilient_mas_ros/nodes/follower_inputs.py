@@ -31,9 +31,10 @@ from sensor_msgs.msg import JointState
 
 from . import qos
 
+from .messages import StateVerifier
 from .peers import reject, vouch
 from .. import topics
-from ..core.team_auth import NewestStamp, tag_bytes, TAG_WORDS, TeamAuth
+from ..core.team_auth import NewestStamp, tag_bytes
 from ..recording.cdr import cdr_joint_state, JointStateLayout
 
 
@@ -45,15 +46,17 @@ class FollowerInputs:
         self.n_states = len(names)
         # an in-neighbor's shared vector and the leader's x_0 alike: no frame (they are not
         # poses), the plant's state names
-        self.auth = node.team_auth   # with the run's key every sample must carry its MAC
-        self.layout = JointStateLayout('', names, TAG_WORDS if self.auth else 0)
+        # with the run's key every sample must carry its MAC (the leader's sender: None)
+        self.verifier = StateVerifier(node.team_auth, names, {
+            None: topics.LEADER_STATE,
+            **{j: topics.follower_topic(j, topics.SHARED) for j in node.neighbors}}) \
+            if node.team_auth is not None else None
+        self.layout = JointStateLayout('', names) if self.verifier is None else \
+            self.verifier.layout
         self.newest = NewestStamp()  # realtime: an older authentic sample is a replay
         self.latest_shared = {}    # in-neighbor -> its newest shared vector
         self.latest_leader = None  # the newest leader state
         self.pending = []          # (sender, callback, message) that came before the start
-        self.leader_key = TeamAuth.topic_key(topics.LEADER_STATE)
-        self.shared_keys = {j: TeamAuth.topic_key(topics.follower_topic(j, topics.SHARED))
-                            for j in node.neighbors}
 
     def subscribe(self, topic, callback):
         """
@@ -125,7 +128,7 @@ class FollowerInputs:
         """
         fast = layout.read(data)
         if fast is not None and all(map(math.isfinite, fast[1])):
-            if self.auth is None:
+            if self.verifier is None:
                 return fast[0], np.array(fast[1])
             values, tag = layout.signed_parts(data)
             return self._authentic(sender, fast[0], values, tag, fast[1])
@@ -144,15 +147,14 @@ class FollowerInputs:
         if len(m.position) != want or not np.all(np.isfinite(m.position)):
             reject(n, what, f'{len(m.position)} values (want {want} finite ones)')
             return None
-        if self.auth is not None:
+        if self.verifier is not None:
             return self._authentic(sender, m.stamp_ns, m.position.astype('<f8').tobytes(),
                                    tag_bytes(m.effort), m.position)
         return m.stamp_ns, m.position
 
     def _authentic(self, sender, stamp, values_le, tag, values):
         """Return ``(stamp, values)`` of a sample whose MAC is right, else None (rejected)."""
-        topic = self.leader_key if sender is None else self.shared_keys[sender]
-        why = self.auth.check_state(topic, stamp, values_le, tag)
+        why = self.verifier.check_parts(sender, stamp, values_le, tag)
         if why is None and self.node.mode == 'realtime' and \
                 not self.newest.admit(sender, stamp):
             why = 'older than the newest authentic sample of its sender: a replay, dropped'

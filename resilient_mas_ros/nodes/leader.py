@@ -389,7 +389,7 @@ class LeaderNode(PollingNode):
         except ValueError as exc:
             reject(self, f'measured state of {who}', str(exc))
             return
-        if self.team_auth is not None:   # with the run's key: the follower's signed samples only
+        if self.measured_auth is not None:   # with the run's key: the follower's signed ones only
             why = self.measured_auth.check(who, stamp, data)
             if why is not None:
                 reject(self, f'lockstep progress of {who}', why)

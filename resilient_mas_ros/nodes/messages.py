@@ -107,11 +107,13 @@ def signed_buffer(node, pub, names):
 
 class StateVerifier:
     """
-    Checks the MACs of serialized state samples of several senders of one layout.
+    Checks the MACs of the state samples of several senders of one layout (one per node).
 
     :param auth: the node's :class:`..core.team_auth.TeamAuth`.
     :param names: the samples' component names (all senders alike).
     :param topic_of: sender -> its topic's fully resolved name.
+
+    ``layout`` is the signed layout of these samples, for a reader that reads them in place.
     """
 
     def __init__(self, auth, names, topic_of):
@@ -119,24 +121,26 @@ class StateVerifier:
         self.layout = JointStateLayout('', names, TAG_WORDS)
         self.keys = {s: auth.topic_key(t) for s, t in topic_of.items()}
 
+    def check_parts(self, sender, stamp_ns, values_le, tag_le):
+        """Return why a sample (values and tag as wire bytes) is not authentic, or None."""
+        return self.auth.check_state(self.keys[sender], stamp_ns, values_le, tag_le)
+
     def check(self, sender, stamp_ns, data):
-        """Return why ``data`` (``sender``'s, stamped ``stamp_ns``) is not authentic, or None."""
+        """Return why serialized ``data`` (stamped ``stamp_ns``) is not authentic, or None."""
         if self.layout.read(data) is not None:
-            values, tag = self.layout.signed_parts(data)
-        else:
-            try:
-                m = cdr_joint_state(data)
-            except ValueError as exc:
-                return f'not a JointState: {exc}'
-            values, tag = m.position.astype('<f8').tobytes(), tag_bytes(m.effort)
-        return self.auth.check_state(self.keys[sender], stamp_ns, values, tag)
+            return self.check_parts(sender, stamp_ns, *self.layout.signed_parts(data))
+        try:
+            m = cdr_joint_state(data)
+        except ValueError as exc:
+            return f'not a JointState: {exc}'
+        return self.check_parts(sender, stamp_ns, m.position.astype('<f8').tobytes(),
+                                tag_bytes(m.effort))
 
-
-def check_state_msg(auth, topic_key, msg):
-    """Return why a deserialized JointState is not authentic under ``auth`` (None: it is)."""
-    values = np.ascontiguousarray(msg.position, dtype='<f8').tobytes()
-    return auth.check_state(topic_key, ns_from_stamp(msg.header.stamp), values,
-                            tag_bytes(msg.effort))
+    def check_msg(self, sender, msg):
+        """Return why a deserialized JointState is not authentic, or None."""
+        return self.check_parts(sender, ns_from_stamp(msg.header.stamp),
+                                np.ascontiguousarray(msg.position, dtype='<f8').tobytes(),
+                                tag_bytes(msg.effort))
 
 
 def is_read(pub):

@@ -43,7 +43,6 @@ from .. import topics
 from ..core.coordination import Expected
 from ..core.metrics import RunningIndexStatistics
 from ..core.status_events import StatusEvents
-from ..core.team_auth import TeamAuth
 from ..core.telemetry import is_telemetry_step, telemetry_steps
 from ..recording.cdr import stamp_ns as stamp_ns_of_raw
 from ..recording.integrity import when
@@ -95,10 +94,11 @@ class MonitorNode(PollingNode):
         self.pub_poses = self.create_publisher(PoseArray, topics.TEAM_POSES, 10)
         self.pub_prog = self.create_publisher(Int64, topics.MONITOR_PROGRESS, qos.LATCHED_QOS)
         self.pub_ready = self.create_publisher(String, topics.MONITOR_READY, qos.LATCHED_QOS)
-        # the topics of the scored streams, as their MACs sign them (core.team_auth)
-        self.state_keys = {0: TeamAuth.topic_key(topics.LEADER_STATE)}
-        self.state_keys.update({i: TeamAuth.topic_key(topics.follower_topic(
-            i, topics.EVAL_GROUND_TRUTH)) for i in sc.graph.agent_ids})
+        # with the run's key the scored streams are used only if authentic (core.team_auth)
+        self.verifier = messages.StateVerifier(self.team_auth, sc.plant.state_names, {
+            0: topics.LEADER_STATE,
+            **{i: topics.follower_topic(i, topics.EVAL_GROUND_TRUTH)
+               for i in sc.graph.agent_ids}}) if self.team_auth is not None else None
         # the leader state comes every step; raw, so off-telemetry steps cost no deserialization
         self.needed = [self.create_subscription(JointState, topics.LEADER_STATE,
                                                 self.on_leader_raw, q, raw=True)]
@@ -165,18 +165,18 @@ class MonitorNode(PollingNode):
         self.on_state(0, deserialize_message(data, JointState))
 
     def on_state(self, who, msg):
-        if self.team_auth is not None:   # with the run's key: scored only if authentic
-            why = messages.check_state_msg(self.team_auth, self.state_keys[who], msg)
-            if why is not None:
-                reject(self, 'leader state' if who == 0 else f'ground truth of follower {who}',
-                       why)
-                return
         if self.start_ns is None:
-            self.pending.append((who, msg))
+            self.pending.append((who, msg))   # judged at the start, with the rest
             return
         k = (messages.ns_from_stamp(msg.header.stamp) - self.start_ns) // self.step_ns
         if k < self.k or not is_telemetry_step(k, self.tel_every, self.steps):
             return
+        if self.verifier is not None:   # checked once, and only a sample that would be scored
+            why = self.verifier.check_msg(who, msg)
+            if why is not None:
+                reject(self, 'leader state' if who == 0 else f'ground truth of follower {who}',
+                       why)
+                return
         self.buf.setdefault(k, {})[who] = messages.values(msg)
         self.last_data = time.monotonic()
         self.score()
