@@ -78,9 +78,17 @@ class Procs:
             try:
                 self.p[n][0].wait(timeout=left)
             except subprocess.TimeoutExpired:
-                raise AssertionError(f'{n} did not exit within {timeout} s; log tail:\n'
-                                     + self.log(n)[-2000:]) from None
+                raise AssertionError(f'{n} did not exit within {timeout} s; log tail (with '
+                                     'its stacks):\n' + self.stacks(n)[-6000:]) from None
         return {n: self.p[n][0].returncode for n in names}
+
+    def stacks(self, name, wait=2.0):
+        """Return the log of ``name`` after asking it (SIGUSR1, faulthandler) for its stacks."""
+        proc = self.p[name][0]
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGUSR1)
+            time.sleep(wait)
+        return self.log(name)
 
     def signal(self, name, sig=signal.SIGINT):
         proc = self.p[name][0]

@@ -22,6 +22,7 @@ injector signed with the run's key; a publication on another topic is refused.
 """
 import json
 import re
+import signal
 import socket
 import subprocess
 
@@ -41,6 +42,38 @@ def _free_port():
         return s.getsockname()[1]
 
 
+class _LoggedClient(FoxgloveClient):
+    """A client whose failed waits also show the run's output and its nodes' log tails."""
+
+    def __init__(self, url, run, out):
+        self.run, self.out = run, out
+        try:
+            super().__init__(url, timeout=120)
+        except AssertionError as exc:
+            raise AssertionError(f'{exc}\n{self.run_output()}') from None
+
+    def wait_for(self, what, predicate, timeout=60.0):
+        try:
+            super().wait_for(what, predicate, timeout)
+        except AssertionError as exc:
+            raise AssertionError(f'{exc}\n{self.run_output()}') from None
+
+    def run_output(self):
+        if self.run.poll() is None:
+            self.run.send_signal(signal.SIGINT)
+        try:
+            _, err = self.run.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.run.kill()
+            _, err = self.run.communicate()
+        text = [f'run_scenario.sh exit {self.run.returncode}, stderr tail:\n{err[-3000:]}']
+        for name in ('live_view', 'leader', 'monitor'):
+            log = self.out / 'logs' / f'{name}.log'
+            if log.exists():
+                text.append(f'--- {name}.log tail:\n' + log.read_text(errors='replace')[-3000:])
+        return '\n'.join(text)
+
+
 def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, tmp_path):
     port = _free_port()
     out = tmp_path / 'run'
@@ -51,7 +84,7 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
                            stderr=subprocess.PIPE, text=True)
     client = None
     try:
-        client = FoxgloveClient(f'ws://127.0.0.1:{port}', timeout=120)
+        client = _LoggedClient(f'ws://127.0.0.1:{port}', run, out)
         team = ['/leader/state', '/follower_2/shared', '/monitor/index', '/diagnostics',
                 '/fault_injector/events', '/live/tracking_error']
         client.wait_for('the team topics advertised',
@@ -62,9 +95,12 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
             ('cdr', 'ros2msg', 'sensor_msgs/msg/JointState')
         assert state['schema'].startswith('# This is a message that holds data to describe')
         client.subscribe('/leader/state', '/live/tracking_error', '/fault_injector/events')
+        # the team's topics are advertised once their nodes exist, before the start: beside
+        # other teams the start can come a minute later (the run ending first closes the
+        # connection, which fails at once)
         client.wait_for('leader states and tracking errors', lambda: len(
             client.messages.get('/leader/state', [])) >= 20 and len(
-            client.messages.get('/live/tracking_error', [])) >= 5, 60)
+            client.messages.get('/live/tracking_error', [])) >= 5, 180)
         x0 = deserialize_message(client.messages['/leader/state'][-1][1], JointState)
         assert len(x0.position) == 4 and x0.header.stamp.sec > 0
         series = json.loads(client.messages['/live/tracking_error'][-1][1])

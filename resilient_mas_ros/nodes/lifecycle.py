@@ -123,7 +123,7 @@ class StallDump:
 
         self._fh = faulthandler
         self._armed = -1.0
-        faulthandler.register(signal.SIGUSR1, all_threads=True)
+        stacks_on_demand()
         self.arm()
 
     def arm(self):
@@ -137,6 +137,12 @@ class StallDump:
         """Disarm (the teardown has its own watchdog, :func:`exit_guard`)."""
         import faulthandler
         faulthandler.cancel_dump_traceback_later()
+
+
+def stacks_on_demand():
+    """After this, ``kill -USR1 <pid>`` prints every thread's stack on stderr."""
+    import faulthandler
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
 
 
 def run_node(factory, args=None):
@@ -156,6 +162,7 @@ def run_node(factory, args=None):
         return next((n.done for n in nodes if n.done), 0)
 
     stop_on_sigint()   # before init: rclpy's handler calls the one it found there
+    stacks_on_demand()
     try:
         rclpy.init(args=args)
     except StopRequested:   # stopped before it began

@@ -76,7 +76,7 @@ from std_msgs.msg import String
 
 from . import messages
 from .exit_watch import exit_guard
-from .lifecycle import CLEANUP_LIMIT, StopRequested
+from .lifecycle import CLEANUP_LIMIT, stacks_on_demand, StallDump, StopRequested
 from .messages import message_class
 from .qos import LATCHED_QOS
 from .. import __version__, topics
@@ -444,6 +444,7 @@ def main(args=None):
     Unlike ``nodes.lifecycle.run_node`` the signal handlers are ours, not rclpy's: rclpy's would
     shut the context down at once, losing what the middleware has received but not delivered.
     """
+    stacks_on_demand()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
     node = None
@@ -453,8 +454,11 @@ def main(args=None):
         node = RecorderNode()
         executor = node.make_executor()
         executor.add_node(node)
+        stall = StallDump()
         while not stop.requested and rclpy.ok() and node.writer.error is None:
             executor.spin_once(timeout_sec=0.1)
+            stall.arm()
+        stall.cancel()
         if node.writer.error is None and rclpy.ok():
             node.drain(executor)
     except (RecorderError, ParameterException) as exc:
@@ -463,6 +467,7 @@ def main(args=None):
     except StopRequested:   # a second signal: finalize without the drain, still clean
         status = 0
     finally:
+        StallDump.cancel()
         stop.ignore()
         if executor is not None:   # unhook it from the subscriptions first (lifecycle.run_node)
             try:
