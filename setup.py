@@ -35,8 +35,8 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/scripts', glob('scripts/*.sh')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'matplotlib', 'mcap',
-                      'zstandard', 'tqdm', 'rich'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'PyYAML', 'matplotlib',
+                      'mcap', 'zstandard', 'tqdm', 'rich'],
     extras_require={'test': ['pytest', 'pytest-timeout', 'rosbags', 'flake8', 'pymcap-cli'],
                     # sweeps on a Dask cluster (--scheduler) and Parquet exports (--parquet)
                     'studies': ['distributed', 'pyarrow'],

@@ -39,6 +39,9 @@ with contextlib.redirect_stdout(io.StringIO()) as out:
     Clean().run(False)
 print('run_tests: Fast DDS shm clean: ' + ', '.join(out.getvalue().split('\n')[1:5]))
 PY
+# compile the batched simulator's loop once here (numba caches it beside its source), not in
+# every test worker at once
+python3 -c 'from resilient_mas_ros.core import kernels; kernels.warm_up()'
 set +e
 workers=4
 prev=''

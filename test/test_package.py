@@ -45,6 +45,7 @@ IMPORTS = {'rclpy': ('rclpy', None), 'rcl_interfaces': ('rcl_interfaces', None),
            'diagnostic_msgs': ('diagnostic_msgs', None),
            'launch': ('launch', None), 'launch_ros': ('launch_ros', None),
            'numpy': ('python3-numpy', 'numpy'), 'scipy': ('python3-scipy', 'scipy'),
+           'numba': ('python3-numba', 'numba'),
            'yaml': ('python3-yaml', 'PyYAML'), 'matplotlib': ('python3-matplotlib', 'matplotlib'),
            'mcap': ('python3-mcap-pip', 'mcap'), 'zstandard': ('python3-zstandard', 'zstandard'),
            'tqdm': ('python3-tqdm', 'tqdm'), 'rich': ('python3-rich', 'rich')}

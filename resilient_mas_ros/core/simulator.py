@@ -90,7 +90,8 @@ ENGINES = ('batched', 'agents')
 
 def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
              progress: Optional[Callable[[int, int], None]] = None, dt: Optional[float] = None,
-             steps: Optional[int] = None, engine: str = 'batched') -> SimResult:
+             steps: Optional[int] = None, engine: str = 'batched',
+             compiled: Optional[bool] = None) -> SimResult:
     """
     Run the scenario in one process; returns a :class:`SimResult`.
 
@@ -98,14 +99,17 @@ def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
     ROS nodes do. ``engine='batched'`` (default, ~4x faster) assembles the same protocol
     objects' discrete-time matrices and the graph weights into one network matrix and steps all
     followers with one product per step; the fault channels are the agents' own. Both give the
-    same numbers to rounding (~2e-13 over the 30 s paper runs; tested).
+    same numbers to rounding (~2e-13 over the 30 s paper runs; tested). When every fault is a
+    known function of time (the linear path), the batched engine's loop is compiled
+    (:mod:`.kernels`, numba) unless ``compiled=False`` (the numpy loop; also the one used when
+    numba cannot be imported); ``meta['loop']`` says which ran.
     ``progress(k, steps)`` is called about 100 times if given.
     """
     protocol = protocol or scenario.protocol
     dt = float(dt or scenario.dt)
     steps = int(steps if steps is not None else round(scenario.duration / dt))
     if engine == 'batched':
-        return _simulate_batched(scenario, design, protocol, dt, steps, progress)
+        return _simulate_batched(scenario, design, protocol, dt, steps, progress, compiled)
     if engine != 'agents':
         raise ValueError(f'engine must be one of {ENGINES}, got {engine!r}')
     p = scenario.plant
@@ -244,13 +248,25 @@ def _operator(M):
     return M.toarray() if sparse.issparse(M) else np.asarray(M)
 
 
-def _simulate_batched(scenario, design, protocol, dt, steps, progress):
+def compiled_loop_available() -> bool:
+    """Return True when numba imports (the batched engine's linear path is then compiled)."""
+    try:
+        from . import kernels  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _simulate_batched(scenario, design, protocol, dt, steps, progress, compiled=None):
     """All followers in one product per step; same agents, faults and matrices as 'agents'."""
     p = scenario.plant
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
     if all(a.sensor.time_only and a.actuator.time_only for a in agents):
-        return _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents)
+        if compiled is None:
+            compiled = compiled_loop_available()
+        run = _simulate_compiled if compiled and steps > 0 else _simulate_linear
+        return run(scenario, protocol, dt, steps, progress, leader, agents)
     n, m, N = p.n, p.m, scenario.num_followers
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
@@ -313,17 +329,87 @@ def _simulate_batched(scenario, design, protocol, dt, steps, progress):
                      protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
-def _series(channels, t, dim):
-    """(T, N, dim) deltas of time-only channels; one evaluation per distinct fault set."""
-    out = np.zeros((len(t), len(channels), dim))
+def _series_by_agent(channels, t, dim):
+    """(N, T, dim) deltas of time-only channels; one evaluation per distinct fault set."""
+    out = np.zeros((len(channels), len(t), dim))
     done = {}
     for i, c in enumerate(channels):
         if c.faults:
             key = c.signature()
             if key not in done:
                 done[key] = c.delta_series(t)
-            out[:, i] = done[key]
+            out[i] = done[key]
     return out
+
+
+def _linear_parts(scenario, agents, dt, steps):
+    """Sizes, protocols, sample times and (N, T, .) fault series of a linear-path run."""
+    p = scenario.plant
+    protos = [a.protocol for a in agents]
+    T = steps + 1
+    t = np.arange(T) * dt
+    return (p.n, p.m, scenario.num_followers, protos[0].nz, protos, T, t,
+            _series_by_agent([a.sensor for a in agents], t, p.n),
+            _series_by_agent([a.actuator for a in agents], t, p.m))
+
+
+def _time_major(a):
+    """(N, T, w) agent-major series -> a new (T, N * w) array."""
+    N, T, w = a.shape
+    return np.ascontiguousarray(a.transpose(1, 0, 2)).reshape(T, N * w)
+
+
+def _by_follower(mats):
+    """Follower i's matrix ``A_i[r, c]`` at ``[c, r, i]`` (the kernel's products run over i)."""
+    return np.ascontiguousarray(np.stack(mats, axis=-1).transpose(1, 0, 2))
+
+
+def _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents):
+    """
+    Run the linear path with its loop compiled (:func:`.kernels.run_team`).
+
+    The same inputs as :func:`_simulate_linear` (the agents' own matrices, fault series and
+    leader), stepped as the agents engine steps them: agent by agent, without the assembled
+    network matrix; the results written agent-major.
+    """
+    from .kernels import run_team
+    n, m, N, nz, protos, T, t, ds, da = _linear_parts(scenario, agents, dt, steps)
+    Mc = _by_follower([q.step_matrix for q in protos])
+    Sc = _by_follower([q.shared_matrix for q in protos])
+    nbrs = [list(q.in_weights.items()) for q in protos]   # the order Protocol.step sums them
+    nbr_ptr = np.cumsum([0] + [len(b) for b in nbrs]).astype(np.int64)
+    nbr_idx = np.array([j - 1 for b in nbrs for j, _ in b], dtype=np.int64)
+    nbr_w = np.array([a for b in nbrs for _, a in b], dtype=float)
+    pinned = np.array([q.needs_leader for q in protos])
+    Pc = np.ascontiguousarray(agents[0].plant.step_matrix.T)
+    Ml = np.ascontiguousarray(leader.step_matrix)
+    x0s = np.empty((T, n))
+    x0s[0] = leader.x
+    x = np.empty((N, T, n))
+    x[:, 0] = [a.plant.x for a in agents]
+    zz = np.empty((N, T, nz))
+    zz[:, 0] = 0.0                                         # protocol states start at zero
+    u, xbar, ubar = np.empty((N, T, m)), np.empty((N, T, n)), np.empty((N, T, m))
+    every = steps if progress is None else max(1, steps // 100)
+    for k0 in range(0, steps, every):
+        if progress is not None:
+            progress(k0, steps)
+        run_team(k0, min(k0 + every, steps), Ml, Mc, Sc, nbr_ptr, nbr_idx, nbr_w, pinned, Pc,
+                 ds, da, x0s, x, zz, u, xbar, ubar)
+    if progress is not None:
+        progress(steps, steps)
+    xbar[:, steps] = x[:, steps] + ds[:, steps]
+    # the last sample repeats the last step's input
+    u[:, steps], da[:, steps], ubar[:, steps] = u[:, steps - 1], da[:, steps - 1], \
+        ubar[:, steps - 1]
+    est = {lb: zz[:, :, sl] for lb, sl in protos[0].estimate_layout}   # views of the states
+    idx = performance_index(x, x0s, scenario.index_components)
+    return SimResult(protocol, t, x0s, x, xbar, ds, u, ubar, da, est, idx,
+                     scenario.index_components,
+                     meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
+                           'seed': scenario.seed,
+                           'engine': 'batched', 'batched_path': 'linear', 'loop': 'compiled'},
+                     protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
 def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
@@ -341,12 +427,8 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     product per step writing straight into the result rows. Equal to the agents engine to
     rounding (the products are associated differently); the leader is bit-identical.
     """
-    p = scenario.plant
-    n, m, N = p.n, p.m, scenario.num_followers
-    protos = [a.protocol for a in agents]
-    nz = protos[0].nz
-    T = steps + 1
-    t = np.arange(T) * dt
+    n, m, N, nz, protos, T, t, ds, da = _linear_parts(scenario, agents, dt, steps)
+    ds, da = _time_major(ds), _time_major(da)
     # the leader: the same product as LeaderAgent.advance (DiscretePlant.step), without the calls
     x0s = np.empty((T, n))
     Ml = leader.step_matrix
@@ -355,8 +437,6 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     for k in range(steps):
         np.dot(Ml, vl, out=x0s[k + 1])
         vl[:n] = x0s[k + 1]
-    ds = _series([a.sensor for a in agents], t, n).reshape(T, N * n)
-    da = _series([a.actuator for a in agents], t, m).reshape(T, N * m)
     da[steps] = 0.0                                  # no input is applied at the last sample
     act_s = np.flatnonzero(np.any(ds != 0.0, axis=0))
     act_a = np.flatnonzero(np.any(da != 0.0, axis=0))
@@ -416,7 +496,7 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
                            'seed': scenario.seed,
-                           'engine': 'batched', 'batched_path': 'linear'},
+                           'engine': 'batched', 'batched_path': 'linear', 'loop': 'numpy'},
                      protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
