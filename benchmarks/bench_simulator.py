@@ -30,9 +30,11 @@ the generated teams config/scale_16/64/100.yaml. Engines, side by side in one ru
   the scenario to the finished result.
 
 Median of ``--repeat`` runs, on the wall clock (default) or, with ``--clock cpu``, on this
-process's CPU time (figures that hold beside other work on a shared machine). ``--json`` prints, as the last line, one object ``{"runs":
-[{scenario, N, protocol, engine, wall_s, x_real_time}, ...], "ratios": [{scenario, N,
-batched_over_reference, batched_over_numpy}], "load_average": ...}``.
+process's CPU time (figures that hold beside other work on a shared machine). ``--json``
+prints, as the last line, one object ``{"runs": [{scenario, N, protocol, engine, wall_s,
+x_real_time}, ...], "ratios": [{scenario, N, protocol, batched_over_reference,
+batched_over_numpy}], "clock": ..., "load_average": ...}`` (``wall_s``: seconds on the clock
+chosen).
 
 Usage: python benchmarks/bench_simulator.py [--repeat 3] [--json] [--scenarios a,b]
 """
