@@ -402,13 +402,20 @@ def _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents):
     # the last sample repeats the last step's input
     u[:, steps], da[:, steps], ubar[:, steps] = u[:, steps - 1], da[:, steps - 1], \
         ubar[:, steps - 1]
-    est = {lb: zz[:, :, sl] for lb, sl in protos[0].estimate_layout}   # views of the states
+    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, xbar, ds, u, ubar,
+                          da, zz, 'compiled')
+
+
+def _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, xbar, ds, u, ubar, da, zz,
+                   loop):
+    """Return the SimResult of a linear-path run (estimates: views of the protocol states)."""
+    est = {lb: zz[:, :, sl] for lb, sl in protos[0].estimate_layout}
     idx = performance_index(x, x0s, scenario.index_components)
     return SimResult(protocol, t, x0s, x, xbar, ds, u, ubar, da, est, idx,
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
                            'seed': scenario.seed,
-                           'engine': 'batched', 'batched_path': 'linear', 'loop': 'compiled'},
+                           'engine': 'batched', 'batched_path': 'linear', 'loop': loop},
                      protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
@@ -427,8 +434,8 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     product per step writing straight into the result rows. Equal to the agents engine to
     rounding (the products are associated differently); the leader is bit-identical.
     """
-    n, m, N, nz, protos, T, t, ds, da = _linear_parts(scenario, agents, dt, steps)
-    ds, da = _time_major(ds), _time_major(da)
+    n, m, N, nz, protos, T, t, ds_a, da_a = _linear_parts(scenario, agents, dt, steps)
+    ds, da = _time_major(ds_a), _time_major(da_a)
     # the leader: the same product as LeaderAgent.advance (DiscretePlant.step), without the calls
     x0s = np.empty((T, n))
     Ml = leader.step_matrix
@@ -487,17 +494,10 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     u = np.empty((N, T, m))
     u[:, :steps] = _agent_major(R[1:, head:], N)
     u[:, steps] = u[:, steps - 1]        # the last sample repeats the last step's input
-    da = _agent_major(da, N)
+    da = da_a
     da[:, steps] = da[:, steps - 1]
-    ds = _agent_major(ds, N)
-    est = {lb: zz[:, :, sl].copy() for lb, sl in protos[0].estimate_layout}
-    idx = performance_index(x, x0s, scenario.index_components)
-    return SimResult(protocol, t, x0s, x, x + ds, ds, u, u + da, da, est, idx,
-                     scenario.index_components,
-                     meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
-                           'seed': scenario.seed,
-                           'engine': 'batched', 'batched_path': 'linear', 'loop': 'numpy'},
-                     protocol_state=zz, protocol_blocks=protos[0].state_blocks)
+    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, x + ds_a,
+                          ds_a, u, u + da, da, zz, 'numpy')
 
 
 def _agent_major(a, N, block=512):
