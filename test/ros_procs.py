@@ -109,7 +109,7 @@ class Procs:
 
 def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', followers=None,
                injector=True, monitor=False, leader=True, extra=None, follower_extra=None,
-               per_process=1, trajectory_dir=None, key=None):
+               per_process=1, trajectory_dir=None, key=None, rate=None):
     """
     Start the team's processes of a scenario as the composer specifies them (launch_specs.specs).
 
@@ -120,6 +120,7 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
     ``per_process`` K > 1: the followers run K to a process (named ``followers_<ids>``),
     each writing ``trajectory_dir/follower_<id>.npz`` when ``trajectory_dir`` is given.
     ``key``: the run's key file (signed fault channel, authenticated team messages).
+    ``rate``: the realtime step rate [Hz] (None: the scenario's).
     """
     from resilient_mas_ros.core.scenario import load_scenario
     from resilient_mas_ros.launch_specs import spec_argv, specs
@@ -128,7 +129,8 @@ def start_team(procs, scenario, mode='lockstep', duration=1.0, protocol='', foll
     team = specs('team', {'scenario': str(ROOT / scenario), 'mode': mode,
                           'duration': float(duration), 'protocol': protocol,
                           'followers_per_process': per_process,
-                          'fault_key': str(key) if key else ''})
+                          'fault_key': str(key) if key else '',
+                          'rate': rate})
     ids = set(followers if followers is not None else sc.graph.agent_ids)
     if per_process > 1 and ids != set(sc.graph.agent_ids):
         raise ValueError('start_team: a subset of followers runs one to a process')

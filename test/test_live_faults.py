@@ -234,8 +234,10 @@ def topics_measured(i):
 def running_team(ros_env, tmp_path):
     procs = Procs(ros_env, tmp_path / 'logs')
     # stopped when the test is done: the run only has to outlast it (beside CPU burners the
-    # five helper processes, each started afresh, took longer than a 60 s run)
-    start_team(procs, 'config/no_faults.yaml', 'realtime', 600.0)
+    # five helper processes, each started afresh, took longer than a 60 s run); at 20 Hz, not the
+    # scenario's 100: the team runs as long as the helpers take (up to 130 s under load) and the
+    # checks need only live samples, at a fifth of the CPU
+    start_team(procs, 'config/no_faults.yaml', 'realtime', 600.0, rate=20.0)
     yield procs
     procs.stop_all()
 

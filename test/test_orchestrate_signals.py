@@ -23,6 +23,7 @@ import json
 import os
 from pathlib import Path
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -34,6 +35,21 @@ from resilient_mas_ros.cli.team_run import failure_order
 from ros_procs import ROOT
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
+
+
+def _line_within(pipe, prefix, timeout):
+    """Return the first line of a child's pipe that starts with ``prefix``, else the lines read."""
+    seen = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([pipe], [], [], max(0.0, deadline - time.monotonic()))
+        line = pipe.readline() if ready else ''
+        if line.startswith(prefix):
+            return line
+        if ready and not line:   # the child closed it (exited)
+            break
+        seen.append(line)
+    return ''.join(seen)
 
 
 class Orchestrator:
@@ -182,22 +198,24 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     Exit status 4, ``TAINTED`` and the intruder in the last console lines, ``tainted`` with the
     reasons in the summary file and in the report from the recording.
     """
-    # 8 s of lockstep (about 15 s of wall time beside two CPU burners): the stranger, started
-    # as soon as the domain probe is over (run.json is written then, before the team starts:
-    # a node already there would make the script refuse the domain), needs up to about 9 s to
-    # come up beside them, and must be seen during the run (after it, the run's data was not
-    # fed: a 3 s run once ended before the stranger was up); a stamp before the start: no
-    # step's data
-    run = Orchestrator(ros_env, tmp_path, duration=8)
-    _wait_for(lambda: (tmp_path / 'run' / 'run.json').exists()
-              or run.proc.poll() is not None, 120, 'the end of the domain probe')
+    # the stranger is up before the run, as an observer (a publisher of a team topic would make
+    # the script refuse the domain), and creates its publisher the moment the domain probe is
+    # over (run.json is written then, before the team starts), so it is on the graph for the
+    # whole run, however slowly processes start beside CPU burners (a stranger started only then
+    # needed up to 9 s to come up: the run had to last 8 s of lockstep); a stamp before the
+    # start: no step's data
     stranger = subprocess.Popen(
-        [sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'), '/leader/state',
+        [sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'),
+         '--after', str(tmp_path / 'run' / 'run.json'), '/leader/state',
          'shared', json.dumps({'frame_id': '', 'values': [0.0] * 4,
                                'stamp_ns': time.time_ns()}), 'STATE_QOS', '1', '600'],
         env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert stranger.stdout.readline().startswith('published'), stranger.stderr.read()
+        line = _line_within(stranger.stderr, 'waiting for', 120)
+        assert line.startswith('waiting for'), (line, stranger.poll())
+        run = Orchestrator(ros_env, tmp_path, duration=3)
+        line = _line_within(stranger.stdout, 'published', 240)
+        assert line.startswith('published'), (line, stranger.poll(), run.err[-3000:])
         code = run.finish(timeout=240)
     finally:
         stranger.kill()

@@ -15,16 +15,20 @@
 """
 A stranger on the ROS domain: publishes one crafted message on a coordination topic.
 
-Usage: hostile_pub.py TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S] [WAIT_S]
+Usage: hostile_pub.py [--after FILE] TOPIC KIND PAYLOAD [QOS] [MIN_SUBSCRIBERS] [STAY_S] [WAIT_S]
 KIND: string (PAYLOAD is the text), int64 (an integer), shared (PAYLOAD is JSON
 {"frame_id": ..., "values": [...], "stamp_ns": ...} for a JointState). QOS is the name of a
 profile in resilient_mas_ros.nodes.qos (default LATCHED_QOS). Waits for MIN_SUBSCRIBERS (default
 1) matched subscribers (at most WAIT_S, default 30 s; ``up on TOPIC`` on stderr once its
 publisher exists), publishes once, waits for the
 acknowledgements, exits (after STAY_S more seconds, default 0: a stranger that stays on the
-graph, still publishing its latched sample).
+graph, still publishing its latched sample). ``--after FILE``: the node comes up at once, as an
+observer (no publisher on a team topic: a domain probe does not count it), and creates its
+publisher only once FILE exists (at most 600 s): a stranger that strikes the moment a run is
+under way, without the seconds a process takes to start on a loaded machine.
 """
 import json
+import os
 import sys
 import time
 
@@ -36,11 +40,24 @@ from std_msgs.msg import Int64, String
 
 
 def main():
-    topic, kind, payload = sys.argv[1:4]
-    profile = getattr(qos, sys.argv[4] if len(sys.argv) > 4 else 'LATCHED_QOS')
-    need = int(sys.argv[5]) if len(sys.argv) > 5 else 1
+    argv = list(sys.argv)
+    after = None
+    if len(argv) > 2 and argv[1] == '--after':
+        after = argv.pop(2)
+        argv.pop(1)
+    topic, kind, payload = argv[1:4]
+    profile = getattr(qos, argv[4] if len(argv) > 4 else 'LATCHED_QOS')
+    need = int(argv[5]) if len(argv) > 5 else 1
     rclpy.init()
     node = rclpy.create_node('stranger')
+    if after is not None:
+        print('waiting for ' + after, file=sys.stderr, flush=True)
+        deadline = time.monotonic() + 600.0
+        while not os.path.exists(after) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if not os.path.exists(after):
+            print(f'{after} did not appear within 600 s', file=sys.stderr)
+            return 1
     if kind == 'string':
         pub, msg = node.create_publisher(String, topic, profile), String(data=payload)
     elif kind == 'int64':
@@ -52,7 +69,7 @@ def main():
                                    d['stamp_ns'])
         msg.header.frame_id = d['frame_id']
     print(f'up on {topic}', file=sys.stderr, flush=True)   # on the graph: the caller may go on
-    wait = float(sys.argv[7]) if len(sys.argv) > 7 else 30.0
+    wait = float(argv[7]) if len(argv) > 7 else 30.0
     deadline = time.monotonic() + wait
     while pub.get_subscription_count() < need and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -63,7 +80,7 @@ def main():
     pub.publish(msg)
     pub.wait_for_all_acked(Duration(seconds=5))
     print(f'published on {topic}', flush=True)
-    stay = time.monotonic() + (float(sys.argv[6]) if len(sys.argv) > 6 else 0.0)
+    stay = time.monotonic() + (float(argv[6]) if len(argv) > 6 else 0.0)
     while time.monotonic() < stay:
         rclpy.spin_once(node, timeout_sec=0.2)
     rclpy.try_shutdown()
