@@ -104,10 +104,11 @@ def test_follower_subscribes_only_to_its_neighbors(procs, ros_env, mode, per_pro
     from resilient_mas_ros import topics
     from resilient_mas_ros.core.scenario import load_scenario
 
-    # long enough that every node is still up while the graph is read
+    # long enough that every node is still up while the graph is read (realtime at 20 Hz, not
+    # the scenario's 100: the graph is the same, for a fifth of the CPU)
     duration = 20.0 if mode == 'realtime' else 60.0
     sc = start_team(procs, 'config/paper_theorem4.yaml', mode, duration, monitor=True,
-                    per_process=per_process)
+                    per_process=per_process, rate=20.0 if mode == 'realtime' else None)
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node('graph_inspector', context=ctx)

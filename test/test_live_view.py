@@ -79,8 +79,8 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
     out = tmp_path / 'run'
     run = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                             'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration',
-                            '20', '--live', str(port), '--no-record', '--json', '--out',
-                            str(out)], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
+                            '20', '--rate', '20', '--live', str(port), '--no-record', '--json',
+                            '--out', str(out)], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     client = None
     try:

@@ -36,7 +36,8 @@ from ros_procs import Procs, ROOT, start_team, wait_until
 from std_msgs.msg import String
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
-INTO_RUN = 150    # steps the run is under way when the echo subscribes (1.5 s at 100 Hz)
+RATE = 20.0       # Hz of the run's steps (the scenario's 100 costs five times the CPU)
+INTO_RUN = 30     # steps the run is under way when the echo subscribes (1.5 s at 20 Hz)
 
 
 @pytest.mark.realtime
@@ -50,7 +51,8 @@ def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
                                  qos.LATCHED_QOS)
         # 20 s: the echo subscribes 1.5 s in, matching takes seconds under load and 50 samples of
         # the 10 Hz telemetry streams take 5 s more; a 10 s run ended first beside CPU burners
-        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 20.0, monitor=True)
+        start_team(procs, 'config/paper_theorem4.yaml', 'realtime', 20.0, monitor=True,
+                   rate=RATE)
         wait_until(lambda: start, 90, 'the start signal', spin)
         streams = topics.run_streams([1]) + [topics.MONITOR_INDEX]
         probe = EchoProbe(node, streams, start['start_ns'], start['dt_ns'])

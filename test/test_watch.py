@@ -97,7 +97,8 @@ def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
             time.sleep(0.1)
         run = PtyProc(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
                        'config/paper_theorem4.yaml', '--mode', 'realtime', '--duration', '12',
-                       '--no-record', '--outage', 'follower_3@4:5', '--out', str(out)],
+                       '--rate', '20', '--no-record', '--outage', 'follower_3@4:5',
+                       '--out', str(out)],
                       cwd=ROOT, env=ros_env)
         code = run.wait(timeout=240)
         watch_code = watch.wait(timeout=60)
@@ -117,7 +118,7 @@ def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
     # one (a same-name WARN, planned: it stays until the killed participant's lease ends)
     for i in range(1, 5):
         assert re.search(rf'follower {i}\s+\S*\s*(ok|warn)', last), last
-    steps = [int(k) for k in re.findall(r'step (\d+) of 1200', text)]
+    steps = [int(k) for k in re.findall(r'step (\d+) of 240', text)]   # 12 s at 20 Hz
     assert re.search(r'follower 3\s+\S*\s*stale', text), \
         f'never stale; the screens showed steps {steps[:1]}..{steps[-1:]}:\n{text[-3000:]}'
     assert 'ETA' in text                            # an earlier screen, while it ran
