@@ -24,8 +24,11 @@ panels decode them. Topics that appear later are served as they appear. Beside t
 JSON channel for plots, ``/live/tracking_error``: ``{"t": s, "follower_<i>": |x_i - x_0|}``
 from the ground truths and the leader state, at ``series_rate`` Hz.
 
-It never slows the team: its callbacks hand the bytes to the server and return; the server
-keeps at most ``backlog`` messages per client and drops the oldest for a slow client. It binds
+It never slows the team: it takes what arrived every ``TAKE_S`` s, in one pass over its
+subscriptions (:class:`.stepping.PolledInputs`: no executor wake-up per message), hands the
+bytes to the server and returns; the server keeps at most ``backlog`` messages per client and
+drops the oldest for a slow client. A message's log time is when it was taken (at most
+``TAKE_S`` after it arrived; its own header stamp is in the payload). It binds
 ``host`` (default 127.0.0.1, this machine only; another address is logged as a warning: the
 team's data, and with a key its fault channel, are then open to that network).
 
@@ -47,7 +50,6 @@ import json
 import threading
 import time
 
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -57,12 +59,14 @@ from .diagnostics import Diagnostics
 from .lifecycle import run_node
 from .messages import message_class
 from .run_params import declare_node_parameters, lock_parameters, RunError
+from .stepping import PollingNode
 from .. import topics
 from ..core.fault_auth import key_id, load_key, sign_text
 from ..core.metrics import tracking_error
 from ..recording import msgdef
 
 NODE = 'live_view'
+TAKE_S = 0.02   # s between takes of what arrived (a 10 ms step's messages wait for at most two)
 SERIES = '/live/tracking_error'
 LIVE_PARAMETERS = (
     ('port', 8765, 'TCP port of the Foxglove WebSocket server', (1, 65535)),
@@ -83,7 +87,7 @@ def _is_loopback(host):
         return host == 'localhost'
 
 
-class LiveViewNode(Node):
+class LiveViewNode(PollingNode):
     """Serves the team's topics to Foxglove WebSocket clients; signs their fault commands."""
 
     def __init__(self):
@@ -132,6 +136,7 @@ class LiveViewNode(Node):
         elif self.publishing:
             log.warning('live view: clients may publish unsigned fault commands (open channel)')
         self.diag = Diagnostics(self)
+        self.create_timer(TAKE_S, self.polled.take)
         self.create_timer(p['poll_interval'], self.poll_graph)
         self.create_timer(1.0 / p['series_rate'], self.publish_series)
         self.create_timer(1.0, self.publish_status)
@@ -169,8 +174,8 @@ class LiveViewNode(Node):
             log(data, log_time=now())
             if track is not None:
                 track(data)
-        self.subs[topic] = self.create_subscription(cls, topic, on_message,
-                                                    subscription_qos(infos, 100), raw=True)
+        self.subs[topic] = self.polled.add(self.create_subscription(
+            cls, topic, on_message, subscription_qos(infos, 100), raw=True), on_message)
         self.channels[topic] = channel
 
     def _tracker(self, topic, cls):
