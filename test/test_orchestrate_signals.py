@@ -208,7 +208,8 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
         [sys.executable, str(ROOT / 'test' / 'helpers' / 'hostile_pub.py'),
          '--after', str(tmp_path / 'run' / 'run.json'), '/leader/state',
          'shared', json.dumps({'frame_id': '', 'values': [0.0] * 4,
-                               'stamp_ns': time.time_ns()}), 'STATE_QOS', '1', '600'],
+                               'stamp_ns': time.time_ns()}), 'STATE_QOS', '1', '600',
+         '120'],   # stays 600 s; waits up to 120 s for the team's first reader
         env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = _line_within(stranger.stderr, 'waiting for', 120)
