@@ -186,6 +186,7 @@ def test_no_tracker_numbers_in_docs():
     assert not bad, bad
 
 
+@pytest.mark.slow
 def test_sphinx_builds_with_warnings_as_errors(tmp_path):
     sphinx = executable('sphinx-build')
     res = subprocess.run([sphinx, '-W', '--keep-going', '-q', '-b', 'html', str(DOCS),

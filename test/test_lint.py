@@ -51,6 +51,7 @@ LICENSE_NOTICE = """\
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which('bash') is None, reason='no bash')
 def test_ament_lint_clean():
     """
