@@ -104,20 +104,6 @@ def _realtime_first(request):
         os.setpriority(os.PRIO_PROCESS, 0, before)
 
 
-def pytest_collection_modifyitems(items):
-    """
-    Run the modules with long tests first (``ros``, ``cluster``, ``slow``), each still together.
-
-    They hold the tests of up to a minute each; one started last kept a worker busy while the
-    other three had nothing left to do. The other modules' short tests then fill the end of the
-    run evenly. (A stable sort: within a module, and among modules of one kind, the order stays
-    the collection's; a module's fixtures are still set up once.)
-    """
-    first = {item.module.__name__ for item in items
-             if any(item.get_closest_marker(m) for m in ('ros', 'cluster', 'slow'))}
-    items.sort(key=lambda item: item.module.__name__ not in first)
-
-
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item):
     """
