@@ -4,7 +4,8 @@
 # mostly wait on discovery and clocks; one per core for a -m "not ros ..." tier, which is
 # CPU-bound), with the 25 slowest tests listed at the end.
 # Extra arguments go to pytest (e.g. scripts/run_tests.sh -k design -x; the fast tier without
-# ROS processes or a Dask cluster: scripts/run_tests.sh -m "not ros and not cluster").
+# ROS processes, a Dask cluster or the tests marked slow:
+# scripts/run_tests.sh -m "not ros and not cluster and not slow").
 
 # Copyright 2026 The resilient_mas_ros authors
 #
