@@ -389,12 +389,19 @@ class RecorderNode(Node):
                 pass
         return SingleThreadedExecutor()
 
-    def drain(self, executor):
-        """After a stop request: take what the middleware still holds, until it is quiet."""
+    def drain(self, executor, tick=None):
+        """
+        After a stop request: take what the middleware still holds, until it is quiet.
+
+        ``tick()`` is called after each spin (the stall watchdog's re-arm: a drain held in the
+        middleware prints every stack).
+        """
         end = time.monotonic() + DRAIN_MAX
         last, quiet_since = self.writer.enqueued, time.monotonic()
         while time.monotonic() < end and time.monotonic() - quiet_since < DRAIN_QUIET:
             executor.spin_once(timeout_sec=0.02)
+            if tick is not None:
+                tick()
             if self.writer.enqueued != last:
                 last, quiet_since = self.writer.enqueued, time.monotonic()
 
@@ -458,9 +465,11 @@ def main(args=None):
         while not stop.requested and rclpy.ok() and node.writer.error is None:
             executor.spin_once(timeout_sec=0.1)
             stall.arm()
-        stall.cancel()
         if node.writer.error is None and rclpy.ok():
-            node.drain(executor)
+            # watched too: a recorder stopped with the team once never left its drain (killed
+            # after 60 s by run_scenario, nothing in its log to say where it was held)
+            node.drain(executor, stall.arm)
+        stall.cancel()
     except (RecorderError, ParameterException) as exc:
         print(f'[recorder] error: {exc}', file=sys.stderr, flush=True)
         status = 2
