@@ -97,17 +97,18 @@ def run(processes, cycles, life, stall, domain):
     script.write_text(WORKER)
     workers = []
     for i in range(processes):
-        out = open(tmp / f'worker_{i}.out', 'w+')
-        proc = subprocess.Popen([sys.executable, str(script), str(cycles), str(life), str(i)],
-                                env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
+        path = tmp / f'worker_{i}.out'
+        with open(path, 'w') as out:
+            proc = subprocess.Popen([sys.executable, str(script), str(cycles), str(life),
+                                     str(i)], env=env, stdout=out, stderr=subprocess.STDOUT)
+        out = open(path)   # read from where the last look ended
         workers.append({'proc': proc, 'out': out, 'done': 0, 'last': time.monotonic(),
                         'hung': False, 'stacks': {}})
     start = time.monotonic()
     while any(w['proc'].poll() is None for w in workers):
         time.sleep(1.0)
         for i, w in enumerate(workers):
-            w['out'].seek(0)
-            lines = [ln for ln in w['out'].read().split() if ln.isdigit()]
+            lines = [ln for ln in w['out'].read().split() if ln.isdigit()]   # what is new
             if lines and int(lines[-1]) > w['done']:
                 w['done'], w['last'] = int(lines[-1]), time.monotonic()
             if w['proc'].poll() is None and time.monotonic() - w['last'] > stall:
@@ -124,6 +125,8 @@ def run(processes, cycles, life, stall, domain):
                   end='', file=sys.stderr, flush=True)
     if sys.stderr.isatty():
         print(file=sys.stderr)
+    for w in workers:
+        w['out'].close()
     shutil.rmtree(tmp, ignore_errors=True)
     return {'processes': processes, 'cycles': cycles, 'life_s': life, 'stall_s': stall,
             'wall_s': round(time.monotonic() - start, 1),

@@ -15,6 +15,7 @@
 """Start real node processes for integration tests, and wait on real events with timeouts."""
 import os
 from pathlib import Path
+import select
 import signal
 import subprocess
 import sys
@@ -174,6 +175,28 @@ def wait_for_start(procs, timeout, name='leader'):
         return bool(found)
     wait_until(started, timeout, f'{name} to start the run')
     return found[0]
+
+
+def wait_line(pipe, want, timeout, what=None):
+    """
+    Return the first line of a child's text ``pipe`` that starts with ``want``.
+
+    None when no such line came within ``timeout`` s or the child closed the pipe; with
+    ``what``, assert instead, naming what did not happen.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([pipe], [], [], max(0.0, deadline - time.monotonic()))
+        if not ready:
+            break
+        line = pipe.readline()
+        if line.startswith(want):
+            return line
+        if not line:   # the child closed it (exited)
+            break
+    if what is not None:
+        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+    return None
 
 
 def wait_until(pred, timeout, what, spin=None, poll=0.05):

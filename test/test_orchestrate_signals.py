@@ -23,7 +23,6 @@ import json
 import os
 from pathlib import Path
 import re
-import select
 import signal
 import subprocess
 import sys
@@ -32,24 +31,9 @@ import time
 import pytest
 from resilient_mas_ros.cli.orchestrate import choose_domain, other_nodes_on_domain
 from resilient_mas_ros.cli.team_run import failure_order
-from ros_procs import ROOT
+from ros_procs import ROOT, wait_line
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
-
-
-def _line_within(pipe, prefix, timeout):
-    """Return the first line of a child's pipe that starts with ``prefix``, else the lines read."""
-    seen = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([pipe], [], [], max(0.0, deadline - time.monotonic()))
-        line = pipe.readline() if ready else ''
-        if line.startswith(prefix):
-            return line
-        if ready and not line:   # the child closed it (exited)
-            break
-        seen.append(line)
-    return ''.join(seen)
 
 
 class Orchestrator:
@@ -212,11 +196,10 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
          '120'],   # stays 600 s; waits up to 120 s for the team's first reader
         env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        line = _line_within(stranger.stderr, 'waiting for', 120)
-        assert line.startswith('waiting for'), (line, stranger.poll())
+        wait_line(stranger.stderr, 'waiting for', 120, 'the stranger to come up')
         run = Orchestrator(ros_env, tmp_path, duration=3)
-        line = _line_within(stranger.stdout, 'published', 240)
-        assert line.startswith('published'), (line, stranger.poll(), run.err[-3000:])
+        assert wait_line(stranger.stdout, 'published', 240) is not None, \
+            (stranger.poll(), run.err[-3000:])
         code = run.finish(timeout=240)
     finally:
         stranger.kill()

@@ -19,11 +19,9 @@ The unit tests need no ROS processes; the last test runs a keyed lockstep team b
 that forges each next step of ``/leader/state``, racing the leader.
 """
 import json
-import select
 import struct
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -130,23 +128,6 @@ def test_newest_stamp_refuses_older_samples_per_sender():
     assert not n.admit(1, 9) and n.admit(2, 4)
 
 
-def _wait_line(pipe, want, timeout, what):
-    """Return True once a line of ``pipe`` starts with ``want``; False (or fail on ``what``)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([pipe], [], [], max(0.0, deadline - time.monotonic()))
-        if not ready:
-            break
-        line = pipe.readline()
-        if line.startswith(want):
-            return True
-        if not line:
-            break
-    if what is not None:
-        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
-    return False
-
-
 @pytest.mark.ros
 @pytest.mark.timeout(300)
 def test_a_forged_leader_stream_is_dropped_and_the_keyed_run_is_bit_identical(
@@ -160,7 +141,7 @@ def test_a_forged_leader_stream_is_dropped_and_the_keyed_run_is_bit_identical(
     taken: checked by hand, the followers' states then leave the in-process run at once.)
     """
     from resilient_mas_ros.core.fault_auth import generate_key_file
-    from ros_procs import ROOT, start_team, wait_until
+    from ros_procs import ROOT, start_team, wait_line, wait_until
 
     sys.path.insert(0, str(ROOT / 'test' / 'golden'))
     import golden_runs as g
@@ -176,12 +157,12 @@ def test_a_forged_leader_stream_is_dropped_and_the_keyed_run_is_bit_identical(
     try:
         # the team only once the forger is on the graph: beside CPU burners its start-up once
         # outlasted the whole 2 s run (it never forged, and a blocking read of its output hung)
-        _wait_line(forger.stderr, 'up', 120, 'the forger to come up')
+        wait_line(forger.stderr, 'up', 120, 'the forger to come up')
         start_team(procs, f'config/{g.LOCKSTEP_SCENARIO}.yaml', 'lockstep', duration,
                    monitor=True, key=key,
                    follower_extra={i: {'trajectory_file': str(p)} for i, p in traj.items()})
         codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in traj], timeout=180)
-        forged = _wait_line(forger.stdout, 'forging', 10, None)
+        forged = wait_line(forger.stdout, 'forging', 10) is not None
     finally:
         forger.kill()
         _, err = forger.communicate(timeout=30)
