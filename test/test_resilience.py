@@ -31,8 +31,19 @@ from ros_procs import ROOT, start_team, wait_for_start, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.realtime, pytest.mark.timeout(300)]
 SCENARIO = 'config/paper_theorem4.yaml'
-DT = 10_000_000            # realtime step of the scenario (100 Hz), ns
+# The realtime teams step at 50 Hz, not the scenario's 100 Hz: what is checked here (liveness,
+# restarts, outages) is counted in steps, and half the steps are half the CPU of a suite whose
+# wall time is the CPU it needs; the scenario's Theorem 4 loop is as stable at 50 Hz (index over
+# the last third 3.4296 in-process, against 3.4298 at 100 Hz; at 20 Hz it diverges)
+RATE = 50                  # Hz
+DT = 1_000_000_000 // RATE  # the realtime step, ns
+DT_S = DT * 1e-9
 STALE_AFTER = 10           # steps (the default)
+
+
+def steps(t_s):
+    """Return the number of realtime steps in ``t_s`` seconds."""
+    return round(t_s * RATE)
 
 
 def _protocol(agent_id):
@@ -41,14 +52,14 @@ def _protocol(agent_id):
     from resilient_mas_ros.core.scenario import load_scenario
 
     sc = load_scenario(ROOT / SCENARIO)
-    return sc, FollowerAgent(sc, design_for(sc), agent_id, dt=DT * 1e-9).protocol
+    return sc, FollowerAgent(sc, design_for(sc), agent_id, dt=DT_S).protocol
 
 
 def leader_trajectory(sc, K):
     """x0[0..K] (K+1, n) of an uninterrupted leader at the realtime step."""
     from resilient_mas_ros.core.agents import LeaderAgent
 
-    leader = LeaderAgent(sc, dt=DT * 1e-9)
+    leader = LeaderAgent(sc, dt=DT_S)
     xs = [leader.x.copy()]
     for _ in range(K):
         leader.advance()
@@ -67,7 +78,7 @@ def _run_and_kill(procs, tmp_path, victim, watched, duration=8.0, kill_after=3.0
                   monitor=False):
     """Start a realtime team and SIGKILL ``victim`` ``kill_after`` s into the run."""
     traj = {i: tmp_path / f'f{i}.npz' for i in watched}
-    start_team(procs, SCENARIO, 'realtime', duration, monitor=monitor,
+    start_team(procs, SCENARIO, 'realtime', duration, monitor=monitor, rate=RATE,
                follower_extra={i: {'trajectory_file': str(p)} for i, p in traj.items()})
     start_ns = wait_for_start(procs, 60)
     # the run's clock is the wall clock from start_ns (the leader's start_delay comes first)
@@ -88,7 +99,7 @@ def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
     the protocol does with follower 2's term dropped.
     """
     f = _run_and_kill(procs, tmp_path, 'follower_2', [3])[3]
-    start, K = int(f['start_ns']), 800
+    start, K = int(f['start_ns']), steps(8.0)
     assert bool(f['completed']) and f['x'].shape[0] == K + 1
     # on a loaded machine a neighbor may also fall behind for a moment before it is killed
     # (stale, then returned): the kill is the last transition, and it never returns
@@ -99,8 +110,8 @@ def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
     assert STALE_AFTER * DT < age <= (STALE_AFTER + 1) * DT, ev[-1]
     assert (t_stale - start) % DT == 0 and t_stale - last == age
     k_stale = (t_stale - start) // DT
-    assert 100 < k_stale < K, k_stale     # killed mid-run, not before the start
-    # every step k from 50 on (follower 2 heard by then): u[k] is the protocol's output with
+    assert steps(1.0) < k_stale < K, k_stale     # killed mid-run, not before the start
+    # every step k from t = 0.5 s on (follower 2 heard by then): u[k] is the protocol's output with
     # follower 2's term out (nu = 0) exactly at the steps inside a stale period, and differs
     # from it at every other step (the term was in)
     dropped = set()
@@ -109,7 +120,7 @@ def test_stale_neighbor_term_is_dropped_until_the_end(procs, tmp_path):
     assert set(range(k_stale, K)) <= dropped
     sc, proto = _protocol(3)
     assert proto.neighbor_ids == (2,) and not proto.needs_leader
-    for k in range(50, K):
+    for k in range(steps(0.5), K):
         proto.z = f['z'][k].copy()
         u = proto.step(f['xbar'][k], {2: proto.shared(f['xbar'][k])})
         if k in dropped:
@@ -139,19 +150,19 @@ def test_leader_loss_pinned_follower_on_model_tracking_bounded(procs, tmp_path):
     assert outages and outages[-1]['missing'] == ['leader'] and outages[-1]['to_the_end'], \
         outages
     f1 = fs[1]
-    start, K = int(f1['start_ns']), 800
+    start, K = int(f1['start_ns']), steps(8.0)
     ev = _events(f1, 'leader')
     assert ev and ev[-1][1] == 'stale', ev
     t_stale, _, age, last = ev[-1]
     assert STALE_AFTER * DT < age <= (STALE_AFTER + 1) * DT, ev[-1]
     k_stale = (t_stale - start) // DT
-    assert 100 < k_stale < K - 200, (k_stale, procs.log('leader')[-3000:])
+    assert steps(1.0) < k_stale < K - steps(2.0), (k_stale, procs.log('leader')[-3000:])
     assert int(f1['leader_model_steps']) >= K - k_stale
     sc, _ = _protocol(1)
     for k in range(k_stale, K, 37):
-        assert np.array_equal(f1['leader'][k], leader_state_at(sc, DT * 1e-9, k)), k
+        assert np.array_equal(f1['leader'][k], leader_state_at(sc, DT_S, k)), k
     # the outage's tracking: index over [k_stale, K] against the in-process run's
-    ref = simulate(sc.with_overrides(duration=8.0), design_for(sc), dt=DT * 1e-9)
+    ref = simulate(sc.with_overrides(duration=8.0), design_for(sc), dt=DT_S)
     comps = list(sc.index_components)
     leader = ref.x0        # the leader's exact trajectory (the same ZOH steps)
     got = sum(np.abs(fs[i]['x'][k_stale:K + 1][:, comps] - leader[k_stale:K + 1][:, comps])
@@ -187,9 +198,10 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     # 45 s: after the takeover at 15 s, a third process must still start, see the new one publish
     # and give up (takeover_timeout) before the run ends; beside two CPU burners its start-up
     # alone took over 10 s, so a 30 s run ended first
-    duration, K = 45.0, 4500
+    duration = 45.0
+    K = steps(duration)
     sc, _ = _protocol(3)
-    comps, lo = list(sc.index_components), 3000
+    comps, lo = list(sc.index_components), steps(30.0)
     x0 = leader_trajectory(sc, K)[lo:][:, comps]
 
     def index_last_third(fs):
@@ -200,10 +212,12 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     store = tmp_path / 'plant_3.json'
     extra = {i: {'trajectory_file': str(p)} for i, p in traj.items()}
     extra[3]['plant_state_file'] = str(store)
-    start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra, monitor=True)
+    start_team(procs, SCENARIO, 'realtime', duration, follower_extra=extra, monitor=True,
+               rate=RATE)
     wait_for_start(procs, 60)
     params = {'scenario': str(ROOT / SCENARIO), 'mode': 'realtime', 'duration': duration,
-              'agent_id': 3, 'use_injector': True, 'trajectory_file': str(traj[3]),
+              'realtime_rate': float(RATE), 'agent_id': 3, 'use_injector': True,
+              'trajectory_file': str(traj[3]),
               'plant_state_file': str(store), 'resume_at': 15.0}
     procs.start('follower_3b', node_cmd('follower', params, ns='/follower_3'))
 
@@ -212,7 +226,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
             return json.loads(store.read_text())['k']
         except (OSError, ValueError, KeyError):
             return -1
-    wait_until(lambda: step_saved() >= 1000, 60, 'follower 3 to reach t = 10 s')
+    wait_until(lambda: step_saved() >= steps(10.0), 60, 'follower 3 to reach t = 10 s')
     procs.signal('follower_3', signal.SIGKILL)
     procs.wait(['follower_3'], timeout=10)
     saved = json.loads(store.read_text())      # what it last published, as it died
@@ -246,10 +260,10 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     # back at t = 15 s (resume_at), or later when the machine starves the new process at that
     # moment (soak beside two CPU burners: step 1592 once, in a repetition 30 % slower than the
     # others); never earlier, and everything below is checked from the step it came back at
-    assert k0 >= 1500 and 1000 <= k_saved <= 1100, (k_saved, k0)
+    assert k0 >= steps(15.0) and steps(10.0) <= k_saved <= steps(11.0), (k_saved, k0)
     assert f3['x'].shape[0] == K + 1 - k0 and bool(f3['completed'])
-    agent = FollowerAgent(sc, design_for(sc), 3, dt=DT * 1e-9)
-    want = advance_open_loop(sc.plant, DT * 1e-9, np.array(saved['x']), k_saved, k0,
+    agent = FollowerAgent(sc, design_for(sc), 3, dt=DT_S)
+    want = advance_open_loop(sc.plant, DT_S, np.array(saved['x']), k_saved, k0,
                              agent.actuator)
     np.testing.assert_array_equal(f3['x'][0], want)
     np.testing.assert_array_equal(f3['z'][0], saved['z'])   # protocol from its last estimates
@@ -258,7 +272,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     summary = json.loads(line[-1].split(' ', 1)[1])
     # the store is written just after the step's samples are published: the outage starts at
     # the step after the saved one, or (killed between the publish and the save) one later
-    got = [(o['missing'], round(o['from_s'] / 0.01), round(o['to_s'] / 0.01))
+    got = [(o['missing'], round(o['from_s'] / DT_S), round(o['to_s'] / DT_S))
            for o in summary['outages']]
     # (seen once, in a soak repetition beside more load than the soak's: 43 more gaps of
     # follower 3 of 0.01-0.1 s from t = 28.45 s on; the message says when the third process
@@ -275,7 +289,7 @@ def test_follower_sigkill_and_restart_resumes_its_plant(procs, tmp_path):
     got = index_last_third(fs)
     undisturbed = _in_process_outage(sc, K, None, None)
     policy = _in_process_outage(sc, K, k_saved, k0, victim=3)
-    print(f'outage {(k0 - k_saved) * DT * 1e-9:.2f} s from step {k_saved}: index over the last '
+    print(f'outage {(k0 - k_saved) * DT_S:.2f} s from step {k_saved}: index over the last '
           f'third {got:.3f} distributed; in-process {policy:.3f} with this outage, '
           f'{undisturbed:.3f} undisturbed')
     assert abs(policy - undisturbed) <= 0.10 * undisturbed, (policy, undisturbed)
@@ -296,7 +310,7 @@ def _in_process_outage(sc, K, k_kill, k_back, victim=None):
     from resilient_mas_ros.core.design_files import design_for
     from resilient_mas_ros.core.resilience import advance_open_loop
 
-    d, dt = design_for(sc), DT * 1e-9
+    d, dt = design_for(sc), DT_S
     leader = LeaderAgent(sc, dt=dt)
     fs = {i: FollowerAgent(sc, d, i, dt=dt) for i in range(1, 5)}
     comps, idx, saved = list(sc.index_components), [], None
@@ -338,25 +352,27 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
     """
     from ros_procs import node_cmd
 
-    duration, K = 20.0, 2000   # long enough for the new process's start-up under load
+    duration = 20.0   # long enough for the new process's start-up under load
+    K = steps(duration)
     traj = tmp_path / 'f1.npz'
-    start_team(procs, SCENARIO, 'realtime', duration,
+    start_team(procs, SCENARIO, 'realtime', duration, rate=RATE,
                follower_extra={1: {'trajectory_file': str(traj)}})
     wait_for_start(procs, 60)
     time.sleep(1.0 + 4.0)
     procs.signal('leader', signal.SIGKILL)
     procs.wait(['leader'], timeout=10)
     procs.start('leader_b', node_cmd('leader', {'scenario': str(ROOT / SCENARIO),
-                                                'mode': 'realtime', 'duration': duration}))
+                                                'mode': 'realtime', 'duration': duration,
+                                                'realtime_rate': float(RATE)}))
     codes = procs.wait(['leader_b'] + [f'follower_{i}' for i in range(1, 5)],
                        timeout=duration + 60)
     assert all(c == 0 for c in codes.values()), (codes, procs.log('leader_b')[-1500:])
     m = re.search(r'restarted into the running run at step (\d+)', procs.log('leader_b'))
-    assert m and 400 < int(m.group(1)) < K, procs.log('leader_b')[-1500:]
+    assert m and steps(4.0) < int(m.group(1)) < K, procs.log('leader_b')[-1500:]
     f = np.load(traj)
     sc, _ = _protocol(1)
     table = {tuple(x): k for k, x in enumerate(leader_trajectory(sc, K))}
-    used = [table.get(tuple(x)) for x in f['leader'][50:]]
+    used = [table.get(tuple(x)) for x in f['leader'][steps(0.5):]]
     assert None not in used, 'follower 1 stepped with an x0 that is no leader state'
     back = max(a - b for a, b in zip(used, used[1:]))
     assert back <= STALE_AFTER + 1, f'x0 went back {back} steps'
@@ -399,8 +415,8 @@ def test_outage_policy_costs_little_for_the_scheduled_outage():
     does: the index over the last third is within 10 % of the undisturbed run's (in-process).
     """
     sc, _ = _protocol(2)
-    undisturbed = _in_process_outage(sc, 3000, None, None)
-    policy = _in_process_outage(sc, 3000, 1000, 1500, victim=2)
+    undisturbed = _in_process_outage(sc, steps(30.0), None, None)
+    policy = _in_process_outage(sc, steps(30.0), steps(10.0), steps(15.0), victim=2)
     assert abs(policy - undisturbed) <= 0.10 * undisturbed, (policy, undisturbed)
 
 
@@ -424,7 +440,8 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
 
     out = tmp_path / 'run'
     res = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'), SCENARIO,
-                          '--mode', 'realtime', '--duration', '30', '--outage', 'follower_2@10:5',
+                          '--mode', 'realtime', '--rate', str(RATE), '--duration', '30',
+                          '--outage', 'follower_2@10:5',
                           '--followers-per-process', '2', '--out', str(out), '--json'],
                          cwd=ROOT, env=ros_env, capture_output=True, text=True, timeout=280)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
@@ -450,9 +467,9 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
                   r'step (\d+).*; saved plant state (\[[^]]*\])', restarted)
     assert m, restarted[-2000:]
     k_back, k_saved, x_saved = int(m.group(1)), int(m.group(2)), json.loads(m.group(3))
-    assert k_back >= 1500 and k_saved < k_back, (k_back, k_saved)
-    assert round(gaps[0]['to_s'] / 0.01) == k_back, (gaps, k_back)
-    # the recorded ground truth of follower 2 (every step at 100 Hz): continuous across the gap
+    assert k_back >= steps(15.0) and k_saved < k_back, (k_back, k_saved)
+    assert round(gaps[0]['to_s'] / DT_S) == k_back, (gaps, k_back)
+    # the recorded ground truth of follower 2 (every step): continuous across the gap
     sc, _ = _protocol(2)
     run = load_run(out / 'paper_theorem4_theorem4.mcap')
     x2 = run.x[1]
@@ -464,15 +481,15 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     assert np.isnan(x2[k_saved + 2:k_back]).all(), (k_saved, k_back)
     if np.isfinite(x2[k_saved]).all():
         np.testing.assert_array_equal(x2[k_saved], x_saved)
-    agent = FollowerAgent(sc, design_for(sc), 2, dt=DT * 1e-9)
+    agent = FollowerAgent(sc, design_for(sc), 2, dt=DT_S)
     np.testing.assert_array_equal(x2[k_back], advance_open_loop(
-        sc.plant, DT * 1e-9, np.array(x_saved), k_saved, k_back, agent.actuator))
+        sc.plant, DT_S, np.array(x_saved), k_saved, k_back, agent.actuator))
     init = np.asarray(sc.followers_x0[1])
     assert np.abs(x2[k_back] - init).max() > 0.1, 'the plant went back to its initial state'
-    undisturbed = _in_process_outage(sc, 3000, None, None)
-    policy = _in_process_outage(sc, 3000, k_saved, k_back, victim=2)
+    undisturbed = _in_process_outage(sc, steps(30.0), None, None)
+    policy = _in_process_outage(sc, steps(30.0), k_saved, k_back, victim=2)
     got = obj['index_mean_last_third']
-    print(f'outage {(k_back - k_saved) * DT * 1e-9:.2f} s from step {k_saved}: index over the '
+    print(f'outage {(k_back - k_saved) * DT_S:.2f} s from step {k_saved}: index over the '
           f'last third {got:.3f} distributed; in-process {policy:.3f} with this outage, '
           f'{undisturbed:.3f} undisturbed')
     # (what this outage costs depends on when the loaded machine let it begin and end: a team
@@ -513,7 +530,7 @@ def test_run_scenario_outage_kills_restarts_and_reports(ros_env, tmp_path):
     m = re.search(r'^large fault estimate: \|(\w+)\| = ([0-9.]+) at t = ([0-9.]+) s',
                   first['message'])
     assert m, first
-    k_big = round(float(m.group(3)) / 0.01)
+    k_big = round(float(m.group(3)) / DT_S)
     norm = np.linalg.norm(run.estimates[m.group(1)][0], axis=1)
     assert norm[k_big] > FAULT_ESTIMATE_WARN and m.group(2) == f'{norm[k_big]:.3f}', \
         (first, norm[k_big])
