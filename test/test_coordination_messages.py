@@ -16,8 +16,8 @@
 Malformed and spoofed coordination messages.
 
 Every node survives, reports, and the run is unchanged. Real processes: a lockstep team,
-and a stranger process that publishes one crafted message on a coordination topic at a time, then
-leaves.
+and stranger processes that publish crafted messages on coordination topics, one at a time, then
+leave.
 """
 import json
 import re
@@ -31,7 +31,7 @@ import pytest
 
 from resilient_mas_ros.nodes.peers import PEER_JUDGE_S
 from ros_peer import diag_level, Peer
-from ros_procs import ROOT, start_team, wait_until
+from ros_procs import ROOT, start_team, wait_line, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(400)]
 HOSTILE = ROOT / 'test' / 'helpers' / 'hostile_pub.py'
@@ -40,6 +40,32 @@ SCEN = 'config/paper_theorem4.yaml'
 
 def _stranger(procs, env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1):
     _stranger_done(procs, topic, _stranger_start(env, topic, kind, payload, qos, subscribers))
+
+
+def _strangers(procs, env, items):
+    """
+    One stranger publishes each (topic, kind, payload, qos, subscribers, judged, what) in turn.
+
+    The next message only once ``judged()`` (the team's verdict on this one: its readers keep
+    the newest sample only, and one not yet taken would be overwritten), within 60 s.
+    """
+    proc = subprocess.Popen([sys.executable, str(HOSTILE), '--each',
+                             json.dumps([item[:5] for item in items])], env=env, cwd=ROOT,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        for topic, _, _, _, _, judged, what in items:
+            proc.stdin.write('go\n')
+            proc.stdin.flush()
+            if wait_line(proc.stdout, 'published on', 120) is None:
+                _stranger_done(procs, topic, proc)
+                raise AssertionError(f'the stranger did not publish on {topic} within 120 s')
+            wait_until(judged, 60, what)
+    except BaseException:
+        proc.kill()
+        proc.communicate()
+        raise
+    _stranger_done(procs, ', '.join(sorted({item[0] for item in items})), proc)
 
 
 def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1, wait_s=30,
@@ -94,31 +120,34 @@ def test_spoofed_coordination_is_rejected_and_the_run_is_unchanged(procs, ros_en
     # followers 1..4, the monitor and the injector read /mas/start: wait until all six match
     start = {'dt_ns': 10**6, 'steps': 3000, 'mode': 'lockstep', 'protocol': 'theorem4',
              'num_followers': 4, 'telemetry_every': 10}
-    # no start_ns
-    _stranger(procs, ros_env, '/mas/start', 'string', json.dumps(start), subscribers=6)
     future = dict(start, start_ns=time.time_ns() + 3600 * 10**9)
-    _stranger(procs, ros_env, '/mas/start', 'string', json.dumps(future), subscribers=6)
-    _stranger(procs, ros_env, '/mas/start', 'string', 'not json at all', subscribers=6)
-    # a fake ready of follower 1 saying another protocol, read by follower 2 (and the leader,
-    # not yet started)
-    _stranger(procs, ros_env, '/follower_1/ready', 'string', json.dumps(
-        {'agent': 1, 'protocol': 'theorem3', 'shared': 'xhat', 'mode': 'lockstep',
-         'dt_ns': 10**6, 'steps': 3000, 'ready': True}))
-    # one shared vector with a frame_id (not this run's layout: its vectors have none) on
-    # follower 1's topic (follower 2 reads it)
-    _stranger(procs, ros_env, '/follower_1/shared', 'shared', json.dumps(
-        {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}), 'STATE_QOS')
+
+    def logged(n, text):
+        return lambda: text in procs.log(n)
+    _strangers(procs, ros_env, [
+        ('/mas/start', 'string', json.dumps(start), 'LATCHED_QOS', 6,
+         lambda: all('no start_ns' in procs.log(n) for n in ('follower_2', 'monitor')),
+         'follower 2 and the monitor to refuse a start without start_ns'),
+        ('/mas/start', 'string', json.dumps(future), 'LATCHED_QOS', 6,
+         logged('follower_2', 'in the future'), 'follower 2 to refuse a start in the future'),
+        ('/mas/start', 'string', 'not json at all', 'LATCHED_QOS', 6,
+         logged('follower_2', 'not JSON'), 'follower 2 to refuse a start that is not JSON'),
+        # a fake ready of follower 1 saying another protocol, read by follower 2 (and the
+        # leader, not yet started)
+        ('/follower_1/ready', 'string', json.dumps(
+            {'agent': 1, 'protocol': 'theorem3', 'shared': 'xhat', 'mode': 'lockstep',
+             'dt_ns': 10**6, 'steps': 3000, 'ready': True}), 'LATCHED_QOS', 1,
+         logged('follower_2', 'rejected ready announcement of follower 1'),
+         "follower 2 to reject the stranger's ready announcement of follower 1"),
+        # one shared vector with a frame_id (not this run's layout: its vectors have none) on
+        # follower 1's topic (follower 2 reads it); judged when the graph knows who published
+        # (up to PEER_JUDGE_S after receipt)
+        ('/follower_1/shared', 'shared', json.dumps(
+            {'frame_id': 'theorem3', 'values': [1.0, 2.0, 3.0, 4.0], 'stamp_ns': 1}),
+         'STATE_QOS', 1, logged('follower_2', 'rejected shared vector of follower 1'),
+         'follower 2 to reject the shared vector with a frame')])
     for n in ('follower_1', 'follower_2', 'follower_3', 'follower_4', 'monitor'):
         assert procs.alive(n), f"{n} died of a stranger's message:\n{procs.log(n)[-2000:]}"
-    wait_until(lambda: procs.log('follower_2').count('rejected start signal') >= 3, 90,
-               'follower 2 to report the three bad start signals')
-    log2 = procs.log('follower_2')
-    assert 'no start_ns' in log2 and 'in the future' in log2 and 'not JSON' in log2, log2[-3000:]
-    assert 'rejected ready announcement of follower 1' in log2, log2[-3000:]
-    # judged when the graph knows who published (up to PEER_JUDGE_S after receipt)
-    wait_until(lambda: 'rejected shared vector of follower 1' in procs.log('follower_2'), 60,
-               'follower 2 to reject the shared vector with a frame')
-    assert 'no start_ns' in procs.log('monitor'), procs.log('monitor')[-2000:]
     # ... and on /diagnostics (republished every second: a listener that comes now sees it)
     peer = Peer('diagnostics_listener')
     try:

@@ -26,6 +26,14 @@ graph, still publishing its latched sample). ``--after FILE``: the node comes up
 observer (no publisher on a team topic: a domain probe does not count it), and creates its
 publisher only once FILE exists (at most 600 s): a stranger that strikes the moment a run is
 under way, without the seconds a process takes to start on a loaded machine.
+
+Usage: hostile_pub.py --each JSON: one stranger for several messages, in turn: JSON is a list of
+[TOPIC, KIND, PAYLOAD, QOS, MIN_SUBSCRIBERS]. For each it reads a line on stdin (the caller's go:
+a reader that keeps only the newest sample must have taken the last one), then a publisher of its
+own waits for its readers (at most 30 s), publishes once, waits for the acknowledgements and is
+destroyed (``published on TOPIC`` on stdout); the node leaves after the last, or at the end of
+stdin. One process instead of one per message: the messages are the same, the seconds and CPU of a
+process start-up each are not spent.
 """
 import json
 import os
@@ -39,8 +47,56 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int64, String
 
 
+def _publisher(node, topic, kind, payload, profile):
+    """Return a new publisher of ``kind`` on ``topic`` and its crafted message."""
+    if kind == 'string':
+        return node.create_publisher(String, topic, profile), String(data=payload)
+    if kind == 'int64':
+        return node.create_publisher(Int64, topic, profile), Int64(data=int(payload))
+    d = json.loads(payload)
+    msg = messages.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
+                               d['stamp_ns'])
+    msg.header.frame_id = d['frame_id']
+    return node.create_publisher(JointState, topic, profile), msg
+
+
+def _publish_when_read(node, pub, msg, topic, need, wait):
+    """Wait for ``need`` readers (at most ``wait`` s), publish, wait for the acks; False if not."""
+    deadline = time.monotonic() + wait
+    while pub.get_subscription_count() < need and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    if pub.get_subscription_count() < need:
+        print(f'only {pub.get_subscription_count()} subscribers on {topic} within {wait:g} s',
+              file=sys.stderr)
+        return False
+    pub.publish(msg)
+    pub.wait_for_all_acked(Duration(seconds=5))
+    print(f'published on {topic}', flush=True)
+    return True
+
+
+def each(items):
+    """Publish each [TOPIC, KIND, PAYLOAD, QOS, MIN_SUBSCRIBERS] of ``items`` in turn."""
+    rclpy.init()
+    node = rclpy.create_node('stranger')
+    try:
+        for topic, kind, payload, profile, need in items:
+            if not sys.stdin.readline():
+                return 1
+            pub, msg = _publisher(node, topic, kind, payload, getattr(qos, profile))
+            ok = _publish_when_read(node, pub, msg, topic, int(need), 30.0)
+            node.destroy_publisher(pub)
+            if not ok:
+                return 1
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
 def main():
     argv = list(sys.argv)
+    if len(argv) == 3 and argv[1] == '--each':
+        return each(json.loads(argv[2]))
     after = None
     if len(argv) > 2 and argv[1] == '--after':
         after = argv.pop(2)
@@ -58,28 +114,11 @@ def main():
         if not os.path.exists(after):
             print(f'{after} did not appear within 600 s', file=sys.stderr)
             return 1
-    if kind == 'string':
-        pub, msg = node.create_publisher(String, topic, profile), String(data=payload)
-    elif kind == 'int64':
-        pub, msg = node.create_publisher(Int64, topic, profile), Int64(data=int(payload))
-    else:
-        d = json.loads(payload)
-        pub = node.create_publisher(JointState, topic, profile)
-        msg = messages.joint_state([f'c{i}' for i in range(len(d['values']))], d['values'],
-                                   d['stamp_ns'])
-        msg.header.frame_id = d['frame_id']
+    pub, msg = _publisher(node, topic, kind, payload, profile)
     print(f'up on {topic}', file=sys.stderr, flush=True)   # on the graph: the caller may go on
-    wait = float(argv[7]) if len(argv) > 7 else 30.0
-    deadline = time.monotonic() + wait
-    while pub.get_subscription_count() < need and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.1)
-    if pub.get_subscription_count() < need:
-        print(f'only {pub.get_subscription_count()} subscribers on {topic} within {wait:g} s',
-              file=sys.stderr)
+    if not _publish_when_read(node, pub, msg, topic, need,
+                              float(argv[7]) if len(argv) > 7 else 30.0):
         return 1
-    pub.publish(msg)
-    pub.wait_for_all_acked(Duration(seconds=5))
-    print(f'published on {topic}', flush=True)
     stay = time.monotonic() + (float(argv[6]) if len(argv) > 6 else 0.0)
     while time.monotonic() < stay:
         rclpy.spin_once(node, timeout_sec=0.2)
