@@ -114,3 +114,52 @@ def test_a_caught_interrupt_ends_the_process_with_its_status(handler, status, tm
                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert 'caught; exiting 0' in res.stdout, res.stdout + res.stderr
     assert res.returncode == status, res.stdout + res.stderr
+
+
+LATE_STOP = r"""
+import signal, sys
+import rclpy.node
+from resilient_mas_ros.nodes import lifecycle
+
+signal.signal(signal.SIGINT, signal.default_int_handler)   # as started from a terminal
+
+
+class Done(rclpy.node.Node):
+    def __init__(self):
+        super().__init__('late_stop_probe')
+        self.done = None
+        self.create_timer(0.05, self.end_run)
+
+    def end_run(self):
+        self.done = 0
+
+
+calls = []
+real_cancel = lifecycle.StallDump.cancel
+
+
+def cancel_then_sigint():
+    real_cancel()
+    calls.append(1)
+    if len(calls) == 2:   # the clean-up's first step (the first call ends the spin loop)
+        signal.raise_signal(signal.SIGINT)
+        print('SIGINT handled in the clean-up', flush=True)
+
+
+lifecycle.StallDump.cancel = staticmethod(cancel_then_sigint)
+sys.exit(lifecycle.run_node(Done))
+"""
+
+
+def test_a_stop_signal_handled_during_the_clean_up_does_not_cut_it_short(ros_env, tmp_path):
+    """
+    SIGINT whose Python handler runs only once the node's clean-up has begun: exit 0, clean.
+
+    (rclpy's own handler shuts the context down at once, so the spin loop can end by itself
+    before the interpreter runs the Python handler: a monitor stopped with SIGINT exited 1 so, its
+    StopRequested raised inside the clean-up.) Here the signal comes at the clean-up's first step.
+    """
+    res = subprocess.run([sys.executable, '-c', LATE_STOP], cwd=ROOT, capture_output=True,
+                         text=True, timeout=60, env=ros_env)
+    assert 'SIGINT handled in the clean-up' in res.stdout, res.stdout + res.stderr
+    assert res.returncode == 0 and 'Traceback' not in res.stderr, res.stdout + res.stderr

@@ -204,6 +204,7 @@ def run_node(factory, args=None):
             raise
         status = 0   # whatever the constructor was doing failed because we were stopped
     finally:
+        _STOP['exiting'] = True   # from here on a stop signal is only noted (raise_stop)
         StallDump.cancel()
         if fifo is not None:
             fifo.leave()
@@ -241,7 +242,7 @@ def run_node(factory, args=None):
     return status
 
 
-_STOP = {'requested': False}
+_STOP = {'requested': False, 'exiting': False}
 
 
 class StopRequested(BaseException):
@@ -249,7 +250,18 @@ class StopRequested(BaseException):
 
 
 def raise_stop(signum, frame):
-    """Signal handler: raise :class:`StopRequested` in the main thread."""
+    """
+    Signal handler: raise :class:`StopRequested` in the main thread.
+
+    Once the process is on its way out (:func:`run_node`'s clean-up), the request is only noted.
+    CPython runs a Python handler at its next check after the signal, not at once: rclpy's own
+    handler had already shut the context down on a SIGINT (so the spin loop ended by itself) and
+    this one ran only inside the clean-up, in ``signal.signal`` of :func:`ignore_stop_signals`
+    (a monitor exited 1 so, once in a soak), cutting the orderly exit short.
+    """
+    _STOP['requested'] = True
+    if _STOP['exiting']:
+        return
     raise StopRequested(signal.Signals(signum).name)
 
 
