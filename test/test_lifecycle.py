@@ -163,3 +163,47 @@ def test_a_stop_signal_handled_during_the_clean_up_does_not_cut_it_short(ros_env
                          text=True, timeout=60, env=ros_env)
     assert 'SIGINT handled in the clean-up' in res.stdout, res.stdout + res.stderr
     assert res.returncode == 0 and 'Traceback' not in res.stderr, res.stdout + res.stderr
+
+
+HELD_AFTER_STOP = r"""
+import ctypes, sys
+import rclpy.node
+from resilient_mas_ros.nodes import lifecycle
+
+lifecycle.STOP_LIMIT = 2.0
+
+
+class Held(rclpy.node.Node):
+    def __init__(self):
+        super().__init__('held_probe')
+        self.done = None
+        self.create_timer(0.05, lambda: print('spinning', flush=True))
+
+    def finish(self):
+        # a thread that keeps the interpreter lock and never gives it back (libc's sleep called
+        # through PyDLL holds it), as the middleware's threads once did
+        ctypes.PyDLL(None).sleep(120)
+
+
+sys.exit(lifecycle.run_node(Held))
+"""
+
+
+def test_a_node_held_after_its_stop_signal_still_exits_with_its_status(ros_env):
+    """
+    SIGINT, then a hang with the interpreter lock held: the process still ends, status 0.
+
+    Within STOP_LIMIT (2 s here) of the signal, saying so, by the native watchdog of
+    exit_watch (no Python code can run while the lock is held).
+    """
+    proc = subprocess.Popen([sys.executable, '-c', HELD_AFTER_STOP], cwd=ROOT, env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'spinning', proc.stderr.read()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out + err
+    assert 'warning: the node did not stop within 2 s of its stop signal; exiting with ' \
+        'status 0 anyway' in out, out + err

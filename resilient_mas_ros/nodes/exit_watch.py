@@ -116,8 +116,10 @@ class ExitGuard:
     ``rearm(limit)`` restarts the count (a new phase of the teardown); ``cancel()`` disarms.
     """
 
-    def __init__(self, status, name, limit):
+    def __init__(self, status, name, limit, what=None):
         self.status, self.name = int(status), name
+        self.what = what or ("the middleware's teardown did not finish in {limit:g} s (the run's "
+                             'work was done)')
         self._libc = _libc()
         self._timers = []
         self._py_timer = None
@@ -131,9 +133,8 @@ class ExitGuard:
         self.rearm(limit)
 
     def _message(self, limit):
-        return (f"[{self.name}] warning: the middleware's teardown did not finish in {limit:g} s "
-                f"(the run's work was done); exiting with status {self.status} anyway; the "
-                'stacks of every thread follow')
+        return (f'[{self.name}] warning: {self.what.format(limit=limit)}; exiting with status '
+                f'{self.status} anyway; the stacks of every thread follow')
 
     def _arm_native(self):
         # C's stdout unbuffered, so that puts() reaches the log before _exit(); nothing of ours
@@ -179,6 +180,11 @@ class ExitGuard:
         _ARMED.discard(self)
 
 
-def exit_guard(status, name, limit):
-    """Return an :class:`ExitGuard`: the process ends with ``status`` in ``limit`` s."""
-    return ExitGuard(status, name, limit)
+def exit_guard(status, name, limit, what=None):
+    """
+    Return an :class:`ExitGuard`: the process ends with ``status`` in ``limit`` s.
+
+    ``what``: what did not happen, for the warning (``{limit}`` is replaced); default: the
+    middleware's teardown after the run.
+    """
+    return ExitGuard(status, name, limit, what)

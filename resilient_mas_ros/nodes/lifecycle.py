@@ -50,6 +50,12 @@ LINGER_MAX = 10.0
 CLEANUP_LIMIT = 5.0
 
 
+# s from a stop signal (SIGINT/SIGTERM) to the process's end, whatever holds it then: a leader
+# stopped with SIGINT once never left the line after its StopRequested was caught, held by
+# another thread that had the interpreter lock (the middleware's, as in exit_watch)
+STOP_LIMIT = LINGER_MAX + CLEANUP_LIMIT
+
+
 def fail_run(node, msg, status=3):
     """Stop a run node with an error: log it, print it on stderr, set ``node.done``."""
     if node.done is None:
@@ -157,10 +163,21 @@ def run_node(factory, args=None):
     nodes = []
     status = 0
     ex = fifo = latency = None
+    stop_guard = []
 
     def failed():
         return next((n.done for n in nodes if n.done), 0)
 
+    def on_stop():
+        # a stop signal: from now on the process ends within STOP_LIMIT s, with the status it
+        # would have, even if a thread holding the interpreter lock hangs (exit_watch); the
+        # clean-up, once it began, has its own guard
+        if not stop_guard and not _STOP['exiting']:
+            stop_guard.append(exit_guard(
+                failed(), nodes[0].get_name() if nodes else os.path.basename(sys.argv[0]),
+                STOP_LIMIT, what='the node did not stop within {limit:g} s of its stop signal'))
+
+    _STOP['on_stop'] = on_stop
     stop_on_sigint()   # before init: rclpy's handler calls the one it found there
     stacks_on_demand()
     try:
@@ -206,6 +223,8 @@ def run_node(factory, args=None):
     finally:
         _STOP['exiting'] = True   # from here on a stop signal is only noted (raise_stop)
         StallDump.cancel()
+        for g in stop_guard:   # its stack dump went with StallDump's
+            g.rearm(STOP_LIMIT)
         if fifo is not None:
             fifo.leave()
         if latency is not None:
@@ -228,6 +247,8 @@ def run_node(factory, args=None):
                 pass
         # the work is done; the middleware's teardown must not keep the process (Fast DDS can
         # livelock when the last node goes, holding the interpreter lock: exit_watch)
+        for g in stop_guard:
+            g.cancel()
         guard = exit_guard(status, nodes[0].get_name() if nodes else 'node',
                            LINGER_MAX + CLEANUP_LIMIT)
         until = time.monotonic() + LINGER_MAX
@@ -242,7 +263,7 @@ def run_node(factory, args=None):
     return status
 
 
-_STOP = {'requested': False, 'exiting': False}
+_STOP = {'requested': False, 'exiting': False, 'on_stop': None}
 
 
 class StopRequested(BaseException):
@@ -260,6 +281,8 @@ def raise_stop(signum, frame):
     (a monitor exited 1 so, once in a soak), cutting the orderly exit short.
     """
     _STOP['requested'] = True
+    if _STOP['on_stop'] is not None:
+        _STOP['on_stop']()
     if _STOP['exiting']:
         return
     raise StopRequested(signal.Signals(signum).name)
