@@ -193,8 +193,8 @@ def test_a_node_held_after_its_stop_signal_still_exits_with_its_status(ros_env):
     """
     SIGINT, then a hang with the interpreter lock held: the process still ends, status 0.
 
-    Within STOP_LIMIT (2 s here) of the signal, saying so, by the native watchdog of
-    exit_watch (no Python code can run while the lock is held).
+    Within STOP_LIMIT (2 s here) of the clean-up's start, saying so, by the native watchdog of
+    exit_watch (no Python code can run while the lock is held); the signal armed it already.
     """
     proc = subprocess.Popen([sys.executable, '-c', HELD_AFTER_STOP], cwd=ROOT, env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -205,5 +205,5 @@ def test_a_node_held_after_its_stop_signal_still_exits_with_its_status(ros_env):
     finally:
         proc.kill()
     assert proc.returncode == 0, out + err
-    assert 'warning: the node did not stop within 2 s of its stop signal; exiting with ' \
-        'status 0 anyway' in out, out + err
+    assert 'warning: the node did not finish its clean-up in 2 s; exiting with status 0 ' \
+        'anyway' in out, out + err

@@ -168,14 +168,17 @@ def run_node(factory, args=None):
     def failed():
         return next((n.done for n in nodes if n.done), 0)
 
+    def name():
+        return nodes[0].get_name() if nodes else os.path.basename(sys.argv[0])
+
     def on_stop():
         # a stop signal: from now on the process ends within STOP_LIMIT s, with the status it
         # would have, even if a thread holding the interpreter lock hangs (exit_watch); the
         # clean-up, once it began, has its own guard
         if not stop_guard and not _STOP['exiting']:
             stop_guard.append(exit_guard(
-                failed(), nodes[0].get_name() if nodes else os.path.basename(sys.argv[0]),
-                STOP_LIMIT, what='the node did not stop within {limit:g} s of its stop signal'))
+                failed(), name(), STOP_LIMIT,
+                what='the node did not stop within {limit:g} s of its stop signal'))
 
     _STOP['on_stop'] = on_stop
     stop_on_sigint()   # before init: rclpy's handler calls the one it found there
@@ -208,8 +211,7 @@ def run_node(factory, args=None):
             while rclpy.ok() and time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.1)
     except (ResilientMasError, ParameterException) as exc:
-        name = nodes[0].get_name() if nodes else os.path.basename(sys.argv[0])
-        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+        print(f'[{name()}] error: {exc}', file=sys.stderr, flush=True)
         status = 2
     except (StopRequested, KeyboardInterrupt, ExternalShutdownException):
         # SIGINT/SIGTERM is the normal way to stop a node (ros2 launch, run_scenario.sh):
@@ -223,8 +225,12 @@ def run_node(factory, args=None):
     finally:
         _STOP['exiting'] = True   # from here on a stop signal is only noted (raise_stop)
         StallDump.cancel()
-        for g in stop_guard:   # its stack dump went with StallDump's
-            g.rearm(STOP_LIMIT)
+        # however the run ended (by itself, a signal rclpy handled, a failure), the clean-up up
+        # to the teardown's own guard below ends the process within STOP_LIMIT s with its status
+        for g in stop_guard:
+            g.cancel()
+        stop_guard[:] = [exit_guard(status, name(), STOP_LIMIT,
+                                    what='the node did not finish its clean-up in {limit:g} s')]
         if fifo is not None:
             fifo.leave()
         if latency is not None:
@@ -249,8 +255,7 @@ def run_node(factory, args=None):
         # livelock when the last node goes, holding the interpreter lock: exit_watch)
         for g in stop_guard:
             g.cancel()
-        guard = exit_guard(status, nodes[0].get_name() if nodes else 'node',
-                           LINGER_MAX + CLEANUP_LIMIT)
+        guard = exit_guard(status, name(), LINGER_MAX + CLEANUP_LIMIT)
         until = time.monotonic() + LINGER_MAX
         for node in nodes:
             linger(node, deadline=until)
