@@ -229,7 +229,9 @@ def run_node(factory, args=None):
         # to the teardown's own guard below ends the process within STOP_LIMIT s with its status
         for g in stop_guard:
             g.cancel()
-        stop_guard[:] = [exit_guard(status, name(), STOP_LIMIT,
+        # (an unexpected exception on its way out is a failure: status 1, as its traceback gives)
+        stop_guard[:] = [exit_guard(1 if sys.exc_info()[0] is not None else status, name(),
+                                    STOP_LIMIT,
                                     what='the node did not finish its clean-up in {limit:g} s')]
         if fifo is not None:
             fifo.leave()
