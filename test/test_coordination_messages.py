@@ -21,7 +21,6 @@ leave.
 """
 import json
 import re
-import select
 import subprocess
 import sys
 import time
@@ -78,17 +77,15 @@ def _stranger_start(env, topic, kind, payload, qos='LATCHED_QOS', subscribers=1,
 
 def _stranger_up(procs, topic, proc, timeout=120):
     """Wait until a stranger's publisher exists (its ``up on TOPIC`` line on stderr)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stderr], [], [], max(0.0, deadline - time.monotonic()))
-        if not ready:
-            break
-        line = proc.stderr.readline()
-        if line.startswith('up on'):
-            return
-        if not line:   # it ended
-            _stranger_done(procs, topic, proc)
-            raise AssertionError(f'the stranger on {topic} exited before its publisher was up')
+    if wait_line(proc.stderr, 'up on', timeout) is not None:
+        return
+    try:
+        ended = proc.wait(timeout=5) is not None   # it closed its stderr: it ended
+    except subprocess.TimeoutExpired:
+        ended = False
+    if ended:
+        _stranger_done(procs, topic, proc)
+        raise AssertionError(f'the stranger on {topic} exited before its publisher was up')
     proc.kill()
     raise AssertionError(f'the stranger on {topic} was not up within {timeout} s')
 
