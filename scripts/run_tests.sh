@@ -2,7 +2,8 @@
 # Run the whole test suite: bootstraps .venv first if needed (idempotent), then pytest on
 # parallel workers (pytest-xdist; RESILIENT_MAS_TEST_WORKERS, default 4, since the process tests
 # mostly wait on discovery and clocks; one per core for a -m "not ros ..." tier, which is
-# CPU-bound), with the 25 slowest tests listed at the end.
+# CPU-bound), handed out one at a time, longest first (test/durations.json, test/conftest.py),
+# with the 25 slowest tests listed at the end.
 # Extra arguments go to pytest (e.g. scripts/run_tests.sh -k design -x; the fast tier without
 # ROS processes, a Dask cluster or the tests marked slow:
 # scripts/run_tests.sh -m "not ros and not cluster and not slow").
@@ -54,7 +55,8 @@ done
 # __pycache__; where PYTHONDONTWRITEBYTECODE is set, every run and every worker rewrites every
 # module again (about 3 s of CPU per worker)
 unset PYTHONDONTWRITEBYTECODE
-python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-$workers}" "$@"
+python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-$workers}" \
+  --dist loadgroup --no-loadscope-reorder "$@"
 rc=$?
 set -e
 if [[ $rc -eq 5 ]]; then

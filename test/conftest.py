@@ -14,6 +14,7 @@
 
 """Shared fixtures: ROS isolation per test, and helpers to start real processes."""
 import itertools
+import json
 import os
 from pathlib import Path
 import sys
@@ -126,10 +127,66 @@ def pytest_runtest_protocol(item):
             resource.RUSAGE_CHILDREN)
         return s.ru_utime + s.ru_stime, c.ru_utime + c.ru_stime
 
-    (s0, c0), w0 = cpu(), time.monotonic()
+    (s0, c0), w0, start = cpu(), time.monotonic(), time.time()
     yield
     (s1, c1), w1 = cpu(), time.monotonic()
     with open(path, 'a') as fh:
-        fh.write(json.dumps({'test': item.nodeid, 'self_s': round(s1 - s0, 3),
-                             'children_s': round(c1 - c0, 3), 'wall_s': round(w1 - w0, 3)})
+        fh.write(json.dumps({'test': _plain_nodeid(item), 'self_s': round(s1 - s0, 3),
+                             'children_s': round(c1 - c0, 3), 'wall_s': round(w1 - w0, 3),
+                             'start': round(start, 3),
+                             'worker': os.environ.get('PYTEST_XDIST_WORKER', '')})
                  + '\n')
+
+
+#: the wall seconds of the suite's longer tests (test/durations.json), the order they start in
+DURATIONS = Path(__file__).resolve().parent / 'durations.json'
+
+
+def _plain_nodeid(item):
+    """Return the test's id without the ``@group`` suffix pytest-xdist adds (--dist loadgroup)."""
+    group = item.get_closest_marker('xdist_group')
+    suffix = f'@{group.args[0] if group.args else group.kwargs.get("name")}' if group else ''
+    return item.nodeid[:-len(suffix)] if suffix and item.nodeid.endswith(suffix) else \
+        item.nodeid
+
+
+def _shares_a_module_fixture(item):
+    """Tell whether the test uses a fixture its module sets up once for all its tests."""
+    info = getattr(item, '_fixtureinfo', None)
+    module = item.nodeid.split('::')[0]
+    for defs in (info.name2fixturedefs.values() if info else ()):
+        if defs and defs[-1].scope in ('module', 'package', 'session') and \
+                defs[-1].baseid == module:
+            return True
+    return False
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """
+    Start the longest tests first; keep the tests that share a module's fixture together.
+
+    scripts/run_tests.sh hands the tests to its workers one unit at a time, in this order
+    (pytest-xdist ``--dist loadgroup``): with the long ones first, the workers finish together
+    instead of one running a long test alone at the end (longest first, the classic rule of
+    list scheduling). The tests of a module that use a fixture the module sets up once (a team,
+    a recording) are one unit, run by one worker, so it is set up once. The wall seconds come
+    from test/durations.json (written by test/helpers/durations.py); a test not in it counts as
+    short. Only the order changes: every test still runs.
+    """
+    try:
+        known = json.loads(DURATIONS.read_text())
+    except (OSError, ValueError):
+        known = {}
+    unit_of, total, first = {}, {}, {}
+    for k, item in enumerate(items):
+        group = item.get_closest_marker('xdist_group')
+        if group is None and _shares_a_module_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split('::')[0]))
+            group = item.get_closest_marker('xdist_group')
+        unit = ('group', group.args[0] if group.args else group.kwargs.get('name')) \
+            if group else ('test', item.nodeid)
+        unit_of[item] = unit
+        total[unit] = total.get(unit, 0.0) + float(known.get(item.nodeid, 0.0))
+        first.setdefault(unit, k)
+    items.sort(key=lambda it: (-total[unit_of[it]], first[unit_of[it]]))
