@@ -55,6 +55,7 @@ FOLLOWER_NODE = 'follower'                  # in namespace /follower_<id>
 INJECTOR_NODE = 'fault_injector'            # in namespace /
 MONITOR_NODE = 'monitor'                    # in namespace /
 RECORDER_NODE = 'recorder'                  # in namespace /
+LIVE_VIEW_NODE = 'live_view'                # in namespace /: serves a run, is not of it
 
 # -- leader (absolute) -------------------------------------------------------------------------
 LEADER_STATE = '/leader/state'              # sensor_msgs/JointState x_0
@@ -115,6 +116,17 @@ def expected_publishers(topic):
         if m.group(2) in _FOLLOWER_OWN:
             return frozenset({f'{follower_ns(m.group(1))}/{FOLLOWER_NODE}'})
     return None
+
+
+def observer_publishes(node, topic):
+    """
+    Return True if ``node`` publishes ``topic`` as a watcher of runs, not as a team's member.
+
+    The live view publishes its own status on ``/diagnostics`` and its clients' fault
+    commands (for whichever run's injector reads them; a keyed injector checks them): started
+    before a run, as people watch, it does not take the domain from the run.
+    """
+    return node == '/' + LIVE_VIEW_NODE and topic in (DIAGNOSTICS, INJECTOR_COMMAND)
 
 
 def expected_subscribers(topic):

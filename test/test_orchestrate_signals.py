@@ -230,25 +230,39 @@ OBSERVER = ('import rclpy; from diagnostic_msgs.msg import DiagnosticArray; rclp
 
 def test_observers_do_not_take_a_domain_a_publisher_of_team_topics_does(ros_env):
     """
-    The probe's rule on a graph that holds both: the observer is seen and not counted.
+    The probe's rule on a graph that holds both: the observers are seen and not counted.
 
-    Judged by a node that has discovered the observer and its subscription (a probe that had
-    not yet would pass for the wrong reason).
+    The observers: a node reading /diagnostics, and the live view (open channel), which
+    publishes its status on /diagnostics and its clients' fault commands. Judged by a node that
+    has discovered them and their endpoints (a probe that had not yet would pass for the wrong
+    reason).
     """
+    import socket
+
     from resilient_mas_ros.nodes.domain_probe import _occupants
     from ros_peer import Peer
 
+    with socket.socket() as s:   # a free port for the live view's server
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]
     peer = Peer('watcher')
-    started = [subprocess.Popen([sys.executable, '-c', OBSERVER], env=ros_env)]
+    started = [subprocess.Popen([sys.executable, '-c', OBSERVER], env=ros_env),
+               subprocess.Popen([sys.executable, '-m', 'resilient_mas_ros.nodes.live_view',
+                                 '--ros-args', '-p', f'port:={port}', '-p',
+                                 'open_channel:=true'], env=ros_env, cwd=ROOT)]
     try:
-        def sees_observer():
+        def sees_observers():
             peer.spin_some()
             names = {f'{ns.rstrip("/")}/{n}'
                      for n, ns in peer.node.get_node_names_and_namespaces()}
-            return '/observer' in names and any(
+            return {'/observer', '/live_view'} <= names and any(
                 i.node_name == 'observer'
-                for i in peer.node.get_subscriptions_info_by_topic('/diagnostics'))
-        _wait_for(sees_observer, 30, 'discovery of the observer and its subscription')
+                for i in peer.node.get_subscriptions_info_by_topic('/diagnostics')) and all(
+                any(i.node_name == 'live_view'
+                    for i in peer.node.get_publishers_info_by_topic(topic))
+                for topic in ('/diagnostics', '/fault_injector/command'))
+        _wait_for(sees_observers, 60, 'discovery of the observers and their endpoints')
+        assert started[1].poll() is None, 'the live view exited'
         assert _occupants(peer.node) == []
         started.append(subprocess.Popen([sys.executable, '-c', SQUATTER], env=ros_env))
         _wait_for(lambda: (peer.spin_some(), _occupants(peer.node))[1] == ['/squatter'], 30,

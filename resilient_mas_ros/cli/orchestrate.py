@@ -26,7 +26,7 @@ SIGINT, SIGTERM and SIGHUP all stop the run the same way (every child stopped, t
 finalized; exit status 128 + the signal), also when SIGINT was ignored at start (a job started
 with ``&`` from a script). Before starting, the ROS domain is checked for a team's nodes and
 publishers of team topics: another run there would mix its data with this one (observers such
-as ``ros2 topic echo`` do not count).
+as ``ros2 topic echo`` or the live view do not count).
 
 A run whose nodes saw a stranger (an intruder, rejected or forged messages) or that scored
 fewer steps than expected (other than a planned ``--outage``) is *tainted*: its summary and

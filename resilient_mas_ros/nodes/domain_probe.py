@@ -17,8 +17,9 @@ A short-lived probe node: whether a ROS domain is free for a run (run_scenario c
 
 A domain is taken when a team's node is up on it, or any node publishes on a team topic
 (``topics.is_team_topic``: a stranger's start signal, states or diagnostics would mix with the
-run's). Observers are not counted: ``ros2 topic echo``, rqt, a live viewer, the ros2cli daemon
-only read, or publish outside the team's topics.
+run's). Observers are not counted: ``ros2 topic echo``, rqt, the ros2cli daemon only read, or
+publish outside the team's topics; the live view publishes only its status and its clients'
+fault commands (``topics.observer_publishes``).
 """
 import time
 
@@ -41,7 +42,7 @@ def _occupants(node):
         if not topics.is_team_topic(topic):
             continue
         for info in node.get_publishers_info_by_topic(topic):
-            if info.node_name == PROBE_NODE:
+            if info.node_name == PROBE_NODE or topics.observer_publishes(node_name(info), topic):
                 continue
             # endpoints are discovered before the names of their nodes
             found.add(f'(a node not named yet, publishing on {topic})'

@@ -65,7 +65,7 @@ from ..core.fault_auth import key_id, load_key, sign_text
 from ..core.metrics import tracking_error
 from ..recording import msgdef
 
-NODE = 'live_view'
+NODE = topics.LIVE_VIEW_NODE
 TAKE_S = 0.02   # s between takes of what arrived (a 10 ms step's messages wait for at most two)
 SERIES = '/live/tracking_error'
 LIVE_PARAMETERS = (
