@@ -246,3 +246,16 @@ def test_sigterm_completes_sigkill_keeps_flushed(ros_env, tmp_path):
     assert res.returncode == 0, res.stderr
     assert RecordingReader(kill).summary().complete
     assert [(m.topic, m.log_time, m.data) for m in RecordingReader(kill).messages()] == cut_msgs
+
+
+def test_a_parameter_out_of_its_range_is_refused_by_name(ros_env, tmp_path):
+    """``depth:=0``: exit 2 at once, the parameter named with its meaning and range, no file."""
+    import subprocess
+
+    out = tmp_path / 'never.mcap'
+    res = subprocess.run(recorder_cmd(out, depth=0), env=ros_env, capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2, (res.returncode, res.stderr[-2000:])
+    assert 'parameter "depth" (subscription history depth) must be within [1, 1000000]' in \
+        res.stderr, res.stderr[-2000:]
+    assert 'Traceback' not in res.stderr and not out.exists()

@@ -80,8 +80,11 @@ def test_nodes_declare_the_ranges_and_refuse_a_value_outside(ros_env):
 def test_every_nodes_own_parameters_are_described_and_numbers_ranged():
     from resilient_mas_ros.nodes.follower import FOLLOWER_PARAMETERS
     from resilient_mas_ros.nodes.leader import LEADER_PARAMETERS
+    from resilient_mas_ros.nodes.live_view import LIVE_PARAMETERS
     from resilient_mas_ros.nodes.monitor import MONITOR_PARAMETERS
-    for row in FOLLOWER_PARAMETERS + LEADER_PARAMETERS + MONITOR_PARAMETERS:
+    from resilient_mas_ros.nodes.recorder import RECORDER_PARAMETERS
+    for row in FOLLOWER_PARAMETERS + LEADER_PARAMETERS + MONITOR_PARAMETERS + \
+            RECORDER_PARAMETERS + LIVE_PARAMETERS:
         name, default, text = row[:3]
         assert text and len(row) in (3, 4), row
         if type(default) in (int, float):

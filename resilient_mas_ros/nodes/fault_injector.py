@@ -72,7 +72,7 @@ from . import messages, qos
 from .channel import channel_checks, declare_channel_parameters
 from .lifecycle import run_node
 from .peers import reject
-from .run_params import lock_parameters
+from .run_params import declare_described, lock_parameters
 from .start_signal import StartSignal
 from .stepping import PollingNode
 from .. import topics
@@ -116,9 +116,9 @@ class FaultInjector(PollingNode):
         if not path:
             raise ScenarioError('scenario', 'parameter is required: pass --ros-args -p '
                                 'scenario:=<file.yaml or name in config/>')
-        self.declare_parameter('auth_window', DEFAULT_WINDOW, ParameterDescriptor(
-            description="seconds a signed command's timestamp may differ from this clock",
-            read_only=True))
+        declare_described(self, 'auth_window', DEFAULT_WINDOW,
+                          "seconds a signed command's timestamp may differ from this clock",
+                          (0.001, 86400.0))
         self.declare_parameter('command_journal', '', ParameterDescriptor(
             description='file where the accepted live commands are kept (JSON lines): a '
             'restarted injector given the same file restores them; empty: none',

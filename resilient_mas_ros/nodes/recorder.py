@@ -79,6 +79,7 @@ from .exit_watch import exit_guard
 from .lifecycle import CLEANUP_LIMIT, stacks_on_demand, StallDump, StopRequested
 from .messages import message_class
 from .qos import LATCHED_QOS
+from .run_params import declare_node_parameters, RunError
 from .. import __version__, topics
 from ..core.errors import ResilientMasError
 from ..core.fault_auth import KeyFileError, load_key
@@ -98,6 +99,30 @@ DRAIN_MAX = 1.0
 
 class RecorderError(ResilientMasError, RuntimeError):
     """The recorder cannot start or go on (bad parameter, unwritable file)."""
+
+
+#: the recorder's parameters: (name, default, description[, (lowest, highest)]), read-only
+RECORDER_PARAMETERS = (
+    ('output', '', 'the .mcap file to write (parents are created)'),
+    ('regex', '', 'record topics that fully match ("" = see topics)'),
+    ('exclude_regex', '', 'never record topics that fully match'),
+    ('scenario', '', 'scenario YAML of the run (stored in the recording)'),
+    ('protocol', '', "protocol of the run ('' = the scenario's; for its design)"),
+    ('design_file', '', "gains JSON of the run (stored in the recording; '' = designed here "
+     'from the scenario, as a follower does)'),
+    ('seed', -1, 'seed of the run (-1: unknown)', (-1, 2**32 - 1)),
+    ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)',
+     (0.001, 3600.0)),
+    ('poll_interval', 0.5, 's between looks for new topics', (0.05, 60.0)),
+    ('depth', 10000, 'subscription history depth', (1, 1_000_000)),
+    ('source_timestamps', False, 'publish_time = the DDS source time (slower executor); '
+     'default: the receive time'),
+    ('run_command', '', 'command line of the whole run (stored in the recording)'),
+    ('planned_outages', '', 'followers whose outage the run plans, comma-separated ids '
+     '(stored in the recording: their gaps do not taint it)'),
+    ('fault_key', '', "the run's key file: the start-barrier announcement is signed, as the "
+     "leader of a keyed run wants it ('' = none)"),
+)
 
 
 def offered_qos(q):
@@ -195,38 +220,14 @@ class RecorderNode(Node):
         self.get_logger().info(f'recording to {out}')
 
     def _declare_parameters(self):
-        specs = [('output', '', 'the .mcap file to write (parents are created)'),
-                 ('regex', '', 'record topics that fully match ("" = see topics)'),
-                 ('exclude_regex', '', 'never record topics that fully match'),
-                 ('scenario', '', 'scenario YAML of the run (stored in the recording)'),
-                 ('protocol', '', "protocol of the run ('' = the scenario's; for its design)"),
-                 ('design_file', '', "gains JSON of the run (stored in the recording; '' = "
-                  'designed here from the scenario, as a follower does)'),
-                 ('seed', -1, 'seed of the run (-1: unknown)'),
-                 ('flush_interval', 1.0, 's between chunk flushes (a kill loses at most this)'),
-                 ('poll_interval', 0.5, 's between looks for new topics'),
-                 ('depth', 10000, 'subscription history depth'),
-                 ('source_timestamps', False, 'publish_time = the DDS source time (slower '
-                  'executor); default: the receive time'),
-                 ('run_command', '', 'command line of the whole run (stored in the recording)'),
-                 ('planned_outages', '', 'followers whose outage the run plans, comma-separated '
-                  'ids (stored in the recording: their gaps do not taint it)'),
-                 ('fault_key', '', "the run's key file: the start-barrier announcement is "
-                  "signed, as the leader of a keyed run wants it ('' = none)")]
-        ro = ParameterDescriptor(read_only=True)
-        for name, default, desc in specs:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=desc, read_only=ro.read_only))
+        try:
+            p = declare_node_parameters(self, RECORDER_PARAMETERS)
+        except RunError as exc:
+            raise RecorderError(str(exc)) from None
         self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='topics to record (empty and no regex: all)', read_only=True))
-        p = {name: self.get_parameter(name).value for name, _, _ in specs}
         p['topics'] = list(self.get_parameter_or(
             'topics', Parameter('topics', Parameter.Type.STRING_ARRAY, [])).value or [])
-        for k in ('flush_interval', 'poll_interval'):
-            if not p[k] > 0:
-                raise RecorderError(f'parameter "{k}" must be > 0, got {p[k]}')
-        if p['depth'] < 1:
-            raise RecorderError(f'parameter "depth" must be >= 1, got {p["depth"]}')
         return p
 
     def _run_description(self, p):
