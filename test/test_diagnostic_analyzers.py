@@ -39,6 +39,7 @@ def _checks():
         names |= set(re.findall(r"diag\.(?:ok|warn|error)\(\s*'([^']+)'", text))
         names |= set(re.findall(r"^\s+(?:STATUS|NAME) = '([^']+)'", text, re.M))
         names |= set(re.findall(r"level, '([^']+)', message", text))
+        names |= set(re.findall(r"diag\.set\([^,()]+(?:\([^()]*\))?[^,()]*,\s*'([^']+)'", text))
     return names
 
 
@@ -69,3 +70,8 @@ def test_every_status_has_its_agent_and_its_concern():
             name = f'{node}: {check}'
             groups = [p for p, a in leaves if _matches(a, name)]
             assert [p[0] for p in groups] == ['Agents', 'Concerns'], (name, groups)
+    # the live view serves a run, it is not of it: a tool, its status a fault-channel concern
+    name = f'/{topics.LIVE_VIEW_NODE}: live view'
+    assert 'live view' in checks
+    assert [p for p, a in leaves if _matches(a, name)] == [('Tools', 'Live view'),
+                                                            ('Concerns', 'Fault channel')]

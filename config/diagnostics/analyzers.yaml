@@ -33,6 +33,14 @@ analyzers:
           type: diagnostic_aggregator/GenericAnalyzer
           path: Recorder
           startswith: ['/recorder:']
+    tools:
+      type: diagnostic_aggregator/AnalyzerGroup
+      path: Tools
+      analyzers:
+        live_view:
+          type: diagnostic_aggregator/GenericAnalyzer
+          path: Live view
+          startswith: ['/live_view:']
     concerns:
       type: diagnostic_aggregator/AnalyzerGroup
       path: Concerns
@@ -44,7 +52,8 @@ analyzers:
         fault_channel:
           type: diagnostic_aggregator/GenericAnalyzer
           path: Fault channel
-          contains: [': fault channel', ': fault sets', ': commands', ': command journal']
+          contains: [': fault channel', ': fault sets', ': commands', ': command journal',
+                     ': live view']
         fault_estimates:
           type: diagnostic_aggregator/GenericAnalyzer
           path: Fault estimates
