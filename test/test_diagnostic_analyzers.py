@@ -73,5 +73,5 @@ def test_every_status_has_its_agent_and_its_concern():
     # the live view serves a run, it is not of it: a tool, its status a fault-channel concern
     name = f'/{topics.LIVE_VIEW_NODE}: live view'
     assert 'live view' in checks
-    assert [p for p, a in leaves if _matches(a, name)] == [('Tools', 'Live view'),
-                                                            ('Concerns', 'Fault channel')]
+    groups = [p for p, a in leaves if _matches(a, name)]
+    assert groups == [('Tools', 'Live view'), ('Concerns', 'Fault channel')], groups
