@@ -12,6 +12,9 @@
     on 5 % loss: latency p50 about 1 s with the defaults, about 20 ms with this profile
     (benchmarks/bench_network.py). The cost is one small heartbeat per writer per 50 ms.
   * Readers answer a heartbeat at once (heartbeat_response_delay 0): repairs do not wait.
+  * The fault injector's command reader frees each sample's buffer (DYNAMIC history), and the
+    settings rmw_fastrtps makes by itself are restated (rmw_fastrtps defaults restated), so the
+    injector can take this file whole: see config/fastdds_injector.xml.
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
@@ -27,9 +30,22 @@
           <transport_id>rmas_udpv4</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <readerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</readerHistoryMemoryPolicy>
+          <writerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</writerHistoryMemoryPolicy>
+        </builtin>
       </rtps>
     </participant>
     <data_writer profile_name="rmas_network_writer" is_default_profile="true">
+      <qos>
+        <publishMode>
+          <kind>ASYNCHRONOUS</kind>
+        </publishMode>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
       <times>
         <heartbeat_period>
           <sec>0</sec>
@@ -42,6 +58,27 @@
       </times>
     </data_writer>
     <data_reader profile_name="rmas_network_reader" is_default_profile="true">
+      <qos>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+      <times>
+        <heartbeat_response_delay>
+          <sec>0</sec>
+          <nanosec>0</nanosec>
+        </heartbeat_response_delay>
+      </times>
+    </data_reader>
+    <!-- the fault injector's command reader (see config/fastdds_injector.xml) -->
+    <data_reader profile_name="/fault_injector/command">
+      <qos>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
       <times>
         <heartbeat_response_delay>
           <sec>0</sec>

@@ -234,13 +234,39 @@ def test_signed_commands_live(procs, peer, tmp_path, ros_env):
     assert procs.alive('fault_injector')
 
 
-def _set_command(peer, text, timeout=DISCOVERY):
-    """Set the injector's ``command`` parameter; return the SetParametersResult."""
-    from rclpy.parameter import Parameter
+def _parameter_client_seen_by_the_injector(peer, start_injector):
+    """
+    Return a parameter client of /fault_injector that the injector has surely matched.
+
+    rmw_fastrtps's service drops a response when its writer has not matched the client's
+    response reader within 100 ms of the request (``client will not receive response``), and
+    a client's services being ready says only that the *client* matched the server. So the
+    client's endpoints exist before the injector starts, and a reader of a latched fault set is
+    created after them: once the injector's latched set arrives, its participant has matched
+    that reader, hence (subscriptions are announced in order) the client's response readers.
+    """
     from rclpy.parameter_client import AsyncParameterClient
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from resilient_mas_ros import topics
 
     client = AsyncParameterClient(peer.node, '/fault_injector')
-    assert client.wait_for_services(timeout_sec=timeout), 'no parameter services of the injector'
+    sets = []
+    peer.node.create_subscription(
+        String, topics.follower_topic(1, topics.FAULTS), sets.append,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    start_injector()
+    peer.spin_until(lambda: sets, DISCOVERY, "the injector's latched fault set of follower 1")
+    assert client.wait_for_services(timeout_sec=DISCOVERY), 'no parameter services of the injector'
+    return client
+
+
+def _set_command(peer, client, text, timeout=DISCOVERY):
+    """Set the injector's ``command`` parameter through ``client``; return the result."""
+    from rclpy.parameter import Parameter
+
     fut = client.set_parameters([Parameter('command', value=text)])
     peer.spin_until(fut.done, timeout, 'the answer to setting the command parameter')
     return fut.result().results[0]
@@ -253,23 +279,23 @@ def test_the_command_parameter_answers_inline(procs, peer, tmp_path, signed):
     from resilient_mas_ros.core.fault_auth import load_key
 
     keyfile = _key(tmp_path) if signed else None
-    _injector(procs, keyfile)
     peer.listen_events()
-    assert _set_command(peer, '').successful   # up (an empty command does nothing)
+    client = _parameter_client_seen_by_the_injector(peer, lambda: _injector(procs, keyfile))
+    assert _set_command(peer, client, '').successful   # an empty command does nothing
     # signed once the injector is up: it refuses what was signed before it started
     base = {'command': 'set', 'agent': 2, 'channel': 'sensor', 'profile': 'bias', 'value': 0.5}
     good = _signed(dict(base, id='param'), load_key(keyfile)) if signed else \
         json.dumps(dict(base, id='param'))
-    res = _set_command(peer, good)
+    res = _set_command(peer, client, good)
     assert res.successful, res.reason
     peer.spin_until(lambda: peer.event('param') is not None, DISCOVERY, 'the accepted event')
     assert peer.event('param')['event'] == 'accepted'
     bad = dict(base, value='much', id='bad')
-    res = _set_command(peer, json.dumps(bad))
+    res = _set_command(peer, client, json.dumps(bad))
     assert not res.successful and res.reason.startswith('rejected: '), res.reason
     if signed:
         assert 'unsigned' in res.reason, res.reason
-        res = _set_command(peer, good)     # the same signed text again: a replay
+        res = _set_command(peer, client, good)     # the same signed text again: a replay
         assert not res.successful and 'replayed nonce' in res.reason, res.reason
     else:
         assert 'value' in res.reason, res.reason

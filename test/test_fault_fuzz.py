@@ -19,7 +19,7 @@ At least 1,000 generated malformed and hostile commands (random text, random JSO
 commands, deep nesting, non-finite and huge numbers, forged signature blocks, oversized
 texts) go to the real injector process one after the other: every one is answered by an event
 with a reason, in order, with the very verdict (and reason) the core parser gives offline,
-and the injector stays alive. Then 100 commands of 10 MB each: every
+and the injector stays alive. Then 100 commands of 10 MB each, ten at a time back to back: every
 one is refused before it is decoded, and the injector's resident memory (from /proc) is within
 20 MB of what it was before them.
 """
@@ -154,19 +154,29 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
         assert len(rejected) >= len(sent) // 2, 'the generator is not hostile enough'
         assert proc.poll() is None, procs.log('fault_injector')[-2000:]
 
-        # 100 commands of 10 MB: refused unread; memory back within 20 MB
+        # 100 commands of 10 MB, ten at a time back to back (the writer keeps all: they queue
+        # in the injector's reader): refused unread; memory back within 20 MB (without the
+        # command reader's own history policy, config/fastdds_injector.xml, +790 MB)
         time.sleep(0.5)
         before = _rss_mb(proc.pid)
         peak = before
-        for i in range(100):
-            text = '{"command": "clear", "id": "big-%03d", "pad": "' % i + 'z' * BIG + '"}'
-            ev = ask(text, timeout=60)
-            assert ev['event'] == 'rejected' and 'too long' in ev['reason'], ev
-            assert ev['size'] == len(text) and len(ev['command']) <= 1000
+        for burst in range(10):
+            n = len(peer.events)
+            texts = ['{"command": "clear", "id": "big-%03d", "pad": "' % (10 * burst + i)
+                     + 'z' * BIG + '"}' for i in range(10)]
+            for text in texts:
+                pub.publish(String(data=text))
+            peer.spin_until(lambda: len(peer.events) >= n + 10, 120,
+                            f'the answers to the 10 MB commands of burst {burst}', procs,
+                            ['fault_injector'])
+            for text, ev in zip(texts, peer.events[n:n + 10]):
+                assert ev['sha256'] == _sha(text), ('answers out of order', ev)
+                assert ev['event'] == 'rejected' and 'too long' in ev['reason'], ev
+                assert ev['size'] == len(text) and len(ev['command']) <= 1000
             peak = max(peak, _rss_mb(proc.pid))
         time.sleep(0.5)
         after = _rss_mb(proc.pid)
-        print(f'injector RSS: {before:.1f} MB before 100 x 10 MB, peak {peak:.1f}, '
+        print(f'injector RSS: {before:.1f} MB before 100 x 10 MB (bursts of 10), peak {peak:.1f}, '
               f'after {after:.1f} MB')
         assert after - before <= MEMORY_SLACK_MB, (before, peak, after)
         ev = ask(json.dumps(dict(_BASE, id='still-alive')))

@@ -111,6 +111,35 @@ def test_cli_print_only_line_round_trips(capsys):
     assert ros2_pub_line('{}').endswith('"{data: \'{}\'}"')
 
 
+def test_the_command_reader_gets_its_own_history_profile(tmp_path):
+    """
+    The injector's Fast DDS profile: taken when no profile file is set, or one that holds it.
+
+    Another profile file is left as it is, with a note (the middleware then keeps the big
+    refused commands' buffers); an explicit RMW_FASTRTPS_USE_QOS_FROM_XML is never overridden.
+    """
+    from resilient_mas_ros.nodes.fault_injector import command_reader_profile
+
+    env = {}
+    assert command_reader_profile(env) is None
+    assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': str(ROOT / 'config' / 'fastdds_injector.xml'),
+                   'RMW_FASTRTPS_USE_QOS_FROM_XML': '1'}
+    network = str(ROOT / 'config' / 'fastdds_network.xml')
+    env = {'FASTDDS_DEFAULT_PROFILES_FILE': network}
+    assert command_reader_profile(env) is None
+    assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': network, 'RMW_FASTRTPS_USE_QOS_FROM_XML': '1'}
+    env = {'RMW_FASTRTPS_USE_QOS_FROM_XML': '0'}
+    assert command_reader_profile(env) is None and env['RMW_FASTRTPS_USE_QOS_FROM_XML'] == '0'
+    other = tmp_path / 'mine.xml'
+    other.write_text('<dds xmlns="http://www.eprosima.com"><profiles/></dds>')
+    env = {'FASTDDS_DEFAULT_PROFILES_FILE': str(other)}
+    note = command_reader_profile(env)
+    assert note and str(other) in note and 'memory' in note
+    assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': str(other)}
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(tmp_path / 'gone.xml')}
+    assert 'gone.xml' in command_reader_profile(env)
+
+
 def test_cli_with_id():
     assert with_id('{"command": "clear"}', 'k') == ('{"id": "k", "command": "clear"}', 'k')
     assert with_id(' {} ', 'k') == ('{"id": "k"} ', 'k')

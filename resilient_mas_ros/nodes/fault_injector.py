@@ -437,6 +437,42 @@ def _bound_heap():
         pass
 
 
+#: the Fast DDS profile with the command reader's memory policy (config/fastdds_injector.xml)
+PROFILE_FILE = 'fastdds_injector.xml'
+#: what a profile file must hold to be taken whole: the rmw defaults and the command reader
+PROFILE_MARKS = ('rmw_fastrtps defaults restated', f'profile_name="{topics.INJECTOR_COMMAND}"')
+
+
+def command_reader_profile(env=os.environ):
+    """
+    Give the command reader a history that frees each sample's buffer (set in ``env``).
+
+    rmw_fastrtps's readers keep every history buffer at the largest sample they ever held, so
+    back-to-back big commands (refused unread) would leave the injector hundreds of MB larger.
+    config/fastdds_injector.xml gives the command topic's reader the DYNAMIC policy and restates
+    rmw_fastrtps's own settings for everything else; for the middleware to take it,
+    RMW_FASTRTPS_USE_QOS_FROM_XML=1. Used when no profile file is set, or when the one set holds
+    the same profiles (config/fastdds_network.xml does). Returns a note for the log when it cannot
+    be applied (another profile file), else None.
+    """
+    from ..core.scenario import scenario_dirs
+    path = env.get('FASTDDS_DEFAULT_PROFILES_FILE') or env.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+    if not path:
+        own = [d / PROFILE_FILE for d in scenario_dirs() if (d / PROFILE_FILE).is_file()]
+        if not own:
+            return f'{PROFILE_FILE} not found: big refused commands may keep their memory'
+        path = env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(own[0])
+    try:
+        text = open(path, encoding='utf-8', errors='replace').read()
+    except OSError as exc:
+        return f'Fast DDS profile file {path}: {exc}'
+    if not all(mark in text for mark in PROFILE_MARKS):
+        return (f'the Fast DDS profile file {path} has no profile for the command reader: big '
+                f'refused commands may keep their memory (see config/{PROFILE_FILE})')
+    env.setdefault('RMW_FASTRTPS_USE_QOS_FROM_XML', '1')
+    return None
+
+
 def main(args=None):
     """
     Entry point of the ``fault_injector`` console script.
@@ -445,6 +481,9 @@ def main(args=None):
     :returns: exit status: 0 on shutdown, 2 on a bad ``scenario`` parameter.
     """
     _bound_heap()
+    note = command_reader_profile()
+    if note:
+        print(f'[fault_injector] note: {note}', file=sys.stderr, flush=True)
     return run_node(FaultInjector, args)
 
 

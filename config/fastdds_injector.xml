@@ -1,0 +1,58 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS profile of the fault injector (resilient_mas_ros.nodes.fault_injector sets
+  FASTDDS_DEFAULT_PROFILES_FILE to it when no profile file is set, and
+  RMW_FASTRTPS_USE_QOS_FROM_XML=1 so that the middleware takes the memory policy from here).
+
+  Why: rmw_fastrtps gives every reader the PREALLOCATED_WITH_REALLOC history, whose sample
+  buffers grow to the largest sample ever held and never shrink. The command topic is open to
+  anyone on the domain; back-to-back 10 MB commands from a KEEP_ALL writer (each refused,
+  unread, as too long) queued in the reader and left every queued buffer at 10 MB: +200 MB
+  for 20 of them. Its reader here has the DYNAMIC policy (a buffer per sample, freed when the
+  sample is taken): the same 20 leave the injector's memory where it was.
+
+  The other profiles restate what rmw_fastrtps sets by itself when it is not told to take the
+  XML's (rmw_fastrtps defaults restated: rmw_fastrtps_shared_cpp participant.cpp,
+  publisher.cpp, subscription.cpp): asynchronous publishing, PREALLOCATED_WITH_REALLOC histories (also of discovery), no data
+  sharing. The ROS QoS of each endpoint (reliability, durability, history, depth) is applied
+  on top by the middleware as always. config/fastdds_network.xml carries the same profiles.
+-->
+<dds xmlns="http://www.eprosima.com">
+  <profiles>
+    <participant profile_name="rmas_rmw_defaults_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <readerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</readerHistoryMemoryPolicy>
+          <writerHistoryMemoryPolicy>PREALLOCATED_WITH_REALLOC</writerHistoryMemoryPolicy>
+        </builtin>
+      </rtps>
+    </participant>
+    <data_writer profile_name="rmas_rmw_defaults_writer" is_default_profile="true">
+      <qos>
+        <publishMode>
+          <kind>ASYNCHRONOUS</kind>
+        </publishMode>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="rmas_rmw_defaults_reader" is_default_profile="true">
+      <qos>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+    <data_reader profile_name="/fault_injector/command">
+      <qos>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    </data_reader>
+  </profiles>
+</dds>
