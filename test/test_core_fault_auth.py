@@ -114,6 +114,32 @@ def test_a_command_signed_before_the_verifier_came_up_is_refused():
     assert restarted.verify(sign(CMD, KEY, ts=1000.0)) == CMD
 
 
+def test_a_verifier_of_one_run_takes_only_commands_bound_to_it():
+    """Two runs with one key file, both going on: a command of run A replayed into run B."""
+    clock = (lambda: 1000.0)
+    run_a = sign(CMD, KEY, ts=1000.0, run='a1b2')
+    assert run_a['auth']['run'] == 'a1b2'
+    assert check_signature(run_a, KEY)[0] == 1000.0
+    b = CommandVerifier(KEY, clock=clock, not_before=990.0, run='c3d4')
+    with pytest.raises(AuthError, match=r'for run a1b2, not this run \(c3d4\): a replay'):
+        b.verify(run_a)
+    with pytest.raises(AuthError, match=r'not bound to this run \(c3d4\)'):
+        b.verify(sign(CMD, KEY, ts=1000.0))
+    assert b.verify(sign(CMD, KEY, ts=1000.0, run='c3d4')) == CMD
+    # the run is signed: changing it breaks the signature
+    forged = json.loads(json.dumps(run_a))
+    forged['auth']['run'] = 'c3d4'
+    with pytest.raises(AuthError, match='bad signature'):
+        b.verify(forged)
+    # a verifier of no particular run takes a bound command too (its own checks still apply)
+    assert CommandVerifier(KEY, clock=clock, not_before=990.0).verify(run_a) == CMD
+    for bad in ('', 7, 'x' * 65):
+        odd = json.loads(json.dumps(run_a))
+        odd['auth']['run'] = bad
+        with pytest.raises(AuthError, match='run must be a string'):
+            b.verify(odd)
+
+
 def test_fault_set_verifier_agent_and_order():
     v = FaultSetVerifier(KEY, agent=2)
     fs = {'agent': 2, 'seq': 1, 'faults': {'sensor': [], 'actuator': []}}

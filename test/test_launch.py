@@ -186,19 +186,25 @@ def test_fault_channel_arguments(tmp_path):
     ``fault_key`` and ``strict`` go to the nodes that use them.
 
     fault_key (absolute) goes to every node that signs or checks with the run's key: the
-    injector, the leader, the followers, the monitor and the recorder (its announcement); strict
-    to every node with an intruder check (not the recorder).
+    injector, the leader, the followers, the monitor, the recorder (its announcement) and the
+    live view (it signs its clients' commands); strict to every node with an intruder check
+    (not the recorder, not the live view); run_id to the injector and the live view.
     """
     key = tmp_path / 'k.key'
     s = specs('team', {'record': 'true', 'output': str(tmp_path / 'r.mcap'),
-                       'fault_key': str(key), 'strict': 'true'})
+                       'fault_key': str(key), 'strict': 'true', 'run_id': 'a1b2', 'live': 8765})
     for x in s:
         keyed = x['executable'] in ('fault_injector', 'leader', 'follower', 'monitor',
-                                    'recorder')
+                                    'recorder', 'live_view')
         assert (x['parameters'].get('fault_key') == str(key.resolve())) == keyed, x
-        assert x['parameters'].get('strict', False) == (x['executable'] != 'recorder'), x
+        assert x['parameters'].get('strict', False) == \
+            (x['executable'] not in ('recorder', 'live_view')), x
+        # the run's id to the nodes that take or sign commands: bound to this run
+        assert (x['parameters'].get('run_id') == 'a1b2') == \
+            (x['executable'] in ('fault_injector', 'live_view')), x
     assert all('fault_key' not in x['parameters'] and 'strict' not in x['parameters']
-               for x in specs('team', {}))
+               and 'run_id' not in x['parameters']
+               for x in specs('team', {'run_id': 'a1b2'}))   # no key: nothing to bind
 
 
 @pytest.mark.ros

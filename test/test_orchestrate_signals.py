@@ -449,7 +449,8 @@ def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_e
 
     run_scenario.sh takes the exported domain (not a random one) and says so with the key line;
     ``resilient-mas inject --run-dir DIR`` from a shell with another domain reaches the run
-    (domain and key from DIR/run.json): ``list`` is answered, a ``set --in 2`` accepted.
+    (domain and key from DIR/run.json): ``list`` is answered, a ``set --in 2`` accepted; the
+    key without the run's id (``--fault-key`` alone) is refused: not bound to this run.
     """
     dom = ros_env['ROS_DOMAIN_ID']
     out = tmp_path / 'run'
@@ -480,6 +481,14 @@ def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_e
                              text=True, timeout=120)
         assert res.returncode == 0, res.stdout + res.stderr
         assert json.loads(res.stdout.strip().splitlines()[-1])['event'] == 'accepted'
+        # the run's key alone is not enough: a signed command must be bound to this run
+        # (another run with the same key file would otherwise take this run's commands)
+        run = json.loads((out / 'run.json').read_text())
+        assert len(run['run_id']) == 16, run
+        res = subprocess.run(inject + ['list', '--fault-key', run['fault_key']], cwd=tmp_path,
+                             env=ros_env, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 1, res.stdout + res.stderr
+        assert f"not bound to this run ({run['run_id']})" in res.stderr, res.stderr
     finally:
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGINT)

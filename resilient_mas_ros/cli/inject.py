@@ -68,7 +68,8 @@ def register(subparsers):
                         '$RESILIENT_MAS_FAULT_KEY)')
     common.add_argument('--run-dir', metavar='DIR',
                         help='a run of run_scenario.sh (its --out): use its ROS domain, discovery '
-                        'range and fault key (DIR/run.json); --fault-key still wins')
+                        'range and fault key (DIR/run.json; --fault-key still wins), and bind '
+                        'the signed command to that run (its injector takes no other)')
 
     p = subparsers.add_parser('inject', help='send a live fault command to the fault injector',
                               description=__doc__.split('::')[0].strip(),
@@ -234,13 +235,14 @@ def _matches(ev, text, cid):
     return ev.get('command') == text
 
 
-def send(text, timeout=DEFAULT_TIMEOUT, key=None):
+def send(text, timeout=DEFAULT_TIMEOUT, key=None, run=None):
     """
     Publish one command and wait for the injector's answer.
 
     :param text: the JSON command (an id is added, see :func:`with_id`).
     :param timeout: seconds to wait for the injector's subscription, and again for the answer.
     :param key: shared key (bytes) to sign the command with, or None.
+    :param run: the id of the run to bind the signed command to (run.json), or None.
     :returns: ``(event dict or None, message)``; None when no injector or no answer in time.
     """
     import rclpy
@@ -253,7 +255,7 @@ def send(text, timeout=DEFAULT_TIMEOUT, key=None):
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
     if key is not None:
         from ..core.fault_auth import sign_text
-        text = sign_text(text, key)
+        text = sign_text(text, key, run=run)
     ctx = Context()
     rclpy.init(context=ctx)
     node = None
@@ -322,7 +324,7 @@ def _run(args):
         except KeyFileError as exc:
             print(f'resilient-mas inject: error: {exc}', file=sys.stderr)
             return EXIT_NO_INJECTOR
-    ev, message = send(text, args.timeout, key)
+    ev, message = send(text, args.timeout, key, run=getattr(args, 'run_id', None))
     if ev is None:
         print(f'resilient-mas inject: {message}', file=sys.stderr)
         return EXIT_NO_INJECTOR
@@ -337,14 +339,15 @@ def _run(args):
 
 def use_run_dir(args):
     """
-    Take the ROS domain, discovery range and key of the run in ``args.run_dir``.
+    Take the ROS domain, discovery range, key and id of the run in ``args.run_dir``.
 
     Reads its run file (:mod:`..run_dir`); sets the environment this process's ROS context is
-    made from, and ``args.fault_key`` unless given. Returns a problem or None.
+    made from, ``args.fault_key`` unless given, and ``args.run_id`` (signed commands are bound
+    to the run). Returns a problem or None.
     """
     from ..run_dir import read_run_file
     try:
-        domain, discovery, key = read_run_file(args.run_dir)
+        domain, discovery, key, args.run_id = read_run_file(args.run_dir)
     except ValueError as exc:
         return str(exc)
     os.environ['ROS_DOMAIN_ID'] = str(domain)

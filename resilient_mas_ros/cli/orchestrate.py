@@ -40,6 +40,7 @@ import os
 from pathlib import Path
 import random
 import re
+import secrets
 import signal
 import sys
 import tempfile
@@ -330,7 +331,8 @@ def _run_on_domain(args, sc, out, env, dom):
             key_path.unlink()
         generate_key_file(key_path)
         args.key_file = str(key_path.resolve())
-    write_run_file(out, dom, env, args.key_file)
+    args.run_id = secrets.token_hex(8)   # the run's signed commands are bound to it
+    write_run_file(out, dom, env, args.key_file, args.run_id)
     how = f'--run-dir {out}' if args.key_file else f'--run-dir {out} (open channel: unsigned)'
     print(f'[run_scenario] ROS_DOMAIN_ID {dom}; fault commands: resilient-mas inject {how} ... '
           f'(the domain and key are in {out / RUN_FILE})', file=sys.stderr, flush=True)

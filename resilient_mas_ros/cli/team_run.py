@@ -82,6 +82,7 @@ class Run:
         args = {o.name: getattr(a, o.name) for o in RUN_OPTIONS if o.run_scenario}
         args.update(scenario=a.scenario, protocol=self.protocol, strict=bool(a.strict))
         args.update({'fault_key': getattr(a, 'key_file', None) or '',
+                     'run_id': getattr(a, 'run_id', None) or '',
                      'design_file': self.out / 'design.json',
                      'followers_per_process': a.followers_per_process,
                      # a follower with an --outage runs alone: its process is the one killed

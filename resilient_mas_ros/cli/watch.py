@@ -176,7 +176,7 @@ def cmd_watch(args):
     if args.run_dir:
         from ..run_dir import read_run_file
         try:
-            domain, discovery, _ = read_run_file(args.run_dir)
+            domain, discovery, _, _ = read_run_file(args.run_dir)
         except ValueError as exc:
             raise ResilientMasError(str(exc)) from None
         os.environ['ROS_DOMAIN_ID'] = str(domain)

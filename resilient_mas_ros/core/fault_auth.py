@@ -19,6 +19,8 @@ With a shared key every fault command, and every fault set the injector publishe
 
     "auth": {"ts": <signer's wall time, s>, "nonce": "<hex>", "sig": "<hex HMAC-SHA256>"}
 
+and, for a command bound to one run, ``"run": "<the run's id>"`` in that block as well.
+
 ``sig`` is the HMAC-SHA256, under the shared key, of the canonical JSON (:func:`canonical_json`:
 sorted keys, no spaces, UTF-8, finite numbers only) of the whole object with ``auth.sig``
 left out (``ts`` and ``nonce`` are signed too). A :class:`CommandVerifier` accepts a command
@@ -26,10 +28,12 @@ only if the signature is right, ``ts`` is within ``window`` s of its own clock, 
 verifier was made, and the nonce was not seen within the window (replays are refused: within
 one injector process by the nonce, into a restarted injector or a new run with the same key
 file by the timestamp -- its nonce memory does not outlive the process, but a command signed
-before the process came up is no command for it). A :class:`FaultSetVerifier` (the
-follower's) accepts a fault set only if the signature is right, it is addressed to its agent
-and it is newer (``(ts, seq)``) than the last one accepted, so an old signed set replayed on
-the topic is refused too.
+before the process came up is no command for it). A verifier of one run (``run``, the id in
+run_scenario.sh's run.json) takes only commands bound to that run, so a command of another run
+that shares the key file, replayed while both go on, is refused too. A
+:class:`FaultSetVerifier` (the follower's) accepts a fault set only if the signature is right,
+it is addressed to its agent and it is newer (``(ts, seq)``) than the last one accepted, so an
+old signed set replayed on the topic is refused too.
 
 The key file holds the key as text (e.g. 64 hex digits from :func:`generate_key_file`); it must
 not be readable by group or others (:func:`load_key` refuses it with a clear error).
@@ -83,7 +87,7 @@ def _mac(key: bytes, obj: dict) -> str:
 
 
 def sign(obj: dict, key: bytes, ts: Optional[float] = None,
-         nonce: Optional[str] = None) -> dict:
+         nonce: Optional[str] = None, run: Optional[str] = None) -> dict:
     """
     Return a copy of the JSON object ``obj`` with an ``auth`` block (see the module doc).
 
@@ -91,19 +95,22 @@ def sign(obj: dict, key: bytes, ts: Optional[float] = None,
     :param key: the shared key (bytes).
     :param ts: signing time (s, wall clock); default now.
     :param nonce: default 16 random bytes as hex.
+    :param run: the id of the run the command is for (signed with it), or None.
     """
     if not isinstance(obj, dict):
         raise TypeError(f'only JSON objects can be signed, got {type(obj).__name__}')
     out = {k: v for k, v in obj.items() if k != AUTH_KEY}
     out[AUTH_KEY] = {'ts': float(time.time() if ts is None else ts),
                      'nonce': secrets.token_hex(16) if nonce is None else nonce}
+    if run:
+        out[AUTH_KEY]['run'] = str(run)
     out[AUTH_KEY]['sig'] = _mac(key, out)
     return out
 
 
-def sign_text(text: str, key: bytes) -> str:
+def sign_text(text: str, key: bytes, run: Optional[str] = None) -> str:
     """
-    Return a fault command's text signed with ``key``, if it is a JSON object.
+    Return a fault command's text signed with ``key`` (bound to ``run``), if a JSON object.
 
     Anything else comes back unchanged: the injector then rejects it for what it is.
     """
@@ -114,7 +121,7 @@ def sign_text(text: str, key: bytes) -> str:
     if not isinstance(obj, dict):
         return text
     try:
-        return json.dumps(sign(obj, key), allow_nan=False)
+        return json.dumps(sign(obj, key, run=run), allow_nan=False)
     except ValueError:
         return text
 
@@ -128,9 +135,13 @@ def check_signature(obj: Any, key: bytes) -> Tuple[float, str]:
     auth = obj.get(AUTH_KEY) if isinstance(obj, dict) else None
     if auth is None:
         raise AuthError('unsigned: this channel requires signed messages (a shared key)')
-    if not isinstance(auth, dict) or set(auth) != {'ts', 'nonce', 'sig'}:
-        raise AuthError('malformed signature block: auth must be {ts, nonce, sig}')
+    if not isinstance(auth, dict) or set(auth) - {'run'} != {'ts', 'nonce', 'sig'}:
+        raise AuthError('malformed signature block: auth must be {ts, nonce, sig} (and run)')
     ts, nonce, sig = auth['ts'], auth['nonce'], auth['sig']
+    run = auth.get('run', '')
+    if not isinstance(run, str) or len(run) > MAX_NONCE_CHARS or 'run' in auth and not run:
+        raise AuthError(f'malformed signature block: run must be a string of 1..'
+                        f'{MAX_NONCE_CHARS} characters')
     if isinstance(ts, bool) or not isinstance(ts, (int, float)) or not math.isfinite(ts):
         raise AuthError('malformed signature block: ts must be a number of seconds')
     if not isinstance(nonce, str) or not 8 <= len(nonce) <= MAX_NONCE_CHARS:
@@ -161,14 +172,16 @@ class CommandVerifier:
     :param clock: wall clock in s (default :func:`time.time`).
     :param not_before: refuse commands signed before this time (s; default: ``clock()`` now,
         when the verifier is made).
+    :param run: the id of this verifier's run: only commands bound to it are taken (None:
+        commands of any run).
     """
 
     def __init__(self, key: bytes, window: float = DEFAULT_WINDOW,
                  clock: Callable[[], float] = time.time,
-                 not_before: Optional[float] = None) -> None:
+                 not_before: Optional[float] = None, run: Optional[str] = None) -> None:
         if not window > 0:
             raise ValueError(f'window must be > 0 s, got {window}')
-        self.key, self.window, self.clock = key, float(window), clock
+        self.key, self.window, self.clock, self.run = key, float(window), clock, run or None
         self.not_before = float(clock() if not_before is None else not_before)
         self._seen: Set[str] = set()                      # nonces of accepted commands ...
         self._arrivals: Deque[Tuple[float, str]] = deque()   # ... (arrival, nonce), oldest first
@@ -180,6 +193,12 @@ class CommandVerifier:
         :raises AuthError: with the reason only (unsigned, bad signature, stale, replayed).
         """
         ts, nonce = check_signature(obj, self.key)
+        bound = obj[AUTH_KEY].get('run')
+        if self.run is not None and bound != self.run:
+            raise AuthError(f'for run {bound}, not this run ({self.run}): a replay from another '
+                            'run with the same key' if bound else
+                            f'not bound to this run ({self.run}): sign it for the run '
+                            '(resilient-mas inject --run-dir DIR)')
         now = self.clock()
         if abs(now - ts) > self.window:
             raise AuthError(f"stale timestamp: signed {now - ts:+.1f} s from the injector's "

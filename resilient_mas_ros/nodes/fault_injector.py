@@ -119,6 +119,9 @@ class FaultInjector(PollingNode):
         declare_described(self, 'auth_window', DEFAULT_WINDOW,
                           "seconds a signed command's timestamp may differ from this clock",
                           (0.001, 86400.0))
+        self.declare_parameter('run_id', '', ParameterDescriptor(
+            description="the run's id (run_scenario.sh's run.json): signed commands must be bound "
+            "to it ('' = commands of any run)", read_only=True))
         self.declare_parameter('command_journal', '', ParameterDescriptor(
             description='file where the accepted live commands are kept (JSON lines): a '
             'restarted injector given the same file restores them; empty: none',
@@ -150,7 +153,9 @@ class FaultInjector(PollingNode):
                     + '; '.join(restored))
         self.clock = RunClock()
         self.key = ch['key']
-        self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value)
+        run_id = self.get_parameter('run_id').value or None
+        self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value,
+                                         run=run_id)
                          if self.key is not None else None)
         self.dropped = 0              # commands the middleware reported lost
         self._since_ack = 0           # events published since the last wait for their acks
@@ -162,8 +167,9 @@ class FaultInjector(PollingNode):
             self.get_logger().warning(msg)
             self.diag.warn('fault channel', msg, signed='false')
         else:
-            self.diag.ok('fault channel', 'commands and fault sets are signed (HMAC-SHA256)',
-                         signed='true', key_id=key_id(self.key))
+            self.diag.ok('fault channel', 'commands and fault sets are signed (HMAC-SHA256)'
+                         + (f'; commands bound to run {run_id}' if run_id else ''),
+                         signed='true', key_id=key_id(self.key), run_id=run_id or '')
 
         self._fault_pubs = {
             a: self.create_publisher(String, topics.follower_topic(a, topics.FAULTS),

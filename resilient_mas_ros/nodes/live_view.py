@@ -72,6 +72,7 @@ LIVE_PARAMETERS = (
     ('port', 8765, 'TCP port of the Foxglove WebSocket server', (1, 65535)),
     ('host', '127.0.0.1', 'address the server binds (127.0.0.1: this machine only)'),
     ('fault_key', '', "the run's key file: sign the clients' fault commands ('' = none)"),
+    ('run_id', '', "the run's id: the clients' signed commands are bound to it ('' = none)"),
     ('open_channel', False, 'accept unsigned client fault commands (no key: an open channel)'),
     ('backlog', 1024, 'messages kept per client; the oldest is dropped for a slow client',
      (1, 1_000_000)),
@@ -99,6 +100,7 @@ class LiveViewNode(PollingNode):
         lock_parameters(self)
         log = self.get_logger()
         self.key = load_key(p['fault_key']) if p['fault_key'] else None
+        self.run_id = p['run_id'] or None
         if self.key is not None and p['open_channel']:
             raise RunError('give fault_key or open_channel:=true, not both')
         self.publishing = self.key is not None or bool(p['open_channel'])
@@ -239,7 +241,7 @@ class LiveViewNode(PollingNode):
                         '({"data": "..."}) on the command topic')
             return
         if self.key is not None:
-            text = sign_text(text, self.key)
+            text = sign_text(text, self.key, run=self.run_id)
         self.pub_command.publish(String(data=text))
         self.commands['sent'] += 1
         log.info(f'live view: fault command of client {client.id} sent'
