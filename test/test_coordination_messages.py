@@ -414,3 +414,44 @@ def test_state_messages_before_the_start_are_kept_newest_per_sender_in_realtime(
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def test_a_lockstep_follower_shares_step_0_before_it_takes_what_came_before_its_start(ros_env):
+    """
+    A lockstep follower whose step-0 inputs (and window) all came before its start.
+
+    In-process (follower 1, pinned, in-neighbor 4): at its start it must publish its step-0
+    shared vector before it computes step 0 from the kept messages; the other way round it
+    published step 1 twice and never step 0, and its readers waited for step 0 for ever (seen
+    as a lockstep run stalled at step 0 across a lossy link, where such a follower is the one
+    whose start signal came last).
+    """
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from resilient_mas_ros.nodes import follower as follower_mod
+    from resilient_mas_ros.nodes import messages
+
+    rclpy.init(args=['--ros-args', '-r', '__ns:=/follower_1', '-p', f'scenario:={ROOT / SCEN}',
+                     '-p', 'mode:=lockstep', '-p', 'agent_id:=1', '-p', 'use_injector:=false'])
+    node = None
+    try:
+        node = follower_mod.FollowerNode()
+        assert node.pinned and list(node.neighbors) == [4]
+        step = node.step_ns
+        node.inputs.shared(4, serialize_message(messages.joint_state(node.names, [0.1] * 4, 0)))
+        node.inputs.leader(serialize_message(messages.joint_state(node.names, [0.2] * 4, 0)))
+        node.inbox.open_window(5)
+        stamps = []
+
+        class Recorder:
+            def publish(self, msg):
+                stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+        node.pub_shared = Recorder()
+        node.on_start({'start_ns': 0})
+        assert stamps == [0, step], stamps   # step 0's vector, then step 1's once computed
+        assert node.k == 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
