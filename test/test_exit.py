@@ -104,6 +104,48 @@ else:
 """
 
 
+def test_a_monitor_that_scored_nothing_exits_3(ros_env, tmp_path):
+    """
+    A realtime monitor given the leader's start, then no agent's data: no result, exit 3.
+
+    Its run ends (1 s at 20 Hz, its grace after the end) with none of its steps scored, which is
+    no result whatever the cause: it says so and exits 3, never 0.
+    """
+    import json
+    import time
+
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from ros_peer import Peer
+
+    procs = Procs(ros_env, tmp_path / 'logs')
+    peer = Peer('leader')   # the start signal's one accepted writer is /leader
+    try:
+        procs.start('monitor', node_cmd('monitor', {
+            'scenario': SCENARIO, 'mode': 'realtime', 'duration': 1.0, 'realtime_rate': 20.0,
+            'telemetry_rate': 0.0}))
+        pub = peer.node.create_publisher(String, '/mas/start', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        peer.spin_until(lambda: pub.get_subscription_count() > 0, 60,
+                        "the monitor's reader of the start signal", procs, ['monitor'])
+        pub.publish(String(data=json.dumps({
+            'start_ns': time.time_ns() + 10**9, 'dt_ns': 50_000_000, 'steps': 20,
+            'mode': 'realtime', 'protocol': 'theorem4', 'num_followers': 4,
+            'telemetry_every': 1})))
+        deadline = time.monotonic() + 60
+        while procs.alive('monitor') and time.monotonic() < deadline:
+            peer.spin_some()
+        code = procs.wait(['monitor'], 5)['monitor']
+        log = procs.log('monitor')
+        assert code == 3, (code, log[-3000:])
+        assert 'scored none of the 20 steps of the run' in log, log[-3000:]
+    finally:
+        procs.stop_all()
+        peer.close()
+
+
 @pytest.mark.parametrize('how,timers', [('held', 'libc'), ('sleeping', 'libc'),
                                         ('sleeping', 'python-timer')])
 def test_exit_guard_ends_a_hung_clean_up_with_the_status(how, timers):
