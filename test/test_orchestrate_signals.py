@@ -180,7 +180,9 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     A stranger publishing on /leader/state during a lockstep run: the run is tainted.
 
     Exit status 4, ``TAINTED`` and the intruder in the last console lines, ``tainted`` with the
-    reasons in the summary file and in the report from the recording.
+    reasons in the summary file and in the report from the recording; the run's index is the
+    clean in-process run's (the stranger's sample was not used; forged samples of every step
+    against a keyed team: test_team_auth.py).
     """
     # the stranger is up before the run, as an observer (a publisher of a team topic would make
     # the script refuse the domain), and creates its publisher the moment the domain probe is
@@ -213,6 +215,18 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
     summary = json.loads((tmp_path / 'run' / 'summary_theorem4.json').read_text())
     assert summary['tainted'] and any('/leader/state' in why for why in
                                       summary['taint_reasons']), summary['taint_reasons']
+    # the stranger's sample was not used: the run is the clean in-process one
+    import numpy as np
+    from resilient_mas_ros.core.design_files import design_for
+    from resilient_mas_ros.core.metrics import index_statistics
+    from resilient_mas_ros.core.scenario import load_scenario
+    from resilient_mas_ros.core.simulator import simulate
+    sc = load_scenario(ROOT / 'config/paper_theorem4.yaml').with_overrides(duration=3.0)
+    sim = simulate(sc, design_for(sc))
+    steps = np.arange(0, 3001, 10)   # the monitor scores the telemetry steps (100 Hz)
+    ref = index_statistics(sim.t[steps], sim.index[steps])
+    for key in ('index_mean_last_third', 'index_final', 'index_max'):
+        assert abs(summary[key] - ref[key]) <= 1e-9, (key, summary[key], ref[key])
     report = (tmp_path / 'run' / 'report.txt').read_text()
     assert 'TAINTED: this run cannot be trusted' in report and '/stranger' in report, report
 
