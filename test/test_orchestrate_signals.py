@@ -36,19 +36,39 @@ from ros_procs import ROOT, wait_line
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]
 
 
+def pair_scenario(folder):
+    """
+    Write paper_theorem4 with two followers (a chain from the leader) into ``folder``.
+
+    What these tests check (the stop path, the domain, the recorder's death) is the same for any
+    team, and each follower fewer is about 1.5 s of CPU fewer per run. Returns the file; its
+    runs record ``pair_theorem4_theorem4.mcap``.
+    """
+    import yaml
+    raw = yaml.safe_load((ROOT / 'config' / 'paper_theorem4.yaml').read_text())
+    raw.update(name='pair_theorem4', graph={'adjacency': [[0, 0], [1, 0]], 'pinning': [1, 0]})
+    path = folder / 'pair_theorem4.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+PAIR_MCAP = 'pair_theorem4_theorem4.mcap'
+
+
 class Orchestrator:
     """
     run_scenario.sh on the test's exported, leased domain (it says which).
 
     The lease is the test's for its whole duration, so no other test's processes can be on the
-    domain when the test looks for processes the run left behind.
+    domain when the test looks for processes the run left behind. The scenario: two followers
+    (:func:`pair_scenario`) unless given.
     """
 
-    def __init__(self, ros_env, out, prefix=(), duration=20):
+    def __init__(self, ros_env, out, prefix=(), duration=20, scenario=None):
         self.out = out
         self.err_path = out / 'console.err'
         argv = list(prefix) + ['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
-                               'config/paper_theorem4.yaml', '--mode', 'lockstep',
+                               str(scenario or pair_scenario(out)), '--mode', 'lockstep',
                                '--duration', str(duration), '--out', str(out / 'run')]
         with open(self.err_path, 'w') as err:
             self.proc = subprocess.Popen(argv, cwd=ROOT, env=ros_env,
@@ -130,7 +150,7 @@ def test_stop_signal_stops_every_child_and_finalizes_the_recording(
     prefix = ['bash', '-c', 'trap "" INT; exec "$@"', 'bash'] if ignore_sigint else []
     run = Orchestrator(ros_env, tmp_path, prefix=prefix)
     run.wait_started()
-    mcap = tmp_path / 'run' / 'paper_theorem4_theorem4.mcap'
+    mcap = tmp_path / 'run' / PAIR_MCAP
     assert mcap.exists(), 'the recorder did not open its file'
     os.kill(run.proc.pid, sig)
     code = run.finish(timeout=90)
@@ -155,9 +175,11 @@ def test_sigkill_of_the_script_leaves_no_process_and_a_finished_recording(ros_en
     """
     run = Orchestrator(ros_env, tmp_path)
     run.wait_started()
-    mcap = tmp_path / 'run' / 'paper_theorem4_theorem4.mcap'
+    mcap = tmp_path / 'run' / PAIR_MCAP
     assert mcap.exists(), 'the recorder did not open its file'
-    assert len(_processes_of_domain(run.domain)) >= 8, _processes_of_domain(run.domain)
+    # the orchestrator (the script execs it), the leader, two followers, the injector, the
+    # monitor and the recorder
+    assert len(_processes_of_domain(run.domain)) >= 7, _processes_of_domain(run.domain)
     os.kill(run.proc.pid, signal.SIGKILL)
     assert run.finish(timeout=30) == -signal.SIGKILL
     left = []
@@ -199,7 +221,8 @@ def test_an_intruder_taints_the_run_exit_4_with_the_reasons(ros_env, tmp_path):
         env=ros_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_line(stranger.stderr, 'waiting for', 120, 'the stranger to come up')
-        run = Orchestrator(ros_env, tmp_path, duration=3)
+        run = Orchestrator(ros_env, tmp_path, duration=3,
+                           scenario=ROOT / 'config' / 'paper_theorem4.yaml')
         assert wait_line(stranger.stdout, 'published', 240) is not None, \
             (stranger.poll(), run.err[-3000:])
         code = run.finish(timeout=240)
@@ -471,7 +494,7 @@ def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_e
     err_path = tmp_path / 'console.err'
     with open(err_path, 'w') as err:
         proc = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_scenario.sh'),
-                                 'config/paper_theorem4.yaml', '--mode', 'realtime',
+                                 str(pair_scenario(tmp_path)), '--mode', 'realtime',
                                  '--duration', '300', '--no-record', '--out', str(out)],
                                 cwd=ROOT, env=ros_env, stdout=subprocess.DEVNULL, stderr=err,
                                 start_new_session=True)
