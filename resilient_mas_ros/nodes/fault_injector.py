@@ -469,7 +469,8 @@ def command_reader_profile(env=os.environ):
             return f'{PROFILE_FILE} not found: big refused commands may keep their memory'
         path = env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(own[0])
     try:
-        text = open(path, encoding='utf-8', errors='replace').read()
+        with open(path, encoding='utf-8', errors='replace') as fh:
+            text = fh.read()
     except OSError as exc:
         return f'Fast DDS profile file {path}: {exc}'
     if not all(mark in text for mark in PROFILE_MARKS):
