@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The live view of a team on this host: a Foxglove WebSocket server of every team topic (open
 # ws://127.0.0.1:PORT in Foxglove, "Foxglove WebSocket"), and /live/tracking_error to plot.
-#   scripts/live_view.sh [PORT] [--domain D] [--fault-key FILE | -p open_channel:=true]
-#                        [-p host:=ADDRESS] [-p backlog:=N]
+#   scripts/live_view.sh [PORT] [--run-dir DIR | --domain D] [--fault-key FILE |
+#                        -p open_channel:=true] [-p host:=ADDRESS] [-p backlog:=N]
 # PORT defaults to 8765; it binds 127.0.0.1 unless -p host:= says otherwise (then it warns).
 # With the run's --fault-key FILE, clients' fault commands (Foxglove's Publish panel, topic
 # /fault_injector/command, std_msgs/msg/String) are signed for them; with
-# -p open_channel:=true they go unsigned; otherwise clients cannot publish.
+# -p open_channel:=true they go unsigned; otherwise clients cannot publish. Beside a run of
+# run_scenario.sh, --run-dir DIR (its --out) gives the run's domain, key and id (its injector
+# takes only commands bound to the run).
 
 # Copyright 2026 The resilient_mas_ros authors
 #

@@ -55,6 +55,28 @@ def test_nothing_given_is_nothing_passed_and_the_host_part_sets_the_environment(
     assert ros[ros.index('--enclave') + 1] == '/resilient_mas/follower_2'
 
 
+def test_a_run_directory_gives_the_domain_key_and_the_run_id_to_the_command_takers(tmp_path):
+    """``--run-dir DIR``: the run's domain, range and key; its id for the injector/live view."""
+    from resilient_mas_ros.core.fault_auth import generate_key_file
+    from resilient_mas_ros.run_dir import write_run_file
+    key = tmp_path / 'fault.key'
+    generate_key_file(key)
+    write_run_file(tmp_path, 42, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}, str(key),
+                   'a1b2c3d4')
+    for module, bound in (('live_view', True), ('fault_injector', True), ('follower', False)):
+        env = {}
+        ros = node_argv(SCRIPT, f'resilient_mas_ros.nodes.{module}', '', SC, [],
+                        ['--run-dir', str(tmp_path)], env)
+        params = [ros[i + 1] for i, x in enumerate(ros) if x == '-p']
+        assert env['ROS_DOMAIN_ID'] == '42' and env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+        assert f'fault_key:={key}' in params
+        assert ('run_id:=a1b2c3d4' in params) == bound, (module, params)
+    env = {}
+    node_argv(SCRIPT, 'resilient_mas_ros.nodes.live_view', '', SC, [],
+              ['--run-dir', str(tmp_path), '--domain', '7'], env)
+    assert env['ROS_DOMAIN_ID'] == '7'   # --domain still wins
+
+
 @pytest.mark.parametrize('argv,message', [
     (['--rate', 'nan'], "follower.sh: --rate must be a positive number, got 'nan'"),
     (['--telemetry-rate', '-1'], "follower.sh: --telemetry-rate must be a number >= 0, got '-1'"),

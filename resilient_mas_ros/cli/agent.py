@@ -52,6 +52,11 @@ def build_parser(prog='agent'):
     host = ap.add_argument_group('this host')
     host.add_argument('--domain', metavar='ID', type=arg_type(_domain),
                       help='ROS_DOMAIN_ID, 0-232 (default: $ROS_DOMAIN_ID or 0)')
+    host.add_argument('--run-dir', metavar='DIR',
+                      help="a run of run_scenario.sh (its --out): its ROS domain, discovery range "
+                      "and fault key (DIR/run.json; --domain and --fault-key still win), and its "
+                      "id for the fault injector and the live view (the run's injector takes "
+                      'only commands bound to it)')
     host.add_argument('--network', action='store_true',
                       help='discover peers on the network (default: loopback only), with the '
                       'Fast DDS profile config/fastdds_network.xml (UDPv4, 50 ms heartbeat: '
@@ -142,6 +147,19 @@ def _split(argv):
 
 
 def _node_argv(a, module, ns, scenario, pre, extra, env, prog):
+    run_id = ''
+    if a.run_dir:
+        from ..run_dir import read_run_file
+        try:
+            run = read_run_file(a.run_dir)
+        except ValueError as exc:
+            raise SystemExit(str(exc)) from None
+        env['ROS_DOMAIN_ID'] = str(run.domain)
+        if run.discovery_range:
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = run.discovery_range
+        a.fault_key = a.fault_key or run.fault_key
+        if module.rsplit('.', 1)[-1] in ('fault_injector', 'live_view'):
+            run_id = run.run_id
     if a.domain is not None:
         env['ROS_DOMAIN_ID'] = str(a.domain)
     dom = env.get('ROS_DOMAIN_ID') or '0'
@@ -175,6 +193,8 @@ def _node_argv(a, module, ns, scenario, pre, extra, env, prog):
         params.append(f'design_file:={_file(a.design_file, "--design-file")}')
     if a.fault_key:
         params.append(f'fault_key:={_file(a.fault_key, "fault key file")}')
+        if run_id:
+            params.append(f'run_id:={run_id}')
     if a.strict:
         params.append('strict:=true')
     for p in params + a.params:
