@@ -53,8 +53,8 @@ def build_parser(prog='agent'):
     host.add_argument('--domain', metavar='ID', type=arg_type(_domain),
                       help='ROS_DOMAIN_ID, 0-232 (default: $ROS_DOMAIN_ID or 0)')
     host.add_argument('--run-dir', metavar='DIR',
-                      help="a run of run_scenario.sh (its --out): its ROS domain, discovery range "
-                      "and fault key (DIR/run.json; --domain and --fault-key still win), and its "
+                      help='a run of run_scenario.sh (its --out): its ROS domain, discovery range '
+                      'and fault key (DIR/run.json; --domain and --fault-key still win), and its '
                       "id for the fault injector and the live view (the run's injector takes "
                       'only commands bound to it)')
     host.add_argument('--network', action='store_true',
