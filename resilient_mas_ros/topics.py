@@ -77,7 +77,8 @@ EVAL_ESTIMATES = 'eval/estimates'           # JointState fault estimates (evalua
 # -- fault injector and monitor (absolute) -------------------------------------------------------
 INJECTOR_COMMAND = '/fault_injector/command'    # std_msgs/String JSON commands
 INJECTOR_EVENTS = '/fault_injector/events'      # std_msgs/String JSON events
-MONITOR_INDEX = '/monitor/index'                # JointState ['index'] live performance index
+# JointState ['index', 'follower_1', ...]: the live index, then each follower's term of it
+MONITOR_INDEX = '/monitor/index'
 MONITOR_PROGRESS = '/monitor/progress'          # std_msgs/Int64: last step the monitor scored
 DIAGNOSTICS = '/diagnostics'                    # diagnostic_msgs/DiagnosticArray (ROS standard)
 INJECTOR_LAST_EVENT = '/fault_injector/last_event'  # std_msgs/String JSON, latched: the newest

@@ -160,3 +160,8 @@ def test_running_index_statistics_equal_the_batch_ones():
     for a, b in zip(run.tracking(), tracking_statistics(t, x, x0, comps)):
         np.testing.assert_allclose(a['rms_last_third'], b['rms_last_third'], rtol=1e-12)
         np.testing.assert_allclose(a['final_abs'], b['final_abs'], rtol=1e-14)
+    # each follower's term of the last index: sum over the components of |x_i - x_0|
+    terms = run.follower_terms()
+    np.testing.assert_allclose(terms, np.abs(x[:, -1][:, comps] - x0[-1][comps]).sum(axis=1),
+                               rtol=1e-15)
+    assert len(terms) == N and abs(sum(terms) - idx[-1]) <= 1e-12 * idx[-1]

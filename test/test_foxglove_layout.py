@@ -65,7 +65,9 @@ def test_every_panel_reads_a_topic_and_field_the_team_publishes():
             assert topics.is_team_topic(topic), f'{panel}: {topic} is no team topic'
             kind = _type(topic)
             assert field is None or field in FIELDS[kind], f'{panel}: {kind} has no {field}'
-            if index is not None and topic != topics.MONITOR_INDEX:
+            if index is not None and topic == topics.MONITOR_INDEX:   # the index, its terms
+                assert int(index) <= sc.num_followers, f'{panel}: {path}: no such follower'
+            elif index is not None:
                 assert int(index) < n, f'{panel}: {path}: the state has {n} entries'
     assert {topics.LEADER_STATE, topics.MONITOR_INDEX, topics.DIAGNOSTICS, topics.TEAM_POSES,
             topics.INJECTOR_EVENTS, topics.INJECTOR_COMMAND} <= seen

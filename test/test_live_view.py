@@ -144,7 +144,7 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
             ('cdr', 'ros2msg', 'sensor_msgs/msg/JointState')
         assert state['schema'].startswith('# This is a message that holds data to describe')
         client.subscribe('/leader/state', '/follower_2/shared', '/live/tracking_error',
-                         '/fault_injector/events', '/diagnostics')
+                         '/fault_injector/events', '/diagnostics', '/monitor/index')
         # the team's topics are advertised once their nodes exist, before the start: beside
         # other teams the start can come a minute later (the run ending first closes the
         # connection, which fails at once)
@@ -153,6 +153,11 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
             client.messages.get('/live/tracking_error', [])) >= 5, 180)
         x0 = deserialize_message(client.messages['/leader/state'][-1][1], JointState)
         assert len(x0.position) == 4 and x0.header.stamp.sec > 0
+        client.wait_for('the monitor index', lambda: client.messages.get('/monitor/index'), 60)
+        idx = deserialize_message(client.messages['/monitor/index'][-1][1], JointState)
+        assert list(idx.name) == ['index', 'follower_1', 'follower_2', 'follower_3',
+                                  'follower_4'], idx.name   # the index, then each term of it
+        assert abs(idx.position[0] - sum(idx.position[1:])) <= 1e-9 * idx.position[0]
         # every team topic on the graph is a channel (the command topic: the client's to send)
         on_graph = sorted(t for t, _ in peer.node.get_topic_names_and_types()
                           if topics.is_team_topic(t) and t != topics.INJECTOR_COMMAND)

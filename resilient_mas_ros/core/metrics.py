@@ -171,6 +171,10 @@ class RunningIndexStatistics:
         self.final_abs = np.abs(err)
         return index
 
+    def follower_terms(self) -> List[float]:
+        """Each follower's term of the last step's index, ``sum_c |x_i,c - x_0,c|`` (N values)."""
+        return self.final_abs.sum(axis=1).tolist()
+
     def statistics(self) -> Dict[str, float]:
         """As :func:`index_statistics` (empty before the first sample)."""
         if not self.count:

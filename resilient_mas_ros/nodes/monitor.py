@@ -86,6 +86,7 @@ class MonitorNode(PollingNode):
         self.k = 0
         # constant memory however long the run: statistics accumulate step by step
         self.stats = RunningIndexStatistics(self.steps * self.step_ns * 1e-9, self.N, self.comps)
+        self.index_names = ['index'] + [f'follower_{i}' for i in range(1, self.N + 1)]
         self.pose_every = max(1, int(round(1e9 / (self.pose_rate * self.step_ns))))
         self.last_pose = None
         self.last_tenth = 0                # a progress log line at every tenth of the run
@@ -218,7 +219,9 @@ class MonitorNode(PollingNode):
             xs = np.array([d[i] for i in range(1, self.N + 1)])
             index = self.stats.add(self.k * self.step_ns * 1e-9, xs, x0)
             st = self.start_ns + self.k * self.step_ns
-            self.pub_idx.publish(messages.joint_state(['index'], [index], st))
+            # the index, then each follower's term of it (a plot of who lags, live or recorded)
+            self.pub_idx.publish(messages.joint_state(
+                self.index_names, [index] + self.stats.follower_terms(), st))
             if self.last_pose is None or self.k - self.last_pose >= self.pose_every:
                 self.last_pose = self.k
                 self.publish_poses(x0, xs, st)
