@@ -168,6 +168,40 @@ def test_plot_from_recording(recorded_run, tmp_path):
         assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+def test_the_shipped_layout_finds_every_path_in_a_recording(recorded_run):
+    """
+    docs/foxglove_layout.json against a real recording (the demo's run, lockstep, 2 s).
+
+    Every topic a panel reads is a channel of the MCAP (but the command topic, which the team
+    only reads, and the live view's own series), and every message path resolves in its
+    recorded messages: the field exists, an index within it. The layout then plays the
+    recording as it shows a live team.
+    """
+    from rosbags.highlevel import AnyReader
+
+    from resilient_mas_ros import topics
+    from resilient_mas_ros.nodes.live_view import SERIES
+    from test_foxglove_layout import LAYOUT, layout_paths
+
+    out, _ = recorded_run
+    paths = list(layout_paths(json.loads(LAYOUT.read_text())))
+    wanted = {topic for _, _, topic, _, _ in paths} - {topics.INJECTOR_COMMAND, SERIES}
+    first = {}
+    with AnyReader([out / 'paper_theorem3_theorem3.mcap']) as reader:
+        conns = [c for c in reader.connections if c.topic in wanted]
+        assert {c.topic for c in conns} == wanted, wanted - {c.topic for c in conns}
+        for conn, _, raw in reader.messages(connections=conns):
+            if conn.topic not in first:
+                first[conn.topic] = reader.deserialize(raw, conn.msgtype)
+            if len(first) == len(wanted):
+                break
+    for panel, path, topic, field, index in paths:
+        if topic not in wanted or field is None:
+            continue
+        value = getattr(first[topic], field)
+        assert index is None or index < len(value), f'{panel}: {path}: {len(value)} entries'
+
+
 def test_a_long_run_is_read_at_every_kth_step_with_bounded_memory(recorded_run, monkeypatch):
     """
     The value budget per series.

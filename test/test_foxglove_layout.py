@@ -43,11 +43,8 @@ def _type(topic):
     return TYPES[topic]
 
 
-def test_every_panel_reads_a_topic_and_field_the_team_publishes():
-    doc = json.loads(LAYOUT.read_text())
-    sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
-    n = len(sc.plant.state_names)
-    seen = set()
+def layout_paths(doc):
+    """Yield ``(panel, path, topic, field or None, index or None)`` of every panel's paths."""
     for panel, cfg in doc['configById'].items():
         paths = [p['value'] for p in cfg.get('paths', [])]
         paths += [cfg[k] for k in ('topicToRender', 'topicPath', 'topicName') if k in cfg]
@@ -57,18 +54,27 @@ def test_every_panel_reads_a_topic_and_field_the_team_publishes():
             m = re.fullmatch(r'(/[A-Za-z0-9_/]+?)(?:\.([a-z_0-9]+)(?:\[(\d+)\])?)?', path)
             assert m, f'{panel}: {path!r} is not a topic or a message path'
             topic, field, index = m.groups()
-            seen.add(topic)
-            if topic == SERIES:
-                split = field and re.fullmatch(r'follower_(\d+)', field)
-                assert split and int(split.group(1)) in sc.graph.agent_ids, (panel, path)
-                continue
-            assert topics.is_team_topic(topic), f'{panel}: {topic} is no team topic'
-            kind = _type(topic)
-            assert field is None or field in FIELDS[kind], f'{panel}: {kind} has no {field}'
-            if index is not None and topic == topics.MONITOR_INDEX:   # the index, its terms
-                assert int(index) <= sc.num_followers, f'{panel}: {path}: no such follower'
-            elif index is not None:
-                assert int(index) < n, f'{panel}: {path}: the state has {n} entries'
+            yield panel, path, topic, field, None if index is None else int(index)
+
+
+def test_every_panel_reads_a_topic_and_field_the_team_publishes():
+    doc = json.loads(LAYOUT.read_text())
+    sc = load_scenario(ROOT / 'config' / 'paper_theorem4.yaml')
+    n = len(sc.plant.state_names)
+    seen = set()
+    for panel, path, topic, field, index in layout_paths(doc):
+        seen.add(topic)
+        if topic == SERIES:
+            split = field and re.fullmatch(r'follower_(\d+)', field)
+            assert split and int(split.group(1)) in sc.graph.agent_ids, (panel, path)
+            continue
+        assert topics.is_team_topic(topic), f'{panel}: {topic} is no team topic'
+        kind = _type(topic)
+        assert field is None or field in FIELDS[kind], f'{panel}: {kind} has no {field}'
+        if index is not None and topic == topics.MONITOR_INDEX:   # the index, its terms
+            assert int(index) <= sc.num_followers, f'{panel}: {path}: no such follower'
+        elif index is not None:
+            assert int(index) < n, f'{panel}: {path}: the state has {n} entries'
     assert {topics.LEADER_STATE, topics.MONITOR_INDEX, topics.DIAGNOSTICS, topics.TEAM_POSES,
             topics.INJECTOR_EVENTS, topics.INJECTOR_COMMAND} <= seen
     # every panel is placed in the layout tree
