@@ -54,9 +54,19 @@ def test_the_view_shows_status_error_faults_and_progress_with_eta():
     v.on_leader(10**9 + 200 * 10**6, [0.0, 0.0])
     assert v.progress() == 'step 200 of 1000 (20 %), ETA 80 s'
     assert v.row(1)[0] == 'stale' and 'no ground truth for 10 s' in v.row(1)[1]
+    # follower 3's node left the graph (its process is down): an outage, not just stale
+    v.on_graph([1, 2])
+    assert v.row(3)[0] == 'warn'                     # never seen on the graph: no judgement
+    v.on_graph([1, 2, 3])
+    v.on_graph([1, 2])
+    assert v.row(3) == ('outage', 'its node left the ROS graph (its process is down)', '-', '-')
+    v.on_graph([1, 2, 3])
+    assert v.row(3)[0] == 'warn'                     # back
+    v.on_graph([1, 2])
     v.on_leader(10**9 + 1000 * 10**6, [0.0, 0.0])
     assert v.done() and v.progress() == 'step 1000 of 1000 (100 %); run finished'
     assert v.row(1)[0] == 'ok'                       # the run is over: not stale
+    assert v.row(3)[0] == 'warn'                     # nor an outage
 
 
 def test_the_view_renders_as_plain_text():
@@ -79,7 +89,8 @@ def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
     the run starts once its screen is up: started after the run it could miss the run's
     beginning (its start-up beside two CPU burners and another test's team took over 12 s once).
     Follower 3 has a planned outage (killed at 4 s, back at 9 s): the watch's live screen shows
-    it stale meanwhile (from STALE_S = 2 s after its last sample), and at the end every follower
+    it stale meanwhile (from STALE_S = 2 s after its last sample; an outage if its node leaves
+    the graph), and at the end every follower
     up and the run at 100 %. ``run_scenario.sh`` shows its progress lines with an ETA on the
     terminal; run on pipes (every other run test) it prints none.
     """
@@ -119,7 +130,9 @@ def test_watch_follows_a_real_run_to_its_end(ros_env, tmp_path):
     for i in range(1, 5):
         assert re.search(rf'follower {i}\s+\S*\s*(ok|warn)', last), last
     steps = [int(k) for k in re.findall(r'step (\d+) of 240', text)]   # 12 s at 20 Hz
-    assert re.search(r'follower 3\s+\S*\s*stale', text), \
+    # stale from its last sample on; an outage once its node leaves the graph (a killed
+    # participant stays listed until its lease ends, which may outlast the 5 s outage)
+    assert re.search(r'follower 3\s+\S*\s*(stale|outage)', text), \
         f'never stale; the screens showed steps {steps[:1]}..{steps[-1:]}:\n{text[-3000:]}'
     assert 'ETA' in text                            # an earlier screen, while it ran
 

@@ -19,8 +19,8 @@
     resilient-mas watch --domain 7 [--for 60]
 
 Per follower: its status (ok, warn or error from its ``/diagnostics`` statuses -- an intruder,
-rejected messages, a large fault estimate -- or stale when its ground truth stopped coming, as
-in an outage), its tracking error ``|x_i - x_0|`` and the faults in force; the monitor's index;
+rejected messages, a large fault estimate --, stale when its ground truth stopped coming, or
+outage when its node left the ROS graph: its process is down), its tracking error ``|x_i - x_0|`` and the faults in force; the monitor's index;
 the run's progress (step of steps, from the start signal and the leader's stamps) with an ETA.
 On a terminal the table is redrawn in place; otherwise a plain snapshot is printed every
 ``--interval`` s. It ends with the run (the leader's last step), after ``--for`` s, or on
@@ -52,6 +52,8 @@ class TeamView:
         self.errors = {}           # agent -> (|x_i - x_0|, clock s of the sample)
         self.statuses = {}         # agent -> {status name: (level, message)}
         self.faults = {}           # agent -> text
+        self.on_the_graph = None   # ids of the followers whose node is on the graph (polled)
+        self.were_up = set()       # ... and of those seen there at least once
 
     def on_start(self, text):
         try:
@@ -82,6 +84,11 @@ class TeamView:
         split = topics.split_follower_topic(node)     # '/follower_2/follower' -> (2, 'follower')
         if split is not None and split[1] == topics.FOLLOWER_NODE:
             self.statuses.setdefault(split[0], {})[check] = (int(level), message)
+
+    def on_graph(self, agents):
+        """The ids of the followers whose node is on the ROS graph now."""
+        self.on_the_graph = set(agents)
+        self.were_up |= self.on_the_graph
 
     def on_faults(self, agent, text):
         try:
@@ -125,6 +132,9 @@ class TeamView:
         status = LEVELS.get(level, 'error')
         if worst[0] == 'intruders' and worst[1][0] >= 2:
             status = 'intruder'
+        if agent in self.were_up and self.on_the_graph is not None and \
+                agent not in self.on_the_graph and not self.done():
+            status, reason = 'outage', 'its node left the ROS graph (its process is down)'
         return (status, reason, '-' if err is None else f'{err[0]:.4f}',
                 self.faults.get(agent, '-'))
 
@@ -147,7 +157,7 @@ class TeamView:
                       expand=False)
         for col in ('follower', 'status', 'tracking error', 'faults in force', 'why'):
             table.add_column(col)
-        style = {'ok': 'green', 'warn': 'yellow', 'stale': 'magenta'}
+        style = {'ok': 'green', 'warn': 'yellow', 'stale': 'magenta', 'outage': 'magenta'}
         for agent in self.agents():
             status, reason, err, faults = self.row(agent)
             table.add_row(f'follower {agent}', f'[{style.get(status, "red")}]{status}[/]', err,
@@ -271,6 +281,10 @@ class _Feed:
             return
         self.last_poll = now
         t = self.topics
+        self.view.on_graph(
+            split[0] for split in (t.split_follower_topic(f'{ns.rstrip("/")}/{name}')
+                                   for name, ns in self.node.get_node_names_and_namespaces())
+            if split is not None and split[1] == t.FOLLOWER_NODE)
         for topic, _ in self.node.get_topic_names_and_types():
             split = t.split_follower_topic(topic)
             if split is None or topic in self.seen:
