@@ -13,7 +13,7 @@
 
   The other profiles restate what rmw_fastrtps sets by itself when it is not told to take the
   XML's (rmw_fastrtps defaults restated: rmw_fastrtps_shared_cpp participant.cpp,
-  publisher.cpp, subscription.cpp): asynchronous publishing, PREALLOCATED_WITH_REALLOC histories (also of discovery), no data
+  publisher.cpp, subscription.cpp): synchronous publishing, PREALLOCATED_WITH_REALLOC histories (also of discovery), no data
   sharing. The ROS QoS of each endpoint (reliability, durability, history, depth) is applied
   on top by the middleware as always. config/fastdds_network.xml carries the same profiles.
 -->
@@ -30,7 +30,7 @@
     <data_writer profile_name="rmas_rmw_defaults_writer" is_default_profile="true">
       <qos>
         <publishMode>
-          <kind>ASYNCHRONOUS</kind>
+          <kind>SYNCHRONOUS</kind>
         </publishMode>
         <data_sharing>
           <kind>OFF</kind>

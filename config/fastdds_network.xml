@@ -39,7 +39,7 @@
     <data_writer profile_name="rmas_network_writer" is_default_profile="true">
       <qos>
         <publishMode>
-          <kind>ASYNCHRONOUS</kind>
+          <kind>SYNCHRONOUS</kind>
         </publishMode>
         <data_sharing>
           <kind>OFF</kind>

@@ -131,7 +131,7 @@ def pytest_runtest_protocol(item):
     yield
     (s1, c1), w1 = cpu(), time.monotonic()
     with open(path, 'a') as fh:
-        fh.write(json.dumps({'test': _plain_nodeid(item), 'self_s': round(s1 - s0, 3),
+        fh.write(json.dumps({'test': item.nodeid, 'self_s': round(s1 - s0, 3),
                              'children_s': round(c1 - c0, 3), 'wall_s': round(w1 - w0, 3),
                              'start': round(start, 3),
                              'worker': os.environ.get('PYTEST_XDIST_WORKER', '')})
@@ -140,14 +140,6 @@ def pytest_runtest_protocol(item):
 
 #: the wall seconds of the suite's longer tests (test/durations.json), the order they start in
 DURATIONS = Path(__file__).resolve().parent / 'durations.json'
-
-
-def _plain_nodeid(item):
-    """Return the test's id without the ``@group`` suffix pytest-xdist adds (--dist loadgroup)."""
-    group = item.get_closest_marker('xdist_group')
-    suffix = f'@{group.args[0] if group.args else group.kwargs.get("name")}' if group else ''
-    return item.nodeid[:-len(suffix)] if suffix and item.nodeid.endswith(suffix) else \
-        item.nodeid
 
 
 def _shares_a_module_fixture(item):
@@ -166,10 +158,10 @@ def pytest_collection_modifyitems(config, items):
     """
     Start the longest tests first; keep the tests that share a module's fixture together.
 
-    scripts/run_tests.sh hands the tests to its workers one unit at a time, in this order
-    (pytest-xdist ``--dist loadgroup``): with the long ones first, the workers finish together
-    instead of one running a long test alone at the end (longest first, the classic rule of
-    list scheduling). The tests of a module that use a fixture the module sets up once (a team,
+    scripts/run_tests.sh hands the tests to its workers a unit at a time as they run short, in
+    this order (pytest-xdist ``--dist loadgroup``): with the long ones first, the workers finish
+    together instead of one running a long test alone at the end (longest first, the classic
+    rule of list scheduling). The tests of a module that use a fixture the module sets up once (a team,
     a recording) are one unit, run by one worker, so it is set up once. The wall seconds come
     from test/durations.json (written by test/helpers/durations.py); a test not in it counts as
     short. Only the order changes: every test still runs.

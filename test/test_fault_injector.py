@@ -116,7 +116,8 @@ def test_the_command_reader_gets_its_own_history_profile(tmp_path):
     The injector's Fast DDS profile: taken when no profile file is set, or one that holds it.
 
     Another profile file is left as it is, with a note (the middleware then keeps the big
-    refused commands' buffers); an explicit RMW_FASTRTPS_USE_QOS_FROM_XML is never overridden.
+    refused commands' buffers); so are RMW_FASTRTPS_USE_QOS_FROM_XML set otherwise and
+    RMW_FASTRTPS_PUBLICATION_MODE (the profile would override it).
     """
     from resilient_mas_ros.nodes.fault_injector import command_reader_profile
 
@@ -128,15 +129,19 @@ def test_the_command_reader_gets_its_own_history_profile(tmp_path):
     env = {'FASTDDS_DEFAULT_PROFILES_FILE': network}
     assert command_reader_profile(env) is None
     assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': network, 'RMW_FASTRTPS_USE_QOS_FROM_XML': '1'}
-    env = {'RMW_FASTRTPS_USE_QOS_FROM_XML': '0'}
-    assert command_reader_profile(env) is None and env['RMW_FASTRTPS_USE_QOS_FROM_XML'] == '0'
+    for set_by_user in ({'RMW_FASTRTPS_USE_QOS_FROM_XML': '0'},
+                        {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'}):
+        env = dict(set_by_user)
+        note = command_reader_profile(env)
+        assert note and next(iter(set_by_user)) in note and 'memory' in note, note
+        assert env == set_by_user          # left as the user set it, nothing added
     other = tmp_path / 'mine.xml'
     other.write_text('<dds xmlns="http://www.eprosima.com"><profiles/></dds>')
     env = {'FASTDDS_DEFAULT_PROFILES_FILE': str(other)}
     note = command_reader_profile(env)
     assert note and str(other) in note and 'memory' in note
     assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': str(other)}
-    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(tmp_path / 'gone.xml')}
+    env = {'FASTDDS_DEFAULT_PROFILES_FILE': str(tmp_path / 'gone.xml')}
     assert 'gone.xml' in command_reader_profile(env)
 
 

@@ -95,13 +95,24 @@ def _watch_the_team(topic_names):
     return peer, seen
 
 
-def _live_view_status(client):
-    """Return the messages of the live view's /diagnostics statuses the client got, in order."""
+def _live_view_statuses(client):
+    """Return the live view's /diagnostics statuses the client got, in order."""
     out = []
     for _, raw in client.messages.get('/diagnostics', []):
-        out += [st.message for st in deserialize_message(raw, DiagnosticArray).status
+        out += [st for st in deserialize_message(raw, DiagnosticArray).status
                 if st.name == '/live_view: live view']
     return out
+
+
+def _live_view_status(client):
+    """Return the messages of the live view's statuses the client got, in order."""
+    return [st.message for st in _live_view_statuses(client)]
+
+
+def _injector_matched(client):
+    """Tell whether the live view's last status says its command writer reaches an injector."""
+    last = _live_view_statuses(client)[-1:]
+    return bool(last) and any(kv.key == 'injectors' and kv.value != '0' for kv in last[0].values)
 
 
 def _answer(client, ident):
@@ -170,7 +181,8 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
         # a fault command from the client: signed by the live view, accepted by the injector
         client.advertise(7, '/fault_injector/command')
         client.advertise(8, '/leader/state', 'sensor_msgs/msg/JointState')
-        client.pump(0.5)
+        client.wait_for("the live view's command writer matched by the injector",
+                        lambda: _injector_matched(client), 60)
         client.publish(8, {'position': [9.0, 9.0, 9.0, 9.0]})   # refused: not the command topic
         client.publish(7, {'data': json.dumps({'id': 'from-foxglove', 'command': 'set',
                                                'agent': 2, 'channel': 'sensor',
@@ -225,7 +237,10 @@ def test_an_open_channel_live_view_passes_a_clients_command_unsigned(ros_env, tm
         assert 'clientPublish' in client.server_info['capabilities']
         client.subscribe('/fault_injector/events', '/diagnostics')
         client.advertise(7, '/fault_injector/command')
-        client.pump(0.5)
+        # the live view sends a client's command only to a matched injector (volatile: one
+        # matched later would never get it); its status says when it has one
+        client.wait_for("the live view's command writer matched by the injector",
+                        lambda: _injector_matched(client), 60)
         client.publish(7, {'data': json.dumps({'id': 'open-one', 'command': 'list'})})
         client.wait_for("the injector's answer to the client's command",
                         lambda: _answer(client, 'open-one') is not None, 60)

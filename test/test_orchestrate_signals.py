@@ -521,7 +521,7 @@ def test_exported_domain_is_used_and_inject_finds_the_run_by_its_directory(ros_e
         # the run's key alone is not enough: a signed command must be bound to this run
         # (another run with the same key file would otherwise take this run's commands)
         run = json.loads((out / 'run.json').read_text())
-        assert len(run['run_id']) == 16, run
+        assert re.fullmatch(r'r[0-9a-f]{16}', run['run_id']), run
         res = subprocess.run(inject + ['list', '--fault-key', run['fault_key']], cwd=tmp_path,
                              env=ros_env, capture_output=True, text=True, timeout=120)
         assert res.returncode == 1, res.stdout + res.stderr

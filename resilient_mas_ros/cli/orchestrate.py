@@ -331,7 +331,9 @@ def _run_on_domain(args, sc, out, env, dom):
             key_path.unlink()
         generate_key_file(key_path)
         args.key_file = str(key_path.resolve())
-    args.run_id = secrets.token_hex(8)   # the run's signed commands are bound to it
+    # the run's signed commands are bound to it; a letter first: a ROS parameter value is read
+    # as YAML, and hex digits alone can be a number
+    args.run_id = 'r' + secrets.token_hex(8)
     write_run_file(out, dom, env, args.key_file, args.run_id)
     how = f'--run-dir {out}' if args.key_file else f'--run-dir {out} (open channel: unsigned)'
     print(f'[run_scenario] ROS_DOMAIN_ID {dom}; fault commands: resilient-mas inject {how} ... '

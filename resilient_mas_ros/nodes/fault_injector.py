@@ -458,15 +458,22 @@ def command_reader_profile(env=os.environ):
     config/fastdds_injector.xml gives the command topic's reader the DYNAMIC policy and restates
     rmw_fastrtps's own settings for everything else; for the middleware to take it,
     RMW_FASTRTPS_USE_QOS_FROM_XML=1. Used when no profile file is set, or when the one set holds
-    the same profiles (config/fastdds_network.xml does). Returns a note for the log when it cannot
-    be applied (another profile file), else None.
+    the same profiles (config/fastdds_network.xml does). Returns a note for the log when it is
+    not applied (another profile file, RMW_FASTRTPS_USE_QOS_FROM_XML set otherwise, or
+    RMW_FASTRTPS_PUBLICATION_MODE set: the profile would override it), else None.
     """
     from ..core.scenario import scenario_dirs
-    path = env.get('FASTDDS_DEFAULT_PROFILES_FILE') or env.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+    keep = ('big refused commands may keep their memory in the command reader '
+            f'(see config/{PROFILE_FILE})')
+    if env.get('RMW_FASTRTPS_USE_QOS_FROM_XML', '1') != '1':
+        return f'RMW_FASTRTPS_USE_QOS_FROM_XML is not 1: {keep}'
+    if env.get('RMW_FASTRTPS_PUBLICATION_MODE'):
+        return f'RMW_FASTRTPS_PUBLICATION_MODE is set, so no profile of its own: {keep}'
+    path = env.get('FASTDDS_DEFAULT_PROFILES_FILE')
     if not path:
         own = [d / PROFILE_FILE for d in scenario_dirs() if (d / PROFILE_FILE).is_file()]
         if not own:
-            return f'{PROFILE_FILE} not found: big refused commands may keep their memory'
+            return f'{PROFILE_FILE} not found: {keep}'
         path = env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(own[0])
     try:
         with open(path, encoding='utf-8', errors='replace') as fh:
@@ -474,9 +481,8 @@ def command_reader_profile(env=os.environ):
     except OSError as exc:
         return f'Fast DDS profile file {path}: {exc}'
     if not all(mark in text for mark in PROFILE_MARKS):
-        return (f'the Fast DDS profile file {path} has no profile for the command reader: big '
-                f'refused commands may keep their memory (see config/{PROFILE_FILE})')
-    env.setdefault('RMW_FASTRTPS_USE_QOS_FROM_XML', '1')
+        return f'the Fast DDS profile file {path} has no profile for the command reader: {keep}'
+    env['RMW_FASTRTPS_USE_QOS_FROM_XML'] = '1'
     return None
 
 

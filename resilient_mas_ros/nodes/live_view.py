@@ -242,6 +242,11 @@ class LiveViewNode(PollingNode):
             return
         if self.key is not None:
             text = sign_text(text, self.key, run=self.run_id)
+        if self.pub_command.get_subscription_count() == 0:   # volatile: nobody would get it
+            self.commands['refused'] += 1
+            log.warning(f'live view: fault command of client {client.id} not sent: no fault '
+                        f'injector reads {topics.INJECTOR_COMMAND} yet')
+            return
         self.pub_command.publish(String(data=text))
         self.commands['sent'] += 1
         log.info(f'live view: fault command of client {client.id} sent'
@@ -255,7 +260,9 @@ class LiveViewNode(PollingNode):
                       f'commands {mode}', url=self.url, topics=len(self.channels),
                       subscriptions=self.client_subscriptions,
                       commands_sent=self.commands['sent'],
-                      commands_refused=self.commands['refused'])
+                      commands_refused=self.commands['refused'],
+                      injectors=self.pub_command.get_subscription_count()
+                      if self.pub_command is not None else 0)
 
     def finish(self):
         self.server.stop()

@@ -25,7 +25,7 @@ import json
 from pathlib import Path
 import sys
 
-MIN_S = 0.5
+MIN_S = 0.1   # the short ones add up too: a module's shared-fixture unit is their sum
 OUT = Path(__file__).resolve().parents[1] / 'durations.json'
 
 
