@@ -161,10 +161,10 @@ def pytest_collection_modifyitems(config, items):
     scripts/run_tests.sh hands the tests to its workers a unit at a time as they run short, in
     this order (pytest-xdist ``--dist loadgroup``): with the long ones first, the workers finish
     together instead of one running a long test alone at the end (longest first, the classic
-    rule of list scheduling). The tests of a module that use a fixture the module sets up once (a team,
-    a recording) are one unit, run by one worker, so it is set up once. The wall seconds come
-    from test/durations.json (written by test/helpers/durations.py); a test not in it counts as
-    short. Only the order changes: every test still runs.
+    rule of list scheduling). The tests of a module that use a fixture the module sets up once
+    (a team, a recording) are one unit, run by one worker, so it is set up once. The wall
+    seconds come from test/durations.json (written by test/helpers/durations.py); a test not in
+    it counts as short. Only the order changes: every test still runs.
     """
     try:
         known = json.loads(DURATIONS.read_text())
