@@ -90,7 +90,8 @@ def specs(role, args):
     own whatever K: those an outage kills); follower agent_id; leader wait_for (e.g.
     'monitor,recorder': the clients on other hosts whose start-barrier announcement it waits
     for); fault_key (the run's key file: every process), run_id (the run's id: the injector
-    takes, and the live view signs, commands bound to it) and strict (true: stop on an
+    takes, and the live view signs, commands bound to it; the followers take fault sets bound
+    to it) and strict (true: stop on an
     intruder); design_file (the run's gains: followers and
     recorder); summary_file (monitor), command_journal (injector), run_command and
     planned_outages (recorder), plant_state_files (``{agent id: file}``: where an outage's
@@ -238,8 +239,9 @@ def _channel(out, args, design):
     for x in out:
         if key:   # every process signs or checks with the run's key
             x['parameters']['fault_key'] = key
-            if run_id and x['executable'] in ('fault_injector', 'live_view'):
-                x['parameters']['run_id'] = run_id   # its signed commands are this run's
+            if run_id and x['executable'] in ('fault_injector', 'live_view', 'follower',
+                                              'followers'):
+                x['parameters']['run_id'] = run_id   # its signed commands / fault sets
         if strict and x['executable'] == 'fault_injector':
             x['parameters']['strict'] = True
         if design and x['executable'] in ('follower', 'followers', 'recorder'):

@@ -56,14 +56,15 @@ def test_nothing_given_is_nothing_passed_and_the_host_part_sets_the_environment(
 
 
 def test_a_run_directory_gives_the_domain_key_and_the_run_id_to_the_command_takers(tmp_path):
-    """``--run-dir DIR``: the run's domain, range and key; its id for the injector/live view."""
+    """``--run-dir DIR``: the run's domain, range and key; its id for injector, followers, view."""
     from resilient_mas_ros.core.fault_auth import generate_key_file
     from resilient_mas_ros.run_dir import write_run_file
     key = tmp_path / 'fault.key'
     generate_key_file(key)
     write_run_file(tmp_path, 42, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}, str(key),
                    'a1b2c3d4')
-    for module, bound in (('live_view', True), ('fault_injector', True), ('follower', False)):
+    for module, bound in (('live_view', True), ('fault_injector', True), ('follower', True),
+                          ('leader', False)):
         env = {}
         ros = node_argv(SCRIPT, f'resilient_mas_ros.nodes.{module}', '', SC, [],
                         ['--run-dir', str(tmp_path)], env)

@@ -140,6 +140,18 @@ def test_a_verifier_of_one_run_takes_only_commands_bound_to_it():
             b.verify(odd)
 
 
+def test_a_follower_of_one_run_takes_only_fault_sets_bound_to_it():
+    """Run B's signed fault sets replayed onto run A's follower topics (one key file)."""
+    fs = {'agent': 2, 'seq': 3, 'faults': {'sensor': [], 'actuator': []}}
+    a = FaultSetVerifier(KEY, 2, run='ra')
+    with pytest.raises(AuthError, match=r'fault set of run rb, not of this run \(ra\)'):
+        a.verify(sign(fs, KEY, ts=10.0, run='rb'))
+    with pytest.raises(AuthError, match=r'fault set not bound to this run \(ra\)'):
+        a.verify(sign(fs, KEY, ts=11.0))
+    assert a.verify(sign(fs, KEY, ts=12.0, run='ra')) == fs
+    assert FaultSetVerifier(KEY, 2).verify(sign(fs, KEY, ts=13.0, run='rb')) == fs
+
+
 def test_fault_set_verifier_agent_and_order():
     v = FaultSetVerifier(KEY, agent=2)
     fs = {'agent': 2, 'seq': 1, 'faults': {'sensor': [], 'actuator': []}}

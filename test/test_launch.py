@@ -188,7 +188,8 @@ def test_fault_channel_arguments(tmp_path):
     fault_key (absolute) goes to every node that signs or checks with the run's key: the
     injector, the leader, the followers, the monitor, the recorder (its announcement) and the
     live view (it signs its clients' commands); strict to every node with an intruder check
-    (not the recorder, not the live view); run_id to the injector and the live view.
+    (not the recorder, not the live view); run_id to the injector, the live view and the
+    followers.
     """
     key = tmp_path / 'k.key'
     s = specs('team', {'record': 'true', 'output': str(tmp_path / 'r.mcap'),
@@ -199,9 +200,9 @@ def test_fault_channel_arguments(tmp_path):
         assert (x['parameters'].get('fault_key') == str(key.resolve())) == keyed, x
         assert x['parameters'].get('strict', False) == \
             (x['executable'] not in ('recorder', 'live_view')), x
-        # the run's id to the nodes that take or sign commands: bound to this run
+        # the run's id to the nodes that take or sign commands and fault sets: bound to this run
         assert (x['parameters'].get('run_id') == 'a1b2') == \
-            (x['executable'] in ('fault_injector', 'live_view')), x
+            (x['executable'] in ('fault_injector', 'live_view', 'follower')), x
     assert all('fault_key' not in x['parameters'] and 'strict' not in x['parameters']
                and 'run_id' not in x['parameters']
                for x in specs('team', {'run_id': 'a1b2'}))   # no key: nothing to bind

@@ -55,8 +55,8 @@ def build_parser(prog='agent'):
     host.add_argument('--run-dir', metavar='DIR',
                       help='a run of run_scenario.sh (its --out): its ROS domain, discovery range '
                       'and fault key (DIR/run.json; --domain and --fault-key still win), and its '
-                      "id for the fault injector and the live view (the run's injector takes "
-                      'only commands bound to it)')
+                      'id for the fault injector, the followers and the live view (signed '
+                      'commands and fault sets are bound to the run)')
     host.add_argument('--network', action='store_true',
                       help='discover peers on the network (default: loopback only), with the '
                       'Fast DDS profile config/fastdds_network.xml (UDPv4, 50 ms heartbeat: '
@@ -158,7 +158,7 @@ def _node_argv(a, module, ns, scenario, pre, extra, env, prog):
         if run.discovery_range:
             env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = run.discovery_range
         a.fault_key = a.fault_key or run.fault_key
-        if module.rsplit('.', 1)[-1] in ('fault_injector', 'live_view'):
+        if module.rsplit('.', 1)[-1] in ('fault_injector', 'live_view', 'follower', 'followers'):
             run_id = run.run_id
     if a.domain is not None:
         env['ROS_DOMAIN_ID'] = str(a.domain)

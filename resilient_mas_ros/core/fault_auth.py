@@ -30,7 +30,8 @@ one injector process by the nonce, into a restarted injector or a new run with t
 file by the timestamp -- its nonce memory does not outlive the process, but a command signed
 before the process came up is no command for it). A verifier of one run (``run``, the id in
 run_scenario.sh's run.json) takes only commands bound to that run, so a command of another run
-that shares the key file, replayed while both go on, is refused too. A
+that shares the key file, replayed while both go on, is refused too; the same holds for the
+fault sets the injector of such a run signs. A
 :class:`FaultSetVerifier` (the follower's) accepts a fault set only if the signature is right,
 it is addressed to its agent and it is newer (``(ts, seq)``) than the last one accepted, so an
 old signed set replayed on the topic is refused too.
@@ -230,10 +231,11 @@ class FaultSetVerifier:
 
     :param key: shared key (bytes).
     :param agent: this follower's id.
+    :param run: the id of this follower's run: only sets bound to it are taken (None: any).
     """
 
-    def __init__(self, key: bytes, agent: int) -> None:
-        self.key, self.agent = key, agent
+    def __init__(self, key: bytes, agent: int, run: Optional[str] = None) -> None:
+        self.key, self.agent, self.run = key, agent, run or None
         self.last: Optional[Tuple[float, int]] = None     # (ts, seq) of the last accepted set
 
     def verify(self, obj: dict) -> dict:
@@ -243,6 +245,11 @@ class FaultSetVerifier:
         :raises AuthError: unsigned, bad signature, another agent's set, or not newer.
         """
         ts, _ = check_signature(obj, self.key)
+        bound = obj[AUTH_KEY].get('run')
+        if self.run is not None and bound != self.run:
+            raise AuthError(f'fault set of run {bound}, not of this run ({self.run}): a replay '
+                            'from another run with the same key' if bound else
+                            f'fault set not bound to this run ({self.run})')
         if obj.get('agent') != self.agent:
             raise AuthError(f'fault set for agent {obj.get("agent")!r} on follower '
                             f"{self.agent}'s topic (a replay)")

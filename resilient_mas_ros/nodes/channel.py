@@ -27,6 +27,17 @@ from ..core.fault_auth import load_key
 from ..core.team_auth import team_auth
 
 
+RUN_ID_DESCRIPTION = ("the run's id (run_scenario.sh's run.json): signed fault commands and "
+                      "fault sets must be bound to it ('' = those of any run)")
+
+
+def declare_run_id(node):
+    """Declare the read-only ``run_id`` parameter (injector, followers); return it or None."""
+    node.declare_parameter('run_id', '', ParameterDescriptor(description=RUN_ID_DESCRIPTION,
+                                                             read_only=True))
+    return node.get_parameter('run_id').value or None
+
+
 def declare_channel_parameters(node, key=True):
     """
     Declare the channel parameters ``strict`` and, with ``key``, ``fault_key``.

@@ -69,7 +69,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from . import messages, qos
-from .channel import channel_checks, declare_channel_parameters
+from .channel import channel_checks, declare_channel_parameters, declare_run_id
 from .lifecycle import run_node
 from .peers import reject
 from .run_params import declare_described, lock_parameters
@@ -119,9 +119,7 @@ class FaultInjector(PollingNode):
         declare_described(self, 'auth_window', DEFAULT_WINDOW,
                           "seconds a signed command's timestamp may differ from this clock",
                           (0.001, 86400.0))
-        self.declare_parameter('run_id', '', ParameterDescriptor(
-            description="the run's id (run_scenario.sh's run.json): signed commands must be bound "
-            "to it ('' = commands of any run)", read_only=True))
+        self.run_id = declare_run_id(self)
         self.declare_parameter('command_journal', '', ParameterDescriptor(
             description='file where the accepted live commands are kept (JSON lines): a '
             'restarted injector given the same file restores them; empty: none',
@@ -153,7 +151,7 @@ class FaultInjector(PollingNode):
                     + '; '.join(restored))
         self.clock = RunClock()
         self.key = ch['key']
-        run_id = self.get_parameter('run_id').value or None
+        run_id = self.run_id
         self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value,
                                          run=run_id)
                          if self.key is not None else None)
@@ -221,7 +219,7 @@ class FaultInjector(PollingNode):
         """
         fs = self.book.fault_set(agent)
         if self.key is not None:
-            fs = sign(fs, self.key)
+            fs = sign(fs, self.key, run=self.run_id)
         self._fault_pubs[agent].publish(String(data=json.dumps(fs)))
 
     def _on_start(self, d):

@@ -37,7 +37,7 @@ from std_msgs.msg import Int64, String
 
 from . import messages
 from . import qos
-from .channel import channel_checks, declare_channel_parameters
+from .channel import channel_checks, declare_channel_parameters, declare_run_id
 from .comeback import Comeback
 from .follower_faults import FaultEstimateStatus, FaultSetInput
 from .follower_inputs import FollowerInputs
@@ -134,7 +134,7 @@ class FollowerNode(PollingNode):
         self.mode = self.p['mode']
         self.channel = declare_channel_parameters(self)
         key = self.channel['key']
-        self.fault_sets = FaultSetInput(self, key, self.agent_id)
+        self.fault_sets = FaultSetInput(self, key, self.agent_id, declare_run_id(self))
         # realtime: the plant's last published state survives this process (a restart resumes it)
         self.plant_store = PlantStore(self.get_parameter('plant_state_file').value
                                       if self.mode == 'realtime' else '')

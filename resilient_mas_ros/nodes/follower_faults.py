@@ -29,13 +29,17 @@ from ..core.resilience import FaultEstimateCheck
 
 
 class FaultSetInput:
-    """The fault sets of follower ``agent_id`` (``key``: the channel's key, None: open)."""
+    """
+    The fault sets of follower ``agent_id`` (``key``: the channel's key, None: open).
+
+    With ``run`` (the run's id) only sets bound to that run are taken.
+    """
 
     STATUS = 'fault sets'
 
-    def __init__(self, node, key, agent_id):
+    def __init__(self, node, key, agent_id, run=None):
         self.node = node
-        self.verifier = FaultSetVerifier(key, agent_id) if key is not None else None
+        self.verifier = FaultSetVerifier(key, agent_id, run=run) if key is not None else None
         self.rejected = 0
 
     def announce(self, diag):
