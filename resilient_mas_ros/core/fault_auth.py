@@ -159,6 +159,20 @@ def check_signature(obj: Any, key: bytes) -> Tuple[float, str]:
     return float(ts), nonce
 
 
+def _check_run(obj: dict, run: Optional[str], foreign: str, unbound: str) -> None:
+    """
+    Raise AuthError unless the signed ``obj`` is bound to ``run`` (None: any run will do).
+
+    ``foreign`` (bound to another run) and ``unbound`` are the messages, formatted with
+    ``bound`` and ``run``.
+    """
+    bound = obj[AUTH_KEY].get('run')
+    if run is not None and bound != run:
+        raise AuthError(foreign.format(bound=bound, run=run)
+                        + ': a replay from another run with the same key' if bound else
+                        unbound.format(bound=bound, run=run))
+
+
 def strip_auth(obj: dict) -> dict:
     """``obj`` without its ``auth`` block (a new dict)."""
     return {k: v for k, v in obj.items() if k != AUTH_KEY}
@@ -194,12 +208,9 @@ class CommandVerifier:
         :raises AuthError: with the reason only (unsigned, bad signature, stale, replayed).
         """
         ts, nonce = check_signature(obj, self.key)
-        bound = obj[AUTH_KEY].get('run')
-        if self.run is not None and bound != self.run:
-            raise AuthError(f'for run {bound}, not this run ({self.run}): a replay from another '
-                            'run with the same key' if bound else
-                            f'not bound to this run ({self.run}): sign it for the run '
-                            '(resilient-mas inject --run-dir DIR)')
+        _check_run(obj, self.run, 'for run {bound}, not this run ({run})',
+                   'not bound to this run ({run}): sign it for the run (resilient-mas inject '
+                   '--run-dir DIR)')
         now = self.clock()
         if abs(now - ts) > self.window:
             raise AuthError(f"stale timestamp: signed {now - ts:+.1f} s from the injector's "
@@ -245,11 +256,8 @@ class FaultSetVerifier:
         :raises AuthError: unsigned, bad signature, another agent's set, or not newer.
         """
         ts, _ = check_signature(obj, self.key)
-        bound = obj[AUTH_KEY].get('run')
-        if self.run is not None and bound != self.run:
-            raise AuthError(f'fault set of run {bound}, not of this run ({self.run}): a replay '
-                            'from another run with the same key' if bound else
-                            f'fault set not bound to this run ({self.run})')
+        _check_run(obj, self.run, 'fault set of run {bound}, not of this run ({run})',
+                   'fault set not bound to this run ({run})')
         if obj.get('agent') != self.agent:
             raise AuthError(f'fault set for agent {obj.get("agent")!r} on follower '
                             f"{self.agent}'s topic (a replay)")

@@ -151,9 +151,8 @@ class FaultInjector(PollingNode):
                     + '; '.join(restored))
         self.clock = RunClock()
         self.key = ch['key']
-        run_id = self.run_id
         self.verifier = (CommandVerifier(self.key, self.get_parameter('auth_window').value,
-                                         run=run_id)
+                                         run=self.run_id)
                          if self.key is not None else None)
         self.dropped = 0              # commands the middleware reported lost
         self._since_ack = 0           # events published since the last wait for their acks
@@ -166,8 +165,8 @@ class FaultInjector(PollingNode):
             self.diag.warn('fault channel', msg, signed='false')
         else:
             self.diag.ok('fault channel', 'commands and fault sets are signed (HMAC-SHA256)'
-                         + (f'; commands bound to run {run_id}' if run_id else ''),
-                         signed='true', key_id=key_id(self.key), run_id=run_id or '')
+                         + (f'; commands bound to run {self.run_id}' if self.run_id else ''),
+                         signed='true', key_id=key_id(self.key), run_id=self.run_id or '')
 
         self._fault_pubs = {
             a: self.create_publisher(String, topics.follower_topic(a, topics.FAULTS),

@@ -55,6 +55,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from . import qos
+from .channel import RUN_ID_DESCRIPTION
 from .diagnostics import Diagnostics
 from .lifecycle import run_node
 from .messages import message_class
@@ -72,7 +73,7 @@ LIVE_PARAMETERS = (
     ('port', 8765, 'TCP port of the Foxglove WebSocket server', (1, 65535)),
     ('host', '127.0.0.1', 'address the server binds (127.0.0.1: this machine only)'),
     ('fault_key', '', "the run's key file: sign the clients' fault commands ('' = none)"),
-    ('run_id', '', "the run's id: the clients' signed commands are bound to it ('' = none)"),
+    ('run_id', '', RUN_ID_DESCRIPTION),
     ('open_channel', False, 'accept unsigned client fault commands (no key: an open channel)'),
     ('backlog', 1024, 'messages kept per client; the oldest is dropped for a slow client',
      (1, 1_000_000)),
