@@ -345,3 +345,34 @@ def test_samples_series_equals_the_step_by_step_values():
     series = f.dense_series(t)
     step = np.array([f.dense(tk, None) if f.active(tk) else np.zeros(3) for tk in t])
     np.testing.assert_array_equal(series, step)
+
+
+def test_noise_drawn_ahead_equals_one_evaluation_per_active_step():
+    """The series draws the active steps' terms in order: the floats apply gives, bit for bit."""
+    spec = {'profile': 'noise', 'std': [0.3, 0.05], 'mean': [0.1, -0.2], 'seed': 7,
+            'components': [1, 3], 'onset': 0.5, 'duration': 1.2}
+    t = np.arange(3001) * 0.001
+    step_by_step = FaultChannel(4, [make_fault(spec, 4)])
+    want = np.array([step_by_step.apply(tk, Y)[1] for tk in t])
+    ahead = FaultChannel(4, [make_fault(spec, 4)])
+    assert ahead.ahead and not ahead.time_only
+    got = ahead.delta_series(t)
+    np.testing.assert_array_equal(got, want)
+    assert np.count_nonzero(got[:, 1]) == 1200 and not np.any(got[:, [0, 2]])
+
+
+def test_loss_of_effectiveness_is_a_gain_in_its_window():
+    spec = {'profile': 'loss_of_effectiveness', 'effectiveness': [0.25, 0.5],
+            'components': [0, 2], 'onset': 0.1, 'duration': 0.2}
+    ch = FaultChannel(4, [make_fault(spec, 4), make_fault({'profile': 'bias', 'value': 1.0,
+                                                           'components': [1]}, 4)])
+    assert ch.linear and not ch.ahead
+    t = np.arange(500) * 0.001
+    g = ch.gain_series(t)
+    want = np.array([ch.apply(tk, Y)[1] for tk in t])
+    np.testing.assert_array_equal(g * Y + ch.delta_series(t), want)
+    assert set(np.unique(g[:, 0])) == {0.0, -0.75} and np.count_nonzero(g[:, 0]) == 200
+    assert FaultChannel(4, [make_fault({'profile': 'bias', 'value': 1.0}, 4)]).gain_series(
+        t) is None
+    stuck = FaultChannel(4, [make_fault({'profile': 'stuck'}, 4)])
+    assert not stuck.linear and not stuck.ahead

@@ -28,7 +28,7 @@ import numpy as np
 from paths import CONFIG, ROOT
 import pytest
 from resilient_mas_ros.core.design_files import design_for
-from resilient_mas_ros.core.scenario import load_scenario
+from resilient_mas_ros.core.scenario import load_scenario, parse_scenario
 from resilient_mas_ros.core.simulator import simulate
 
 SERIES = ('x0', 'x', 'xbar', 'delta_s', 'u', 'ubar', 'delta_a', 'index', 'protocol_state')
@@ -73,6 +73,58 @@ def test_compiled_loop_equals_the_agents_engine_to_rounding(name):
 def test_compiled_loop_within_1e_12_over_the_whole_paper_runs(name):
     """The scenario's own duration (30 s at 1 ms)."""
     sc, d = _paper(name)
+    assert _worst(simulate(sc, d), simulate(sc, d, engine='agents')) <= 1e-12
+
+
+#: faults beyond functions of time: noise (drawn ahead) and loss of effectiveness (a gain on the
+#: signal), alone, in windows and beside additive faults on the same channel
+STREAM_AND_GAIN = {
+    'actuator_loe': None,
+    'sensor_noise': None,
+    'mixed': [
+        {'agents': [1, 3], 'channel': 'sensor', 'profile': 'loss_of_effectiveness',
+         'effectiveness': [0.3, 0.8], 'components': ['y1', 'y2'], 'onset': 0.4,
+         'duration': 1.1},
+        {'agents': 'all', 'channel': 'sensor', 'profile': 'sinusoid', 'amplitude': 0.2},
+        {'agents': [2], 'channel': 'actuator', 'profile': 'noise', 'std': 0.1, 'seed': 5,
+         'onset': 0.2},
+        {'agents': [2, 4], 'channel': 'actuator', 'profile': 'loss_of_effectiveness',
+         'effectiveness': 0.4, 'onset': 1.0},
+        {'agents': [4], 'channel': 'actuator', 'profile': 'bias', 'value': 0.3}],
+}
+
+
+def _study(name):
+    if STREAM_AND_GAIN[name] is None:
+        sc = load_scenario(CONFIG / 'studies' / f'{name}.yaml')
+    else:
+        raw = dict(load_scenario(CONFIG / 'paper_theorem4.yaml').raw,
+                   faults=STREAM_AND_GAIN[name])
+        sc = parse_scenario(raw)
+    return sc, design_for(sc)
+
+
+@pytest.mark.parametrize('protocol', ['theorem3', 'theorem4'])
+@pytest.mark.parametrize('name', list(STREAM_AND_GAIN))
+def test_noise_and_loss_of_effectiveness_take_the_compiled_loop(name, protocol):
+    """3 s: within 1e-12 of the agents engine (its noise drawn step by step, its gains live)."""
+    sc, d = _study(name)
+    fast = simulate(sc, d, protocol, steps=3000)
+    assert (fast.meta['batched_path'], fast.meta['loop']) == ('linear', 'compiled')
+    agents = simulate(sc, d, protocol, steps=3000, engine='agents')
+    assert _worst(fast, agents) <= 1e-12
+    assert np.any(agents.delta_s != 0) or np.any(agents.delta_a != 0)  # the faults acted
+    gains = any(f['profile'] == 'loss_of_effectiveness' for f in sc.raw['faults'])
+    slow = simulate(sc, d, protocol, steps=3000, compiled=False)
+    # without the compiled loop: noise alone on the numpy linear loop, a gain on the general path
+    assert slow.meta['batched_path'] == ('general' if gains else 'linear')
+    assert _worst(slow, agents) <= 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('name', ['actuator_loe', 'sensor_noise'])
+def test_noise_and_loss_of_effectiveness_within_1e_12_over_30_s(name):
+    sc, d = _study(name)
     assert _worst(simulate(sc, d), simulate(sc, d, engine='agents')) <= 1e-12
 
 

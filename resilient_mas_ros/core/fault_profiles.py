@@ -76,7 +76,11 @@ class FaultProfile:
     contribution depends on t alone: no signal, no state; the batched engine then evaluates it
     once per group through :meth:`series`) and ``seeded`` (random: it has an integer ``seed``
     parameter; each agent of a scenario entry draws its own stream from it unless the entry is
-    ``shared``, and a sweep's seed re-seeds it).
+    ``shared``, and a sweep's seed re-seeds it). Two more let the batched engine's compiled
+    loop take a fault that is not ``time_only``: ``stream`` (one term of a fixed sequence per
+    evaluation, independent of the signal and of t, such as a seeded generator's draws:
+    :meth:`draws` gives the next terms ahead) and ``gain`` (``delta = gain * y`` on the
+    components, ``gain`` from the parameters alone: :meth:`gain_of`).
 
     :meth:`value` is the contribution; :meth:`parse` and :meth:`check` validate parameters
     (numbers within the limit by default). Per-fault state (a held value, a generator) lives in
@@ -89,6 +93,8 @@ class FaultProfile:
     per_component: Tuple[str, ...] = ()
     time_only: bool = True
     seeded: bool = False
+    stream: bool = False
+    gain: bool = False
 
     @staticmethod
     def value(fault: Fault, t: float, y: Optional[np.ndarray]) -> Any:
@@ -105,6 +111,22 @@ class FaultProfile:
         """
         return np.array([np.broadcast_to(cls.value(fault, float(ti), None),
                                          (len(fault.components),)) for ti in t], dtype=float)
+
+    @classmethod
+    def draws(cls, fault: Fault, count: int) -> np.ndarray:
+        """
+        Return the next ``count`` contributions, (count, len(components)); ``stream`` only.
+
+        Equal, float for float, to ``count`` calls of :meth:`value` (it advances the same
+        state): a run that evaluates the fault once per step in its active window can draw them
+        all before the loop.
+        """
+        raise NotImplementedError
+
+    @staticmethod
+    def gain_of(fault: Fault) -> Any:
+        """Return ``g`` of ``delta = g * y[components]`` (a number or one per component)."""
+        raise NotImplementedError
 
     @classmethod
     def parse(cls, key: str, v: Any, ncomp: int, where: str, limit: float) -> Any:
@@ -276,12 +298,18 @@ class LossOfEffectiveness(FaultProfile):
     required = ('effectiveness',)
     per_component = ('effectiveness',)
     time_only = False
+    gain = True
 
     @staticmethod
     def value(fault: Fault, t: float, y: Optional[np.ndarray]) -> Any:
         """Return ``(effectiveness - 1) y``."""
         assert y is not None, 'a loss of effectiveness depends on the signal'
-        return (fault.params['effectiveness'] - 1.0) * y[fault.idx]
+        return LossOfEffectiveness.gain_of(fault) * y[fault.idx]
+
+    @staticmethod
+    def gain_of(fault: Fault) -> Any:
+        """Return ``effectiveness - 1``."""
+        return fault.params['effectiveness'] - 1.0
 
     @classmethod
     def check(cls, params: Dict[str, Any], ncomp: int, where: str) -> Dict[str, Any]:
@@ -302,15 +330,32 @@ class Noise(FaultProfile):
     per_component = ('std', 'mean')
     time_only = False
     seeded = True
+    stream = True
 
     @staticmethod
     def value(fault: Fault, t: float, y: Optional[np.ndarray]) -> Any:
         """Return the next draw of the fault's generator (``default_rng(seed)``)."""
         p = fault.params
+        return p['mean'] + p['std'] * Noise._generator(fault).standard_normal(len(fault.idx))
+
+    @classmethod
+    def draws(cls, fault: Fault, count: int) -> np.ndarray:
+        """
+        Return the next ``count`` draws, one row each.
+
+        A generator's standard normals come out the same whether drawn one row at a time or
+        ``count`` rows at once (tested), so the rows equal ``count`` calls of :meth:`value`.
+        """
+        p = fault.params
+        return p['mean'] + p['std'] * cls._generator(fault).standard_normal(
+            (count, len(fault.idx)))
+
+    @staticmethod
+    def _generator(fault: Fault) -> np.random.Generator:
         rng = fault.state.get('rng')
         if rng is None:
-            rng = fault.state['rng'] = np.random.default_rng(int(p['seed']))
-        return p['mean'] + p['std'] * rng.standard_normal(len(fault.idx))
+            rng = fault.state['rng'] = np.random.default_rng(int(fault.params['seed']))
+        return rng
 
     @classmethod
     def parse(cls, key: str, v: Any, ncomp: int, where: str, limit: float) -> Any:

@@ -86,6 +86,14 @@ class Fault:
         """Return True when the contribution depends on t alone (not on the signal, no state)."""
         return self.kind.time_only
 
+    @property
+    def ahead(self) -> bool:
+        """Return True when :meth:`dense_series` can give the contribution before a run."""
+        return self.kind.time_only or self.kind.stream
+
+    def _active_mask(self, t: np.ndarray) -> np.ndarray:
+        return (self.onset - 1e-12 <= t) & (t < self.end - 1e-12)
+
     def dense(self, t: float, y: np.ndarray) -> np.ndarray:
         """Contribution on the whole channel vector (shape (dim,)) at time t."""
         v = self.kind.value(self, t, y)
@@ -105,19 +113,39 @@ class Fault:
         """
         Contribution on the whole channel vector at every time of ``t`` (shape (T,)).
 
-        Only for :attr:`time_only` faults; returns (T, dim), zero outside the active window,
-        with the same float operations as :meth:`dense` at each time (``sin`` from numpy).
+        Only for :attr:`ahead` faults; returns (T, dim), zero outside the active window, with
+        the same float operations as :meth:`dense` at each time (``sin`` from numpy). A
+        ``stream`` fault (noise) draws its terms for the active times now, in their order, as
+        evaluating it once at each of them would: call this instead of :meth:`dense`, once.
         """
-        if not self.time_only:
+        if not self.ahead:
             raise ValueError(f'{self.profile} depends on the signal: no series ahead of time')
         t = np.asarray(t, dtype=float)
-        v = np.asarray(self.kind.series(self, t), dtype=float)
+        active = self._active_mask(t)
+        if self.kind.stream:
+            v = np.zeros((len(t), len(self.idx)))
+            v[active] = self.kind.draws(self, int(np.count_nonzero(active)))
+        else:
+            v = np.asarray(self.kind.series(self, t), dtype=float)
         if v.ndim == 1:
             out = v[:, None] * self._mask
         else:
             out = v @ self._sel.T
-        active = (self.onset - 1e-12 <= t) & (t < self.end - 1e-12)
         out[~active] = 0.0
+        return out
+
+    def gain_series(self, t: ArrayLike) -> np.ndarray:
+        """
+        ``g`` of ``delta = g * y`` on the whole channel vector at every time of ``t``: (T, dim).
+
+        Only for ``gain`` profiles (loss of effectiveness); zero outside the active window and
+        on the components the fault does not select.
+        """
+        if not self.kind.gain:
+            raise ValueError(f'{self.profile} is not a gain on the signal')
+        t = np.asarray(t, dtype=float)
+        out = np.zeros((len(t), len(self._mask)))
+        out[np.ix_(self._active_mask(t), self.idx)] = self.kind.gain_of(self)
         return out
 
     def to_dict(self) -> dict:
@@ -282,21 +310,54 @@ class FaultChannel:
         """Return True when every fault of the channel depends on t alone."""
         return all(f.time_only for f in self.faults)
 
+    @property
+    def ahead(self) -> bool:
+        """Return True when :meth:`delta_series` can give every fault's delta before a run."""
+        return all(f.ahead for f in self.faults)
+
+    @property
+    def linear(self) -> bool:
+        """Return True when every fault is :attr:`Fault.ahead` or a gain on the signal."""
+        return all(f.ahead or f.kind.gain for f in self.faults)
+
     def signature(self) -> str:
-        """Hashable description of the faults; equal signatures + time_only = equal deltas."""
+        """
+        Hashable description of the faults.
+
+        Equal signatures of fresh channels give equal :meth:`delta_series` (a stream's state
+        starts from its seed); equal signatures + time_only = equal deltas at any time.
+        """
         return json.dumps([f.to_dict() for f in self.faults], sort_keys=True)
 
     def delta_series(self, t: ArrayLike) -> np.ndarray:
         """
-        ``delta`` at every time of ``t`` (shape (T, dim)); only when :attr:`time_only`.
+        ``delta`` of the :attr:`Fault.ahead` faults at every time of ``t`` (shape (T, dim)).
 
-        Sums the faults in the order :meth:`apply` does, so each row equals apply's delta.
+        Sums them in the order :meth:`apply` does, so each row equals apply's delta when
+        :attr:`ahead` (gains, which need the signal, are :meth:`gain_series`). Draws a noise
+        fault's terms: once per fresh channel.
         """
         t = np.asarray(t, dtype=float)
         delta = np.zeros((len(t), self.dim))
         for f in self.faults:
-            delta = delta + f.dense_series(t)
+            if f.ahead:
+                delta = delta + f.dense_series(t)
         return delta
+
+    def gain_series(self, t: ArrayLike) -> Optional[np.ndarray]:
+        """
+        Return the gain faults' ``g`` (``delta = g * y``) summed at every time of ``t``: (T, dim).
+
+        None when the channel has no gain fault.
+        """
+        gains = [f for f in self.faults if f.kind.gain]
+        if not gains:
+            return None
+        t = np.asarray(t, dtype=float)
+        g = np.zeros((len(t), self.dim))
+        for f in gains:
+            g = g + f.gain_series(t)
+        return g
 
     def apply(self, t: float, y: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Corrupt ``y`` (shape (dim,)) at time t; returns ``(y + delta, delta)``."""

@@ -13,9 +13,11 @@
 # limitations under the License.
 
 """
-The compiled step loop of the batched simulator (numba), for teams whose faults are known.
+The compiled step loop of the batched simulator (numba), for teams whose faults are linear.
 
-One call runs a stretch of a linear-path run (:func:`.simulator._simulate_compiled`): the
+Linear: every fault known ahead (a function of time, or a seeded stream drawn before the loop)
+or a gain on its signal (loss of effectiveness). One call runs a stretch of such a run
+(:func:`.simulator._simulate_compiled`): the
 leader, every follower's protocol and plant, step after step, in the operations of
 :meth:`.protocols.Protocol.step` and :meth:`.plant.DiscretePlant.step` (shared vector, the sum
 over in-neighbours in the protocol's order, one step matrix, the plant's ZOH step). Inside, the
@@ -40,7 +42,8 @@ BLOCK = 256
 
 @numba.njit(cache=True, nogil=True)
 def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_w: A,
-             pinned: A, Pc: A, ds: A, da: A, x0: A, x: A, z: A, u: A, xbar: A, ubar: A) -> None:
+             pinned: A, Pc: A, ds: A, da: A, gs: A, ga: A, x0: A, x: A, z: A, u: A, xbar: A,
+             ubar: A) -> None:
     """
     Step the leader and the team from step ``k0`` to ``k1`` (rows k0+1 .. k1), in place.
 
@@ -68,9 +71,14 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
     Pc : (n + m, n) array
         The plant's ``[Phi, Gamma][r, c]`` at ``[c, r]``.
     ds : (N, T, n) array
-        Sensor faults.
+        Sensor faults known ahead; with ``gs``, the whole sensor fault is written over them.
     da : (N, T, m) array
-        Actuator faults.
+        Actuator faults known ahead; with ``ga``, as ``ds``.
+    gs : (N, T, n) or (N, 0, n) array
+        Gains on the true state (loss of effectiveness): sensor fault ``gs * x + ds``; no
+        gains when empty.
+    ga : (N, T, m) or (N, 0, m) array
+        Gains on the commanded input: actuator fault ``ga * u + da``; none when empty.
     x0 : (T, n) array
         Leader states.
     x : (N, T, n) array
@@ -87,6 +95,7 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
     """
     N, n = x.shape[0], x.shape[2]
     nz, m = z.shape[2], u.shape[2]
+    has_gs, has_ga = gs.shape[1] > 0, ga.shape[1] > 0
     w = nz + n
     rows = nz + m
     cols = w + 2 * n
@@ -103,6 +112,8 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
     L = min(BLOCK, max(k1 - k0, 1))
     b_ds = np.empty((L, n, N))
     b_da = np.empty((L, m, N))
+    b_gs = np.zeros((L if has_gs else 0, n, N))
+    b_ga = np.zeros((L if has_ga else 0, m, N))
     b_x = np.empty((L, n, N))         # x, z of steps k+1 and u, xbar of step k
     b_z = np.empty((L, nz, N))
     b_u = np.empty((L, m, N))
@@ -115,6 +126,12 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
                     b_ds[q, r, i] = ds[i, kb + q, r]
                 for r in range(m):
                     b_da[q, r, i] = da[i, kb + q, r]
+                if has_gs:
+                    for r in range(n):
+                        b_gs[q, r, i] = gs[i, kb + q, r]
+                if has_ga:
+                    for r in range(m):
+                        b_ga[q, r, i] = ga[i, kb + q, r]
         for q in range(nb):
             k = kb + q
             for r in range(n):        # the leader: x_0' = Ml [x_0; 0]
@@ -122,6 +139,10 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
                 for c in range(n):
                     acc += Ml[r, c] * x0[k, c]
                 x0[k + 1, r] = acc
+            if has_gs:                # the sensor fault: g x + the known part
+                for r in range(n):
+                    for i in range(N):
+                        b_ds[q, r, i] = b_gs[q, r, i] * X[r, i] + b_ds[q, r, i]
             for r in range(n):
                 for i in range(N):
                     V[nz + r, i] = X[r, i] + b_ds[q, r, i]
@@ -154,6 +175,10 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
             for r in range(n):
                 for i in range(N):
                     XB[r, i] = X[r, i]
+            if has_ga:                # the actuator fault: g u + the known part
+                for r in range(m):
+                    for i in range(N):
+                        b_da[q, r, i] = b_ga[q, r, i] * OUT[nz + r, i] + b_da[q, r, i]
             for r in range(m):
                 for i in range(N):
                     b_u[q, r, i] = OUT[nz + r, i]
@@ -184,6 +209,12 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
                 for r in range(m):
                     u[i, k, r] = b_u[q, r, i]
                     ubar[i, k, r] = b_u[q, r, i] + b_da[q, r, i]
+                if has_gs:
+                    for r in range(n):
+                        ds[i, k, r] = b_ds[q, r, i]
+                if has_ga:
+                    for r in range(m):
+                        da[i, k, r] = b_da[q, r, i]
 
 
 def warm_up() -> None:
@@ -195,6 +226,7 @@ def warm_up() -> None:
     f, i, b = np.float64, np.int64, np.bool_
     run_team(0, 1, np.eye(1, dtype=f), np.zeros((3, 1, 1), f), np.zeros((1, 1, 1), f),
              np.zeros(2, i), np.zeros(0, i), np.zeros(0, f), np.zeros(1, b), np.zeros((2, 1), f),
-             np.zeros((1, 2, 1), f), np.zeros((1, 2, 1), f), np.zeros((2, 1), f),
+             np.zeros((1, 2, 1), f), np.zeros((1, 2, 1), f), np.zeros((1, 0, 1), f),
+             np.zeros((1, 0, 1), f), np.zeros((2, 1), f),
              np.zeros((1, 2, 1), f), np.zeros((1, 2, 0), f), np.zeros((1, 2, 1), f),
              np.zeros((1, 2, 1), f), np.zeros((1, 2, 1), f))

@@ -99,10 +99,13 @@ def simulate(scenario: Scenario, design: Design, protocol: Optional[str] = None,
     ROS nodes do. ``engine='batched'`` (default, ~4x faster) assembles the same protocol
     objects' discrete-time matrices and the graph weights into one network matrix and steps all
     followers with one product per step; the fault channels are the agents' own. Both give the
-    same numbers to rounding (~2e-13 over the 30 s paper runs; tested). When every fault is a
-    known function of time (the linear path), the batched engine's loop is compiled
-    (:mod:`.kernels`, numba) unless ``compiled=False`` (the numpy loop; also the one used when
-    numba cannot be imported); ``meta['loop']`` says which ran.
+    same numbers to rounding (~2e-13 over the 30 s paper runs; tested). When every fault is
+    known ahead (a function of time, or noise: its draws made before the loop) the batched
+    engine takes its linear path, whose loop is compiled (:mod:`.kernels`, numba) unless
+    ``compiled=False`` (the numpy loop; also the one used when numba cannot be imported); the
+    compiled loop also takes a loss of effectiveness (a gain on the signal). ``meta['loop']``
+    says which loop ran; a stuck fault, or a gain without the compiled loop, takes the general
+    per-step path.
     ``progress(k, steps)`` is called about 100 times if given.
     """
     protocol = protocol or scenario.protocol
@@ -262,11 +265,13 @@ def _simulate_batched(scenario, design, protocol, dt, steps, progress, compiled=
     p = scenario.plant
     leader = LeaderAgent(scenario, dt)
     agents = [FollowerAgent(scenario, design, i, protocol, dt) for i in scenario.graph.agent_ids]
-    if all(a.sensor.time_only and a.actuator.time_only for a in agents):
+    if all(a.sensor.linear and a.actuator.linear for a in agents):
         if compiled is None:
             compiled = compiled_loop_available()
-        run = _simulate_compiled if compiled and steps > 0 else _simulate_linear
-        return run(scenario, protocol, dt, steps, progress, leader, agents)
+        if compiled and steps > 0:
+            return _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents)
+        if all(a.sensor.ahead and a.actuator.ahead for a in agents):
+            return _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents)
     n, m, N = p.n, p.m, scenario.num_followers
     protos = [a.protocol for a in agents]
     nz = protos[0].nz
@@ -329,16 +334,24 @@ def _simulate_batched(scenario, design, protocol, dt, steps, progress, compiled=
                      protocol_state=zz, protocol_blocks=protos[0].state_blocks)
 
 
-def _series_by_agent(channels, t, dim):
-    """(N, T, dim) deltas of time-only channels; one evaluation per distinct fault set."""
-    out = np.zeros((len(channels), len(t), dim))
+def _series_by_agent(channels, t, dim, gains=False):
+    """
+    (N, T, dim) deltas known ahead (gains: the gains) of fresh channels.
+
+    One evaluation per distinct fault set. With ``gains``, (N, 0, dim) when no channel has one.
+    """
     done = {}
     for i, c in enumerate(channels):
         if c.faults:
             key = c.signature()
             if key not in done:
-                done[key] = c.delta_series(t)
-            out[i] = done[key]
+                done[key] = c.gain_series(t) if gains else c.delta_series(t)
+    if gains and all(v is None for v in done.values()):
+        return np.zeros((len(channels), 0, dim))
+    out = np.zeros((len(channels), len(t), dim))
+    for i, c in enumerate(channels):
+        if c.faults and done[c.signature()] is not None:
+            out[i] = done[c.signature()]
     return out
 
 
@@ -374,6 +387,8 @@ def _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents):
     """
     from .kernels import run_team
     n, m, N, nz, protos, T, t, ds, da = _linear_parts(scenario, agents, dt, steps)
+    gs = _series_by_agent([a.sensor for a in agents], t, n, gains=True)
+    ga = _series_by_agent([a.actuator for a in agents], t, m, gains=True)
     Mc = _by_follower([q.step_matrix for q in protos])
     Sc = _by_follower([q.shared_matrix for q in protos])
     nbrs = [list(q.in_weights.items()) for q in protos]   # the order Protocol.step sums them
@@ -395,9 +410,11 @@ def _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents):
         if progress is not None:
             progress(k0, steps)
         run_team(k0, min(k0 + every, steps), Ml, Mc, Sc, nbr_ptr, nbr_idx, nbr_w, pinned, Pc,
-                 ds, da, x0s, x, zz, u, xbar, ubar)
+                 ds, da, gs, ga, x0s, x, zz, u, xbar, ubar)
     if progress is not None:
         progress(steps, steps)
+    if gs.shape[1]:                                        # the last sample's sensor fault
+        ds[:, steps] = gs[:, steps] * x[:, steps] + ds[:, steps]
     xbar[:, steps] = x[:, steps] + ds[:, steps]
     # the last sample repeats the last step's input
     u[:, steps], da[:, steps], ubar[:, steps] = u[:, steps - 1], da[:, steps - 1], \
@@ -423,8 +440,9 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     """
     Batched engine when every fault is a known function of time.
 
-    Batched engine when every fault is a known function of time (no stuck, no loss of
-    effectiveness, no noise): the whole team is then one linear system driven by known inputs,
+    Batched engine when every fault is known ahead (a function of time, or noise drawn before
+    the loop; no stuck, no loss of effectiveness): the whole team is then one linear system
+    driven by known inputs,
 
         [x[k+1]; z[k+1]; u[k]] = G [w[k]; x[k]; z[k]],   w[k] = [delta_s[k]; delta_a[k]; x_0[k]]
 
