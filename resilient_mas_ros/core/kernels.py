@@ -42,8 +42,7 @@ BLOCK = 256
 
 @numba.njit(cache=True, nogil=True)
 def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_w: A,
-             pinned: A, Pc: A, ds: A, da: A, gs: A, ga: A, x0: A, x: A, z: A, u: A, xbar: A,
-             ubar: A) -> None:
+             pinned: A, Pc: A, ds: A, da: A, gs: A, ga: A, x0: A, x: A, z: A, u: A) -> None:
     """
     Step the leader and the team from step ``k0`` to ``k1`` (rows k0+1 .. k1), in place.
 
@@ -87,10 +86,9 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
         Protocol states.
     u : (N, T, m) array
         Commanded inputs (row k: the input of step k).
-    xbar : (N, T, n) array
-        ``x + ds``, written from row k0 on.
-    ubar : (N, T, m) array
-        ``u + da``, written from row k0 on.
+
+    The measurements ``x + ds`` and applied inputs ``u + da`` are not stored: the result makes
+    them from these, the same floats.
 
     """
     N, n = x.shape[0], x.shape[2]
@@ -114,10 +112,9 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
     b_da = np.empty((L, m, N))
     b_gs = np.zeros((L if has_gs else 0, n, N))
     b_ga = np.zeros((L if has_ga else 0, m, N))
-    b_x = np.empty((L, n, N))         # x, z of steps k+1 and u, xbar of step k
+    b_x = np.empty((L, n, N))         # x, z of steps k+1 and u of step k
     b_z = np.empty((L, nz, N))
     b_u = np.empty((L, m, N))
-    b_xbar = np.empty((L, n, N))
     for kb in range(k0, k1, L):
         nb = min(L, k1 - kb)
         for i in range(N):            # this block's faults, component-major
@@ -146,7 +143,6 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
             for r in range(n):
                 for i in range(N):
                     V[nz + r, i] = X[r, i] + b_ds[q, r, i]
-                    b_xbar[q, r, i] = V[nz + r, i]
             for r in range(n):        # s_i = S_i [z_i; xbar_i]
                 for i in range(N):
                     SH[r, i] = 0.0
@@ -203,12 +199,10 @@ def run_team(k0: int, k1: int, Ml: A, Mc: A, Sc: A, nbr_ptr: A, nbr_idx: A, nbr_
                 k = kb + q
                 for r in range(n):
                     x[i, k + 1, r] = b_x[q, r, i]
-                    xbar[i, k, r] = b_xbar[q, r, i]
                 for r in range(nz):
                     z[i, k + 1, r] = b_z[q, r, i]
                 for r in range(m):
                     u[i, k, r] = b_u[q, r, i]
-                    ubar[i, k, r] = b_u[q, r, i] + b_da[q, r, i]
                 if has_gs:
                     for r in range(n):
                         ds[i, k, r] = b_ds[q, r, i]
@@ -228,5 +222,4 @@ def warm_up() -> None:
              np.zeros(2, i), np.zeros(0, i), np.zeros(0, f), np.zeros(1, b), np.zeros((2, 1), f),
              np.zeros((1, 2, 1), f), np.zeros((1, 2, 1), f), np.zeros((1, 0, 1), f),
              np.zeros((1, 0, 1), f), np.zeros((2, 1), f),
-             np.zeros((1, 2, 1), f), np.zeros((1, 2, 0), f), np.zeros((1, 2, 1), f),
-             np.zeros((1, 2, 1), f), np.zeros((1, 2, 1), f))
+             np.zeros((1, 2, 1), f), np.zeros((1, 2, 0), f), np.zeros((1, 2, 1), f))

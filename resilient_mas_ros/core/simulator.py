@@ -51,16 +51,20 @@ class SimResult:
     index : (T,)
     protocol_state : (N, T, nz)   every protocol state (blocks ``protocol_blocks``, each n)
 
+    ``xbar`` and ``ubar`` are ``x + delta_s`` and ``u + delta_a``, the floats every engine
+    computes them as; an engine may leave them out (None: the batched engine's linear path,
+    whose largest results they would be) and they are then made when first read.
+
     """
 
     protocol: str
     t: np.ndarray
     x0: np.ndarray
     x: np.ndarray
-    xbar: np.ndarray
+    _xbar: Optional[np.ndarray]
     delta_s: np.ndarray
     u: np.ndarray
-    ubar: np.ndarray
+    _ubar: Optional[np.ndarray]
     delta_a: np.ndarray
     estimates: dict
     index: np.ndarray
@@ -68,6 +72,20 @@ class SimResult:
     meta: dict = field(default_factory=dict)
     protocol_state: Optional[np.ndarray] = None
     protocol_blocks: Tuple[str, ...] = ()
+
+    @property
+    def xbar(self) -> np.ndarray:
+        """Return the corrupted measurements ``x + delta_s`` (N, T, n)."""
+        if self._xbar is None:
+            self._xbar = self.x + self.delta_s
+        return self._xbar
+
+    @property
+    def ubar(self) -> np.ndarray:
+        """Return the applied inputs ``u + delta_a`` (N, T, m)."""
+        if self._ubar is None:
+            self._ubar = self.u + self.delta_a
+        return self._ubar
 
     def statistics(self) -> dict:
         """Index statistics and per-agent tracking errors as a JSON-ready dict."""
@@ -404,31 +422,32 @@ def _simulate_compiled(scenario, protocol, dt, steps, progress, leader, agents):
     x[:, 0] = [a.plant.x for a in agents]
     zz = np.empty((N, T, nz))
     zz[:, 0] = 0.0                                         # protocol states start at zero
-    u, xbar, ubar = np.empty((N, T, m)), np.empty((N, T, n)), np.empty((N, T, m))
+    u = np.empty((N, T, m))
     every = steps if progress is None else max(1, steps // 100)
     for k0 in range(0, steps, every):
         if progress is not None:
             progress(k0, steps)
         run_team(k0, min(k0 + every, steps), Ml, Mc, Sc, nbr_ptr, nbr_idx, nbr_w, pinned, Pc,
-                 ds, da, gs, ga, x0s, x, zz, u, xbar, ubar)
+                 ds, da, gs, ga, x0s, x, zz, u)
     if progress is not None:
         progress(steps, steps)
     if gs.shape[1]:                                        # the last sample's sensor fault
         ds[:, steps] = gs[:, steps] * x[:, steps] + ds[:, steps]
-    xbar[:, steps] = x[:, steps] + ds[:, steps]
     # the last sample repeats the last step's input
-    u[:, steps], da[:, steps], ubar[:, steps] = u[:, steps - 1], da[:, steps - 1], \
-        ubar[:, steps - 1]
-    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, xbar, ds, u, ubar,
-                          da, zz, 'compiled')
+    u[:, steps], da[:, steps] = u[:, steps - 1], da[:, steps - 1]
+    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, ds, u, da, zz,
+                          'compiled')
 
 
-def _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, xbar, ds, u, ubar, da, zz,
-                   loop):
-    """Return the SimResult of a linear-path run (estimates: views of the protocol states)."""
+def _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, ds, u, da, zz, loop):
+    """
+    Return the SimResult of a linear-path run.
+
+    The estimates are views of the protocol states; xbar and ubar are made when read.
+    """
     est = {lb: zz[:, :, sl] for lb, sl in protos[0].estimate_layout}
     idx = performance_index(x, x0s, scenario.index_components)
-    return SimResult(protocol, t, x0s, x, xbar, ds, u, ubar, da, est, idx,
+    return SimResult(protocol, t, x0s, x, None, ds, u, None, da, est, idx,
                      scenario.index_components,
                      meta={'scenario': scenario.name, 'dt': dt, 'steps': steps,
                            'seed': scenario.seed,
@@ -514,8 +533,8 @@ def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     u[:, steps] = u[:, steps - 1]        # the last sample repeats the last step's input
     da = da_a
     da[:, steps] = da[:, steps - 1]
-    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, x + ds_a,
-                          ds_a, u, u + da, da, zz, 'numpy')
+    return _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, ds_a, u, da, zz,
+                          'numpy')
 
 
 def _agent_major(a, N, block=512):
