@@ -33,7 +33,7 @@ class Clock:
 def test_the_view_shows_status_error_faults_and_progress_with_eta():
     clock = Clock()
     v = TeamView(clock)
-    assert v.progress() == 'waiting for the start signal'
+    assert v.progress() == 'waiting for the start signal' and v.progress_bar() == []
     v.on_start('not json')
     v.on_start(json.dumps({'start_ns': 10**9, 'dt_ns': 10**6, 'steps': 1000,
                            'num_followers': 3, 'protocol': 'theorem4'}))
@@ -53,6 +53,8 @@ def test_the_view_shows_status_error_faults_and_progress_with_eta():
     clock.t += 10.0                                  # 100 more steps in 10 s
     v.on_leader(10**9 + 200 * 10**6, [0.0, 0.0])
     assert v.progress() == 'step 200 of 1000 (20 %), ETA 80 s'
+    bar, = v.progress_bar()
+    assert (bar.completed, bar.total) == (200, 1000)
     assert v.row(1)[0] == 'stale' and 'no ground truth for 10 s' in v.row(1)[1]
     # follower 3's node left the graph (its process is down): an outage, not just stale
     v.on_graph([1, 2])

@@ -164,7 +164,18 @@ class TeamView:
             table.add_row(f'follower {agent}', f'[{style.get(status, "red")}]{status}[/]', err,
                           faults, reason)
         index = '-' if self.index is None else f'{self.index:.4f}'
-        return Group(table, f'index {index}   {self.progress()}')
+        lines = Table.grid()                  # one row each (a bare bar ends no line)
+        for bar in self.progress_bar():
+            lines.add_row(bar)
+        lines.add_row(f'index {index}   {self.progress()}')
+        return Group(table, lines)
+
+    def progress_bar(self):
+        """Return ``[rich ProgressBar]`` of the steps done once the run has started, else []."""
+        from rich.progress_bar import ProgressBar
+        if self.start is None or self.step is None:
+            return []
+        return [ProgressBar(total=self.steps, completed=min(self.step, self.steps), width=40)]
 
 
 def register(sub):
