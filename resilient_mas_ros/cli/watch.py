@@ -22,10 +22,10 @@ Per follower: its status (ok, warn or error from its ``/diagnostics`` statuses -
 rejected messages, a large fault estimate --, stale when its ground truth stopped coming, or
 outage when its node left the ROS graph: its process is down), its tracking error
 ``|x_i - x_0|`` and the faults in force; the monitor's index; the run's progress (step of
-steps, from the start signal and the leader's stamps) with an ETA. On a terminal the table is
-redrawn in place; otherwise a plain snapshot is printed every ``--interval`` s. It ends with
-the run (the leader's last step), after ``--for`` s, or on Ctrl-C. It only reads: a watcher
-never changes a run (nor makes its domain look busy).
+steps, from the start signal and the leader's stamps) as a bar, with an ETA. On a terminal
+the table is redrawn in place; otherwise a plain snapshot is printed every ``--interval`` s.
+It ends with the run (the leader's last step), after ``--for`` s, or on Ctrl-C. It only
+reads: a watcher never changes a run (nor makes its domain look busy).
 """
 import json
 import os
