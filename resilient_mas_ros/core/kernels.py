@@ -17,16 +17,16 @@ The compiled step loop of the batched simulator (numba), for teams whose faults 
 
 Linear: every fault known ahead (a function of time, or a seeded stream drawn before the loop)
 or a gain on its signal (loss of effectiveness). One call runs a stretch of such a run
-(:func:`.simulator._simulate_compiled`): the
-leader, every follower's protocol and plant, step after step, in the operations of
-:meth:`.protocols.Protocol.step` and :meth:`.plant.DiscretePlant.step` (shared vector, the sum
-over in-neighbours in the protocol's order, one step matrix, the plant's ZOH step). Inside, the
-team is held component-major (one row of N values per state component), so every product runs
-over all followers at once in SIMD lanes; each follower's sums still run in a fixed order over
-its matrix columns (no fast-math: no reordering, no fused multiply-add), so the bits do not
-depend on the CPU and differ from the agents engine's BLAS products only in rounding (about
-1e-13 over the paper runs; tested). The results go to the agent-major arrays of a SimResult a
-block of steps at a time, so the writes stay in cache.
+(:func:`.simulator._simulate_compiled`): the leader, every follower's protocol and plant, step
+after step, in the operations of :meth:`.protocols.Protocol.step` and
+:meth:`.plant.DiscretePlant.step` (shared vector, the sum over in-neighbours in the protocol's
+order, one step matrix, the plant's ZOH step). Inside, the team is held component-major (one
+row of N values per state component), so every product runs over all followers at once in SIMD
+lanes; each follower's sums still run in a fixed order over its matrix columns (no fast-math:
+no reordering, no fused multiply-add), so the bits do not depend on the CPU and differ from the
+agents engine's BLAS products only in rounding (about 1e-13 over the paper runs; tested). The
+results go to the agent-major arrays of a SimResult a block of steps at a time, so the writes
+stay in cache.
 
 numba compiles the loop on its first call in a process and caches the machine code beside this
 file (``__pycache__``): later processes load it in milliseconds. Imported only by the batched

@@ -457,7 +457,7 @@ def _linear_result(scenario, protocol, dt, steps, protos, t, x0s, x, ds, u, da, 
 
 def _simulate_linear(scenario, protocol, dt, steps, progress, leader, agents):
     """
-    Batched engine when every fault is a known function of time.
+    Batched engine when every fault is known ahead (the numpy loop of the linear path).
 
     Batched engine when every fault is known ahead (a function of time, or noise drawn before
     the loop; no stuck, no loss of effectiveness): the whole team is then one linear system
