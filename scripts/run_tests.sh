@@ -55,10 +55,24 @@ done
 # __pycache__; where PYTHONDONTWRITEBYTECODE is set, every run and every worker rewrites every
 # module again (about 3 s of CPU per worker)
 unset PYTHONDONTWRITEBYTECODE
+# a test process its native watchdog ended (test/conftest.py) leaves its stacks here; a worker
+# that dies ends the run (--max-worker-restart=0): a replacement would run the dead worker's
+# test again, a retry that could hide the failure's cause
+RESILIENT_MAS_WATCHDOG_DIR="$(mktemp -d)"
+export RESILIENT_MAS_WATCHDOG_DIR
 python3 -m pytest -ra --timeout=600 --durations=25 -n "${RESILIENT_MAS_TEST_WORKERS:-$workers}" \
+  --max-worker-restart=0 \
   --dist loadgroup --no-loadscope-reorder "$@"
 rc=$?
 set -e
+for f in "$RESILIENT_MAS_WATCHDOG_DIR"/*.txt; do
+  if [[ -s "$f" ]]; then
+    echo "run_tests: a test process ended by its native watchdog ($f):" >&2
+    cat "$f" >&2
+    [[ $rc -ne 0 ]] || rc=1
+  fi
+done
+rm -rf "$RESILIENT_MAS_WATCHDOG_DIR"
 if [[ $rc -eq 5 ]]; then
   echo "run_tests: pytest collected no tests" >&2
   exit 1

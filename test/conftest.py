@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Shared fixtures: ROS isolation per test, and helpers to start real processes."""
+import contextlib
 import itertools
 import json
 import os
@@ -105,8 +106,72 @@ def _realtime_first(request):
         os.setpriority(os.PRIO_PROCESS, 0, before)
 
 
+#: where a test process killed by its native watchdog leaves its threads' stacks
+#: (scripts/run_tests.sh prints the files a run left)
+WATCHDOG_DIR = Path(os.environ.get('RESILIENT_MAS_WATCHDOG_DIR')
+                    or '/tmp/resilient_mas_ros-watchdog')
+#: seconds the native watchdog waits beyond a test's own timeout (pytest-timeout goes first)
+WATCHDOG_GRACE_S = float(os.environ.get('RESILIENT_MAS_WATCHDOG_GRACE_S') or 120)
+_WATCHDOG = {}
+
+
+def _test_timeout(item):
+    """Return the test's pytest-timeout seconds (its marker, else --timeout), or None."""
+    mark = item.get_closest_marker('timeout')
+    if mark is not None:
+        t = mark.args[0] if mark.args else mark.kwargs.get('timeout')
+    else:
+        t = item.config.getoption('timeout', None)
+    return float(t) if t else None
+
+
+@contextlib.contextmanager
+def _native_watchdog(item):
+    """
+    Arm a native watchdog over the test: its timeout + WATCHDOG_GRACE_S, then stacks and exit.
+
+    pytest-timeout interrupts a test from a Python signal handler (or a Python thread), which
+    never runs while the main thread blocks in C holding the interpreter lock: a Fast DDS
+    deadlock inside a test's own rclpy participant (seen once in a soak: its event thread and
+    a receive thread each waiting for the other, the test's main thread destroying a writer)
+    then hung the whole suite. faulthandler's watchdog is a C thread: it writes every thread's
+    Python stack to WATCHDOG_DIR/<worker>.txt and ends the process, which pytest-xdist reports
+    as the test's failure (the worker crashed) and replaces.
+    """
+    import faulthandler
+    limit = _test_timeout(item)
+    if limit is None:
+        yield
+        return
+    fh = _WATCHDOG.get('file')
+    if fh is None:
+        WATCHDOG_DIR.mkdir(parents=True, exist_ok=True)
+        worker = os.environ.get('PYTEST_XDIST_WORKER', 'main')
+        fh = _WATCHDOG['file'] = open(WATCHDOG_DIR / f'{worker}.txt', 'w')
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f'native watchdog: {item.nodeid} ran over {limit + WATCHDOG_GRACE_S:.0f} s '
+             f'(pid {os.getpid()}); its threads:\n')
+    fh.flush()
+    faulthandler.dump_traceback_later(limit + WATCHDOG_GRACE_S, exit=True, file=fh)
+    try:
+        yield
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+        fh.seek(0)
+        fh.truncate()
+        fh.flush()
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item):
+    """Run each test under its native watchdog; log its CPU with RESILIENT_MAS_TEST_CPU."""
+    with _native_watchdog(item), _cpu_log(item):
+        yield
+
+
+@contextlib.contextmanager
+def _cpu_log(item):
     """
     With RESILIENT_MAS_TEST_CPU=FILE, append each test's CPU seconds to FILE (one JSON line).
 
