@@ -49,6 +49,7 @@ def test_a_test_blocked_in_c_ends_with_its_stacks(tmp_path):
     (tmp_path / 'conftest.py').write_text(USES_THE_SUITES_CONFTEST)
     env = dict(os.environ, RESILIENT_MAS_WATCHDOG_DIR=str(tmp_path / 'watchdog'),
                RESILIENT_MAS_WATCHDOG_GRACE_S='1', PYTHONPATH=str(ROOT / 'test'))
+    env.pop('PYTEST_XDIST_WORKER', None)      # the inner pytest is no worker of ours
     res = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                           '-p', 'no:xdist', '--rootdir', str(tmp_path), str(tmp_path)],
                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
