@@ -136,7 +136,8 @@ def _native_watchdog(item):
     a receive thread each waiting for the other, the test's main thread destroying a writer)
     then hung the whole suite. faulthandler's watchdog is a C thread: it writes every thread's
     Python stack to WATCHDOG_DIR/<worker>.txt and ends the process, which pytest-xdist reports
-    as the test's failure (the worker crashed) and replaces.
+    as the test's failure (the worker crashed); scripts/run_tests.sh then ends the run (no
+    replacement worker, which would run the test again) and prints the stacks.
     """
     import faulthandler
     limit = _test_timeout(item)
