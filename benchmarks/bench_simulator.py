@@ -29,7 +29,8 @@ the generated teams config/scale_16/64/100.yaml. Engines, side by side in one ru
   are made before the clock starts; its compilation too), while every engine is timed from
   the scenario to the finished result.
 
-Median of ``--repeat`` runs, on the wall clock (default) or, with ``--clock cpu``, on this
+Median of ``--repeat`` runs after one untimed run of each engine, on the wall clock (default)
+or, with ``--clock cpu``, on this
 process's CPU time (figures that hold beside other work on a shared machine). ``--json``
 prints, as the last line, one object ``{"runs": [{scenario, N, protocol, engine, wall_s,
 x_real_time}, ...], "ratios": [{scenario, N, protocol, batched_over_reference,
@@ -189,9 +190,12 @@ def main():
             for engine in engines:
                 if engine == 'agents' and sc.num_followers > args.agents_max:
                     continue
+                # one untimed run first (a sweep's worker runs many): the first full-size run
+                # of a process pays its first large allocations, and timed it made the first
+                # scenario's engine look up to twice as slow as the same scenario timed second
                 walls = [time_reference(sc, d, protocol, clock) if engine == 'reference' else
                          time_engine(sc, d, protocol, engine, clock)
-                         for _ in range(args.repeat)]
+                         for _ in range(args.repeat + 1)][1:]
                 w = statistics.median(walls)
                 speed[engine] = sc.duration / w
                 runs.append({'scenario': name, 'N': sc.num_followers, 'protocol': protocol,
