@@ -358,18 +358,17 @@ def _series_by_agent(channels, t, dim, gains=False):
 
     One evaluation per distinct fault set. With ``gains``, (N, 0, dim) when no channel has one.
     """
+    keys = [c.signature() if c.faults else None for c in channels]
     done = {}
-    for i, c in enumerate(channels):
-        if c.faults:
-            key = c.signature()
-            if key not in done:
-                done[key] = c.gain_series(t) if gains else c.delta_series(t)
+    for c, key in zip(channels, keys):
+        if key is not None and key not in done:
+            done[key] = c.gain_series(t) if gains else c.delta_series(t)
     if gains and all(v is None for v in done.values()):
         return np.zeros((len(channels), 0, dim))
     out = np.zeros((len(channels), len(t), dim))
-    for i, c in enumerate(channels):
-        if c.faults and done[c.signature()] is not None:
-            out[i] = done[c.signature()]
+    for i, key in enumerate(keys):
+        if key is not None and done[key] is not None:
+            out[i] = done[key]
     return out
 
 
