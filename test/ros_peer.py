@@ -43,8 +43,32 @@ class Peer:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.events, self.diags, self.events_lost = [], [], [0]
+        self.thread = None
+        self.closed = False
+
+    def spin_in_thread(self):
+        """Spin the executor in a daemon thread until :meth:`close`."""
+        import threading
+        self.thread = threading.Thread(target=self.ex.spin, daemon=True)
+        self.thread.start()
 
     def close(self):
+        """
+        Leave the domain (again: a no-op).
+
+        Close a peer before the team it watches stops, not after: Fast DDS 3.2.3 can deadlock a
+        participant whose discovery thread removes a departing peer's writers while its event
+        thread runs the participant's announcement (eProsima/Fast-DDS#6502; docs/architecture.md,
+        "The middleware's own hangs"). A test peer that outlives its team sees every team
+        writer go; one that leaves first is seen going by each team node as one or two writers,
+        just before they stop.
+        """
+        if self.closed:
+            return
+        self.closed = True
+        self.ex.shutdown(timeout_sec=5.0)
+        if self.thread is not None:
+            self.thread.join(timeout=5.0)
         self.node.destroy_node()
         self.ctx.try_shutdown()
 

@@ -56,6 +56,9 @@ def test_every_node_exits_0_on_signal(ros_env, tmp_path, sig):
                 assert procs.alive(name), f'{name} died before the signal:\n{procs.log(name)}'
             return want <= set(probe.get_node_names_and_namespaces())
         wait_until(all_up, 60, f'nodes {sorted(want)} on the ROS graph')
+        # the probe leaves before the nodes do (ros_peer.Peer.close says why)
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
         for name in nodes:
             procs.signal(name, sig)
         codes = procs.wait(list(nodes), timeout=30)
@@ -64,9 +67,10 @@ def test_every_node_exits_0_on_signal(ros_env, tmp_path, sig):
             assert code == 0, f'{name} exited {code} on {sig.name}:\n{log[-2000:]}'
             assert 'Traceback' not in log, f'{name} printed a traceback:\n{log[-2000:]}'
     finally:
+        if ctx.ok():   # not left yet
+            probe.destroy_node()
+            rclpy.try_shutdown(context=ctx)
         procs.stop_all()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_signal_as_the_run_ends_still_exits_0(ros_env, tmp_path):

@@ -182,5 +182,5 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
         ev = ask(json.dumps(dict(_BASE, id='still-alive')))
         assert ev['event'] == 'accepted', ev
     finally:
+        peer.close()   # before the team: ros_peer.Peer.close
         procs.stop_all()
-        peer.close()

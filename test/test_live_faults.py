@@ -182,9 +182,9 @@ def test_live_fault_changes_measurement_exactly(ros_env, tmp_path):
             in_window += want[0] != 0
         assert in_window >= int(duration / dt) - 1, in_window
     finally:
-        procs.stop_all()
-        node.destroy_node()
+        node.destroy_node()   # before the team: ros_peer.Peer.close
         rclpy.shutdown(context=ctx)
+        procs.stop_all()
 
 
 def _equivalent_echo_and_pub(procs, ros_env):

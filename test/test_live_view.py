@@ -26,7 +26,6 @@ import re
 import signal
 import socket
 import subprocess
-import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
 from foxglove_client import FoxgloveClient
@@ -91,7 +90,7 @@ def _watch_the_team(topic_names):
         peer.node.create_subscription(
             JointState, t, lambda m, t=t: seen[t].__setitem__(_stamp_ns(m), tuple(m.position)),
             qos.STATE_QOS)
-    threading.Thread(target=peer.ex.spin, daemon=True).start()
+    peer.spin_in_thread()
     return peer, seen
 
 
@@ -200,14 +199,17 @@ def test_a_run_served_live_to_a_foxglove_client_with_its_fault_channel(ros_env, 
             common = sorted(set(served) & set(seen[topic]))
             assert len(common) >= 10, (topic, len(served), len(seen[topic]))
             assert all(served[k] == seen[topic][k] for k in common), topic
+        # the rclpy reader leaves before the team does: a participant that sees a team's
+        # writers go is where the middleware's teardown deadlock strikes (ros_peer.Peer.close)
+        peer.close()
         stdout, stderr = run.communicate(timeout=240)
     finally:
+        peer.close()
         if client is not None:
             client.close()
         if run.poll() is None:
             run.kill()
             run.communicate()
-        peer.close()
     assert run.returncode == 0, stderr[-3000:]
     assert f'live view: ws://127.0.0.1:{port}' in stderr
     log = (out / 'logs' / 'live_view.log').read_text()

@@ -305,10 +305,10 @@ def test_observers_do_not_take_a_domain_a_publisher_of_team_topics_does(ros_env)
         _wait_for(lambda: (peer.spin_some(), _occupants(peer.node))[1] == ['/squatter'], 30,
                   'the squatter publishing on /leader/state to count')
     finally:
+        peer.close()   # before the others: ros_peer.Peer.close
         for proc in started:
             proc.kill()
             proc.wait(timeout=30)
-        peer.close()
 
 
 def test_busy_domain_is_refused_when_given(ros_env, tmp_path):

@@ -86,8 +86,9 @@ def test_echo_gets_live_samples_and_loses_none(ros_env, tmp_path):
                                  lambda m: got.append(json.loads(m.data)), q)
         wait_until(lambda: got, 20, f'the latched {topics.INJECTOR_LAST_EVENT}', spin)
         assert got[0] == answer and got[0]['event'] == 'accepted'
+        peer.close()   # before the team ends: ros_peer.Peer.close
         codes = procs.wait(['leader', 'monitor'] + [f'follower_{i}' for i in range(1, 5)], 60)
         assert all(c == 0 for c in codes.values()), codes
     finally:
-        procs.stop_all()
         peer.close()
+        procs.stop_all()
