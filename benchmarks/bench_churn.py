@@ -26,7 +26,7 @@ not, and where. ``--json`` prints one object as the last line. Exit 0 whatever i
 measures the middleware; nothing here is the project's code).
 
 Usage: python benchmarks/bench_churn.py [--processes 4] [--cycles 400] [--life 0.3]
-[--stall 60] [--domain D] [--json]
+[--stall 60] [--domain D] [--profile XML] [--json]
 """
 import argparse
 import json
@@ -89,9 +89,12 @@ def native_stacks(pid):
     return {n: f for n, f in stacks.items() if f}
 
 
-def run(processes, cycles, life, stall, domain):
+def run(processes, cycles, life, stall, domain, profile=None):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)   # Fast DDS's defaults, or the one asked for
+    if profile:
+        env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(Path(profile).resolve())
     tmp = Path(tempfile.mkdtemp(prefix='bench_churn_'))
     script = tmp / 'worker.py'
     script.write_text(WORKER)
@@ -129,6 +132,7 @@ def run(processes, cycles, life, stall, domain):
         w['out'].close()
     shutil.rmtree(tmp, ignore_errors=True)
     return {'processes': processes, 'cycles': cycles, 'life_s': life, 'stall_s': stall,
+            'profile': profile,
             'wall_s': round(time.monotonic() - start, 1),
             'workers': [{'cycles_done': w['done'], 'hung': w['hung'],
                          'exit': w['proc'].returncode, 'fastdds_frames': w['stacks']}
@@ -143,15 +147,18 @@ def main(argv=None):
     ap.add_argument('--stall', type=float, default=60.0, help='s without a cycle: hung')
     ap.add_argument('--domain', type=int, default=None,
                     help='ROS domain (default: one leased for the run)')
+    ap.add_argument('--profile', metavar='XML', default=None,
+                    help='Fast DDS profile file for the workers, e.g. config/fastdds_team.xml '
+                    "(default: none, Fast DDS's own settings)")
     ap.add_argument('--json', action='store_true')
     a = ap.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     from resilient_mas_ros.domain_lease import lease_domain, MAX_DOMAIN
     if a.domain is None:
         with lease_domain(range(MAX_DOMAIN, 0, -1)) as lease:
-            res = run(a.processes, a.cycles, a.life, a.stall, lease.domain)
+            res = run(a.processes, a.cycles, a.life, a.stall, lease.domain, a.profile)
     else:
-        res = run(a.processes, a.cycles, a.life, a.stall, a.domain)
+        res = run(a.processes, a.cycles, a.life, a.stall, a.domain, a.profile)
     for i, w in enumerate(res['workers']):
         state = 'HUNG' if w['hung'] else f'exit {w["exit"]}'
         print(f'worker {i}: {w["cycles_done"]} of {res["cycles"]} cycles, {state}')

@@ -14,7 +14,7 @@
   * Readers answer a heartbeat at once (heartbeat_response_delay 0): repairs do not wait.
   * The fault injector's command reader frees each sample's buffer (DYNAMIC history), and the
     settings rmw_fastrtps makes by itself are restated (rmw_fastrtps defaults restated), so the
-    injector can take this file whole: see config/fastdds_injector.xml.
+    injector can take this file whole: see config/fastdds_team.xml.
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
@@ -71,7 +71,7 @@
         </heartbeat_response_delay>
       </times>
     </data_reader>
-    <!-- the fault injector's command reader (see config/fastdds_injector.xml) -->
+    <!-- the fault injector's command reader (see config/fastdds_team.xml) -->
     <data_reader profile_name="/fault_injector/command">
       <qos>
         <data_sharing>

@@ -22,8 +22,13 @@ import sys
 
 import pytest
 from resilient_mas_ros.domain_lease import lease_domain, LEASED_ENV, MAX_DOMAIN
+from resilient_mas_ros.fastdds_profile import use_team_profile
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # the helpers beside this file
+
+# this process's rclpy peers join the domain with the team's Fast DDS profile, as the nodes do
+# (and the processes the tests start inherit it); a profile file set for the suite stays
+use_team_profile()
 
 # Domain ids 1..232 (233+ kill the process), each held by a lease (an flock'ed file per domain,
 # resilient_mas_ros/domain_lease.py) while a test uses it, so that suites running at the same

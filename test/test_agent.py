@@ -55,6 +55,15 @@ def test_nothing_given_is_nothing_passed_and_the_host_part_sets_the_environment(
     assert ros[ros.index('--enclave') + 1] == '/resilient_mas/follower_2'
 
 
+def test_network_replaces_an_inherited_team_profile_but_not_a_users():
+    from resilient_mas_ros.fastdds_profile import ENV, team_profile
+    network = str(ROOT / 'config' / 'fastdds_network.xml')
+    for inherited, want in ((team_profile(), network), ('/my/own.xml', '/my/own.xml')):
+        env = {ENV: inherited}
+        _argv(['--network'], env)
+        assert env[ENV] == want, (inherited, env)
+
+
 def test_a_run_directory_gives_the_domain_key_and_the_run_id_to_the_command_takers(tmp_path):
     """``--run-dir DIR``: the run's domain, range and key; its id for injector, followers, view."""
     from resilient_mas_ros.core.fault_auth import generate_key_file

@@ -156,7 +156,7 @@ def test_hostile_commands_each_answered_memory_flat(ros_env, tmp_path):
 
         # 100 commands of 10 MB, ten at a time back to back (the writer keeps all: they queue
         # in the injector's reader): refused unread; memory back within 20 MB (without the
-        # command reader's own history policy, config/fastdds_injector.xml, +790 MB)
+        # command reader's own history policy, config/fastdds_team.xml, +790 MB)
         time.sleep(0.5)
         before = _rss_mb(proc.pid)
         peak = before

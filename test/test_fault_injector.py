@@ -113,7 +113,7 @@ def test_cli_print_only_line_round_trips(capsys):
 
 def test_the_command_reader_gets_its_own_history_profile(tmp_path):
     """
-    The injector's Fast DDS profile: taken when no profile file is set, or one that holds it.
+    The team's Fast DDS profile in the injector: taken when none is set, or one holding it.
 
     Another profile file is left as it is, with a note (the middleware then keeps the big
     refused commands' buffers); so are RMW_FASTRTPS_USE_QOS_FROM_XML set otherwise and
@@ -123,7 +123,7 @@ def test_the_command_reader_gets_its_own_history_profile(tmp_path):
 
     env = {}
     assert command_reader_profile(env) is None
-    assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': str(ROOT / 'config' / 'fastdds_injector.xml'),
+    assert env == {'FASTDDS_DEFAULT_PROFILES_FILE': str(ROOT / 'config' / 'fastdds_team.xml'),
                    'RMW_FASTRTPS_USE_QOS_FROM_XML': '1'}
     network = str(ROOT / 'config' / 'fastdds_network.xml')
     env = {'FASTDDS_DEFAULT_PROFILES_FILE': network}

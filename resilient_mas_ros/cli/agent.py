@@ -60,7 +60,8 @@ def build_parser(prog='agent'):
     host.add_argument('--network', action='store_true',
                       help='discover peers on the network (default: loopback only), with the '
                       'Fast DDS profile config/fastdds_network.xml (UDPv4, 50 ms heartbeat: '
-                      'lossy links work) unless FASTDDS_DEFAULT_PROFILES_FILE is set')
+                      'lossy links work) unless FASTDDS_DEFAULT_PROFILES_FILE names a profile of '
+                      'your own')
     host.add_argument('--keystore', metavar='DIR',
                       help='SROS2: ROS_SECURITY_KEYSTORE=DIR, ROS_SECURITY_ENABLE=true, '
                       'ROS_SECURITY_STRATEGY=Enforce (unless set); every ROS_SECURITY_* '
@@ -169,9 +170,10 @@ def _node_argv(a, module, ns, scenario, pre, extra, env, prog):
     if a.network:
         from ..core.scenario import scenario_dirs
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
+        from ..fastdds_profile import ENV, team_profile
         profiles = [d / 'fastdds_network.xml' for d in scenario_dirs()]
-        env.setdefault('FASTDDS_DEFAULT_PROFILES_FILE',
-                       str(next((p for p in profiles if p.is_file()), profiles[0])))
+        if env.get(ENV) in (None, '', team_profile()):   # the one-host profile is not the user's
+            env[ENV] = str(next((p for p in profiles if p.is_file()), profiles[0]))
     if a.keystore is not None:
         if not Path(a.keystore).is_dir():
             raise SystemExit(f'keystore {a.keystore} is not a directory')

@@ -251,11 +251,13 @@ def send(text, timeout=DEFAULT_TIMEOUT, key=None, run=None):
     from std_msgs.msg import String
 
     from ..nodes import qos
+    from ..fastdds_profile import use_team_profile
 
     text, cid = with_id(text, f'cli-{os.getpid()}-{uuid.uuid4().hex[:8]}')
     if key is not None:
         from ..core.fault_auth import sign_text
         text = sign_text(text, key, run=run)
+    use_team_profile()
     ctx = Context()
     rclpy.init(context=ctx)
     node = None

@@ -222,6 +222,8 @@ def _watch(view, seconds, interval):
     from rich.console import Console
     from rich.live import Live
 
+    from ..fastdds_profile import use_team_profile
+    use_team_profile()
     ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node(f'resilient_mas_watch_{os.getpid()}', context=ctx)

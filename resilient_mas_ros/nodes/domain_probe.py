@@ -29,6 +29,7 @@ from rclpy.executors import SingleThreadedExecutor
 from .graph_watch import UNKNOWN_NAME
 from .peers import node_name
 from .. import topics
+from ..fastdds_profile import use_team_profile
 
 PROBE_NODE = 'rmas_domain_probe'
 
@@ -56,6 +57,7 @@ def other_nodes(domain, window):
 
     Empty: the domain is free for a run.
     """
+    use_team_profile()
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     try:

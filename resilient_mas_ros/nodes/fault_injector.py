@@ -86,6 +86,7 @@ from ..core.fault_commands import (
 )
 from ..core.fault_journal import CommandJournal, JournalError, restore
 from ..core.scenario import load_scenario, resolve_scenario
+from ..fastdds_profile import PROFILE_FILE, use_team_profile
 from ..recording.cdr import cdr_string_bytes, stamp_ns as stamp_ns_of_raw
 
 _LOG_TEXT_CHARS = 300     # commands are logged truncated to this many characters
@@ -440,8 +441,6 @@ def _bound_heap():
         pass
 
 
-#: the Fast DDS profile with the command reader's memory policy (config/fastdds_injector.xml)
-PROFILE_FILE = 'fastdds_injector.xml'
 #: what a profile file must hold to be taken whole: the rmw defaults and the command reader
 PROFILE_MARKS = ('rmw_fastrtps defaults restated', f'profile_name="{topics.INJECTOR_COMMAND}"')
 
@@ -452,26 +451,23 @@ def command_reader_profile(env=os.environ):
 
     rmw_fastrtps's readers keep every history buffer at the largest sample they ever held, so
     back-to-back big commands (refused unread) would leave the injector hundreds of MB larger.
-    config/fastdds_injector.xml gives the command topic's reader the DYNAMIC policy and restates
-    rmw_fastrtps's own settings for everything else; for the middleware to take it,
-    RMW_FASTRTPS_USE_QOS_FROM_XML=1. Used when no profile file is set, or when the one set holds
-    the same profiles (config/fastdds_network.xml does). Returns a note for the log when it is
-    not applied (another profile file, RMW_FASTRTPS_USE_QOS_FROM_XML set otherwise, or
-    RMW_FASTRTPS_PUBLICATION_MODE set: the profile would override it), else None.
+    The team's profile (config/fastdds_team.xml, :mod:`..fastdds_profile`) gives the command
+    topic's reader the DYNAMIC policy and restates rmw_fastrtps's own settings for everything
+    else; for the middleware to take it, RMW_FASTRTPS_USE_QOS_FROM_XML=1. Used when no profile
+    file is set, or when the one set holds the same profiles (config/fastdds_network.xml does).
+    Returns a note for the log when it is not applied (another profile file,
+    RMW_FASTRTPS_USE_QOS_FROM_XML set otherwise, or RMW_FASTRTPS_PUBLICATION_MODE set: the
+    profile would override it), else None.
     """
-    from ..core.scenario import scenario_dirs
     keep = ('big refused commands may keep their memory in the command reader '
             f'(see config/{PROFILE_FILE})')
     if env.get('RMW_FASTRTPS_USE_QOS_FROM_XML', '1') != '1':
         return f'RMW_FASTRTPS_USE_QOS_FROM_XML is not 1: {keep}'
     if env.get('RMW_FASTRTPS_PUBLICATION_MODE'):
         return f'RMW_FASTRTPS_PUBLICATION_MODE is set, so no profile of its own: {keep}'
-    path = env.get('FASTDDS_DEFAULT_PROFILES_FILE')
+    path = use_team_profile(env)
     if not path:
-        own = [d / PROFILE_FILE for d in scenario_dirs() if (d / PROFILE_FILE).is_file()]
-        if not own:
-            return f'{PROFILE_FILE} not found: {keep}'
-        path = env['FASTDDS_DEFAULT_PROFILES_FILE'] = str(own[0])
+        return f'{PROFILE_FILE} not found: {keep}'
     try:
         with open(path, encoding='utf-8', errors='replace') as fh:
             text = fh.read()

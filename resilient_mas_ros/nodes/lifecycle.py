@@ -34,6 +34,7 @@ from .exit_watch import exit_guard
 from .realtime_knobs import _cpu_latency, _realtime_priority, CpuLatencyRequest, FifoScheduling
 from .stepping import fire_due_steps
 from ..core.errors import ResilientMasError
+from ..fastdds_profile import use_team_profile
 
 
 FAIL_LINGER = 5.0   # s a failed run node stays up so that peers can still hear from it
@@ -183,6 +184,7 @@ def run_node(factory, args=None):
     _STOP['on_stop'] = on_stop
     stop_on_sigint()   # before init: rclpy's handler calls the one it found there
     stacks_on_demand()
+    use_team_profile()
     try:
         rclpy.init(args=args)
     except StopRequested:   # stopped before it began

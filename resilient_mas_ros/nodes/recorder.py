@@ -85,6 +85,7 @@ from ..core.errors import ResilientMasError
 from ..core.fault_auth import KeyFileError, load_key
 from ..core.scenario import resolve_scenario
 from ..core.team_auth import team_auth
+from ..fastdds_profile import use_team_profile
 from ..recording import msgdef
 from ..recording.bag_metadata import OfferedQos, ros_distro
 from ..recording.mcap_io import DESIGN_ATTACHMENT, RecordingWriter, SCENARIO_ATTACHMENT
@@ -453,6 +454,7 @@ def main(args=None):
     shut the context down at once, losing what the middleware has received but not delivered.
     """
     stacks_on_demand()
+    use_team_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopRequest()
     node = None

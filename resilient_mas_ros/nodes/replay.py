@@ -46,6 +46,7 @@ from .lifecycle import CLEANUP_LIMIT, linger, LINGER_MAX, raise_stop, StopReques
 from .messages import message_class
 from .. import topics
 from ..core.errors import ResilientMasError
+from ..fastdds_profile import use_team_profile
 from ..recording import msgdef
 from ..recording.mcap_io import MESSAGE_ENCODING, RecordingError, RecordingReader
 from ..recording.playback import (add_replay_arguments, PlaybackError, remap, run_start_ns,
@@ -215,6 +216,7 @@ def run(args, prog='replay', ros_args=None):
         return error(f'no recorded topic matches --topics {args.topics!r} '
                      f'--exclude {args.exclude!r} (recorded: {", ".join(playable)})')
 
+    use_team_profile()
     rclpy.init(args=ros_args or [prog], signal_handler_options=SignalHandlerOptions.NO)
     # both stop a replay, whatever the disposition it inherited: a shell that starts it in the
     # background without job control hands it SIGINT ignored, and Python then keeps it ignored
