@@ -28,7 +28,8 @@ from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE_WARN,
                                                FaultEstimateCheck, leader_state_at, LeaderModel,
-                                               LivenessTracker, RETURNED, STALE, takeover_wait)
+                                               LivenessTracker, RETURNED, SampleTiming, STALE,
+                                               takeover_wait)
 from resilient_mas_ros.core.scenario import load_scenario
 from scipy.linalg import expm
 
@@ -69,6 +70,84 @@ def test_liveness_transitions_are_events_once_each():
     tr.heard('leader', 1290 * MS)
     ev = tr.update(1300 * MS)
     assert ev[0].describe(start_ns=1000 * MS) == 't=0.300 s: leader returned (sample 0.010 s old)'
+
+
+def test_sample_timing_names_the_cause_of_a_stale_stretch():
+    """
+    Each cause of a stale input, told from the samples that ended the stretch.
+
+    Sent late (the source time far after the step), delivered late (the reception far after the
+    source time), lost (a gap in the writer's sequence), or nothing sent (on time, no gap, the
+    stamps just jump; a new writer says the sender restarted). Each ``cause()`` covers the
+    stretch since ``mark()`` only.
+    """
+    late = 100 * MS
+    t = SampleTiming(late)
+    w = b'writer-1'
+    for k in range(1, 11):   # on time: 2 ms to write, 0.1 ms to arrive
+        t.observe(k * 10 * MS, k * 10 * MS + 2 * MS, k * 10 * MS + 2 * MS + MS // 10, k, w)
+    t.mark()
+    # the sender held: step 11 written 0.3 s late, with the steps it missed
+    t.observe(110 * MS, 410 * MS, 411 * MS, 11, w)
+    assert t.cause() == 'the sender was late (a sample went out 0.300 s after its step)'
+    t.mark()
+    t.observe(420 * MS, 421 * MS, 721 * MS, 12, w)   # written on time, held 0.3 s on the way
+    assert t.cause() == 'delivery was late (a sample arrived 0.300 s after it was sent)'
+    t.mark()
+    t.observe(900 * MS, 901 * MS, 902 * MS, 20, w)   # 13..19 missing
+    assert t.cause() == "7 sample(s) lost (a gap in the writer's sequence)"
+    t.mark()
+    t.observe(1500 * MS, 1501 * MS, 1502 * MS, 21, w)   # on time, no gap: nothing was sent
+    assert t.cause() == 'the sender sent nothing for 0.600 s of steps'
+    t.mark()
+    t.observe(2000 * MS, 2001 * MS, 2002 * MS, 1, b'writer-2')   # a new process
+    assert t.cause() == 'the sender sent nothing for 0.500 s of steps; then a new writer ' \
+        '(the sender restarted)'
+    # at the threshold itself nothing is late; without the middleware's times only the stamps
+    t.mark()
+    t.observe(2100 * MS, 2100 * MS + late, 2100 * MS + 2 * late, 2, b'writer-2')
+    t.observe(2200 * MS)
+    assert t.cause() == 'the sender sent nothing for 0.200 s of steps'
+    fresh = SampleTiming(late)   # never heard before it went stale
+    fresh.mark()
+    fresh.observe(300 * MS, 301 * MS, 302 * MS, 1, w)
+    assert fresh.cause() == 'the sender sent nothing'
+
+
+def test_liveness_return_names_its_cause(monkeypatch):
+    """A follower's log line and trajectory arrays carry the cause of each return."""
+    from types import SimpleNamespace
+
+    from resilient_mas_ros.nodes import liveness, peers
+
+    clock = [50.0]
+    monkeypatch.setattr(peers.time, 'monotonic', lambda: clock[0])
+
+    lines = []
+    log = SimpleNamespace(info=lambda m: lines.append(m), warning=lambda m: lines.append(m))
+    live = liveness.InputLiveness(SimpleNamespace(get_logger=lambda: log), [2], False, None,
+                                  10 * MS, stale_after=10)
+    live.start(0)
+    own = np.zeros(2)
+
+    def info(source_ns, received_ns, seq):
+        return {'source_timestamp': source_ns, 'received_timestamp': received_ns,
+                'publication_sequence_number': seq, 'reception_sequence_number': None,
+                'publisher_gid': {'implementation_identifier': 'rmw', 'data': b'g1'}}
+    for k in range(5):
+        live.heard_neighbor(2, k * 10 * MS, info(k * 10 * MS + MS, k * 10 * MS + 2 * MS, k + 1))
+        live.inputs(k, {2: own}, None, own)
+    for k in range(5, 30):   # samples of steps 5..25 held on the way, all delivered at step 30
+        live.inputs(k, {2: own}, None, own)
+    for k in range(5, 31):
+        live.heard_neighbor(2, k * 10 * MS, info(k * 10 * MS + MS, 300 * MS, k + 1))
+    clock[0] += liveness.LOG_EVERY   # past the log throttle: the return gets its own line
+    live.inputs(30, {2: own}, None, own)
+    assert [e.kind for e in live.events] == ['stale', 'returned']
+    assert lines[-1] == 'liveness: t=0.300 s: follower 2 returned (sample 0.000 s old): ' \
+        'delivery was late (a sample arrived 0.249 s after it was sent)', lines
+    arrays = live.as_arrays()
+    assert list(arrays['liveness_cause']) == ['', live.events[1].cause]
 
 
 def test_liveness_rejects_bad_input():

@@ -377,6 +377,11 @@ def test_leader_sigkill_and_restart_resumes_x0(procs, tmp_path):
     back = max(a - b for a, b in zip(used, used[1:]))
     assert back <= STALE_AFTER + 1, f'x0 went back {back} steps'
     assert int(f['leader_model_steps']) > 0   # the outage was bridged by the model
+    # and follower 1 named why the leader had been stale when it came back: a new writer
+    back = [str(c) for s, kind, c in zip(f['liveness_source'], f['liveness_kind'],
+                                         f['liveness_cause']) if s == 'leader' and
+            kind == 'returned']
+    assert any('then a new writer (the sender restarted)' in c for c in back), back
 
 
 def test_a_lockstep_follower_restarted_mid_run_refuses_to_join(procs):

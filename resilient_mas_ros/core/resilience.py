@@ -21,6 +21,8 @@ does when an input falls silent, and how an agent that was killed resumes:
 
 * :class:`LivenessTracker`: the age of each input's latest sample (its stamp against the
   follower's own clock), ``stale`` / ``returned`` transitions as events;
+* :class:`SampleTiming`: why an input was stale (its sender late, its delivery late, samples
+  lost, or nothing sent), from the middleware's times of the samples that ended it;
 * :class:`LeaderModel`: a pinned follower whose leader is silent propagates the leader with its
   model ``x0' = A x0`` (exact zero-order hold from the last sample) and resumes on the next one;
 * :func:`advance_open_loop`: the plant of a follower whose controller was down, advanced over
@@ -87,6 +89,9 @@ class LivenessEvent:
         Age of the source's latest sample then [ns] (``t_ns`` minus its stamp).
     last_stamp_ns : int or None
         Stamp of that sample; None when nothing was ever received.
+    cause : str
+        Of a return: why the input was stale, as its samples said (:meth:`SampleTiming.cause`);
+        empty when not known.
 
     """
 
@@ -95,6 +100,7 @@ class LivenessEvent:
     t_ns: int
     age_ns: int
     last_stamp_ns: Optional[int] = None
+    cause: str = ''
 
     def describe(self, start_ns: int = 0) -> str:
         """One line, times in seconds from ``start_ns`` (the run start)."""
@@ -103,7 +109,8 @@ class LivenessEvent:
             last = ('nothing received' if self.last_stamp_ns is None
                     else f'last sample {(self.last_stamp_ns - start_ns) * 1e-9:.3f} s')
             return f't={t:.3f} s: {self.source} stale ({last}, {self.age_ns * 1e-9:.3f} s old)'
-        return f't={t:.3f} s: {self.source} returned (sample {self.age_ns * 1e-9:.3f} s old)'
+        back = f't={t:.3f} s: {self.source} returned (sample {self.age_ns * 1e-9:.3f} s old)'
+        return f'{back}: {self.cause}' if self.cause else back
 
 
 class LivenessTracker:
@@ -166,6 +173,98 @@ class LivenessTracker:
                 self._stale.discard(s)
                 events.append(LivenessEvent(s, RETURNED, int(now_ns), age, self.latest[s]))
         return events
+
+
+class SampleTiming:
+    """
+    How one input's samples came while it was stale: the cause of the gap, named on its return.
+
+    A stale input has one of four causes, told apart by what each sample carries besides its
+    stamp ``start + k dt`` (the step it is of): the DDS source time (when the sender wrote it,
+    on the sender's clock), the reception time (when this reader's middleware got it, on this
+    host's clock) and the writer's sequence number. :meth:`observe` takes every sample of the
+    input; :meth:`cause` describes the samples since the last call (the stale stretch and the
+    sample that ended it) and starts over:
+
+    * *the sender was late*: a sample went out more than a stale period after its step (the
+      sender's own loop was held, then caught up);
+    * *delivery was late*: a sample reached this reader more than a stale period after it was
+      written (the middleware or this host held it: a reliable stream waiting for a repair, a
+      starved receive thread);
+    * *samples were lost*: the writer's sequence numbers have a gap;
+    * *the sender sent nothing*: none of the above, the stamps just jump (the sender stopped, or
+      a new process took its place: a new writer).
+
+    Times come from two clocks when sender and reader are on different hosts: the source-to-
+    reception delay then includes their offset (hosts of a realtime run need synchronized
+    clocks anyway). A sample without the middleware's times (0) counts only for its stamp.
+
+    :param late_ns: the delay above which a send or a delivery is late (the stale period).
+    """
+
+    def __init__(self, late_ns: int) -> None:
+        self.late_ns = int(late_ns)
+        self._seq: dict = {}            # writer -> its last sequence number
+        self._begin(None)
+
+    def _begin(self, stamp_ns: Optional[int]) -> None:
+        self.first_stamp_ns = stamp_ns  # newest stamp before the stretch (None: none yet)
+        self.send_ns = 0                # longest step-to-write delay of the stretch
+        self.transit_ns = 0             # longest write-to-reception delay of the stretch
+        self.lost = 0                   # samples missing from the writer's sequence
+        self.restarted = False          # a new writer, or a writer's sequence started over
+        self.samples = 0
+        self.last_stamp_ns = stamp_ns
+
+    def observe(self, stamp_ns: int, source_ns: int = 0, received_ns: int = 0,
+                seq: Optional[int] = None, writer: object = None) -> None:
+        """
+        Take one sample of the input.
+
+        ``stamp_ns``: the step it is of; ``source_ns``, ``received_ns``: when it was written and
+        received (0: not known); ``seq``: the writer's sequence number; ``writer``: who wrote it
+        (any hashable id: the publisher's GID).
+        """
+        self.samples += 1
+        if self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns:
+            self.last_stamp_ns = int(stamp_ns)
+        if source_ns > 0:
+            self.send_ns = max(self.send_ns, int(source_ns) - int(stamp_ns))
+            if received_ns > 0:
+                self.transit_ns = max(self.transit_ns, int(received_ns) - int(source_ns))
+        if seq is not None and seq > 0:
+            last = self._seq.get(writer)
+            if last is None and self._seq:
+                self.restarted = True
+            elif last is not None and seq > last + 1:
+                self.lost += seq - last - 1
+            elif last is not None and seq <= last:
+                self.restarted = True
+            self._seq[writer] = int(seq)
+
+    def mark(self) -> None:
+        """Start a new stretch here (the input just went stale)."""
+        self._begin(self.last_stamp_ns)
+
+    def cause(self) -> str:
+        """Describe the stretch since :meth:`mark` (what the samples said) and start a new one."""
+        causes = []
+        if self.send_ns > self.late_ns:
+            causes.append(f'the sender was late (a sample went out {self.send_ns * 1e-9:.3f} s '
+                          'after its step)')
+        if self.transit_ns > self.late_ns:
+            causes.append(f'delivery was late (a sample arrived {self.transit_ns * 1e-9:.3f} s '
+                          'after it was sent)')
+        if self.lost:
+            causes.append(f"{self.lost} sample(s) lost (a gap in the writer's sequence)")
+        if not causes:
+            gap = '' if self.first_stamp_ns is None or self.last_stamp_ns is None else \
+                f' for {(self.last_stamp_ns - self.first_stamp_ns) * 1e-9:.3f} s of steps'
+            causes.append('the sender sent nothing' + gap)
+        if self.restarted:
+            causes.append('then a new writer (the sender restarted)')
+        self._begin(self.last_stamp_ns)
+        return '; '.join(causes)
 
 
 class LeaderModel:

@@ -230,7 +230,8 @@ class FollowerNode(PollingNode):
         self.needed = []   # subscriptions that must be matched before the start
         for j in self.neighbors:
             self.needed.append(self.inputs.subscribe(topics.follower_topic(j, topics.SHARED),
-                                                     lambda m, j=j: self.inputs.shared(j, m)))
+                                                     lambda m, i=None, j=j:
+                                                     self.inputs.shared(j, m, i)))
         self.ready = ReadyExchange(self)   # its own announcement; the in-neighbors' checked
         if self.pinned:
             self.needed.append(self.inputs.subscribe(topics.LEADER_STATE, self.inputs.leader))

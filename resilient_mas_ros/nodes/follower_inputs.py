@@ -68,18 +68,19 @@ class FollowerInputs:
         """
         n = self.node
         sub = n.create_subscription(JointState, topic, callback, qos.STATE_QOS, raw=True)
-        if n.mode == 'realtime':
-            n.polled.add(sub, callback)
+        if n.mode == 'realtime':   # with each sample's times: the cause of a stale input
+            n.polled.add(sub, callback, info=True)
         return sub
 
-    def shared(self, j, data):
+    def shared(self, j, data, info=None):
         """
         Take in-neighbor j's shared vector (serialized: a raw subscription).
 
         A sample in this run's layout (no frame_id, the state names) is read in place;
         anything else is decoded in full and judged: a frame, a wrong count or a non-finite
         value is a rejection. (That the neighbor runs the same protocol, its ready
-        announcement says: :class:`.follower_ready.ReadyExchange`.)
+        announcement says: :class:`.follower_ready.ReadyExchange`.) ``info``: the sample's
+        MessageInfo (realtime), for the liveness check.
         """
         n = self.node
         got = self._decode(data, self.layout, j)
@@ -93,7 +94,7 @@ class FollowerInputs:
             return
         self.latest_shared[j] = v
         if n.live is not None:
-            n.live.heard_neighbor(j, stamp)
+            n.live.heard_neighbor(j, stamp, info)
         if n.mode == 'lockstep':
             n.inbox.put_shared(j, (stamp - n.start_ns) // n.step_ns, v)
             n.try_advance()
@@ -164,8 +165,8 @@ class FollowerInputs:
             return None
         return stamp, np.array(values)
 
-    def leader(self, data):
-        """Take the leader's state x_0[k] (serialized: a raw subscription, read in place)."""
+    def leader(self, data, info=None):
+        """Take the leader's state x_0[k] (serialized, read in place; ``info`` as shared's)."""
         n = self.node
         got = self._decode(data, self.layout, None)
         if got is None:
@@ -176,7 +177,7 @@ class FollowerInputs:
             return
         self.latest_leader = v
         if n.live is not None:
-            n.live.heard_leader(stamp, v)
+            n.live.heard_leader(stamp, v, info)
         if n.mode == 'lockstep':
             n.inbox.put_leader((stamp - n.start_ns) // n.step_ns, v)
             n.try_advance()

@@ -31,10 +31,16 @@ Each transition is kept for the trajectory file, shown as this node's ``liveness
 per input at most every :data:`LOG_EVERY` s; the changes in between are counted in its next line
 (an rclpy log call costs ~1-2 ms of CPU on a loaded machine, so an overloaded team whose
 inputs flap must not log every flap), and :meth:`InputLiveness.log_held` writes what is still
-held at the end of the run.
+held at the end of the run. A return names why the input was stale, from the middleware's
+times of its samples (:class:`..core.resilience.SampleTiming`: the sender late, the delivery
+late, samples lost, or nothing sent), e.g. ``t=0.970 s: leader returned (sample 0.010 s old):
+delivery was late (a sample arrived 0.312 s after it was sent)``.
 """
+import dataclasses
+
 from .peers import LogThrottle
-from ..core.resilience import LeaderModel, LivenessTracker, STALE, STALE_AFTER_STEPS
+from ..core.resilience import (LeaderModel, LivenessTracker, RETURNED, SampleTiming, STALE,
+                               STALE_AFTER_STEPS)
 
 LEADER = 'leader'
 LOG_EVERY = 1.0
@@ -82,18 +88,31 @@ class InputLiveness:
         self.start_ns = int(start_ns)
         sources = [neighbor_name(j) for j in self.neighbors] + ([LEADER] if self.pinned else [])
         self.tracker = LivenessTracker(sources, self.stale_after * self.step_ns, start_ns)
+        self.timing = {s: SampleTiming(self.stale_after * self.step_ns) for s in sources}
         self._report()
 
-    def heard_neighbor(self, j, stamp_ns):
+    def heard_neighbor(self, j, stamp_ns, info=None):
+        """Take a sample of in-neighbor j stamped ``stamp_ns``; ``info``: its MessageInfo."""
         if self.tracker is not None:
-            self.tracker.heard(neighbor_name(j), stamp_ns)
+            self._heard(neighbor_name(j), stamp_ns, info)
 
-    def heard_leader(self, stamp_ns, x0):
+    def heard_leader(self, stamp_ns, x0, info=None):
         """Take a leader sample ``x0`` stamped ``stamp_ns`` (= start + k dt)."""
         if self.tracker is None:
             return
-        self.tracker.heard(LEADER, stamp_ns)
+        self._heard(LEADER, stamp_ns, info)
         self.model.observe((stamp_ns - self.start_ns) // self.step_ns, x0)
+
+    def _heard(self, source, stamp_ns, info):
+        self.tracker.heard(source, stamp_ns)
+        if info is None:
+            self.timing[source].observe(stamp_ns)
+        else:
+            gid = info.get('publisher_gid')
+            self.timing[source].observe(stamp_ns, info.get('source_timestamp') or 0,
+                                        info.get('received_timestamp') or 0,
+                                        info.get('publication_sequence_number'),
+                                        gid and bytes(gid.get('data', b'')))
 
     def inputs(self, k, latest_nbr, latest_leader, own):
         """
@@ -116,6 +135,11 @@ class InputLiveness:
             else:
                 leader = own if latest_leader is None else latest_leader
         for ev in events:
+            timing = self.timing[ev.source]
+            if ev.kind == RETURNED:   # what the samples that ended the stretch say about it
+                ev = dataclasses.replace(ev, cause=timing.cause())
+            else:
+                timing.mark()
             self.events.append(ev)
             self._log(ev)
         if events:
@@ -151,8 +175,10 @@ class InputLiveness:
         if self.status is None:
             return
         stale = self.tracker.stale
-        if not stale:
-            self.status('ok', 'all inputs fresh', stale_after_steps=self.stale_after)
+        last = self.events[-1] if self.events else None
+        if not stale:   # with the last return and its cause, if any
+            self.status('ok', 'all inputs fresh', stale_after_steps=self.stale_after,
+                        last_event=last.describe(self.start_ns) if last else '')
             return
         parts = [s for s in stale if s != LEADER]
         msg = []
@@ -160,7 +186,6 @@ class InputLiveness:
             msg.append(f'stale: {", ".join(parts)} (term dropped)')
         if LEADER in stale:
             msg.append('leader on model' if self.model.k is not None else 'no leader sample')
-        last = self.events[-1] if self.events else None
         self.status('warn', '; '.join(msg), stale=', '.join(stale), step=k,
                     stale_after_steps=self.stale_after,
                     last_event=last.describe(self.start_ns) if last else '')
@@ -176,4 +201,5 @@ class InputLiveness:
                 'liveness_last_ns': np.array([-1 if e.last_stamp_ns is None
                                               else e.last_stamp_ns for e in ev],
                                              dtype=np.int64),
+                'liveness_cause': np.array([e.cause for e in ev], dtype=str),
                 'leader_model_steps': self.model_steps}

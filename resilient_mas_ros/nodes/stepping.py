@@ -115,9 +115,14 @@ class PolledInputs:
         self._subs = {}
         self._aside = []
 
-    def add(self, sub, callback):
-        """Poll ``sub`` from now on; ``take()`` hands its samples to ``callback(msg)``."""
-        self._subs[sub] = callback
+    def add(self, sub, callback, info=False):
+        """
+        Poll ``sub`` from now on; ``take()`` hands its samples to ``callback(msg)``.
+
+        With ``info``, to ``callback(msg, info)``: ``info`` is the sample's rclpy MessageInfo
+        (source and reception times, the writer's sequence number).
+        """
+        self._subs[sub] = (callback, bool(info))
         return sub
 
     def set_aside(self, sub):
@@ -136,11 +141,14 @@ class PolledInputs:
 
     def take(self):
         """Hand every waiting sample to its callback, oldest first per subscription."""
-        for sub, callback in self._subs.items():
+        for sub, (callback, info) in self._subs.items():
             handle, mtype, raw = sub.handle, sub.msg_type, sub.raw
             with handle:
                 while (got := handle.take_message(mtype, raw)) is not None:
-                    callback(got[0])
+                    if info:
+                        callback(*got)
+                    else:
+                        callback(got[0])
 
 
 class PollingNode(Node):
