@@ -28,15 +28,41 @@ import os
 #: the profile's file name, looked up in the scenario directories (the checkout's config/ or
 #: the installed package's share/resilient_mas_ros/config)
 PROFILE_FILE = 'fastdds_team.xml'
+#: the profile of runs across hosts (``agent --network``), looked up the same way
+NETWORK_PROFILE_FILE = 'fastdds_network.xml'
 #: where Fast DDS reads the profile file's path, when it creates its first participant
 ENV = 'FASTDDS_DEFAULT_PROFILES_FILE'
 
 
+def shipped_profile(name):
+    """Return the path of the shipped profile file ``name`` (config/), or None if absent."""
+    from .core.scenario import scenario_dirs
+    own = [d / name for d in scenario_dirs() if (d / name).is_file()]
+    return str(own[0]) if own else None
+
+
 def team_profile():
     """Return the path of config/fastdds_team.xml, or None if it is not installed."""
-    from .core.scenario import scenario_dirs
-    own = [d / PROFILE_FILE for d in scenario_dirs() if (d / PROFILE_FILE).is_file()]
-    return str(own[0]) if own else None
+    return shipped_profile(PROFILE_FILE)
+
+
+def use_network_profile(env):
+    """
+    Point ``env`` at config/fastdds_network.xml unless the user set a profile file of their own.
+
+    An inherited team profile (:func:`use_team_profile`'s) is not the user's: it is replaced.
+    :returns: the profile file in force afterwards.
+    :raises FileNotFoundError: the network profile is not installed.
+    """
+    if env.get(ENV) not in (None, '', team_profile()):
+        return env[ENV]
+    path = shipped_profile(NETWORK_PROFILE_FILE)
+    if path is None:
+        from .core.scenario import scenario_dirs
+        raise FileNotFoundError(f'{NETWORK_PROFILE_FILE} not found in '
+                                f'{", ".join(map(str, scenario_dirs()))}')
+    env[ENV] = path
+    return path
 
 
 def use_team_profile(env=os.environ):

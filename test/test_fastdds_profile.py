@@ -34,6 +34,18 @@ def test_the_team_profile_is_taken_when_none_is_set_and_a_set_one_stays():
     assert use_team_profile(mine) == '/somewhere/mine.xml' and mine == {ENV: '/somewhere/mine.xml'}
 
 
+def test_the_network_profile_replaces_none_or_the_team_profile_and_must_exist(monkeypatch):
+    from resilient_mas_ros import fastdds_profile
+    network = str(ROOT / 'config' / 'fastdds_network.xml')
+    for env in ({}, {ENV: ''}, {ENV: TEAM}):
+        assert fastdds_profile.use_network_profile(env) == network and env == {ENV: network}
+    mine = {ENV: '/somewhere/mine.xml'}
+    assert fastdds_profile.use_network_profile(mine) == '/somewhere/mine.xml'
+    monkeypatch.setattr(fastdds_profile, 'NETWORK_PROFILE_FILE', 'no_such_profile.xml')
+    with pytest.raises(FileNotFoundError, match='no_such_profile.xml not found in .*config'):
+        fastdds_profile.use_network_profile({})
+
+
 ANNOUNCER = ('import rclpy, time; rclpy.init(); n = rclpy.create_node("announcer"); '
              'print("up", flush=True); time.sleep(2.5)')
 

@@ -168,12 +168,12 @@ def _node_argv(a, module, ns, scenario, pre, extra, env, prog):
         raise SystemExit(f'ROS_DOMAIN_ID must be an integer 0..232, got {dom!r}')
     env['ROS_DOMAIN_ID'] = dom
     if a.network:
-        from ..core.scenario import scenario_dirs
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SUBNET'
-        from ..fastdds_profile import ENV, team_profile
-        profiles = [d / 'fastdds_network.xml' for d in scenario_dirs()]
-        if env.get(ENV) in (None, '', team_profile()):   # the one-host profile is not the user's
-            env[ENV] = str(next((p for p in profiles if p.is_file()), profiles[0]))
+        from ..fastdds_profile import use_network_profile
+        try:
+            use_network_profile(env)
+        except FileNotFoundError as exc:
+            raise SystemExit(f'--network: {exc}') from None
     if a.keystore is not None:
         if not Path(a.keystore).is_dir():
             raise SystemExit(f'keystore {a.keystore} is not a directory')
