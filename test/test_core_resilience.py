@@ -28,8 +28,8 @@ from resilient_mas_ros.core.faults import FaultChannel, make_fault
 from resilient_mas_ros.core.plant import two_mass_spring
 from resilient_mas_ros.core.resilience import (advance_open_loop, FAULT_ESTIMATE_WARN,
                                                FaultEstimateCheck, leader_state_at, LeaderModel,
-                                               LivenessTracker, RETURNED, SampleTiming, STALE,
-                                               takeover_wait)
+                                               LivenessEvent, LivenessTracker, RETURNED,
+                                               SampleTiming, STALE, takeover_wait)
 from resilient_mas_ros.core.scenario import load_scenario
 from scipy.linalg import expm
 
@@ -70,6 +70,9 @@ def test_liveness_transitions_are_events_once_each():
     tr.heard('leader', 1290 * MS)
     ev = tr.update(1300 * MS)
     assert ev[0].describe(start_ns=1000 * MS) == 't=0.300 s: leader returned (sample 0.010 s old)'
+    ahead = LivenessEvent('leader', RETURNED, 1300 * MS, -60 * MS, 1360 * MS)
+    assert ahead.describe(start_ns=1000 * MS) == 't=0.300 s: leader returned (sample 0.060 s ' \
+        'ahead of the step: this follower was behind)'
 
 
 def test_sample_timing_names_the_cause_of_a_stale_stretch():

@@ -109,7 +109,10 @@ class LivenessEvent:
             last = ('nothing received' if self.last_stamp_ns is None
                     else f'last sample {(self.last_stamp_ns - start_ns) * 1e-9:.3f} s')
             return f't={t:.3f} s: {self.source} stale ({last}, {self.age_ns * 1e-9:.3f} s old)'
-        back = f't={t:.3f} s: {self.source} returned (sample {self.age_ns * 1e-9:.3f} s old)'
+        # a follower catching up judges a step by its own time: a newer sample is ahead of it
+        age = f'sample {self.age_ns * 1e-9:.3f} s old' if self.age_ns >= 0 else \
+            f'sample {-self.age_ns * 1e-9:.3f} s ahead of the step: this follower was behind'
+        back = f't={t:.3f} s: {self.source} returned ({age})'
         return f'{back}: {self.cause}' if self.cause else back
 
 
