@@ -216,7 +216,6 @@ class SampleTiming:
         self.transit_ns = 0             # longest write-to-reception delay of the stretch
         self.lost = 0                   # samples missing from the writer's sequence
         self.restarted = False          # a new writer, or a writer's sequence started over
-        self.samples = 0
         self.last_stamp_ns = stamp_ns
 
     def observe(self, stamp_ns: int, source_ns: int = 0, received_ns: int = 0,
@@ -228,7 +227,6 @@ class SampleTiming:
         received (0: not known); ``seq``: the writer's sequence number; ``writer``: who wrote it
         (any hashable id: the publisher's GID).
         """
-        self.samples += 1
         if self.last_stamp_ns is None or stamp_ns > self.last_stamp_ns:
             self.last_stamp_ns = int(stamp_ns)
         if source_ns > 0:

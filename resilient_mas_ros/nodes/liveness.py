@@ -112,7 +112,7 @@ class InputLiveness:
             self.timing[source].observe(stamp_ns, info.get('source_timestamp') or 0,
                                         info.get('received_timestamp') or 0,
                                         info.get('publication_sequence_number'),
-                                        gid and bytes(gid.get('data', b'')))
+                                        gid and gid.get('data'))
 
     def inputs(self, k, latest_nbr, latest_leader, own):
         """
